@@ -1,0 +1,45 @@
+// Files written by `penumbra render` (see docs/cli.md for the full list).
+//
+// Every file is written to a temporary name in the output directory and renamed
+// into place when complete, so a crash or error never leaves a truncated file
+// under a final name. stats.json is written last: its presence marks a complete
+// output directory, and an old one is removed before rendering starts.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "penumbra/shadows/frame_renderer.h"
+
+namespace penumbra {
+
+/// Creates `dir` if needed and removes a stale stats.json. Throws InputError if
+/// the directory cannot be created or written.
+void prepareOutputDir(const std::filesystem::path& dir);
+
+/// Writes a float image with the given channel names (EXR) atomically.
+void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
+              const std::vector<float>& interleaved);
+/// Writes an 8-bit sRGB RGB image (PNG) atomically.
+void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb);
+/// Writes text atomically.
+void writeTextFile(const std::filesystem::path& path, const std::string& text);
+
+/// image.png, visibility.exr, position.exr, normal.exr for one frame. Returns the
+/// file names written.
+std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, const FrameOutput& frame);
+
+/// FNV-1a hash of the visibility buffers and of the tone-mapped image, for
+/// checking determinism from the command line.
+std::uint64_t hashVisibility(const FrameOutput& frame);
+std::vector<std::uint8_t> toneMap(const FrameOutput& frame);
+
+/// stats.json content for one rendered frame.
+nlohmann::json frameStatsJson(const FrameOutput& frame, const RasterConfig& config, int threads);
+nlohmann::json rasterStatsJson(const RasterStats& s);
+
+}  // namespace penumbra

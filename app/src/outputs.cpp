@@ -1,0 +1,180 @@
+#include "penumbra/app/outputs.h"
+
+#include <OpenImageIO/imageio.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "penumbra/scenes/error.h"
+#include "penumbra/shadows/shading.h"
+
+namespace penumbra {
+
+namespace {
+
+std::filesystem::path tempName(const std::filesystem::path& path) {
+  // Keep the extension: OpenImageIO picks the format from it.
+  return path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
+}
+
+void commit(const std::filesystem::path& tmp, const std::filesystem::path& path) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    inputError(path.string(), ": cannot move the finished file into place: ", ec.message());
+  }
+}
+
+void writeImage(const std::filesystem::path& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc type, const void* data) {
+  const auto tmp = tempName(path);
+  auto out = OIIO::ImageOutput::create(tmp.string());
+  if (!out) inputError(path.string(), ": cannot create image writer: ", OIIO::geterror());
+  if (!out->open(tmp.string(), spec) || !out->write_image(type, data) || !out->close()) {
+    const std::string why = out->geterror();
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    inputError(path.string(), ": cannot write image: ", why);
+  }
+  commit(tmp, path);
+}
+
+}  // namespace
+
+void prepareOutputDir(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) inputError(dir.string(), ": cannot create output directory: ", ec.message());
+  if (!std::filesystem::is_directory(dir, ec)) inputError(dir.string(), ": output path exists and is not a directory");
+  std::filesystem::remove(dir / "stats.json", ec);
+  const auto probe = dir / (".tmp-probe-" + std::to_string(::getpid()));
+  {
+    std::ofstream f(probe);
+    if (!f) inputError(dir.string(), ": output directory is not writable");
+  }
+  std::filesystem::remove(probe, ec);
+}
+
+void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
+              const std::vector<float>& data) {
+  PENUMBRA_CHECK(data.size() == static_cast<std::size_t>(width) * height * channels.size(), "exr data ", data.size());
+  OIIO::ImageSpec spec(width, height, static_cast<int>(channels.size()), OIIO::TypeDesc::FLOAT);
+  spec.channelnames = channels;
+  spec.alpha_channel = -1;
+  for (std::size_t c = 0; c < channels.size(); ++c)
+    if (channels[c] == "A") spec.alpha_channel = static_cast<int>(c);
+  spec.attribute("compression", "zip");
+  writeImage(path, spec, OIIO::TypeDesc::FLOAT, data.data());
+}
+
+void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
+  PENUMBRA_CHECK(rgb.size() == static_cast<std::size_t>(width) * height * 3, "png data ", rgb.size());
+  OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+  writeImage(path, spec, OIIO::TypeDesc::UINT8, rgb.data());
+}
+
+void writeTextFile(const std::filesystem::path& path, const std::string& text) {
+  const auto tmp = tempName(path);
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    if (!f.good()) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      inputError(path.string(), ": cannot write file");
+    }
+  }
+  commit(tmp, path);
+}
+
+std::vector<std::uint8_t> toneMap(const FrameOutput& f) {
+  std::vector<std::uint8_t> rgb(f.linearRgb.size() * 3);
+  for (std::size_t i = 0; i < f.linearRgb.size(); ++i)
+    for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = linearToSrgb8(f.linearRgb[i][c]);
+  return rgb;
+}
+
+std::uint64_t hashVisibility(const FrameOutput& f) {
+  std::uint64_t h = fnv1a64(nullptr, 0);
+  for (const auto& v : f.visibility) h = fnv1a64(v.data(), v.size() * sizeof(float), h);
+  return h;
+}
+
+std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, const FrameOutput& f) {
+  const int w = f.view.width, h = f.view.height;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  writePng(dir / "image.png", w, h, toneMap(f));
+
+  const std::size_t nl = f.visibility.size();
+  std::vector<std::string> vnames;
+  for (std::size_t l = 0; l < nl; ++l) vnames.push_back("V" + std::to_string(l));
+  std::vector<float> vis(n * nl);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t l = 0; l < nl; ++l) vis[i * nl + l] = f.visibility[l][i];
+  writeExr(dir / "visibility.exr", w, h, vnames, vis);
+
+  std::vector<float> pos(n * 4), nrm(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    const ViewSample& s = f.view.samples[i];
+    const bool hit = s.covered();
+    for (int c = 0; c < 3; ++c) {
+      pos[i * 4 + c] = hit ? s.wsPos[c] : 0.0f;
+      nrm[i * 3 + c] = hit ? s.wsNormal[c] : 0.0f;
+    }
+    pos[i * 4 + 3] = hit ? 1.0f : 0.0f;
+  }
+  writeExr(dir / "position.exr", w, h, {"R", "G", "B", "A"}, pos);
+  writeExr(dir / "normal.exr", w, h, {"R", "G", "B"}, nrm);
+  return {"image.png", "visibility.exr", "position.exr", "normal.exr"};
+}
+
+nlohmann::json rasterStatsJson(const RasterStats& s) {
+  return {
+      {"triangles_in", s.trianglesIn},
+      {"culled_face", s.culledFace},
+      {"culled_frustum", s.culledFrustum},
+      {"clipped", s.clipped},
+      {"degenerate", s.degenerate},
+      {"triangles_binned", s.trianglesBinned},
+      {"bin_entries", s.binEntries},
+      {"tiles", {s.tilesX, s.tilesY}},
+      {"mean_tris_per_tile", s.meanTrisPerTile},
+      {"max_tris_per_tile", s.maxTrisPerTile},
+      {"ms", {{"transform_setup", s.msTransformSetup}, {"binning", s.msBinning}, {"raster", s.msRaster},
+              {"resolve", s.msResolve}}},
+  };
+}
+
+nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, int threads) {
+  nlohmann::json lights = nlohmann::json::array();
+  for (std::size_t l = 0; l < f.maps.size(); ++l) {
+    const Light& light = f.scene.lights[l];
+    const char* shape = light.shape == LightShape::Rect ? "rect" : light.shape == LightShape::Disk ? "disk" : "point";
+    lights.push_back({{"name", light.name},
+                      {"shape", shape},
+                      {"map_resolution", {f.maps[l].width(), f.maps[l].height()}},
+                      {"raster", rasterStatsJson(f.lightStats[l])}});
+  }
+  std::ostringstream vh;
+  vh << std::hex << hashVisibility(f);
+  return {
+      {"resolution", {f.view.width, f.view.height}},
+      {"tile_size", config.tileSize},
+      {"threads", threads},
+      {"frame", f.frame},
+      {"triangles", f.world.triangles.size()},
+      {"raster", {{"view", rasterStatsJson(f.viewStats)}, {"lights", lights}}},
+      {"timings_ms",
+       {{"world_build", f.timings.worldBuild},
+        {"view_raster", f.timings.viewRaster},
+        {"light_raster", f.timings.lightRaster},
+        {"map_build", f.timings.mapBuild},
+        {"shadow", f.timings.shadow},
+        {"shade", f.timings.shade},
+        {"total", f.timings.total}}},
+      {"visibility_hash", "fnv1a64:" + vh.str()},
+  };
+}
+
+}  // namespace penumbra

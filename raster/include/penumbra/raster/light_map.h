@@ -1,0 +1,61 @@
+// Light-space maps (shadow maps), rendered with the same tiled rasterizer.
+//
+// Conventions
+//  * Texel (i, j) covers [i, i+1) x [j, j+1) of the light's image and its centre is
+//    (i + 0.5, j + 0.5); row 0 is the top row (the light's +up side).
+//  * lsDepth is the *linear* depth of the nearest surface at the texel centre: its
+//    distance from the light's plane along the light's forward axis, in scene units
+//    (for perspective maps this is the view-space z, not the distance to the light
+//    centre). A texel where nothing was drawn holds +infinity.
+//  * The payload is pluggable: renderLightMap runs extra TileResolvers on every
+//    finished tile, so later algorithms can add channels (moments, ...) in the same
+//    pass instead of re-rasterizing.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "penumbra/raster/rasterizer.h"
+#include "penumbra/raster/view.h"
+
+namespace penumbra {
+
+struct LightDepthMap {
+  RasterView view;
+  std::vector<float> lsDepth;          // width * height, row-major
+  std::vector<std::uint32_t> triId;    // nearest triangle per texel, kNoPrim if none
+
+  [[nodiscard]] int width() const { return view.width; }
+  [[nodiscard]] int height() const { return view.height; }
+  [[nodiscard]] float depthAt(int x, int y) const { return lsDepth[static_cast<std::size_t>(y) * view.width + x]; }
+};
+
+/// Writes lsDepth and triId of each finished tile.
+class LightDepthResolver final : public TileResolver {
+ public:
+  explicit LightDepthResolver(LightDepthMap& out) : out_(out) {}
+  void resolveTile(const TileView& tile) override;
+
+ private:
+  LightDepthMap& out_;
+};
+
+/// Runs several resolvers on each tile, in order.
+class CompositeResolver final : public TileResolver {
+ public:
+  explicit CompositeResolver(std::span<TileResolver* const> parts) : parts_(parts) {}
+  void resolveTile(const TileView& tile) override {
+    for (TileResolver* r : parts_) r->resolveTile(tile);
+  }
+
+ private:
+  std::span<TileResolver* const> parts_;
+};
+
+/// Renders the light's depth map (and any extra payloads) for `lightView`.
+void renderLightMap(TileRasterizer& rasterizer, const RasterView& lightView, const WorldGeometry& world,
+                    const RasterConfig& config, LightDepthMap& out, std::span<TileResolver* const> extraPayloads = {});
+
+}  // namespace penumbra

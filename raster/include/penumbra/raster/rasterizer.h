@@ -1,0 +1,115 @@
+// Tile-based software rasterizer, organised like a mobile tiled GPU.
+//
+//   1. Vertex transform to clip space (parallel over vertices).
+//   2. Clipping and triangle setup (parallel over fixed chunks of triangles):
+//      near plane, far plane, and a guard band of +-32768 pixels; triangles fully
+//      outside the viewport are culled; optional back/front-face culling.
+//   3. Binning: each triangle is appended to the list of every screen tile its
+//      pixel bounds overlap, in submission order.
+//   4. Per-tile rasterization: one task per tile owns a tile-local depth and
+//      primitive-id buffer (at most 256x256), rasterizes the tile's list in order,
+//      then hands the finished tile to a TileResolver, which copies whatever it
+//      needs into full-frame buffers (G-buffer, light map payloads, ...).
+//
+// Rasterization rules
+//  * Vertices snap to 8 sub-pixel bits (1/256 px). Edge functions are evaluated
+//    exactly in 64-bit integers at pixel centres (i + 0.5, j + 0.5).
+//  * Fill rule: top-left (y down). A pixel centre exactly on an edge belongs to the
+//    triangle only if that edge is a top edge (horizontal, interior below) or a left
+//    edge (interior to its right), so triangles that share an edge cover each pixel
+//    exactly once (watertight).
+//  * Conservative mode covers every pixel whose closed square [i, i+1] x [j, j+1]
+//    intersects the closed (snapped) triangle. This is exact: the separating-axis
+//    test over the square's two axes (the bounding-box test) and the triangle's three
+//    edge normals (each edge function shifted by half the pixel's extent along it).
+//    Depth is the triangle's plane at the pixel centre clamped to the triangle's
+//    depth range. Zero-area triangles cover nothing in either mode.
+//  * Depth is float reversed depth d = z/w (see view.h): the test is d > stored, the
+//    clear value is 0, and on equal depth the earlier-submitted triangle wins. d is
+//    evaluated per pixel from the triangle's screen-space plane with the same
+//    expression in every tile, so results never depend on the tile size.
+//  * Determinism: outputs are bit-identical for any thread count and tile size:
+//    clipping/setup are per-triangle pure functions, bin order is submission order,
+//    and each tile is written by exactly one task.
+//
+// Memory: every buffer is owned by the TileRasterizer and reused across draws, so
+// drawing the same scene every frame does not allocate after the first frame.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/raster/view.h"
+
+namespace penumbra {
+
+inline constexpr std::uint32_t kNoPrim = 0xffffffffu;
+
+enum class CullMode { None, Back, Front };  // front faces are counter-clockwise seen from the eye
+
+struct RasterConfig {
+  int tileSize = 32;              // pixels, square tiles, 4..256
+  CullMode cull = CullMode::None;
+  bool conservative = false;      // every pixel the triangle touches at all
+};
+
+struct RasterStats {
+  std::uint64_t trianglesIn = 0;
+  std::uint64_t culledFace = 0;       // back/front-face culling
+  std::uint64_t culledFrustum = 0;    // entirely outside one clip plane
+  std::uint64_t clipped = 0;          // needed polygon clipping (near/far/guard band)
+  std::uint64_t degenerate = 0;       // zero area after snapping
+  std::uint64_t trianglesBinned = 0;  // set-up triangles (after clipping) that reached a tile
+  std::uint64_t binEntries = 0;       // (triangle, tile) pairs
+  int tilesX = 0, tilesY = 0;
+  double meanTrisPerTile = 0.0;       // binEntries / tiles
+  std::uint32_t maxTrisPerTile = 0;
+  // Wall-clock milliseconds per stage. Rasterization and resolve run interleaved
+  // inside each tile task; their wall time is split in proportion to the
+  // CPU time measured for each inside the tasks.
+  double msTransformSetup = 0.0, msBinning = 0.0, msRaster = 0.0, msResolve = 0.0;
+};
+
+/// A finished tile handed to a TileResolver. Row-major, `stride` values per row.
+struct TileView {
+  int x0 = 0, y0 = 0;          // top-left pixel of the tile
+  int width = 0, height = 0;   // may be smaller than the tile size at the image border
+  int stride = 0;
+  const float* depth = nullptr;          // reversed depth d, 0 where nothing was drawn
+  const std::uint32_t* prim = nullptr;   // triangle index, kNoPrim where nothing was drawn
+};
+
+/// Receives finished tiles. resolveTile is called concurrently for distinct tiles
+/// and must only write the pixels of the tile it is given.
+class TileResolver {
+ public:
+  virtual ~TileResolver() = default;
+  virtual void resolveTile(const TileView& tile) = 0;
+};
+
+class TileRasterizer {
+ public:
+  TileRasterizer();
+  ~TileRasterizer();
+  TileRasterizer(const TileRasterizer&) = delete;
+  TileRasterizer& operator=(const TileRasterizer&) = delete;
+
+  /// Rasterizes `triangles` (indices into `wsPositions`) into `view`'s image and
+  /// hands every tile of the image to `resolver`. Prim ids are indices into
+  /// `triangles`. Runs in the calling thread's TBB arena.
+  void draw(const RasterView& view, std::span<const glm::vec3> wsPositions,
+            std::span<const glm::uvec3> triangles, const RasterConfig& config, TileResolver& resolver);
+
+  [[nodiscard]] const RasterStats& stats() const { return stats_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  RasterStats stats_;
+};
+
+}  // namespace penumbra

@@ -1,0 +1,421 @@
+#include "penumbra/raster/rasterizer.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include "penumbra/scenes/error.h"
+
+namespace penumbra {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+constexpr int kSubBits = 8;
+constexpr std::int64_t kSub = 1 << kSubBits;  // sub-pixel units per pixel
+constexpr std::int64_t kHalf = kSub / 2;
+constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
+constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
+
+// Clip-plane bits. The first six are the view volume; the last four the guard band.
+enum : unsigned {
+  kLeft = 1, kRight = 2, kBottom = 4, kTop = 8, kNear = 16, kFar = 32,
+  kGuardLeft = 64, kGuardRight = 128, kGuardBottom = 256, kGuardTop = 512,
+};
+constexpr unsigned kRejectMask = kLeft | kRight | kBottom | kTop | kNear | kFar;
+constexpr unsigned kClipMask = kNear | kFar | kGuardLeft | kGuardRight | kGuardBottom | kGuardTop;
+
+struct ClipPlanes {
+  double gx, gy;  // guard band half-extent in NDC
+  // Signed distance of clip-space point c to plane `bit` (inside >= 0).
+  [[nodiscard]] double dist(const glm::dvec4& c, unsigned bit) const {
+    switch (bit) {
+      case kLeft: return c.w + c.x;
+      case kRight: return c.w - c.x;
+      case kBottom: return c.w + c.y;
+      case kTop: return c.w - c.y;
+      case kNear: return c.w - c.z;
+      case kFar: return c.z;
+      case kGuardLeft: return gx * c.w + c.x;
+      case kGuardRight: return gx * c.w - c.x;
+      case kGuardBottom: return gy * c.w + c.y;
+      case kGuardTop: return gy * c.w - c.y;
+      default: return 0.0;
+    }
+  }
+  [[nodiscard]] unsigned outcode(const glm::dvec4& c) const {
+    unsigned code = 0;
+    for (unsigned bit = 1; bit <= kGuardTop; bit <<= 1)
+      if (dist(c, bit) < 0.0) code |= bit;
+    return code;
+  }
+};
+
+/// A triangle ready for rasterization: snapped, oriented so its doubled area is
+/// positive, with a per-pixel depth plane.
+struct SetupTri {
+  std::int32_t X[3], Y[3];             // 24.8 fixed point screen coordinates
+  std::int32_t minPx, minPy, maxPx, maxPy;  // inclusive candidate pixel range, inside the viewport
+  float d0, x0, y0, dzdx, dzdy, dmin, dmax;
+  std::uint32_t prim;
+  std::int64_t bias[3];  // added to each edge function before the >= 0 test
+};
+
+std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+struct ChunkOut {
+  std::vector<SetupTri> tris;
+  RasterStats stats;
+};
+
+struct Scratch {
+  std::vector<float> depth;
+  std::vector<std::uint32_t> prim;
+  double msRaster = 0.0, msResolve = 0.0;
+};
+
+}  // namespace
+
+struct TileRasterizer::Impl {
+  std::vector<glm::dvec4> clip;
+  std::vector<unsigned> outcodes;
+  std::vector<ChunkOut> chunks;
+  std::vector<std::size_t> chunkBase;
+  std::vector<SetupTri> tris;
+  std::vector<std::uint32_t> counts;   // [tile * numChunks + chunk], then offsets
+  std::vector<std::uint32_t> bins;
+  tbb::enumerable_thread_specific<Scratch> scratch;
+
+  // Snaps one clip-space triangle and appends its setup, or counts why it was dropped.
+  static void setupTriangle(const glm::dvec4 (&c)[3], std::uint32_t prim, const RasterView& view,
+                            const RasterConfig& cfg, ChunkOut& out) {
+    std::int32_t X[3], Y[3];
+    double d[3];
+    for (int k = 0; k < 3; ++k) {
+      const double iw = 1.0 / c[k].w;
+      const double sx = (c[k].x * iw * 0.5 + 0.5) * view.width;
+      const double sy = (0.5 - c[k].y * iw * 0.5) * view.height;
+      X[k] = static_cast<std::int32_t>(std::nearbyint(sx * kSub));
+      Y[k] = static_cast<std::int32_t>(std::nearbyint(sy * kSub));
+      d[k] = c[k].z * iw;
+    }
+    const std::int64_t area2 = static_cast<std::int64_t>(X[1] - X[0]) * (Y[2] - Y[0]) -
+                               static_cast<std::int64_t>(Y[1] - Y[0]) * (X[2] - X[0]);
+    if (area2 == 0) {
+      ++out.stats.degenerate;
+      return;
+    }
+    // In y-down screen space a counter-clockwise (front) triangle has area2 < 0.
+    const bool front = area2 < 0;
+    if ((cfg.cull == CullMode::Back && !front) || (cfg.cull == CullMode::Front && front)) {
+      ++out.stats.culledFace;
+      return;
+    }
+    if (area2 < 0) {
+      std::swap(X[1], X[2]);
+      std::swap(Y[1], Y[2]);
+      std::swap(d[1], d[2]);
+    }
+    SetupTri t;
+    std::copy(X, X + 3, t.X);
+    std::copy(Y, Y + 3, t.Y);
+    t.prim = prim;
+    const std::int64_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
+    const std::int64_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
+    std::int64_t px0, px1, py0, py1;
+    if (cfg.conservative) {
+      // Pixels whose closed square meets the closed bounding box.
+      px0 = floorDiv(minX + kSub - 1, kSub) - 1;
+      px1 = floorDiv(maxX, kSub);
+      py0 = floorDiv(minY + kSub - 1, kSub) - 1;
+      py1 = floorDiv(maxY, kSub);
+    } else {
+      // Pixels whose centre lies in the bounding box.
+      px0 = floorDiv(minX - kHalf + kSub - 1, kSub);
+      px1 = floorDiv(maxX - kHalf, kSub);
+      py0 = floorDiv(minY - kHalf + kSub - 1, kSub);
+      py1 = floorDiv(maxY - kHalf, kSub);
+    }
+    px0 = std::max<std::int64_t>(px0, 0);
+    py0 = std::max<std::int64_t>(py0, 0);
+    px1 = std::min<std::int64_t>(px1, view.width - 1);
+    py1 = std::min<std::int64_t>(py1, view.height - 1);
+    if (px0 > px1 || py0 > py1) return;  // covers no pixel (centre) of the image
+    t.minPx = static_cast<std::int32_t>(px0);
+    t.maxPx = static_cast<std::int32_t>(px1);
+    t.minPy = static_cast<std::int32_t>(py0);
+    t.maxPy = static_cast<std::int32_t>(py1);
+
+    for (int k = 0; k < 3; ++k) {
+      const int b = (k + 1) % 3;
+      const std::int64_t A = static_cast<std::int64_t>(Y[k]) - Y[b];  // coefficient of x
+      const std::int64_t B = static_cast<std::int64_t>(X[b]) - X[k];  // coefficient of y
+      if (cfg.conservative) {
+        t.bias[k] = kHalf * (std::abs(A) + std::abs(B));
+      } else {
+        const std::int64_t dy = -A, dx = B;
+        const bool topLeft = (dy == 0 && dx > 0) || dy < 0;
+        t.bias[k] = topLeft ? 0 : -1;
+      }
+    }
+
+    // Depth plane d(x, y) = d0 + dzdx (x - x0) + dzdy (y - y0) through the snapped vertices.
+    const double x0 = X[0] / double(kSub), y0 = Y[0] / double(kSub);
+    const double x1 = X[1] / double(kSub) - x0, y1 = Y[1] / double(kSub) - y0;
+    const double x2 = X[2] / double(kSub) - x0, y2 = Y[2] / double(kSub) - y0;
+    const double den = x1 * y2 - y1 * x2;
+    const double e1 = d[1] - d[0], e2 = d[2] - d[0];
+    t.d0 = static_cast<float>(d[0]);
+    t.x0 = static_cast<float>(x0);
+    t.y0 = static_cast<float>(y0);
+    t.dzdx = static_cast<float>((e1 * y2 - e2 * y1) / den);
+    t.dzdy = static_cast<float>((e2 * x1 - e1 * x2) / den);
+    t.dmin = static_cast<float>(std::min({d[0], d[1], d[2]}));
+    t.dmax = static_cast<float>(std::max({d[0], d[1], d[2]}));
+    out.tris.push_back(t);
+  }
+
+  // Sutherland-Hodgman against every plane in `planes`. Intersections are always
+  // computed from the inside vertex towards the outside one, so the two triangles
+  // sharing a clipped edge produce the identical point.
+  static int clipPolygon(const ClipPlanes& cp, unsigned planes, glm::dvec4* poly, int n) {
+    glm::dvec4 tmp[16];
+    for (unsigned bit = 1; bit <= kGuardTop && n > 0; bit <<= 1) {
+      if (!(planes & bit)) continue;
+      int m = 0;
+      for (int i = 0; i < n; ++i) {
+        const glm::dvec4& a = poly[i];
+        const glm::dvec4& b = poly[(i + 1) % n];
+        const double da = cp.dist(a, bit), db = cp.dist(b, bit);
+        if (da >= 0.0) tmp[m++] = a;
+        if ((da >= 0.0) != (db >= 0.0)) {
+          const glm::dvec4& in = da >= 0.0 ? a : b;
+          const glm::dvec4& outv = da >= 0.0 ? b : a;
+          const double din = da >= 0.0 ? da : db, dout = da >= 0.0 ? db : da;
+          const double t = din / (din - dout);
+          tmp[m++] = in + (outv - in) * t;
+        }
+      }
+      std::copy(tmp, tmp + m, poly);
+      n = m;
+    }
+    return n;
+  }
+};
+
+TileRasterizer::TileRasterizer() : impl_(std::make_unique<Impl>()) {}
+TileRasterizer::~TileRasterizer() = default;
+
+void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsPositions,
+                          std::span<const glm::uvec3> triangles, const RasterConfig& cfg, TileResolver& resolver) {
+  if (cfg.tileSize < 4 || cfg.tileSize > 256)
+    inputError("tile size must be in [4, 256], got ", cfg.tileSize);
+  PENUMBRA_CHECK(view.width >= 1 && view.height >= 1 && view.width <= 16384 && view.height <= 16384,
+                 "view ", view.width, "x", view.height);
+  Impl& im = *impl_;
+  RasterStats st;
+  st.trianglesIn = triangles.size();
+
+  // ---- 1+2. Transform, clip, set up -------------------------------------------------
+  auto t0 = Clock::now();
+  const std::size_t nv = wsPositions.size();
+  im.clip.resize(nv);
+  im.outcodes.resize(nv);
+  ClipPlanes cp{1.0 + 2.0 * kGuardPixels / view.width, 1.0 + 2.0 * kGuardPixels / view.height};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      im.clip[i] = view.toClip(glm::dvec3(wsPositions[i]));
+      im.outcodes[i] = cp.outcode(im.clip[i]);
+    }
+  });
+  const std::size_t nt = triangles.size();
+  const std::size_t numChunks = (nt + kSetupChunk - 1) / kSetupChunk;
+  if (im.chunks.size() < numChunks) im.chunks.resize(numChunks);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      ChunkOut& out = im.chunks[c];
+      out.tris.clear();
+      out.stats = RasterStats{};
+      const std::size_t end = std::min(nt, (c + 1) * kSetupChunk);
+      for (std::size_t i = c * kSetupChunk; i < end; ++i) {
+        const glm::uvec3 tri = triangles[i];
+        PENUMBRA_CHECK(tri.x < nv && tri.y < nv && tri.z < nv, "triangle ", i, " indices ", tri.x, ",", tri.y, ",",
+                       tri.z, " vertices ", nv);
+        const unsigned o0 = im.outcodes[tri.x], o1 = im.outcodes[tri.y], o2 = im.outcodes[tri.z];
+        if (o0 & o1 & o2 & kRejectMask) {
+          ++out.stats.culledFrustum;
+          continue;
+        }
+        const auto prim = static_cast<std::uint32_t>(i);
+        const unsigned need = (o0 | o1 | o2) & kClipMask;
+        if (!need) {
+          const glm::dvec4 v[3] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
+          Impl::setupTriangle(v, prim, view, cfg, out);
+          continue;
+        }
+        ++out.stats.clipped;
+        glm::dvec4 poly[16] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
+        const int n = Impl::clipPolygon(cp, need, poly, 3);
+        for (int k = 1; k + 1 < n; ++k) {
+          const glm::dvec4 v[3] = {poly[0], poly[k], poly[k + 1]};
+          Impl::setupTriangle(v, prim, view, cfg, out);
+        }
+      }
+    }
+  });
+  im.chunkBase.assign(numChunks + 1, 0);
+  for (std::size_t c = 0; c < numChunks; ++c) {
+    im.chunkBase[c + 1] = im.chunkBase[c] + im.chunks[c].tris.size();
+    const RasterStats& s = im.chunks[c].stats;
+    st.culledFace += s.culledFace;
+    st.culledFrustum += s.culledFrustum;
+    st.clipped += s.clipped;
+    st.degenerate += s.degenerate;
+  }
+  const std::size_t numSetup = im.chunkBase[numChunks];
+  PENUMBRA_CHECK(numSetup < kNoPrim, "set-up triangles ", numSetup);
+  im.tris.resize(numSetup);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c)
+      std::copy(im.chunks[c].tris.begin(), im.chunks[c].tris.end(), im.tris.begin() + im.chunkBase[c]);
+  });
+  st.trianglesBinned = numSetup;
+  st.msTransformSetup = msSince(t0);
+
+  // ---- 3. Binning, in submission order ------------------------------------------------
+  t0 = Clock::now();
+  const int T = cfg.tileSize;
+  const int tilesX = (view.width + T - 1) / T, tilesY = (view.height + T - 1) / T;
+  const std::size_t numTiles = static_cast<std::size_t>(tilesX) * tilesY;
+  st.tilesX = tilesX;
+  st.tilesY = tilesY;
+  const std::size_t nc = std::max<std::size_t>(numChunks, 1);
+  im.counts.assign(numTiles * nc + 1, 0);
+  auto forTiles = [&](const SetupTri& t, auto&& fn) {
+    const int tx0 = t.minPx / T, tx1 = t.maxPx / T, ty0 = t.minPy / T, ty1 = t.maxPy / T;
+    for (int ty = ty0; ty <= ty1; ++ty)
+      for (int tx = tx0; tx <= tx1; ++tx) fn(static_cast<std::size_t>(ty) * tilesX + tx);
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c)
+      for (std::size_t i = im.chunkBase[c]; i < im.chunkBase[c + 1]; ++i)
+        forTiles(im.tris[i], [&](std::size_t tile) { ++im.counts[tile * nc + c]; });
+  });
+  // Exclusive prefix sum in (tile, chunk) order; counts becomes the offsets.
+  std::uint64_t running = 0;
+  std::uint32_t maxPerTile = 0;
+  for (std::size_t tile = 0; tile < numTiles; ++tile) {
+    std::uint32_t inTile = 0;
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::uint32_t n = im.counts[tile * nc + c];
+      im.counts[tile * nc + c] = static_cast<std::uint32_t>(running);
+      running += n;
+      inTile += n;
+    }
+    maxPerTile = std::max(maxPerTile, inTile);
+  }
+  PENUMBRA_CHECK(running < 0xffffffffull, "bin entries ", running);
+  im.counts[numTiles * nc] = static_cast<std::uint32_t>(running);
+  im.bins.resize(running);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c)
+      for (std::size_t i = im.chunkBase[c]; i < im.chunkBase[c + 1]; ++i)
+        forTiles(im.tris[i], [&](std::size_t tile) { im.bins[im.counts[tile * nc + c]++] = static_cast<std::uint32_t>(i); });
+  });
+  // After the fill, counts[tile*nc + c] is the end of (tile, c); the start of tile t is
+  // therefore the end of (t-1, last chunk), and tile 0 starts at 0.
+  st.binEntries = running;
+  st.maxTrisPerTile = maxPerTile;
+  st.meanTrisPerTile = numTiles ? static_cast<double>(running) / numTiles : 0.0;
+  st.msBinning = msSince(t0);
+
+  // ---- 4. Per-tile rasterization and resolve ----------------------------------------
+  t0 = Clock::now();
+  for (Scratch& s : im.scratch) s.msRaster = s.msResolve = 0.0;
+  const SetupTri* tris = im.tris.data();
+  const std::uint32_t* bins = im.bins.data();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numTiles, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    Scratch& s = im.scratch.local();
+    if (s.depth.size() < static_cast<std::size_t>(T) * T) {
+      s.depth.resize(static_cast<std::size_t>(T) * T);
+      s.prim.resize(static_cast<std::size_t>(T) * T);
+    }
+    for (std::size_t tile = r.begin(); tile != r.end(); ++tile) {
+      const auto tStart = Clock::now();
+      const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
+      const int x0 = tx * T, y0 = ty * T;
+      const int x1 = std::min(x0 + T, view.width), y1 = std::min(y0 + T, view.height);
+      const int w = x1 - x0, h = y1 - y0;
+      float* depth = s.depth.data();
+      std::uint32_t* prim = s.prim.data();
+      std::fill_n(depth, static_cast<std::size_t>(w) * h, 0.0f);
+      std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
+      const std::size_t begin = tile == 0 ? 0 : im.counts[tile * nc - 1];
+      const std::size_t end = im.counts[tile * nc + nc - 1];
+      for (std::size_t b = begin; b < end; ++b) {
+        const SetupTri& t = tris[bins[b]];
+        const int xs = std::max(t.minPx, x0), xe = std::min(t.maxPx, x1 - 1);
+        const int ys = std::max(t.minPy, y0), ye = std::min(t.maxPy, y1 - 1);
+        if (xs > xe || ys > ye) continue;
+        const std::int64_t pxs = static_cast<std::int64_t>(xs) * kSub + kHalf;
+        const std::int64_t pys = static_cast<std::int64_t>(ys) * kSub + kHalf;
+        std::int64_t row[3], stepX[3], stepY[3];
+        for (int k = 0; k < 3; ++k) {
+          const int nb = (k + 1) % 3;
+          const std::int64_t A = static_cast<std::int64_t>(t.Y[k]) - t.Y[nb];
+          const std::int64_t B = static_cast<std::int64_t>(t.X[nb]) - t.X[k];
+          row[k] = A * (pxs - t.X[k]) + B * (pys - t.Y[k]) + t.bias[k];
+          stepX[k] = A * kSub;
+          stepY[k] = B * kSub;
+        }
+        for (int y = ys; y <= ye; ++y) {
+          std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
+          const float rowD = t.d0 + t.dzdy * (static_cast<float>(y) + 0.5f - t.y0);
+          float* drow = depth + static_cast<std::size_t>(y - y0) * w - x0;
+          std::uint32_t* prow = prim + static_cast<std::size_t>(y - y0) * w - x0;
+          for (int x = xs; x <= xe; ++x) {
+            if ((e0 | e1 | e2) >= 0) {
+              float dd = rowD + t.dzdx * (static_cast<float>(x) + 0.5f - t.x0);
+              dd = std::min(std::max(dd, t.dmin), t.dmax);
+              if (dd > drow[x]) {
+                drow[x] = dd;
+                prow[x] = t.prim;
+              }
+            }
+            e0 += stepX[0];
+            e1 += stepX[1];
+            e2 += stepX[2];
+          }
+          row[0] += stepY[0];
+          row[1] += stepY[1];
+          row[2] += stepY[2];
+        }
+      }
+      const auto tMid = Clock::now();
+      resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
+      const auto tEnd = Clock::now();
+      s.msRaster += std::chrono::duration<double, std::milli>(tMid - tStart).count();
+      s.msResolve += std::chrono::duration<double, std::milli>(tEnd - tMid).count();
+    }
+  });
+  const double wall = msSince(t0);
+  double cpuRaster = 0.0, cpuResolve = 0.0;
+  for (const Scratch& s : im.scratch) {
+    cpuRaster += s.msRaster;
+    cpuResolve += s.msResolve;
+  }
+  const double cpu = cpuRaster + cpuResolve;
+  st.msRaster = cpu > 0.0 ? wall * cpuRaster / cpu : wall;
+  st.msResolve = cpu > 0.0 ? wall * cpuResolve / cpu : 0.0;
+  stats_ = st;
+}
+
+}  // namespace penumbra

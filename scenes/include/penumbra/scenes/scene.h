@@ -1,0 +1,165 @@
+// Scene description: objects, camera, lights and animation, as read from a JSON
+// scene file (format: docs/scenes.md).
+//
+// Conventions (shared by every library; see docs/architecture.md)
+//  * World space ("ws") is right-handed with +y up. Lengths are in scene units;
+//    nothing in Penumbra assumes metres. Angles in scene files are degrees.
+//  * A view (camera or light) looks along its `forward` axis; its image x axis is
+//    `right = normalize(forward × upHint)` and its image y axis points *down* along
+//    -up (row 0 is the top row, as in PNG/EXR).
+//  * A light faces along its normal: it emits into the half-space
+//    dot(p - wsPosition, wsNormal) > 0.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/scenes/mesh.h"
+
+namespace penumbra {
+
+/// An orthonormal right-handed basis: right = forward × up, up = right × forward.
+struct Basis {
+  glm::dvec3 forward{0, 0, -1}, right{1, 0, 0}, up{0, 1, 0};
+};
+
+/// Basis looking along `forward` with `upHint` as the approximate up. When the two
+/// are (nearly) parallel (|cos| > 0.999) the hint falls back to +y, then -z, so the
+/// result is always well defined. `forward` need not be normalised but must be nonzero.
+Basis makeBasis(const glm::dvec3& forward, const glm::dvec3& upHint);
+
+/// Object-to-world transform. M = T · Rz · Ry · Rx · S: scale first, then rotate
+/// about x, then y, then z (degrees), then translate.
+struct Transform {
+  glm::vec3 translate{0.0f};
+  glm::vec3 rotateDeg{0.0f};
+  glm::vec3 scale{1.0f};
+
+  [[nodiscard]] glm::dmat4 matrix() const;
+};
+
+enum class ProjectionKind { Perspective, Orthographic };
+
+struct Camera {
+  glm::vec3 wsPosition{0.0f, 1.0f, 5.0f};
+  glm::vec3 wsLookAt{0.0f};
+  glm::vec3 wsUp{0.0f, 1.0f, 0.0f};
+  float fovYDeg = 45.0f;  // full vertical field of view, degrees, in (0, 180)
+  int width = 640;        // pixels, 1..16384
+  int height = 480;       // pixels, 1..16384
+  float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
+};
+
+enum class LightShape { Rect, Disk, Point };
+
+/// Settings of a light's light-space map (shadow map).
+struct LightMapSettings {
+  int width = 1024;   // texels, 1..16384
+  int height = 1024;  // texels, 1..16384
+  ProjectionKind projection = ProjectionKind::Perspective;
+  float fovDeg = 0.0f;     // perspective: full field of view (both axes), degrees; 0 = spot cone or 90
+  glm::vec2 extent{0.0f};  // orthographic: world width/height of the map; 0 = fit the scene bounds
+  float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
+  float farPlane = 0.0f;   // orthographic only; 0 = automatic (past the scene bounds)
+};
+
+struct Light {
+  std::string name;
+  LightShape shape = LightShape::Rect;
+  glm::vec3 wsPosition{0.0f, 2.0f, 0.0f};  // centre of the emitter
+  glm::vec3 wsNormal{0.0f, -1.0f, 0.0f};   // unit direction the light faces
+  std::optional<glm::vec3> wsLookAt;       // when set, wsNormal is derived from it every frame
+  glm::vec3 wsUpHint{0.0f, 1.0f, 0.0f};    // orients the rect and the map's image rows
+  glm::vec2 size{0.0f};  // Rect: world width (along right) and height (along up); Disk: x = radius
+  float spotFovDeg = 0.0f;  // Point: full cone angle in degrees; 0 = no cone (lights its half-space)
+  glm::vec3 intensity{1.0f};  // linear RGB radiance scale; see shadows/shading.h
+  LightMapSettings map;
+
+  [[nodiscard]] Basis basis() const { return makeBasis(glm::dvec3(wsNormal), glm::dvec3(wsUpHint)); }
+  /// Emitter area in scene units squared (0 for point lights).
+  [[nodiscard]] double area() const;
+  /// Largest extent of the emitter: rect diagonal, disk diameter, 0 for points.
+  [[nodiscard]] double worldSize() const;
+};
+
+struct Object {
+  std::string name;
+  std::shared_ptr<const TriangleMesh> mesh;  // object space
+  Transform transform;
+  glm::vec3 albedo{0.8f};  // linear RGB in [0,1]
+  std::string source;      // "mesh <path>" or "primitive <kind>", for reports
+};
+
+enum class Interpolation { Linear, Smooth };
+
+/// One animated property value at one frame.
+struct Keyframe {
+  int frame = 0;
+  std::map<std::string, glm::vec3> values;  // property name -> value
+};
+
+/// Keys for one object or light. Properties: objects "translate", "rotate_deg",
+/// "scale"; lights "position", "look_at", "normal".
+struct Track {
+  enum class Target { Object, Light } target = Target::Object;
+  std::size_t index = 0;  // into Scene::objects or Scene::lights
+  Interpolation interpolation = Interpolation::Linear;
+  std::vector<Keyframe> keys;  // sorted by frame, strictly increasing, same properties
+};
+
+struct Animation {
+  int frameCount = 1;
+  std::vector<Track> tracks;
+};
+
+struct Scene {
+  std::filesystem::path path;  // file it came from; empty for scenes built in code
+  std::string name;
+  std::string description;
+  std::uint64_t contentHash = 0;  // FNV-1a 64 of the scene file's bytes
+  Camera camera;
+  float ambient = 0.03f;         // ambient term added to every lit surface, linear
+  glm::vec3 background{0.02f};   // linear RGB of pixels with no surface
+  std::vector<Object> objects;
+  std::vector<Light> lights;
+  Animation animation;
+  std::vector<MeshInfo> meshes;  // one per loaded mesh file
+
+  [[nodiscard]] int frameCount() const { return animation.frameCount; }
+  /// The scene with every animated property evaluated at `frame`.
+  /// Throws InputError if frame is outside [0, frameCount()).
+  [[nodiscard]] Scene atFrame(int frame) const;
+};
+
+/// All objects flattened into one world-space triangle list. The global triangle
+/// id used by view samples and light maps is an index into `triangles`.
+struct WorldGeometry {
+  std::vector<glm::vec3> wsPositions;
+  std::vector<glm::vec3> wsNormals;   // same size as wsPositions; (0,0,0) = no vertex normal
+  std::vector<glm::uvec3> triangles;  // indices into wsPositions
+  std::vector<std::uint32_t> triObject;  // object index of each triangle
+  glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};
+
+  [[nodiscard]] double diameter() const { return glm::length(glm::dvec3(boundsMax - boundsMin)); }
+};
+
+/// Transforms every object of `scene` to world space. Reuses `out`'s storage, so
+/// calling it once per frame does not allocate after the first frame.
+void buildWorldGeometry(const Scene& scene, WorldGeometry& out);
+
+/// Parses and validates a scene file; loads its meshes. Throws InputError.
+Scene loadScene(const std::filesystem::path& path);
+/// Same, from text; `path` names the file in messages and anchors relative mesh paths.
+Scene parseScene(const std::string& text, const std::filesystem::path& path);
+
+/// FNV-1a 64-bit hash, used for scene content hashes and output hashes in tests.
+std::uint64_t fnv1a64(const void* data, std::size_t bytes, std::uint64_t seed = 0xcbf29ce484222325ull);
+
+}  // namespace penumbra

@@ -1,0 +1,64 @@
+#include "penumbra/shadows/hard.h"
+
+#include <cmath>
+
+namespace penumbra {
+
+float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
+                           const HardShadowParams& p) {
+  if (!s.covered()) return 1.0f;
+  const glm::dvec3 wsPos(s.wsPos);
+  const glm::dvec3 toLight = wsLightPos - wsPos;
+  const double dist = glm::length(toLight);
+  const double cosTheta = dist > 0.0 ? glm::dot(glm::dvec3(s.wsGeomNormal), toLight) / dist : 1.0;
+  if (cosTheta <= 0.0) return 0.0f;
+  const RasterView& lv = map.view;
+  const glm::dvec3 ls = lv.project(wsPos);  // (ssX, ssY, lsDepth)
+  if (!(ls.z > lv.nearPlane)) return 1.0f;
+  if (!(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return 1.0f;
+  const int tx = static_cast<int>(ls.x), ty = static_cast<int>(ls.y);
+  const double tanTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta;
+  const double bias =
+      lv.pixelWorldSize(ls.z) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
+  return ls.z - bias <= map.depthAt(tx, ty) ? 1.0f : 0.0f;
+}
+
+namespace {
+
+class HardShadows final : public ShadowAlgorithm {
+ public:
+  explicit HardShadows(const HardShadowParams& p) : p_(p) {}
+  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
+    const glm::dvec3 lightPos(in.light.wsPosition);
+    forEachRow(in.view, vis, [&](int y, std::span<float> row) {
+      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), lightPos, in.map, p_);
+    });
+  }
+
+ private:
+  HardShadowParams p_;
+};
+
+}  // namespace
+
+AlgorithmInfo hardShadowAlgorithmInfo() {
+  AlgorithmInfo info;
+  info.name = "hard";
+  info.summary = "hard shadow mapping, nearest texel, constant + slope-scaled bias";
+  info.reference = "L. Williams, Casting curved shadows on curved surfaces, SIGGRAPH 1978";
+  info.params = {
+      {"bias", ParamType::Float, "0.5", "texels", "constant depth bias, in texel footprints at the receiver", {}, 0.0, 1e4},
+      {"slope_bias", ParamType::Float, "1", "texels", "slope-scaled bias: texel footprints per unit tan(theta)", {}, 0.0, 1e4},
+      {"max_slope", ParamType::Float, "10", "", "clamp on tan(theta) in the slope term", {}, 0.0, 1e6},
+  };
+  info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
+    HardShadowParams p;
+    p.constantBias = static_cast<float>(ps.getFloat("bias"));
+    p.slopeBias = static_cast<float>(ps.getFloat("slope_bias"));
+    p.maxSlope = static_cast<float>(ps.getFloat("max_slope"));
+    return std::make_unique<HardShadows>(p);
+  };
+  return info;
+}
+
+}  // namespace penumbra
