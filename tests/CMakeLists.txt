@@ -1,1 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(penumbra_test_support STATIC support/test_support.cpp)
+target_include_directories(penumbra_test_support PUBLIC support)
+target_link_libraries(penumbra_test_support PUBLIC penumbra_shadows GTest::gtest)
+target_compile_definitions(penumbra_test_support PUBLIC
+  PENUMBRA_TEST_MESH_DIR="${PENUMBRA_MESH_DIR}"
+  PENUMBRA_TEST_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data"
+  PENUMBRA_CLI_PATH="$<TARGET_FILE:penumbra>")
+
+# One executable per library folder, mirroring the source layout.
+function(penumbra_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE penumbra_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+penumbra_test(test_scenes scenes/loader_test.cpp scenes/scene_format_test.cpp scenes/scene_math_test.cpp)
+penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp raster/depth_test.cpp
+              raster/determinism_test.cpp)
+penumbra_test(test_rt rt/embree_scene_test.cpp)
+penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp)
+penumbra_test(test_app app/cli_test.cpp)
+add_dependencies(test_app penumbra)
+target_link_libraries(test_app PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)

@@ -86,10 +86,10 @@ int cmdRender(const RenderArgs& a) {
   opt.cull = a.cull == "back" ? CullMode::Back : a.cull == "front" ? CullMode::Front : CullMode::None;
   FrameRenderer renderer(opt);  // validates tile size and threads
   const Scene scene = loadScene(scenePath);
-  if (!a.quiet) printSceneSummary(scene);
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
+  if (!a.quiet) printSceneSummary(scene);
   prepareOutputDir(a.out);
 
   const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm);

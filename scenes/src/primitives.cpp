@@ -62,9 +62,13 @@ TriangleMesh makeSphere(float radius, int segments, int rings) {
   const double pi = std::numbers::pi;
   for (int r = 0; r <= rings; ++r) {
     const double theta = pi * r / rings;  // 0 at +y pole
+    // Exact poles and an exact seam (s = segments repeats s = 0), so vertices that
+    // coincide are bit-identical and the mesh is watertight for the rasterizer.
+    const double sinT = (r == 0 || r == rings) ? 0.0 : std::sin(theta);
+    const double cosT = r == 0 ? 1.0 : r == rings ? -1.0 : std::cos(theta);
     for (int s = 0; s <= segments; ++s) {
-      const double phi = 2.0 * pi * s / segments;
-      const glm::dvec3 n(std::sin(theta) * std::cos(phi), std::cos(theta), -std::sin(theta) * std::sin(phi));
+      const double phi = 2.0 * pi * (s % segments) / segments;
+      const glm::dvec3 n(sinT * std::cos(phi), cosT, -sinT * std::sin(phi));
       m.normals.emplace_back(n);
       m.positions.emplace_back(glm::vec3(n) * radius);
     }

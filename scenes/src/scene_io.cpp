@@ -401,6 +401,7 @@ void readAnimation(Node& root, Scene& s) {
         k.failAt("frame", "keyframes must have strictly increasing frames (", kf.frame, " after ", tr.keys.back().frame, ")");
       for (const auto& prop : allowed)
         if (k.has(prop)) kf.values[prop] = k.vec3(prop);
+      k.finish();
       if (kf.values.empty()) k.fail("keyframe sets no property (allowed here: ", [&] {
           std::string r;
           for (const auto& p : allowed) r += (r.empty() ? "" : ", ") + p;
@@ -411,7 +412,6 @@ void readAnimation(Node& root, Scene& s) {
       for (const auto& [prop, v] : kf.values)
         if (!tr.keys.empty() && !tr.keys.front().values.count(prop))
           k.failAt(prop, "every keyframe of a track must set the same properties");
-      k.finish();
       tr.keys.push_back(std::move(kf));
     }
     t.finish();
@@ -441,6 +441,11 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
     std::string what = e.what();
     if (auto p = what.find("parse error"); p != std::string::npos) what = what.substr(p);
     inputError(file, ":", line, ":", col, ": malformed JSON: ", what);
+  } catch (const json::exception& e) {
+    // e.g. out_of_range.406 for a number literal too large for a double (1e999).
+    std::string what = e.what();
+    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    inputError(file, ": malformed JSON: ", what);
   }
   Node root(j, "", file);
   Scene s;

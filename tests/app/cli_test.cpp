@@ -1,0 +1,139 @@
+// The penumbra binary: outputs, stats.json, help, and the exit-code-2 contract
+// for bad input (one line on stderr, no output that looks complete).
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+using test::runCli;
+
+std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+int lineCount(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
+  const auto out = test::freshTempDir("render");
+  const auto r = runCli("render analytic --algo hard --param bias=0.7 --tile-size 16 --threads 2 --out " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* f : {"image.png", "visibility.exr", "position.exr", "normal.exr", "stats.json"})
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  std::ifstream in(out / "stats.json");
+  const auto stats = nlohmann::json::parse(in);
+  EXPECT_EQ(stats["algorithm"]["name"], "hard");
+  EXPECT_EQ(stats["algorithm"]["params"]["bias"], "0.7");
+  EXPECT_EQ(stats["tile_size"], 16);
+  EXPECT_EQ(stats["threads"], 2);
+  EXPECT_EQ(stats["frame"], 0);
+  EXPECT_EQ(stats["resolution"], nlohmann::json::array({640, 480}));
+  EXPECT_EQ(stats["triangles"], 4);  // two quads
+  for (const char* k : {"view_raster", "light_raster", "shadow", "shade", "total"})
+    EXPECT_TRUE(stats["timings_ms"].contains(k)) << k;
+  EXPECT_TRUE(stats["scene"]["content_hash"].get<std::string>().rfind("fnv1a64:", 0) == 0);
+  EXPECT_TRUE(stats.contains("git_revision"));
+  EXPECT_EQ(stats["raster"]["view"]["triangles_in"], 4);
+
+  // visibility.exr: one float channel per light named V0; background pixels hold 1.
+  auto img = OIIO::ImageInput::open((out / "visibility.exr").string());
+  ASSERT_TRUE(img);
+  const OIIO::ImageSpec& spec = img->spec();
+  EXPECT_EQ(spec.nchannels, 1);
+  EXPECT_EQ(spec.channelnames[0], "V0");
+  std::vector<float> v(static_cast<std::size_t>(spec.width) * spec.height);
+  ASSERT_TRUE(img->read_image(0, 0, 0, 1, OIIO::TypeDesc::FLOAT, v.data()));
+  int dark = 0;
+  for (float x : v) {
+    EXPECT_TRUE(x == 0.0f || x == 1.0f);  // hard shadows are binary
+    dark += x == 0.0f;
+  }
+  EXPECT_GT(dark, 1000);  // the occluder's shadow is on the ground
+}
+
+TEST(Cli, SameInputsGiveIdenticalVisibilityAcrossTileSizesAndThreads) {
+  std::string first;
+  int run = 0;
+  for (const char* opts : {"--tile-size 8 --threads 1", "--tile-size 64 --threads 2"}) {
+    const auto out = test::freshTempDir("det" + std::to_string(run++));
+    ASSERT_EQ(runCli(std::string("render two_objects -q ") + opts + " --out " + q(out)).exitCode, 0);
+    std::ifstream in(out / "stats.json");
+    const std::string h = nlohmann::json::parse(in)["visibility_hash"];
+    if (first.empty()) first = h;
+    EXPECT_EQ(h, first) << opts;
+  }
+}
+
+TEST(Cli, HelpAndListingsSucceed) {
+  EXPECT_EQ(runCli("--help").exitCode, 0);
+  EXPECT_EQ(runCli("render --help").exitCode, 0);
+  const auto scenes = runCli("scenes");
+  EXPECT_EQ(scenes.exitCode, 0);
+  for (const char* s : {"analytic", "bunny", "cube", "dynamic", "mobile_sponza", "mobile_dragon", "mobile_bunny"})
+    EXPECT_NE(scenes.out.find(s), std::string::npos) << s;
+  const auto algos = runCli("algos");
+  EXPECT_EQ(algos.exitCode, 0);
+  EXPECT_NE(algos.out.find("hard.slope_bias"), std::string::npos);
+}
+
+/// Bad input: exit code 2, exactly one line on stderr containing `needle`, and no stats.json.
+void expectBadInput(const std::string& args, const std::string& needle) {
+  const auto out = test::freshTempDir("bad");
+  const auto r = runCli(args + " --out " + q(out / "o"));
+  EXPECT_EQ(r.exitCode, 2) << args << "\n" << r.err;
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "'" << needle << "' not in: " << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out / "o" / "stats.json"));
+  EXPECT_FALSE(std::filesystem::exists(out / "o" / "image.png"));
+}
+
+TEST(Cli, BadInputExitsWithCode2AndOneLine) {
+  const auto dir = test::freshTempDir("inputs");
+  test::writeFile(dir / "broken.json", "{\"camera\": [1,2,\n");
+  expectBadInput("render " + q(dir / "broken.json"), "broken.json:2:");
+  test::writeFile(dir / "nomesh.json", R"({"camera": {"position": [0,1,5], "look_at": [0,0,0]},
+    "objects": [{"mesh": "missing.ply"}], "lights": [{"type": "spot", "fov_deg": 60, "position": [0,3,0], "look_at": [0,0,0]}]})");
+  expectBadInput("render " + q(dir / "nomesh.json"), "not found");
+  test::writeFile(dir / "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 5\n");
+  test::writeFile(dir / "badmesh.json", R"({"camera": {"position": [0,1,5], "look_at": [0,0,0]},
+    "objects": [{"mesh": "bad.obj"}], "lights": [{"type": "spot", "fov_deg": 60, "position": [0,3,0], "look_at": [0,0,0]}]})");
+  expectBadInput("render " + q(dir / "badmesh.json"), "bad.obj");
+  expectBadInput("render no_such_scene", "no built-in scene");
+  expectBadInput("render analytic --algo nope", "unknown algorithm");
+  expectBadInput("render analytic --param hard.nope=1", "unknown parameter");
+  expectBadInput("render analytic --param bias=x", "expected a number");
+  expectBadInput("render analytic --tile-size 3", "tile-size");
+  expectBadInput("render analytic --tile-size 300", "tile-size");
+  expectBadInput("render analytic --frame 1", "out of range");
+  expectBadInput("render analytic --threads -1", "threads");
+  expectBadInput("render analytic --cull sideways", "cull");
+  expectBadInput("render analytic --bogus", "bogus");
+}
+
+TEST(Cli, AFailedRenderNeverLeavesAStatsFileBehind) {
+  const auto out = test::freshTempDir("stale");
+  ASSERT_EQ(runCli("render analytic -q --out " + q(out)).exitCode, 0);
+  ASSERT_TRUE(std::filesystem::exists(out / "stats.json"));
+  // Make the final image name unusable: the render fails while writing outputs,
+  // after the old stats.json has been removed, and no temporary file survives.
+  std::filesystem::remove(out / "image.png");
+  std::filesystem::create_directory(out / "image.png");
+  const auto r = runCli("render analytic -q --out " + q(out));
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_NE(r.err.find("image.png"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out / "stats.json"));
+  for (const auto& e : std::filesystem::directory_iterator(out))
+    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+}
+
+}  // namespace
+}  // namespace penumbra

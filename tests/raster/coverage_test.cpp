@@ -1,0 +1,226 @@
+// Coverage, fill rule and watertightness of the tiled rasterizer, against an
+// independent double-precision pixel-centre test.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "penumbra/raster/rasterizer.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+using test::CaptureResolver;
+using test::pixelAlignedOrthoView;
+using test::screenToWorld;
+
+struct P2 {
+  double x, y;
+};
+
+double snap(double v) { return std::nearbyint(v * 256.0) / 256.0; }
+
+/// Independent reference for the top-left rule in y-down screen space: a pixel
+/// centre is covered when it is strictly inside the (snapped) triangle, or on an
+/// edge whose interior side is to its right ("left edge") or, for a horizontal
+/// edge, below it ("top edge"). Orientation-agnostic by construction.
+bool referenceCovers(P2 a, P2 b, P2 c, double px, double py) {
+  const P2 v[3] = {a, b, c};
+  const double area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+  if (area == 0.0) return false;
+  for (int k = 0; k < 3; ++k) {
+    const P2 u = v[k], w = v[(k + 1) % 3], third = v[(k + 2) % 3];
+    const double ex = w.x - u.x, ey = w.y - u.y;
+    // Normal of the edge pointing into the triangle (towards the third vertex).
+    double nx = -ey, ny = ex;
+    if (nx * (third.x - u.x) + ny * (third.y - u.y) < 0.0) {
+      nx = -nx;
+      ny = -ny;
+    }
+    const double s = nx * (px - u.x) + ny * (py - u.y);
+    if (s < 0.0) return false;
+    if (s == 0.0) {
+      const bool left = nx > 0.0;
+      const bool top = nx == 0.0 && ny > 0.0;
+      if (!left && !top) return false;
+    }
+  }
+  return true;
+}
+
+struct Fixture {
+  RasterView view;
+  std::vector<glm::vec3> positions;
+  std::vector<glm::uvec3> tris;
+};
+
+Fixture singleTriangle(int w, int h, P2 a, P2 b, P2 c) {
+  Fixture f;
+  f.view = pixelAlignedOrthoView(w, h);
+  f.positions = {screenToWorld(f.view, a.x, a.y), screenToWorld(f.view, b.x, b.y), screenToWorld(f.view, c.x, c.y)};
+  f.tris = {{0, 1, 2}};
+  return f;
+}
+
+void expectCoverageMatches(P2 a, P2 b, P2 c, int w, int h, int tileSize, const char* what) {
+  Fixture f = singleTriangle(w, h, a, b, c);
+  TileRasterizer r;
+  CaptureResolver cap(w, h);
+  r.draw(f.view, f.positions, f.tris, RasterConfig{tileSize, CullMode::None, false}, cap);
+  const P2 sa{snap(a.x), snap(a.y)}, sb{snap(b.x), snap(b.y)}, sc{snap(c.x), snap(c.y)};
+  int mismatches = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const bool expected = referenceCovers(sa, sb, sc, x + 0.5, y + 0.5);
+      const bool got = cap.prim[static_cast<std::size_t>(y) * w + x] == 0;
+      if (expected != got && ++mismatches <= 5)
+        ADD_FAILURE() << what << ": pixel (" << x << "," << y << ") expected " << expected << " got " << got
+                      << " for triangle (" << a.x << "," << a.y << ") (" << b.x << "," << b.y << ") (" << c.x << ","
+                      << c.y << ")";
+    }
+  EXPECT_EQ(mismatches, 0) << what;
+}
+
+TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
+  std::mt19937 rng(1234);
+  const int W = 61, H = 47;
+  std::uniform_real_distribution<double> ux(-8.0, W + 8.0), uy(-8.0, H + 8.0);
+  std::uniform_int_distribution<int> halfX(-16, 2 * W + 16), halfY(-16, 2 * H + 16);
+  for (int i = 0; i < 300; ++i) {
+    P2 v[3];
+    for (auto& p : v) {
+      if (i % 3 == 0) {
+        // Vertices on the half-pixel lattice put pixel centres exactly on edges
+        // and vertices, which is where the fill rule matters.
+        p = {halfX(rng) * 0.5, halfY(rng) * 0.5};
+      } else {
+        p = {ux(rng), uy(rng)};
+      }
+    }
+    expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 8 : 32, "random");
+  }
+}
+
+TEST(Coverage, AxisAlignedEdgesThroughPixelCentres) {
+  // Right triangle with a horizontal and a vertical edge through pixel centres:
+  // the top edge and the left edge include their centres, the others do not.
+  expectCoverageMatches({2.5, 2.5}, {10.5, 2.5}, {2.5, 10.5}, 16, 16, 4, "top-left");
+  expectCoverageMatches({10.5, 10.5}, {2.5, 10.5}, {10.5, 2.5}, 16, 16, 4, "bottom-right");
+  // An exact count derived by hand: the 8x8-pixel square [2,10]^2 split on its
+  // diagonal covers 64 pixels in total across the two halves.
+  Fixture f;
+  f.view = pixelAlignedOrthoView(16, 16);
+  f.positions = {screenToWorld(f.view, 2, 2), screenToWorld(f.view, 10, 2), screenToWorld(f.view, 10, 10),
+                 screenToWorld(f.view, 2, 10)};
+  f.tris = {{0, 1, 2}, {0, 2, 3}};
+  TileRasterizer r;
+  CaptureResolver cap(16, 16);
+  r.draw(f.view, f.positions, f.tris, RasterConfig{}, cap);
+  int covered = 0;
+  for (auto p : cap.prim) covered += p != kNoPrim;
+  EXPECT_EQ(covered, 64);
+}
+
+/// Draws each triangle alone and counts how often each pixel is covered.
+std::vector<int> coverageCounts(const RasterView& view, const std::vector<glm::vec3>& pos,
+                                const std::vector<glm::uvec3>& tris, int tileSize) {
+  std::vector<int> count(static_cast<std::size_t>(view.width) * view.height, 0);
+  TileRasterizer r;
+  for (const auto& t : tris) {
+    CaptureResolver cap(view.width, view.height);
+    const std::vector<glm::uvec3> one = {t};
+    r.draw(view, pos, one, RasterConfig{tileSize, CullMode::None, false}, cap);
+    for (std::size_t i = 0; i < count.size(); ++i) count[i] += cap.prim[i] != kNoPrim;
+  }
+  return count;
+}
+
+TEST(Watertight, JitteredGridCoversEveryPixelExactlyOnce) {
+  const int W = 40, H = 36, N = 7;
+  RasterView view = pixelAlignedOrthoView(W, H);
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> jitter(-3, 3);
+  std::vector<glm::vec3> pos;
+  // Grid from -2 to W+2 so the mesh overhangs the screen; interior vertices are
+  // jittered by multiples of half a pixel so many edges pass through pixel centres.
+  for (int j = 0; j <= N; ++j)
+    for (int i = 0; i <= N; ++i) {
+      double x = -2.0 + (W + 4.0) * i / N, y = -2.0 + (H + 4.0) * j / N;
+      if (i > 0 && i < N && j > 0 && j < N) {
+        x = std::round(x * 2.0) / 2.0 + jitter(rng) * 0.5;
+        y = std::round(y * 2.0) / 2.0 + jitter(rng) * 0.5;
+      }
+      pos.push_back(test::screenToWorld(view, x, y));
+    }
+  std::vector<glm::uvec3> tris;
+  for (int j = 0; j < N; ++j)
+    for (int i = 0; i < N; ++i) {
+      const unsigned a = j * (N + 1) + i, b = a + 1, c = a + N + 1, d = c + 1;
+      if ((i + j) % 2) {
+        tris.push_back({a, b, d});
+        tris.push_back({a, d, c});
+      } else {
+        tris.push_back({a, b, c});
+        tris.push_back({b, d, c});
+      }
+    }
+  for (int tile : {4, 16}) {
+    const auto count = coverageCounts(view, pos, tris, tile);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) ASSERT_EQ(count[static_cast<std::size_t>(y) * W + x], 1) << "pixel " << x << "," << y;
+  }
+}
+
+TEST(Watertight, FanAroundPixelCentreCoversEveryPixelExactlyOnce) {
+  const int W = 32, H = 32;
+  RasterView view = pixelAlignedOrthoView(W, H);
+  std::vector<glm::vec3> pos = {test::screenToWorld(view, 16.5, 16.5)};  // centre exactly on a pixel centre
+  const int K = 24;
+  // Rim: a square around the screen, vertices on the half-pixel lattice.
+  for (int k = 0; k < K; ++k) {
+    const double a = 2.0 * 3.14159265358979 * k / K;
+    double x = 16.5 + 30.0 * std::cos(a), y = 16.5 + 30.0 * std::sin(a);
+    pos.push_back(test::screenToWorld(view, std::round(x * 2) / 2, std::round(y * 2) / 2));
+  }
+  std::vector<glm::uvec3> tris;
+  for (int k = 0; k < K; ++k) tris.push_back({0u, 1u + k, 1u + (k + 1) % K});
+  const auto count = coverageCounts(view, pos, tris, 8);
+  for (int i = 0; i < W * H; ++i) ASSERT_EQ(count[i], 1) << "pixel " << i % W << "," << i / W;
+}
+
+TEST(Rasterizer, BinningStatisticsCountTileOverlaps) {
+  // One triangle whose bounds span exactly 2x2 tiles of 8 pixels, and one inside a single tile.
+  RasterView view = pixelAlignedOrthoView(32, 32);
+  std::vector<glm::vec3> pos = {test::screenToWorld(view, 4, 4), test::screenToWorld(view, 12, 4),
+                                test::screenToWorld(view, 4, 12), test::screenToWorld(view, 17, 17),
+                                test::screenToWorld(view, 22, 17), test::screenToWorld(view, 17, 22)};
+  std::vector<glm::uvec3> tris = {{0, 1, 2}, {3, 4, 5}, {0, 0, 1}};
+  TileRasterizer r;
+  CaptureResolver cap(32, 32);
+  r.draw(view, pos, tris, RasterConfig{8, CullMode::None, false}, cap);
+  const RasterStats& s = r.stats();
+  EXPECT_EQ(s.trianglesIn, 3u);
+  EXPECT_EQ(s.degenerate, 1u);
+  EXPECT_EQ(s.binEntries, 5u);
+  EXPECT_EQ(s.maxTrisPerTile, 1u);
+  EXPECT_EQ(s.tilesX, 4);
+  EXPECT_EQ(s.tilesY, 4);
+}
+
+TEST(Rasterizer, BackFaceCullingUsesCounterClockwiseFront) {
+  RasterView view = pixelAlignedOrthoView(16, 16);
+  // Counter-clockwise seen from the eye (world x right, y up): front facing.
+  std::vector<glm::vec3> pos = {test::screenToWorld(view, 2, 12), test::screenToWorld(view, 12, 12),
+                                test::screenToWorld(view, 2, 2)};
+  std::vector<glm::uvec3> front = {{0, 1, 2}}, back = {{0, 2, 1}};
+  TileRasterizer r;
+  CaptureResolver cap(16, 16);
+  r.draw(view, pos, front, RasterConfig{8, CullMode::Back, false}, cap);
+  EXPECT_EQ(r.stats().culledFace, 0u);
+  r.draw(view, pos, back, RasterConfig{8, CullMode::Back, false}, cap);
+  EXPECT_EQ(r.stats().culledFace, 1u);
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -1,0 +1,102 @@
+// Determinism: every product is bit-identical for any tile size and thread count,
+// on a real mesh (the built-in `bunny` scene: the 69k-triangle Stanford bunny).
+#include <gtest/gtest.h>
+
+#include <tbb/task_arena.h>
+
+#include "penumbra/raster/light_map.h"
+#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/frame_renderer.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+struct Hashes {
+  std::uint64_t view = 0, depth = 0, tri = 0, vis = 0, rgb = 0;
+  bool operator==(const Hashes&) const = default;
+};
+
+template <typename T>
+std::uint64_t hashVec(const std::vector<T>& v) {
+  return fnv1a64(v.data(), v.size() * sizeof(T));
+}
+
+Hashes hashFrame(const FrameOutput& f) {
+  Hashes h;
+  h.view = hashVec(f.view.samples);
+  for (const auto& m : f.maps) {
+    h.depth ^= hashVec(m.lsDepth);
+    h.tri ^= hashVec(m.triId);
+  }
+  for (const auto& v : f.visibility) h.vis ^= hashVec(v);
+  h.rgb = hashVec(f.linearRgb);
+  return h;
+}
+
+TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
+  PENUMBRA_REQUIRE_MESHES();
+  const Scene scene = loadScene(test::builtinScene("bunny"));
+  ConfiguredAlgorithm hard = makeAlgorithm("hard", {});
+  std::optional<Hashes> first;
+  int covered = 0;
+  for (int threads : {1, 2, 4})
+    for (int tile : {4, 16, 32, 64, 256}) {
+      FrameRenderer renderer(RenderOptions{tile, threads, CullMode::None, 0});
+      const FrameOutput& f = renderer.render(scene, 0, *hard.algorithm);
+      const Hashes h = hashFrame(f);
+      if (!first) {
+        first = h;
+        for (const auto& s : f.view.samples) covered += s.covered();
+        continue;
+      }
+      EXPECT_EQ(h.view, first->view) << "view samples differ at tile " << tile << " threads " << threads;
+      EXPECT_EQ(h.depth, first->depth) << "light depth differs at tile " << tile << " threads " << threads;
+      EXPECT_EQ(h.tri, first->tri) << "light tri ids differ at tile " << tile << " threads " << threads;
+      EXPECT_EQ(h.vis, first->vis) << "visibility differs at tile " << tile << " threads " << threads;
+      EXPECT_EQ(h.rgb, first->rgb) << "image differs at tile " << tile << " threads " << threads;
+    }
+  EXPECT_EQ(covered, 640 * 480);  // the room encloses the camera: every pixel has a surface
+}
+
+TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts) {
+  PENUMBRA_REQUIRE_MESHES();
+  const Scene scene = loadScene(test::builtinScene("bunny"));
+  WorldGeometry world;
+  buildWorldGeometry(scene.atFrame(0), world);
+  RasterView view = makeLightView(scene.lights[0], world);
+  view.width = view.height = 512;
+  std::optional<std::uint64_t> first;
+  for (int threads : {1, 2, 4})
+    for (int tile : {4, 16, 64, 256}) {
+      tbb::task_arena arena(threads);
+      std::uint64_t h = 0;
+      arena.execute([&] {
+        TileRasterizer r;
+        test::CaptureResolver cap(view.width, view.height);
+        r.draw(view, world.wsPositions, world.triangles, RasterConfig{tile, CullMode::None, true}, cap);
+        h = fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4));
+      });
+      if (!first) first = h;
+      EXPECT_EQ(h, *first) << "tile " << tile << " threads " << threads;
+    }
+}
+
+TEST(Determinism, RepeatedFramesReuseBuffersAndGiveTheSameResult) {
+  PENUMBRA_REQUIRE_MESHES();
+  const Scene scene = loadScene(test::builtinScene("dynamic"));
+  ConfiguredAlgorithm hard = makeAlgorithm("hard", {});
+  FrameRenderer a(RenderOptions{16, 2, CullMode::None, 0});
+  FrameRenderer b(RenderOptions{64, 1, CullMode::None, 0});
+  // Render frames in different orders: the output of a frame depends only on the frame.
+  const Hashes a10 = hashFrame(a.render(scene, 10, *hard.algorithm));
+  const Hashes a30 = hashFrame(a.render(scene, 30, *hard.algorithm));
+  const Hashes b30 = hashFrame(b.render(scene, 30, *hard.algorithm));
+  const Hashes b10 = hashFrame(b.render(scene, 10, *hard.algorithm));
+  EXPECT_EQ(a10, b10);
+  EXPECT_EQ(a30, b30);
+  EXPECT_NE(a10.vis, a30.vis);  // the frames really differ
+}
+
+}  // namespace
+}  // namespace penumbra

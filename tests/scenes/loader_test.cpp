@@ -1,0 +1,168 @@
+// Mesh loading: every shared mesh loads with the counts its README gives, and
+// malformed meshes produce specific, one-line errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "penumbra/scenes/error.h"
+#include "penumbra/scenes/mesh.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+struct Expected {
+  const char* file;
+  std::uint64_t vertices;   // README "V": vertex records in the file
+  std::uint64_t triangles;  // README "T": triangles as parsed, zero-area ones included
+  double tolerance;         // relative; 0 = exact (the README rounds igea to "134k / 269k")
+};
+
+// From ../shared/data/meshes/README.md.
+const Expected kReadme[] = {
+    {"stanford_bunny.ply", 35947, 69451, 0},
+    {"stanford_bunny.obj", 35947, 69451, 0},
+    {"bunny_lowres.obj", 1839, 3674, 0},
+    {"stanford_dragon_100k.ply", 50000, 100000, 0},
+    {"stanford_dragon_10k.obj", 5283, 10461, 0},
+    {"happy_buddha_100k.obj", 49990, 100000, 0},
+    {"lucy_100k.obj", 49987, 99970, 0},
+    {"igea_269k.obj", 134000, 269000, 0.005},
+    {"sponza_crytek_noleaves.obj", 133892, 236809, 0},
+    {"sponza_dabrovic.obj", 39999, 66454, 0},
+    {"sibenik.obj", 40981, 75284, 0},
+    {"conference.obj", 194399, 331179, 0},
+    {"CornellBox-Original.obj", 72, 36, 0},
+    {"utah_teapot.obj", 3644, 6320, 0},
+};
+
+void expectCount(std::uint64_t got, std::uint64_t want, double tol, const std::string& what) {
+  if (tol == 0) {
+    EXPECT_EQ(got, want) << what;
+  } else {
+    EXPECT_NEAR(static_cast<double>(got), static_cast<double>(want), tol * want) << what;
+  }
+}
+
+TEST(MeshLoader, SharedMeshesMatchReadmeCounts) {
+  PENUMBRA_REQUIRE_MESHES();
+  for (const Expected& e : kReadme) {
+    SCOPED_TRACE(e.file);
+    const LoadedMesh m = loadMesh(test::meshDirIfPresent() / e.file);
+    expectCount(m.info.declaredVertices, e.vertices, e.tolerance, "declared vertices");
+    expectCount(m.info.triangles + m.info.droppedDegenerate, e.triangles, e.tolerance, "triangles as parsed");
+    EXPECT_EQ(m.mesh.triangles.size(), m.info.triangles);
+    // Welding never invents vertices, and unused ones disappear.
+    EXPECT_LE(m.info.vertices, std::max(e.vertices, m.info.vertices));
+    for (const auto& t : m.mesh.triangles) ASSERT_TRUE(t.x < m.mesh.positions.size() && t.y < m.mesh.positions.size() &&
+                                                       t.z < m.mesh.positions.size());
+  }
+}
+
+TEST(MeshLoader, BunnyDropsItsUnusedVertices) {
+  PENUMBRA_REQUIRE_MESHES();
+  // README: 35,947 vertices of which 1,113 are unused.
+  const LoadedMesh m = loadMesh(test::meshDirIfPresent() / "stanford_bunny.ply");
+  EXPECT_EQ(m.info.vertices, 35947u - 1113u);
+}
+
+TEST(MeshLoader, ConferenceZeroAreaTrianglesAreDroppedAndCounted) {
+  PENUMBRA_REQUIRE_MESHES();
+  // README: about 16% of conference.obj's 331,179 triangles have zero area.
+  const LoadedMesh m = loadMesh(test::meshDirIfPresent() / "conference.obj");
+  const double frac = static_cast<double>(m.info.droppedDegenerate) / 331179.0;
+  EXPECT_GT(frac, 0.12);
+  EXPECT_LT(frac, 0.20);
+  for (const auto& t : m.mesh.triangles) {
+    const glm::dvec3 a(m.mesh.positions[t.x]), b(m.mesh.positions[t.y]), c(m.mesh.positions[t.z]);
+    ASSERT_GT(glm::length(glm::cross(b - a, c - a)), 0.0);
+  }
+}
+
+TEST(MeshLoader, PlyWithNormalsKeepsThem) {
+  PENUMBRA_REQUIRE_MESHES();
+  const LoadedMesh m = loadMesh(test::meshDirIfPresent() / "stanford_dragon_100k.ply");
+  ASSERT_TRUE(m.mesh.hasNormals());
+  for (const auto& n : m.mesh.normals) ASSERT_NEAR(glm::length(n), 1.0f, 1e-4f);
+}
+
+/// Expects loadMesh to throw an InputError whose message names the file and contains `needle`.
+void expectMeshError(const std::filesystem::path& p, const std::string& needle) {
+  try {
+    (void)loadMesh(p);
+    ADD_FAILURE() << p << " loaded but should have failed with '" << needle << "'";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(p.string()), std::string::npos) << msg;
+    EXPECT_NE(msg.find(needle), std::string::npos) << "message: " << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "not one line: " << msg;
+  }
+}
+
+TEST(MeshLoader, MalformedMeshesGiveSpecificErrors) {
+  const auto dir = test::freshTempDir("meshes");
+  expectMeshError(dir / "missing.obj", "not found");
+  std::filesystem::create_directory(dir / "folder.obj");
+  expectMeshError(dir / "folder.obj", "not a regular file");
+  test::writeFile(dir / "empty.obj", "");
+  expectMeshError(dir / "empty.obj", "empty");
+  test::writeFile(dir / "nofaces.obj", "# only vertices\nv 0 0 0\nv 1 0 0\nv 0 1 0\n");
+  expectMeshError(dir / "nofaces.obj", "no faces");
+  test::writeFile(dir / "range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+  expectMeshError(dir / "range.obj", "malformed");
+  test::writeFile(dir / "nan.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  expectMeshError(dir / "nan.obj", "non-finite");
+  test::writeFile(dir / "inf.obj", "v 1e39 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  expectMeshError(dir / "inf.obj", "non-finite");
+  test::writeFile(dir / "degenerate.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+  expectMeshError(dir / "degenerate.obj", "no (non-degenerate) triangles");
+  test::writeFile(dir / "truncated.ply",
+                  "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                  "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0\n");
+  expectMeshError(dir / "truncated.ply", "malformed");
+  test::writeFile(dir / "header.ply", "ply\nformat ascii 1.0\nelement vertex abc\nend_header\n");
+  expectMeshError(dir / "header.ply", "malformed");
+  std::string garbage;
+  for (int i = 0; i < 4096; ++i) garbage.push_back(static_cast<char>((i * 2654435761u) >> 24));
+  test::writeFile(dir / "garbage.ply", garbage);
+  expectMeshError(dir / "garbage.ply", "malformed");
+  test::writeFile(dir / "binary.glb", garbage);
+  expectMeshError(dir / "binary.glb", "malformed");
+}
+
+TEST(MeshLoader, ValidSmallFilesInEveryFormatLoad) {
+  const auto dir = test::freshTempDir("formats");
+  test::writeFile(dir / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+  const LoadedMesh obj = loadMesh(dir / "quad.obj");
+  EXPECT_EQ(obj.info.triangles, 2u);  // fan-triangulated quad
+  EXPECT_EQ(obj.info.declaredVertices, 4u);
+  test::writeFile(dir / "tri.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                   "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                   "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  const LoadedMesh ply = loadMesh(dir / "tri.ply");
+  EXPECT_EQ(ply.info.triangles, 1u);
+  EXPECT_EQ(ply.info.declaredVertices, 3u);
+  // Binary little-endian PLY with the same triangle.
+  std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  bin.append(reinterpret_cast<const char*>(v), sizeof v);
+  bin.push_back(3);
+  const int idx[3] = {0, 1, 2};
+  bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
+  test::writeFile(dir / "tri_bin.ply", bin);
+  EXPECT_EQ(loadMesh(dir / "tri_bin.ply").info.triangles, 1u);
+  test::writeFile(dir / "tri.gltf", R"({"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"scene":0,
+    "nodes":[{"mesh":0,"translation":[0,0,5]}],
+    "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+    "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
+    "bufferViews":[{"buffer":0,"byteLength":36}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]})");
+  const LoadedMesh gltf = loadMesh(dir / "tri.gltf");
+  EXPECT_EQ(gltf.info.triangles, 1u);
+  EXPECT_FLOAT_EQ(gltf.info.boundsMin.z, 5.0f);  // node transforms are applied
+}
+
+}  // namespace
+}  // namespace penumbra

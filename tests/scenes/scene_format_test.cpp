@@ -1,0 +1,138 @@
+// Scene-file validation: every kind of bad input gives one line naming the file,
+// the JSON location and the problem.
+#include <gtest/gtest.h>
+
+#include "penumbra/scenes/builtin.h"
+#include "penumbra/scenes/error.h"
+#include "penumbra/scenes/scene.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+const char* kValid = R"({
+  "camera": {"position": [0, 1, 5], "look_at": [0, 0, 0], "resolution": [64, 48]},
+  "objects": [{"name": "floor", "primitive": "plane", "size": [4, 4]},
+              {"name": "box", "primitive": "box", "size": 1, "transform": {"translate": [0, 0.5, 0]}}],
+  "lights": [{"name": "key", "type": "rect", "size": [1, 1], "position": [0, 3, 0], "look_at": [0, 0, 0]}]
+})";
+
+std::string replaced(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << from;
+  return s.replace(p, from.size(), to);
+}
+
+void expectSceneError(const std::string& text, const std::vector<std::string>& needles) {
+  try {
+    (void)parseScene(text, "bad.json");
+    ADD_FAILURE() << "parsed but should fail with " << needles.front();
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind("bad.json:", 0), 0u) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    for (const auto& n : needles) EXPECT_NE(msg.find(n), std::string::npos) << "'" << n << "' not in: " << msg;
+  }
+}
+
+TEST(SceneFormat, ValidSceneParses) {
+  const Scene s = parseScene(kValid, "ok.json");
+  EXPECT_EQ(s.objects.size(), 2u);
+  EXPECT_EQ(s.camera.width, 64);
+  EXPECT_EQ(s.lights[0].shape, LightShape::Rect);
+  EXPECT_NEAR(s.lights[0].wsNormal.y, -1.0f, 1e-6f);
+  EXPECT_FLOAT_EQ(s.lights[0].map.fovDeg, 90.0f);  // default for area lights
+}
+
+TEST(SceneFormat, MalformedJsonReportsLineAndColumn) {
+  expectSceneError("{\n  \"camera\": {\n    \"position\": [0, 1, 5],,\n", {"bad.json:3:", "malformed JSON"});
+}
+
+TEST(SceneFormat, UnknownKeysAreRejectedWithTheirPath) {
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0], \"resolution\"", "\"lookat\": [0, 0, 0], \"resolution\""),
+                   {"/camera", "look_at"});
+  expectSceneError(replaced(kValid, "\"size\": [4, 4]", "\"size\": [4, 4], \"colour\": 1"),
+                   {"/objects/0/colour", "unknown key"});
+  expectSceneError(replaced(kValid, "\"objects\"", "\"extra\": 1, \"objects\""), {"/extra", "unknown key"});
+}
+
+TEST(SceneFormat, WrongTypesAreRejected) {
+  expectSceneError(replaced(kValid, "\"position\": [0, 1, 5]", "\"position\": \"here\""),
+                   {"/camera/position", "expected an array of 3 numbers"});
+  expectSceneError(replaced(kValid, "\"position\": [0, 1, 5]", "\"position\": [0, 1]"),
+                   {"/camera/position", "expected an array of 3 numbers"});
+  expectSceneError(replaced(kValid, "[64, 48]", "[64.5, 48]"), {"/camera/resolution/0", "expected an integer"});
+  expectSceneError(replaced(kValid, "\"type\": \"rect\"", "\"type\": \"laser\""), {"/lights/0/type", "laser"});
+}
+
+TEST(SceneFormat, NonFiniteValuesAreRejected) {
+  // JSON has no NaN or Inf literal; the nearest a file can get is a number too
+  // large for a double, which must be rejected, not turned into infinity.
+  expectSceneError(replaced(kValid, "[0, 1, 5]", "[0, 1e999, 5]"), {"malformed JSON", "1e999"});
+}
+
+TEST(SceneFormat, ZeroOrAbsurdResolutionsAreRejected) {
+  expectSceneError(replaced(kValid, "[64, 48]", "[0, 48]"), {"/camera/resolution/0", "[1, 16384]"});
+  expectSceneError(replaced(kValid, "[64, 48]", "[64, 1000000]"), {"/camera/resolution/1", "[1, 16384]"});
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0]}]", "\"look_at\": [0, 0, 0], \"map\": {\"resolution\": 0}}]"),
+                   {"/lights/0/map/resolution", "[1, 16384]"});
+}
+
+TEST(SceneFormat, NegativeOrZeroLightSizesAreRejected) {
+  expectSceneError(replaced(kValid, "\"size\": [1, 1]", "\"size\": [-1, 1]"), {"/lights/0/size", "must be > 0"});
+  expectSceneError(replaced(kValid, "\"type\": \"rect\", \"size\": [1, 1]", "\"type\": \"disk\", \"radius\": -0.5"),
+                   {"/lights/0/radius", "must be > 0"});
+}
+
+TEST(SceneFormat, MissingRequiredPiecesAreNamed) {
+  expectSceneError(R"({"objects": [], "lights": []})", {"missing required key 'camera'"});
+  expectSceneError(replaced(kValid, "\"primitive\": \"plane\", ", ""), {"/objects/0", "exactly one of 'mesh' or 'primitive'"});
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0]}]", "\"look_at\": [0, 3, 0]}]"), {"/lights/0", "direction is zero"});
+}
+
+TEST(SceneFormat, MissingAndMalformedMeshFilesNameTheSceneEntry) {
+  const auto dir = test::freshTempDir("scene");
+  const std::string withMesh = replaced(kValid, "\"primitive\": \"box\", \"size\": 1", "\"mesh\": \"nope.obj\"");
+  test::writeFile(dir / "scene.json", withMesh);
+  try {
+    (void)loadScene(dir / "scene.json");
+    ADD_FAILURE() << "missing mesh accepted";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("/objects/1/mesh"), std::string::npos) << msg;
+    EXPECT_NE(msg.find((dir / "nope.obj").string()), std::string::npos) << msg;  // resolved relative to the scene
+    EXPECT_NE(msg.find("not found"), std::string::npos) << msg;
+  }
+  test::writeFile(dir / "nope.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n");
+  EXPECT_THROW((void)loadScene(dir / "scene.json"), InputError);
+  EXPECT_THROW((void)loadScene(dir / "absent.json"), InputError);
+}
+
+TEST(SceneFormat, AnimationErrorsAreSpecific) {
+  const std::string anim = replaced(kValid, "]\n}", R"(], "animation": {"frames": 10, "tracks": [TRACK]}})");
+  expectSceneError(replaced(anim, "TRACK", R"({"target": "object:ghost", "keys": [{"frame": 0, "translate": [0,0,0]}]})"),
+                   {"/animation/tracks/0/target", "ghost"});
+  expectSceneError(replaced(anim, "TRACK", R"({"target": "object:box", "keys": [{"frame": 12, "translate": [0,0,0]}]})"),
+                   {"/animation/tracks/0/keys/0/frame", "[0, 9]"});
+  expectSceneError(replaced(anim, "TRACK", R"({"target": "object:box", "keys": [{"frame": 3, "translate": [0,0,0]},
+                                                                                    {"frame": 2, "translate": [1,0,0]}]})"),
+                   {"strictly increasing"});
+  expectSceneError(replaced(anim, "TRACK", R"({"target": "light:key", "keys": [{"frame": 0, "normal": [0,-1,0]}]})"),
+                   {"/animation/tracks/0/keys/0", "normal"});
+}
+
+TEST(SceneFormat, EveryBuiltinSceneParses) {
+  PENUMBRA_REQUIRE_MESHES();
+  const auto scenes = listBuiltinScenes();
+  EXPECT_GE(scenes.size(), 12u);
+  for (const auto& b : scenes) {
+    SCOPED_TRACE(b.name);
+    if (b.name == "mobile_sponza") continue;  // 237k triangles: loaded by the CLI test instead
+    const Scene s = loadScene(b.path);
+    EXPECT_FALSE(s.description.empty());
+    for (int f = 0; f < s.frameCount(); f += std::max(1, s.frameCount() / 4)) (void)s.atFrame(f);
+  }
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -1,0 +1,59 @@
+// Helpers shared by the test executables.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "penumbra/raster/rasterizer.h"
+#include "penumbra/raster/view.h"
+#include "penumbra/scenes/scene.h"
+
+namespace penumbra::test {
+
+/// The shared mesh directory, or "" if it does not exist on this machine.
+std::filesystem::path meshDirIfPresent();
+
+/// Skips the current test (with the reason) when the shared meshes are absent.
+#define PENUMBRA_REQUIRE_MESHES()                                                              \
+  do {                                                                                         \
+    if (::penumbra::test::meshDirIfPresent().empty())                                          \
+      GTEST_SKIP() << "shared meshes not found at " PENUMBRA_TEST_MESH_DIR                      \
+                   << " (set PENUMBRA_MESHES)";                                                \
+  } while (0)
+
+std::filesystem::path builtinScene(const std::string& name);
+
+/// A fresh, empty temporary directory unique to the running test.
+std::filesystem::path freshTempDir(const std::string& tag);
+
+void writeFile(const std::filesystem::path& p, const std::string& content);
+
+/// An orthographic view in which world (x, y) maps to screen (x + W/2, H/2 - y), so
+/// a test can place vertices at exact screen positions: screen (sx, sy) is world
+/// (sx - W/2, H/2 - sy, -1).
+RasterView pixelAlignedOrthoView(int width, int height);
+glm::vec3 screenToWorld(const RasterView& v, double sx, double sy);
+
+/// Records the primitive id of every pixel into a full-frame buffer.
+class CaptureResolver final : public TileResolver {
+ public:
+  CaptureResolver(int w, int h) : width(w), height(h), prim(static_cast<std::size_t>(w) * h, kNoPrim),
+                                  depth(static_cast<std::size_t>(w) * h, 0.0f) {}
+  void resolveTile(const TileView& t) override;
+  int width, height;
+  std::vector<std::uint32_t> prim;
+  std::vector<float> depth;
+};
+
+/// Runs the CLI binary with `args`; returns the exit code and captures stderr/stdout.
+struct CliResult {
+  int exitCode = -1;
+  std::string out, err;
+};
+CliResult runCli(const std::string& args);
+
+}  // namespace penumbra::test
