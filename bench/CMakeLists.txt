@@ -1,1 +1,16 @@
+find_package(benchmark REQUIRED)
 
+add_executable(bench_raster raster_bench.cpp)
+target_link_libraries(bench_raster PRIVATE penumbra_shadows benchmark::benchmark)
+target_compile_definitions(bench_raster PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
+
+# Optional peer: Mesa's llvmpipe through EGL surfaceless (Debian: libegl-dev libgl-dev
+# libgl1-mesa-dri libegl-mesa0). Skipped with a message when EGL/OpenGL are missing.
+pkg_check_modules(PEER_GL QUIET IMPORTED_TARGET egl opengl)
+if(PEER_GL_FOUND)
+  add_executable(bench_llvmpipe llvmpipe_bench.cpp)
+  target_link_libraries(bench_llvmpipe PRIVATE penumbra_scenes penumbra_raster benchmark::benchmark PkgConfig::PEER_GL)
+  target_compile_definitions(bench_llvmpipe PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
+else()
+  message(STATUS "EGL/OpenGL not found: bench_llvmpipe (the llvmpipe peer comparison) is not built")
+endif()

@@ -6,6 +6,10 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -24,6 +28,7 @@ constexpr std::int64_t kSub = 1 << kSubBits;  // sub-pixel units per pixel
 constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
+constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
 
 // Clip-plane bits. The first six are the view volume; the last four the guard band.
 enum : unsigned {
@@ -59,14 +64,29 @@ struct ClipPlanes {
   }
 };
 
+/// A vertex projected to the screen: 24.8 fixed point position and reversed depth.
+struct ScreenVert {
+  std::int32_t X, Y;
+  double d;
+};
+
+ScreenVert snapVertex(const glm::dvec4& c, const RasterView& view) {
+  const double iw = 1.0 / c.w;
+  const double sx = (c.x * iw * 0.5 + 0.5) * view.width;
+  const double sy = (0.5 - c.y * iw * 0.5) * view.height;
+  return {static_cast<std::int32_t>(std::nearbyint(sx * kSub)), static_cast<std::int32_t>(std::nearbyint(sy * kSub)),
+          c.z * iw};
+}
+
 /// A triangle ready for rasterization: snapped, oriented so its doubled area is
-/// positive, with a per-pixel depth plane.
+/// positive, with a per-pixel depth plane. Kept small (68 bytes): binning and the
+/// tile loops stream through these.
 struct SetupTri {
-  std::int32_t X[3], Y[3];             // 24.8 fixed point screen coordinates
-  std::int32_t minPx, minPy, maxPx, maxPy;  // inclusive candidate pixel range, inside the viewport
+  std::int32_t X[3], Y[3];                  // 24.8 fixed point screen coordinates
+  std::int16_t minPx, minPy, maxPx, maxPy;  // inclusive candidate pixel range, inside the viewport
   float d0, x0, y0, dzdx, dzdy, dmin, dmax;
   std::uint32_t prim;
-  std::int64_t bias[3];  // added to each edge function before the >= 0 test
+  std::uint32_t topLeft;  // bit k set: edge k (vertex k -> k+1) is a top or left edge
 };
 
 std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
@@ -82,31 +102,132 @@ struct Scratch {
   double msRaster = 0.0, msResolve = 0.0;
 };
 
+
+/// Writes depth/prim for pixels [lo, hi] of one row where the triangle wins the
+/// depth test. The expression for d is the same in every code path and tile:
+///   d = clamp(rowD + dzdx * ((float(x) + 0.5f) - x0), dmin, dmax)
+/// (SSE2 computes it with the same IEEE operations in the same order).
+inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow, std::uint32_t* prow) {
+  int x = lo;
+#if defined(__SSE2__)
+  const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
+  const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
+  const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
+  const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
+  for (; x + 3 <= hi; x += 4) {
+    const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
+    __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
+    d = _mm_min_ps(_mm_max_ps(d, vMin), vMax);
+    const __m128 old = _mm_loadu_ps(drow + x);
+    const __m128 win = _mm_cmpgt_ps(d, old);
+    _mm_storeu_ps(drow + x, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
+    const __m128i m = _mm_castps_si128(win);
+    const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + x));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + x), _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
+  }
+#endif
+  for (; x <= hi; ++x) {
+    float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
+    d = std::min(std::max(d, t.dmin), t.dmax);
+    if (d > drow[x]) {
+      drow[x] = d;
+      prow[x] = t.prim;
+    }
+  }
+}
+
+/// Rasterizes one set-up triangle into the tile-local buffers. For every row the
+/// covered pixels form one span; its ends come exactly from the integer edge
+/// functions E_k(x) = row_k + S_k (x - xs) >= 0, S_k = A_k * 256, so the span
+/// method covers precisely the pixels a per-pixel edge test would.
+inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
+                            float* depth, std::uint32_t* prim) {
+  const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
+  const int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
+  if (xs > xe || ys > ye) return;
+  const std::int64_t pxs = static_cast<std::int64_t>(xs) * kSub + kHalf;
+  const std::int64_t pys = static_cast<std::int64_t>(ys) * kSub + kHalf;
+  std::int64_t row[3], stepX[3], stepY[3];
+  for (int k = 0; k < 3; ++k) {
+    const int nb = (k + 1) % 3;
+    const std::int64_t A = static_cast<std::int64_t>(t.Y[k]) - t.Y[nb];
+    const std::int64_t B = static_cast<std::int64_t>(t.X[nb]) - t.X[k];
+    // Added before the >= 0 test: conservative mode shifts each edge outwards by
+    // half the pixel's extent along its normal; otherwise the top-left rule.
+    const std::int64_t bias = conservative ? kHalf * (std::abs(A) + std::abs(B)) : ((t.topLeft >> k) & 1u) ? 0 : -1;
+    row[k] = A * (pxs - t.X[k]) + B * (pys - t.Y[k]) + bias;
+    stepX[k] = A * kSub;
+    stepY[k] = B * kSub;
+  }
+  const std::int64_t width = xe - xs;
+  if (width < kNarrowSpan) {
+    // Narrow triangles (the common case for dense meshes): testing every pixel is
+    // cheaper than finding span ends by division. Same coverage, same depth.
+    for (int y = ys; y <= ye; ++y) {
+      std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
+      const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
+      const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
+      float* drow = depth + off;
+      std::uint32_t* prow = prim + off;
+      for (int x = xs; x <= xe; ++x) {
+        if ((e0 | e1 | e2) >= 0) {
+          float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
+          d = std::min(std::max(d, t.dmin), t.dmax);
+          if (d > drow[x]) {
+            drow[x] = d;
+            prow[x] = t.prim;
+          }
+        }
+        e0 += stepX[0];
+        e1 += stepX[1];
+        e2 += stepX[2];
+      }
+      row[0] += stepY[0];
+      row[1] += stepY[1];
+      row[2] += stepY[2];
+    }
+    return;
+  }
+  for (int y = ys; y <= ye; ++y) {
+    std::int64_t lo = 0, hi = width;
+    for (int k = 0; k < 3 && lo <= hi; ++k) {
+      const std::int64_t e = row[k], s = stepX[k];
+      if (s == 0) {
+        if (e < 0) hi = -1;
+      } else if (s > 0) {
+        if (e < 0) lo = std::max(lo, (-e + s - 1) / s);  // first x with e + s x >= 0
+      } else {
+        if (e < 0) hi = -1;
+        else if (e + s * width < 0) hi = std::min(hi, e / -s);  // last x with e + s x >= 0
+      }
+    }
+    if (lo <= hi) {
+      const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
+      const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
+      depthSpan(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), depth + off, prim + off);
+    }
+    row[0] += stepY[0];
+    row[1] += stepY[1];
+    row[2] += stepY[2];
+  }
+}
 }  // namespace
 
 struct TileRasterizer::Impl {
   std::vector<glm::dvec4> clip;
   std::vector<unsigned> outcodes;
+  std::vector<ScreenVert> screen;  // valid for vertices with no clip-plane bits
   std::vector<ChunkOut> chunks;
   std::vector<std::size_t> chunkBase;
-  std::vector<SetupTri> tris;
   std::vector<std::uint32_t> counts;   // [tile * numChunks + chunk], then offsets
-  std::vector<std::uint32_t> bins;
+  std::vector<const SetupTri*> bins;   // per tile, in submission order; point into chunks[].tris
   tbb::enumerable_thread_specific<Scratch> scratch;
 
-  // Snaps one clip-space triangle and appends its setup, or counts why it was dropped.
-  static void setupTriangle(const glm::dvec4 (&c)[3], std::uint32_t prim, const RasterView& view,
+  // Appends the setup of one snapped triangle, or counts why it was dropped.
+  static void setupTriangle(const ScreenVert (&v)[3], std::uint32_t prim, const RasterView& view,
                             const RasterConfig& cfg, ChunkOut& out) {
-    std::int32_t X[3], Y[3];
-    double d[3];
-    for (int k = 0; k < 3; ++k) {
-      const double iw = 1.0 / c[k].w;
-      const double sx = (c[k].x * iw * 0.5 + 0.5) * view.width;
-      const double sy = (0.5 - c[k].y * iw * 0.5) * view.height;
-      X[k] = static_cast<std::int32_t>(std::nearbyint(sx * kSub));
-      Y[k] = static_cast<std::int32_t>(std::nearbyint(sy * kSub));
-      d[k] = c[k].z * iw;
-    }
+    std::int32_t X[3] = {v[0].X, v[1].X, v[2].X}, Y[3] = {v[0].Y, v[1].Y, v[2].Y};
+    double d[3] = {v[0].d, v[1].d, v[2].d};
     const std::int64_t area2 = static_cast<std::int64_t>(X[1] - X[0]) * (Y[2] - Y[0]) -
                                static_cast<std::int64_t>(Y[1] - Y[0]) * (X[2] - X[0]);
     if (area2 == 0) {
@@ -149,22 +270,15 @@ struct TileRasterizer::Impl {
     px1 = std::min<std::int64_t>(px1, view.width - 1);
     py1 = std::min<std::int64_t>(py1, view.height - 1);
     if (px0 > px1 || py0 > py1) return;  // covers no pixel (centre) of the image
-    t.minPx = static_cast<std::int32_t>(px0);
-    t.maxPx = static_cast<std::int32_t>(px1);
-    t.minPy = static_cast<std::int32_t>(py0);
-    t.maxPy = static_cast<std::int32_t>(py1);
-
+    t.minPx = static_cast<std::int16_t>(px0);
+    t.maxPx = static_cast<std::int16_t>(px1);
+    t.minPy = static_cast<std::int16_t>(py0);
+    t.maxPy = static_cast<std::int16_t>(py1);
+    t.topLeft = 0;
     for (int k = 0; k < 3; ++k) {
       const int b = (k + 1) % 3;
-      const std::int64_t A = static_cast<std::int64_t>(Y[k]) - Y[b];  // coefficient of x
-      const std::int64_t B = static_cast<std::int64_t>(X[b]) - X[k];  // coefficient of y
-      if (cfg.conservative) {
-        t.bias[k] = kHalf * (std::abs(A) + std::abs(B));
-      } else {
-        const std::int64_t dy = -A, dx = B;
-        const bool topLeft = (dy == 0 && dx > 0) || dy < 0;
-        t.bias[k] = topLeft ? 0 : -1;
-      }
+      const std::int64_t dy = static_cast<std::int64_t>(Y[b]) - Y[k], dx = static_cast<std::int64_t>(X[b]) - X[k];
+      if ((dy == 0 && dx > 0) || dy < 0) t.topLeft |= 1u << k;
     }
 
     // Depth plane d(x, y) = d0 + dzdx (x - x0) + dzdy (y - y0) through the snapped vertices.
@@ -229,11 +343,13 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   const std::size_t nv = wsPositions.size();
   im.clip.resize(nv);
   im.outcodes.resize(nv);
+  im.screen.resize(nv);
   ClipPlanes cp{1.0 + 2.0 * kGuardPixels / view.width, 1.0 + 2.0 * kGuardPixels / view.height};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       im.clip[i] = view.toClip(glm::dvec3(wsPositions[i]));
       im.outcodes[i] = cp.outcode(im.clip[i]);
+      if (!(im.outcodes[i] & kClipMask)) im.screen[i] = snapVertex(im.clip[i], view);
     }
   });
   const std::size_t nt = triangles.size();
@@ -257,15 +373,17 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
         const auto prim = static_cast<std::uint32_t>(i);
         const unsigned need = (o0 | o1 | o2) & kClipMask;
         if (!need) {
-          const glm::dvec4 v[3] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
+          const ScreenVert v[3] = {im.screen[tri.x], im.screen[tri.y], im.screen[tri.z]};
           Impl::setupTriangle(v, prim, view, cfg, out);
           continue;
         }
         ++out.stats.clipped;
         glm::dvec4 poly[16] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
         const int n = Impl::clipPolygon(cp, need, poly, 3);
+        ScreenVert sv[16];
+        for (int k = 0; k < n; ++k) sv[k] = snapVertex(poly[k], view);
         for (int k = 1; k + 1 < n; ++k) {
-          const glm::dvec4 v[3] = {poly[0], poly[k], poly[k + 1]};
+          const ScreenVert v[3] = {sv[0], sv[k], sv[k + 1]};
           Impl::setupTriangle(v, prim, view, cfg, out);
         }
       }
@@ -281,12 +399,6 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     st.degenerate += s.degenerate;
   }
   const std::size_t numSetup = im.chunkBase[numChunks];
-  PENUMBRA_CHECK(numSetup < kNoPrim, "set-up triangles ", numSetup);
-  im.tris.resize(numSetup);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c)
-      std::copy(im.chunks[c].tris.begin(), im.chunks[c].tris.end(), im.tris.begin() + im.chunkBase[c]);
-  });
   st.trianglesBinned = numSetup;
   st.msTransformSetup = msSince(t0);
 
@@ -306,8 +418,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c)
-      for (std::size_t i = im.chunkBase[c]; i < im.chunkBase[c + 1]; ++i)
-        forTiles(im.tris[i], [&](std::size_t tile) { ++im.counts[tile * nc + c]; });
+      for (const SetupTri& t : im.chunks[c].tris) forTiles(t, [&](std::size_t tile) { ++im.counts[tile * nc + c]; });
   });
   // Exclusive prefix sum in (tile, chunk) order; counts becomes the offsets.
   std::uint64_t running = 0;
@@ -327,8 +438,8 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   im.bins.resize(running);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c)
-      for (std::size_t i = im.chunkBase[c]; i < im.chunkBase[c + 1]; ++i)
-        forTiles(im.tris[i], [&](std::size_t tile) { im.bins[im.counts[tile * nc + c]++] = static_cast<std::uint32_t>(i); });
+      for (const SetupTri& t : im.chunks[c].tris)
+        forTiles(t, [&](std::size_t tile) { im.bins[im.counts[tile * nc + c]++] = &t; });
   });
   // After the fill, counts[tile*nc + c] is the end of (tile, c); the start of tile t is
   // therefore the end of (t-1, last chunk), and tile 0 starts at 0.
@@ -340,8 +451,8 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   // ---- 4. Per-tile rasterization and resolve ----------------------------------------
   t0 = Clock::now();
   for (Scratch& s : im.scratch) s.msRaster = s.msResolve = 0.0;
-  const SetupTri* tris = im.tris.data();
-  const std::uint32_t* bins = im.bins.data();
+  const SetupTri* const* bins = im.bins.data();
+  const bool conservative = cfg.conservative;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numTiles, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     Scratch& s = im.scratch.local();
     if (s.depth.size() < static_cast<std::size_t>(T) * T) {
@@ -360,45 +471,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
       std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
       const std::size_t begin = tile == 0 ? 0 : im.counts[tile * nc - 1];
       const std::size_t end = im.counts[tile * nc + nc - 1];
-      for (std::size_t b = begin; b < end; ++b) {
-        const SetupTri& t = tris[bins[b]];
-        const int xs = std::max(t.minPx, x0), xe = std::min(t.maxPx, x1 - 1);
-        const int ys = std::max(t.minPy, y0), ye = std::min(t.maxPy, y1 - 1);
-        if (xs > xe || ys > ye) continue;
-        const std::int64_t pxs = static_cast<std::int64_t>(xs) * kSub + kHalf;
-        const std::int64_t pys = static_cast<std::int64_t>(ys) * kSub + kHalf;
-        std::int64_t row[3], stepX[3], stepY[3];
-        for (int k = 0; k < 3; ++k) {
-          const int nb = (k + 1) % 3;
-          const std::int64_t A = static_cast<std::int64_t>(t.Y[k]) - t.Y[nb];
-          const std::int64_t B = static_cast<std::int64_t>(t.X[nb]) - t.X[k];
-          row[k] = A * (pxs - t.X[k]) + B * (pys - t.Y[k]) + t.bias[k];
-          stepX[k] = A * kSub;
-          stepY[k] = B * kSub;
-        }
-        for (int y = ys; y <= ye; ++y) {
-          std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
-          const float rowD = t.d0 + t.dzdy * (static_cast<float>(y) + 0.5f - t.y0);
-          float* drow = depth + static_cast<std::size_t>(y - y0) * w - x0;
-          std::uint32_t* prow = prim + static_cast<std::size_t>(y - y0) * w - x0;
-          for (int x = xs; x <= xe; ++x) {
-            if ((e0 | e1 | e2) >= 0) {
-              float dd = rowD + t.dzdx * (static_cast<float>(x) + 0.5f - t.x0);
-              dd = std::min(std::max(dd, t.dmin), t.dmax);
-              if (dd > drow[x]) {
-                drow[x] = dd;
-                prow[x] = t.prim;
-              }
-            }
-            e0 += stepX[0];
-            e1 += stepX[1];
-            e2 += stepX[2];
-          }
-          row[0] += stepY[0];
-          row[1] += stepY[1];
-          row[2] += stepY[2];
-        }
-      }
+      for (std::size_t b = begin; b < end; ++b) rasterizeInTile(*bins[b], conservative, x0, y0, x1, y1, w, depth, prim);
       const auto tMid = Clock::now();
       resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
       const auto tEnd = Clock::now();

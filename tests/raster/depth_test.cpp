@@ -111,7 +111,7 @@ TEST(Depth, NearerTriangleWinsAndEmptyTexelsAreInfinite) {
   w.triObject.assign(w.triangles.size(), 0);
   TileRasterizer r;
   LightDepthMap map;
-  renderLightMap(r, v, w, RasterConfig{8, CullMode::None, false}, map);
+  renderLightMap(r, v, w, RasterConfig{8, CullMode::None, false}, map, LightMapPayloads{true});
   EXPECT_NEAR(map.depthAt(5, 5), 4.0, 1e-5);
   EXPECT_NEAR(map.depthAt(15, 15), 2.0, 1e-5);  // overlap: nearer square
   EXPECT_NEAR(map.depthAt(25, 25), 2.0, 1e-5);

@@ -25,17 +25,27 @@ namespace penumbra {
 struct LightDepthMap {
   RasterView view;
   std::vector<float> lsDepth;          // width * height, row-major
-  std::vector<std::uint32_t> triId;    // nearest triangle per texel, kNoPrim if none
+  std::vector<std::uint32_t> triId;    // nearest triangle per texel (kNoPrim if none); empty unless requested
 
   [[nodiscard]] int width() const { return view.width; }
   [[nodiscard]] int height() const { return view.height; }
   [[nodiscard]] float depthAt(int x, int y) const { return lsDepth[static_cast<std::size_t>(y) * view.width + x]; }
 };
 
-/// Writes lsDepth and triId of each finished tile.
+/// Writes lsDepth of each finished tile.
 class LightDepthResolver final : public TileResolver {
  public:
   explicit LightDepthResolver(LightDepthMap& out) : out_(out) {}
+  void resolveTile(const TileView& tile) override;
+
+ private:
+  LightDepthMap& out_;
+};
+
+/// Optional payload: the nearest triangle id of each texel, into map.triId.
+class LightTriIdResolver final : public TileResolver {
+ public:
+  explicit LightTriIdResolver(LightDepthMap& out) : out_(out) {}
   void resolveTile(const TileView& tile) override;
 
  private:
@@ -54,8 +64,13 @@ class CompositeResolver final : public TileResolver {
   std::span<TileResolver* const> parts_;
 };
 
+struct LightMapPayloads {
+  bool triIds = false;                        // also fill LightDepthMap::triId
+  std::span<TileResolver* const> extra = {};  // further per-tile payloads, run after depth
+};
+
 /// Renders the light's depth map (and any extra payloads) for `lightView`.
 void renderLightMap(TileRasterizer& rasterizer, const RasterView& lightView, const WorldGeometry& world,
-                    const RasterConfig& config, LightDepthMap& out, std::span<TileResolver* const> extraPayloads = {});
+                    const RasterConfig& config, LightDepthMap& out, const LightMapPayloads& payloads = {});
 
 }  // namespace penumbra

@@ -1,0 +1,55 @@
+// Geometry and views shared by the rasterizer benchmarks and the llvmpipe peer, so
+// both renderers draw exactly the same triangles from exactly the same light.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "penumbra/raster/view.h"
+#include "penumbra/scenes/scene.h"
+
+#ifndef PENUMBRA_BENCH_SCENE_DIR
+#error "PENUMBRA_BENCH_SCENE_DIR must be defined"
+#endif
+
+namespace penumbra::bench {
+
+struct BenchScene {
+  std::string label;
+  Scene scene;
+  WorldGeometry world;
+  RasterView camera, light;  // light: 2048^2 map of the scene's first light
+};
+
+/// Cases, by index: the mobile study's three scenes, plus the bunny scene without
+/// its floor ("the 69k-triangle bunny" alone, the llvmpipe reference case).
+inline constexpr const char* kCases[] = {"mobile_bunny", "mobile_dragon", "mobile_sponza", "mobile_bunny:bunny"};
+inline constexpr int kNumCases = 4;
+
+inline const BenchScene& benchScene(int index) {
+  static std::map<int, std::unique_ptr<BenchScene>> cache;
+  auto& slot = cache[index];
+  if (slot) return *slot;
+  slot = std::make_unique<BenchScene>();
+  const std::string spec = kCases[index];
+  const auto colon = spec.find(':');
+  const std::string file = spec.substr(0, colon);
+  slot->label = spec;
+  slot->scene = loadScene(std::string(PENUMBRA_BENCH_SCENE_DIR) + "/" + file + ".json").atFrame(0);
+  const Scene full = slot->scene;
+  if (colon != std::string::npos) {
+    const std::string keep = spec.substr(colon + 1);
+    std::erase_if(slot->scene.objects, [&](const Object& o) { return o.name != keep; });
+  }
+  // Views come from the full scene so that removing the floor changes nothing else.
+  WorldGeometry fullWorld;
+  buildWorldGeometry(full, fullWorld);
+  buildWorldGeometry(slot->scene, slot->world);
+  slot->camera = makeCameraView(full.camera, fullWorld);
+  slot->light = makeLightView(full.lights[0], fullWorld);
+  slot->light.width = slot->light.height = 2048;
+  return *slot;
+}
+
+}  // namespace penumbra::bench
