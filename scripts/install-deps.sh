@@ -5,11 +5,18 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake pkg-config git
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libassimp-dev
 )
+# --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
+for arg in "$@"; do
+  case "$arg" in
+    --with-peer) PKGS+=(libegl-dev libgl-dev libgl1-mesa-dri libegl-mesa0) ;;
+    *) echo "install-deps: unknown option $arg (known: --with-peer)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PKGS[@]}"; do
