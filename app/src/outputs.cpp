@@ -108,7 +108,11 @@ std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, cons
 
   const std::size_t nl = f.visibility.size();
   std::vector<std::string> vnames;
-  for (std::size_t l = 0; l < nl; ++l) vnames.push_back("V" + std::to_string(l));
+  for (std::size_t l = 0; l < nl; ++l) {
+    std::string name = "V";  // (not "V" + ...: GCC 12 -Wrestrict false positive, PR 105329)
+    name += std::to_string(l);
+    vnames.push_back(name);
+  }
   std::vector<float> vis(n * nl);
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t l = 0; l < nl; ++l) vis[i * nl + l] = f.visibility[l][i];

@@ -15,7 +15,12 @@ namespace {
 
 using test::runCli;
 
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+std::string q(const std::filesystem::path& p) {
+  std::string s = "'";  // built up, not "'" + ...: GCC 12 -Wrestrict false positive (PR 105329)
+  s += p.string();
+  s += "'";
+  return s;
+}
 
 int lineCount(const std::string& s) {
   int n = 0;
