@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <sstream>
 
 #include <assimp/Importer.hpp>
 
@@ -59,6 +60,53 @@ std::uint64_t declaredVertexCount(const std::filesystem::path& path) {
   return n;
 }
 
+namespace {
+
+/// PLY and OFF headers declare element counts before any data. assimp trusts them
+/// and reserves memory up front, so a corrupt count can exhaust memory before any
+/// error is raised. Reject counts the file is too small to hold: every vertex
+/// needs at least 6 bytes ("0 0 0\n", or 12 in binary) and every face at least 4.
+void checkDeclaredCounts(const std::filesystem::path& path, std::uintmax_t fileSize) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  long double needed = 0.0L;
+  auto count = [&](const std::string& s) -> long double {
+    try {
+      return std::stold(s);
+    } catch (const std::exception&) {
+      return 0.0L;
+    }
+  };
+  if (ext == ".ply") {
+    for (int i = 0; i < 200 && std::getline(in, line); ++i) {
+      if (line.rfind("element vertex", 0) == 0) needed += 6.0L * count(line.substr(14));
+      if (line.rfind("element face", 0) == 0) needed += 4.0L * count(line.substr(12));
+      if (line.rfind("end_header", 0) == 0) break;
+    }
+  } else if (ext == ".off") {
+    bool sawMagic = false;
+    for (int i = 0; i < 200 && std::getline(in, line); ++i) {
+      if (line.empty() || line[0] == '#') continue;
+      if (!sawMagic && line.find("OFF") != std::string::npos && line.find_first_of("0123456789") == std::string::npos) {
+        sawMagic = true;
+        continue;
+      }
+      std::istringstream ss(line);
+      std::string nv, nf;
+      ss >> nv >> nf;
+      needed = 6.0L * count(nv) + 4.0L * count(nf);
+      break;
+    }
+  }
+  if (needed > static_cast<long double>(fileSize))
+    inputError(path.string(), ": malformed mesh: its header declares more vertices and faces than its ", fileSize,
+               " bytes can hold");
+}
+
+}  // namespace
+
 LoadedMesh loadMesh(const std::filesystem::path& path) {
   const std::string p = path.string();
   std::error_code ec;
@@ -69,6 +117,7 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
     if (!probe) inputError(p, ": mesh file cannot be opened for reading");
     if (probe.peek() == std::ifstream::traits_type::eof()) inputError(p, ": mesh file is empty");
   }
+  checkDeclaredCounts(path, std::filesystem::file_size(path, ec));
 
   Assimp::Importer importer;
   // Points and lines are removed so only triangles (and polygons, triangulated)

@@ -151,5 +151,33 @@ TEST(Depth, NearPlaneClippingKeepsTheVisiblePart) {
     }
 }
 
+TEST(ViewSamples, InterpolatedNormalsFollowTheSphereThroughPerspective) {
+  // A finely tessellated sphere seen in strong perspective. Perspective-correct
+  // barycentrics make the interpolated vertex normal at each pixel match the true
+  // sphere normal at the visible point, up to the O(h^2) faceting error.
+  const Scene scene = parseScene(R"({
+    "camera": {"position": [0.3, 0.4, 1.6], "look_at": [0, 0, 0], "fov_y_deg": 70, "resolution": [96, 96]},
+    "objects": [{"name": "ball", "primitive": "sphere", "radius": 1.0, "segments": 128, "rings": 64}],
+    "lights": [{"type": "spot", "fov_deg": 60, "position": [0, 4, 0], "look_at": [0, 0, 0]}]})",
+                                 "sphere.json");
+  WorldGeometry world;
+  buildWorldGeometry(scene.atFrame(0), world);
+  const RasterView cam = makeCameraView(scene.camera, world);
+  TileRasterizer r;
+  ViewSampleBuffer vs;
+  renderViewSamples(r, cam, world, RasterConfig{16, CullMode::None, false}, vs);
+  int n = 0;
+  double worst = 0.0;
+  for (const ViewSample& s : vs.samples) {
+    if (!s.covered()) continue;
+    const glm::dvec3 truth = glm::normalize(glm::dvec3(s.wsPos));
+    worst = std::max(worst, 1.0 - glm::dot(truth, glm::dvec3(s.wsNormal)));
+    EXPECT_NEAR(glm::length(glm::dvec3(s.wsPos)), 1.0, 1e-3);  // on the inscribed facets
+    ++n;
+  }
+  EXPECT_GT(n, 3000);
+  EXPECT_LT(worst, 1e-4);
+}
+
 }  // namespace
 }  // namespace penumbra

@@ -131,6 +131,30 @@ TEST(MeshLoader, MalformedMeshesGiveSpecificErrors) {
   expectMeshError(dir / "binary.glb", "malformed");
 }
 
+// Cases modelled on assimp's own corpus of invalid models (test/models/invalid/):
+// out-of-range, zero and relative face indices; an empty face line; an OFF header
+// that claims 353,535,235,358 vertices.
+TEST(MeshLoader, AssimpInvalidCorpusCasesFailCleanly) {
+  const auto dir = test::freshTempDir("corpus");
+  const std::string cube = "v -0.5 -0.5 0.5\nv -0.5 -0.5 -0.5\nv -0.5 0.5 -0.5\nv -0.5 0.5 0.5\n"
+                           "v 0.5 -0.5 0.5\nv 0.5 -0.5 -0.5\nv 0.5 0.5 -0.5\nv 0.5 0.5 0.5\n";
+  test::writeFile(dir / "malformed.obj", "o 1\n" + cube + "f 4 12 2 1\nf 2 6 5 1\nf -1 7 6 2\nf 0 7 8 5\n");
+  expectMeshError(dir / "malformed.obj", "malformed");
+  test::writeFile(dir / "malformed2.obj", "o -1\n" + cube + "usemtl DefaultDoesNotExist\nf\nf 2 6 5 1\nf 3 7 6 2\n");
+  try {
+    const LoadedMesh m = loadMesh(dir / "malformed2.obj");
+    EXPECT_EQ(m.info.triangles, 4u);  // if assimp accepts it, the two real quads survive
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("malformed2.obj"), std::string::npos) << e.what();
+  }
+  test::writeFile(dir / "OutOfMemory.off", "OFF\n353535235358 6 0\n-0.5 -0.5 0.5\n0.5 -0.5 0.5\n-0.5 0.5 0.5\n"
+                                           "0.5 0.5 0.5\n4 0 1 3 2\n");
+  expectMeshError(dir / "OutOfMemory.off", "header declares more vertices");
+  test::writeFile(dir / "huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+                                    "property float y\nproperty float z\nend_header\n");
+  expectMeshError(dir / "huge.ply", "header declares more vertices");
+}
+
 TEST(MeshLoader, ValidSmallFilesInEveryFormatLoad) {
   const auto dir = test::freshTempDir("formats");
   test::writeFile(dir / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
