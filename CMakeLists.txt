@@ -64,12 +64,14 @@ if(GIT_FOUND AND EXISTS "${CMAKE_SOURCE_DIR}/.git")
 endif()
 
 # ---------------------------------------------------------------------------
-# Libraries, in dependency order: scenes <- raster, rt <- shadows <- app
+# Libraries, in dependency order: scenes <- raster, rt <- shadows <- app, and
+# eval (metrics; scenes only) <- app
 # ---------------------------------------------------------------------------
 add_subdirectory(scenes)
 add_subdirectory(raster)
 add_subdirectory(rt)
 add_subdirectory(shadows)
+add_subdirectory(eval)
 add_subdirectory(app)
 
 if(PENUMBRA_BUILD_TESTS)

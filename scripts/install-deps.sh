@@ -9,6 +9,7 @@ PKGS=(
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libassimp-dev
+  fonts-dejavu-core
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
 for arg in "$@"; do

@@ -4,10 +4,13 @@
 
 #include <chrono>
 #include <cstdio>
-#include <iostream>
-#include <locale>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 
+#include "penumbra/app/compare.h"
 #include "penumbra/app/outputs.h"
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/scenes/error.h"
@@ -29,25 +32,6 @@ std::string withCommas(std::uint64_t v) {
   return out;
 }
 
-/// "--param key=value" or "--param algo.key=value" -> (key, value) for `algo`.
-std::vector<std::pair<std::string, std::string>> parseParams(const std::string& algo,
-                                                            const std::vector<std::string>& raw) {
-  std::vector<std::pair<std::string, std::string>> out;
-  for (const auto& p : raw) {
-    const auto eq = p.find('=');
-    if (eq == std::string::npos || eq == 0) inputError("--param ", p, ": expected key=value");
-    std::string key = p.substr(0, eq);
-    const std::string value = p.substr(eq + 1);
-    if (const auto dot = key.find('.'); dot != std::string::npos) {
-      if (key.substr(0, dot) != algo)
-        inputError("--param ", p, ": names algorithm '", key.substr(0, dot), "' but --algo is '", algo, "'");
-      key = key.substr(dot + 1);
-    }
-    out.emplace_back(key, value);
-  }
-  return out;
-}
-
 void printSceneSummary(const Scene& scene) {
   std::size_t tris = 0;
   for (const auto& o : scene.objects) tris += o.mesh->triangles.size();
@@ -55,35 +39,61 @@ void printSceneSummary(const Scene& scene) {
                scene.path.string().c_str(), scene.objects.size(), withCommas(tris).c_str(), scene.lights.size(),
                scene.frameCount());
   for (const auto& m : scene.meshes)
-    std::fprintf(stderr,
-                 "  mesh %s: %s vertices declared, %s used, %s triangles, %s zero-area dropped%s\n",
+    std::fprintf(stderr, "  mesh %s: %s vertices declared, %s used, %s triangles, %s zero-area dropped%s\n",
                  m.path.c_str(), withCommas(m.declaredVertices).c_str(), withCommas(m.vertices).c_str(),
                  withCommas(m.triangles).c_str(), withCommas(m.droppedDegenerate).c_str(),
                  m.hasNormals ? ", vertex normals" : ", face normals");
 }
 
-struct RenderArgs {
+/// Options shared by render and compare.
+struct CommonArgs {
   std::string scene = kDefaultScene;
-  std::string algo = "hard";
   std::vector<std::string> params;
   std::string out = "out";
   int tileSize = 32;
   int threads = 0;
-  int frame = 0;
   std::string cull = "none";
   std::uint64_t seed = 0;
   bool quiet = false;
+
+  [[nodiscard]] RenderOptions options() const {
+    RenderOptions o;
+    o.tileSize = tileSize;
+    o.threads = threads;
+    o.seed = seed;
+    o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
+    return o;
+  }
+};
+
+void addCommon(CLI::App* cmd, CommonArgs& a) {
+  cmd->add_option("scene", a.scene, "scene file, or the name of a built-in scene (see `penumbra scenes`)")
+      ->capture_default_str();
+  cmd->add_option("--out", a.out, "output directory")->capture_default_str();
+  cmd->add_option("--tile-size", a.tileSize, "rasterizer tile size in pixels, 4..256")->capture_default_str();
+  cmd->add_option("--threads", a.threads, "worker threads, 0 = all cores")->capture_default_str();
+  cmd->add_option("--cull", a.cull, "face culling in every pass")
+      ->check(CLI::IsMember({"none", "back", "front"}))
+      ->capture_default_str();
+  cmd->add_option("--seed", a.seed, "base seed for algorithms that sample")->capture_default_str();
+  cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
+}
+
+Scene loadCheckedScene(const CommonArgs& a) {
+  const auto path = resolveScenePath(a.scene);
+  return loadScene(path);
+}
+
+struct RenderArgs : CommonArgs {
+  std::string algo = "hard";
+  int frame = 0;
 };
 
 int cmdRender(const RenderArgs& a) {
   const auto tStart = std::chrono::steady_clock::now();
   const auto scenePath = resolveScenePath(a.scene);
-  ConfiguredAlgorithm algo = makeAlgorithm(a.algo, parseParams(a.algo, a.params));
-  RenderOptions opt;
-  opt.tileSize = a.tileSize;
-  opt.threads = a.threads;
-  opt.seed = a.seed;
-  opt.cull = a.cull == "back" ? CullMode::Back : a.cull == "front" ? CullMode::Front : CullMode::None;
+  ConfiguredAlgorithm algo = makeAlgorithm(a.algo, splitParams(a.algo, a.params, /*allowBare=*/true));
+  const RenderOptions opt = a.options();
   FrameRenderer renderer(opt);  // validates tile size and threads
   const Scene scene = loadScene(scenePath);
   if (a.frame < 0 || a.frame >= scene.frameCount())
@@ -91,36 +101,10 @@ int cmdRender(const RenderArgs& a) {
                " frame(s), 0..", scene.frameCount() - 1);
   if (!a.quiet) printSceneSummary(scene);
   prepareOutputDir(a.out);
-
-  const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm);
-  const std::filesystem::path dir(a.out);
-  std::vector<std::string> files = writeFrameImages(dir, f);
-
-  nlohmann::json stats = frameStatsJson(f, RasterConfig{opt.tileSize, opt.cull, false}, renderer.threads());
-  std::ostringstream hash;
-  hash << std::hex << scene.contentHash;
-  nlohmann::json meshes = nlohmann::json::array();
-  for (const auto& m : scene.meshes)
-    meshes.push_back({{"path", m.path}, {"declared_vertices", m.declaredVertices}, {"vertices", m.vertices},
-                      {"triangles", m.triangles}, {"dropped_degenerate", m.droppedDegenerate}});
-  stats["command"] = "render";
-  stats["penumbra_version"] = PENUMBRA_VERSION;
-  stats["git_revision"] = PENUMBRA_GIT_REVISION;
-  stats["scene"] = {{"path", std::filesystem::absolute(scene.path).lexically_normal().string()},
-                    {"name", scene.name},
-                    {"content_hash", "fnv1a64:" + hash.str()},
-                    {"frames", scene.frameCount()},
-                    {"meshes", meshes}};
-  stats["algorithm"] = {{"name", algo.info->name}, {"params", algo.params.values()}};
-  stats["cull"] = a.cull;
-  stats["seed"] = a.seed;
-  const double wallMs =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
-  stats["timings_ms"]["wall_including_io"] = wallMs;
-  files.push_back("stats.json");
-  stats["outputs"] = files;
-  writeTextFile(dir / "stats.json", stats.dump(2) + "\n");
-
+  const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm, a.quiet ? "" : algo.info->name);
+  const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
+  writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(),
+                       {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
   if (!a.quiet) {
     const auto& t = f.timings;
     std::fprintf(stderr,
@@ -128,9 +112,32 @@ int cmdRender(const RenderArgs& a) {
                  "shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
                  f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(), opt.tileSize,
                  t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total);
-    std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr, stats.json}\n",
-                 a.out.c_str());
+    std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr, stats.json}\n", a.out.c_str());
   }
+  return 0;
+}
+
+struct CompareCliArgs : CommonArgs {
+  std::string algos;
+  std::string reference = "reference";
+  int referenceSamples = 256;
+  std::string frames;
+};
+
+int cmdCompare(const CompareCliArgs& a) {
+  CompareRequest req;
+  req.scenePath = resolveScenePath(a.scene);
+  req.algos = a.algos;
+  req.reference = a.reference;
+  req.referenceSamples = a.referenceSamples;
+  req.params = a.params;
+  req.frames = a.frames;
+  req.out = a.out;
+  req.options = a.options();
+  req.quiet = a.quiet;
+  CompareSetup setup = prepareCompare(req);  // validates everything before any output
+  if (!a.quiet) printSceneSummary(setup.scene);
+  runCompare(setup);
   return 0;
 }
 
@@ -145,7 +152,8 @@ int cmdAlgos() {
   for (const auto& a : algorithmRegistry()) {
     std::printf("%s: %s\n  reference: %s\n", a.name.c_str(), a.summary.c_str(), a.reference.c_str());
     for (const auto& p : a.params) {
-      std::string type = p.type == ParamType::Float ? "float" : p.type == ParamType::Int ? "int" : p.type == ParamType::Bool ? "bool" : "";
+      std::string type = p.type == ParamType::Float ? "float" : p.type == ParamType::Int ? "int"
+                         : p.type == ParamType::Bool ? "bool" : "";
       if (p.type == ParamType::Choice)
         for (const auto& c : p.choices) type += (type.empty() ? "" : "|") + c;
       std::printf("  --param %s.%s=<%s>  default %s%s%s\n      %s\n", a.name.c_str(), p.key.c_str(), type.c_str(),
@@ -166,19 +174,28 @@ int runCli(int argc, char** argv) {
 
   RenderArgs ra;
   CLI::App* render = app.add_subcommand("render", "render one frame of a scene with one shadow algorithm");
-  render->add_option("scene", ra.scene, "scene file, or the name of a built-in scene (see `penumbra scenes`)")
-      ->capture_default_str();
+  addCommon(render, ra);
   render->add_option("--algo", ra.algo, "shadow algorithm (see `penumbra algos`)")->capture_default_str();
   render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable");
-  render->add_option("--out", ra.out, "output directory")->capture_default_str();
-  render->add_option("--tile-size", ra.tileSize, "rasterizer tile size in pixels, 4..256")->capture_default_str();
-  render->add_option("--threads", ra.threads, "worker threads, 0 = all cores")->capture_default_str();
   render->add_option("--frame", ra.frame, "animation frame to render, 0-based")->capture_default_str();
-  render->add_option("--cull", ra.cull, "face culling in every pass")
-      ->check(CLI::IsMember({"none", "back", "front"}))
+
+  CompareCliArgs ca;
+  ca.algos = "hard";
+  CLI::App* compare = app.add_subcommand(
+      "compare", "render algorithms and a ground truth, and measure their errors (metrics.csv, sheet.png)");
+  addCommon(compare, ca);
+  compare->add_option("--algos", ca.algos,
+                      "comma-separated algorithms; name@tag makes a variant with its own --param name@tag.key=value")
       ->capture_default_str();
-  render->add_option("--seed", ra.seed, "base seed for algorithms that sample")->capture_default_str();
-  render->add_flag("--quiet,-q", ra.quiet, "print nothing but errors");
+  compare->add_option("--reference", ca.reference, "ground truth: reference (Embree rays) or analytic (exact)")
+      ->check(CLI::IsMember({"reference", "analytic"}))
+      ->capture_default_str();
+  compare->add_option("--reference-samples", ca.referenceSamples,
+                      "light samples of the Embree ground truth: 1, 16, 64, 256, 1024 or 4096")
+      ->capture_default_str();
+  compare->add_option("--param", ca.params,
+                      "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable");
+  compare->add_option("--frames", ca.frames, "frame range A:B (inclusive) or one frame F; default 0");
 
   CLI::App* scenes = app.add_subcommand("scenes", "list the built-in scenes");
   CLI::App* algos = app.add_subcommand("algos", "list the shadow algorithms and their parameters");
@@ -198,6 +215,7 @@ int runCli(int argc, char** argv) {
 
   try {
     if (render->parsed()) return cmdRender(ra);
+    if (compare->parsed()) return cmdCompare(ca);
     if (scenes->parsed()) return cmdScenes();
     if (algos->parsed()) return cmdAlgos();
   } catch (const InputError& e) {

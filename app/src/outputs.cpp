@@ -8,6 +8,7 @@
 
 #include "penumbra/scenes/error.h"
 #include "penumbra/shadows/shading.h"
+#include "version.h"
 
 namespace penumbra {
 
@@ -179,6 +180,72 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
         {"total", f.timings.total}}},
       {"visibility_hash", "fnv1a64:" + vh.str()},
   };
+}
+
+}  // namespace penumbra
+
+namespace penumbra {
+
+bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& f) {
+  std::uint32_t lights = 0, samples = 0, words = 0;
+  for (const SampleMasks& m : f.masks)
+    if (!m.bits.empty()) {
+      ++lights;
+      samples = static_cast<std::uint32_t>(m.samples);
+      words = static_cast<std::uint32_t>(m.wordsPerPixel);
+    }
+  if (lights == 0) return false;
+  std::string data = "PNMBMASK";
+  auto put32 = [&](std::uint32_t v) { data.append(reinterpret_cast<const char*>(&v), 4); };
+  put32(1);  // version
+  put32(static_cast<std::uint32_t>(f.view.width));
+  put32(static_cast<std::uint32_t>(f.view.height));
+  put32(static_cast<std::uint32_t>(f.masks.size()));
+  put32(samples);
+  put32(words);
+  for (std::size_t l = 0; l < f.masks.size(); ++l) {
+    const SampleMasks& m = f.masks[l];
+    put32(m.bits.empty() ? 0u : 1u);  // present flag per light
+    if (!m.bits.empty()) data.append(reinterpret_cast<const char*>(m.bits.data()), m.bits.size() * 8);
+  }
+  writeTextFile(path, data);
+  return true;
+}
+
+std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, const FrameOutput& f,
+                                              const Scene& scene, const ConfiguredAlgorithm& algo,
+                                              const RenderOptions& opt, int threads, const nlohmann::json& extra) {
+  std::vector<std::string> files = writeFrameImages(dir, f);
+  if (writeSampleMasks(dir / "occlusion_masks.bin", f)) files.push_back("occlusion_masks.bin");
+  nlohmann::json stats = frameStatsJson(f, RasterConfig{opt.tileSize, opt.cull, false}, threads);
+  std::ostringstream hash;
+  hash << std::hex << scene.contentHash;
+  nlohmann::json meshes = nlohmann::json::array();
+  for (const auto& m : scene.meshes)
+    meshes.push_back({{"path", m.path}, {"declared_vertices", m.declaredVertices}, {"vertices", m.vertices},
+                      {"triangles", m.triangles}, {"dropped_degenerate", m.droppedDegenerate}});
+  stats["penumbra_version"] = PENUMBRA_VERSION;
+  stats["git_revision"] = PENUMBRA_GIT_REVISION;
+  stats["scene"] = {{"path", std::filesystem::absolute(scene.path).lexically_normal().string()},
+                    {"name", scene.name},
+                    {"content_hash", "fnv1a64:" + hash.str()},
+                    {"frames", scene.frameCount()},
+                    {"meshes", meshes}};
+  stats["algorithm"] = {{"name", algo.info->name}, {"params", algo.params.values()}};
+  stats["cull"] = opt.cull == CullMode::Back ? "back" : opt.cull == CullMode::Front ? "front" : "none";
+  stats["seed"] = opt.seed;
+  nlohmann::json counters = nlohmann::json::array();
+  for (const auto& perLight : f.counters) {
+    nlohmann::json c = nlohmann::json::object();
+    for (const auto& [k, v] : perLight) c[k] = v;
+    counters.push_back(c);
+  }
+  stats["algorithm_counters"] = counters;
+  stats.merge_patch(extra);
+  files.push_back("stats.json");
+  stats["outputs"] = files;
+  writeTextFile(dir / "stats.json", stats.dump(2) + "\n");
+  return files;
 }
 
 }  // namespace penumbra

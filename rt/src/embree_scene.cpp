@@ -68,6 +68,8 @@ void EmbreeScene::build(const WorldGeometry& world) {
   rtcCommitScene(im.scene);
 }
 
+RTCSceneTy* EmbreeScene::handle() const { return impl_->scene; }
+
 bool EmbreeScene::occluded(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);

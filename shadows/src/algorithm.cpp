@@ -4,13 +4,16 @@
 #include <tbb/parallel_for.h>
 
 #include "penumbra/scenes/error.h"
+#include "penumbra/shadows/analytic.h"
 #include "penumbra/shadows/hard.h"
+#include "penumbra/shadows/reference.h"
 
 namespace penumbra {
 
 const std::vector<AlgorithmInfo>& algorithmRegistry() {
   // Explicit list (not static self-registration, which static libraries drop).
-  static const std::vector<AlgorithmInfo> registry = {hardShadowAlgorithmInfo()};
+  static const std::vector<AlgorithmInfo> registry = {hardShadowAlgorithmInfo(), referenceAlgorithmInfo(),
+                                                      analyticAlgorithmInfo()};
   return registry;
 }
 
@@ -32,12 +35,14 @@ ConfiguredAlgorithm makeAlgorithm(const std::string& name,
 }
 
 void forEachRow(const ViewSampleBuffer& view, std::span<float> visibility,
-                const std::function<void(int y, std::span<float> row)>& fn) {
+                const std::function<void(int y, std::span<float> row)>& fn, Progress* progress) {
   PENUMBRA_CHECK(visibility.size() == static_cast<std::size_t>(view.width) * view.height, "visibility size ",
                  visibility.size(), " for ", view.width, "x", view.height);
   tbb::parallel_for(tbb::blocked_range<int>(0, view.height, 1), [&](const tbb::blocked_range<int>& r) {
-    for (int y = r.begin(); y != r.end(); ++y)
+    for (int y = r.begin(); y != r.end(); ++y) {
       fn(y, visibility.subspan(static_cast<std::size_t>(y) * view.width, view.width));
+      if (progress) progress->advance(1);
+    }
   });
 }
 

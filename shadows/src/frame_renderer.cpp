@@ -33,7 +33,8 @@ FrameRenderer::~FrameRenderer() = default;
 
 int FrameRenderer::threads() const { return impl_->arena.max_concurrency(); }
 
-const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm) {
+const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
+                                         const std::string& progressLabel) {
   Impl& im = *impl_;
   FrameOutput& o = im.out;
   o.frame = frame;
@@ -52,10 +53,18 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     o.viewStats = im.raster.stats();
     o.timings.viewRaster = msSince(t);
 
+    t = Clock::now();
+    algorithm.beginFrame(FrameContext{o.scene, o.world, frame});
+    o.timings.mapBuild += msSince(t);
+
     const std::size_t nl = o.scene.lights.size();
     o.maps.resize(nl);
     o.lightStats.resize(nl);
     o.visibility.resize(nl);
+    o.counters.resize(nl);
+    o.masks.resize(nl);
+    o.shadowMsPerLight.assign(nl, 0.0);
+    o.mapBuildMsPerLight.assign(nl, 0.0);
     for (std::size_t li = 0; li < nl; ++li) {
       const Light& light = o.scene.lights[li];
       t = Clock::now();
@@ -63,15 +72,26 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       o.lightStats[li] = im.raster.stats();
       o.timings.lightRaster += msSince(t);
 
-      const ShadowInputs in{o.view, o.camera, o.world, light, li, o.maps[li], im.options.seed};
+      std::unique_ptr<Progress> progress;
+      if (!progressLabel.empty())
+        progress = std::make_unique<Progress>(progressLabel + " light " + std::to_string(li) + " frame " +
+                                                  std::to_string(frame),
+                                              static_cast<std::uint64_t>(o.view.height));
+      const ShadowInputs in{o.view, o.camera, o.world, light, li, o.maps[li], im.options.seed, progress.get()};
       t = Clock::now();
       algorithm.buildMaps(in);
-      o.timings.mapBuild += msSince(t);
+      o.mapBuildMsPerLight[li] = msSince(t);
+      o.timings.mapBuild += o.mapBuildMsPerLight[li];
 
       t = Clock::now();
       o.visibility[li].resize(o.view.samples.size());
       algorithm.computeVisibility(in, o.visibility[li]);
-      o.timings.shadow += msSince(t);
+      o.shadowMsPerLight[li] = msSince(t);
+      o.timings.shadow += o.shadowMsPerLight[li];
+      if (progress) progress->finish();
+      o.counters[li] = algorithm.counters();
+      if (const SampleMasks* m = algorithm.sampleMasks()) o.masks[li] = *m;
+      else o.masks[li] = SampleMasks{};
     }
     t = Clock::now();
     shadeFrame(o.scene, o.view, o.visibility, o.linearRgb);

@@ -140,5 +140,78 @@ TEST(Cli, AFailedRenderNeverLeavesAStatsFileBehind) {
     EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
 }
 
+std::vector<std::string> csvLines(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::vector<std::string> lines;
+  std::string l;
+  while (std::getline(in, l)) lines.push_back(l);
+  return lines;
+}
+
+TEST(Cli, CompareWritesOutputsMetricsAndSheet) {
+  const auto out = test::freshTempDir("compare");
+  const auto r = runCli("compare analytic -q --algos hard,reference --reference analytic --reference-samples 64 "
+                        "--param reference.samples=64 --out " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* f : {"metrics.csv", "metrics.json", "sheet.png", "truth/visibility.exr", "truth/stats.json",
+                        "hard/error.png", "hard/image.png", "hard/visibility.exr", "hard/stats.json",
+                        "reference/error.png", "reference/stats.json"})
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  const auto lines = csvLines(out / "metrics.csv");
+  ASSERT_EQ(lines.size(), 3u);  // header + 2 algorithms x 1 light x 1 frame
+  for (const char* col : {"rmse", "mae", "max_abs", "p99_abs", "umbra_rmse", "lit_rmse", "penumbra_rmse", "light_leak",
+                          "over_darkening", "temporal_instability", "shadow_ms", "total_ms"})
+    EXPECT_NE(lines[0].find(col), std::string::npos) << col;
+  std::ifstream in(out / "metrics.json");
+  const auto doc = nlohmann::json::parse(in);
+  const auto& rows = doc["rows"];
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0]["algorithm"], "hard");
+  EXPECT_EQ(rows[1]["algorithm"], "reference");
+  // Against the exact answer, 64 rays per pixel beat a hard shadow everywhere that matters.
+  EXPECT_LT(rows[1]["penumbra_rmse"].get<double>(), rows[0]["penumbra_rmse"].get<double>() / 5.0);
+  EXPECT_GT(rows[0]["over_darkening"].get<double>(), 0.0);
+  EXPECT_GT(rows[0]["light_leak"].get<double>(), 0.0);
+  EXPECT_TRUE(rows[0]["temporal_instability"].is_null());  // one frame only
+}
+
+TEST(Cli, CompareVariantsAndFrameRangesWithTemporalInstability) {
+  const auto dir = test::freshTempDir("anim");
+  // The analytic scene with its occluder sliding along x over 3 frames.
+  std::ifstream src(test::builtinScene("analytic"));
+  std::string text((std::istreambuf_iterator<char>(src)), std::istreambuf_iterator<char>());
+  text.replace(text.rfind('}'), 1, R"(, "animation": {"frames": 3, "tracks": [{"target": "object:occluder",
+      "keys": [{"frame": 0, "translate": [0, 2, 0]}, {"frame": 2, "translate": [0.2, 2, 0]}]}]}})");
+  test::writeFile(dir / "moving.json", text);
+  const auto out = dir / "out";
+  const auto r = runCli("compare " + q(dir / "moving.json") + " -q --algos hard@tight,hard@loose --reference analytic "
+                        "--param hard@tight.bias=0.1 --param hard@loose.bias=5 --frames 0:2 --out " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(out / "hard@tight" / "frame_0002" / "error.png"));
+  std::ifstream in(out / "metrics.json");
+  const auto doc = nlohmann::json::parse(in);
+  ASSERT_EQ(doc["rows"].size(), 6u);  // 2 variants x 1 light x 3 frames
+  int withTemporal = 0;
+  for (const auto& row : doc["rows"]) {
+    if (row["frame"] == 0) EXPECT_TRUE(row["temporal_instability"].is_null());
+    else withTemporal += row["temporal_instability"].get<double>() > 0.0;
+    EXPECT_NE(row["params"].get<std::string>().find(row["algorithm"] == "hard@tight" ? "bias=0.1" : "bias=5"),
+              std::string::npos);
+  }
+  EXPECT_EQ(withTemporal, 4);  // hard shadows snap from texel to texel as the occluder moves
+}
+
+TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
+  expectBadInput("compare analytic --algos ,", "at least one algorithm");
+  expectBadInput("compare analytic --algos hard,hard", "listed twice");
+  expectBadInput("compare analytic --algos hard --param pcss.x=1", "not in --algos");
+  expectBadInput("compare analytic --algos hard --param bias=1", "expected algo.key=value");
+  expectBadInput("compare analytic --algos hard --frames 0:3", "out of range");
+  expectBadInput("compare analytic --algos hard --reference-samples 100", "1, 16, 64, 256, 1024 or 4096");
+  expectBadInput("compare analytic --algos hard --reference bogus", "reference");
+  PENUMBRA_REQUIRE_MESHES();
+  expectBadInput("compare cube --algos hard --reference analytic", "analytic");
+}
+
 }  // namespace
 }  // namespace penumbra

@@ -16,6 +16,8 @@
 
 #include "penumbra/scenes/scene.h"
 
+struct RTCSceneTy;
+
 namespace penumbra {
 
 class EmbreeScene {
@@ -39,6 +41,8 @@ class EmbreeScene {
                                    float& tHit) const;
 
   [[nodiscard]] bool refitted() const { return refitted_; }
+  /// The committed Embree scene, for packet and stream queries (shadow_rays.cpp).
+  [[nodiscard]] RTCSceneTy* handle() const;
 
  private:
   struct Impl;

@@ -21,8 +21,39 @@
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/shadows/params.h"
+#include "penumbra/shadows/progress.h"
 
 namespace penumbra {
+
+/// What an algorithm sees once per frame, before any light.
+struct FrameContext {
+  const Scene& scene;  // evaluated at the frame
+  const WorldGeometry& world;
+  int frame = 0;
+};
+
+/// Per-sample occlusion of one light: for pixel p, bit i of the words
+/// [p * wordsPerPixel, (p + 1) * wordsPerPixel) is 1 when light sample i is
+/// occluded (64 samples per word, sample i in word i / 64, bit i % 64). Background
+/// pixels have no bits set.
+struct SampleMasks {
+  int width = 0, height = 0, samples = 0, wordsPerPixel = 0;
+  std::vector<std::uint64_t> bits;
+
+  void resize(int w, int h, int n) {
+    width = w;
+    height = h;
+    samples = n;
+    wordsPerPixel = (n + 63) / 64;
+    bits.assign(static_cast<std::size_t>(w) * h * wordsPerPixel, 0ull);
+  }
+  [[nodiscard]] std::span<std::uint64_t> pixel(std::size_t p) {
+    return {bits.data() + p * wordsPerPixel, static_cast<std::size_t>(wordsPerPixel)};
+  }
+  [[nodiscard]] std::span<const std::uint64_t> pixel(std::size_t p) const {
+    return {bits.data() + p * wordsPerPixel, static_cast<std::size_t>(wordsPerPixel)};
+  }
+};
 
 struct ShadowInputs {
   const ViewSampleBuffer& view;
@@ -32,16 +63,26 @@ struct ShadowInputs {
   std::size_t lightIndex = 0;
   const LightDepthMap& map;    // the light's depth map
   std::uint64_t seed = 0;      // base seed for any random numbers (see docs/architecture.md)
+  Progress* progress = nullptr;  // optional; forEachRow advances it by one per row
 };
 
 class ShadowAlgorithm {
  public:
   virtual ~ShadowAlgorithm() = default;
+  /// Once per frame, before the lights: per-frame set-up such as building or
+  /// refitting an acceleration structure. Timed as part of `map_build`. Throws
+  /// InputError if the algorithm cannot handle the scene.
+  virtual void beginFrame(const FrameContext& /*frame*/) {}
   /// Map post-processing for this light (moments, prefiltered maps, ...), run after
   /// the light's map is rendered and timed separately as `map_build`.
   virtual void buildMaps(const ShadowInputs& /*in*/) {}
   /// Writes V for every pixel; `visibility` has view.width * view.height entries.
   virtual void computeVisibility(const ShadowInputs& in, std::span<float> visibility) = 0;
+  /// Counters of the last computeVisibility call (e.g. rays traced), for stats.json.
+  [[nodiscard]] virtual std::vector<std::pair<std::string, double>> counters() const { return {}; }
+  /// Per-sample occlusion masks of the last computeVisibility call, when the
+  /// algorithm produced them (e.g. reference with dump_masks=true).
+  [[nodiscard]] virtual const SampleMasks* sampleMasks() const { return nullptr; }
 };
 
 struct AlgorithmInfo {
@@ -70,6 +111,6 @@ ConfiguredAlgorithm makeAlgorithm(const std::string& name,
 /// Runs fn(y, rowSpan) for every image row in parallel; rowSpan is the row's slice
 /// of `visibility`. This is the single level of parallelism for per-pixel kernels.
 void forEachRow(const ViewSampleBuffer& view, std::span<float> visibility,
-                const std::function<void(int y, std::span<float> row)>& fn);
+                const std::function<void(int y, std::span<float> row)>& fn, Progress* progress = nullptr);
 
 }  // namespace penumbra

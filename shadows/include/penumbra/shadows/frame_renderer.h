@@ -41,6 +41,9 @@ struct FrameOutput {
   std::vector<LightDepthMap> maps;  // one per light
   std::vector<RasterStats> lightStats;
   std::vector<std::vector<float>> visibility;  // one buffer per light
+  std::vector<std::vector<std::pair<std::string, double>>> counters;  // algorithm counters per light
+  std::vector<SampleMasks> masks;  // per light, when the algorithm produced them (else empty)
+  std::vector<double> shadowMsPerLight, mapBuildMsPerLight;  // per-light parts of timings
   std::vector<glm::vec3> linearRgb;
   FrameTimings timings;
 };
@@ -51,8 +54,11 @@ class FrameRenderer {
   ~FrameRenderer();
 
   /// Renders `frame` of `scene` with `algorithm`. The returned reference stays
-  /// valid until the next call. Throws InputError for a bad frame or tile size.
-  const FrameOutput& render(const Scene& scene, int frame, ShadowAlgorithm& algorithm);
+  /// valid until the next call. Throws InputError for a bad frame or tile size, or
+  /// when the algorithm cannot handle the scene. A non-empty `progressLabel` shows
+  /// progress of each light's shadow pass on stderr.
+  const FrameOutput& render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
+                            const std::string& progressLabel = "");
 
   [[nodiscard]] int threads() const;
 

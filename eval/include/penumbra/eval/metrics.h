@@ -1,0 +1,56 @@
+// Accuracy metrics of a visibility buffer against a reference (docs/metrics.md).
+//
+// All statistics are over *covered* pixels (pixels with a surface), per light:
+//  * RMSE, MAE, max |e| and the 99th percentile of |e|, with e = V - V_ref;
+//  * the same, split by the reference's region: umbra (V_ref <= 0.02), lit
+//    (V_ref >= 0.98) and penumbra (in between);
+//  * light leak: the fraction of covered pixels with V - V_ref > 0.1;
+//  * over-darkening: the fraction with V_ref - V > 0.1 (shadow acne lands here);
+//  * temporal instability (animations): the mean over pixels covered in both
+//    frames of |(V_t - V_{t-1}) - (V_ref,t - V_ref,t-1)|.
+// The statistics themselves come from OpenImageIO's ImageBufAlgo (sub, mul, abs,
+// clamp, compare, histogram), run single-threaded so that results are bit-identical
+// from run to run; the percentile has a resolution of 1e-4.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace penumbra {
+
+struct ErrorStats {
+  double rmse = 0.0, mae = 0.0, maxAbs = 0.0, p99Abs = 0.0;
+  std::uint64_t pixels = 0;  // pixels in the region
+};
+
+struct MetricThresholds {
+  float umbra = 0.02f;        // V_ref <= this is umbra
+  float lit = 0.98f;          // V_ref >= this is lit
+  float leak = 0.1f;          // V - V_ref > this is a light leak
+  float overDarkening = 0.1f; // V_ref - V > this is over-darkening
+};
+
+struct VisibilityMetrics {
+  ErrorStats all, umbra, lit, penumbra;
+  double lightLeak = 0.0;      // fraction of covered pixels
+  double overDarkening = 0.0;  // fraction of covered pixels
+  std::uint64_t covered = 0;
+};
+
+/// `covered[i]` is nonzero for pixels with a surface. All spans hold width*height values.
+VisibilityMetrics computeMetrics(std::span<const float> v, std::span<const float> ref,
+                                 std::span<const std::uint8_t> covered, int width, int height,
+                                 const MetricThresholds& t = {});
+
+/// Temporal instability between consecutive frames (see above); 0 if no pixel is
+/// covered in both.
+double temporalInstability(std::span<const float> v, std::span<const float> vPrev, std::span<const float> ref,
+                           std::span<const float> refPrev, std::span<const std::uint8_t> covered,
+                           std::span<const std::uint8_t> coveredPrev, int width, int height);
+
+/// Column names and values of one metrics row, in a fixed order (metrics.csv).
+std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m);
+
+}  // namespace penumbra

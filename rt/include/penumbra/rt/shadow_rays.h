@@ -1,0 +1,52 @@
+// Shadow rays from one receiver point to every sample of a light, with Embree.
+//
+// Ray set-up rules (shared with every algorithm that claims to agree with the
+// reference sample by sample):
+//  * Horizon: a light sample s with dot(n_g, s - p) <= 0 lies behind the receiver's
+//    own tangent plane (n_g is the geometric normal, turned towards the camera), so
+//    it is occluded by the receiver itself and no ray is traced.
+//  * Origin: p is moved off its surface along n_g by a few hundred float ulps per
+//    coordinate (Waechter & Binder, "A Fast and Robust Method for Avoiding
+//    Self-Intersection", Ray Tracing Gems, ch. 6, 2019): offsetRayOrigin. An offset
+//    in ulps scales with |p|, so it works for any scene units, unlike a fixed
+//    epsilon; near the world origin a small absolute offset takes over. p is on the
+//    true triangle to within a float rounding (see view_samples.h), far less than the
+//    offset, so a receiver never shadows itself through round-off.
+//  * Segment: origin + t (s - origin) for t in [0, 1 - 1e-4]; geometry within 0.01%
+//    of the distance from the light sample does not count (a light embedded in a
+//    surface is not occluded by that surface).
+//  * A sample is visible iff Embree reports no hit (RTC_SCENE_FLAG_ROBUST, so rays
+//    do not leak through shared edges).
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/rt/embree_scene.h"
+
+namespace penumbra {
+
+enum class RayQuery {
+  Single,    // rtcOccluded1 per sample
+  Packet16,  // rtcOccluded16 over groups of 16 samples
+  Stream,    // rtcOccluded1M over all samples of the receiver, coherent flag
+};
+
+struct ShadowRayCounts {
+  std::uint64_t traced = 0;        // rays given to Embree
+  std::uint64_t belowHorizon = 0;  // samples occluded by the receiver's own plane
+};
+
+/// The offset ray origin for surface point p with unit normal n.
+glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n);
+
+/// Occlusion of every sample for one receiver. Bit i of `mask` (64 samples per
+/// word, mask.size() >= ceil(N/64), zeroed here) is set when sample i is occluded.
+/// Returns the number of visible samples.
+int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::vec3& wsGeomNormal,
+                  std::span<const glm::vec3> wsSamples, RayQuery query, std::span<std::uint64_t> mask,
+                  ShadowRayCounts& counts);
+
+}  // namespace penumbra

@@ -1,0 +1,59 @@
+// Metrics against values computed by hand on small synthetic buffers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "penumbra/eval/metrics.h"
+
+namespace penumbra {
+namespace {
+
+TEST(Metrics, HandComputedRegionsLeakAndDarkening) {
+  // 4x2 image, 7 covered pixels (pixel 7 is background and must be ignored).
+  //   ref: 0 (umbra), 0.01 (umbra), 0.5, 0.5 (penumbra), 1, 1, 0.99 (lit), bg
+  //   v:   0.2, 0.01, 0.3, 0.65, 1, 0.8, 0.99, 123
+  const std::vector<float> ref = {0.0f, 0.01f, 0.5f, 0.5f, 1.0f, 1.0f, 0.99f, 0.0f};
+  const std::vector<float> v = {0.2f, 0.01f, 0.3f, 0.65f, 1.0f, 0.8f, 0.99f, 123.0f};
+  const std::vector<std::uint8_t> cov = {1, 1, 1, 1, 1, 1, 1, 0};
+  const VisibilityMetrics m = computeMetrics(v, ref, cov, 4, 2);
+  // Errors e = v - ref: +0.2, 0, -0.2, +0.15, 0, -0.2, 0.
+  EXPECT_EQ(m.covered, 7u);
+  EXPECT_NEAR(m.all.mae, (0.2 + 0.2 + 0.15 + 0.2) / 7.0, 1e-6);
+  EXPECT_NEAR(m.all.rmse, std::sqrt((0.04 + 0.04 + 0.0225 + 0.04) / 7.0), 1e-6);
+  EXPECT_NEAR(m.all.maxAbs, 0.2, 1e-6);
+  EXPECT_EQ(m.umbra.pixels, 2u);
+  EXPECT_NEAR(m.umbra.mae, 0.1, 1e-6);
+  EXPECT_EQ(m.penumbra.pixels, 2u);
+  EXPECT_NEAR(m.penumbra.mae, 0.175, 1e-6);
+  EXPECT_NEAR(m.penumbra.maxAbs, 0.2, 1e-6);
+  EXPECT_EQ(m.lit.pixels, 3u);
+  EXPECT_NEAR(m.lit.mae, 0.2 / 3.0, 1e-6);
+  // Leak: v - ref > 0.1 at pixels 0 and 3; over-darkening at pixels 2 and 5.
+  EXPECT_NEAR(m.lightLeak, 2.0 / 7.0, 1e-9);
+  EXPECT_NEAR(m.overDarkening, 2.0 / 7.0, 1e-9);
+  // p99 of |e| over 7 pixels is the largest value, to the 1e-4 histogram resolution.
+  EXPECT_NEAR(m.all.p99Abs, 0.2, 1e-4);
+}
+
+TEST(Metrics, PerfectMatchIsZeroEverywhere) {
+  const std::vector<float> ref = {0.0f, 0.3f, 1.0f, 0.7f};
+  const std::vector<std::uint8_t> cov = {1, 1, 1, 1};
+  const VisibilityMetrics m = computeMetrics(ref, ref, cov, 2, 2);
+  EXPECT_EQ(m.all.rmse, 0.0);
+  EXPECT_EQ(m.all.maxAbs, 0.0);
+  EXPECT_EQ(m.all.p99Abs, 0.0);
+  EXPECT_EQ(m.lightLeak, 0.0);
+}
+
+TEST(Metrics, TemporalInstabilityMeasuresChangeThatTheReferenceDoesNotHave) {
+  // The reference is static; the algorithm flickers by 0.1 at two of four pixels.
+  const std::vector<float> ref = {0.5f, 0.5f, 1.0f, 0.0f};
+  const std::vector<float> v0 = {0.5f, 0.5f, 1.0f, 0.0f}, v1 = {0.6f, 0.5f, 0.9f, 0.0f};
+  const std::vector<std::uint8_t> cov = {1, 1, 1, 1};
+  EXPECT_NEAR(temporalInstability(v1, v0, ref, ref, cov, cov, 2, 2), 0.2 / 4.0, 1e-7);
+  // If the reference moves the same way, the change is correct and costs nothing.
+  EXPECT_NEAR(temporalInstability(v1, v0, v1, v0, cov, cov, 2, 2), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace penumbra
