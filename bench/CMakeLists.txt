@@ -14,3 +14,7 @@ if(PEER_GL_FOUND)
 else()
   message(STATUS "EGL/OpenGL not found: bench_llvmpipe (the llvmpipe peer comparison) is not built")
 endif()
+
+add_executable(bench_reference reference_bench.cpp)
+target_link_libraries(bench_reference PRIVATE penumbra_shadows benchmark::benchmark embree)
+target_compile_definitions(bench_reference PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")

@@ -1,6 +1,9 @@
 #include "penumbra/rt/shadow_rays.h"
 
 #include <embree3/rtcore.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <bit>
@@ -13,7 +16,15 @@ namespace penumbra {
 
 namespace {
 constexpr float kTFar = 1.0f - 1e-4f;
+
+// Baseline x86-64 has no popcnt instruction; std::popcount would call libgcc.
+inline int popcount16(std::uint32_t v) {
+  v = v - ((v >> 1) & 0x5555u);
+  v = (v & 0x3333u) + ((v >> 2) & 0x3333u);
+  v = (v + (v >> 4)) & 0x0f0fu;
+  return static_cast<int>((v + (v >> 8)) & 0x1fu);
 }
+}  // namespace
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
   // Constants from Waechter & Binder (2019): 256 ulps, and an absolute 1/65536
@@ -29,9 +40,31 @@ glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
   return out;
 }
 
+void SamplePositions::assign(std::span<const glm::vec3> positions) {
+  aos.assign(positions.begin(), positions.end());
+  const std::size_t padded = (positions.size() + 15) / 16 * 16;
+  x.resize(padded);
+  y.resize(padded);
+  z.resize(padded);
+  for (std::size_t i = 0; i < padded; ++i) {
+    const glm::vec3& p = positions[std::min(i, positions.size() - 1)];
+    x[i] = p.x;
+    y[i] = p.y;
+    z[i] = p.z;
+  }
+}
+
 int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::vec3& n,
                   std::span<const glm::vec3> samples, RayQuery query, std::span<std::uint64_t> mask,
                   ShadowRayCounts& counts) {
+  SamplePositions sp;
+  sp.assign(samples);
+  return traceReceiver(scene, wsPos, n, sp, query, mask, counts);
+}
+
+int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::vec3& n, const SamplePositions& sp,
+                  RayQuery query, std::span<std::uint64_t> mask, ShadowRayCounts& counts) {
+  const std::span<const glm::vec3> samples = sp.aos;
   const int N = static_cast<int>(samples.size());
   PENUMBRA_CHECK(mask.size() * 64 >= samples.size(), "mask words ", mask.size(), " samples ", N);
   std::fill(mask.begin(), mask.end(), 0ull);
@@ -42,7 +75,10 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   int visible = 0;
   auto setBit = [&](int i) { mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63); };
-  auto above = [&](int i) { return glm::dot(n, samples[i] - wsPos) > 0.0f; };
+  auto above = [&](int i) {
+    const glm::vec3 a = samples[i] - wsPos;
+    return (n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f;
+  };
 
   switch (query) {
     case RayQuery::Single: {
@@ -71,44 +107,76 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
       break;
     }
     case RayQuery::Packet16: {
+      // Lane-invariant fields are written once per receiver; each packet refills
+      // directions, tfar (Embree overwrites it on a hit) and validity from the SoA
+      // sample arrays. The horizon test uses the same expression as above(),
+      // ((n.x a.x + n.y a.y) + n.z a.z) with a = s - p, so every query kind agrees.
       alignas(64) RTCRay16 r;
       alignas(64) int valid[16];
+      for (int k = 0; k < 16; ++k) {
+        r.org_x[k] = o.x;
+        r.org_y[k] = o.y;
+        r.org_z[k] = o.z;
+        r.tnear[k] = 0.0f;
+        r.time[k] = 0.0f;
+        r.mask[k] = 0xffffffffu;
+        r.id[k] = static_cast<unsigned>(k);
+        r.flags[k] = 0;
+      }
       for (int base = 0; base < N; base += 16) {
         const int n16 = std::min(16, N - base);
-        int live = 0;
+        const std::uint32_t lanes = n16 == 16 ? 0xffffu : (1u << n16) - 1u;
+        std::uint32_t aboveBits = 0;
+#if defined(__SSE2__)
+        const __m128 ox = _mm_set1_ps(o.x), oy = _mm_set1_ps(o.y), oz = _mm_set1_ps(o.z);
+        const __m128 px = _mm_set1_ps(wsPos.x), py = _mm_set1_ps(wsPos.y), pz = _mm_set1_ps(wsPos.z);
+        const __m128 nx = _mm_set1_ps(n.x), ny = _mm_set1_ps(n.y), nz = _mm_set1_ps(n.z);
+        const __m128 tfar = _mm_set1_ps(kTFar), zero = _mm_setzero_ps();
+        for (int k = 0; k < 16; k += 4) {
+          const __m128 sx = _mm_loadu_ps(&sp.x[base + k]), sy = _mm_loadu_ps(&sp.y[base + k]),
+                       sz = _mm_loadu_ps(&sp.z[base + k]);
+          _mm_store_ps(&r.dir_x[k], _mm_sub_ps(sx, ox));
+          _mm_store_ps(&r.dir_y[k], _mm_sub_ps(sy, oy));
+          _mm_store_ps(&r.dir_z[k], _mm_sub_ps(sz, oz));
+          _mm_store_ps(&r.tfar[k], tfar);
+          const __m128 h = _mm_add_ps(
+              _mm_add_ps(_mm_mul_ps(nx, _mm_sub_ps(sx, px)), _mm_mul_ps(ny, _mm_sub_ps(sy, py))),
+              _mm_mul_ps(nz, _mm_sub_ps(sz, pz)));
+          const __m128 ok = _mm_cmpgt_ps(h, zero);
+          _mm_store_ps(reinterpret_cast<float*>(&valid[k]), ok);
+          aboveBits |= static_cast<std::uint32_t>(_mm_movemask_ps(ok)) << k;
+        }
+#else
         for (int k = 0; k < 16; ++k) {
-          const int i = base + k;
-          valid[k] = 0;
-          if (k >= n16) continue;
-          if (!above(i)) {
-            setBit(i);
-            ++counts.belowHorizon;
-            continue;
-          }
-          const glm::vec3 d = samples[i] - o;
-          r.org_x[k] = o.x;
-          r.org_y[k] = o.y;
-          r.org_z[k] = o.z;
-          r.dir_x[k] = d.x;
-          r.dir_y[k] = d.y;
-          r.dir_z[k] = d.z;
-          r.tnear[k] = 0.0f;
+          const float sx = sp.x[base + k], sy = sp.y[base + k], sz = sp.z[base + k];
+          r.dir_x[k] = sx - o.x;
+          r.dir_y[k] = sy - o.y;
+          r.dir_z[k] = sz - o.z;
           r.tfar[k] = kTFar;
-          r.time[k] = 0.0f;
-          r.mask[k] = 0xffffffffu;
-          r.id[k] = static_cast<unsigned>(k);
-          r.flags[k] = 0;
-          valid[k] = -1;
-          ++live;
+          const float h = (n.x * (sx - wsPos.x) + n.y * (sy - wsPos.y)) + n.z * (sz - wsPos.z);
+          valid[k] = h > 0.0f ? -1 : 0;
+          aboveBits |= static_cast<std::uint32_t>(h > 0.0f) << k;
         }
-        if (!live) continue;
-        rtcOccluded16(valid, rs, &ctx, &r);
-        counts.traced += static_cast<std::uint64_t>(live);
-        for (int k = 0; k < n16; ++k) {
-          if (!valid[k]) continue;
-          if (r.tfar[k] < 0.0f) setBit(base + k);
-          else ++visible;
+#endif
+        aboveBits &= lanes;
+        for (int k = n16; k < 16; ++k) valid[k] = 0;
+        std::uint32_t occluded = lanes & ~aboveBits;  // below the horizon
+        counts.belowHorizon += static_cast<std::uint64_t>(popcount16(occluded));
+        if (aboveBits) {
+          rtcOccluded16(valid, rs, &ctx, &r);
+          counts.traced += static_cast<std::uint64_t>(popcount16(aboveBits));
+          std::uint32_t hits = 0;
+#if defined(__SSE2__)
+          for (int k = 0; k < 16; k += 4)
+            hits |= static_cast<std::uint32_t>(_mm_movemask_ps(_mm_cmplt_ps(_mm_load_ps(&r.tfar[k]), zero))) << k;
+#else
+          for (int k = 0; k < 16; ++k) hits |= static_cast<std::uint32_t>(r.tfar[k] < 0.0f) << k;
+#endif
+          hits &= aboveBits;
+          occluded |= hits;
+          visible += popcount16(aboveBits & ~hits);
         }
+        mask[static_cast<std::size_t>(base) >> 6] |= static_cast<std::uint64_t>(occluded) << (base & 63);
       }
       break;
     }

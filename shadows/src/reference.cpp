@@ -28,17 +28,19 @@ class Reference final : public ShadowAlgorithm {
     LightSampleSettings s = p_.samples;
     s.seed ^= in.seed;
     const LightSampleSet set(s, in.lightIndex);
-    const std::vector<glm::vec3> shared = set.worldPositions(in.light);
+    SamplePositions shared;
+    shared.assign(set.worldPositions(in.light));
     const int N = set.count(), W = in.view.width;
     if (p_.dumpMasks) masks_.resize(in.view.width, in.view.height, N);
     struct Local {
       ShadowRayCounts counts;
-      std::vector<glm::vec3> samples;
+      std::vector<glm::vec3> rotated;
+      SamplePositions samples;
       std::vector<std::uint64_t> mask;
     };
     tbb::enumerable_thread_specific<Local> locals([&] {
       Local l;
-      l.samples.resize(N);
+      l.rotated.resize(N);
       l.mask.resize((N + 63) / 64);
       return l;
     });
@@ -53,12 +55,13 @@ class Reference final : public ShadowAlgorithm {
               row[x] = 1.0f;
               continue;
             }
-            std::span<const glm::vec3> samples = shared;
+            const SamplePositions* samples = &shared;
             if (s.rotatePerPixel) {
-              set.worldPositions(in.light, p, L.samples);
-              samples = L.samples;
+              set.worldPositions(in.light, p, L.rotated);
+              L.samples.assign(L.rotated);
+              samples = &L.samples;
             }
-            const int visible = traceReceiver(scene_, v.wsPos, v.wsGeomNormal, samples, p_.query, L.mask, L.counts);
+            const int visible = traceReceiver(scene_, v.wsPos, v.wsGeomNormal, *samples, p_.query, L.mask, L.counts);
             row[x] = static_cast<float>(visible) / static_cast<float>(N);
             if (p_.dumpMasks) std::copy(L.mask.begin(), L.mask.end(), masks_.pixel(p).begin());
           }

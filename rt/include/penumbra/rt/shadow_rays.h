@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -42,9 +43,22 @@ struct ShadowRayCounts {
 /// The offset ray origin for surface point p with unit normal n.
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n);
 
+/// World positions of a light's samples, in both layouts: AoS, and SoA padded to a
+/// multiple of 16 for filling ray packets with vector loads.
+struct SamplePositions {
+  std::vector<glm::vec3> aos;
+  std::vector<float> x, y, z;  // size: count rounded up to 16; padding repeats the last sample
+  void assign(std::span<const glm::vec3> positions);
+  [[nodiscard]] int count() const { return static_cast<int>(aos.size()); }
+};
+
 /// Occlusion of every sample for one receiver. Bit i of `mask` (64 samples per
 /// word, mask.size() >= ceil(N/64), zeroed here) is set when sample i is occluded.
-/// Returns the number of visible samples.
+/// Returns the number of visible samples. All query kinds give identical masks.
+int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::vec3& wsGeomNormal,
+                  const SamplePositions& samples, RayQuery query, std::span<std::uint64_t> mask,
+                  ShadowRayCounts& counts);
+/// Convenience overload (converts the layout on every call).
 int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::vec3& wsGeomNormal,
                   std::span<const glm::vec3> wsSamples, RayQuery query, std::span<std::uint64_t> mask,
                   ShadowRayCounts& counts);
