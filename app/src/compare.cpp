@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -233,10 +234,16 @@ void runCompare(CompareSetup& s) {
       prevVis[e.id] = F.visibility;
     };
 
-    for (CompareEntry& e : s.entries)
-      if (e.reusesTruth) evaluate(e, T);  // T is still valid: nothing rendered since
+    // Entries identical to the truth reuse its frame; keep a copy only if needed,
+    // since the renderer's output is overwritten by the next render.
+    std::optional<FrameOutput> truthFrame;
+    for (const CompareEntry& e : s.entries)
+      if (e.reusesTruth && !truthFrame) truthFrame = T;
     for (CompareEntry& e : s.entries) {
-      if (e.reusesTruth) continue;
+      if (e.reusesTruth) {
+        evaluate(e, *truthFrame);
+        continue;
+      }
       const FrameOutput& F = renderer.render(s.scene, frame, *e.algo.algorithm, req.quiet ? "" : e.id);
       evaluate(e, F);
     }
