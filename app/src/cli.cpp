@@ -79,11 +79,6 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
 }
 
-Scene loadCheckedScene(const CommonArgs& a) {
-  const auto path = resolveScenePath(a.scene);
-  return loadScene(path);
-}
-
 struct RenderArgs : CommonArgs {
   std::string algo = "hard";
   int frame = 0;
