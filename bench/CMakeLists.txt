@@ -18,3 +18,7 @@ endif()
 add_executable(bench_reference reference_bench.cpp)
 target_link_libraries(bench_reference PRIVATE penumbra_shadows benchmark::benchmark embree)
 target_compile_definitions(bench_reference PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
+
+add_executable(bench_shadows shadow_bench.cpp)
+target_link_libraries(bench_shadows PRIVATE penumbra_shadows benchmark::benchmark)
+target_compile_definitions(bench_shadows PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")

@@ -6,14 +6,18 @@
 #include "penumbra/scenes/error.h"
 #include "penumbra/shadows/analytic.h"
 #include "penumbra/shadows/hard.h"
+#include "penumbra/shadows/moments.h"
+#include "penumbra/shadows/pcf.h"
+#include "penumbra/shadows/pcss.h"
 #include "penumbra/shadows/reference.h"
 
 namespace penumbra {
 
 const std::vector<AlgorithmInfo>& algorithmRegistry() {
   // Explicit list (not static self-registration, which static libraries drop).
-  static const std::vector<AlgorithmInfo> registry = {hardShadowAlgorithmInfo(), referenceAlgorithmInfo(),
-                                                      analyticAlgorithmInfo()};
+  static const std::vector<AlgorithmInfo> registry = {
+      hardShadowAlgorithmInfo(), pcfAlgorithmInfo(), pcssAlgorithmInfo(), vsmAlgorithmInfo(), esmAlgorithmInfo(),
+      csmAlgorithmInfo(),        referenceAlgorithmInfo(), analyticAlgorithmInfo()};
   return registry;
 }
 

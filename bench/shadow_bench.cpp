@@ -1,0 +1,109 @@
+// Shadow-pass cost of every map-based algorithm on the mobile study's Sponza
+// (1280x720 camera, 2048^2 map, 2 threads), with the view samples and the light
+// map rendered once and reused, so only buildMaps (map_build) and
+// computeVisibility (shadow) are timed.
+//
+//   ./build/bench/bench_shadows --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// Counters: map_ms (buildMaps) and shadow_ms (computeVisibility), last iteration;
+// the benchmark time is their sum. The target compares
+//   pcss (7x7 search, 5x5 PCF) shadow + map  vs  3 x (hard shadow + map).
+#include <benchmark/benchmark.h>
+
+#include <tbb/task_arena.h>
+
+#include <chrono>
+
+#include "bench_scenes.h"
+#include "penumbra/raster/light_map.h"
+#include "penumbra/raster/view_samples.h"
+#include "penumbra/shadows/algorithm.h"
+
+namespace penumbra {
+namespace {
+
+struct Prepared {
+  ViewSampleBuffer view;
+  LightDepthMap map;
+};
+
+Prepared& prepared(int sceneIndex) {
+  static std::map<int, std::unique_ptr<Prepared>> cache;
+  auto& p = cache[sceneIndex];
+  if (p) return *p;
+  p = std::make_unique<Prepared>();
+  const bench::BenchScene& s = bench::benchScene(sceneIndex);
+  tbb::task_arena arena(2);
+  arena.execute([&] {
+    TileRasterizer r;
+    renderViewSamples(r, s.camera, s.world, RasterConfig{}, p->view);
+    renderLightMap(r, s.light, s.world, RasterConfig{}, p->map);
+  });
+  return *p;
+}
+
+struct Case {
+  const char* label;
+  const char* algo;
+  std::vector<std::pair<std::string, std::string>> params;
+};
+
+const std::vector<Case>& cases() {
+  static const std::vector<Case> c = {
+      {"hard", "hard", {}},
+      {"pcf 3x3", "pcf", {{"taps", "3"}}},
+      {"pcf 5x5", "pcf", {{"taps", "5"}}},
+      {"pcf 7x7", "pcf", {{"taps", "7"}}},
+      {"pcss 7x7 search, 5x5 pcf", "pcss", {}},
+      {"pcss 7x7 search, 5x5 vsm", "pcss", {{"filter", "vsm"}}},
+      {"pcss 7x7 search, 5x5 esm", "pcss", {{"filter", "esm"}}},
+      {"pcss vsm sat", "pcss", {{"filter", "vsm"}, {"sat", "true"}}},
+      {"vsm 5x5", "vsm", {}},
+      {"vsm sat 5x5", "vsm", {{"sat", "true"}}},
+      {"esm 5x5", "esm", {}},
+      {"csm M=8 5x5", "csm", {}},
+  };
+  return c;
+}
+
+void BM_Shadow(benchmark::State& state) {
+  const int sceneIndex = static_cast<int>(state.range(0));
+  const Case& c = cases()[state.range(1)];
+  Prepared& p = prepared(sceneIndex);
+  const bench::BenchScene& s = bench::benchScene(sceneIndex);
+  ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
+  tbb::task_arena arena(2);
+  std::vector<float> vis(p.view.samples.size());
+  const FrameContext ctx{s.scene, s.world, 0};
+  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, p.map, 0, nullptr};
+  double mapMs = 0.0, shadowMs = 0.0;
+  arena.execute([&] { a.algorithm->beginFrame(ctx); });
+  for (auto _ : state) {
+    arena.execute([&] {
+      const auto t0 = std::chrono::steady_clock::now();
+      a.algorithm->buildMaps(in);
+      const auto t1 = std::chrono::steady_clock::now();
+      a.algorithm->computeVisibility(in, vis);
+      const auto t2 = std::chrono::steady_clock::now();
+      mapMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
+      shadowMs = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    });
+    benchmark::DoNotOptimize(vis.data());
+  }
+  state.counters["map_ms"] = mapMs;
+  state.counters["shadow_ms"] = shadowMs;
+  state.SetLabel(s.label + " " + c.label);
+}
+
+void args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"scene", "case"});
+  for (int scene : {2, 0})
+    for (int i = 0; i < static_cast<int>(cases().size()); ++i) b->Args({scene, i});
+  b->UseRealTime()->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_Shadow)->Apply(args);
+
+}  // namespace
+}  // namespace penumbra
+
+BENCHMARK_MAIN();

@@ -1,0 +1,195 @@
+// Shared machinery of the filtered shadow-map family (pcf, pcss, vsm, esm, csm):
+// receiver lookup with receiver-plane depth, the light's depth range, separable
+// prefilters, summed-area tables and bilinear sampling. All functions are pure;
+// the map builders parallelise over rows or columns only, with each output value
+// computed sequentially, so results do not depend on the thread count.
+//
+// Conventions (see raster/light_map.h): texel (i, j) has its centre at
+// (i + 0.5, j + 0.5) in texel space; lsDepth is linear depth along the light's
+// forward axis; empty texels hold +inf and never occlude.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/raster/light_map.h"
+#include "penumbra/raster/view_samples.h"
+#include "penumbra/shadows/algorithm.h"
+
+namespace penumbra {
+
+/// Depth bias in texel footprints, as in hard.h:
+///   bias = texelWorldSize(z) * (constant + slope * min(tan(theta), maxSlope)).
+struct DepthBias {
+  double constant = 0.5;  // texel footprints
+  double slope = 1.0;     // texel footprints per unit tan(theta)
+  double maxSlope = 10.0;
+};
+
+/// A receiver projected into the light's map.
+struct ReceiverLookup {
+  enum class Kind { Outside, BackFacing, Inside } kind = Kind::Outside;
+  double sx = 0, sy = 0;      // texel-space position
+  double z = 0;               // lsDepth of the receiver
+  double gx = 0, gy = 0;      // receiver-plane depth change per texel in x and y (0 when disabled)
+  double texelWorld = 0;      // world size of one texel at depth z
+  double bias = 0;            // DepthBias evaluated at this receiver (scene units)
+
+  double base = 0;             // z - bias + gx (0.5 - sx) + gy (0.5 - sy), see compareDepth
+
+  /// Receiver depth (bias applied) to compare against texel (tx, ty): the receiver's
+  /// tangent plane evaluated at the texel centre (Isidoro 2006, receiver plane depth bias).
+  [[nodiscard]] double compareDepth(int tx, int ty) const { return base + gx * tx + gy * ty; }
+  /// Smallest and largest compareDepth over the texel rectangle [x0, x1] x [y0, y1].
+  [[nodiscard]] double minCompare(int x0, int y0, int x1, int y1) const {
+    return base + std::min(gx * x0, gx * x1) + std::min(gy * y0, gy * y1);
+  }
+  [[nodiscard]] double maxCompare(int x0, int y0, int x1, int y1) const {
+    return base + std::max(gx * x0, gx * x1) + std::max(gy * y0, gy * y1);
+  }
+};
+
+/// floor() for the texel loops: exact for |v| < 2^31, without a libm call (baseline
+/// x86-64 has no SSE4.1 round instruction).
+inline int fastFloor(double v) {
+  const int i = static_cast<int>(v);
+  return i - (v < static_cast<double>(i) ? 1 : 0);
+}
+
+/// Projects a view sample. Back-facing means the geometric normal faces away from
+/// the light's centre (V = 0 by convention); Outside means the receiver is behind
+/// the near plane or outside the map (V = 1). With receiverPlane, gx/gy are the
+/// exact depth changes of the receiver's tangent plane one texel away, clamped to
+/// maxSlope texel footprints.
+ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lightView,
+                              const DepthBias& bias, bool receiverPlane);
+
+/// Finite depth range of a light map: [nearest, farthest] non-empty texel.
+struct DepthRange {
+  double minDepth = 0.0, maxDepth = 1.0;
+  [[nodiscard]] double normalize(double z) const {
+    const double r = maxDepth - minDepth;
+    return r > 0.0 ? (z - minDepth) / r : 0.0;
+  }
+};
+DepthRange depthRange(const LightDepthMap& map);
+
+/// A multi-channel float image, row-major, channels interleaved.
+struct MapImage {
+  int width = 0, height = 0, channels = 1;
+  std::vector<float> data;
+  void resize(int w, int h, int c) {
+    width = w;
+    height = h;
+    channels = c;
+    data.assign(static_cast<std::size_t>(w) * h * c, 0.0f);
+  }
+  [[nodiscard]] const float* at(int x, int y) const {
+    return data.data() + (static_cast<std::size_t>(y) * width + x) * channels;
+  }
+  float* at(int x, int y) { return data.data() + (static_cast<std::size_t>(y) * width + x) * channels; }
+};
+
+enum class PrefilterKind { Box, Gaussian };
+/// Separable prefilter of every channel with a kernel `taps` texels wide (odd,
+/// >= 1), edges clamped. Box: equal weights. Gaussian: weights exp(-i^2 / (2 s^2)),
+/// s = taps / 4, normalised; the same support as the box.
+void prefilter(MapImage& image, int taps, PrefilterKind kind);
+
+/// The same filter applied to values stored as logarithms: each output is
+/// log(sum_i w_i exp(L_i)), evaluated as m + log(sum_i w_i exp(L_i - m)) with m the
+/// window maximum, so exponentials of any size never overflow (ESM).
+void prefilterLogSpace(MapImage& image, int taps, PrefilterKind kind);
+
+/// Bilinear sample of all channels at texel-space (sx, sy), edges clamped.
+void sampleBilinear(const MapImage& image, double sx, double sy, float* out);
+/// Bilinear interpolation of exp(L) for a one-channel log-space image, returned as a
+/// logarithm (log-sum-exp over the four texels).
+double sampleBilinearLog(const MapImage& image, double sx, double sy);
+
+/// Bilinear texel positions and weights around texel-space (sx, sy), unclamped.
+struct BilinearTaps {
+  int x0, y0;        // top-left texel of the 2x2 footprint
+  double wx, wy;     // weight of the +1 texel in x and in y
+};
+inline BilinearTaps bilinearTaps(double sx, double sy) {
+  const double fx = sx - 0.5, fy = sy - 0.5;
+  const int x0 = fastFloor(fx), y0 = fastFloor(fy);
+  return {x0, y0, fx - x0, fy - y0};
+}
+
+/// Min-max depth pyramid of a light map (Guennebaud et al. 2006; Dmitriev & Uralsky
+/// 2007 use one to accelerate PCSS): level 0 is the map, level l + 1 holds the min and
+/// max of 2 x 2 blocks of level l. Empty texels are +inf in both. A query returns the
+/// min and max over a superset of the rectangle (the at most 2 x 2 blocks of the
+/// coarsest level that still resolves it), which is what exact early-outs need.
+class MinMaxPyramid {
+ public:
+  void build(const LightDepthMap& map);
+  /// min/max over blocks covering texels [x0, x1] x [y0, y1] (inclusive, inside the map).
+  void query(int x0, int y0, int x1, int y1, float& minDepth, float& maxDepth) const;
+  [[nodiscard]] bool empty() const { return levels_.empty(); }
+
+ private:
+  struct Level {
+    int width, height;
+    const float* lo;  // level 0 points into the light map itself; others into storage
+    const float* hi;
+  };
+  std::vector<Level> levels_;
+  std::vector<std::vector<float>> storage_;
+};
+
+/// Summed-area table of one or more channels in double precision (Crow 1984;
+/// Lauritzen 2007 uses it for variable-size VSM filtering). Doubles keep box sums of
+/// 2048^2 maps exact to ~1e-12 without offset-and-scale tricks.
+class SummedAreaTable {
+ public:
+  void build(const MapImage& image);
+  /// Same, from double-precision values (channels interleaved, width * height * channels).
+  void build(int width, int height, int channels, std::span<const double> values);
+  /// Mean of every channel over the axis-aligned box [x0, x1] x [y0, y1] in texel
+  /// space (continuous coordinates, edges at texel borders), clamped to the map.
+  /// Fractional edges use bilinear interpolation of the table, so the box grows
+  /// smoothly (no popping when the kernel size changes by a fraction of a texel).
+  void boxMean(double x0, double y0, double x1, double y1, double* out) const;
+  [[nodiscard]] int channels() const { return channels_; }
+
+ private:
+  int width_ = 0, height_ = 0, channels_ = 0;
+  std::vector<double> table_;  // (width+1) x (height+1) x channels; row/column 0 are zero
+  [[nodiscard]] double tableAt(int x, int y, int c) const {
+    return table_[(static_cast<std::size_t>(y) * (width_ + 1) + x) * channels_ + c];
+  }
+  /// Sum over [0, x) x [0, y) for continuous x, y (bilinear in the table).
+  void integral(double x, double y, double* out) const;
+};
+
+/// Per-pixel visibility loop shared by the filtered algorithms: background -> 1,
+/// back-facing -> 0, outside the map -> 1, otherwise fn(lookup, pixel index).
+template <typename Fn>
+void forEachReceiver(const ShadowInputs& in, std::span<float> vis, const DepthBias& bias, bool receiverPlane, Fn&& fn) {
+  const glm::dvec3 lightPos(in.light.wsPosition);
+  forEachRow(
+      in.view, vis,
+      [&](int y, std::span<float> row) {
+        for (int x = 0; x < in.view.width; ++x) {
+          const ViewSample& s = in.view.at(x, y);
+          if (!s.covered()) {
+            row[x] = 1.0f;
+            continue;
+          }
+          const ReceiverLookup r = lookupReceiver(s, lightPos, in.map.view, bias, receiverPlane);
+          if (r.kind == ReceiverLookup::Kind::BackFacing) row[x] = 0.0f;
+          else if (r.kind == ReceiverLookup::Kind::Outside) row[x] = 1.0f;
+          else row[x] = static_cast<float>(fn(r, static_cast<std::size_t>(y) * in.view.width + x));
+        }
+      },
+      in.progress);
+}
+
+}  // namespace penumbra

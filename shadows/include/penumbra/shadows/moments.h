@@ -1,0 +1,52 @@
+// `vsm`, `esm` and `csm`: shadow maps whose payload can be filtered linearly.
+//
+// All three work on depth normalised to [0, 1] over the map's finite depth range
+// (DepthRange: nearest to farthest non-empty texel); empty texels count as depth 1.
+// Their payload is a post-process of the light's depth map, built in buildMaps (timed
+// as map_build), then prefiltered with a separable box or Gaussian kernel, or turned
+// into a summed-area table for box filters of any size.
+//
+// vsm: Donnelly & Lauritzen, "Variance Shadow Maps", I3D 2006. Moments (z, z^2); the
+//   Chebyshev upper bound p = var / (var + (z_r - mu)^2) for z_r > mu; minimum
+//   variance clamping; light-bleeding reduction p' = clamp((p - t) / (1 - t), 0, 1)
+//   (Lauritzen, GPU Gems 3 ch. 8) with threshold t; optional derivative term
+//   z^2 + (dz/dx^2 + dz/dy^2) / 4 per texel (from the paper's section 4.3; the smaller
+//   one-sided difference is used so silhouettes do not inflate it).
+// esm: Annen et al., "Exponential Shadow Maps", GI 2008. V = exp(c (mu_e - z_r)) with
+//   mu_e the filtered exp(c z); stored and filtered as logarithms L = c (z - 1)
+//   (log-sum-exp), so any exponent is overflow-safe. `clamp=study` reproduces the
+//   mobile study's clamp(exp(...), 0.5, 1) of a shading factor in which 0.5 was full
+//   shadow, i.e. V = 2 clamp(V, 0.5, 1) - 1.
+// csm: Annen et al., "Convolution Shadow Maps", EGSR 2007. The step H(d - z) is
+//   expanded as 1/2 + 2 sum_k (1/c_k) sin(c_k (d - z)), c_k = pi (2k - 1), k = 1..M;
+//   the map stores cos(c_k d) and sin(c_k d) (2M channels), which filter linearly;
+//   term k is damped by exp(-alpha (k/M)^2) against ringing. Two departures from a
+//   pure convolution, both parameters: a receiver offset (normalised depth) moves the
+//   reconstructed step so that lit surfaces are not half-shadowed by themselves
+//   (f(d = z) = 1/2 otherwise), and a sharpening V = clamp(s (f - 1/2) + 1/2) with
+//   s = 2 by default, because the truncated series ripples between about 0.98 and 0.02
+//   for M = 8 (s = 1 gives the raw reconstruction). Depth is mapped into [offset, 1]
+//   rather than [0, 1], so the offset receiver depth never goes below 0, where the
+//   period-2 series would wrap around and shadow the nearest surfaces.
+#pragma once
+
+#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/filtering.h"
+
+namespace penumbra {
+
+/// Moments (z_n, z_n^2 [+ derivative term]) of every texel.
+void buildMomentImage(const LightDepthMap& map, const DepthRange& range, bool derivativeBias, MapImage& out);
+/// log of exp(c (z_n - 1)) per texel.
+void buildExpLogImage(const LightDepthMap& map, const DepthRange& range, double exponent, MapImage& out);
+
+/// Chebyshev upper bound for normalised receiver depth z and moments (m1, m2).
+double chebyshevVisibility(double z, double m1, double m2, double minVariance, double bleedThreshold);
+/// ESM visibility from the log of the filtered exponentials.
+double esmVisibility(double z, double logMean, double exponent, bool studyClamp);
+
+AlgorithmInfo vsmAlgorithmInfo();
+AlgorithmInfo esmAlgorithmInfo();
+AlgorithmInfo csmAlgorithmInfo();
+
+}  // namespace penumbra

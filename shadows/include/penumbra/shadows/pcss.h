@@ -1,0 +1,52 @@
+// `pcss`: percentage-closer soft shadows (R. Fernando, "Percentage-Closer Soft
+// Shadows", SIGGRAPH 2005 sketch), with the filters of the mobile study.
+//
+// For a receiver at light-space depth z (distance from the light's plane along its
+// axis, scene units) and a light of world size w_L along each map axis:
+//  1. Blocker search. Blockers of p lie inside the cone from p to the light; at depth
+//     z_b the cone is w_L (z - z_b) / z wide and projects into the map (from the light
+//     centre) as w_L (1/z_b - 1/z) in tan units. The search region is that projection
+//     at z_b = z_min, the nearest depth in the whole map, which bounds every possible
+//     blocker; Fernando used the near plane instead, which over-enlarges the region.
+//     With the min-max pyramid the region is then tightened up to three times to the
+//     nearest depth inside it, which still bounds every blocker in it.
+//     `search` x `search` taps (default 7, as in the study) read the nearest texel and
+//     average the depths that are in front of the receiver's plane.
+//  2. Penumbra estimate, in world units at the receiver: w = (z - z_blocker) / z_blocker * w_L.
+//  3. Filtering over the penumbra's projection into the map, w / texelWorldSize(z)
+//     texels wide (at least `min_filter`), with
+//       pcf: `filter_taps` x `filter_taps` PCF taps (default 5), or
+//       vsm / esm: the mean moments or exponentials over the same box, from
+//       `filter_taps`^2 bilinear samples (the study's method) or, with `sat=true`,
+//       exactly from a summed-area table (Lauritzen 2007: kernel size chosen per pixel).
+// No blockers -> V = 1 (the filter region lies inside the search region, so this is
+// exact up to sampling). A min-max depth pyramid decides lit regions (no texel of the
+// search region in front of the receiver) and, for the PCF filter, umbrae (every
+// texel any kernel can read in front of it) without reading taps; both shortcuts
+// return exactly what the taps would. Kernels are square for pcf (the mean of the two axes) and
+// rectangular for SAT filters. Point lights (w_L = 0) reduce to PCF of `min_filter`.
+#pragma once
+
+#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/filtering.h"
+#include "penumbra/shadows/pcf.h"
+
+namespace penumbra {
+
+struct PcssEstimate {
+  bool blockers = false;
+  double searchHalf[2] = {0, 0};     // half-width of the search region, texels
+  double zBlocker = 0.0;          // average blocker depth, scene units
+  double penumbraWorld[2] = {0, 0};  // w along the map's x and y axes, scene units
+  double filterTexels[2] = {0, 0};   // filter width along x and y, texels
+};
+
+/// Steps 1 and 2 for one receiver (pure). `lightSize` is w_L along the map's x and y.
+/// With a min-max pyramid, a search region without any texel in front of the receiver
+/// returns "no blockers" without reading the taps (the taps would find none).
+PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&lightSize)[2],
+                          double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr);
+
+AlgorithmInfo pcssAlgorithmInfo();
+
+}  // namespace penumbra

@@ -1,0 +1,287 @@
+#include "penumbra/shadows/filtering.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "penumbra/scenes/error.h"
+
+namespace penumbra {
+
+ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lv,
+                              const DepthBias& bias, bool receiverPlane) {
+  ReceiverLookup r;
+  const glm::dvec3 p(s.wsPos), n(s.wsGeomNormal);
+  const glm::dvec3 toLight = wsLightPos - p;
+  const double dist = glm::length(toLight);
+  const double cosTheta = dist > 0.0 ? glm::dot(n, toLight) / dist : 1.0;
+  if (cosTheta <= 0.0) {
+    r.kind = ReceiverLookup::Kind::BackFacing;
+    return r;
+  }
+  const glm::dvec3 ls = lv.project(p);
+  if (!(ls.z > lv.nearPlane) || !(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return r;
+  r.kind = ReceiverLookup::Kind::Inside;
+  r.sx = ls.x;
+  r.sy = ls.y;
+  r.z = ls.z;
+  r.texelWorld = lv.pixelWorldSize(ls.z);
+  const double tanTheta = std::min(std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta, bias.maxSlope);
+  r.bias = r.texelWorld * (bias.constant + bias.slope * tanTheta);
+  r.base = r.z - r.bias;
+  if (receiverPlane) {
+    // Depth of the receiver's tangent plane along the light rays one texel away, in
+    // closed form. Perspective: the ray through texel-space s has direction
+    // dir(s) = forward + right a(s) + up b(s) (dot(dir, forward) = 1), so the plane
+    // n.x = n.p is met at depth k / D(s), k = n.(p - eye), D = n.dir(s); one texel
+    // changes D by n.right 2 tanX / W (x) or -n.up 2 tanY / H (y). Orthographic: the
+    // rays are parallel and depth changes linearly.
+    const double nr = glm::dot(n, lv.basis.right), nu = glm::dot(n, lv.basis.up), nf = glm::dot(n, lv.basis.forward);
+    double gx, gy;
+    if (lv.kind == ProjectionKind::Perspective) {
+      const double a = (2.0 * ls.x / lv.width - 1.0) * lv.tanHalfX, b = (1.0 - 2.0 * ls.y / lv.height) * lv.tanHalfY;
+      const double D = nf + nr * a + nu * b, k = glm::dot(n, p - lv.wsEye);
+      const double Dx = D + nr * (2.0 * lv.tanHalfX / lv.width), Dy = D - nu * (2.0 * lv.tanHalfY / lv.height);
+      gx = (std::abs(Dx) > 1e-12 && std::abs(D) > 1e-12) ? k / Dx - k / D : std::numeric_limits<double>::infinity();
+      gy = (std::abs(Dy) > 1e-12 && std::abs(D) > 1e-12) ? k / Dy - k / D : std::numeric_limits<double>::infinity();
+    } else {
+      gx = std::abs(nf) > 1e-12 ? -nr * (2.0 * lv.halfWidth / lv.width) / nf : std::numeric_limits<double>::infinity();
+      gy = std::abs(nf) > 1e-12 ? nu * (2.0 * lv.halfHeight / lv.height) / nf : std::numeric_limits<double>::infinity();
+    }
+    const double limit = bias.maxSlope * r.texelWorld;
+    r.gx = std::isfinite(gx) ? std::clamp(gx, -limit, limit) : 0.0;
+    r.gy = std::isfinite(gy) ? std::clamp(gy, -limit, limit) : 0.0;
+    r.base += r.gx * (0.5 - r.sx) + r.gy * (0.5 - r.sy);
+  }
+  return r;
+}
+
+DepthRange depthRange(const LightDepthMap& map) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (float d : map.lsDepth)
+    if (std::isfinite(d)) {
+      lo = std::min(lo, static_cast<double>(d));
+      hi = std::max(hi, static_cast<double>(d));
+    }
+  if (!std::isfinite(lo)) return {map.view.nearPlane, map.view.nearPlane * 2.0};
+  if (!(hi > lo)) hi = lo * (1.0 + 1e-6) + 1e-12;
+  return {lo, hi};
+}
+
+namespace {
+
+std::vector<float> kernelWeights(int taps, PrefilterKind kind) {
+  PENUMBRA_CHECK(taps >= 1 && taps % 2 == 1, "taps=", taps);
+  const int r = taps / 2;
+  std::vector<float> w(taps);
+  double sum = 0.0;
+  const double sigma = taps / 4.0;
+  for (int i = -r; i <= r; ++i) {
+    const double v = kind == PrefilterKind::Box ? 1.0 : std::exp(-(i * i) / (2.0 * sigma * sigma));
+    w[i + r] = static_cast<float>(v);
+    sum += v;
+  }
+  for (float& v : w) v = static_cast<float>(v / sum);
+  return w;
+}
+
+}  // namespace
+
+void prefilter(MapImage& img, int taps, PrefilterKind kind) {
+  if (taps <= 1) return;
+  const std::vector<float> w = kernelWeights(taps, kind);
+  const int r = taps / 2, W = img.width, H = img.height, C = img.channels;
+  MapImage tmp;
+  tmp.resize(W, H, C);
+  // Horizontal pass, one row per task.
+  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y)
+      for (int x = 0; x < W; ++x) {
+        float* dst = tmp.at(x, y);
+        for (int c = 0; c < C; ++c) dst[c] = 0.0f;
+        for (int i = -r; i <= r; ++i) {
+          const float* src = img.at(std::clamp(x + i, 0, W - 1), y);
+          for (int c = 0; c < C; ++c) dst[c] += w[i + r] * src[c];
+        }
+      }
+  });
+  // Vertical pass, one column block per task.
+  tbb::parallel_for(tbb::blocked_range<int>(0, W), [&](const tbb::blocked_range<int>& cols) {
+    for (int y = 0; y < H; ++y)
+      for (int x = cols.begin(); x != cols.end(); ++x) {
+        float* dst = img.at(x, y);
+        for (int c = 0; c < C; ++c) dst[c] = 0.0f;
+        for (int i = -r; i <= r; ++i) {
+          const float* src = tmp.at(x, std::clamp(y + i, 0, H - 1));
+          for (int c = 0; c < C; ++c) dst[c] += w[i + r] * src[c];
+        }
+      }
+  });
+}
+
+void prefilterLogSpace(MapImage& img, int taps, PrefilterKind kind) {
+  if (taps <= 1) return;
+  PENUMBRA_CHECK(img.channels == 1, "log-space prefilter is single-channel, got ", img.channels);
+  const std::vector<float> w = kernelWeights(taps, kind);
+  const int r = taps / 2, W = img.width, H = img.height;
+  MapImage tmp;
+  tmp.resize(W, H, 1);
+  auto pass = [&](const MapImage& src, MapImage& dst, bool horizontal) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+      for (int y = rows.begin(); y != rows.end(); ++y)
+        for (int x = 0; x < W; ++x) {
+          auto value = [&](int i) {
+            return horizontal ? *src.at(std::clamp(x + i, 0, W - 1), y) : *src.at(x, std::clamp(y + i, 0, H - 1));
+          };
+          double m = -std::numeric_limits<double>::infinity();
+          for (int i = -r; i <= r; ++i) m = std::max(m, static_cast<double>(value(i)));
+          double sum = 0.0;
+          for (int i = -r; i <= r; ++i) sum += w[i + r] * std::exp(static_cast<double>(value(i)) - m);
+          *dst.at(x, y) = static_cast<float>(m + std::log(sum));
+        }
+    });
+  };
+  pass(img, tmp, true);
+  pass(tmp, img, false);
+}
+
+double sampleBilinearLog(const MapImage& img, double sx, double sy) {
+  const BilinearTaps t = bilinearTaps(sx, sy);
+  const int xa = std::clamp(t.x0, 0, img.width - 1), xb = std::clamp(t.x0 + 1, 0, img.width - 1);
+  const int ya = std::clamp(t.y0, 0, img.height - 1), yb = std::clamp(t.y0 + 1, 0, img.height - 1);
+  const double l[4] = {*img.at(xa, ya), *img.at(xb, ya), *img.at(xa, yb), *img.at(xb, yb)};
+  const double w[4] = {(1 - t.wx) * (1 - t.wy), t.wx * (1 - t.wy), (1 - t.wx) * t.wy, t.wx * t.wy};
+  const double m = std::max({l[0], l[1], l[2], l[3]});
+  double sum = 0.0;
+  for (int k = 0; k < 4; ++k) sum += w[k] * std::exp(l[k] - m);
+  return m + std::log(sum);
+}
+
+void sampleBilinear(const MapImage& img, double sx, double sy, float* out) {
+  const double fx = sx - 0.5, fy = sy - 0.5;
+  const int x0 = fastFloor(fx), y0 = fastFloor(fy);
+  const float ax = static_cast<float>(fx - x0), ay = static_cast<float>(fy - y0);
+  const int xa = std::clamp(x0, 0, img.width - 1), xb = std::clamp(x0 + 1, 0, img.width - 1);
+  const int ya = std::clamp(y0, 0, img.height - 1), yb = std::clamp(y0 + 1, 0, img.height - 1);
+  const float *p00 = img.at(xa, ya), *p10 = img.at(xb, ya), *p01 = img.at(xa, yb), *p11 = img.at(xb, yb);
+  for (int c = 0; c < img.channels; ++c) {
+    const float top = p00[c] + (p10[c] - p00[c]) * ax;
+    const float bot = p01[c] + (p11[c] - p01[c]) * ax;
+    out[c] = top + (bot - top) * ay;
+  }
+}
+
+void MinMaxPyramid::build(const LightDepthMap& map) {
+  levels_.clear();
+  levels_.push_back({map.width(), map.height(), map.lsDepth.data(), map.lsDepth.data()});
+  // Storage is reused across builds: two vectors (lo, hi) per coarser level.
+  std::size_t slot = 0;
+  while (levels_.back().width > 1 || levels_.back().height > 1) {
+    const Level prev = levels_.back();
+    const int w = (prev.width + 1) / 2, h = (prev.height + 1) / 2;
+    if (storage_.size() < slot + 2) storage_.resize(slot + 2);
+    std::vector<float>& lo = storage_[slot];
+    std::vector<float>& hi = storage_[slot + 1];
+    slot += 2;
+    lo.resize(static_cast<std::size_t>(w) * h);
+    hi.resize(lo.size());
+    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+      for (int y = rows.begin(); y != rows.end(); ++y)
+        for (int x = 0; x < w; ++x) {
+          float l = std::numeric_limits<float>::infinity(), u = -l;
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+              const int px = std::min(2 * x + dx, prev.width - 1), py = std::min(2 * y + dy, prev.height - 1);
+              const std::size_t i = static_cast<std::size_t>(py) * prev.width + px;
+              l = std::min(l, prev.lo[i]);
+              u = std::max(u, prev.hi[i]);
+            }
+          lo[static_cast<std::size_t>(y) * w + x] = l;
+          hi[static_cast<std::size_t>(y) * w + x] = u;
+        }
+    });
+    levels_.push_back({w, h, lo.data(), hi.data()});
+  }
+}
+
+void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) const {
+  std::size_t L = 0;
+  while (L + 1 < levels_.size() && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
+  const Level& l = levels_[L];
+  lo = std::numeric_limits<float>::infinity();
+  hi = -lo;
+  for (int y = y0 >> L; y <= (y1 >> L); ++y)
+    for (int x = x0 >> L; x <= (x1 >> L); ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * l.width + x;
+      lo = std::min(lo, l.lo[i]);
+      hi = std::max(hi, l.hi[i]);
+    }
+}
+
+void SummedAreaTable::build(const MapImage& img) {
+  std::vector<double> v(img.data.begin(), img.data.end());
+  build(img.width, img.height, img.channels, v);
+}
+
+void SummedAreaTable::build(int w, int h, int channels, std::span<const double> values) {
+  PENUMBRA_CHECK(values.size() == static_cast<std::size_t>(w) * h * channels, "values ", values.size());
+  width_ = w;
+  height_ = h;
+  channels_ = channels;
+  const int W = width_, H = height_, C = channels_;
+  table_.assign(static_cast<std::size_t>(W + 1) * (H + 1) * C, 0.0);
+  auto T = [&](int x, int y, int c) -> double& { return table_[(static_cast<std::size_t>(y) * (W + 1) + x) * C + c]; };
+  // Row prefix sums, then column prefix sums; each value is one sequential sum.
+  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y)
+      for (int c = 0; c < C; ++c) {
+        double acc = 0.0;
+        for (int x = 0; x < W; ++x) {
+          acc += values[(static_cast<std::size_t>(y) * W + x) * C + c];
+          T(x + 1, y + 1, c) = acc;
+        }
+      }
+  });
+  tbb::parallel_for(tbb::blocked_range<int>(1, W + 1), [&](const tbb::blocked_range<int>& cols) {
+    for (int x = cols.begin(); x != cols.end(); ++x)
+      for (int c = 0; c < C; ++c) {
+        double acc = 0.0;
+        for (int y = 1; y <= H; ++y) {
+          acc += T(x, y, c);
+          T(x, y, c) = acc;
+        }
+      }
+  });
+}
+
+void SummedAreaTable::integral(double x, double y, double* out) const {
+  x = std::clamp(x, 0.0, static_cast<double>(width_));
+  y = std::clamp(y, 0.0, static_cast<double>(height_));
+  const int x0 = std::min(static_cast<int>(x), width_ - 1), y0 = std::min(static_cast<int>(y), height_ - 1);
+  const double fx = x - x0, fy = y - y0;
+  for (int c = 0; c < channels_; ++c) {
+    const double a = tableAt(x0, y0, c), b = tableAt(x0 + 1, y0, c);
+    const double d = tableAt(x0, y0 + 1, c), e = tableAt(x0 + 1, y0 + 1, c);
+    out[c] = (a + (b - a) * fx) + ((d + (e - d) * fx) - (a + (b - a) * fx)) * fy;
+  }
+}
+
+void SummedAreaTable::boxMean(double x0, double y0, double x1, double y1, double* out) const {
+  x0 = std::clamp(x0, 0.0, static_cast<double>(width_));
+  x1 = std::clamp(x1, 0.0, static_cast<double>(width_));
+  y0 = std::clamp(y0, 0.0, static_cast<double>(height_));
+  y1 = std::clamp(y1, 0.0, static_cast<double>(height_));
+  const double area = (x1 - x0) * (y1 - y0);
+  double s11[8], s01[8], s10[8], s00[8];
+  PENUMBRA_CHECK(channels_ <= 8, "channels ", channels_);
+  integral(x1, y1, s11);
+  integral(x0, y1, s01);
+  integral(x1, y0, s10);
+  integral(x0, y0, s00);
+  for (int c = 0; c < channels_; ++c) out[c] = area > 0.0 ? ((s11[c] - s01[c]) - (s10[c] - s00[c])) / area : 0.0;
+}
+
+}  // namespace penumbra
