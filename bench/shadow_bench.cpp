@@ -77,7 +77,10 @@ void BM_Shadow(benchmark::State& state) {
   const FrameContext ctx{s.scene, s.world, 0};
   const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, p.map, 0, nullptr};
   double mapMs = 0.0, shadowMs = 0.0;
-  arena.execute([&] { a.algorithm->beginFrame(ctx); });
+  arena.execute([&] {
+    a.algorithm->beginFrame(ctx);
+    a.algorithm->buildMaps(in);  // warm-up: first-touch allocation of the payload buffers
+  });
   for (auto _ : state) {
     arena.execute([&] {
       const auto t0 = std::chrono::steady_clock::now();

@@ -90,44 +90,87 @@ std::vector<float> kernelWeights(int taps, PrefilterKind kind) {
 
 }  // namespace
 
-void prefilter(MapImage& img, int taps, PrefilterKind kind) {
+void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {
   if (taps <= 1) return;
   const std::vector<float> w = kernelWeights(taps, kind);
   const int r = taps / 2, W = img.width, H = img.height, C = img.channels;
-  MapImage tmp;
+  PENUMBRA_CHECK(C <= 64, "channels ", C);
   tmp.resize(W, H, C);
-  // Horizontal pass, one row per task.
+  // One 1-D pass over `count` samples with stride `step` (in floats) from `src` to
+  // `dst`, edges clamped. Box: a running sum in double (add the entering sample,
+  // remove the leaving one), O(1) per output; Gaussian: direct convolution.
+  auto pass1d = [&](const float* src, float* dst, int count, std::size_t step) {
+    if (kind == PrefilterKind::Box) {
+      double sum[64];
+      auto at = [&](int i, int c) {
+        return static_cast<double>(src[static_cast<std::size_t>(std::clamp(i, 0, count - 1)) * step + c]);
+      };
+      for (int c = 0; c < C; ++c) {
+        sum[c] = 0.0;
+        for (int i = -r; i <= r; ++i) sum[c] += at(i, c);
+      }
+      for (int i = 0; i < count; ++i) {
+        float* out = dst + static_cast<std::size_t>(i) * step;
+        for (int c = 0; c < C; ++c) {
+          out[c] = static_cast<float>(sum[c] / taps);
+          sum[c] += at(i + r + 1, c) - at(i - r, c);
+        }
+      }
+      return;
+    }
+    for (int i = 0; i < count; ++i)
+      for (int c = 0; c < C; ++c) {
+        float acc = 0.0f;
+        for (int k = -r; k <= r; ++k)
+          acc += w[k + r] * src[static_cast<std::size_t>(std::clamp(i + k, 0, count - 1)) * step + c];
+        dst[static_cast<std::size_t>(i) * step + c] = acc;
+      }
+  };
   tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
-    for (int y = rows.begin(); y != rows.end(); ++y)
-      for (int x = 0; x < W; ++x) {
-        float* dst = tmp.at(x, y);
-        for (int c = 0; c < C; ++c) dst[c] = 0.0f;
-        for (int i = -r; i <= r; ++i) {
-          const float* src = img.at(std::clamp(x + i, 0, W - 1), y);
-          for (int c = 0; c < C; ++c) dst[c] += w[i + r] * src[c];
-        }
-      }
+    for (int y = rows.begin(); y != rows.end(); ++y) pass1d(img.at(0, y), tmp.at(0, y), W, static_cast<std::size_t>(C));
   });
-  // Vertical pass, one column block per task.
-  tbb::parallel_for(tbb::blocked_range<int>(0, W), [&](const tbb::blocked_range<int>& cols) {
-    for (int y = 0; y < H; ++y)
-      for (int x = cols.begin(); x != cols.end(); ++x) {
-        float* dst = img.at(x, y);
-        for (int c = 0; c < C; ++c) dst[c] = 0.0f;
+  // Vertical pass over blocks of columns, walking rows in order so that memory is
+  // read row by row (a column-at-a-time walk would miss the cache on every texel).
+  constexpr int kBlock = 32;
+  tbb::parallel_for(tbb::blocked_range<int>(0, (W + kBlock - 1) / kBlock), [&](const tbb::blocked_range<int>& blocks) {
+    std::vector<double> sum(static_cast<std::size_t>(kBlock) * C);
+    for (int b = blocks.begin(); b != blocks.end(); ++b) {
+      const int x0 = b * kBlock, x1 = std::min(W, x0 + kBlock), n = (x1 - x0) * C;
+      auto row = [&](int y) { return tmp.at(x0, std::clamp(y, 0, H - 1)); };
+      if (kind == PrefilterKind::Box) {
+        std::fill(sum.begin(), sum.begin() + n, 0.0);
         for (int i = -r; i <= r; ++i) {
-          const float* src = tmp.at(x, std::clamp(y + i, 0, H - 1));
-          for (int c = 0; c < C; ++c) dst[c] += w[i + r] * src[c];
+          const float* src = row(i);
+          for (int k = 0; k < n; ++k) sum[k] += src[k];
+        }
+        for (int y = 0; y < H; ++y) {
+          float* out = img.at(x0, y);
+          const float* add = row(y + r + 1);
+          const float* sub = row(y - r);
+          for (int k = 0; k < n; ++k) {
+            out[k] = static_cast<float>(sum[k] / taps);
+            sum[k] += static_cast<double>(add[k]) - static_cast<double>(sub[k]);
+          }
+        }
+      } else {
+        for (int y = 0; y < H; ++y) {
+          float* out = img.at(x0, y);
+          for (int k = 0; k < n; ++k) out[k] = 0.0f;
+          for (int i = -r; i <= r; ++i) {
+            const float* src = row(y + i);
+            for (int k = 0; k < n; ++k) out[k] += w[i + r] * src[k];
+          }
         }
       }
+    }
   });
 }
 
-void prefilterLogSpace(MapImage& img, int taps, PrefilterKind kind) {
+void prefilterLogSpace(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {
   if (taps <= 1) return;
   PENUMBRA_CHECK(img.channels == 1, "log-space prefilter is single-channel, got ", img.channels);
   const std::vector<float> w = kernelWeights(taps, kind);
   const int r = taps / 2, W = img.width, H = img.height;
-  MapImage tmp;
   tmp.resize(W, H, 1);
   auto pass = [&](const MapImage& src, MapImage& dst, bool horizontal) {
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
@@ -222,38 +265,30 @@ void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) 
 }
 
 void SummedAreaTable::build(const MapImage& img) {
-  std::vector<double> v(img.data.begin(), img.data.end());
-  build(img.width, img.height, img.channels, v);
+  build(img, [](double v) { return v; });
 }
 
-void SummedAreaTable::build(int w, int h, int channels, std::span<const double> values) {
-  PENUMBRA_CHECK(values.size() == static_cast<std::size_t>(w) * h * channels, "values ", values.size());
-  width_ = w;
-  height_ = h;
-  channels_ = channels;
+void SummedAreaTable::prefixSums() {
   const int W = width_, H = height_, C = channels_;
-  table_.assign(static_cast<std::size_t>(W + 1) * (H + 1) * C, 0.0);
-  auto T = [&](int x, int y, int c) -> double& { return table_[(static_cast<std::size_t>(y) * (W + 1) + x) * C + c]; };
   // Row prefix sums, then column prefix sums; each value is one sequential sum.
-  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+  tbb::parallel_for(tbb::blocked_range<int>(1, H + 1), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y != rows.end(); ++y)
       for (int c = 0; c < C; ++c) {
         double acc = 0.0;
-        for (int x = 0; x < W; ++x) {
-          acc += values[(static_cast<std::size_t>(y) * W + x) * C + c];
-          T(x + 1, y + 1, c) = acc;
+        for (int x = 1; x <= W; ++x) {
+          acc += cell(x, y, c);
+          cell(x, y, c) = acc;
         }
       }
   });
-  tbb::parallel_for(tbb::blocked_range<int>(1, W + 1), [&](const tbb::blocked_range<int>& cols) {
-    for (int x = cols.begin(); x != cols.end(); ++x)
-      for (int c = 0; c < C; ++c) {
-        double acc = 0.0;
-        for (int y = 1; y <= H; ++y) {
-          acc += T(x, y, c);
-          T(x, y, c) = acc;
-        }
-      }
+  // Column sums row by row (cache-friendly), over blocks of columns.
+  tbb::parallel_for(tbb::blocked_range<int>(1, W + 1, 64), [&](const tbb::blocked_range<int>& cols) {
+    for (int y = 2; y <= H; ++y) {
+      double* cur = &cell(cols.begin(), y, 0);
+      const double* prev = &cell(cols.begin(), y - 1, 0);
+      const int n = (cols.end() - cols.begin()) * C;
+      for (int k = 0; k < n; ++k) cur[k] += prev[k];
+    }
   });
 }
 

@@ -40,23 +40,26 @@ std::vector<ParamSpec> filterParams() {
 void buildMomentImage(const LightDepthMap& map, const DepthRange& range, bool derivativeBias, MapImage& out) {
   const int W = map.width(), H = map.height();
   out.resize(W, H, 2);
+  // First moments everywhere, then second moments (which may need neighbours).
+  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y)
+      for (int x = 0; x < W; ++x) out.at(x, y)[0] = normalizedDepth(map, range, x, y);
+  });
   tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y != rows.end(); ++y)
       for (int x = 0; x < W; ++x) {
-        const float z = normalizedDepth(map, range, x, y);
+        float* o = out.at(x, y);
+        const float z = o[0];
         float m2 = z * z;
         if (derivativeBias) {
           auto oneSided = [&](int dx, int dy) {
-            const int xa = std::clamp(x - dx, 0, W - 1), xb = std::clamp(x + dx, 0, W - 1);
-            const int ya = std::clamp(y - dy, 0, H - 1), yb = std::clamp(y + dy, 0, H - 1);
-            const float a = z - normalizedDepth(map, range, xa, ya), b = normalizedDepth(map, range, xb, yb) - z;
+            const float a = z - out.at(std::clamp(x - dx, 0, W - 1), std::clamp(y - dy, 0, H - 1))[0];
+            const float b = out.at(std::clamp(x + dx, 0, W - 1), std::clamp(y + dy, 0, H - 1))[0] - z;
             return std::abs(a) < std::abs(b) ? a : b;
           };
           const float ddx = oneSided(1, 0), ddy = oneSided(0, 1);
           m2 += 0.25f * (ddx * ddx + ddy * ddy);
         }
-        float* o = out.at(x, y);
-        o[0] = z;
         o[1] = m2;
       }
   });
@@ -111,7 +114,7 @@ class MomentAlgorithm : public ShadowAlgorithm {
   PrefilterKind filter_;
   bool sat_;
   DepthRange range_;
-  MapImage image_;
+  MapImage image_, scratch_;  // kept across frames: rebuilding does not allocate
   SummedAreaTable sat_table_;
 };
 
@@ -123,7 +126,7 @@ class Vsm final : public MomentAlgorithm {
     range_ = depthRange(in.map);
     buildMomentImage(in.map, range_, deriv_, image_);
     if (sat_) sat_table_.build(image_);
-    else prefilter(image_, kernel_, filter_);
+    else prefilter(image_, kernel_, filter_, scratch_);
   }
 
  protected:
@@ -153,11 +156,14 @@ class Esm final : public MomentAlgorithm {
     buildExpLogImage(in.map, range_, c_, image_);
     if (sat_) {
       // exp(c (z - 1)) lies in (0, 1]: no overflow, and doubles keep its sums exact.
-      std::vector<double> e(image_.data.size());
-      for (std::size_t i = 0; i < e.size(); ++i) e[i] = std::exp(static_cast<double>(image_.data[i]));
-      sat_table_.build(image_.width, image_.height, 1, e);
+      sat_table_.build(image_, [](double l) { return std::exp(l); });
+    } else if (linear()) {
+      // exp(c (z - 1)) in (0, 1] stays a normal float for c <= kLinearMaxExponent, so
+      // it can be filtered linearly (cheaper than log space, same result up to rounding).
+      for (float& v : image_.data) v = std::exp(v);
+      prefilter(image_, kernel_, filter_, scratch_);
     } else {
-      prefilterLogSpace(image_, kernel_, filter_);
+      prefilterLogSpace(image_, kernel_, filter_, scratch_);
     }
   }
 
@@ -168,6 +174,10 @@ class Esm final : public MomentAlgorithm {
       double m;
       satMean(r, &m);
       logMean = m > 0.0 ? std::log(m) : -1e30;
+    } else if (linear()) {
+      float m;
+      sampleBilinear(image_, r.sx, r.sy, &m);
+      logMean = m > 0.0f ? std::log(static_cast<double>(m)) : -1e30;
     } else {
       logMean = sampleBilinearLog(image_, r.sx, r.sy);
     }
@@ -175,6 +185,8 @@ class Esm final : public MomentAlgorithm {
   }
 
  private:
+  static constexpr double kLinearMaxExponent = 80.0;  // exp(-80) = 1.8e-35 > FLT_MIN
+  [[nodiscard]] bool linear() const { return c_ <= kLinearMaxExponent; }
   double c_;
   bool study_;
 };
@@ -192,14 +204,21 @@ class Csm final : public MomentAlgorithm {
         for (int x = 0; x < W; ++x) {
           const double d = toCsmDepth(normalizedDepth(in.map, range_, x, y));
           float* o = image_.at(x, y);
+          // cos and sin of (2k - 1) pi d by angle addition: one sincos per texel, then a
+          // rotation by 2 pi d per term (in double; the error after 16 terms is ~1e-15).
+          const double c1 = std::cos(std::numbers::pi * d), s1 = std::sin(std::numbers::pi * d);
+          const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
+          double ck = c1, sk = s1;
           for (int k = 1; k <= M; ++k) {
-            const double ck = std::numbers::pi * (2 * k - 1);
-            o[2 * (k - 1)] = static_cast<float>(std::cos(ck * d));
-            o[2 * (k - 1) + 1] = static_cast<float>(std::sin(ck * d));
+            o[2 * (k - 1)] = static_cast<float>(ck);
+            o[2 * (k - 1) + 1] = static_cast<float>(sk);
+            const double nc = ck * c2 - sk * s2, ns = sk * c2 + ck * s2;
+            ck = nc;
+            sk = ns;
           }
         }
     });
-    prefilter(image_, kernel_, filter_);
+    prefilter(image_, kernel_, filter_, scratch_);
   }
 
  protected:

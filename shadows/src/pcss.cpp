@@ -27,9 +27,10 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
   double half[2];
   halfWidths(zMin, half);
   if (pyramid) {
-    // Tighten the region: any blocker inside it is at least as far as the nearest
-    // depth in it, so the region for that depth still contains every blocker.
-    for (int iter = 0; iter < 3; ++iter) {
+    // Tighten the region once: any blocker inside it is at least as far as the nearest
+    // depth in it, so the region for that depth still contains every blocker. (More
+    // passes shrink it further but cost more than they save: bench_shadows.)
+    for (int iter = 0; iter < 1; ++iter) {
       const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
       const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
       if (x0 > x1 || y0 > y1) break;

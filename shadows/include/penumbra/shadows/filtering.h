@@ -82,11 +82,13 @@ DepthRange depthRange(const LightDepthMap& map);
 struct MapImage {
   int width = 0, height = 0, channels = 1;
   std::vector<float> data;
+  /// Sets the size; contents are unspecified (callers overwrite every value). Storage
+  /// is kept across calls, so per-frame rebuilds do not allocate (or page-fault).
   void resize(int w, int h, int c) {
     width = w;
     height = h;
     channels = c;
-    data.assign(static_cast<std::size_t>(w) * h * c, 0.0f);
+    data.resize(static_cast<std::size_t>(w) * h * c);
   }
   [[nodiscard]] const float* at(int x, int y) const {
     return data.data() + (static_cast<std::size_t>(y) * width + x) * channels;
@@ -97,13 +99,14 @@ struct MapImage {
 enum class PrefilterKind { Box, Gaussian };
 /// Separable prefilter of every channel with a kernel `taps` texels wide (odd,
 /// >= 1), edges clamped. Box: equal weights. Gaussian: weights exp(-i^2 / (2 s^2)),
-/// s = taps / 4, normalised; the same support as the box.
-void prefilter(MapImage& image, int taps, PrefilterKind kind);
+/// s = taps / 4, normalised; the same support as the box. `scratch` holds the
+/// intermediate pass; keep it alive across frames to avoid reallocating it.
+void prefilter(MapImage& image, int taps, PrefilterKind kind, MapImage& scratch);
 
 /// The same filter applied to values stored as logarithms: each output is
 /// log(sum_i w_i exp(L_i)), evaluated as m + log(sum_i w_i exp(L_i - m)) with m the
 /// window maximum, so exponentials of any size never overflow (ESM).
-void prefilterLogSpace(MapImage& image, int taps, PrefilterKind kind);
+void prefilterLogSpace(MapImage& image, int taps, PrefilterKind kind, MapImage& scratch);
 
 /// Bilinear sample of all channels at texel-space (sx, sy), edges clamped.
 void sampleBilinear(const MapImage& image, double sx, double sy, float* out);
@@ -150,8 +153,9 @@ class MinMaxPyramid {
 class SummedAreaTable {
  public:
   void build(const MapImage& image);
-  /// Same, from double-precision values (channels interleaved, width * height * channels).
-  void build(int width, int height, int channels, std::span<const double> values);
+  /// Same, with every value transformed by fn(value) in double first (e.g. exp).
+  template <typename Fn>
+  void build(const MapImage& image, Fn&& fn);
   /// Mean of every channel over the axis-aligned box [x0, x1] x [y0, y1] in texel
   /// space (continuous coordinates, edges at texel borders), clamped to the map.
   /// Fractional edges use bilinear interpolation of the table, so the box grows
@@ -167,7 +171,25 @@ class SummedAreaTable {
   }
   /// Sum over [0, x) x [0, y) for continuous x, y (bilinear in the table).
   void integral(double x, double y, double* out) const;
+  void prefixSums();
+  double& cell(int x, int y, int c) { return table_[(static_cast<std::size_t>(y) * (width_ + 1) + x) * channels_ + c]; }
 };
+
+template <typename Fn>
+void SummedAreaTable::build(const MapImage& img, Fn&& fn) {
+  width_ = img.width;
+  height_ = img.height;
+  channels_ = img.channels;
+  table_.resize(static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_);
+  for (int x = 0; x <= width_; ++x)
+    for (int c = 0; c < channels_; ++c) cell(x, 0, c) = 0.0;
+  for (int y = 0; y < height_; ++y) {
+    for (int c = 0; c < channels_; ++c) cell(0, y + 1, c) = 0.0;
+    for (int x = 0; x < width_; ++x)
+      for (int c = 0; c < channels_; ++c) cell(x + 1, y + 1, c) = fn(static_cast<double>(img.at(x, y)[c]));
+  }
+  prefixSums();
+}
 
 /// Per-pixel visibility loop shared by the filtered algorithms: background -> 1,
 /// back-facing -> 0, outside the map -> 1, otherwise fn(lookup, pixel index).

@@ -13,8 +13,10 @@
 //   z^2 + (dz/dx^2 + dz/dy^2) / 4 per texel (from the paper's section 4.3; the smaller
 //   one-sided difference is used so silhouettes do not inflate it).
 // esm: Annen et al., "Exponential Shadow Maps", GI 2008. V = exp(c (mu_e - z_r)) with
-//   mu_e the filtered exp(c z); stored and filtered as logarithms L = c (z - 1)
-//   (log-sum-exp), so any exponent is overflow-safe. `clamp=study` reproduces the
+//   mu_e the filtered exp(c z). Stored as exp(c (z - 1)) in (0, 1], which cannot
+//   overflow; for c <= 80 it stays a normal float and is filtered linearly, for larger
+//   c it is stored and filtered as logarithms L = c (z - 1) (log-sum-exp), so any
+//   exponent is safe; SAT sums are in double. `clamp=study` reproduces the
 //   mobile study's clamp(exp(...), 0.5, 1) of a shading factor in which 0.5 was full
 //   shadow, i.e. V = 2 clamp(V, 0.5, 1) - 1.
 // csm: Annen et al., "Convolution Shadow Maps", EGSR 2007. The step H(d - z) is

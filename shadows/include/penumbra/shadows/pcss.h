@@ -8,8 +8,8 @@
 //     centre) as w_L (1/z_b - 1/z) in tan units. The search region is that projection
 //     at z_b = z_min, the nearest depth in the whole map, which bounds every possible
 //     blocker; Fernando used the near plane instead, which over-enlarges the region.
-//     With the min-max pyramid the region is then tightened up to three times to the
-//     nearest depth inside it, which still bounds every blocker in it.
+//     With the min-max pyramid the region is then tightened once to the nearest depth
+//     inside it, which still bounds every blocker in it.
 //     `search` x `search` taps (default 7, as in the study) read the nearest texel and
 //     average the depths that are in front of the receiver's plane.
 //  2. Penumbra estimate, in world units at the receiver: w = (z - z_blocker) / z_blocker * w_L.
