@@ -9,7 +9,7 @@
 namespace penumbra {
 
 PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2], double zMin,
-                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid) {
+                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid, bool coneTest) {
   PcssEstimate e;
   const RasterView& v = map.view;
   const bool persp = v.kind == ProjectionKind::Perspective;
@@ -69,10 +69,21 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
     for (int i = 0; i < m; ++i) {
       if (tx[i] < 0 || tx[i] >= W) continue;
       const float d = row[tx[i]];
-      if (d < rowCompare + r.gx * tx[i]) {
-        sum += d;
-        ++count;
+      if (!(d < rowCompare + r.gx * tx[i])) continue;
+      if (coneTest) {
+        // Only texels inside the cone from the receiver to the light *at their own
+        // depth* can block any of it (half a texel of slack for the texel's extent).
+        const double zd = d;
+        for (int a = 0; a < 2; ++a) {
+          const double reach = persp ? 0.5 * wL[a] * (1.0 / zd - 1.0 / r.z) * texelsPerTan[a]
+                                     : 0.5 * wL[a] * (r.z - zd) / r.z / texelWorld[a];
+          const double off = a == 0 ? tx[i] + 0.5 - r.sx : ty[j] + 0.5 - r.sy;
+          if (std::abs(off) > reach + 0.5) goto outside;
+        }
       }
+      sum += d;
+      ++count;
+    outside:;
     }
   }
   if (count == 0) return e;
@@ -101,6 +112,7 @@ class Pcss final : public ShadowAlgorithm {
     double minFilter = 1.0;
     double minVariance = 1e-5, bleed = 0.0, exponent = 80.0;
     bool derivativeBias = true, studyClamp = false;
+    bool coneTest = true;
   };
   explicit Pcss(const Params& p) : p_(p) {}
 
@@ -131,7 +143,8 @@ class Pcss final : public ShadowAlgorithm {
         const double w = std::max(2.0 * searchHalfMax(in.map, r, wL), p_.minFilter);
         if (pcfEarlyOut(in.map, r, w, pyramid_) == 0) return 0.0;
       }
-      const PcssEstimate e = pcssEstimate(in.map, r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_);
+      const PcssEstimate e =
+          pcssEstimate(in.map, r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest);
       if (!e.blockers && (wL[0] > 0.0 || wL[1] > 0.0)) return 1.0;
       const double fx = e.blockers ? e.filterTexels[0] : p_.minFilter, fy = e.blockers ? e.filterTexels[1] : p_.minFilter;
       if (p_.filter == PcssFilter::Pcf) {
@@ -192,6 +205,8 @@ AlgorithmInfo pcssAlgorithmInfo() {
       {"filter", ParamType::Choice, "pcf", "", "filter of step 3", {"pcf", "vsm", "esm"}},
       {"sat", ParamType::Bool, "false", "", "vsm/esm: exact box mean from a summed-area table, sized per pixel", {}},
       {"min_filter", ParamType::Float, "1", "texels", "smallest filter width", {}, 0.0, 1e4},
+      {"cone_test", ParamType::Bool, "true", "", "count a search tap only if it lies in the receiver-to-light cone at "
+                                                 "its own depth (false: Fernando's region test alone)", {}},
       {"min_variance", ParamType::Float, "1e-5", "normalised depth^2", "vsm filter: variance floor", {}, 0.0, 1.0},
       {"bleed", ParamType::Float, "0", "", "vsm filter: light-bleeding reduction threshold", {}, 0.0, 0.999},
       {"derivative_bias", ParamType::Bool, "true", "", "vsm filter: derivative term in the second moment", {}},
@@ -212,6 +227,7 @@ AlgorithmInfo pcssAlgorithmInfo() {
     p.bias = depthBiasFrom(ps);
     p.receiverPlane = ps.getBool("receiver_plane");
     p.minFilter = ps.getFloat("min_filter");
+    p.coneTest = ps.getBool("cone_test");
     p.minVariance = ps.getFloat("min_variance");
     p.bleed = ps.getFloat("bleed");
     p.derivativeBias = ps.getBool("derivative_bias");

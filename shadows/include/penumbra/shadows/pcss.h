@@ -11,7 +11,12 @@
 //     With the min-max pyramid the region is then tightened once to the nearest depth
 //     inside it, which still bounds every blocker in it.
 //     `search` x `search` taps (default 7, as in the study) read the nearest texel and
-//     average the depths that are in front of the receiver's plane.
+//     average the depths that are in front of the receiver's plane and (departure,
+//     `cone_test`, on by default) inside the cone at their own depth: a texel at depth
+//     d can only block light if it lies within w_L (1/d - 1/z) / 2 of the receiver in
+//     tan units. Without it, Fernando's region test counts near geometry that the
+//     cone misses, and in scenes with many depths (Sponza) the penumbra estimate and
+//     with it the darkening grow far beyond the truth.
 //  2. Penumbra estimate, in world units at the receiver: w = (z - z_blocker) / z_blocker * w_L.
 //  3. Filtering over the penumbra's projection into the map, w / texelWorldSize(z)
 //     texels wide (at least `min_filter`), with
@@ -45,7 +50,8 @@ struct PcssEstimate {
 /// With a min-max pyramid, a search region without any texel in front of the receiver
 /// returns "no blockers" without reading the taps (the taps would find none).
 PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&lightSize)[2],
-                          double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr);
+                          double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr,
+                          bool coneTest = true);
 
 AlgorithmInfo pcssAlgorithmInfo();
 
