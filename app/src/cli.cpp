@@ -186,7 +186,7 @@ int runCli(int argc, char** argv) {
       ->check(CLI::IsMember({"reference", "analytic"}))
       ->capture_default_str();
   compare->add_option("--reference-samples", ca.referenceSamples,
-                      "light samples of the Embree ground truth: 1, 16, 64, 256, 1024 or 4096")
+                      "light samples of the Embree ground truth: 1, 16, 64, 128, 256, 1024 or 4096")
       ->capture_default_str();
   compare->add_option("--param", ca.params,
                       "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable");

@@ -70,6 +70,23 @@ std::string fmt(double v, int precision = 4) {
   return os.str();
 }
 
+/// Fraction of (covered pixel, light sample) pairs on which two mask sets agree.
+double sampleAgreement(const SampleMasks& a, const SampleMasks& b, const std::vector<std::uint8_t>& covered) {
+  std::uint64_t differ = 0, pairs = 0;
+  const std::uint64_t lastBits = a.samples % 64 == 0 ? ~0ull : (1ull << (a.samples % 64)) - 1ull;
+  for (std::size_t p = 0; p < covered.size(); ++p) {
+    if (!covered[p]) continue;
+    const auto wa = a.pixel(p), wb = b.pixel(p);
+    for (int k = 0; k < a.wordsPerPixel; ++k) {
+      std::uint64_t x = wa[k] ^ wb[k];
+      if (k == a.wordsPerPixel - 1) x &= lastBits;
+      differ += static_cast<std::uint64_t>(__builtin_popcountll(x));
+    }
+    pairs += static_cast<std::uint64_t>(a.samples);
+  }
+  return pairs ? 1.0 - static_cast<double>(differ) / static_cast<double>(pairs) : 1.0;
+}
+
 }  // namespace
 
 std::vector<std::pair<std::string, std::string>> splitParams(const std::string& id, const std::vector<std::string>& raw,
@@ -126,12 +143,21 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     for (const auto& kv : truthParams) has |= kv.first == "samples";
     if (!has) truthParams.emplace_back("samples", std::to_string(req.referenceSamples));
   }
-  s.truth = makeAlgorithm(req.reference, truthParams);
+  // Keep per-sample masks wherever an algorithm can produce them, so that
+  // sample_agreement can be measured (unless the user decided otherwise).
+  auto withMasks = [](const std::string& name, std::vector<std::pair<std::string, std::string>> p) {
+    const AlgorithmInfo& info = findAlgorithm(name);
+    const bool can = std::any_of(info.params.begin(), info.params.end(), [](const ParamSpec& ps) { return ps.key == "dump_masks"; });
+    const bool given = std::any_of(p.begin(), p.end(), [](const auto& kv) { return kv.first == "dump_masks"; });
+    if (can && !given) p.emplace_back("dump_masks", "true");
+    return p;
+  };
+  s.truth = makeAlgorithm(req.reference, withMasks(req.reference, truthParams));
   for (const std::string& id : ids) {
     const std::string name = id.substr(0, id.find('@'));
     CompareEntry e;
     e.id = id;
-    e.algo = makeAlgorithm(name, splitParams(id, req.params, false));
+    e.algo = makeAlgorithm(name, withMasks(name, splitParams(id, req.params, false)));
     e.reusesTruth = name == req.reference && e.algo.params.values() == s.truth.params.values();
     s.entries.push_back(std::move(e));
   }
@@ -186,6 +212,7 @@ void runCompare(CompareSetup& s) {
     width = T.view.width;
     height = T.view.height;
     const std::vector<std::vector<float>> truthVis = T.visibility;
+    const std::vector<SampleMasks> truthMasks = T.masks;
     const std::vector<std::uint8_t> covered = coveredMask(T);
     writeRenderDirectory(dirFor("truth", frame), T, s.scene, s.truth, req.options, renderer.threads(),
                          {{"command", "compare"}, {"role", "ground truth"}});
@@ -212,6 +239,11 @@ void runCompare(CompareSetup& s) {
                                                             prevTruth[l], covered, prevCovered, width, height);
         else
           row["temporal_instability"] = nullptr;
+        if (l < F.masks.size() && l < truthMasks.size() && !F.masks[l].bits.empty() && !truthMasks[l].bits.empty() &&
+            F.masks[l].sampleSet == truthMasks[l].sampleSet)
+          row["sample_agreement"] = sampleAgreement(F.masks[l], truthMasks[l], covered);
+        else
+          row["sample_agreement"] = nullptr;
         row["shadow_ms"] = F.shadowMsPerLight[l];
         row["map_build_ms"] = F.mapBuildMsPerLight[l];
         row["total_ms"] = F.timings.total;
@@ -289,13 +321,14 @@ void runCompare(CompareSetup& s) {
                 contactSheet(title, {"image", "visibility (light 0)", "V - V_ref (light 0)"}, sheet, warning));
   if (!warning.empty()) std::fprintf(stderr, "penumbra: warning: %s\n", warning.c_str());
   if (!req.quiet) {
-    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %12s\n", "algorithm", "light", "RMSE", "pen. RMSE", "leak",
-                 "over-dark", "shadow ms");
+    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %12s %10s\n", "algorithm", "light", "RMSE", "pen. RMSE", "leak",
+                 "over-dark", "shadow ms", "agreement");
     for (const auto& r : rows)
       if (r["frame"] == s.firstFrame)
-        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %12.2f\n", r["algorithm"].get<std::string>().c_str(),
+        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %12.2f %10s\n", r["algorithm"].get<std::string>().c_str(),
                      r["light"].get<int>(), r["rmse"].get<double>(), r["penumbra_rmse"].get<double>(),
-                     r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>());
+                     r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>(),
+                     r["sample_agreement"].is_null() ? "-" : fmt(r["sample_agreement"].get<double>(), 6).c_str());
     std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n",
                  req.out.string().c_str());
   }

@@ -13,9 +13,9 @@ constexpr std::uint64_t kPixelRotation = 0xffffffffull;  // "sample index" used 
 }
 
 void validateSampleCount(int count, const std::string& context) {
-  for (int n : {1, 16, 64, 256, 1024, 4096})
+  for (int n : {1, 16, 64, 128, 256, 1024, 4096})
     if (count == n) return;
-  inputError(context, ": light-sample count must be 1, 16, 64, 256, 1024 or 4096, got ", count);
+  inputError(context, ": light-sample count must be 1, 16, 64, 128, 256, 1024 or 4096, got ", count);
 }
 
 SamplePattern parseSamplePattern(const std::string& name) {
@@ -37,31 +37,48 @@ const char* samplePatternName(SamplePattern p) {
 LightSampleSet::LightSampleSet(const LightSampleSettings& s, std::size_t lightIndex)
     : settings_(s), lightIndex_(lightIndex) {
   validateSampleCount(s.count, "light samples");
-  side_ = static_cast<int>(std::lround(std::sqrt(static_cast<double>(s.count))));
-  const int k = side_;
-  const std::uint64_t L = lightIndex;
-  gridU_.resize(k);
-  gridV_.resize(k);
-  for (int c = 0; c < k; ++c) {
-    // Grid pattern: one jitter per column (dimension 2) and per row (dimension 3).
-    const float ju = s.pattern == SamplePattern::Grid ? randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(c), 2) : 0.5f;
-    const float jv = s.pattern == SamplePattern::Grid ? randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(c), 3) : 0.5f;
-    gridU_[c] = (static_cast<float>(c) + ju) / static_cast<float>(k);
-    gridV_[c] = (static_cast<float>(c) + jv) / static_cast<float>(k);
+  if (s.count == 128) {
+    cols_ = 16;
+    rows_ = 8;
+  } else {
+    cols_ = rows_ = static_cast<int>(std::lround(std::sqrt(static_cast<double>(s.count))));
   }
-  uv_.resize(static_cast<std::size_t>(k) * k);
-  for (int i = 0; i < k * k; ++i) {
-    const int col = i % k, row = i / k;
+  const int kx = cols_, ky = rows_;
+  const std::uint64_t L = lightIndex;
+  gridU_.resize(kx);
+  gridV_.resize(ky);
+  // Grid pattern: one jitter per column (dimension 2) and per row (dimension 3).
+  const bool grid = s.pattern == SamplePattern::Grid;
+  for (int c = 0; c < kx; ++c)
+    gridU_[c] = (static_cast<float>(c) + (grid ? randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(c), 2) : 0.5f)) /
+                static_cast<float>(kx);
+  for (int r = 0; r < ky; ++r)
+    gridV_[r] = (static_cast<float>(r) + (grid ? randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(r), 3) : 0.5f)) /
+                static_cast<float>(ky);
+  uv_.resize(static_cast<std::size_t>(kx) * ky);
+  for (int i = 0; i < kx * ky; ++i) {
+    const int col = i % kx, row = i / kx;
     glm::vec2 uv;
     if (s.pattern == SamplePattern::Jittered) {
-      uv.x = (static_cast<float>(col) + randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(i), 0)) / static_cast<float>(k);
-      uv.y = (static_cast<float>(row) + randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(i), 1)) / static_cast<float>(k);
+      uv.x = (static_cast<float>(col) + randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(i), 0)) / static_cast<float>(kx);
+      uv.y = (static_cast<float>(row) + randomFloat(s.seed, 0, L, static_cast<std::uint64_t>(i), 1)) / static_cast<float>(ky);
     } else {
       uv = {gridU_[col], gridV_[row]};
     }
     if (s.count == 1) uv = {0.5f, 0.5f};  // N = 1 is the light's centre
     uv_[i] = uv;
   }
+}
+
+std::uint64_t LightSampleSet::signature() const {
+  return hashCombine(static_cast<std::uint64_t>(settings_.count), static_cast<std::uint64_t>(settings_.pattern),
+                     settings_.seed, settings_.rotatePerPixel ? 1 : 0, lightIndex_);
+}
+
+glm::dvec2 LightSampleSet::mapToLightPlane(const Light& light, const glm::dvec2& uv) {
+  const glm::dvec3 p = mapToLight(light, uv) - glm::dvec3(light.wsPosition);
+  const Basis b = light.basis();
+  return {glm::dot(p, b.right), glm::dot(p, b.up)};
 }
 
 glm::dvec3 LightSampleSet::mapToLight(const Light& light, const glm::dvec2& uv) {

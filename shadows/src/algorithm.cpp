@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include "penumbra/scenes/error.h"
+#include "penumbra/shadows/afsm.h"
 #include "penumbra/shadows/analytic.h"
 #include "penumbra/shadows/hard.h"
 #include "penumbra/shadows/moments.h"
@@ -17,7 +18,7 @@ const std::vector<AlgorithmInfo>& algorithmRegistry() {
   // Explicit list (not static self-registration, which static libraries drop).
   static const std::vector<AlgorithmInfo> registry = {
       hardShadowAlgorithmInfo(), pcfAlgorithmInfo(), pcssAlgorithmInfo(), vsmAlgorithmInfo(), esmAlgorithmInfo(),
-      csmAlgorithmInfo(),        referenceAlgorithmInfo(), analyticAlgorithmInfo()};
+      csmAlgorithmInfo(),        afsmAlgorithmInfo(),      referenceAlgorithmInfo(), analyticAlgorithmInfo()};
   return registry;
 }
 

@@ -31,7 +31,10 @@ class Reference final : public ShadowAlgorithm {
     SamplePositions shared;
     shared.assign(set.worldPositions(in.light));
     const int N = set.count(), W = in.view.width;
-    if (p_.dumpMasks) masks_.resize(in.view.width, in.view.height, N);
+    if (p_.dumpMasks) {
+      masks_.resize(in.view.width, in.view.height, N);
+      masks_.sampleSet = set.signature();
+    }
     struct Local {
       ShadowRayCounts counts;
       std::vector<glm::vec3> rotated;
@@ -97,7 +100,7 @@ AlgorithmInfo referenceAlgorithmInfo() {
   info.summary = "ground truth: Embree shadow rays to every light sample, V = visible fraction";
   info.reference = "Monte Carlo area-light visibility with stratified samples; Embree 3 (Wald et al. 2014)";
   info.params = {
-      {"samples", ParamType::Int, "256", "samples", "light samples per pixel: 1, 16, 64, 256, 1024 or 4096", {}, 1, 4096},
+      {"samples", ParamType::Int, "256", "samples", "light samples per pixel: 1, 16, 64, 128, 256, 1024 or 4096", {}, 1, 4096},
       {"pattern", ParamType::Choice, "jittered", "", "stratification of the samples (rt/light_samples.h)",
        {"jittered", "grid", "centres"}},
       {"rotate", ParamType::Bool, "false", "", "per-pixel Cranley-Patterson rotation of the sample set", {}},

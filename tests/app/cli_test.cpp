@@ -207,7 +207,7 @@ TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
   expectBadInput("compare analytic --algos hard --param pcss.x=1", "not in --algos");
   expectBadInput("compare analytic --algos hard --param bias=1", "expected algo.key=value");
   expectBadInput("compare analytic --algos hard --frames 0:3", "out of range");
-  expectBadInput("compare analytic --algos hard --reference-samples 100", "1, 16, 64, 256, 1024 or 4096");
+  expectBadInput("compare analytic --algos hard --reference-samples 100", "1, 16, 64, 128, 256, 1024 or 4096");
   expectBadInput("compare analytic --algos hard --reference bogus", "reference");
   PENUMBRA_REQUIRE_MESHES();
   expectBadInput("compare cube --algos hard --reference analytic", "analytic");

@@ -23,19 +23,20 @@ Light rectLight() {
 
 TEST(LightSamples, EveryStratumHoldsExactlyOneSample) {
   for (SamplePattern pat : {SamplePattern::Jittered, SamplePattern::Grid, SamplePattern::Centres})
-    for (int n : {16, 64, 256, 1024, 4096}) {
+    for (int n : {16, 64, 128, 256, 1024, 4096}) {
       const LightSampleSet set({n, pat, 7, false}, 0);
-      const int k = set.side();
-      ASSERT_EQ(k * k, n);
+      const int kx = set.columns(), ky = set.rows();
+      ASSERT_EQ(kx * ky, n);
+      EXPECT_EQ(kx, n == 128 ? 16 : static_cast<int>(std::lround(std::sqrt(n))));
       std::set<int> strata;
       for (int i = 0; i < n; ++i) {
         const glm::vec2 uv = set.uv()[i];
         ASSERT_GE(uv.x, 0.0f);
         ASSERT_LT(uv.x, 1.0f);
-        const int c = static_cast<int>(uv.x * k), r = static_cast<int>(uv.y * k);
-        EXPECT_EQ(c, i % k) << "sample " << i;  // sample i lives in stratum (i mod k, i div k)
-        EXPECT_EQ(r, i / k) << "sample " << i;
-        strata.insert(r * k + c);
+        const int c = static_cast<int>(uv.x * kx), r = static_cast<int>(uv.y * ky);
+        EXPECT_EQ(c, i % kx) << "sample " << i;  // sample i lives in stratum (i mod kx, i div kx)
+        EXPECT_EQ(r, i / kx) << "sample " << i;
+        strata.insert(r * kx + c);
       }
       EXPECT_EQ(static_cast<int>(strata.size()), n);
     }

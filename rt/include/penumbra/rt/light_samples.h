@@ -10,7 +10,8 @@
 //          stay uniform by area.
 //   point: every sample is the centre.
 // `right` and `up` are the light's basis (scene.h). Sample i lies in stratum
-// (i mod k, i div k) of a k x k grid, k = sqrt(N).
+// (i mod kx, i div kx) of a kx x ky grid: kx = ky = sqrt(N) for square counts, and
+// 16 x 8 for N = 128.
 //
 // Patterns (all stratified, all deterministic):
 //   jittered: one uniform point per stratum; u and v both depend on (i, j).
@@ -37,7 +38,7 @@ namespace penumbra {
 enum class SamplePattern { Jittered, Grid, Centres };
 
 struct LightSampleSettings {
-  int count = 256;                       // N: 1, 16, 64, 256, 1024 or 4096
+  int count = 256;                       // N: 1, 16, 64, 128, 256, 1024 or 4096
   SamplePattern pattern = SamplePattern::Jittered;
   std::uint64_t seed = 0;
   bool rotatePerPixel = false;           // Cranley-Patterson rotation by a hash of the pixel
@@ -54,7 +55,8 @@ class LightSampleSet {
   LightSampleSet(const LightSampleSettings& settings, std::size_t lightIndex);
 
   [[nodiscard]] int count() const { return static_cast<int>(uv_.size()); }
-  [[nodiscard]] int side() const { return side_; }  // k = sqrt(N)
+  [[nodiscard]] int columns() const { return cols_; }  // kx
+  [[nodiscard]] int rows() const { return rows_; }     // ky
   [[nodiscard]] const LightSampleSettings& settings() const { return settings_; }
   /// Canonical (u, v) of sample i, before any per-pixel rotation.
   [[nodiscard]] std::span<const glm::vec2> uv() const { return uv_; }
@@ -70,11 +72,17 @@ class LightSampleSet {
 
   /// Maps a canonical (u, v) to the light's surface.
   static glm::dvec3 mapToLight(const Light& light, const glm::dvec2& uv);
+  /// The same point in the light's plane coordinates: offsets along right and up
+  /// from the light's centre, in scene units.
+  static glm::dvec2 mapToLightPlane(const Light& light, const glm::dvec2& uv);
+  /// Order-sensitive hash of (N, pattern, seed, rotation, light index): two sets with
+  /// the same hash hold the same samples, so their masks can be compared bit by bit.
+  [[nodiscard]] std::uint64_t signature() const;
 
  private:
   LightSampleSettings settings_;
   std::size_t lightIndex_ = 0;
-  int side_ = 1;
+  int cols_ = 1, rows_ = 1;
   std::vector<glm::vec2> uv_;
   std::vector<float> gridU_, gridV_;
 };

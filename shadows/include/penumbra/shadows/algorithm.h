@@ -38,6 +38,7 @@ struct FrameContext {
 /// pixels have no bits set.
 struct SampleMasks {
   int width = 0, height = 0, samples = 0, wordsPerPixel = 0;
+  std::uint64_t sampleSet = 0;  // LightSampleSet::signature(): masks compare only if equal
   std::vector<std::uint64_t> bits;
 
   void resize(int w, int h, int n) {

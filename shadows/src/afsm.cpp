@@ -1,0 +1,725 @@
+#include "penumbra/shadows/afsm.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+
+#include "penumbra/rt/light_samples.h"
+#include "penumbra/rt/shadow_rays.h"
+#include "penumbra/scenes/error.h"
+
+namespace penumbra {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+constexpr int kTileCells = 8;  // tiles are kTileCells x kTileCells grid cells
+
+inline int popcount64(std::uint64_t v) {
+  v = v - ((v >> 1) & 0x5555555555555555ull);
+  v = (v & 0x3333333333333333ull) + ((v >> 2) & 0x3333333333333333ull);
+  v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0full;
+  return static_cast<int>((v * 0x0101010101010101ull) >> 56);
+}
+
+enum class TestKind { Exact, Lut };
+
+/// The light's frame: light-space coordinates (x along right, y along up, z along the
+/// normal), z multiplied by `sign` in the mirrored pass for receivers behind the light.
+struct LightFrame {
+  glm::dvec3 c, R, U, F;
+  double sign = 1.0;
+  [[nodiscard]] glm::dvec3 toLight(const glm::dvec3& w) const {
+    const glm::dvec3 d = w - c;
+    return {glm::dot(d, R), glm::dot(d, U), sign * glm::dot(d, F)};
+  }
+};
+
+/// The light samples in light-plane coordinates, SoA, plus what the tests need.
+struct SampleTable {
+  int n = 0, words = 0, cols = 1, rows = 1;
+  std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
+  bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
+  double w = 0, h = 0;         // rect size (strata bounds)
+  double hx = 1, hy = 1;       // half-extent used to normalise coordinates for the LUT
+  double maxX = 0, maxY = 0;   // largest |x|, |y| of any sample (influence widening)
+  // LUT: lutAngles x lutOffsets masks of `words` words.
+  int lutAngles = 0, lutOffsets = 0;
+  std::vector<std::uint64_t> lut;
+};
+
+/// A half-plane A sx + B sy + C >= 0 in the light plane.
+struct Line {
+  double A, B, C;
+};
+
+void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out) {
+  const double a = l.A * S.hx, b = l.B * S.hy;
+  const double len = std::hypot(a, b);
+  if (!(len > 0.0)) {
+    const std::uint64_t fill = l.C >= 0.0 ? ~0ull : 0ull;
+    for (int k = 0; k < S.words; ++k) out[k] = fill;
+    return;
+  }
+  const double d = -l.C / len;  // cos(theta) X + sin(theta) Y >= d
+  constexpr double kMaxD = std::numbers::sqrt2;
+  if (d > kMaxD) {
+    for (int k = 0; k < S.words; ++k) out[k] = 0ull;
+    return;
+  }
+  if (d < -kMaxD) {
+    for (int k = 0; k < S.words; ++k) out[k] = ~0ull;
+    return;
+  }
+  const double theta = std::atan2(b, a);
+  int ti = static_cast<int>(std::floor((theta + std::numbers::pi) / (2.0 * std::numbers::pi) * S.lutAngles));
+  ti = ((ti % S.lutAngles) + S.lutAngles) % S.lutAngles;
+  int di = static_cast<int>((d + kMaxD) / (2.0 * kMaxD) * S.lutOffsets);
+  di = std::clamp(di, 0, S.lutOffsets - 1);
+  const std::uint64_t* m = S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
+  for (int k = 0; k < S.words; ++k) out[k] = m[k];
+}
+
+void buildLut(SampleTable& S) {
+  S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
+  constexpr double kMaxD = std::numbers::sqrt2;
+  tbb::parallel_for(0, S.lutAngles, [&](int ti) {
+    const double theta = -std::numbers::pi + (ti + 0.5) * 2.0 * std::numbers::pi / S.lutAngles;
+    const double ct = std::cos(theta), st = std::sin(theta);
+    for (int di = 0; di < S.lutOffsets; ++di) {
+      const double d = -kMaxD + (di + 0.5) * 2.0 * kMaxD / S.lutOffsets;
+      std::uint64_t* m = S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
+      for (int i = 0; i < S.n; ++i)
+        if (ct * (S.x[i] / S.hx) + st * (S.y[i] / S.hy) >= d) m[i >> 6] |= 1ull << (i & 63);
+    }
+  });
+}
+
+/// A triangle in light space (of the current half-space pass).
+struct TriLS {
+  glm::dvec3 v[3];
+  float zmin;
+  float a0, a1, b0, b1;  // image-plane bounding box of its part in front of the light plane
+  std::uint32_t id;
+};
+
+struct Receiver {
+  std::uint32_t pixel;
+  glm::dvec3 o;       // ray origin (offset, as the reference), light space
+  float a, b;         // image-plane position of o
+  float invZ;         // 1 / o.z
+};
+
+class Afsm final : public ShadowAlgorithm {
+ public:
+  struct Params {
+    LightSampleSettings samples;
+    TestKind test = TestKind::Exact;
+    int lutAngles = 512, lutOffsets = 512;
+    bool backfaceSkip = true;
+    double regionScale = 1.0;
+    bool dumpMasks = false;
+  };
+  explicit Afsm(const Params& p) : p_(p) {}
+
+  void beginFrame(const FrameContext& f) override {
+    // Closed (watertight, consistently wound) objects, for the back-face skip.
+    closed_.assign(f.scene.objects.size(), false);
+    if (!p_.backfaceSkip) return;
+    for (std::size_t o = 0; o < f.scene.objects.size(); ++o) {
+      const TriangleMesh* m = f.scene.objects[o].mesh.get();
+      auto it = closedCache_.find(m);
+      if (it == closedCache_.end()) it = closedCache_.emplace(m, isClosed(*m)).first;
+      closed_[o] = it->second;
+    }
+  }
+
+  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
+    const auto t0 = Clock::now();
+    LightSampleSettings ss = p_.samples;
+    ss.seed ^= in.seed;
+    const LightSampleSet set(ss, in.lightIndex);
+    if (ss.rotatePerPixel) inputError("--param afsm.rotate: per-pixel rotation is not supported (one shared sample set)");
+    prepareSamples(set, in.light);
+    SamplePositions world;
+    world.assign(set.worldPositions(in.light));
+    const int W = in.view.width, H = in.view.height;
+    masks_.resize(W, H, S_.n);
+    masks_.sampleSet = set.signature();
+    const Basis lb = in.light.basis();
+    LightFrame frame{glm::dvec3(in.light.wsPosition), lb.right, lb.up, lb.forward, 1.0};
+
+    // Receivers: horizon bits (with the expression traceReceiver uses, so the two
+    // agree bit for bit) and the half-space of each ray origin. Rows are gathered in
+    // order, so the lists are the same for any thread count.
+    std::vector<std::uint32_t> front, back;
+    counts_ = {};
+    {
+      std::vector<std::vector<std::uint32_t>> rowFront(H), rowBack(H);
+      tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y != rows.end(); ++y)
+          for (int x = 0; x < W; ++x) {
+            const std::size_t p = static_cast<std::size_t>(y) * W + x;
+            const ViewSample& s = in.view.samples[p];
+            std::span<std::uint64_t> m = masks_.pixel(p);
+            std::fill(m.begin(), m.end(), 0ull);
+            if (!s.covered()) continue;
+            horizonBits(world, s, m);
+            const glm::dvec3 o(offsetRayOrigin(s.wsPos, s.wsGeomNormal));
+            (frame.toLight(o).z > 0.0 ? rowFront[y] : rowBack[y]).push_back(static_cast<std::uint32_t>(p));
+          }
+      });
+      for (int y = 0; y < H; ++y) {
+        front.insert(front.end(), rowFront[y].begin(), rowFront[y].end());
+        back.insert(back.end(), rowBack[y].begin(), rowBack[y].end());
+      }
+    }
+    timeBuild_ = msSince(t0);
+    timeRegion_ = timeTest_ = 0.0;
+    runPass(in, frame, front, 1.0);
+    runPass(in, frame, back, -1.0);
+
+    const auto tr = Clock::now();
+    forEachRow(
+        in.view, vis,
+        [&](int y, std::span<float> row) {
+          for (int x = 0; x < W; ++x) {
+            const std::size_t p = static_cast<std::size_t>(y) * W + x;
+            if (!in.view.samples[p].covered()) {
+              row[x] = 1.0f;
+              continue;
+            }
+            int blocked = 0;
+            for (std::uint64_t w : masks_.pixel(p)) blocked += popcount64(w);
+            row[x] = static_cast<float>(S_.n - blocked) / static_cast<float>(S_.n);
+          }
+        },
+        in.progress);
+    const double timeResolve = msSince(tr);
+    counters_ = {{"samples", S_.n},
+                 {"receivers_front", static_cast<double>(front.size())},
+                 {"receivers_behind_light", static_cast<double>(back.size())},
+                 {"triangles_skipped_backface", static_cast<double>(counts_.backface)},
+                 {"bin_entries", static_cast<double>(counts_.binEntries)},
+                 {"pair_tests", static_cast<double>(counts_.pairTests)},
+                 {"pairs_skipped_full_mask", static_cast<double>(counts_.fullSkips)},
+                 {"memory_mb", counts_.memoryBytes / 1048576.0},
+                 {"ms_list_build", timeBuild_ + counts_.listMs},
+                 {"ms_region_raster", timeRegion_},
+                 {"ms_sample_tests", timeTest_},
+                 {"ms_resolve", timeResolve}};
+  }
+
+  [[nodiscard]] std::vector<std::pair<std::string, double>> counters() const override { return counters_; }
+  [[nodiscard]] const SampleMasks* sampleMasks() const override { return p_.dumpMasks ? &masks_ : nullptr; }
+
+ private:
+  /// Occlusion by the receiver's own tangent plane (rt/shadow_rays.h's horizon rule).
+  void horizonBits(const SamplePositions& sp, const ViewSample& s, std::span<std::uint64_t> m) const {
+    const glm::vec3 n = s.wsGeomNormal, p = s.wsPos;
+    int i = 0;
+#if defined(__SSE2__)
+    const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z);
+    const __m128 nx = _mm_set1_ps(n.x), ny = _mm_set1_ps(n.y), nz = _mm_set1_ps(n.z), zero = _mm_setzero_ps();
+    for (; i + 4 <= S_.n; i += 4) {
+      const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, _mm_sub_ps(_mm_loadu_ps(&sp.x[i]), px)),
+                                             _mm_mul_ps(ny, _mm_sub_ps(_mm_loadu_ps(&sp.y[i]), py))),
+                                  _mm_mul_ps(nz, _mm_sub_ps(_mm_loadu_ps(&sp.z[i]), pz)));
+      const std::uint64_t below = static_cast<std::uint64_t>(_mm_movemask_ps(_mm_cmpgt_ps(h, zero))) ^ 0xfull;
+      m[static_cast<std::size_t>(i) >> 6] |= below << (i & 63);
+    }
+#endif
+    for (; i < S_.n; ++i) {
+      const glm::vec3 a = sp.aos[i] - p;
+      if (!((n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f)) m[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
+    }
+  }
+
+  static bool isClosed(const TriangleMesh& m) {
+    // Every directed edge appears once and its reverse once, on welded positions.
+    std::map<std::pair<std::tuple<float, float, float>, std::tuple<float, float, float>>, int> edges;
+    auto key = [&](unsigned i) {
+      const glm::vec3& p = m.positions[i];
+      return std::tuple(p.x, p.y, p.z);
+    };
+    for (const auto& t : m.triangles)
+      for (int k = 0; k < 3; ++k) ++edges[{key(t[k]), key(t[(k + 1) % 3])}];
+    for (const auto& [e, n] : edges) {
+      if (n != 1) return false;
+      auto rev = edges.find({e.second, e.first});
+      if (rev == edges.end() || rev->second != 1) return false;
+    }
+    return true;
+  }
+
+  void prepareSamples(const LightSampleSet& set, const Light& light) {
+    SampleTable& S = S_;
+    const bool sameSet = S.n == set.count() && signature_ == set.signature() && lightSize_ == light.size &&
+                         lightShape_ == light.shape && S.lutAngles == (p_.test == TestKind::Lut ? p_.lutAngles : 0);
+    if (sameSet) return;
+    signature_ = set.signature();
+    lightSize_ = light.size;
+    lightShape_ = light.shape;
+    S.n = set.count();
+    S.words = (S.n + 63) / 64;
+    S.cols = set.columns();
+    S.rows = set.rows();
+    const std::size_t padded = (S.n + 3) / 4 * 4;
+    S.x.assign(padded, 0.0f);
+    S.y.assign(padded, 0.0f);
+    S.maxX = S.maxY = 0.0;
+    for (int i = 0; i < S.n; ++i) {
+      const glm::dvec2 q = LightSampleSet::mapToLightPlane(light, glm::dvec2(set.uv()[i]));
+      S.x[i] = static_cast<float>(q.x);
+      S.y[i] = static_cast<float>(q.y);
+      S.maxX = std::max(S.maxX, std::abs(static_cast<double>(S.x[i])));
+      S.maxY = std::max(S.maxY, std::abs(static_cast<double>(S.y[i])));
+    }
+    S.rectStrata = light.shape == LightShape::Rect && S.n > 1;
+    S.w = light.size.x;
+    S.h = light.size.y;
+    S.hx = light.shape == LightShape::Rect ? 0.5 * light.size.x : light.shape == LightShape::Disk ? light.size.x : 1.0;
+    S.hy = light.shape == LightShape::Rect ? 0.5 * light.size.y : light.shape == LightShape::Disk ? light.size.x : 1.0;
+    if (!(S.hx > 0.0)) S.hx = 1.0;
+    if (!(S.hy > 0.0)) S.hy = 1.0;
+    S.lutAngles = S.lutOffsets = 0;
+    S.lut.clear();
+    if (p_.test == TestKind::Lut) {
+      S.lutAngles = p_.lutAngles;
+      S.lutOffsets = p_.lutOffsets;
+      buildLut(S);
+    }
+  }
+
+  struct Counts {
+    std::uint64_t backface = 0, binEntries = 0, pairTests = 0, fullSkips = 0;
+    double memoryBytes = 0, listMs = 0;
+  };
+
+  /// Steps 1-3 for the receivers of one half-space (sign = +1: in front of the light).
+  void runPass(const ShadowInputs& in, LightFrame frame, const std::vector<std::uint32_t>& pixels, double sign) {
+    if (pixels.empty()) return;
+    frame.sign = sign;
+    const auto tList = Clock::now();
+    // ---- 1. Receivers and the grid over their image-plane bounding box.
+    std::vector<Receiver> recv(pixels.size());
+    tbb::parallel_for(std::size_t(0), pixels.size(), [&](std::size_t i) {
+      const ViewSample& s = in.view.samples[pixels[i]];
+      Receiver& r = recv[i];
+      r.pixel = pixels[i];
+      r.o = frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
+      const double z = std::max(r.o.z, 1e-30);
+      r.a = static_cast<float>(r.o.x / z);
+      r.b = static_cast<float>(r.o.y / z);
+      r.invZ = static_cast<float>(1.0 / z);
+    });
+    // Grid bounds: the 0.5% - 99.5% quantiles of the receivers' image positions
+    // (receivers next to the light's plane have |x/z| without bound and would
+    // otherwise squeeze everyone else into a few cells). Receivers outside fall into
+    // the border cells, and influence regions are clamped the same way, so nothing
+    // is missed.
+    float a0, a1, b0, b1;
+    {
+      std::vector<float> as(recv.size()), bs(recv.size());
+      for (std::size_t i = 0; i < recv.size(); ++i) {
+        as[i] = recv[i].a;
+        bs[i] = recv[i].b;
+      }
+      auto quantile = [](std::vector<float>& v, double q) {
+        const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+        return v[k];
+      };
+      a0 = quantile(as, 0.005);
+      a1 = quantile(as, 0.995);
+      b0 = quantile(bs, 0.005);
+      b1 = quantile(bs, 0.995);
+      const float pa = 0.05f * (a1 - a0) + 1e-6f, pb = 0.05f * (b1 - b0) + 1e-6f;
+      a0 -= pa;
+      a1 += pa;
+      b0 -= pb;
+      b1 += pb;
+    }
+    const int G = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(recv.size()))), 16, 2048);
+    const double extent = std::max({static_cast<double>(a1 - a0), static_cast<double>(b1 - b0), 1e-12});
+    const double cell = extent * (1.0 + 1e-6) / G;
+    auto cellOf = [&](double a, double b, int& cx, int& cy) {
+      cx = std::clamp(static_cast<int>((a - a0) / cell), 0, G - 1);
+      cy = std::clamp(static_cast<int>((b - b0) / cell), 0, G - 1);
+    };
+    // Count, exclusive prefix sum, compact array (receivers in pixel order per cell).
+    std::vector<std::uint32_t> start(static_cast<std::size_t>(G) * G + 1, 0);
+    std::vector<std::uint32_t> cellIndex(recv.size());
+    for (std::size_t i = 0; i < recv.size(); ++i) {
+      int cx, cy;
+      cellOf(recv[i].a, recv[i].b, cx, cy);
+      cellIndex[i] = static_cast<std::uint32_t>(cy * G + cx);
+      ++start[cellIndex[i] + 1];
+    }
+    for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+    std::vector<std::uint32_t> order(recv.size());
+    {
+      std::vector<std::uint32_t> cursor(start.begin(), start.end() - 1);
+      for (std::size_t i = 0; i < recv.size(); ++i) order[cursor[cellIndex[i]]++] = static_cast<std::uint32_t>(i);
+    }
+    // Tiles and the deepest receiver of each.
+    const int tilesX = (G + kTileCells - 1) / kTileCells, tilesY = tilesX;
+    std::vector<float> tileZmax(static_cast<std::size_t>(tilesX) * tilesY, 0.0f);
+    std::vector<std::uint8_t> tileUsed(tileZmax.size(), 0);
+    for (std::size_t i = 0; i < recv.size(); ++i) {
+      const int cx = static_cast<int>(cellIndex[i] % G), cy = static_cast<int>(cellIndex[i] / G);
+      const std::size_t t = static_cast<std::size_t>(cy / kTileCells) * tilesX + cx / kTileCells;
+      tileZmax[t] = std::max(tileZmax[t], static_cast<float>(recv[i].o.z));
+      tileUsed[t] = 1;
+    }
+    const float globalZmax = *std::max_element(tileZmax.begin(), tileZmax.end());
+    counts_.listMs += msSince(tList);
+
+    // ---- 2. Influence regions, binned into tiles in triangle order.
+    const auto tRegion = Clock::now();
+    const WorldGeometry& world = in.world;
+    const std::size_t nt = world.triangles.size();
+    const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
+    // Light corners (light space) for the back-face test.
+    std::vector<TriLS> tris;
+    tris.reserve(nt / 4);
+    std::vector<std::uint32_t> binCount(tileZmax.size() + 1, 0);
+    std::uint64_t backface = 0;
+    {
+      struct Local {
+        std::vector<TriLS> tris;
+        std::uint64_t backface = 0;
+      };
+      const std::size_t chunk = 4096, nChunks = (nt + chunk - 1) / chunk;
+      std::vector<Local> locals(nChunks);
+      tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t c) {
+        Local& L = locals[c];
+        for (std::size_t t = c * chunk; t < std::min(nt, (c + 1) * chunk); ++t) {
+          const glm::uvec3 idx = world.triangles[t];
+          TriLS T;
+          for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
+          const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
+          if (zmin >= globalZmax) continue;                                      // behind every receiver
+          if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) continue;         // behind the light plane
+          if (p_.backfaceSkip && closed_[world.triObject[t]]) {
+            // Entire light behind the triangle's (outward) plane: never the first hit.
+            const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+            bool allBehind = true;
+            for (int sx = -1; sx <= 1 && allBehind; sx += 2)
+              for (int sy = -1; sy <= 1 && allBehind; sy += 2)
+                // (times frame.sign: the mirrored frame reverses every cross product)
+                allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S_.maxX, sy * S_.maxY, 0.0) - T.v[0]) < 0.0;
+            if (allBehind) {
+              ++L.backface;
+              continue;
+            }
+          }
+          // Image bounding box of the part in front of the light plane (clip z at a
+          // small epsilon: the part behind cannot block front receivers).
+          const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
+          double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
+          auto addPoint = [&](const glm::dvec3& q) {
+            const double z = std::max(q.z, eps);
+            ia0 = std::min(ia0, q.x / z);
+            ia1 = std::max(ia1, q.x / z);
+            ib0 = std::min(ib0, q.y / z);
+            ib1 = std::max(ib1, q.y / z);
+          };
+          for (int k = 0; k < 3; ++k) {
+            const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
+            if (p.z > eps) addPoint(p);
+            if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
+          }
+          T.zmin = static_cast<float>(std::max(zmin, eps));
+          T.a0 = static_cast<float>(ia0);
+          T.a1 = static_cast<float>(ia1);
+          T.b0 = static_cast<float>(ib0);
+          T.b1 = static_cast<float>(ib1);
+          T.id = static_cast<std::uint32_t>(t);
+          L.tris.push_back(T);
+        }
+      });
+      for (auto& L : locals) {
+        tris.insert(tris.end(), L.tris.begin(), L.tris.end());
+        backface += L.backface;
+      }
+    }
+    counts_.backface += backface;
+    // Per tile: widen by the tile's own deepest receiver.
+    auto tileRange = [&](const TriLS& T, float zmax, double& ta0, double& ta1, double& tb0, double& tb1) {
+      const double k = 1.0 / T.zmin - 1.0 / zmax;  // > 0 when the tile has receivers behind
+      ta0 = T.a0 - wx * k;
+      ta1 = T.a1 + wx * k;
+      tb0 = T.b0 - wy * k;
+      tb1 = T.b1 + wy * k;
+    };
+    auto forTiles = [&](const TriLS& T, auto&& fn) {
+      double ga0, ga1, gb0, gb1;
+      tileRange(T, globalZmax, ga0, ga1, gb0, gb1);
+      const int tx0 = std::max(0, static_cast<int>(std::floor((ga0 - a0) / (cell * kTileCells))));
+      const int tx1 = std::min(tilesX - 1, static_cast<int>(std::floor((ga1 - a0) / (cell * kTileCells))));
+      const int ty0 = std::max(0, static_cast<int>(std::floor((gb0 - b0) / (cell * kTileCells))));
+      const int ty1 = std::min(tilesY - 1, static_cast<int>(std::floor((gb1 - b0) / (cell * kTileCells))));
+      for (int ty = ty0; ty <= ty1; ++ty)
+        for (int tx = tx0; tx <= tx1; ++tx) {
+          const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
+          if (!tileUsed[t] || tileZmax[t] <= T.zmin) continue;
+          double ta0, ta1, tb0, tb1;
+          tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
+          const double cx0 = a0 + tx * cell * kTileCells, cy0 = b0 + ty * cell * kTileCells;
+          if (ta1 < cx0 || ta0 > cx0 + cell * kTileCells || tb1 < cy0 || tb0 > cy0 + cell * kTileCells) continue;
+          fn(t);
+        }
+    };
+    for (const TriLS& T : tris) forTiles(T, [&](std::size_t t) { ++binCount[t + 1]; });
+    for (std::size_t t = 1; t < binCount.size(); ++t) binCount[t] += binCount[t - 1];
+    std::vector<std::uint32_t> bins(binCount.back());
+    {
+      std::vector<std::uint32_t> cursor(binCount.begin(), binCount.end() - 1);
+      for (std::size_t i = 0; i < tris.size(); ++i)
+        forTiles(tris[i], [&](std::size_t t) { bins[cursor[t]++] = static_cast<std::uint32_t>(i); });
+    }
+    counts_.binEntries += bins.size();
+    counts_.memoryBytes = std::max(counts_.memoryBytes,
+                                   static_cast<double>(recv.size() * sizeof(Receiver) + start.size() * 4 + order.size() * 4 +
+                                                       tris.size() * sizeof(TriLS) + bins.size() * 4 +
+                                                       masks_.bits.size() * 8));
+    timeRegion_ += msSince(tRegion);
+
+    // ---- 3. Tests, one task per tile (each receiver belongs to one tile).
+    const auto tTest = Clock::now();
+    const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
+    tbb::enumerable_thread_specific<std::pair<std::uint64_t, std::uint64_t>> tally;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tileZmax.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+      auto& [tests, skips] = tally.local();
+      std::vector<std::uint64_t> scratch(static_cast<std::size_t>(S_.words) * 4);
+      for (std::size_t t = r.begin(); t != r.end(); ++t) {
+        if (!tileUsed[t]) continue;
+        const int tx = static_cast<int>(t % tilesX), ty = static_cast<int>(t / tilesX);
+        const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
+        const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
+        for (std::uint32_t b = binCount[t]; b < binCount[t + 1]; ++b) {
+          const TriLS& T = tris[bins[b]];
+          double ta0, ta1, tb0, tb1;
+          tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
+          const int x0 = std::max(cx0, static_cast<int>(std::floor((ta0 - a0) / cell)));
+          const int x1 = std::min(cx1 - 1, static_cast<int>(std::floor((ta1 - a0) / cell)));
+          const int y0 = std::max(cy0, static_cast<int>(std::floor((tb0 - b0) / cell)));
+          const int y1 = std::min(cy1 - 1, static_cast<int>(std::floor((tb1 - b0) / cell)));
+          for (int cy = y0; cy <= y1; ++cy)
+            for (int cx = x0; cx <= x1; ++cx) {
+              const std::size_t c = static_cast<std::size_t>(cy) * G + cx;
+              for (std::uint32_t k = start[c]; k < start[c + 1]; ++k) {
+                const Receiver& rc = recv[order[k]];
+                if (rc.o.z <= T.zmin) continue;  // in front of the whole triangle
+                // The influence region for this receiver's own depth (the tile used its
+                // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
+                // Slack of 1e-4 relative covers the float rounding of a, b and invZ.
+                const float kw = (1.0f / T.zmin - rc.invZ) * 1.0001f;
+                const float slackA = 1e-4f * (std::abs(rc.a) + 1e-6f), slackB = 1e-4f * (std::abs(rc.b) + 1e-6f);
+                if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
+                    rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
+                  continue;
+                std::span<std::uint64_t> mask = masks_.pixel(rc.pixel);
+                if (full(mask)) {
+                  ++skips;
+                  continue;
+                }
+                ++tests;
+                testPair(T, rc.o, mask, scratch.data());
+              }
+            }
+        }
+      }
+    });
+    for (const auto& [a, b] : tally) {
+      counts_.pairTests += a;
+      counts_.fullSkips += b;
+    }
+    timeTest_ += msSince(tTest);
+  }
+
+  [[nodiscard]] bool full(std::span<const std::uint64_t> m) const {
+    for (int k = 0; k + 1 < S_.words; ++k)
+      if (m[k] != ~0ull) return false;
+    const int rem = S_.n - 64 * (S_.words - 1);
+    const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
+    return (m[S_.words - 1] & last) == last;
+  }
+
+  /// Blocks, in `mask`, the samples s for which the segment o -> s crosses triangle T.
+  ///
+  /// Only the part of T between the light's plane and the receiver (0 < z < o.z) can
+  /// meet such a segment, so T is clipped to that slab first. The blocked samples are
+  /// then exactly those inside every edge plane through o of the clipped polygon: a
+  /// half-plane per edge in the light's plane (the polygon projected from o).
+  void testPair(const TriLS& T, const glm::dvec3& o, std::span<std::uint64_t> mask, std::uint64_t* scratch) const {
+    glm::dvec3 poly[8], tmp[8];
+    int n = 3;
+    poly[0] = T.v[0];
+    poly[1] = T.v[1];
+    poly[2] = T.v[2];
+    const double zLo = 1e-9 * o.z, zHi = o.z * (1.0 - 1e-7);
+    auto clip = [&](double bound, bool keepBelow) {
+      int m = 0;
+      for (int i = 0; i < n; ++i) {
+        const glm::dvec3 &a = poly[i], &b = poly[(i + 1) % n];
+        const bool ina = keepBelow ? a.z <= bound : a.z >= bound, inb = keepBelow ? b.z <= bound : b.z >= bound;
+        if (ina) tmp[m++] = a;
+        if (ina != inb) {
+          // From the inside vertex towards the outside one (shared edges give the same point).
+          const glm::dvec3& in = ina ? a : b;
+          const glm::dvec3& out = ina ? b : a;
+          tmp[m++] = in + (out - in) * ((bound - in.z) / (out.z - in.z));
+        }
+      }
+      std::copy(tmp, tmp + m, poly);
+      n = m;
+    };
+    if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) > zHi) clip(zHi, true);
+    if (n >= 3 && std::min({poly[0].z, poly[1].z, poly[2].z}) < zLo) clip(zLo, false);
+    if (n < 3) return;
+    // Projected bounds (from o onto z = 0) for the light test and the strata.
+    double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300;
+    for (int k = 0; k < n; ++k) {
+      const double f = o.z / (o.z - poly[k].z);
+      const double qx = o.x + (poly[k].x - o.x) * f, qy = o.y + (poly[k].y - o.y) * f;
+      bx0 = std::min(bx0, qx);
+      bx1 = std::max(bx1, qx);
+      by0 = std::min(by0, qy);
+      by1 = std::max(by1, qy);
+    }
+    if (bx1 < -S_.maxX || bx0 > S_.maxX || by1 < -S_.maxY || by0 > S_.maxY) return;  // misses the light
+    // Orientation of the polygon as seen from o.
+    double vol = 0.0;
+    for (int k = 1; k + 1 < n && vol == 0.0; ++k) vol = glm::dot(glm::cross(poly[0] - o, poly[k] - o), poly[k + 1] - o);
+    if (vol == 0.0) return;  // o in the polygon's plane
+    const double sg = vol > 0.0 ? 1.0 : -1.0;
+    Line lines[8];
+    for (int k = 0; k < n; ++k) {
+      // Edge plane through o: n . (s - o) >= 0 inside, with s = (sx, sy, 0).
+      const glm::dvec3 nv = glm::cross(poly[k] - o, poly[(k + 1) % n] - o) * sg;
+      lines[k] = {nv.x, nv.y, -glm::dot(nv, o)};
+    }
+    const int nl = n;
+    if (p_.test == TestKind::Lut) {
+      std::uint64_t* acc = scratch;
+      std::uint64_t* t = scratch + S_.words;
+      lutMask(S_, lines[0], acc);
+      for (int l = 1; l < nl; ++l) {
+        lutMask(S_, lines[l], t);
+        for (int k = 0; k < S_.words; ++k) acc[k] &= t[k];
+      }
+      for (int k = 0; k < S_.words; ++k) mask[k] |= acc[k];
+      return;
+    }
+    // Exact: candidate samples are those whose strata meet the projected bounds.
+    int c0 = 0, c1 = S_.cols - 1, r0 = 0, r1 = S_.rows - 1;
+    if (S_.rectStrata) {
+      auto col = [&](double x) { return static_cast<int>(std::floor(std::clamp(x / S_.w + 0.5, -1.0, 2.0) * S_.cols)); };
+      auto row = [&](double y) { return static_cast<int>(std::floor(std::clamp(y / S_.h + 0.5, -1.0, 2.0) * S_.rows)); };
+      c0 = std::max(c0, col(bx0));
+      c1 = std::min(c1, col(bx1));
+      r0 = std::max(r0, row(by0));
+      r1 = std::min(r1, row(by1));
+      if (c0 > c1 || r0 > r1) return;
+    }
+    float A[8], B[8], C[8];
+    for (int l = 0; l < nl; ++l) {
+      A[l] = static_cast<float>(lines[l].A);
+      B[l] = static_cast<float>(lines[l].B);
+      C[l] = static_cast<float>(lines[l].C);
+    }
+    for (int r = r0; r <= r1; ++r) {
+      const int base = r * S_.cols;
+      int i = base + c0;
+      const int end = base + c1;
+#if defined(__SSE2__)
+      for (; i + 3 <= end; i += 4) {
+        const __m128 sx = _mm_loadu_ps(&S_.x[i]), sy = _mm_loadu_ps(&S_.y[i]);
+        __m128 in = _mm_castsi128_ps(_mm_set1_epi32(-1));
+        for (int l = 0; l < nl; ++l) {
+          const __m128 v = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(A[l]), sx), _mm_mul_ps(_mm_set1_ps(B[l]), sy)),
+                                      _mm_set1_ps(C[l]));
+          in = _mm_and_ps(in, _mm_cmpge_ps(v, _mm_setzero_ps()));
+        }
+        const int bits = _mm_movemask_ps(in);
+        for (int k = 0; k < 4; ++k)
+          if (bits & (1 << k)) mask[static_cast<std::size_t>(i + k) >> 6] |= 1ull << ((i + k) & 63);
+      }
+#endif
+      for (; i <= end; ++i) {
+        bool in = true;
+        for (int l = 0; l < nl && in; ++l) in = (A[l] * S_.x[i] + B[l] * S_.y[i]) + C[l] >= 0.0f;
+        if (in) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
+      }
+    }
+  }
+
+  Params p_;
+  SampleTable S_;
+  std::uint64_t signature_ = 0;
+  glm::vec2 lightSize_{-1.0f};
+  LightShape lightShape_ = LightShape::Point;
+  SampleMasks masks_;
+  std::vector<bool> closed_;
+  std::map<const TriangleMesh*, bool> closedCache_;
+  Counts counts_;
+  double timeBuild_ = 0, timeRegion_ = 0, timeTest_ = 0;
+  std::vector<std::pair<std::string, double>> counters_;
+};
+
+}  // namespace
+
+AlgorithmInfo afsmAlgorithmInfo() {
+  AlgorithmInfo info;
+  info.name = "afsm";
+  info.summary = "sample-based visibility with alias-free shadow maps: the reference's answer by rasterization";
+  info.reference = "E. Sintorn, E. Eisemann, U. Assarsson, Sample Based Visibility for Soft Shadows using Alias-free "
+                   "Shadow Maps, EGSR 2008; T. Aila, S. Laine, Alias-Free Shadow Maps, EGSR 2004";
+  info.params = {
+      {"samples", ParamType::Int, "256", "samples", "light samples: 1 (hard, the light's centre), 16, 64, 128, 256, 1024",
+       {}, 1, 1024},
+      {"pattern", ParamType::Choice, "jittered", "", "sample pattern; must match the reference's to compare masks",
+       {"jittered", "grid", "centres"}},
+      {"seed", ParamType::Int, "0", "", "sample-set seed, combined with --seed", {}, 0, 4294967295.0},
+      {"test", ParamType::Choice, "exact", "", "exact: line tests per sample; lut: (angle, offset) lookup tables",
+       {"exact", "lut"}},
+      {"lut_angles", ParamType::Int, "512", "bins", "lut: angle resolution of the table", {}, 8, 4096},
+      {"lut_offsets", ParamType::Int, "512", "bins", "lut: offset resolution of the table", {}, 8, 4096},
+      {"backface_skip", ParamType::Bool, "true", "", "skip triangles of closed objects that face away from the whole light", {}},
+      {"region_scale", ParamType::Float, "1", "", "scale of the influence-region widening; < 1 is NOT conservative "
+                                                  "(debugging only)", {}, 0.0, 10.0},
+      {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
+  };
+  info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
+    Afsm::Params p;
+    p.samples.count = ps.getInt("samples");
+    validateSampleCount(p.samples.count, "--param afsm.samples");
+    p.samples.pattern = parseSamplePattern(ps.getChoice("pattern"));
+    p.samples.seed = static_cast<std::uint64_t>(ps.getFloat("seed"));
+    p.test = ps.getChoice("test") == "lut" ? TestKind::Lut : TestKind::Exact;
+    p.lutAngles = ps.getInt("lut_angles");
+    p.lutOffsets = ps.getInt("lut_offsets");
+    p.backfaceSkip = ps.getBool("backface_skip");
+    p.regionScale = ps.getFloat("region_scale");
+    p.dumpMasks = ps.getBool("dump_masks");
+    return std::make_unique<Afsm>(p);
+  };
+  return info;
+}
+
+}  // namespace penumbra
