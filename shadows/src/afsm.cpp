@@ -18,22 +18,17 @@
 #include "penumbra/rt/light_samples.h"
 #include "penumbra/rt/shadow_rays.h"
 #include "penumbra/scenes/error.h"
+#include "sample_tests.h"
 
 namespace penumbra {
 
 namespace {
 
+using namespace detail;
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 constexpr int kTileCells = 8;  // tiles are kTileCells x kTileCells grid cells
-
-inline int popcount64(std::uint64_t v) {
-  v = v - ((v >> 1) & 0x5555555555555555ull);
-  v = (v & 0x3333333333333333ull) + ((v >> 2) & 0x3333333333333333ull);
-  v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0full;
-  return static_cast<int>((v * 0x0101010101010101ull) >> 56);
-}
 
 enum class TestKind { Exact, Lut };
 
@@ -47,66 +42,6 @@ struct LightFrame {
     return {glm::dot(d, R), glm::dot(d, U), sign * glm::dot(d, F)};
   }
 };
-
-/// The light samples in light-plane coordinates, SoA, plus what the tests need.
-struct SampleTable {
-  int n = 0, words = 0, cols = 1, rows = 1;
-  std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
-  bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
-  double w = 0, h = 0;         // rect size (strata bounds)
-  double hx = 1, hy = 1;       // half-extent used to normalise coordinates for the LUT
-  double maxX = 0, maxY = 0;   // largest |x|, |y| of any sample (influence widening)
-  // LUT: lutAngles x lutOffsets masks of `words` words.
-  int lutAngles = 0, lutOffsets = 0;
-  std::vector<std::uint64_t> lut;
-};
-
-/// A half-plane A sx + B sy + C >= 0 in the light plane.
-struct Line {
-  double A, B, C;
-};
-
-void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out) {
-  const double a = l.A * S.hx, b = l.B * S.hy;
-  const double len = std::hypot(a, b);
-  if (!(len > 0.0)) {
-    const std::uint64_t fill = l.C >= 0.0 ? ~0ull : 0ull;
-    for (int k = 0; k < S.words; ++k) out[k] = fill;
-    return;
-  }
-  const double d = -l.C / len;  // cos(theta) X + sin(theta) Y >= d
-  constexpr double kMaxD = std::numbers::sqrt2;
-  if (d > kMaxD) {
-    for (int k = 0; k < S.words; ++k) out[k] = 0ull;
-    return;
-  }
-  if (d < -kMaxD) {
-    for (int k = 0; k < S.words; ++k) out[k] = ~0ull;
-    return;
-  }
-  const double theta = std::atan2(b, a);
-  int ti = static_cast<int>(std::floor((theta + std::numbers::pi) / (2.0 * std::numbers::pi) * S.lutAngles));
-  ti = ((ti % S.lutAngles) + S.lutAngles) % S.lutAngles;
-  int di = static_cast<int>((d + kMaxD) / (2.0 * kMaxD) * S.lutOffsets);
-  di = std::clamp(di, 0, S.lutOffsets - 1);
-  const std::uint64_t* m = S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
-  for (int k = 0; k < S.words; ++k) out[k] = m[k];
-}
-
-void buildLut(SampleTable& S) {
-  S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
-  constexpr double kMaxD = std::numbers::sqrt2;
-  tbb::parallel_for(0, S.lutAngles, [&](int ti) {
-    const double theta = -std::numbers::pi + (ti + 0.5) * 2.0 * std::numbers::pi / S.lutAngles;
-    const double ct = std::cos(theta), st = std::sin(theta);
-    for (int di = 0; di < S.lutOffsets; ++di) {
-      const double d = -kMaxD + (di + 0.5) * 2.0 * kMaxD / S.lutOffsets;
-      std::uint64_t* m = S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
-      for (int i = 0; i < S.n; ++i)
-        if (ct * (S.x[i] / S.hx) + st * (S.y[i] / S.hy) >= d) m[i >> 6] |= 1ull << (i & 63);
-    }
-  });
-}
 
 /// A triangle in light space (of the current half-space pass).
 struct TriLS {
@@ -249,19 +184,24 @@ class Afsm final : public ShadowAlgorithm {
   }
 
   static bool isClosed(const TriangleMesh& m) {
-    // Every directed edge appears once and its reverse once, on welded positions.
-    std::map<std::pair<std::tuple<float, float, float>, std::tuple<float, float, float>>, int> edges;
-    auto key = [&](unsigned i) {
-      const glm::vec3& p = m.positions[i];
-      return std::tuple(p.x, p.y, p.z);
+    // Closed and consistently wound: on welded positions, every directed edge occurs
+    // exactly once and so does its reverse. Sorted edge lists instead of a map.
+    struct P {
+      float x, y, z;
+      auto operator<=>(const P&) const = default;
     };
+    std::vector<std::pair<P, P>> e;
+    e.reserve(m.triangles.size() * 3);
     for (const auto& t : m.triangles)
-      for (int k = 0; k < 3; ++k) ++edges[{key(t[k]), key(t[(k + 1) % 3])}];
-    for (const auto& [e, n] : edges) {
-      if (n != 1) return false;
-      auto rev = edges.find({e.second, e.first});
-      if (rev == edges.end() || rev->second != 1) return false;
-    }
+      for (int k = 0; k < 3; ++k) {
+        const glm::vec3 a = m.positions[t[k]], b = m.positions[t[(k + 1) % 3]];
+        e.push_back({{a.x, a.y, a.z}, {b.x, b.y, b.z}});
+      }
+    std::sort(e.begin(), e.end());
+    for (std::size_t i = 1; i < e.size(); ++i)
+      if (e[i] == e[i - 1]) return false;  // a directed edge used twice
+    for (const auto& [a, b] : e)
+      if (!std::binary_search(e.begin(), e.end(), std::pair<P, P>{b, a})) return false;
     return true;
   }
 
@@ -273,35 +213,8 @@ class Afsm final : public ShadowAlgorithm {
     signature_ = set.signature();
     lightSize_ = light.size;
     lightShape_ = light.shape;
-    S.n = set.count();
-    S.words = (S.n + 63) / 64;
-    S.cols = set.columns();
-    S.rows = set.rows();
-    const std::size_t padded = (S.n + 3) / 4 * 4;
-    S.x.assign(padded, 0.0f);
-    S.y.assign(padded, 0.0f);
-    S.maxX = S.maxY = 0.0;
-    for (int i = 0; i < S.n; ++i) {
-      const glm::dvec2 q = LightSampleSet::mapToLightPlane(light, glm::dvec2(set.uv()[i]));
-      S.x[i] = static_cast<float>(q.x);
-      S.y[i] = static_cast<float>(q.y);
-      S.maxX = std::max(S.maxX, std::abs(static_cast<double>(S.x[i])));
-      S.maxY = std::max(S.maxY, std::abs(static_cast<double>(S.y[i])));
-    }
-    S.rectStrata = light.shape == LightShape::Rect && S.n > 1;
-    S.w = light.size.x;
-    S.h = light.size.y;
-    S.hx = light.shape == LightShape::Rect ? 0.5 * light.size.x : light.shape == LightShape::Disk ? light.size.x : 1.0;
-    S.hy = light.shape == LightShape::Rect ? 0.5 * light.size.y : light.shape == LightShape::Disk ? light.size.x : 1.0;
-    if (!(S.hx > 0.0)) S.hx = 1.0;
-    if (!(S.hy > 0.0)) S.hy = 1.0;
-    S.lutAngles = S.lutOffsets = 0;
-    S.lut.clear();
-    if (p_.test == TestKind::Lut) {
-      S.lutAngles = p_.lutAngles;
-      S.lutOffsets = p_.lutOffsets;
-      buildLut(S);
-    }
+    prepareSampleTable(set, light, p_.test == TestKind::Lut ? p_.lutAngles : 0,
+                       p_.test == TestKind::Lut ? p_.lutOffsets : 0, S);
   }
 
   struct Counts {
@@ -627,46 +540,9 @@ class Afsm final : public ShadowAlgorithm {
       return;
     }
     // Exact: candidate samples are those whose strata meet the projected bounds.
-    int c0 = 0, c1 = S_.cols - 1, r0 = 0, r1 = S_.rows - 1;
-    if (S_.rectStrata) {
-      auto col = [&](double x) { return static_cast<int>(std::floor(std::clamp(x / S_.w + 0.5, -1.0, 2.0) * S_.cols)); };
-      auto row = [&](double y) { return static_cast<int>(std::floor(std::clamp(y / S_.h + 0.5, -1.0, 2.0) * S_.rows)); };
-      c0 = std::max(c0, col(bx0));
-      c1 = std::min(c1, col(bx1));
-      r0 = std::max(r0, row(by0));
-      r1 = std::min(r1, row(by1));
-      if (c0 > c1 || r0 > r1) return;
-    }
-    float A[8], B[8], C[8];
-    for (int l = 0; l < nl; ++l) {
-      A[l] = static_cast<float>(lines[l].A);
-      B[l] = static_cast<float>(lines[l].B);
-      C[l] = static_cast<float>(lines[l].C);
-    }
-    for (int r = r0; r <= r1; ++r) {
-      const int base = r * S_.cols;
-      int i = base + c0;
-      const int end = base + c1;
-#if defined(__SSE2__)
-      for (; i + 3 <= end; i += 4) {
-        const __m128 sx = _mm_loadu_ps(&S_.x[i]), sy = _mm_loadu_ps(&S_.y[i]);
-        __m128 in = _mm_castsi128_ps(_mm_set1_epi32(-1));
-        for (int l = 0; l < nl; ++l) {
-          const __m128 v = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(A[l]), sx), _mm_mul_ps(_mm_set1_ps(B[l]), sy)),
-                                      _mm_set1_ps(C[l]));
-          in = _mm_and_ps(in, _mm_cmpge_ps(v, _mm_setzero_ps()));
-        }
-        const int bits = _mm_movemask_ps(in);
-        for (int k = 0; k < 4; ++k)
-          if (bits & (1 << k)) mask[static_cast<std::size_t>(i + k) >> 6] |= 1ull << ((i + k) & 63);
-      }
-#endif
-      for (; i <= end; ++i) {
-        bool in = true;
-        for (int l = 0; l < nl && in; ++l) in = (A[l] * S_.x[i] + B[l] * S_.y[i]) + C[l] >= 0.0f;
-        if (in) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
-      }
-    }
+    int c0, c1, r0, r1;
+    if (!strataRange(S_, bx0, bx1, by0, by1, c0, c1, r0, r1)) return;
+    blockInside(S_, lines, nl, c0, c1, r0, r1, mask);
   }
 
   Params p_;

@@ -6,6 +6,7 @@
 #include "penumbra/scenes/error.h"
 #include "penumbra/shadows/afsm.h"
 #include "penumbra/shadows/analytic.h"
+#include "penumbra/shadows/bitmask.h"
 #include "penumbra/shadows/hard.h"
 #include "penumbra/shadows/moments.h"
 #include "penumbra/shadows/pcf.h"
@@ -18,7 +19,7 @@ const std::vector<AlgorithmInfo>& algorithmRegistry() {
   // Explicit list (not static self-registration, which static libraries drop).
   static const std::vector<AlgorithmInfo> registry = {
       hardShadowAlgorithmInfo(), pcfAlgorithmInfo(), pcssAlgorithmInfo(), vsmAlgorithmInfo(), esmAlgorithmInfo(),
-      csmAlgorithmInfo(),        afsmAlgorithmInfo(),      referenceAlgorithmInfo(), analyticAlgorithmInfo()};
+      csmAlgorithmInfo(),        bitmaskAlgorithmInfo(),   afsmAlgorithmInfo(),      referenceAlgorithmInfo(), analyticAlgorithmInfo()};
   return registry;
 }
 

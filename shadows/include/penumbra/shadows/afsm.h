@@ -27,7 +27,9 @@
 //              projection's bounding box are tested;
 //       lut:   each line (angle, offset) indexes a precomputed table of the samples on
 //              its positive side (Sintorn et al.); the masks are ANDed per triangle and
-//              ORed into the receiver's mask.
+//              ORed into the receiver's mask. Departure: the angle is the "diamond
+//              angle" and the offset is normalised by the L1 length of the line's
+//              normal, so a lookup needs no atan2 or square root.
 //  4. Resolve: V = fraction of unblocked samples.
 //
 // Shared with the reference so that the two agree sample by sample: the same light

@@ -1,0 +1,89 @@
+// Internal: light samples in the light's plane and half-plane tests over them,
+// shared by afsm and bitmask (not a public header).
+#pragma once
+
+#include <tbb/parallel_for.h>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/rt/light_samples.h"
+
+namespace penumbra::detail {
+
+inline int popcount64(std::uint64_t v) {
+  v = v - ((v >> 1) & 0x5555555555555555ull);
+  v = (v & 0x3333333333333333ull) + ((v >> 2) & 0x3333333333333333ull);
+  v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0full;
+  return static_cast<int>((v * 0x0101010101010101ull) >> 56);
+}
+
+/// The light samples in light-plane coordinates, SoA, plus what the tests need.
+struct SampleTable {
+  int n = 0, words = 0, cols = 1, rows = 1;
+  std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
+  bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
+  double w = 0, h = 0;         // rect size (strata bounds)
+  double hx = 1, hy = 1;       // half-extent used to normalise coordinates for the LUT
+  double maxX = 0, maxY = 0;   // largest |x|, |y| of any sample (influence widening)
+  // LUT: lutAngles x lutOffsets masks of `words` words.
+  int lutAngles = 0, lutOffsets = 0;
+  std::vector<std::uint64_t> lut;
+};
+
+/// A half-plane A sx + B sy + C >= 0 in the light plane.
+struct Line {
+  double A, B, C;
+};
+
+/// Diamond angle of direction (a, b), a cheap monotone stand-in for atan2 in [0, 4).
+inline double diamondAngle(double a, double b) {
+  const double s = std::abs(a) + std::abs(b);
+  const double t = b / s;
+  if (a >= 0.0) return b >= 0.0 ? t : 4.0 + t;  // quadrants I and IV
+  return 2.0 - t;                                 // quadrants II and III
+}
+
+/// The unit-L1 direction of diamond angle p (inverse of diamondAngle).
+inline void diamondDirection(double p, double& a, double& b) {
+  if (p < 1.0) {
+    b = p;
+    a = 1.0 - p;
+  } else if (p < 3.0) {
+    b = 2.0 - p;
+    a = -(1.0 - std::abs(b));
+  } else {
+    b = p - 4.0;
+    a = 1.0 - std::abs(b);
+  }
+}
+
+/// The table's mask for half-plane l (see afsm.h: diamond angle, L1-normalised offset).
+void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out);
+/// Builds S.lut for S.lutAngles x S.lutOffsets lines.
+void buildLut(SampleTable& S);
+
+/// Fills `table` with the samples of `set` on `light` in light-plane coordinates
+/// (and, with lutAngles > 0, the line table).
+void prepareSampleTable(const LightSampleSet& set, const Light& light, int lutAngles, int lutOffsets, SampleTable& table);
+
+/// Sets, in `mask`, the samples inside all `nl` half-planes (closed), testing the
+/// strata columns [c0, c1] x rows [r0, r1] in groups of four (extra samples of a
+/// group are tested too, which is still exact).
+void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1, int r0, int r1,
+                 std::span<std::uint64_t> mask);
+
+/// Strata of a rect light that meet the light-plane box [x0, x1] x [y0, y1]; false
+/// if none. For other lights, all strata.
+bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0, int& r1);
+
+}  // namespace penumbra::detail

@@ -1,0 +1,148 @@
+// Sample-based visibility (afsm) and occlusion bitmaps (bitmask) against the Embree
+// reference, light sample by light sample.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "penumbra/eval/metrics.h"
+#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/frame_renderer.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+using Params = std::vector<std::pair<std::string, std::string>>;
+
+struct Rendered {
+  std::vector<float> vis;
+  SampleMasks masks;
+  std::vector<std::uint8_t> covered;
+};
+
+Rendered run(Scene scene, const std::string& algo, Params p, int width, int threads = 0, int tile = 32, int map = 512) {
+  scene.camera.height = scene.camera.height * width / scene.camera.width;
+  scene.camera.width = width;
+  for (Light& l : scene.lights) l.map.width = l.map.height = map;
+  const AlgorithmInfo& info = findAlgorithm(algo);
+  if (std::any_of(info.params.begin(), info.params.end(), [](const ParamSpec& s) { return s.key == "dump_masks"; }))
+    p.emplace_back("dump_masks", "true");
+  ConfiguredAlgorithm a = makeAlgorithm(algo, p);
+  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  const FrameOutput& f = r.render(scene, 0, *a.algorithm);
+  Rendered out{f.visibility[0], f.masks[0], {}};
+  for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
+  return out;
+}
+
+struct Agreement {
+  double fraction = 1.0;
+  std::uint64_t missed = 0;  // reference occluded, algorithm visible
+  std::uint64_t pairs = 0;
+};
+
+Agreement agreement(const Rendered& a, const Rendered& ref) {
+  EXPECT_EQ(a.masks.sampleSet, ref.masks.sampleSet);
+  Agreement g;
+  std::uint64_t differ = 0;
+  for (std::size_t p = 0; p < ref.covered.size(); ++p) {
+    if (!ref.covered[p]) continue;
+    for (int i = 0; i < ref.masks.samples; ++i) {
+      const bool ra = (ref.masks.pixel(p)[i >> 6] >> (i & 63)) & 1, aa = (a.masks.pixel(p)[i >> 6] >> (i & 63)) & 1;
+      differ += ra != aa;
+      g.missed += ra && !aa;
+    }
+    g.pairs += static_cast<std::uint64_t>(ref.masks.samples);
+  }
+  g.fraction = 1.0 - static_cast<double>(differ) / static_cast<double>(g.pairs);
+  return g;
+}
+
+TEST(SampleBased, AfsmAgreesWithTheReferenceSampleBySample) {
+  std::vector<std::string> scenes = {"two_objects", "analytic_overlap"};
+  if (!test::meshDirIfPresent().empty()) scenes.push_back("bunny");  // a real, open 69k-triangle mesh
+  for (const std::string& name : scenes) {
+    SCOPED_TRACE(name);
+    const Scene scene = loadScene(test::builtinScene(name));
+    const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
+    const Agreement exact = agreement(run(scene, "afsm", {{"samples", "256"}}, 160), ref);
+    const Agreement lut = agreement(run(scene, "afsm", {{"samples", "256"}, {"test", "lut"}}, 160), ref);
+    std::printf("%s: afsm exact agrees on %.6f of %llu pairs, lut on %.6f\n", name.c_str(), exact.fraction,
+                static_cast<unsigned long long>(exact.pairs), lut.fraction);
+    EXPECT_GE(exact.fraction, 0.999);
+    EXPECT_GE(lut.fraction, 0.99);
+  }
+}
+
+TEST(SampleBased, HardAfsmIsTheOneRayReference) {
+  for (const std::string name : {"two_objects", "analytic"}) {
+    const Scene scene = loadScene(test::builtinScene(name));
+    const Rendered ref = run(scene, "reference", {{"samples", "1"}}, 200);
+    const Agreement g = agreement(run(scene, "afsm", {{"samples", "1"}}, 200), ref);
+    EXPECT_GE(g.fraction, 0.9999) << name;  // with N = 1, pairs are pixels
+  }
+}
+
+TEST(SampleBased, AShrunkInfluenceRegionMissesTrianglesAndTheComparisonCatchesIt) {
+  // The influence region must be conservative: shrinking its widening below the
+  // light's extent loses blocked samples, which the sample comparison detects.
+  const Scene scene = loadScene(test::builtinScene("two_objects"));
+  const Rendered ref = run(scene, "reference", {{"samples", "64"}}, 160);
+  const Agreement ok = agreement(run(scene, "afsm", {{"samples", "64"}}, 160), ref);
+  const Agreement shrunk = agreement(run(scene, "afsm", {{"samples", "64"}, {"region_scale", "0.2"}}, 160), ref);
+  EXPECT_LT(ok.missed, ok.pairs / 100000 + 1);
+  EXPECT_GT(shrunk.missed, 50 * (ok.missed + 1));
+}
+
+TEST(SampleBased, BitmaskIsExactOnAPlanarOccluderWithinLightSampling) {
+  const Scene scene = loadScene(test::builtinScene("analytic"));
+  const Rendered exact = run(scene, "analytic", {}, 160);
+  auto mae = [&](const Rendered& r) {
+    return computeMetrics(r.vis, exact.vis, exact.covered, 160, 120).all.mae;
+  };
+  const double ref = mae(run(scene, "reference", {{"samples", "256"}}, 160));
+  const double bm = mae(run(scene, "bitmask", {{"samples", "256"}}, 160, 0, 32, 1024));
+  std::printf("analytic MAE: reference N=256 %.5f, bitmask N=256 %.5f\n", ref, bm);
+  // Backprojected micropatches of a plate parallel to the light tile exactly, so the
+  // only errors left are the light sampling (the reference's) and the occluder's edge
+  // snapped to texels of the scene's 1024^2 map (half a texel: 0.007 at the plate).
+  EXPECT_LT(bm, 1.5 * ref + 2e-4);
+  EXPECT_LT(bm, 0.002);
+}
+
+TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
+  // A plank at 50 degrees and a plate above it: neighbouring texels of the plank lie
+  // at different depths, so their flat micropatches leave slits that leak light.
+  const Scene scene = parseScene(R"({
+    "camera": {"position": [0, 5, 5], "look_at": [0, 0, 0], "resolution": [160, 120]},
+    "objects": [{"name": "ground", "primitive": "plane", "size": [10, 10]},
+                {"name": "plank", "primitive": "plane", "size": [1.5, 1.0],
+                 "transform": {"rotate_deg": [0, 0, 50], "translate": [0.0, 1.4, 0]}},
+                {"name": "plate", "primitive": "plane", "size": [0.8, 0.8], "transform": {"translate": [0.6, 2.6, 0.2]}}],
+    "lights": [{"type": "rect", "size": 1, "position": [0, 4, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
+                "map": {"resolution": 512, "fov_deg": 100}}]})",
+                                 "plank.json");
+  const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
+  auto leak = [&](const Rendered& r) { return computeMetrics(r.vis, ref.vis, ref.covered, 160, 120).lightLeak; };
+  const Rendered none = run(scene, "bitmask", {{"samples", "256"}}, 160);
+  const Rendered quads = run(scene, "bitmask", {{"samples", "256"}, {"gaps", "microquads"}}, 160);
+  std::printf("bitmask light leak: gaps=none %.4f, microquads %.4f\n", leak(none), leak(quads));
+  EXPECT_GT(leak(none), 0.005);
+  EXPECT_LT(leak(quads), 0.85 * leak(none));
+  EXPECT_GT(agreement(quads, ref).fraction, agreement(none, ref).fraction);
+}
+
+TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
+  const Scene scene = loadScene(test::builtinScene("analytic_overlap"));
+  for (const auto& [algo, p] : std::vector<std::pair<std::string, Params>>{
+           {"afsm", {}}, {"afsm", {{"test", "lut"}}}, {"bitmask", {{"samples", "64"}}}, {"bitmask", {{"pattern", "grid"}}}}) {
+    const Rendered a = run(scene, algo, p, 96, 1, 8);
+    const Rendered b = run(scene, algo, p, 96, 3, 128);
+    EXPECT_EQ(a.vis, b.vis) << algo;
+    EXPECT_EQ(a.masks.bits, b.masks.bits) << algo;
+  }
+}
+
+}  // namespace
+}  // namespace penumbra
