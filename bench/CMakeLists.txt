@@ -22,3 +22,7 @@ target_compile_definitions(bench_reference PRIVATE PENUMBRA_BENCH_SCENE_DIR="${C
 add_executable(bench_shadows shadow_bench.cpp)
 target_link_libraries(bench_shadows PRIVATE penumbra_shadows benchmark::benchmark)
 target_compile_definitions(bench_shadows PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
+
+add_executable(bench_samples sample_bench.cpp)
+target_link_libraries(bench_samples PRIVATE penumbra_shadows benchmark::benchmark)
+target_compile_definitions(bench_samples PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")

@@ -66,6 +66,7 @@ class Afsm final : public ShadowAlgorithm {
     int lutAngles = 512, lutOffsets = 512;
     bool backfaceSkip = true;
     double regionScale = 1.0;
+    double gridQuantile = 0.005;
     bool dumpMasks = false;
   };
   explicit Afsm(const Params& p) : p_(p) {}
@@ -239,7 +240,7 @@ class Afsm final : public ShadowAlgorithm {
       r.b = static_cast<float>(r.o.y / z);
       r.invZ = static_cast<float>(1.0 / z);
     });
-    // Grid bounds: the 0.5% - 99.5% quantiles of the receivers' image positions
+    // Grid bounds: the q and 1 - q quantiles (q = grid_quantile, 0.5%) of the receivers' image positions
     // (receivers next to the light's plane have |x/z| without bound and would
     // otherwise squeeze everyone else into a few cells). Receivers outside fall into
     // the border cells, and influence regions are clamped the same way, so nothing
@@ -256,10 +257,10 @@ class Afsm final : public ShadowAlgorithm {
         std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
         return v[k];
       };
-      a0 = quantile(as, 0.005);
-      a1 = quantile(as, 0.995);
-      b0 = quantile(bs, 0.005);
-      b1 = quantile(bs, 0.995);
+      a0 = quantile(as, p_.gridQuantile);
+      a1 = quantile(as, 1.0 - p_.gridQuantile);
+      b0 = quantile(bs, p_.gridQuantile);
+      b1 = quantile(bs, 1.0 - p_.gridQuantile);
       const float pa = 0.05f * (a1 - a0) + 1e-6f, pb = 0.05f * (b1 - b0) + 1e-6f;
       a0 -= pa;
       a1 += pa;
@@ -382,18 +383,24 @@ class Afsm final : public ShadowAlgorithm {
     auto forTiles = [&](const TriLS& T, auto&& fn) {
       double ga0, ga1, gb0, gb1;
       tileRange(T, globalZmax, ga0, ga1, gb0, gb1);
-      const int tx0 = std::max(0, static_cast<int>(std::floor((ga0 - a0) / (cell * kTileCells))));
-      const int tx1 = std::min(tilesX - 1, static_cast<int>(std::floor((ga1 - a0) / (cell * kTileCells))));
-      const int ty0 = std::max(0, static_cast<int>(std::floor((gb0 - b0) / (cell * kTileCells))));
-      const int ty1 = std::min(tilesY - 1, static_cast<int>(std::floor((gb1 - b0) / (cell * kTileCells))));
+      // Receivers outside the grid's bounds sit in the border cells, so regions are
+      // clamped to the grid the same way (a region entirely beyond an edge still
+      // reaches the border tiles), and border tiles extend to infinity.
+      const double tileSpan = cell * kTileCells;
+      const int tx0 = std::clamp(static_cast<int>(std::floor((ga0 - a0) / tileSpan)), 0, tilesX - 1);
+      const int tx1 = std::clamp(static_cast<int>(std::floor((ga1 - a0) / tileSpan)), 0, tilesX - 1);
+      const int ty0 = std::clamp(static_cast<int>(std::floor((gb0 - b0) / tileSpan)), 0, tilesY - 1);
+      const int ty1 = std::clamp(static_cast<int>(std::floor((gb1 - b0) / tileSpan)), 0, tilesY - 1);
       for (int ty = ty0; ty <= ty1; ++ty)
         for (int tx = tx0; tx <= tx1; ++tx) {
           const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
           if (!tileUsed[t] || tileZmax[t] <= T.zmin) continue;
           double ta0, ta1, tb0, tb1;
           tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
-          const double cx0 = a0 + tx * cell * kTileCells, cy0 = b0 + ty * cell * kTileCells;
-          if (ta1 < cx0 || ta0 > cx0 + cell * kTileCells || tb1 < cy0 || tb0 > cy0 + cell * kTileCells) continue;
+          const double inf = std::numeric_limits<double>::infinity();
+          const double cx0 = tx == 0 ? -inf : a0 + tx * tileSpan, cx1 = tx == tilesX - 1 ? inf : a0 + (tx + 1) * tileSpan;
+          const double cy0 = ty == 0 ? -inf : b0 + ty * tileSpan, cy1 = ty == tilesY - 1 ? inf : b0 + (ty + 1) * tileSpan;
+          if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) continue;
           fn(t);
         }
     };
@@ -428,10 +435,11 @@ class Afsm final : public ShadowAlgorithm {
           const TriLS& T = tris[bins[b]];
           double ta0, ta1, tb0, tb1;
           tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
-          const int x0 = std::max(cx0, static_cast<int>(std::floor((ta0 - a0) / cell)));
-          const int x1 = std::min(cx1 - 1, static_cast<int>(std::floor((ta1 - a0) / cell)));
-          const int y0 = std::max(cy0, static_cast<int>(std::floor((tb0 - b0) / cell)));
-          const int y1 = std::min(cy1 - 1, static_cast<int>(std::floor((tb1 - b0) / cell)));
+          // Clamped to the grid first (see forTiles), then to the tile.
+          auto cellX = [&](double v) { return std::clamp(static_cast<int>(std::floor((v - a0) / cell)), 0, G - 1); };
+          auto cellY = [&](double v) { return std::clamp(static_cast<int>(std::floor((v - b0) / cell)), 0, G - 1); };
+          const int x0 = std::max(cx0, cellX(ta0)), x1 = std::min(cx1 - 1, cellX(ta1));
+          const int y0 = std::max(cy0, cellY(tb0)), y1 = std::min(cy1 - 1, cellY(tb1));
           for (int cy = y0; cy <= y1; ++cy)
             for (int cx = x0; cx <= x1; ++cx) {
               const std::size_t c = static_cast<std::size_t>(cy) * G + cx;
@@ -505,27 +513,29 @@ class Afsm final : public ShadowAlgorithm {
     if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) > zHi) clip(zHi, true);
     if (n >= 3 && std::min({poly[0].z, poly[1].z, poly[2].z}) < zLo) clip(zLo, false);
     if (n < 3) return;
-    // Projected bounds (from o onto z = 0) for the light test and the strata.
+    // The polygon projected from o onto z = 0; its bounds for the light test and
+    // the strata.
+    glm::dvec2 q[8];
     double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300;
     for (int k = 0; k < n; ++k) {
       const double f = o.z / (o.z - poly[k].z);
-      const double qx = o.x + (poly[k].x - o.x) * f, qy = o.y + (poly[k].y - o.y) * f;
-      bx0 = std::min(bx0, qx);
-      bx1 = std::max(bx1, qx);
-      by0 = std::min(by0, qy);
-      by1 = std::max(by1, qy);
+      q[k] = {o.x + (poly[k].x - o.x) * f, o.y + (poly[k].y - o.y) * f};
+      bx0 = std::min(bx0, q[k].x);
+      bx1 = std::max(bx1, q[k].x);
+      by0 = std::min(by0, q[k].y);
+      by1 = std::max(by1, q[k].y);
     }
     if (bx1 < -S_.maxX || bx0 > S_.maxX || by1 < -S_.maxY || by0 > S_.maxY) return;  // misses the light
-    // Orientation of the polygon as seen from o.
-    double vol = 0.0;
-    for (int k = 1; k + 1 < n && vol == 0.0; ++k) vol = glm::dot(glm::cross(poly[0] - o, poly[k] - o), poly[k + 1] - o);
-    if (vol == 0.0) return;  // o in the polygon's plane
-    const double sg = vol > 0.0 ? 1.0 : -1.0;
+    // Each edge plane through o meets z = 0 in the line through the projected edge;
+    // orient the lines by the projected polygon's signed area (inside >= 0).
+    double area = 0.0;
+    for (int k = 0; k < n; ++k) area += q[k].x * q[(k + 1) % n].y - q[(k + 1) % n].x * q[k].y;
+    if (area == 0.0) return;  // seen edge-on from o
+    const double sg = area > 0.0 ? 1.0 : -1.0;
     Line lines[8];
     for (int k = 0; k < n; ++k) {
-      // Edge plane through o: n . (s - o) >= 0 inside, with s = (sx, sy, 0).
-      const glm::dvec3 nv = glm::cross(poly[k] - o, poly[(k + 1) % n] - o) * sg;
-      lines[k] = {nv.x, nv.y, -glm::dot(nv, o)};
+      const double dx = q[(k + 1) % n].x - q[k].x, dy = q[(k + 1) % n].y - q[k].y;
+      lines[k] = {-dy * sg, dx * sg, (dy * q[k].x - dx * q[k].y) * sg};
     }
     const int nl = n;
     if (p_.test == TestKind::Lut) {
@@ -579,10 +589,13 @@ AlgorithmInfo afsmAlgorithmInfo() {
       {"backface_skip", ParamType::Bool, "true", "", "skip triangles of closed objects that face away from the whole light", {}},
       {"region_scale", ParamType::Float, "1", "", "scale of the influence-region widening; < 1 is NOT conservative "
                                                   "(debugging only)", {}, 0.0, 10.0},
+      {"grid_quantile", ParamType::Float, "0.005", "", "fraction of receivers on each side left outside the grid's "
+                                                       "bounds (they share the border cells)", {}, 0.0, 0.45},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   };
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
     Afsm::Params p;
+    p.gridQuantile = ps.getFloat("grid_quantile");
     p.samples.count = ps.getInt("samples");
     validateSampleCount(p.samples.count, "--param afsm.samples");
     p.samples.pattern = parseSamplePattern(ps.getChoice("pattern"));

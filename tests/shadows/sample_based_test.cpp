@@ -95,6 +95,17 @@ TEST(SampleBased, AShrunkInfluenceRegionMissesTrianglesAndTheComparisonCatchesIt
   EXPECT_GT(shrunk.missed, 50 * (ok.missed + 1));
 }
 
+TEST(SampleBased, ReceiversOutsideTheGridBoundsAreStillTested) {
+  // With grid_quantile = 0.45, 45% of the receivers on each side lie beyond the grid's
+  // bounds and share its border cells; influence regions beyond an edge must still
+  // reach them (a bug once missed these, found on Sponza's hard shadows).
+  const Scene scene = loadScene(test::builtinScene("two_objects"));
+  const Rendered ref = run(scene, "reference", {{"samples", "16"}}, 160);
+  const Agreement g = agreement(run(scene, "afsm", {{"samples", "16"}, {"grid_quantile", "0.45"}}, 160), ref);
+  EXPECT_GE(g.fraction, 0.9999);
+  EXPECT_LT(g.missed, g.pairs / 100000 + 1);
+}
+
 TEST(SampleBased, BitmaskIsExactOnAPlanarOccluderWithinLightSampling) {
   const Scene scene = loadScene(test::builtinScene("analytic"));
   const Rendered exact = run(scene, "analytic", {}, 160);
