@@ -85,8 +85,11 @@ void BM_SampleBased(benchmark::State& state) {
 
 void args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "case"});
+  // bitmask (case 3) only on the bunny: on Sponza one iteration takes minutes
+  // (see bench/README.md).
   for (int scene : {0, 2})
-    for (int i = 0; i < static_cast<int>(cases().size()); ++i) b->Args({scene, i});
+    for (int i = 0; i < static_cast<int>(cases().size()); ++i)
+      if (scene == 0 || i != 3) b->Args({scene, i});
   b->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(2);
 }
 BENCHMARK(BM_SampleBased)->Apply(args);
