@@ -6,7 +6,11 @@
 #include <memory>
 #include <string>
 
+#include <tbb/task_arena.h>
+
+#include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view.h"
+#include "penumbra/raster/view_samples.h"
 #include "penumbra/scenes/scene.h"
 
 #ifndef PENUMBRA_BENCH_SCENE_DIR
@@ -49,6 +53,28 @@ inline const BenchScene& benchScene(int index) {
   slot->camera = makeCameraView(full.camera, fullWorld);
   slot->light = makeLightView(full.lights[0], fullWorld);
   slot->light.width = slot->light.height = 2048;
+  return *slot;
+}
+
+/// The scene's view samples and 2048^2 light map, rendered once (2 threads,
+/// default raster settings) for the shadow benchmarks, which time what comes after.
+struct RenderedFrame {
+  ViewSampleBuffer view;
+  LightDepthMap map;
+};
+
+inline const RenderedFrame& renderedFrame(int index) {
+  static std::map<int, std::unique_ptr<RenderedFrame>> cache;
+  auto& slot = cache[index];
+  if (slot) return *slot;
+  slot = std::make_unique<RenderedFrame>();
+  const BenchScene& s = benchScene(index);
+  tbb::task_arena arena(2);
+  arena.execute([&] {
+    TileRasterizer r;
+    renderViewSamples(r, s.camera, s.world, RasterConfig{}, slot->view);
+    renderLightMap(r, s.light, s.world, RasterConfig{}, slot->map);
+  });
   return *slot;
 }
 

@@ -24,26 +24,6 @@
 namespace penumbra {
 namespace {
 
-struct Prepared {
-  ViewSampleBuffer view;
-  LightDepthMap map;
-};
-
-Prepared& prepared(int sceneIndex) {
-  static std::map<int, std::unique_ptr<Prepared>> cache;
-  auto& p = cache[sceneIndex];
-  if (p) return *p;
-  p = std::make_unique<Prepared>();
-  const bench::BenchScene& s = bench::benchScene(sceneIndex);
-  tbb::task_arena arena(2);
-  arena.execute([&] {
-    TileRasterizer r;
-    renderViewSamples(r, s.camera, s.world, RasterConfig{}, p->view);
-    renderLightMap(r, s.light, s.world, RasterConfig{}, p->map);
-  });
-  return *p;
-}
-
 const std::vector<std::pair<const char*, std::vector<std::pair<std::string, std::string>>>>& cases() {
   static const std::vector<std::pair<const char*, std::vector<std::pair<std::string, std::string>>>> c = {
       {"reference", {{"samples", "256"}}},
@@ -57,7 +37,7 @@ const std::vector<std::pair<const char*, std::vector<std::pair<std::string, std:
 void BM_SampleBased(benchmark::State& state) {
   const int sceneIndex = static_cast<int>(state.range(0));
   const auto& [name, params] = cases()[state.range(1)];
-  Prepared& p = prepared(sceneIndex);
+  const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
   const bench::BenchScene& s = bench::benchScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(name, params);
   tbb::task_arena arena(2);

@@ -22,26 +22,6 @@
 namespace penumbra {
 namespace {
 
-struct Prepared {
-  ViewSampleBuffer view;
-  LightDepthMap map;
-};
-
-Prepared& prepared(int sceneIndex) {
-  static std::map<int, std::unique_ptr<Prepared>> cache;
-  auto& p = cache[sceneIndex];
-  if (p) return *p;
-  p = std::make_unique<Prepared>();
-  const bench::BenchScene& s = bench::benchScene(sceneIndex);
-  tbb::task_arena arena(2);
-  arena.execute([&] {
-    TileRasterizer r;
-    renderViewSamples(r, s.camera, s.world, RasterConfig{}, p->view);
-    renderLightMap(r, s.light, s.world, RasterConfig{}, p->map);
-  });
-  return *p;
-}
-
 struct Case {
   const char* label;
   const char* algo;
@@ -69,7 +49,7 @@ const std::vector<Case>& cases() {
 void BM_Shadow(benchmark::State& state) {
   const int sceneIndex = static_cast<int>(state.range(0));
   const Case& c = cases()[state.range(1)];
-  Prepared& p = prepared(sceneIndex);
+  const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
   const bench::BenchScene& s = bench::benchScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
   tbb::task_arena arena(2);

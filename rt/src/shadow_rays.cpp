@@ -24,6 +24,23 @@ inline int popcount16(std::uint32_t v) {
   v = (v + (v >> 4)) & 0x0f0fu;
   return static_cast<int>((v + (v >> 8)) & 0x1fu);
 }
+
+/// The segment o -> sample as a ray with d = sample - o, t in [0, kTFar] (see the
+/// header: a surface the light sample sits on does not occlude it).
+RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
+  const glm::vec3 d = sample - o;
+  RTCRay r{};
+  r.org_x = o.x;
+  r.org_y = o.y;
+  r.org_z = o.z;
+  r.dir_x = d.x;
+  r.dir_y = d.y;
+  r.dir_z = d.z;
+  r.tnear = 0.0f;
+  r.tfar = kTFar;
+  r.mask = 0xffffffffu;
+  return r;
+}
 }  // namespace
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
@@ -88,17 +105,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           ++counts.belowHorizon;
           continue;
         }
-        const glm::vec3 d = samples[i] - o;
-        RTCRay r{};
-        r.org_x = o.x;
-        r.org_y = o.y;
-        r.org_z = o.z;
-        r.dir_x = d.x;
-        r.dir_y = d.y;
-        r.dir_z = d.z;
-        r.tnear = 0.0f;
-        r.tfar = kTFar;
-        r.mask = 0xffffffffu;
+        RTCRay r = shadowRay(o, samples[i]);
         rtcOccluded1(rs, &ctx, &r);
         ++counts.traced;
         if (r.tfar < 0.0f) setBit(i);
@@ -191,17 +198,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           ++counts.belowHorizon;
           continue;
         }
-        const glm::vec3 d = samples[i] - o;
-        RTCRay r{};
-        r.org_x = o.x;
-        r.org_y = o.y;
-        r.org_z = o.z;
-        r.dir_x = d.x;
-        r.dir_y = d.y;
-        r.dir_z = d.z;
-        r.tnear = 0.0f;
-        r.tfar = kTFar;
-        r.mask = 0xffffffffu;
+        RTCRay r = shadowRay(o, samples[i]);
         rays.push_back(r);
         index.push_back(i);
       }

@@ -9,6 +9,7 @@
 #endif
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -139,7 +140,7 @@ class Afsm final : public ShadowAlgorithm {
               continue;
             }
             int blocked = 0;
-            for (std::uint64_t w : masks_.pixel(p)) blocked += popcount64(w);
+            for (std::uint64_t w : masks_.pixel(p)) blocked += std::popcount(w);
             row[x] = static_cast<float>(S_.n - blocked) / static_cast<float>(S_.n);
           }
         },
@@ -455,7 +456,7 @@ class Afsm final : public ShadowAlgorithm {
                     rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
                   continue;
                 std::span<std::uint64_t> mask = masks_.pixel(rc.pixel);
-                if (full(mask)) {
+                if (allSamplesSet(S_, mask)) {
                   ++skips;
                   continue;
                 }
@@ -471,14 +472,6 @@ class Afsm final : public ShadowAlgorithm {
       counts_.fullSkips += b;
     }
     timeTest_ += msSince(tTest);
-  }
-
-  [[nodiscard]] bool full(std::span<const std::uint64_t> m) const {
-    for (int k = 0; k + 1 < S_.words; ++k)
-      if (m[k] != ~0ull) return false;
-    const int rem = S_.n - 64 * (S_.words - 1);
-    const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
-    return (m[S_.words - 1] & last) == last;
   }
 
   /// Blocks, in `mask`, the samples s for which the segment o -> s crosses triangle T.

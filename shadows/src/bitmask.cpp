@@ -1,6 +1,7 @@
 #include "penumbra/shadows/bitmask.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "penumbra/rt/light_samples.h"
@@ -61,7 +62,7 @@ class Bitmask final : public ShadowAlgorithm {
       const glm::dvec3 o(glm::dot(ow, lb.right), glm::dot(ow, lb.up), glm::dot(ow, lb.forward));
       receiver(in.map, r, o, mask);
       int blocked = 0;
-      for (std::uint64_t w : mask) blocked += popcount64(w);
+      for (std::uint64_t w : mask) blocked += std::popcount(w);
       return static_cast<double>(S_.n - blocked) / S_.n;
     });
     if (!p_.dumpMasks) masks_ = SampleMasks{};
@@ -88,14 +89,6 @@ class Bitmask final : public ShadowAlgorithm {
     for (int c = 0; c < kx; ++c) colX_[c] = S_.x[c];          // row 0 holds every column once
     for (int rr = 0; rr < ky; ++rr) rowY_[rr] = S_.y[rr * kx];  // column 0 holds every row once
     (void)set;
-  }
-
-  [[nodiscard]] bool full(std::span<const std::uint64_t> m) const {
-    for (int k = 0; k + 1 < S_.words; ++k)
-      if (m[k] != ~0ull) return false;
-    const int rem = S_.n - 64 * (S_.words - 1);
-    const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
-    return (m[S_.words - 1] & last) == last;
   }
 
   /// Marks the samples inside the light-plane rectangle [x0, x1] x [y0, y1].
@@ -205,7 +198,7 @@ class Bitmask final : public ShadowAlgorithm {
             const glm::dvec2 qa = project(toLight(imageX(bx), imageY(by), lo));
             const glm::dvec2 qb = project(toLight(imageX(ex + 1.0), imageY(ey + 1.0), lo));
             blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
-            if (full(mask)) return;
+            if (allSamplesSet(S_, mask)) return;
             continue;
           }
         }
@@ -234,7 +227,7 @@ class Bitmask final : public ShadowAlgorithm {
                 blockTriangle(q00, q11, q01, mask);
               }
             }
-            if (full(mask)) return;
+            if (allSamplesSet(S_, mask)) return;
           }
       }
   }

@@ -9,6 +9,7 @@
 #endif
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -19,13 +20,6 @@
 #include "penumbra/rt/light_samples.h"
 
 namespace penumbra::detail {
-
-inline int popcount64(std::uint64_t v) {
-  v = v - ((v >> 1) & 0x5555555555555555ull);
-  v = (v & 0x3333333333333333ull) + ((v >> 2) & 0x3333333333333333ull);
-  v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0full;
-  return static_cast<int>((v * 0x0101010101010101ull) >> 56);
-}
 
 /// The light samples in light-plane coordinates, SoA, plus what the tests need.
 struct SampleTable {
@@ -39,6 +33,16 @@ struct SampleTable {
   int lutAngles = 0, lutOffsets = 0;
   std::vector<std::uint64_t> lut;
 };
+
+/// Whether every one of the table's n samples is set in `mask` (a fully blocked
+/// receiver: further tests cannot change it).
+[[nodiscard]] inline bool allSamplesSet(const SampleTable& S, std::span<const std::uint64_t> mask) {
+  for (int k = 0; k + 1 < S.words; ++k)
+    if (mask[k] != ~0ull) return false;
+  const int rem = S.n - 64 * (S.words - 1);
+  const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
+  return (mask[S.words - 1] & last) == last;
+}
 
 /// A half-plane A sx + B sy + C >= 0 in the light plane.
 struct Line {
