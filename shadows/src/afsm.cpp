@@ -27,6 +27,16 @@ namespace {
 
 using namespace detail;
 using Clock = std::chrono::steady_clock;
+/// floor((v - origin) / step) clamped to [0, n - 1], clamped before the conversion:
+/// regions of triangles that cross the light's plane reach |x/z| ~ 1e8 and more,
+/// which overflows int (and the conversion is then undefined: on x86 it yields
+/// INT_MIN, which clamped the far end of a region to 0 and dropped its tiles).
+int clampedIndex(double v, double origin, double step, int n) {
+  const double q = std::floor((v - origin) / step);
+  if (!(q >= 0.0)) return 0;  // also NaN
+  return q >= static_cast<double>(n - 1) ? n - 1 : static_cast<int>(q);
+}
+
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 constexpr int kTileCells = 8;  // tiles are kTileCells x kTileCells grid cells
@@ -272,8 +282,8 @@ class Afsm final : public ShadowAlgorithm {
     const double extent = std::max({static_cast<double>(a1 - a0), static_cast<double>(b1 - b0), 1e-12});
     const double cell = extent * (1.0 + 1e-6) / G;
     auto cellOf = [&](double a, double b, int& cx, int& cy) {
-      cx = std::clamp(static_cast<int>((a - a0) / cell), 0, G - 1);
-      cy = std::clamp(static_cast<int>((b - b0) / cell), 0, G - 1);
+      cx = clampedIndex(a, a0, cell, G);
+      cy = clampedIndex(b, b0, cell, G);
     };
     // Count, exclusive prefix sum, compact array (receivers in pixel order per cell).
     std::vector<std::uint32_t> start(static_cast<std::size_t>(G) * G + 1, 0);
@@ -388,10 +398,8 @@ class Afsm final : public ShadowAlgorithm {
       // clamped to the grid the same way (a region entirely beyond an edge still
       // reaches the border tiles), and border tiles extend to infinity.
       const double tileSpan = cell * kTileCells;
-      const int tx0 = std::clamp(static_cast<int>(std::floor((ga0 - a0) / tileSpan)), 0, tilesX - 1);
-      const int tx1 = std::clamp(static_cast<int>(std::floor((ga1 - a0) / tileSpan)), 0, tilesX - 1);
-      const int ty0 = std::clamp(static_cast<int>(std::floor((gb0 - b0) / tileSpan)), 0, tilesY - 1);
-      const int ty1 = std::clamp(static_cast<int>(std::floor((gb1 - b0) / tileSpan)), 0, tilesY - 1);
+      const int tx0 = clampedIndex(ga0, a0, tileSpan, tilesX), tx1 = clampedIndex(ga1, a0, tileSpan, tilesX);
+      const int ty0 = clampedIndex(gb0, b0, tileSpan, tilesY), ty1 = clampedIndex(gb1, b0, tileSpan, tilesY);
       for (int ty = ty0; ty <= ty1; ++ty)
         for (int tx = tx0; tx <= tx1; ++tx) {
           const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
@@ -437,10 +445,8 @@ class Afsm final : public ShadowAlgorithm {
           double ta0, ta1, tb0, tb1;
           tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
           // Clamped to the grid first (see forTiles), then to the tile.
-          auto cellX = [&](double v) { return std::clamp(static_cast<int>(std::floor((v - a0) / cell)), 0, G - 1); };
-          auto cellY = [&](double v) { return std::clamp(static_cast<int>(std::floor((v - b0) / cell)), 0, G - 1); };
-          const int x0 = std::max(cx0, cellX(ta0)), x1 = std::min(cx1 - 1, cellX(ta1));
-          const int y0 = std::max(cy0, cellY(tb0)), y1 = std::min(cy1 - 1, cellY(tb1));
+          const int x0 = std::max(cx0, clampedIndex(ta0, a0, cell, G)), x1 = std::min(cx1 - 1, clampedIndex(ta1, a0, cell, G));
+          const int y0 = std::max(cy0, clampedIndex(tb0, b0, cell, G)), y1 = std::min(cy1 - 1, clampedIndex(tb1, b0, cell, G));
           for (int cy = y0; cy <= y1; ++cy)
             for (int cx = x0; cx <= x1; ++cx) {
               const std::size_t c = static_cast<std::size_t>(cy) * G + cx;
@@ -504,7 +510,9 @@ class Afsm final : public ShadowAlgorithm {
       n = m;
     };
     if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) > zHi) clip(zHi, true);
-    if (n >= 3 && std::min({poly[0].z, poly[1].z, poly[2].z}) < zLo) clip(zLo, false);
+    // (Every vertex: the first clip may have produced a fourth, and missing one that
+    // lies behind the light's plane once let a floor crossing it block whole masks.)
+    if (n >= 3 && std::any_of(poly, poly + n, [&](const glm::dvec3& v) { return v.z < zLo; })) clip(zLo, false);
     if (n < 3) return;
     // The polygon projected from o onto z = 0; its bounds for the light test and
     // the strata.

@@ -106,6 +106,48 @@ TEST(SampleBased, ReceiversOutsideTheGridBoundsAreStillTested) {
   EXPECT_LT(g.missed, g.pairs / 100000 + 1);
 }
 
+TEST(SampleBased, OccludersCrossingTheLightPlaneAreTested) {
+  // Two bugs once hid here, both found on the study scenes:
+  //  * A sloped wall beside the light reaches above the light's plane, so its influence
+  //    region in the light's image plane is ~1e9 wide. Converting such bounds to int
+  //    without clamping (undefined; on x86 INT_MIN) dropped the wall for all but the
+  //    first tiles (Sponza, whose walls cross the light's plane).
+  //  * The blade has a corner B between the light's plane and the receivers, F beyond
+  //    them and K behind the light's plane. Clipped to a receiver's slab it gains a
+  //    fourth vertex; checking only the first three for the light's plane left K
+  //    unclipped when it came fourth, and K, projected from a receiver near the
+  //    origin, lands on the light: the blade, which blocks nothing there, blocked whole
+  //    masks (the dragon's floor). Which corner comes fourth depends on the vertex
+  //    order, so all three rotations are run.
+  const auto dir = test::freshTempDir("crossing");
+  for (const char* face : {"f 1 2 3", "f 2 3 1", "f 3 1 2"}) {
+    SCOPED_TRACE(face);
+    test::writeFile(dir / "blade.obj", std::string("v 5 2 0\nv 5 -2 1\nv 0 8 0\n") + face + "\n");
+    const Scene scene = parseScene(R"({
+      "camera": {"position": [1, 5, 5], "look_at": [1, 0, 0], "resolution": [160, 120]},
+      "objects": [{"name": "ground", "primitive": "plane", "size": [12, 12]},
+                  {"name": "blade", "mesh": "blade.obj"},
+                  {"name": "wall", "primitive": "plane", "size": [4, 2],
+                   "transform": {"rotate_deg": [0, 0, 70], "translate": [-1.0, 4.0, 0]}}],
+      "lights": [{"type": "rect", "size": 1, "position": [0, 4, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
+                  "map": {"resolution": 512, "fov_deg": 120}}]})",
+                                   dir / "crossing.json");
+    const Rendered ref = run(scene, "reference", {{"samples", "64"}}, 160);
+    // The wall must matter: a good part of the view is in its penumbra or umbra.
+    std::size_t shaded = 0, covered = 0;
+    for (std::size_t p = 0; p < ref.covered.size(); ++p)
+      if (ref.covered[p]) {
+        ++covered;
+        shaded += ref.vis[p] < 0.98f ? 1 : 0;
+      }
+    ASSERT_GT(covered, ref.covered.size() / 2);
+    ASSERT_GT(shaded, covered / 10);
+    const Agreement g = agreement(run(scene, "afsm", {{"samples", "64"}}, 160), ref);
+    EXPECT_GE(g.fraction, 0.9999);
+    EXPECT_LT(g.missed, g.pairs / 100000 + 1);
+  }
+}
+
 TEST(SampleBased, BitmaskIsExactOnAPlanarOccluderWithinLightSampling) {
   const Scene scene = loadScene(test::builtinScene("analytic"));
   const Rendered exact = run(scene, "analytic", {}, 160);

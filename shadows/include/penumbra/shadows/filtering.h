@@ -9,6 +9,8 @@
 // forward axis; empty texels hold +inf and never occlude.
 #pragma once
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -53,9 +55,11 @@ struct ReceiverLookup {
   }
 };
 
-/// floor() for the texel loops: exact for |v| < 2^31, without a libm call (baseline
-/// x86-64 has no SSE4.1 round instruction).
+/// floor() for the texel loops, without a libm call (baseline x86-64 has no SSE4.1
+/// round instruction). v is clamped to +-2^30 first: search regions of receivers
+/// next to a tiny near plane can exceed int, and callers clamp to the map anyway.
 inline int fastFloor(double v) {
+  v = std::clamp(v, -1073741824.0, 1073741824.0);
   const int i = static_cast<int>(v);
   return i - (v < static_cast<double>(i) ? 1 : 0);
 }
