@@ -60,11 +60,41 @@ struct TriLS {
   float zmin;
   float a0, a1, b0, b1;  // image-plane bounding box of its part in front of the light plane
   std::uint32_t id;
+  // Unit normal n, offset d (n . p = d on the plane), a tolerance for side tests, and
+  // the side the whole light rectangle is on: +1 / -1 beyond +tol / -tol, 0 if cut.
+  glm::dvec3 n{0.0};
+  double d = 0.0, tol = 0.0;
+  int lightSide = 0;
+  bool deep = false;  // depth range > 5% of its nearest depth (see step 2)
+};
+
+/// The receivers of one tile: the bounds of o.x / o.z, o.y / o.z and o.z. They lie in
+/// the frustum piece spanned by these bounds, whose 8 corners are returned.
+struct TileBounds {
+  double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300, z0 = 1e300, z1 = -1e300;
+  /// a, b: o.x / o.z and o.y / o.z rounded to float (a relative 6e-8), so the bounds
+  /// are widened by 1e-6 relative, which keeps the frustum piece around every o.
+  void add(float a, float b, double z) {
+    const double sa = 1e-6 * std::abs(a) + 1e-30, sb = 1e-6 * std::abs(b) + 1e-30;
+    a0 = std::min(a0, a - sa);
+    a1 = std::max(a1, a + sa);
+    b0 = std::min(b0, b - sb);
+    b1 = std::max(b1, b + sb);
+    z0 = std::min(z0, z);
+    z1 = std::max(z1, z);
+  }
+  void corners(glm::dvec3 (&c)[8]) const {
+    int k = 0;
+    for (double z : {z0, z1})
+      for (double a : {a0, a1})
+        for (double b : {b0, b1}) c[k++] = {a * z, b * z, z};
+  }
 };
 
 struct Receiver {
   std::uint32_t pixel;
   glm::dvec3 o;       // ray origin (offset, as the reference), light space
+  double oScale;      // max |o_i| (tolerance of the plane test)
   float a, b;         // image-plane position of o
   float invZ;         // 1 / o.z
 };
@@ -163,6 +193,8 @@ class Afsm final : public ShadowAlgorithm {
                  {"bin_entries", static_cast<double>(counts_.binEntries)},
                  {"pair_tests", static_cast<double>(counts_.pairTests)},
                  {"pairs_skipped_full_mask", static_cast<double>(counts_.fullSkips)},
+                 {"pairs_skipped_plane", static_cast<double>(counts_.planeSkips)},
+                 {"pairs_skipped_pyramid", static_cast<double>(counts_.pyramidSkips)},
                  {"memory_mb", counts_.memoryBytes / 1048576.0},
                  {"ms_list_build", timeBuild_ + counts_.listMs},
                  {"ms_region_raster", timeRegion_},
@@ -230,7 +262,7 @@ class Afsm final : public ShadowAlgorithm {
   }
 
   struct Counts {
-    std::uint64_t backface = 0, binEntries = 0, pairTests = 0, fullSkips = 0;
+    std::uint64_t backface = 0, binEntries = 0, pairTests = 0, fullSkips = 0, planeSkips = 0, pyramidSkips = 0;
     double memoryBytes = 0, listMs = 0;
   };
 
@@ -246,6 +278,7 @@ class Afsm final : public ShadowAlgorithm {
       Receiver& r = recv[i];
       r.pixel = pixels[i];
       r.o = frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
+      r.oScale = std::max({std::abs(r.o.x), std::abs(r.o.y), std::abs(r.o.z)});
       const double z = std::max(r.o.z, 1e-30);
       r.a = static_cast<float>(r.o.x / z);
       r.b = static_cast<float>(r.o.y / z);
@@ -295,20 +328,24 @@ class Afsm final : public ShadowAlgorithm {
       ++start[cellIndex[i] + 1];
     }
     for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-    std::vector<std::uint32_t> order(recv.size());
+    // The receivers themselves are stored in cell order (not indices), so that the
+    // test loop reads each cell's receivers sequentially.
+    std::vector<Receiver> byCell(recv.size());
     {
       std::vector<std::uint32_t> cursor(start.begin(), start.end() - 1);
-      for (std::size_t i = 0; i < recv.size(); ++i) order[cursor[cellIndex[i]]++] = static_cast<std::uint32_t>(i);
+      for (std::size_t i = 0; i < recv.size(); ++i) byCell[cursor[cellIndex[i]]++] = recv[i];
     }
     // Tiles and the deepest receiver of each.
     const int tilesX = (G + kTileCells - 1) / kTileCells, tilesY = tilesX;
     std::vector<float> tileZmax(static_cast<std::size_t>(tilesX) * tilesY, 0.0f);
     std::vector<std::uint8_t> tileUsed(tileZmax.size(), 0);
+    std::vector<TileBounds> tileBounds(tileZmax.size());
     for (std::size_t i = 0; i < recv.size(); ++i) {
       const int cx = static_cast<int>(cellIndex[i] % G), cy = static_cast<int>(cellIndex[i] / G);
       const std::size_t t = static_cast<std::size_t>(cy / kTileCells) * tilesX + cx / kTileCells;
       tileZmax[t] = std::max(tileZmax[t], static_cast<float>(recv[i].o.z));
       tileUsed[t] = 1;
+      tileBounds[t].add(recv[i].a, recv[i].b, recv[i].o.z);
     }
     const float globalZmax = *std::max_element(tileZmax.begin(), tileZmax.end());
     counts_.listMs += msSince(tList);
@@ -369,11 +406,16 @@ class Afsm final : public ShadowAlgorithm {
             if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
           }
           T.zmin = static_cast<float>(std::max(zmin, eps));
+          // The box test widens by the nearest depth for the whole triangle: tight for
+          // small triangles, loose for deep ones (floors, walls, anything crossing the
+          // light's plane), which get the per-receiver plane and pyramid tests too.
+          T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
           T.a0 = static_cast<float>(ia0);
           T.a1 = static_cast<float>(ia1);
           T.b0 = static_cast<float>(ib0);
           T.b1 = static_cast<float>(ib1);
           T.id = static_cast<std::uint32_t>(t);
+          setPlane(T);
           L.tris.push_back(T);
         }
       });
@@ -410,20 +452,32 @@ class Afsm final : public ShadowAlgorithm {
           const double cx0 = tx == 0 ? -inf : a0 + tx * tileSpan, cx1 = tx == tilesX - 1 ? inf : a0 + (tx + 1) * tileSpan;
           const double cy0 = ty == 0 ? -inf : b0 + ty * tileSpan, cy1 = ty == tilesY - 1 ? inf : b0 + (ty + 1) * tileSpan;
           if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) continue;
+          if (T.deep && (lightSideOfPlane(T, tileBounds[t]) || outsideLightPyramidOfTile(T, tileBounds[t]))) continue;
           fn(t);
         }
     };
-    for (const TriLS& T : tris) forTiles(T, [&](std::size_t t) { ++binCount[t + 1]; });
+    // (tile, triangle) pairs per chunk of triangles in parallel, then counted and
+    // scattered in chunk order: every bin lists its triangles in submission order.
+    const std::size_t binChunk = 1024, nBinChunks = (tris.size() + binChunk - 1) / binChunk;
+    std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> chunkPairs(nBinChunks);
+    tbb::parallel_for(std::size_t(0), nBinChunks, [&](std::size_t c) {
+      for (std::size_t i = c * binChunk; i < std::min(tris.size(), (c + 1) * binChunk); ++i)
+        forTiles(tris[i], [&](std::size_t t) {
+          chunkPairs[c].emplace_back(static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(i));
+        });
+    });
+    for (const auto& pairs : chunkPairs)
+      for (const auto& [t, i] : pairs) ++binCount[t + 1];
     for (std::size_t t = 1; t < binCount.size(); ++t) binCount[t] += binCount[t - 1];
     std::vector<std::uint32_t> bins(binCount.back());
     {
       std::vector<std::uint32_t> cursor(binCount.begin(), binCount.end() - 1);
-      for (std::size_t i = 0; i < tris.size(); ++i)
-        forTiles(tris[i], [&](std::size_t t) { bins[cursor[t]++] = static_cast<std::uint32_t>(i); });
+      for (const auto& pairs : chunkPairs)
+        for (const auto& [t, i] : pairs) bins[cursor[t]++] = i;
     }
     counts_.binEntries += bins.size();
     counts_.memoryBytes = std::max(counts_.memoryBytes,
-                                   static_cast<double>(recv.size() * sizeof(Receiver) + start.size() * 4 + order.size() * 4 +
+                                   static_cast<double>(2 * recv.size() * sizeof(Receiver) + start.size() * 4 +
                                                        tris.size() * sizeof(TriLS) + bins.size() * 4 +
                                                        masks_.bits.size() * 8));
     timeRegion_ += msSince(tRegion);
@@ -431,9 +485,12 @@ class Afsm final : public ShadowAlgorithm {
     // ---- 3. Tests, one task per tile (each receiver belongs to one tile).
     const auto tTest = Clock::now();
     const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
-    tbb::enumerable_thread_specific<std::pair<std::uint64_t, std::uint64_t>> tally;
+    struct Tally {
+      std::uint64_t tests = 0, skips = 0, planeSkips = 0, pyramidSkips = 0;
+    };
+    tbb::enumerable_thread_specific<Tally> tally;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tileZmax.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-      auto& [tests, skips] = tally.local();
+      auto& [tests, skips, planeSkips, pyramidSkips] = tally.local();
       std::vector<std::uint64_t> scratch(static_cast<std::size_t>(S_.words) * 4);
       for (std::size_t t = r.begin(); t != r.end(); ++t) {
         if (!tileUsed[t]) continue;
@@ -451,7 +508,7 @@ class Afsm final : public ShadowAlgorithm {
             for (int cx = x0; cx <= x1; ++cx) {
               const std::size_t c = static_cast<std::size_t>(cy) * G + cx;
               for (std::uint32_t k = start[c]; k < start[c + 1]; ++k) {
-                const Receiver& rc = recv[order[k]];
+                const Receiver& rc = byCell[k];
                 if (rc.o.z <= T.zmin) continue;  // in front of the whole triangle
                 // The influence region for this receiver's own depth (the tile used its
                 // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
@@ -461,6 +518,17 @@ class Afsm final : public ShadowAlgorithm {
                 if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
                     rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
                   continue;
+                // The receiver itself on the light's side of T's plane (see lightSideOfPlane).
+                if (T.deep) {
+                  if (T.lightSide != 0 && (glm::dot(T.n, rc.o) - T.d) * T.lightSide > T.tol + 1e-7 * rc.oScale) {
+                    ++planeSkips;
+                    continue;
+                  }
+                  if (outsideLightPyramid(T, rc)) {
+                    ++pyramidSkips;
+                    continue;
+                  }
+                }
                 std::span<std::uint64_t> mask = masks_.pixel(rc.pixel);
                 if (allSamplesSet(S_, mask)) {
                   ++skips;
@@ -473,11 +541,91 @@ class Afsm final : public ShadowAlgorithm {
         }
       }
     });
-    for (const auto& [a, b] : tally) {
-      counts_.pairTests += a;
-      counts_.fullSkips += b;
+    for (const Tally& k : tally) {
+      counts_.pairTests += k.tests;
+      counts_.fullSkips += k.skips;
+      counts_.planeSkips += k.planeSkips;
+      counts_.pyramidSkips += k.pyramidSkips;
     }
     timeTest_ += msSince(tTest);
+  }
+
+  /// T's plane and the side of it the light is on (see TriLS).
+  void setPlane(TriLS& T) const {
+    const glm::dvec3 c = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+    const double len = glm::length(c);
+    double scale = S_.maxX + S_.maxY;
+    for (const glm::dvec3& v : T.v) scale = std::max({scale, std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+    T.tol = 1e-7 * scale;
+    if (!(len > 0.0)) return;  // degenerate: lightSide stays 0 (never culled)
+    T.n = c / len;
+    T.d = glm::dot(T.n, T.v[0]);
+    double lo = 1e300, hi = -1e300;
+    for (int sx = -1; sx <= 1; sx += 2)
+      for (int sy = -1; sy <= 1; sy += 2) {
+        const double e = T.n.x * (sx * S_.maxX) + T.n.y * (sy * S_.maxY) - T.d;
+        lo = std::min(lo, e);
+        hi = std::max(hi, e);
+      }
+    T.lightSide = lo > T.tol ? 1 : hi < -T.tol ? -1 : 0;
+  }
+
+  /// True when every receiver of the tile is strictly on the light's side of T's
+  /// plane: then every segment from a receiver to a light point (inside the convex hull
+  /// of the tile's frustum piece and the light's rectangle) stays on that side and
+  /// cannot meet T. This bounds the regions of triangles that cross the light's plane,
+  /// which are otherwise unbounded (Sponza's walls and floors, most of its pairs).
+  [[nodiscard]] static bool lightSideOfPlane(const TriLS& T, const TileBounds& b) {
+    if (T.lightSide == 0) return false;
+    glm::dvec3 c[8];
+    b.corners(c);
+    for (const glm::dvec3& p : c) {
+      const double side = (glm::dot(T.n, p) - T.d) * T.lightSide;
+      if (!(side > T.tol + 1e-7 * std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}))) return false;
+    }
+    return true;
+  }
+
+  /// True when all of T lies strictly outside one side plane of the pyramid from the
+  /// receiver's origin o to the light's bounding rectangle (|x| <= X, |y| <= Y, z = 0).
+  /// The side plane through o and the edge x = X is o.z (p.x - X) - (o.x - X) p.z = 0,
+  /// negative at the light's centre; the other three follow by symmetry. Every segment
+  /// from o to a light sample lies inside the pyramid, so such a T blocks nothing. This
+  /// rejects most of the pairs the influence region's box lets through (on Sponza
+  /// 80-85% of them, whose projection from o would miss the light) before clipping.
+  [[nodiscard]] bool outsideLightPyramid(const TriLS& T, const Receiver& rc) const {
+    return outsidePyramids(T, &rc.o, 1, rc.oScale);
+  }
+
+  /// The same for every receiver of a tile at once: each side-plane expression is
+  /// linear in o, so over the tile's frustum piece it is extreme at one of its 8
+  /// corners; T is outside the x = X plane of every receiver's pyramid iff it is for
+  /// all 8 corners.
+  [[nodiscard]] bool outsideLightPyramidOfTile(const TriLS& T, const TileBounds& b) const {
+    glm::dvec3 c[8];
+    b.corners(c);
+    double scale = 0.0;
+    for (const glm::dvec3& q : c) scale = std::max({scale, std::abs(q.x), std::abs(q.y), std::abs(q.z)});
+    return outsidePyramids(T, c, 8, scale);
+  }
+
+  /// True when, for one of the four side planes, T is strictly outside it for all of
+  /// the `n` apexes `os` (|os| <= oScale).
+  [[nodiscard]] bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale) const {
+    const double X = S_.maxX, Y = S_.maxY;
+    const double eps = 1e-9 * (oScale + X + Y) * (T.tol * 1e7);
+    bool outXp = true, outXm = true, outYp = true, outYm = true;
+    for (int k = 0; k < n; ++k) {
+      const glm::dvec3& o = os[k];
+      for (const glm::dvec3& p : T.v) {
+        outXp = outXp && o.z * (p.x - X) - (o.x - X) * p.z > eps;
+        outXm = outXm && o.z * (p.x + X) - (o.x + X) * p.z < -eps;
+        outYp = outYp && o.z * (p.y - Y) - (o.y - Y) * p.z > eps;
+        outYm = outYm && o.z * (p.y + Y) - (o.y + Y) * p.z < -eps;
+      }
+      if (!(outXp || outXm || outYp || outYm)) return false;
+    }
+    return true;
   }
 
   /// Blocks, in `mask`, the samples s for which the segment o -> s crosses triangle T.
