@@ -348,6 +348,11 @@ class Afsm final : public ShadowAlgorithm {
       tileBounds[t].add(recv[i].a, recv[i].b, recv[i].o.z);
     }
     const float globalZmax = *std::max_element(tileZmax.begin(), tileZmax.end());
+    // Peak memory, phase 1 (receivers twice, while they are sorted into cells).
+    const double tileBytes = static_cast<double>(tileZmax.size() * (sizeof(float) + 1 + sizeof(TileBounds)));
+    const double listBytes = static_cast<double>(start.size() * 4 + masks_.bits.size() * 8) + tileBytes;
+    counts_.memoryBytes = std::max(counts_.memoryBytes, static_cast<double>(recv.size() * (2 * sizeof(Receiver) + 4)) + listBytes);
+    recv = {};  // byCell holds them from here on
     counts_.listMs += msSince(tList);
 
     // ---- 2. Influence regions, binned into tiles in triangle order.
@@ -476,10 +481,11 @@ class Afsm final : public ShadowAlgorithm {
         for (const auto& [t, i] : pairs) bins[cursor[t]++] = i;
     }
     counts_.binEntries += bins.size();
-    counts_.memoryBytes = std::max(counts_.memoryBytes,
-                                   static_cast<double>(2 * recv.size() * sizeof(Receiver) + start.size() * 4 +
-                                                       tris.size() * sizeof(TriLS) + bins.size() * 4 +
-                                                       masks_.bits.size() * 8));
+    // Phase 2: receivers in cell order, triangles, (tile, triangle) pairs and bins.
+    counts_.memoryBytes = std::max(
+        counts_.memoryBytes, static_cast<double>(byCell.size() * sizeof(Receiver) + tris.size() * sizeof(TriLS) +
+                                                 bins.size() * (4 + 8)) + listBytes);
+    chunkPairs = {};
     timeRegion_ += msSince(tRegion);
 
     // ---- 3. Tests, one task per tile (each receiver belongs to one tile).

@@ -6,23 +6,33 @@
 // LightSampleSet each view sample sees), by rasterization from the light instead of
 // ray tracing:
 //  1. Build. Every view sample is placed in a grid over the light's image plane
-//     (projective coordinates (x/z, y/z) in the light's frame, over the bounding box
-//     of the view samples, not the shadow map's frustum, so nothing falls outside): a
-//     count per cell, an exclusive prefix sum, then a compact array, as in the slides.
+//     (projective coordinates (x/z, y/z) in the light's frame; G x G cells, G =
+//     sqrt(receivers)): a count per cell, an exclusive prefix sum, then a compact
+//     array, as in the slides. The grid spans the grid_quantile and 1 - grid_quantile
+//     quantiles of the receivers' positions, not the shadow map's frustum; receivers
+//     beyond fall into the border cells, whose tiles extend to infinity.
 //  2. Influence regions. A triangle can only block light for receivers behind it, and
 //     a receiver at depth z sees a triangle point at depth z_t shifted in the image by
 //     at most (light half-extent) x (1/z_t - 1/z). Each triangle's image bounding box,
-//     widened by that amount for the largest receiver depth of each 16 x 16-cell tile,
-//     is binned into tiles; a tile whose deepest receiver is not behind the triangle's
-//     nearest point is skipped. The region is conservative: it contains every cell
-//     whose receivers the triangle can shadow. (`region_scale` < 1 shrinks it, only to
-//     show that the tests catch a missed triangle.)
-//  3. Test. For each receiver in the region's cells, the triangle is projected from
-//     the receiver's ray origin onto the light's plane; a light sample is blocked iff
-//     it falls inside that projection (when the triangle lies between the receiver
-//     and the light; otherwise the general test: the sample is inside the three edge
-//     planes through the origin and beyond the triangle's plane). Two implementations:
-//       exact: the three (or four) line tests evaluated for every candidate sample, 4
+//     widened by that amount for the largest receiver depth of each 8 x 8-cell tile,
+//     is binned into tiles (in submission order); a tile whose deepest receiver is not
+//     behind the triangle's nearest point is skipped. Departure, for "deep" triangles
+//     (depth range > 5% of the nearest depth: floors, walls, anything crossing the
+//     light's plane, whose widened box is loose or unbounded), two exact culls per tile
+//     and again per receiver: all receivers strictly on the light's side of the
+//     triangle's plane, or the triangle strictly outside one side plane of the pyramid
+//     from the receivers to the light's rectangle (over a tile: at all 8 corners of its
+//     receivers' frustum piece, as the expressions are linear in the receiver). The
+//     region stays conservative: it contains every receiver the triangle can shadow.
+//     (`region_scale` < 1 shrinks it, only to show that the tests catch a miss.)
+//  3. Test. For each receiver in the region's cells, the triangle is clipped to the
+//     slab between the light's plane and the receiver (0 < z < z_receiver, the only
+//     part a receiver-to-light segment can meet) and projected from the receiver's ray
+//     origin onto the light's plane; a light sample is blocked iff it falls inside that
+//     convex polygon (closed edges). This is the edge-plane test of the slides: each
+//     projected edge is where an edge plane through the origin meets the light's
+//     plane, and the slab clip stands in for the triangle's own plane. Two kernels:
+//       exact: the polygon's 3 to 5 line tests evaluated for every candidate sample, 4
 //              samples per SSE2 instruction; only samples in strata that overlap the
 //              projection's bounding box are tested;
 //       lut:   each line (angle, offset) indexes a precomputed table of the samples on
