@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 
+#include "embree_ray.h"
 #include "penumbra/scenes/error.h"
 
 namespace penumbra {
@@ -73,16 +74,7 @@ RTCSceneTy* EmbreeScene::handle() const { return impl_->scene; }
 bool EmbreeScene::occluded(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRay ray{};
-  ray.org_x = origin.x;
-  ray.org_y = origin.y;
-  ray.org_z = origin.z;
-  ray.dir_x = dir.x;
-  ray.dir_y = dir.y;
-  ray.dir_z = dir.z;
-  ray.tnear = tnear;
-  ray.tfar = tfar;
-  ray.mask = 0xffffffffu;
+  RTCRay ray = detail::makeEmbreeRay(origin, dir, tnear, tfar);
   rtcOccluded1(impl_->scene, &ctx, &ray);
   return ray.tfar < 0.0f;  // Embree sets tfar to -inf on a hit
 }
@@ -92,15 +84,7 @@ unsigned EmbreeScene::intersect(const glm::vec3& origin, const glm::vec3& dir, f
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh{};
-  rh.ray.org_x = origin.x;
-  rh.ray.org_y = origin.y;
-  rh.ray.org_z = origin.z;
-  rh.ray.dir_x = dir.x;
-  rh.ray.dir_y = dir.y;
-  rh.ray.dir_z = dir.z;
-  rh.ray.tnear = tnear;
-  rh.ray.tfar = tfar;
-  rh.ray.mask = 0xffffffffu;
+  rh.ray = detail::makeEmbreeRay(origin, dir, tnear, tfar);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(impl_->scene, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return kNoHit;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "embree_ray.h"
 #include "penumbra/scenes/error.h"
 
 namespace penumbra {
@@ -28,18 +29,7 @@ inline int popcount16(std::uint32_t v) {
 /// The segment o -> sample as a ray with d = sample - o, t in [0, kTFar] (see the
 /// header: a surface the light sample sits on does not occlude it).
 RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
-  const glm::vec3 d = sample - o;
-  RTCRay r{};
-  r.org_x = o.x;
-  r.org_y = o.y;
-  r.org_z = o.z;
-  r.dir_x = d.x;
-  r.dir_y = d.y;
-  r.dir_z = d.z;
-  r.tnear = 0.0f;
-  r.tfar = kTFar;
-  r.mask = 0xffffffffu;
-  return r;
+  return detail::makeEmbreeRay(o, sample - o, 0.0f, kTFar);
 }
 }  // namespace
 
