@@ -63,7 +63,7 @@ struct TriLS {
   // Unit normal n, offset d (n . p = d on the plane), a tolerance for side tests, and
   // the side the whole light rectangle is on: +1 / -1 beyond +tol / -tol, 0 if cut.
   glm::dvec3 n{0.0};
-  double d = 0.0, tol = 0.0;
+  double d = 0.0, scale = 0.0, tol = 0.0;  // scale: largest |coordinate|; tol = 1e-7 scale
   int lightSide = 0;
   bool deep = false;  // depth range > 5% of its nearest depth (see step 2)
 };
@@ -94,7 +94,7 @@ struct TileBounds {
 struct Receiver {
   std::uint32_t pixel;
   glm::dvec3 o;       // ray origin (offset, as the reference), light space
-  double oScale;      // max |o_i| (tolerance of the plane test)
+  double oScale;      // max |o_i| (tolerance of the pyramid test)
   float a, b;         // image-plane position of o
   float invZ;         // 1 / o.z
 };
@@ -457,7 +457,7 @@ class Afsm final : public ShadowAlgorithm {
           const double cx0 = tx == 0 ? -inf : a0 + tx * tileSpan, cx1 = tx == tilesX - 1 ? inf : a0 + (tx + 1) * tileSpan;
           const double cy0 = ty == 0 ? -inf : b0 + ty * tileSpan, cy1 = ty == tilesY - 1 ? inf : b0 + (ty + 1) * tileSpan;
           if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) continue;
-          if (T.deep && (lightSideOfPlane(T, tileBounds[t]) || outsideLightPyramidOfTile(T, tileBounds[t]))) continue;
+          if (T.deep && (tileOnLightSide(T, tileBounds[t]) || outsideLightPyramidOfTile(T, tileBounds[t]))) continue;
           fn(t);
         }
     };
@@ -524,9 +524,8 @@ class Afsm final : public ShadowAlgorithm {
                 if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
                     rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
                   continue;
-                // The receiver itself on the light's side of T's plane (see lightSideOfPlane).
-                if (T.deep) {
-                  if (T.lightSide != 0 && (glm::dot(T.n, rc.o) - T.d) * T.lightSide > T.tol + 1e-7 * rc.oScale) {
+                if (T.deep) {  // the tile's culls again, for this receiver alone
+                  if (onLightSide(T, &rc.o, 1)) {
                     ++planeSkips;
                     continue;
                   }
@@ -562,6 +561,7 @@ class Afsm final : public ShadowAlgorithm {
     const double len = glm::length(c);
     double scale = S_.maxX + S_.maxY;
     for (const glm::dvec3& v : T.v) scale = std::max({scale, std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+    T.scale = scale;
     T.tol = 1e-7 * scale;
     if (!(len > 0.0)) return;  // degenerate: lightSide stays 0 (never culled)
     T.n = c / len;
@@ -576,20 +576,25 @@ class Afsm final : public ShadowAlgorithm {
     T.lightSide = lo > T.tol ? 1 : hi < -T.tol ? -1 : 0;
   }
 
-  /// True when every receiver of the tile is strictly on the light's side of T's
-  /// plane: then every segment from a receiver to a light point (inside the convex hull
-  /// of the tile's frustum piece and the light's rectangle) stays on that side and
-  /// cannot meet T. This bounds the regions of triangles that cross the light's plane,
-  /// which are otherwise unbounded (Sponza's walls and floors, most of its pairs).
-  [[nodiscard]] static bool lightSideOfPlane(const TriLS& T, const TileBounds& b) {
+  /// True when the points `ps` (every receiver of a tile: the 8 corners of its frustum
+  /// piece; or one receiver) are all strictly on the light's side of T's plane: then
+  /// every segment from them to a light point (inside the convex hull of the points and
+  /// the light's rectangle) stays on that side and cannot meet T. This bounds the
+  /// regions of triangles that cross the light's plane, which are otherwise unbounded
+  /// (Sponza's walls and floors, most of its pairs).
+  [[nodiscard]] static bool onLightSide(const TriLS& T, const glm::dvec3* ps, int n) {
     if (T.lightSide == 0) return false;
-    glm::dvec3 c[8];
-    b.corners(c);
-    for (const glm::dvec3& p : c) {
+    for (int k = 0; k < n; ++k) {
+      const glm::dvec3& p = ps[k];
       const double side = (glm::dot(T.n, p) - T.d) * T.lightSide;
       if (!(side > T.tol + 1e-7 * std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}))) return false;
     }
     return true;
+  }
+  [[nodiscard]] static bool tileOnLightSide(const TriLS& T, const TileBounds& b) {
+    glm::dvec3 c[8];
+    b.corners(c);
+    return onLightSide(T, c, 8);
   }
 
   /// True when all of T lies strictly outside one side plane of the pyramid from the
@@ -619,7 +624,7 @@ class Afsm final : public ShadowAlgorithm {
   /// the `n` apexes `os` (|os| <= oScale).
   [[nodiscard]] bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale) const {
     const double X = S_.maxX, Y = S_.maxY;
-    const double eps = 1e-9 * (oScale + X + Y) * (T.tol * 1e7);
+    const double eps = 1e-9 * (oScale + X + Y) * T.scale;
     bool outXp = true, outXm = true, outYp = true, outYm = true;
     for (int k = 0; k < n; ++k) {
       const glm::dvec3& o = os[k];
