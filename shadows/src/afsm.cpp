@@ -83,6 +83,9 @@ struct TileBounds {
     z0 = std::min(z0, z);
     z1 = std::max(z1, z);
   }
+  [[nodiscard]] bool used() const { return z0 <= z1; }
+  /// The deepest receiver, rounded to float as the triangles' nearest depths are.
+  [[nodiscard]] float zmax() const { return used() ? static_cast<float>(z1) : 0.0f; }
   void corners(glm::dvec3 (&c)[8]) const {
     int k = 0;
     for (double z : {z0, z1})
@@ -337,19 +340,16 @@ class Afsm final : public ShadowAlgorithm {
     }
     // Tiles and the deepest receiver of each.
     const int tilesX = (G + kTileCells - 1) / kTileCells, tilesY = tilesX;
-    std::vector<float> tileZmax(static_cast<std::size_t>(tilesX) * tilesY, 0.0f);
-    std::vector<std::uint8_t> tileUsed(tileZmax.size(), 0);
-    std::vector<TileBounds> tileBounds(tileZmax.size());
+    std::vector<TileBounds> tileBounds(static_cast<std::size_t>(tilesX) * tilesY);
     for (std::size_t i = 0; i < recv.size(); ++i) {
       const int cx = static_cast<int>(cellIndex[i] % G), cy = static_cast<int>(cellIndex[i] / G);
       const std::size_t t = static_cast<std::size_t>(cy / kTileCells) * tilesX + cx / kTileCells;
-      tileZmax[t] = std::max(tileZmax[t], static_cast<float>(recv[i].o.z));
-      tileUsed[t] = 1;
       tileBounds[t].add(recv[i].a, recv[i].b, recv[i].o.z);
     }
-    const float globalZmax = *std::max_element(tileZmax.begin(), tileZmax.end());
+    float globalZmax = 0.0f;
+    for (const TileBounds& b : tileBounds) globalZmax = std::max(globalZmax, b.zmax());
     // Peak memory, phase 1 (receivers twice, while they are sorted into cells).
-    const double tileBytes = static_cast<double>(tileZmax.size() * (sizeof(float) + 1 + sizeof(TileBounds)));
+    const double tileBytes = static_cast<double>(tileBounds.size() * sizeof(TileBounds));
     const double listBytes = static_cast<double>(start.size() * 4 + masks_.bits.size() * 8) + tileBytes;
     counts_.memoryBytes = std::max(counts_.memoryBytes, static_cast<double>(recv.size() * (2 * sizeof(Receiver) + 4)) + listBytes);
     recv = {};  // byCell holds them from here on
@@ -363,7 +363,7 @@ class Afsm final : public ShadowAlgorithm {
     // Light corners (light space) for the back-face test.
     std::vector<TriLS> tris;
     tris.reserve(nt / 4);
-    std::vector<std::uint32_t> binCount(tileZmax.size() + 1, 0);
+    std::vector<std::uint32_t> binCount(tileBounds.size() + 1, 0);
     std::uint64_t backface = 0;
     {
       struct Local {
@@ -450,9 +450,9 @@ class Afsm final : public ShadowAlgorithm {
       for (int ty = ty0; ty <= ty1; ++ty)
         for (int tx = tx0; tx <= tx1; ++tx) {
           const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
-          if (!tileUsed[t] || tileZmax[t] <= T.zmin) continue;
+          if (!tileBounds[t].used() || tileBounds[t].zmax() <= T.zmin) continue;
           double ta0, ta1, tb0, tb1;
-          tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
+          tileRange(T, tileBounds[t].zmax(), ta0, ta1, tb0, tb1);
           const double inf = std::numeric_limits<double>::infinity();
           const double cx0 = tx == 0 ? -inf : a0 + tx * tileSpan, cx1 = tx == tilesX - 1 ? inf : a0 + (tx + 1) * tileSpan;
           const double cy0 = ty == 0 ? -inf : b0 + ty * tileSpan, cy1 = ty == tilesY - 1 ? inf : b0 + (ty + 1) * tileSpan;
@@ -495,18 +495,18 @@ class Afsm final : public ShadowAlgorithm {
       std::uint64_t tests = 0, skips = 0, planeSkips = 0, pyramidSkips = 0;
     };
     tbb::enumerable_thread_specific<Tally> tally;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tileZmax.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tileBounds.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
       auto& [tests, skips, planeSkips, pyramidSkips] = tally.local();
       std::vector<std::uint64_t> scratch(static_cast<std::size_t>(S_.words) * 4);
       for (std::size_t t = r.begin(); t != r.end(); ++t) {
-        if (!tileUsed[t]) continue;
+        if (!tileBounds[t].used()) continue;
         const int tx = static_cast<int>(t % tilesX), ty = static_cast<int>(t / tilesX);
         const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
         const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
         for (std::uint32_t b = binCount[t]; b < binCount[t + 1]; ++b) {
           const TriLS& T = tris[bins[b]];
           double ta0, ta1, tb0, tb1;
-          tileRange(T, tileZmax[t], ta0, ta1, tb0, tb1);
+          tileRange(T, tileBounds[t].zmax(), ta0, ta1, tb0, tb1);
           // Clamped to the grid first (see forTiles), then to the tile.
           const int x0 = std::max(cx0, clampedIndex(ta0, a0, cell, G)), x1 = std::min(cx1 - 1, clampedIndex(ta1, a0, cell, G));
           const int y0 = std::max(cy0, clampedIndex(tb0, b0, cell, G)), y1 = std::min(cy1 - 1, clampedIndex(tb1, b0, cell, G));
