@@ -86,15 +86,18 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
     const glm::vec3 a = samples[i] - wsPos;
     return (n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f;
   };
+  // Samples behind the tangent plane are occluded without a ray.
+  auto belowHorizon = [&](int i) {
+    if (above(i)) return false;
+    setBit(i);
+    ++counts.belowHorizon;
+    return true;
+  };
 
   switch (query) {
     case RayQuery::Single: {
       for (int i = 0; i < N; ++i) {
-        if (!above(i)) {
-          setBit(i);
-          ++counts.belowHorizon;
-          continue;
-        }
+        if (belowHorizon(i)) continue;
         RTCRay r = shadowRay(o, samples[i]);
         rtcOccluded1(rs, &ctx, &r);
         ++counts.traced;
@@ -183,11 +186,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
       rays.clear();
       index.clear();
       for (int i = 0; i < N; ++i) {
-        if (!above(i)) {
-          setBit(i);
-          ++counts.belowHorizon;
-          continue;
-        }
+        if (belowHorizon(i)) continue;
         RTCRay r = shadowRay(o, samples[i]);
         rays.push_back(r);
         index.push_back(i);
