@@ -64,13 +64,17 @@ if(GIT_FOUND AND EXISTS "${CMAKE_SOURCE_DIR}/.git")
 endif()
 
 # ---------------------------------------------------------------------------
-# Libraries, in dependency order: scenes <- raster, rt <- shadows <- app, and
-# eval (metrics; scenes only) <- app
+# Libraries, in dependency order (docs/architecture.md):
+#   core <- scenes <- raster, rt <- shadows <- render <- app
+#   core <- eval <- app
+# core holds the cross-cutting services; it is the only code that includes TBB.
 # ---------------------------------------------------------------------------
+add_subdirectory(core)
 add_subdirectory(scenes)
 add_subdirectory(raster)
 add_subdirectory(rt)
 add_subdirectory(shadows)
+add_subdirectory(render)
 add_subdirectory(eval)
 add_subdirectory(app)
 

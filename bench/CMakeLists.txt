@@ -1,7 +1,7 @@
 find_package(benchmark REQUIRED)
 
 add_executable(bench_raster raster_bench.cpp)
-target_link_libraries(bench_raster PRIVATE penumbra_shadows benchmark::benchmark)
+target_link_libraries(bench_raster PRIVATE penumbra_render benchmark::benchmark)
 target_compile_definitions(bench_raster PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
 
 # Optional peer: Mesa's llvmpipe through EGL surfaceless (Debian: libegl-dev libgl-dev
@@ -16,13 +16,13 @@ else()
 endif()
 
 add_executable(bench_reference reference_bench.cpp)
-target_link_libraries(bench_reference PRIVATE penumbra_shadows benchmark::benchmark embree)
+target_link_libraries(bench_reference PRIVATE penumbra_render benchmark::benchmark embree)
 target_compile_definitions(bench_reference PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
 
 add_executable(bench_shadows shadow_bench.cpp)
-target_link_libraries(bench_shadows PRIVATE penumbra_shadows benchmark::benchmark)
+target_link_libraries(bench_shadows PRIVATE penumbra_render benchmark::benchmark)
 target_compile_definitions(bench_shadows PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
 
 add_executable(bench_samples sample_bench.cpp)
-target_link_libraries(bench_samples PRIVATE penumbra_shadows benchmark::benchmark)
+target_link_libraries(bench_samples PRIVATE penumbra_render benchmark::benchmark)
 target_compile_definitions(bench_samples PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")

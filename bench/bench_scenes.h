@@ -6,7 +6,7 @@
 #include <memory>
 #include <string>
 
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view.h"
@@ -69,7 +69,7 @@ inline const RenderedFrame& renderedFrame(int index) {
   if (slot) return *slot;
   slot = std::make_unique<RenderedFrame>();
   const BenchScene& s = benchScene(index);
-  tbb::task_arena arena(2);
+  ThreadPool arena(2);
   arena.execute([&] {
     TileRasterizer r;
     renderViewSamples(r, s.camera, s.world, RasterConfig{}, slot->view);

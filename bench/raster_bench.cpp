@@ -10,7 +10,7 @@
 // steady state measured here does not allocate.
 #include <benchmark/benchmark.h>
 
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include <limits>
 #include <map>
@@ -38,7 +38,7 @@ void setCounters(benchmark::State& state, const RasterStats& s, int w, int h) {
 void BM_LightDepth(benchmark::State& state) {
   const bench::BenchScene& L = bench::benchScene(static_cast<int>(state.range(0)));
   const int tile = static_cast<int>(state.range(1)), threads = static_cast<int>(state.range(2));
-  tbb::task_arena arena(threads);
+  ThreadPool arena(threads);
   TileRasterizer r;
   LightDepthMap map;
   const RasterConfig cfg{tile, CullMode::None, false};
@@ -58,7 +58,7 @@ void BM_LightDepth(benchmark::State& state) {
 void BM_ViewSamples(benchmark::State& state) {
   const bench::BenchScene& L = bench::benchScene(static_cast<int>(state.range(0)));
   const int tile = static_cast<int>(state.range(1)), threads = static_cast<int>(state.range(2));
-  tbb::task_arena arena(threads);
+  ThreadPool arena(threads);
   TileRasterizer r;
   ViewSampleBuffer vs;
   const RasterConfig cfg{tile, CullMode::None, false};

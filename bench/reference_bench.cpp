@@ -13,16 +13,15 @@
 #include <benchmark/benchmark.h>
 #include <embree3/rtcore.h>
 
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include "bench_scenes.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/rt/embree_scene.h"
-#include "penumbra/rt/light_samples.h"
+#include "penumbra/core/sampling.h"
 #include "penumbra/rt/shadow_rays.h"
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/render/frame_renderer.h"
 
 namespace penumbra {
 namespace {
@@ -46,7 +45,7 @@ Prepared& prepared(int sceneIndex) {
   TileRasterizer r;
   renderViewSamples(r, s.camera, s.world, RasterConfig{}, p->view);
   p->embree.build(s.world);
-  p->samples.assign(LightSampleSet({kSamples, SamplePattern::Jittered, 0, false}, 0).worldPositions(s.scene.lights[0]));
+  p->samples.assign(LightSampleSet({kSamples, SamplePattern::Jittered, 0, false}, 0).worldPositions(s.scene.lights[0].emitter()));
   for (int k = 0; k < 8; ++k) p->rows.push_back(p->view.height * (2 * k + 1) / 16);
   return *p;
 }
@@ -62,7 +61,7 @@ void BM_ReferenceFrame(benchmark::State& state) {
   double rays = 0.0, shadowMs = 0.0;
   for (auto _ : state) {
     const FrameOutput& f = renderer.render(s.scene, 0, *ref.algorithm);
-    for (const auto& [k, v] : f.counters[0])
+    for (const auto& [k, v] : f.lights[0].counters)
       if (k == "rays_traced") rays = v;
     shadowMs = f.timings.shadow;
     state.SetIterationTime(f.timings.shadow / 1000.0);  // the shadow pass only
@@ -75,17 +74,17 @@ void BM_ReferenceFrame(benchmark::State& state) {
 
 void BM_ReferenceRows(benchmark::State& state) {
   Prepared& p = prepared(static_cast<int>(state.range(0)));
-  tbb::task_arena arena(kThreads);
+  ThreadPool arena(kThreads);
   const int W = p.view.width;
   std::atomic<std::uint64_t> rays{0};
   for (auto _ : state) {
     rays = 0;
     arena.execute([&] {
-      tbb::parallel_for(0, static_cast<int>(p.rows.size()) * W / 64, [&](int chunk) {
+      parallelFor(0, p.rows.size() * W / 64, 1, [&](std::size_t chunk) {
         ShadowRayCounts c;
         std::vector<std::uint64_t> mask(kSamples / 64);
         int sum = 0;
-        for (int i = chunk * 64; i < (chunk + 1) * 64; ++i) {
+        for (int i = static_cast<int>(chunk) * 64; i < static_cast<int>(chunk + 1) * 64; ++i) {
           const ViewSample& v = p.view.at(i % W, p.rows[i / W]);
           if (!v.covered()) continue;
           sum += traceReceiver(p.embree, v.wsPos, v.wsGeomNormal, p.samples, RayQuery::Packet16, mask, c);
@@ -141,14 +140,14 @@ void BM_BareOccluded16(benchmark::State& state) {
       }
     }
   std::vector<Packet> work(packets.size());
-  tbb::task_arena arena(kThreads);
+  ThreadPool arena(kThreads);
   RTCScene scene = p.embree.handle();
   for (auto _ : state) {
     state.PauseTiming();
     std::copy(packets.begin(), packets.end(), work.begin());  // occlusion overwrites tfar
     state.ResumeTiming();
     arena.execute([&] {
-      tbb::parallel_for(std::size_t(0), work.size() / 64 + 1, [&](std::size_t chunk) {
+      parallelFor(0, work.size() / 64 + 1, 1, [&](std::size_t chunk) {
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
         ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;

@@ -12,14 +12,14 @@
 // ms_resolve, pair_tests, memory_mb; for the reference rays_traced.
 #include <benchmark/benchmark.h>
 
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include <chrono>
 
 #include "bench_scenes.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
-#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 namespace {
@@ -40,10 +40,10 @@ void BM_SampleBased(benchmark::State& state) {
   const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
   const bench::BenchScene& s = bench::benchScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(name, params);
-  tbb::task_arena arena(2);
+  ThreadPool arena(2);
   std::vector<float> vis(p.view.samples.size());
   const FrameContext ctx{s.scene, s.world, 0};
-  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, p.map, 0, nullptr};
+  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, std::span<const LightDepthMap>(&p.map, 1), 0, nullptr};
   arena.execute([&] {
     a.algorithm->beginFrame(ctx);  // warm-up: BVH build, buffers
     a.algorithm->buildMaps(in);

@@ -10,14 +10,14 @@
 //   pcss (7x7 search, 5x5 PCF) shadow + map  vs  3 x (hard shadow + map).
 #include <benchmark/benchmark.h>
 
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include <chrono>
 
 #include "bench_scenes.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
-#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 namespace {
@@ -52,10 +52,10 @@ void BM_Shadow(benchmark::State& state) {
   const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
   const bench::BenchScene& s = bench::benchScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
-  tbb::task_arena arena(2);
+  ThreadPool arena(2);
   std::vector<float> vis(p.view.samples.size());
   const FrameContext ctx{s.scene, s.world, 0};
-  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, p.map, 0, nullptr};
+  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, std::span<const LightDepthMap>(&p.map, 1), 0, nullptr};
   double mapMs = 0.0, shadowMs = 0.0;
   arena.execute([&] {
     a.algorithm->beginFrame(ctx);

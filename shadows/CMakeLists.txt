@@ -1,6 +1,7 @@
-add_library(penumbra_shadows STATIC
-  src/params.cpp src/algorithm.cpp src/progress.cpp src/hard.cpp src/reference.cpp src/analytic.cpp
-  src/filtering.cpp src/pcf.cpp src/pcss.cpp src/moments.cpp src/afsm.cpp src/bitmask.cpp src/sample_tests.cpp
-  src/shading.cpp src/frame_renderer.cpp)
+# Shadow algorithms: the interface, the registry, one source file per algorithm,
+# and their shared kernels. New files in src/ are picked up without editing this
+# file (docs/adding-an-algorithm.md).
+file(GLOB _shadows_sources CONFIGURE_DEPENDS src/*.cpp)
+add_library(penumbra_shadows STATIC ${_shadows_sources})
 target_include_directories(penumbra_shadows PUBLIC include)
-target_link_libraries(penumbra_shadows PUBLIC penumbra_raster penumbra_rt penumbra_scenes TBB::tbb)
+target_link_libraries(penumbra_shadows PUBLIC penumbra_raster penumbra_rt penumbra_scenes penumbra_core)

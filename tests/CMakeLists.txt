@@ -3,7 +3,7 @@ include(GoogleTest)
 
 add_library(penumbra_test_support STATIC support/test_support.cpp)
 target_include_directories(penumbra_test_support PUBLIC support)
-target_link_libraries(penumbra_test_support PUBLIC penumbra_shadows GTest::gtest)
+target_link_libraries(penumbra_test_support PUBLIC penumbra_render GTest::gtest)
 target_compile_definitions(penumbra_test_support PUBLIC
   PENUMBRA_TEST_MESH_DIR="${PENUMBRA_MESH_DIR}"
   PENUMBRA_TEST_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data"
@@ -16,10 +16,11 @@ function(penumbra_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp)
 penumbra_test(test_scenes scenes/loader_test.cpp scenes/scene_format_test.cpp scenes/scene_math_test.cpp)
 penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp raster/depth_test.cpp
               raster/determinism_test.cpp)
-penumbra_test(test_rt rt/embree_scene_test.cpp rt/light_samples_test.cpp rt/shadow_rays_test.cpp)
+penumbra_test(test_rt rt/embree_scene_test.cpp rt/shadow_rays_test.cpp)
 penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp shadows/reference_test.cpp
               shadows/filtered_test.cpp shadows/sample_based_test.cpp)
 target_link_libraries(test_shadows PRIVATE penumbra_eval)

@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -13,9 +14,9 @@
 #include "penumbra/app/compare.h"
 #include "penumbra/app/outputs.h"
 #include "penumbra/scenes/builtin.h"
-#include "penumbra/scenes/error.h"
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/core/error.h"
+#include "penumbra/render/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
 #include "version.h"
 
 namespace penumbra {
@@ -45,6 +46,28 @@ void printSceneSummary(const Scene& scene) {
                  m.hasNormals ? ", vertex normals" : ", face normals");
 }
 
+/// "WxH" or "N" (N x N) as a size; throws an option error otherwise.
+std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  auto number = [&](const std::string& t) {
+    int v = 0;
+    std::size_t used = 0;
+    try {
+      v = std::stoi(t, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != t.size()) optionError(name, text, "expected WIDTHxHEIGHT or N, e.g. 1280x720 or 2048");
+    return v;
+  };
+  const auto x = text.find('x');
+  if (x == std::string::npos) {
+    const int n = number(text);
+    return glm::ivec2(n, n);
+  }
+  return glm::ivec2(number(text.substr(0, x)), number(text.substr(x + 1)));
+}
+
 /// Options shared by render and compare.
 struct CommonArgs {
   std::string scene = kDefaultScene;
@@ -54,6 +77,7 @@ struct CommonArgs {
   int threads = 0;
   std::string cull = "none";
   std::uint64_t seed = 0;
+  std::string resolution, mapSize;
   bool quiet = false;
 
   [[nodiscard]] RenderOptions options() const {
@@ -62,9 +86,29 @@ struct CommonArgs {
     o.threads = threads;
     o.seed = seed;
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
+    o.resolution = parseSize("resolution", resolution);
+    o.mapSize = parseSize("map_size", mapSize);
+    validateRenderOptions(o);
     return o;
   }
 };
+
+/// The CLI's wording of a library error: option and parameter errors name the flag
+/// the user typed. `algoFlag` is --algo (render) or --algos (compare).
+std::string cliMessage(const InputError& e, const std::string& algoFlag) {
+  switch (e.kind()) {
+    case InputError::Kind::Option: {
+      std::string flag = e.name() == "algorithm" ? algoFlag : "--" + e.name();
+      std::replace(flag.begin(), flag.end(), '_', '-');
+      return flag + " " + e.value() + ": " + e.problem();
+    }
+    case InputError::Kind::Parameter:
+      return "--param " + e.name() + (e.value().empty() ? "" : "=" + e.value()) + ": " + e.problem();
+    case InputError::Kind::File:
+    case InputError::Kind::General: break;
+  }
+  return e.what();
+}
 
 void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("scene", a.scene, "scene file, or the name of a built-in scene (see `penumbra scenes`)")
@@ -76,6 +120,8 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
       ->check(CLI::IsMember({"none", "back", "front"}))
       ->capture_default_str();
   cmd->add_option("--seed", a.seed, "base seed for algorithms that sample")->capture_default_str();
+  cmd->add_option("--resolution", a.resolution, "camera image WIDTHxHEIGHT, overriding the scene file's");
+  cmd->add_option("--map-size", a.mapSize, "every light's map resolution WIDTHxHEIGHT (or N), overriding the scene file's");
   cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
 }
 
@@ -88,8 +134,8 @@ int cmdRender(const RenderArgs& a) {
   const auto tStart = std::chrono::steady_clock::now();
   const auto scenePath = resolveScenePath(a.scene);
   ConfiguredAlgorithm algo = makeAlgorithm(a.algo, splitParams(a.algo, a.params, /*allowBare=*/true));
-  const RenderOptions opt = a.options();
-  FrameRenderer renderer(opt);  // validates tile size and threads
+  const RenderOptions opt = a.options();  // validates every option
+  FrameRenderer renderer(opt);
   const Scene scene = loadScene(scenePath);
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
@@ -143,9 +189,15 @@ int cmdScenes() {
   return 0;
 }
 
-int cmdAlgos() {
+int cmdAlgos(bool markdown) {
+  if (markdown) {
+    std::fputs(algorithmParameterMarkdown().c_str(), stdout);
+    return 0;
+  }
   for (const auto& a : algorithmRegistry()) {
-    std::printf("%s: %s\n  reference: %s\n", a.name.c_str(), a.summary.c_str(), a.reference.c_str());
+    std::printf("%s: %s\n", a.name.c_str(), a.summary.c_str());
+    for (const auto& alias : a.aliases) std::printf("  alias: %s (the same algorithm)\n", alias.c_str());
+    std::printf("  reference: %s\n", a.reference.c_str());
     for (const auto& p : a.params) {
       std::string type = p.type == ParamType::Float ? "float" : p.type == ParamType::Int ? "int"
                          : p.type == ParamType::Bool ? "bool" : "";
@@ -194,6 +246,8 @@ int runCli(int argc, char** argv) {
 
   CLI::App* scenes = app.add_subcommand("scenes", "list the built-in scenes");
   CLI::App* algos = app.add_subcommand("algos", "list the shadow algorithms and their parameters");
+  bool markdown = false;
+  algos->add_flag("--markdown", markdown, "print the parameter tables as Markdown (docs/algorithms.md)");
 
   try {
     app.parse(argc, argv);
@@ -212,9 +266,9 @@ int runCli(int argc, char** argv) {
     if (render->parsed()) return cmdRender(ra);
     if (compare->parsed()) return cmdCompare(ca);
     if (scenes->parsed()) return cmdScenes();
-    if (algos->parsed()) return cmdAlgos();
+    if (algos->parsed()) return cmdAlgos(markdown);
   } catch (const InputError& e) {
-    std::fprintf(stderr, "penumbra: %s\n", e.what());
+    std::fprintf(stderr, "penumbra: %s\n", cliMessage(e, compare->parsed() ? "--algos" : "--algo").c_str());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "penumbra: internal error: %s\n", e.what());

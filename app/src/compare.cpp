@@ -15,8 +15,7 @@
 #include "penumbra/app/figures.h"
 #include "penumbra/app/outputs.h"
 #include "penumbra/eval/metrics.h"
-#include "penumbra/rt/light_samples.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -119,6 +118,14 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   if (ids.empty()) inputError("--algos: give at least one algorithm, e.g. --algos hard,reference");
   std::set<std::string> seen;
   for (const std::string& id : ids) {
+    // An id names an output folder: a name, optionally @tag, from a safe alphabet.
+    const auto at = id.find('@');
+    const bool safe = std::all_of(id.begin(), id.end(), [](char c) {
+      return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+             c == '+' || c == '@';
+    });
+    if (!safe || at == 0 || (at != std::string::npos && (id.find('@', at + 1) != std::string::npos || at + 1 == id.size())))
+      inputError("--algos ", id, ": expected name or name@tag, with letters, digits, '_', '-' and '+' only");
     if (id == "truth") inputError("--algos truth: 'truth' is reserved for the ground truth's output folder");
     if (!seen.insert(id).second) inputError("--algos: '", id, "' is listed twice (use name@tag for variants)");
   }
@@ -138,7 +145,8 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     inputError("--reference ", req.reference, ": expected reference or analytic");
   auto truthParams = splitParams("truth", req.params, false);
   if (req.reference == "reference") {
-    validateSampleCount(req.referenceSamples, "--reference-samples");
+    if (!isSupportedSampleCount(req.referenceSamples))
+      inputError("--reference-samples ", req.referenceSamples, ": must be 1, 16, 64, 128, 256, 1024 or 4096");
     bool has = false;
     for (const auto& kv : truthParams) has |= kv.first == "samples";
     if (!has) truthParams.emplace_back("samples", std::to_string(req.referenceSamples));
@@ -152,22 +160,30 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     if (can && !given) p.emplace_back("dump_masks", "true");
     return p;
   };
-  s.truth = makeAlgorithm(req.reference, withMasks(req.reference, truthParams));
+  // Parameter errors name the entry as the user wrote it (hard@b, truth).
+  auto make = [](const std::string& name, const std::string& id, const std::vector<std::pair<std::string, std::string>>& p) {
+    try {
+      return makeAlgorithm(name, p);
+    } catch (const InputError& e) {
+      if (e.kind() != InputError::Kind::Parameter) throw;
+      throw InputError::parameter(id, e.key(), e.value(), e.problem());
+    }
+  };
+  s.truth = make(req.reference, "truth", withMasks(req.reference, truthParams));
   for (const std::string& id : ids) {
     const std::string name = id.substr(0, id.find('@'));
     CompareEntry e;
     e.id = id;
-    e.algo = makeAlgorithm(name, withMasks(name, splitParams(id, req.params, false)));
+    e.algo = make(name, id, withMasks(name, splitParams(id, req.params, false)));
     e.reusesTruth = name == req.reference && e.algo.params.values() == s.truth.params.values();
     s.entries.push_back(std::move(e));
   }
-  FrameRenderer probeOptions(req.options);  // validates tile size and thread count
-  (void)probeOptions;
+  validateRenderOptions(req.options);
   s.scene = loadScene(req.scenePath);
   std::tie(s.firstFrame, s.lastFrame) = parseFrames(req.frames, s.scene.frameCount(), req.scenePath.string());
   // Let every algorithm look at the first frame now, so that an algorithm that
   // cannot handle the scene fails before anything is written.
-  const Scene first = s.scene.atFrame(s.firstFrame);
+  const Scene first = sceneForRun(s.scene, s.firstFrame, req.options);
   WorldGeometry world;
   buildWorldGeometry(first, world);
   const FrameContext ctx{first, world, s.firstFrame};
@@ -211,22 +227,27 @@ void runCompare(CompareSetup& s) {
     const FrameOutput& T = renderer.render(s.scene, frame, *s.truth.algorithm, req.quiet ? "" : "truth (" + truthLabel + ")");
     width = T.view.width;
     height = T.view.height;
-    const std::vector<std::vector<float>> truthVis = T.visibility;
-    const std::vector<SampleMasks> truthMasks = T.masks;
+    std::vector<std::vector<float>> truthVis;
+    std::vector<SampleMasks> truthMasks;
+    for (const LightOutput& L : T.lights) {
+      truthVis.push_back(L.visibility);
+      truthMasks.push_back(L.masks);
+    }
     const std::vector<std::uint8_t> covered = coveredMask(T);
     writeRenderDirectory(dirFor("truth", frame), T, s.scene, s.truth, req.options, renderer.threads(),
                          {{"command", "compare"}, {"role", "ground truth"}});
     if (frame == s.firstFrame)
       sheet.push_back({"truth: " + truthLabel, {rgbImage(toneMap(T), width, height),
-                                                visibilityImage(T.visibility[0], width, height),
-                                                errorHeatmap(T.visibility[0], T.visibility[0], covered, width, height)}});
+                                                visibilityImage(truthVis[0], width, height),
+                                                errorHeatmap(truthVis[0], truthVis[0], covered, width, height)}});
 
     auto evaluate = [&](CompareEntry& e, const FrameOutput& F) {
       const auto dir = dirFor(e.id, frame);
       nlohmann::ordered_json perLight = nlohmann::ordered_json::array();
       std::string rowLabel = e.id;
       for (std::size_t l = 0; l < nl; ++l) {
-        const VisibilityMetrics m = computeMetrics(F.visibility[l], truthVis[l], covered, width, height);
+        const LightOutput& L = F.lights[l];
+        const VisibilityMetrics m = computeMetrics(L.visibility, truthVis[l], covered, width, height);
         nlohmann::ordered_json row = {{"algorithm", e.id},
                               {"algo", e.algo.info->name},
                               {"params", paramString(e.algo.params)},
@@ -235,35 +256,38 @@ void runCompare(CompareSetup& s) {
                               {"frame", frame}};
         for (const auto& [k, v] : metricColumns(m)) row[k] = v;
         if (frame > s.firstFrame && prevVis.count(e.id))
-          row["temporal_instability"] = temporalInstability(F.visibility[l], prevVis[e.id][l], truthVis[l],
+          row["temporal_instability"] = temporalInstability(L.visibility, prevVis[e.id][l], truthVis[l],
                                                             prevTruth[l], covered, prevCovered, width, height);
         else
           row["temporal_instability"] = nullptr;
-        if (l < F.masks.size() && l < truthMasks.size() && !F.masks[l].bits.empty() && !truthMasks[l].bits.empty() &&
-            F.masks[l].sampleSet == truthMasks[l].sampleSet)
-          row["sample_agreement"] = sampleAgreement(F.masks[l], truthMasks[l], covered);
+        if (!L.masks.empty() && !truthMasks[l].empty() && L.masks.sampleSet == truthMasks[l].sampleSet)
+          row["sample_agreement"] = sampleAgreement(L.masks, truthMasks[l], covered);
         else
           row["sample_agreement"] = nullptr;
-        row["shadow_ms"] = F.shadowMsPerLight[l];
-        row["map_build_ms"] = F.mapBuildMsPerLight[l];
+        row["shadow_ms"] = L.shadowMs;
+        row["map_build_ms"] = L.mapBuildMs;
+        row["light_raster_ms"] = L.lightRasterMs;
         row["total_ms"] = F.timings.total;
         rows.push_back(row);
         perLight.push_back(row);
         const std::string name = l == 0 ? "error.png" : "error_L" + std::to_string(l) + ".png";
-        writePngImage(dir / name, errorHeatmap(F.visibility[l], truthVis[l], covered, width, height));
+        writePngImage(dir / name, errorHeatmap(L.visibility, truthVis[l], covered, width, height));
         if (l == 0)
           rowLabel += "   RMSE " + fmt(m.all.rmse) + "   penumbra RMSE " + fmt(m.penumbra.rmse) + "   leak " +
                       fmt(m.lightLeak) + "   over-dark " + fmt(m.overDarkening) + "   shadow " +
-                      fmt(F.shadowMsPerLight[l], 1) + " ms";
+                      fmt(L.shadowMs, 1) + " ms";
       }
       writeRenderDirectory(dir, F, s.scene, e.algo, req.options, renderer.threads(),
                            {{"command", "compare"}, {"truth", {{"algorithm", s.truth.info->name},
                                                                {"params", s.truth.params.values()}}},
                             {"metrics", perLight}});
       if (frame == s.firstFrame)
-        sheet.push_back({rowLabel, {rgbImage(toneMap(F), width, height), visibilityImage(F.visibility[0], width, height),
-                                    errorHeatmap(F.visibility[0], truthVis[0], covered, width, height)}});
-      prevVis[e.id] = F.visibility;
+        sheet.push_back({rowLabel, {rgbImage(toneMap(F), width, height),
+                                    visibilityImage(F.lights[0].visibility, width, height),
+                                    errorHeatmap(F.lights[0].visibility, truthVis[0], covered, width, height)}});
+      std::vector<std::vector<float>>& prev = prevVis[e.id];
+      prev.resize(nl);
+      for (std::size_t l = 0; l < nl; ++l) prev[l] = F.lights[l].visibility;
     };
 
     // Entries identical to the truth reuse its frame; keep a copy only if needed,

@@ -6,7 +6,7 @@
 #include <cstdlib>
 
 #include "penumbra/app/outputs.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 

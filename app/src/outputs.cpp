@@ -6,8 +6,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "penumbra/scenes/error.h"
-#include "penumbra/shadows/shading.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/hash.h"
+#include "penumbra/render/shading.h"
 #include "version.h"
 
 namespace penumbra {
@@ -97,8 +98,8 @@ std::vector<std::uint8_t> toneMap(const FrameOutput& f) {
 }
 
 std::uint64_t hashVisibility(const FrameOutput& f) {
-  std::uint64_t h = fnv1a64(nullptr, 0);
-  for (const auto& v : f.visibility) h = fnv1a64(v.data(), v.size() * sizeof(float), h);
+  std::uint64_t h = kFnvOffset;
+  for (const auto& l : f.lights) h = fnv1a64(l.visibility.data(), l.visibility.size() * sizeof(float), h);
   return h;
 }
 
@@ -107,7 +108,7 @@ std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, cons
   const std::size_t n = static_cast<std::size_t>(w) * h;
   writePng(dir / "image.png", w, h, toneMap(f));
 
-  const std::size_t nl = f.visibility.size();
+  const std::size_t nl = f.lights.size();
   std::vector<std::string> vnames;
   for (std::size_t l = 0; l < nl; ++l) {
     std::string name = "V";  // (not "V" + ...: GCC 12 -Wrestrict false positive, PR 105329)
@@ -116,7 +117,7 @@ std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, cons
   }
   std::vector<float> vis(n * nl);
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t l = 0; l < nl; ++l) vis[i * nl + l] = f.visibility[l][i];
+    for (std::size_t l = 0; l < nl; ++l) vis[i * nl + l] = f.lights[l].visibility[i];
   writeExr(dir / "visibility.exr", w, h, vnames, vis);
 
   std::vector<float> pos(n * 4), nrm(n * 3);
@@ -153,13 +154,18 @@ nlohmann::json rasterStatsJson(const RasterStats& s) {
 
 nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, int threads) {
   nlohmann::json lights = nlohmann::json::array();
-  for (std::size_t l = 0; l < f.maps.size(); ++l) {
+  for (std::size_t l = 0; l < f.lights.size(); ++l) {
     const Light& light = f.scene.lights[l];
+    const LightOutput& L = f.lights[l];
     const char* shape = light.shape == LightShape::Rect ? "rect" : light.shape == LightShape::Disk ? "disk" : "point";
-    lights.push_back({{"name", light.name},
-                      {"shape", shape},
-                      {"map_resolution", {f.maps[l].width(), f.maps[l].height()}},
-                      {"raster", rasterStatsJson(f.lightStats[l])}});
+    nlohmann::json passes = nlohmann::json::array();
+    for (std::size_t k = 0; k < L.passes.size(); ++k)
+      passes.push_back({{"label", L.passes[k].label},
+                        {"resolution", {L.maps[k].width(), L.maps[k].height()}},
+                        {"tile_size", L.passes[k].raster.tileSize},
+                        {"ms", L.passes[k].ms},
+                        {"raster", rasterStatsJson(L.passes[k].stats)}});
+    lights.push_back({{"name", light.name}, {"shape", shape}, {"passes", passes}});
   }
   std::ostringstream vh;
   vh << std::hex << hashVisibility(f);
@@ -188,8 +194,8 @@ namespace penumbra {
 
 bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& f) {
   std::uint32_t lights = 0, samples = 0, words = 0;
-  for (const SampleMasks& m : f.masks)
-    if (!m.bits.empty()) {
+  for (const LightOutput& L : f.lights)
+    if (const SampleMasks& m = L.masks; !m.bits.empty()) {
       ++lights;
       samples = static_cast<std::uint32_t>(m.samples);
       words = static_cast<std::uint32_t>(m.wordsPerPixel);
@@ -200,11 +206,11 @@ bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& f) {
   put32(1);  // version
   put32(static_cast<std::uint32_t>(f.view.width));
   put32(static_cast<std::uint32_t>(f.view.height));
-  put32(static_cast<std::uint32_t>(f.masks.size()));
+  put32(static_cast<std::uint32_t>(f.lights.size()));
   put32(samples);
   put32(words);
-  for (std::size_t l = 0; l < f.masks.size(); ++l) {
-    const SampleMasks& m = f.masks[l];
+  for (std::size_t l = 0; l < f.lights.size(); ++l) {
+    const SampleMasks& m = f.lights[l].masks;
     put32(m.bits.empty() ? 0u : 1u);  // present flag per light
     if (!m.bits.empty()) data.append(reinterpret_cast<const char*>(m.bits.data()), m.bits.size() * 8);
   }
@@ -235,9 +241,9 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   stats["cull"] = opt.cull == CullMode::Back ? "back" : opt.cull == CullMode::Front ? "front" : "none";
   stats["seed"] = opt.seed;
   nlohmann::json counters = nlohmann::json::array();
-  for (const auto& perLight : f.counters) {
+  for (const LightOutput& L : f.lights) {
     nlohmann::json c = nlohmann::json::object();
-    for (const auto& [k, v] : perLight) c[k] = v;
+    for (const auto& [k, v] : L.counters) c[k] = v;
     counters.push_back(c);
   }
   stats["algorithm_counters"] = counters;

@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 

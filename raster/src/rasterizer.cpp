@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -10,18 +9,13 @@
 #include <emmintrin.h>
 #endif
 
-#include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/parallel.h"
+#include "penumbra/core/timer.h"
 
 namespace penumbra {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 constexpr int kSubBits = 8;
 constexpr std::int64_t kSub = 1 << kSubBits;  // sub-pixel units per pixel
@@ -219,9 +213,8 @@ struct TileRasterizer::Impl {
   std::vector<ScreenVert> screen;  // valid for vertices with no clip-plane bits
   std::vector<ChunkOut> chunks;
   std::vector<std::size_t> chunkBase;
-  std::vector<std::uint32_t> counts;   // [tile * numChunks + chunk], then offsets
-  std::vector<const SetupTri*> bins;   // per tile, in submission order; point into chunks[].tris
-  tbb::enumerable_thread_specific<Scratch> scratch;
+  OrderedBins<const SetupTri*> bins;  // per tile, in submission order; point into chunks[].tris
+  PerThread<Scratch> scratch;
 
   // Appends the setup of one snapped triangle, or counts why it was dropped.
   static void setupTriangle(const ScreenVert (&v)[3], std::uint32_t prim, const RasterView& view,
@@ -339,53 +332,49 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   st.trianglesIn = triangles.size();
 
   // ---- 1+2. Transform, clip, set up -------------------------------------------------
-  auto t0 = Clock::now();
+  Stopwatch watch;
   const std::size_t nv = wsPositions.size();
   im.clip.resize(nv);
   im.outcodes.resize(nv);
   im.screen.resize(nv);
   ClipPlanes cp{1.0 + 2.0 * kGuardPixels / view.width, 1.0 + 2.0 * kGuardPixels / view.height};
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      im.clip[i] = view.toClip(glm::dvec3(wsPositions[i]));
-      im.outcodes[i] = cp.outcode(im.clip[i]);
-      if (!(im.outcodes[i] & kClipMask)) im.screen[i] = snapVertex(im.clip[i], view);
-    }
+  parallelFor(0, nv, 4096, [&](std::size_t i) {
+    im.clip[i] = view.toClip(glm::dvec3(wsPositions[i]));
+    im.outcodes[i] = cp.outcode(im.clip[i]);
+    if (!(im.outcodes[i] & kClipMask)) im.screen[i] = snapVertex(im.clip[i], view);
   });
   const std::size_t nt = triangles.size();
   const std::size_t numChunks = (nt + kSetupChunk - 1) / kSetupChunk;
   if (im.chunks.size() < numChunks) im.chunks.resize(numChunks);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
-      ChunkOut& out = im.chunks[c];
-      out.tris.clear();
-      out.stats = RasterStats{};
-      const std::size_t end = std::min(nt, (c + 1) * kSetupChunk);
-      for (std::size_t i = c * kSetupChunk; i < end; ++i) {
-        const glm::uvec3 tri = triangles[i];
-        PENUMBRA_CHECK(tri.x < nv && tri.y < nv && tri.z < nv, "triangle ", i, " indices ", tri.x, ",", tri.y, ",",
-                       tri.z, " vertices ", nv);
-        const unsigned o0 = im.outcodes[tri.x], o1 = im.outcodes[tri.y], o2 = im.outcodes[tri.z];
-        if (o0 & o1 & o2 & kRejectMask) {
-          ++out.stats.culledFrustum;
-          continue;
-        }
-        const auto prim = static_cast<std::uint32_t>(i);
-        const unsigned need = (o0 | o1 | o2) & kClipMask;
-        if (!need) {
-          const ScreenVert v[3] = {im.screen[tri.x], im.screen[tri.y], im.screen[tri.z]};
-          Impl::setupTriangle(v, prim, view, cfg, out);
-          continue;
-        }
-        ++out.stats.clipped;
-        glm::dvec4 poly[16] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
-        const int n = Impl::clipPolygon(cp, need, poly, 3);
-        ScreenVert sv[16];
-        for (int k = 0; k < n; ++k) sv[k] = snapVertex(poly[k], view);
-        for (int k = 1; k + 1 < n; ++k) {
-          const ScreenVert v[3] = {sv[0], sv[k], sv[k + 1]};
-          Impl::setupTriangle(v, prim, view, cfg, out);
-        }
+  parallelFor(0, numChunks, 1, [&](std::size_t c) {
+    ChunkOut& out = im.chunks[c];
+    out.tris.clear();
+    out.stats = RasterStats{};
+    const std::size_t end = std::min(nt, (c + 1) * kSetupChunk);
+    for (std::size_t i = c * kSetupChunk; i < end; ++i) {
+      const glm::uvec3 tri = triangles[i];
+      PENUMBRA_CHECK(tri.x < nv && tri.y < nv && tri.z < nv, "triangle ", i, " indices ", tri.x, ",", tri.y, ",",
+                     tri.z, " vertices ", nv);
+      const unsigned o0 = im.outcodes[tri.x], o1 = im.outcodes[tri.y], o2 = im.outcodes[tri.z];
+      if (o0 & o1 & o2 & kRejectMask) {
+        ++out.stats.culledFrustum;
+        continue;
+      }
+      const auto prim = static_cast<std::uint32_t>(i);
+      const unsigned need = (o0 | o1 | o2) & kClipMask;
+      if (!need) {
+        const ScreenVert v[3] = {im.screen[tri.x], im.screen[tri.y], im.screen[tri.z]};
+        Impl::setupTriangle(v, prim, view, cfg, out);
+        continue;
+      }
+      ++out.stats.clipped;
+      glm::dvec4 poly[16] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
+      const int n = Impl::clipPolygon(cp, need, poly, 3);
+      ScreenVert sv[16];
+      for (int k = 0; k < n; ++k) sv[k] = snapVertex(poly[k], view);
+      for (int k = 1; k + 1 < n; ++k) {
+        const ScreenVert v[3] = {sv[0], sv[k], sv[k + 1]};
+        Impl::setupTriangle(v, prim, view, cfg, out);
       }
     }
   });
@@ -400,91 +389,60 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   }
   const std::size_t numSetup = im.chunkBase[numChunks];
   st.trianglesBinned = numSetup;
-  st.msTransformSetup = msSince(t0);
+  st.msTransformSetup = watch.ms();
 
   // ---- 3. Binning, in submission order ------------------------------------------------
-  t0 = Clock::now();
+  watch.restart();
   const int T = cfg.tileSize;
   const int tilesX = (view.width + T - 1) / T, tilesY = (view.height + T - 1) / T;
   const std::size_t numTiles = static_cast<std::size_t>(tilesX) * tilesY;
   st.tilesX = tilesX;
   st.tilesY = tilesY;
-  const std::size_t nc = std::max<std::size_t>(numChunks, 1);
-  im.counts.assign(numTiles * nc + 1, 0);
-  auto forTiles = [&](const SetupTri& t, auto&& fn) {
-    const int tx0 = t.minPx / T, tx1 = t.maxPx / T, ty0 = t.minPy / T, ty1 = t.maxPy / T;
-    for (int ty = ty0; ty <= ty1; ++ty)
-      for (int tx = tx0; tx <= tx1; ++tx) fn(static_cast<std::size_t>(ty) * tilesX + tx);
-  };
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c)
-      for (const SetupTri& t : im.chunks[c].tris) forTiles(t, [&](std::size_t tile) { ++im.counts[tile * nc + c]; });
-  });
-  // Exclusive prefix sum in (tile, chunk) order; counts becomes the offsets.
-  std::uint64_t running = 0;
-  std::uint32_t maxPerTile = 0;
-  for (std::size_t tile = 0; tile < numTiles; ++tile) {
-    std::uint32_t inTile = 0;
-    for (std::size_t c = 0; c < nc; ++c) {
-      const std::uint32_t n = im.counts[tile * nc + c];
-      im.counts[tile * nc + c] = static_cast<std::uint32_t>(running);
-      running += n;
-      inTile += n;
+  im.bins.build(numTiles, numChunks, [&](std::size_t c, auto&& sink) {
+    for (const SetupTri& t : im.chunks[c].tris) {
+      const int tx0 = t.minPx / T, tx1 = t.maxPx / T, ty0 = t.minPy / T, ty1 = t.maxPy / T;
+      for (int ty = ty0; ty <= ty1; ++ty)
+        for (int tx = tx0; tx <= tx1; ++tx) sink(static_cast<std::size_t>(ty) * tilesX + tx, &t);
     }
-    maxPerTile = std::max(maxPerTile, inTile);
-  }
-  PENUMBRA_CHECK(running < 0xffffffffull, "bin entries ", running);
-  im.counts[numTiles * nc] = static_cast<std::uint32_t>(running);
-  im.bins.resize(running);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c)
-      for (const SetupTri& t : im.chunks[c].tris)
-        forTiles(t, [&](std::size_t tile) { im.bins[im.counts[tile * nc + c]++] = &t; });
   });
-  // After the fill, counts[tile*nc + c] is the end of (tile, c); the start of tile t is
-  // therefore the end of (t-1, last chunk), and tile 0 starts at 0.
-  st.binEntries = running;
-  st.maxTrisPerTile = maxPerTile;
-  st.meanTrisPerTile = numTiles ? static_cast<double>(running) / numTiles : 0.0;
-  st.msBinning = msSince(t0);
+  st.binEntries = im.bins.size();
+  st.maxTrisPerTile = static_cast<std::uint32_t>(im.bins.largestBin());
+  st.meanTrisPerTile = numTiles ? static_cast<double>(st.binEntries) / numTiles : 0.0;
+  st.msBinning = watch.ms();
 
   // ---- 4. Per-tile rasterization and resolve ----------------------------------------
-  t0 = Clock::now();
-  for (Scratch& s : im.scratch) s.msRaster = s.msResolve = 0.0;
-  const SetupTri* const* bins = im.bins.data();
+  watch.restart();
+  im.scratch.prepare();
+  im.scratch.forEach([](Scratch& s) { s.msRaster = s.msResolve = 0.0; });
   const bool conservative = cfg.conservative;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, numTiles, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+  parallelFor(0, numTiles, 1, [&](std::size_t tile) {
     Scratch& s = im.scratch.local();
     if (s.depth.size() < static_cast<std::size_t>(T) * T) {
       s.depth.resize(static_cast<std::size_t>(T) * T);
       s.prim.resize(static_cast<std::size_t>(T) * T);
     }
-    for (std::size_t tile = r.begin(); tile != r.end(); ++tile) {
-      const auto tStart = Clock::now();
-      const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
-      const int x0 = tx * T, y0 = ty * T;
-      const int x1 = std::min(x0 + T, view.width), y1 = std::min(y0 + T, view.height);
-      const int w = x1 - x0, h = y1 - y0;
-      float* depth = s.depth.data();
-      std::uint32_t* prim = s.prim.data();
-      std::fill_n(depth, static_cast<std::size_t>(w) * h, 0.0f);
-      std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
-      const std::size_t begin = tile == 0 ? 0 : im.counts[tile * nc - 1];
-      const std::size_t end = im.counts[tile * nc + nc - 1];
-      for (std::size_t b = begin; b < end; ++b) rasterizeInTile(*bins[b], conservative, x0, y0, x1, y1, w, depth, prim);
-      const auto tMid = Clock::now();
-      resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
-      const auto tEnd = Clock::now();
-      s.msRaster += std::chrono::duration<double, std::milli>(tMid - tStart).count();
-      s.msResolve += std::chrono::duration<double, std::milli>(tEnd - tMid).count();
-    }
+    const Stopwatch tileWatch;
+    const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
+    const int x0 = tx * T, y0 = ty * T;
+    const int x1 = std::min(x0 + T, view.width), y1 = std::min(y0 + T, view.height);
+    const int w = x1 - x0, h = y1 - y0;
+    float* depth = s.depth.data();
+    std::uint32_t* prim = s.prim.data();
+    std::fill_n(depth, static_cast<std::size_t>(w) * h, 0.0f);
+    std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
+    for (const SetupTri* t : im.bins.bin(tile)) rasterizeInTile(*t, conservative, x0, y0, x1, y1, w, depth, prim);
+    const double msRaster = tileWatch.ms();
+    resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
+    const double msTotal = tileWatch.ms();
+    s.msRaster += msRaster;
+    s.msResolve += msTotal - msRaster;
   });
-  const double wall = msSince(t0);
+  const double wall = watch.ms();
   double cpuRaster = 0.0, cpuResolve = 0.0;
-  for (const Scratch& s : im.scratch) {
+  im.scratch.forEach([&](const Scratch& s) {
     cpuRaster += s.msRaster;
     cpuResolve += s.msResolve;
-  }
+  });
   const double cpu = cpuRaster + cpuResolve;
   st.msRaster = cpu > 0.0 ? wall * cpuRaster / cpu : wall;
   st.msResolve = cpu > 0.0 ? wall * cpuResolve / cpu : 0.0;

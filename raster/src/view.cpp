@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "embree_ray.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 

@@ -11,7 +11,8 @@
 #include <cstring>
 
 #include "embree_ray.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/sampling.h"
 
 namespace penumbra {
 
@@ -82,13 +83,9 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   int visible = 0;
   auto setBit = [&](int i) { mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63); };
-  auto above = [&](int i) {
-    const glm::vec3 a = samples[i] - wsPos;
-    return (n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f;
-  };
-  // Samples behind the tangent plane are occluded without a ray.
+  // Samples behind the tangent plane are occluded without a ray (core/sampling.h).
   auto belowHorizon = [&](int i) {
-    if (above(i)) return false;
+    if (aboveHorizon(n, wsPos, samples[i])) return false;
     setBit(i);
     ++counts.belowHorizon;
     return true;
@@ -109,8 +106,8 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
     case RayQuery::Packet16: {
       // Lane-invariant fields are written once per receiver; each packet refills
       // directions, tfar (Embree overwrites it on a hit) and validity from the SoA
-      // sample arrays. The horizon test uses the same expression as above(),
-      // ((n.x a.x + n.y a.y) + n.z a.z) with a = s - p, so every query kind agrees.
+      // sample arrays. The horizon test is core/sampling.h's, four lanes at a time,
+      // so every query kind agrees.
       alignas(64) RTCRay16 r;
       alignas(64) int valid[16];
       for (int k = 0; k < 16; ++k) {
@@ -129,8 +126,6 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
         std::uint32_t aboveBits = 0;
 #if defined(__SSE2__)
         const __m128 ox = _mm_set1_ps(o.x), oy = _mm_set1_ps(o.y), oz = _mm_set1_ps(o.z);
-        const __m128 px = _mm_set1_ps(wsPos.x), py = _mm_set1_ps(wsPos.y), pz = _mm_set1_ps(wsPos.z);
-        const __m128 nx = _mm_set1_ps(n.x), ny = _mm_set1_ps(n.y), nz = _mm_set1_ps(n.z);
         const __m128 tfar = _mm_set1_ps(kTFar), zero = _mm_setzero_ps();
         for (int k = 0; k < 16; k += 4) {
           const __m128 sx = _mm_loadu_ps(&sp.x[base + k]), sy = _mm_loadu_ps(&sp.y[base + k]),
@@ -139,10 +134,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           _mm_store_ps(&r.dir_y[k], _mm_sub_ps(sy, oy));
           _mm_store_ps(&r.dir_z[k], _mm_sub_ps(sz, oz));
           _mm_store_ps(&r.tfar[k], tfar);
-          const __m128 h = _mm_add_ps(
-              _mm_add_ps(_mm_mul_ps(nx, _mm_sub_ps(sx, px)), _mm_mul_ps(ny, _mm_sub_ps(sy, py))),
-              _mm_mul_ps(nz, _mm_sub_ps(sz, pz)));
-          const __m128 ok = _mm_cmpgt_ps(h, zero);
+          const __m128 ok = aboveHorizon4(n, wsPos, sx, sy, sz);
           _mm_store_ps(reinterpret_cast<float*>(&valid[k]), ok);
           aboveBits |= static_cast<std::uint32_t>(_mm_movemask_ps(ok)) << k;
         }
@@ -153,9 +145,9 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           r.dir_y[k] = sy - o.y;
           r.dir_z[k] = sz - o.z;
           r.tfar[k] = kTFar;
-          const float h = (n.x * (sx - wsPos.x) + n.y * (sy - wsPos.y)) + n.z * (sz - wsPos.z);
-          valid[k] = h > 0.0f ? -1 : 0;
-          aboveBits |= static_cast<std::uint32_t>(h > 0.0f) << k;
+          const bool ok = aboveHorizon(n, wsPos, {sx, sy, sz});
+          valid[k] = ok ? -1 : 0;
+          aboveBits |= static_cast<std::uint32_t>(ok) << k;
         }
 #endif
         aboveBits &= lanes;

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 #ifndef PENUMBRA_SCENE_DIR
 #error "PENUMBRA_SCENE_DIR must be defined by the build"
@@ -51,8 +51,8 @@ std::filesystem::path resolveScenePath(const std::string& arg) {
   if (arg.find('/') == std::string::npos && std::filesystem::is_regular_file(builtin, ec)) return builtin;
   std::string names;
   for (const auto& s : listBuiltinScenes()) names += (names.empty() ? "" : ", ") + s.name;
-  if (std::filesystem::exists(p, ec)) inputError(arg, ": not a regular file");
-  inputError(arg, ": no such scene file, and no built-in scene of that name (built-in: ", names, ")");
+  if (std::filesystem::exists(p, ec)) fileError(arg, "", "not a regular file");
+  fileError(arg, "", "no such scene file, and no built-in scene of that name (built-in: ", names, ")");
 }
 
 }  // namespace penumbra

@@ -12,7 +12,7 @@
 
 #include <assimp/Importer.hpp>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -28,6 +28,27 @@ bool isDegenerate(const TriangleMesh& m, const glm::uvec3& t) {
 }
 
 }  // namespace
+
+bool isClosedManifold(const TriangleMesh& m) {
+  // Sorted directed-edge lists instead of a map.
+  struct P {
+    float x, y, z;
+    auto operator<=>(const P&) const = default;
+  };
+  std::vector<std::pair<P, P>> e;
+  e.reserve(m.triangles.size() * 3);
+  for (const auto& t : m.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const glm::vec3 a = m.positions[t[k]], b = m.positions[t[(k + 1) % 3]];
+      e.push_back({{a.x, a.y, a.z}, {b.x, b.y, b.z}});
+    }
+  std::sort(e.begin(), e.end());
+  for (std::size_t i = 1; i < e.size(); ++i)
+    if (e[i] == e[i - 1]) return false;  // a directed edge used twice
+  for (const auto& [a, b] : e)
+    if (!std::binary_search(e.begin(), e.end(), std::pair<P, P>{b, a})) return false;
+  return true;
+}
 
 std::uint64_t dropDegenerateTriangles(TriangleMesh& mesh) {
   const auto before = mesh.triangles.size();
@@ -101,7 +122,7 @@ void checkDeclaredCounts(const std::filesystem::path& path, std::uintmax_t fileS
     }
   }
   if (needed > static_cast<long double>(fileSize))
-    inputError(path.string(), ": malformed mesh: its header declares more vertices and faces than its ", fileSize,
+    fileError(path.string(), "", "malformed mesh: its header declares more vertices and faces than its ", fileSize,
                " bytes can hold");
 }
 
@@ -110,12 +131,12 @@ void checkDeclaredCounts(const std::filesystem::path& path, std::uintmax_t fileS
 LoadedMesh loadMesh(const std::filesystem::path& path) {
   const std::string p = path.string();
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) inputError(p, ": mesh file not found");
-  if (!std::filesystem::is_regular_file(path, ec)) inputError(p, ": mesh path is not a regular file");
+  if (!std::filesystem::exists(path, ec)) fileError(p, "", "mesh file not found");
+  if (!std::filesystem::is_regular_file(path, ec)) fileError(p, "", "mesh path is not a regular file");
   {
     std::ifstream probe(path, std::ios::binary);
-    if (!probe) inputError(p, ": mesh file cannot be opened for reading");
-    if (probe.peek() == std::ifstream::traits_type::eof()) inputError(p, ": mesh file is empty");
+    if (!probe) fileError(p, "", "mesh file cannot be opened for reading");
+    if (probe.peek() == std::ifstream::traits_type::eof()) fileError(p, "", "mesh file is empty");
   }
   checkDeclaredCounts(path, std::filesystem::file_size(path, ec));
 
@@ -130,14 +151,14 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
   try {
     scene = importer.ReadFile(p, flags);
   } catch (const std::exception& e) {
-    inputError(p, ": malformed mesh: ", e.what());
+    fileError(p, "", "malformed mesh: ", e.what());
   }
   if (!scene) {
     std::string why = importer.GetErrorString();
     std::replace(why.begin(), why.end(), '\n', ' ');
-    inputError(p, ": malformed or unsupported mesh: ", why.empty() ? "assimp could not read it" : why);
+    fileError(p, "", "malformed or unsupported mesh: ", why.empty() ? "assimp could not read it" : why);
   }
-  if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) inputError(p, ": mesh file is incomplete (assimp flagged it)");
+  if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) fileError(p, "", "mesh file is incomplete (assimp flagged it)");
 
   LoadedMesh out;
   TriangleMesh& m = out.mesh;
@@ -160,7 +181,7 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
     for (unsigned v = 0; v < am->mNumVertices; ++v) {
       const aiVector3D& a = am->mVertices[v];
       if (!std::isfinite(a.x) || !std::isfinite(a.y) || !std::isfinite(a.z))
-        inputError(p, ": vertex ", v, " of submesh ", mi, " has a non-finite coordinate (", a.x, ", ", a.y,
+        fileError(p, "", "vertex ", v, " of submesh ", mi, " has a non-finite coordinate (", a.x, ", ", a.y,
                    ", ", a.z, ")");
       m.positions.emplace_back(a.x, a.y, a.z);
       if (anyNormals) {
@@ -183,13 +204,13 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
       }
       for (unsigned k = 0; k < 3; ++k)
         if (face.mIndices[k] >= am->mNumVertices)
-          inputError(p, ": face ", f, " of submesh ", mi, " references vertex ", face.mIndices[k], " but only ",
+          fileError(p, "", "face ", f, " of submesh ", mi, " references vertex ", face.mIndices[k], " but only ",
                      am->mNumVertices, " exist");
       m.triangles.emplace_back(base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]);
     }
   }
   info.droppedDegenerate = dropDegenerateTriangles(m);
-  if (m.triangles.empty()) inputError(p, ": mesh has no (non-degenerate) triangles");
+  if (m.triangles.empty()) fileError(p, "", "mesh has no (non-degenerate) triangles");
 
   info.declaredVertices = declaredVertexCount(path);
   info.vertices = m.positions.size();

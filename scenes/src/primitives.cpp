@@ -3,7 +3,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 

@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -38,6 +38,17 @@ glm::dmat4 Transform::matrix() const {
   glm::dmat4 m(rs);
   m[3] = glm::dvec4(glm::dvec3(translate), 1.0);
   return m;
+}
+
+Emitter Light::emitter() const {
+  const Basis b = basis();
+  Emitter e;
+  e.shape = shape;
+  e.wsCentre = glm::dvec3(wsPosition);
+  e.right = b.right;
+  e.up = b.up;
+  e.size = glm::dvec2(size);
+  return e;
 }
 
 double Light::area() const {
@@ -85,7 +96,7 @@ glm::vec3 evalTrack(const Track& tr, const std::string& prop, int frame) {
 
 Scene Scene::atFrame(int frame) const {
   if (frame < 0 || frame >= animation.frameCount)
-    inputError(path.string(), ": frame ", frame, " is out of range; the scene has ", animation.frameCount,
+    fileError(path.string(), "", "frame ", frame, " is out of range; the scene has ", animation.frameCount,
                " frame(s), 0..", animation.frameCount - 1);
   Scene s = *this;
   for (const Track& tr : animation.tracks) {
@@ -108,7 +119,7 @@ Scene Scene::atFrame(int frame) const {
     if (l.wsLookAt) l.wsNormal = *l.wsLookAt - l.wsPosition;
     const float len = glm::length(l.wsNormal);
     if (!(len > 0.0f) || !std::isfinite(len))
-      inputError(path.string(), ": light '", l.name, "' at frame ", frame,
+      fileError(path.string(), "", "light '", l.name, "' at frame ", frame,
                  " has no direction (look_at equals position or normal is zero)");
     l.wsNormal /= len;
   }
@@ -148,14 +159,5 @@ void buildWorldGeometry(const Scene& scene, WorldGeometry& out) {
   out.boundsMax = hi;
 }
 
-std::uint64_t fnv1a64(const void* data, std::size_t bytes, std::uint64_t seed) {
-  std::uint64_t h = seed;
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < bytes; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
 
 }  // namespace penumbra

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "penumbra/scenes/builtin.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 #include "penumbra/scenes/primitives.h"
 #include "penumbra/scenes/scene.h"
 
@@ -47,11 +47,11 @@ class Node {
 
   template <typename... A>
   [[noreturn]] void fail(const A&... a) const {
-    inputError(file_, ": ", ptr_.empty() ? "/" : ptr_, ": ", a...);
+    fileError(file_, ptr_.empty() ? "/" : ptr_, a...);
   }
   template <typename... A>
   [[noreturn]] void failAt(const std::string& key, const A&... a) const {
-    inputError(file_, ": ", ptr_, "/", key, ": ", a...);
+    fileError(file_, ptr_ + "/" + key, a...);
   }
 
   bool has(const std::string& key) const { return j_.contains(key); }
@@ -166,12 +166,12 @@ class Node {
   }
   static glm::vec3 toVec3(const json& v, const std::string& ptr, const std::string& file) {
     if (!v.is_array() || v.size() != 3)
-      inputError(file, ": ", ptr, ": expected an array of 3 numbers, got ", describe(v));
+      fileError(file, ptr, "expected an array of 3 numbers, got ", describe(v));
     glm::vec3 r;
     for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) inputError(file, ": ", ptr, "/", i, ": expected a number, got ", typeName(v[i]));
+      if (!v[i].is_number()) fileError(file, ptr + "/" + std::to_string(i), "expected a number, got ", typeName(v[i]));
       const double x = v[i].get<double>();
-      if (!std::isfinite(x)) inputError(file, ": ", ptr, "/", i, ": must be finite, got ", x);
+      if (!std::isfinite(x)) fileError(file, ptr + "/" + std::to_string(i), "must be finite, got ", x);
       r[i] = static_cast<float>(x);
     }
     return r;
@@ -285,6 +285,7 @@ Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<Me
       mesh = makeSphere(r, seg, rings);
     }
   }
+  mesh.closed = isClosedManifold(mesh);
   o.mesh = std::make_shared<const TriangleMesh>(std::move(mesh));
   n.finish();
   return o;
@@ -440,12 +441,12 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
     }
     std::string what = e.what();
     if (auto p = what.find("parse error"); p != std::string::npos) what = what.substr(p);
-    inputError(file, ":", line, ":", col, ": malformed JSON: ", what);
+    fileError(file, std::to_string(line) + ":" + std::to_string(col), "malformed JSON: ", what);
   } catch (const json::exception& e) {
     // e.g. out_of_range.406 for a number literal too large for a double (1e999).
     std::string what = e.what();
     if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    inputError(file, ": malformed JSON: ", what);
+    fileError(file, "", "malformed JSON: ", what);
   }
   Node root(j, "", file);
   Scene s;
@@ -502,12 +503,12 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
 
 Scene loadScene(const std::filesystem::path& path) {
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) inputError(path.string(), ": scene file not found");
+  if (!std::filesystem::exists(path, ec)) fileError(path.string(), "", "scene file not found");
   std::ifstream in(path, std::ios::binary);
-  if (!in) inputError(path.string(), ": scene file cannot be opened for reading");
+  if (!in) fileError(path.string(), "", "scene file cannot be opened for reading");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) inputError(path.string(), ": error while reading the scene file");
+  if (in.bad()) fileError(path.string(), "", "error while reading the scene file");
   return parseScene(ss.str(), path);
 }
 

@@ -1,11 +1,13 @@
 #include "penumbra/shadows/analytic.h"
 
+#include "penumbra/shadows/registry.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -53,13 +55,13 @@ double analyticVisibility(const AxisRect& light, std::span<const AxisRect> occlu
 
 namespace {
 
-class Analytic final : public ShadowAlgorithm {
+class Analytic final : public MaplessShadowAlgorithm {
  public:
   static AxisRect lightRect(const Light& l) {
     const Basis b = l.basis();
     const bool axisAligned = (std::abs(std::abs(b.right.x) - 1.0) < 1e-9 || std::abs(std::abs(b.right.z) - 1.0) < 1e-9);
     if (l.shape != LightShape::Rect || std::abs(l.wsNormal.y + 1.0f) > 1e-6f || !axisAligned)
-      inputError("--algo analytic: light '", l.name,
+      inputError("analytic: light '", l.name,
                  "' must be a rect light facing straight down (-y) with axis-aligned edges");
     const glm::dvec3 c(l.wsPosition);
     const glm::dvec3 half = glm::abs(b.right) * (0.5 * l.size.x) + glm::abs(b.up) * (0.5 * l.size.y);
@@ -94,7 +96,7 @@ class Analytic final : public ShadowAlgorithm {
       r = {lo[o * 2], hi[o * 2], lo[o * 2 + 1], hi[o * 2 + 1], height[o]};
       // The triangles must tile their bounding rectangle exactly once.
       if (!ok[o] || std::abs(areaSum[o] - r.area()) > 1e-9 * std::max(1.0, r.area()))
-        inputError("--algo analytic: object '", f.scene.objects[o].name,
+        inputError("analytic: object '", f.scene.objects[o].name,
                    "' is not a horizontal axis-aligned rectangle; analytic visibility applies only to scenes "
                    "built from such rectangles under a rect light facing -y (the built-in `analytic` scenes)");
     }

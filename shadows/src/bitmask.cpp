@@ -1,12 +1,39 @@
-#include "penumbra/shadows/bitmask.h"
-
+// `bitmask`: occlusion bitmaps by backprojection (Schwarz & Stamminger, "Bitmask
+// Soft Shadows", EG 2007).
+//
+// For each view sample p and light:
+//  1. The region of the light's depth map that can hold occluders is the PCSS
+//     blocker-search region (pcss.h): the projection of the cone from p to the light at
+//     the nearest depth in the map, tightened once with the min-max pyramid.
+//  2. Every texel there in front of p's tangent plane (the receiver-plane depth with
+//     the bias of filtering.h) and inside the cone at its own depth is a micropatch:
+//     the texel's footprint at its depth, parallel to the light.
+//  3. The micropatch is backprojected from p onto the light's plane: a parallel
+//     rectangle maps to an axis-aligned rectangle. Every light sample of the shared
+//     LightSampleSet inside it is ORed into an N-bit mask. With the grid pattern the
+//     rectangle becomes a column range and a row range, and the mask is the AND of two
+//     precomputed 1-D range masks; otherwise the rectangle's half-planes are tested
+//     per sample (four at a time), limited to the strata it overlaps.
+//  4. V = 1 - popcount / N.
+//
+// Blocks of the min-max pyramid whose nearest depth is not in front of p's plane, or
+// whose texels are all outside the cone, are skipped whole; a full mask stops early.
+//
+// Gaps (`gaps=microquads`): micropatches of a sloped occluder, each flat at its own
+// depth, leave slits between them through which light leaks. Microquads connect the
+// centres of each 2 x 2 block of neighbouring texels (at their depths) into a quad,
+// split into two triangles that are backprojected like micropatches, when the four
+// depths lie within `gap_threshold` texel footprints of each other (so that separate
+// surfaces are not joined). Departure from the paper: the paper's micro-quads replace
+// the micropatches; here they are added to them, which closes the same gaps.
 #include <algorithm>
 #include <bit>
 #include <cmath>
 
-#include "penumbra/rt/light_samples.h"
+#include "penumbra/core/sampling.h"
 #include "penumbra/rt/shadow_rays.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/core/error.h"
 #include "penumbra/shadows/filtering.h"
 #include "penumbra/shadows/pcf.h"
 #include "sample_tests.h"
@@ -30,17 +57,18 @@ class Bitmask final : public ShadowAlgorithm {
   explicit Bitmask(const Params& p) : p_(p) {}
 
   void buildMaps(const ShadowInputs& in) override {
-    range_ = depthRange(in.map);
-    pyramid_.build(in.map);
+    range_ = depthRange(in.map());
+    pyramid_.build(in.map());
   }
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     LightSampleSettings ss = p_.samples;
     ss.seed ^= in.seed;
     const LightSampleSet set(ss, in.lightIndex);
-    prepareSampleTable(set, in.light, 0, 0, S_);
+    const Emitter emitter = in.light.emitter();
+    prepareSampleTable(set, emitter, 0, 0, S_);
     SamplePositions world;
-    world.assign(set.worldPositions(in.light));
+    world.assign(set.worldPositions(emitter));
     grid_ = ss.pattern != SamplePattern::Jittered && S_.rectStrata;
     if (grid_) buildRangeMasks(set);
     const int W = in.view.width;
@@ -52,15 +80,11 @@ class Bitmask final : public ShadowAlgorithm {
     forEachReceiver(in, vis, p_.bias, true, [&](const ReceiverLookup& r, std::size_t pixel) {
       const ViewSample& s = in.view.samples[pixel];
       std::span<std::uint64_t> mask = masks_.pixel(pixel);
-      // Horizon rule, as the reference (rt/shadow_rays.h).
-      for (int i = 0; i < S_.n; ++i) {
-        const glm::vec3 a = world.aos[i] - s.wsPos;
-        if (!((s.wsGeomNormal.x * a.x + s.wsGeomNormal.y * a.y) + s.wsGeomNormal.z * a.z > 0.0f))
-          mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
-      }
+      // The horizon rule, shared with the reference (core/sampling.h).
+      horizonMask(s.wsGeomNormal, s.wsPos, world.x.data(), world.y.data(), world.z.data(), S_.n, mask);
       const glm::dvec3 ow = glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)) - lc;
       const glm::dvec3 o(glm::dot(ow, lb.right), glm::dot(ow, lb.up), glm::dot(ow, lb.forward));
-      receiver(in.map, r, o, mask);
+      receiver(in.map(), r, o, mask);
       int blocked = 0;
       for (std::uint64_t w : mask) blocked += std::popcount(w);
       return static_cast<double>(S_.n - blocked) / S_.n;
@@ -249,11 +273,9 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
   info.name = "bitmask";
   info.summary = "occlusion bitmaps: backprojected micropatches OR'd into an N-bit mask of light samples";
   info.reference = "M. Schwarz, M. Stamminger, Bitmask Soft Shadows, Eurographics 2007";
-  info.params = {
-      {"samples", ParamType::Int, "256", "samples", "light samples N: 64, 128 or 256 (16 and 1024 also work)", {}, 1, 1024},
-      {"pattern", ParamType::Choice, "jittered", "", "sample pattern (grid: rectangles become two range masks)",
-       {"jittered", "grid", "centres"}},
-      {"seed", ParamType::Int, "0", "", "sample-set seed, combined with --seed", {}, 0, 4294967295.0},
+  // The shared light-sample block; with pattern=grid, rectangles become two range masks.
+  info.params = lightSampleParams();
+  info.params.insert(info.params.end(), {
       {"gaps", ParamType::Choice, "none", "", "gap filling between micropatches", {"none", "microquads"}},
       {"gap_threshold", ParamType::Float, "4", "texels", "microquads: largest depth spread of a 2x2 block, in texel "
                                                           "footprints, that is still one surface", {}, 0.0, 1e4},
@@ -262,13 +284,13 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
       {"slope_bias", ParamType::Float, "1", "texels", "slope-scaled bias: texel footprints per unit tan(theta)", {}, 0.0, 1e4},
       {"max_slope", ParamType::Float, "10", "", "clamp on tan(theta) and on the receiver-plane slope", {}, 0.0, 1e6},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
-  };
+  });
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
     Bitmask::Params p;
-    p.samples.count = ps.getInt("samples");
-    validateSampleCount(p.samples.count, "--param bitmask.samples");
-    p.samples.pattern = parseSamplePattern(ps.getChoice("pattern"));
-    p.samples.seed = static_cast<std::uint64_t>(ps.getFloat("seed"));
+    p.samples = lightSampleSettings(ps);
+    if (p.samples.rotatePerPixel)
+      paramError("bitmask", "rotate", "true", "per-pixel rotation is not supported: micropatches are tested against "
+                 "one sample set shared by every pixel");
     p.microquads = ps.getChoice("gaps") == "microquads";
     p.gapThreshold = ps.getFloat("gap_threshold");
     p.coneTest = ps.getBool("cone_test");

@@ -1,13 +1,12 @@
 #include "penumbra/shadows/filtering.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
+#include "penumbra/core/parallel.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -126,15 +125,15 @@ void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {
         dst[static_cast<std::size_t>(i) * step + c] = acc;
       }
   };
-  tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
-    for (int y = rows.begin(); y != rows.end(); ++y) pass1d(img.at(0, y), tmp.at(0, y), W, static_cast<std::size_t>(C));
+  parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) pass1d(img.at(0, y), tmp.at(0, y), W, static_cast<std::size_t>(C));
   });
   // Vertical pass over blocks of columns, walking rows in order so that memory is
   // read row by row (a column-at-a-time walk would miss the cache on every texel).
   constexpr int kBlock = 32;
-  tbb::parallel_for(tbb::blocked_range<int>(0, (W + kBlock - 1) / kBlock), [&](const tbb::blocked_range<int>& blocks) {
+  parallelForRange(0, static_cast<std::size_t>((W + kBlock - 1) / kBlock), 1, [&](std::size_t bLo, std::size_t bHi) {
     std::vector<double> sum(static_cast<std::size_t>(kBlock) * C);
-    for (int b = blocks.begin(); b != blocks.end(); ++b) {
+    for (int b = static_cast<int>(bLo); b != static_cast<int>(bHi); ++b) {
       const int x0 = b * kBlock, x1 = std::min(W, x0 + kBlock), n = (x1 - x0) * C;
       auto row = [&](int y) { return tmp.at(x0, std::clamp(y, 0, H - 1)); };
       if (kind == PrefilterKind::Box) {
@@ -173,8 +172,8 @@ void prefilterLogSpace(MapImage& img, int taps, PrefilterKind kind, MapImage& tm
   const int r = taps / 2, W = img.width, H = img.height;
   tmp.resize(W, H, 1);
   auto pass = [&](const MapImage& src, MapImage& dst, bool horizontal) {
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
-      for (int y = rows.begin(); y != rows.end(); ++y)
+    parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+      for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
         for (int x = 0; x < W; ++x) {
           auto value = [&](int i) {
             return horizontal ? *src.at(std::clamp(x + i, 0, W - 1), y) : *src.at(x, std::clamp(y + i, 0, H - 1));
@@ -231,8 +230,8 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
     slot += 2;
     lo.resize(static_cast<std::size_t>(w) * h);
     hi.resize(lo.size());
-    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
-      for (int y = rows.begin(); y != rows.end(); ++y)
+    parallelForRange(0, h, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+      for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
         for (int x = 0; x < w; ++x) {
           float l = std::numeric_limits<float>::infinity(), u = -l;
           for (int dy = 0; dy < 2; ++dy)
@@ -271,8 +270,8 @@ void SummedAreaTable::build(const MapImage& img) {
 void SummedAreaTable::prefixSums() {
   const int W = width_, H = height_, C = channels_;
   // Row prefix sums, then column prefix sums; each value is one sequential sum.
-  tbb::parallel_for(tbb::blocked_range<int>(1, H + 1), [&](const tbb::blocked_range<int>& rows) {
-    for (int y = rows.begin(); y != rows.end(); ++y)
+  parallelForRange(1, H + 1, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
       for (int c = 0; c < C; ++c) {
         double acc = 0.0;
         for (int x = 1; x <= W; ++x) {
@@ -282,11 +281,11 @@ void SummedAreaTable::prefixSums() {
       }
   });
   // Column sums row by row (cache-friendly), over blocks of columns.
-  tbb::parallel_for(tbb::blocked_range<int>(1, W + 1, 64), [&](const tbb::blocked_range<int>& cols) {
+  parallelForRange(1, W + 1, 64, [&](std::size_t colsLo, std::size_t colsHi) {
     for (int y = 2; y <= H; ++y) {
-      double* cur = &cell(cols.begin(), y, 0);
-      const double* prev = &cell(cols.begin(), y - 1, 0);
-      const int n = (cols.end() - cols.begin()) * C;
+      double* cur = &cell(static_cast<int>(colsLo), y, 0);
+      const double* prev = &cell(static_cast<int>(colsLo), y - 1, 0);
+      const int n = (static_cast<int>(colsHi) - static_cast<int>(colsLo)) * C;
       for (int k = 0; k < n; ++k) cur[k] += prev[k];
     }
   });

@@ -1,4 +1,5 @@
 #include "penumbra/shadows/hard.h"
+#include "penumbra/shadows/registry.h"
 
 #include <cmath>
 
@@ -31,7 +32,7 @@ class HardShadows final : public ShadowAlgorithm {
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const glm::dvec3 lightPos(in.light.wsPosition);
     forEachRow(in.view, vis, [&](int y, std::span<float> row) {
-      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), lightPos, in.map, p_);
+      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), lightPos, in.map(), p_);
     });
   }
 
@@ -41,7 +42,7 @@ class HardShadows final : public ShadowAlgorithm {
 
 }  // namespace
 
-AlgorithmInfo hardShadowAlgorithmInfo() {
+AlgorithmInfo hardAlgorithmInfo() {
   AlgorithmInfo info;
   info.name = "hard";
   info.summary = "hard shadow mapping, nearest texel, constant + slope-scaled bias";

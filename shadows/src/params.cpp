@@ -5,7 +5,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 
@@ -35,16 +35,22 @@ ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSp
       if (s.key == key) return &s;
     return nullptr;
   };
-  auto set = [&](const ParamSpec& spec, const std::string& value, const std::string& where) {
-    const std::string ctx = where + algorithm + "." + spec.key + "=" + value;
+  auto set = [&](const ParamSpec& spec, const std::string& value) {
+    auto fail = [&](const auto&... problem) { paramError(algorithm, spec.key, value, problem...); };
     switch (spec.type) {
       case ParamType::Float:
       case ParamType::Int: {
         double v = 0.0;
-        if (!parseDouble(value, v)) inputError(ctx, ": expected a ", spec.type == ParamType::Int ? "integer" : "number");
-        if (spec.type == ParamType::Int && v != std::floor(v)) inputError(ctx, ": expected an integer");
+        if (!parseDouble(value, v)) fail("expected a", spec.type == ParamType::Int ? "n integer" : " number");
+        if (spec.type == ParamType::Int && v != std::floor(v)) fail("expected an integer");
         if (v < spec.minValue || v > spec.maxValue)
-          inputError(ctx, ": out of range [", canonical(spec.minValue), ", ", canonical(spec.maxValue), "]");
+          fail("out of range [", canonical(spec.minValue), ", ", canonical(spec.maxValue), "]");
+        if (!spec.choices.empty() &&
+            std::find(spec.choices.begin(), spec.choices.end(), canonical(v)) == spec.choices.end()) {
+          std::string list;
+          for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
+          fail("must be one of ", list);
+        }
         ps.numbers_[spec.key] = v;
         ps.values_[spec.key] = canonical(v);
         break;
@@ -52,7 +58,7 @@ ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSp
       case ParamType::Bool: {
         if (value == "true" || value == "1" || value == "on") ps.numbers_[spec.key] = 1.0;
         else if (value == "false" || value == "0" || value == "off") ps.numbers_[spec.key] = 0.0;
-        else inputError(ctx, ": expected true or false");
+        else fail("expected true or false");
         ps.values_[spec.key] = ps.numbers_[spec.key] != 0.0 ? "true" : "false";
         break;
       }
@@ -60,23 +66,23 @@ ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSp
         if (std::find(spec.choices.begin(), spec.choices.end(), value) == spec.choices.end()) {
           std::string list;
           for (const auto& c : spec.choices) list += (list.empty() ? "" : "|") + c;
-          inputError(ctx, ": expected one of ", list);
+          fail("expected one of ", list);
         }
         ps.values_[spec.key] = value;
         break;
       }
     }
   };
-  for (const auto& s : specs) set(s, s.defaultValue, "default ");
+  for (const auto& s : specs) set(s, s.defaultValue);
   for (const auto& [key, value] : raw) {
     const ParamSpec* spec = find(key);
     if (!spec) {
       std::string list;
       for (const auto& s : specs) list += (list.empty() ? "" : ", ") + s.key;
-      inputError("--param ", algorithm, ".", key, ": unknown parameter of '", algorithm, "' (it has: ",
+      paramError(algorithm, key, value, "unknown parameter of '", algorithm, "' (it has: ",
                  list.empty() ? "none" : list, ")");
     }
-    set(*spec, value, "--param ");
+    set(*spec, value);
   }
   return ps;
 }
@@ -92,6 +98,30 @@ const std::string& ParamSet::getChoice(const std::string& key) const {
   auto it = values_.find(key);
   PENUMBRA_CHECK(it != values_.end(), "parameter ", key, " not declared");
   return it->second;
+}
+
+std::vector<ParamSpec> lightSampleParams() {
+  std::vector<std::string> counts;
+  for (int n : supportedSampleCounts()) counts.push_back(std::to_string(n));
+  return {
+      {"samples", ParamType::Int, "256", "samples", "light samples N (N = 1: the light's centre, a hard shadow)", counts,
+       1, 4096},
+      {"pattern", ParamType::Choice, "jittered", "", "stratification of the samples (core/sampling.h); algorithms "
+                                                     "compare masks only for equal patterns",
+       {"jittered", "grid", "centres"}},
+      {"rotate", ParamType::Bool, "false", "", "per-pixel Cranley-Patterson rotation of the sample set", {}},
+      {"seed", ParamType::Int, "0", "", "sample-set seed, combined with the run's seed", {}, 0, 4294967295.0},
+  };
+}
+
+LightSampleSettings lightSampleSettings(const ParamSet& ps) {
+  LightSampleSettings s;
+  s.count = ps.getInt("samples");
+  const bool known = parseSamplePattern(ps.getChoice("pattern"), s.pattern);
+  PENUMBRA_CHECK(known, "pattern ", ps.getChoice("pattern"));
+  s.rotatePerPixel = ps.getBool("rotate");
+  s.seed = static_cast<std::uint64_t>(ps.getFloat("seed"));
+  return s;
 }
 
 }  // namespace penumbra

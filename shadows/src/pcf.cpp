@@ -1,11 +1,12 @@
 #include "penumbra/shadows/pcf.h"
+#include "penumbra/shadows/registry.h"
 
 #include <cmath>
 #include <map>
 #include <mutex>
 #include <numbers>
 
-#include "penumbra/rt/random.h"
+#include "penumbra/core/random.h"
 
 namespace penumbra {
 
@@ -187,14 +188,14 @@ class Pcf final : public ShadowAlgorithm {
  public:
   Pcf(const PcfKernel& k, double spacing, const DepthBias& b, bool receiverPlane)
       : k_(k), spacing_(spacing), bias_(b), receiverPlane_(receiverPlane) {}
-  void buildMaps(const ShadowInputs& in) override { pyramid_.build(in.map); }
+  void buildMaps(const ShadowInputs& in) override { pyramid_.build(in.map()); }
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const double width = k_.taps * spacing_;
     forEachReceiver(in, vis, bias_, receiverPlane_, [&](const ReceiverLookup& r, std::size_t pixel) {
       const double rot = k_.sampling == PcfSampling::Poisson
                              ? 2.0 * std::numbers::pi * randomFloat(in.seed, pixel, in.lightIndex, 0, 0)
                              : 0.0;
-      return pcfFilter(in.map, r, width, k_, rot, &pyramid_);
+      return pcfFilter(in.map(), r, width, k_, rot, &pyramid_);
     });
   }
 

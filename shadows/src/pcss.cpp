@@ -1,9 +1,10 @@
 #include "penumbra/shadows/pcss.h"
+#include "penumbra/shadows/registry.h"
 
 #include <cmath>
 #include <numbers>
 
-#include "penumbra/rt/random.h"
+#include "penumbra/core/random.h"
 #include "penumbra/shadows/moments.h"
 
 namespace penumbra {
@@ -117,11 +118,11 @@ class Pcss final : public ShadowAlgorithm {
   explicit Pcss(const Params& p) : p_(p) {}
 
   void buildMaps(const ShadowInputs& in) override {
-    range_ = depthRange(in.map);
-    pyramid_.build(in.map);
-    if (p_.filter == PcssFilter::Vsm) buildMomentImage(in.map, range_, p_.derivativeBias, payload_);
+    range_ = depthRange(in.map());
+    pyramid_.build(in.map());
+    if (p_.filter == PcssFilter::Vsm) buildMomentImage(in.map(), range_, p_.derivativeBias, payload_);
     if (p_.filter == PcssFilter::Esm) {
-      buildExpLogImage(in.map, range_, p_.exponent, payload_);
+      buildExpLogImage(in.map(), range_, p_.exponent, payload_);
       for (float& v : payload_.data) v = std::exp(v);  // in (0, 1]: averaged linearly below
     }
     if (p_.filter != PcssFilter::Pcf && p_.sat) sat_.build(payload_);
@@ -140,11 +141,11 @@ class Pcss final : public ShadowAlgorithm {
       if (p_.filter == PcssFilter::Pcf && (wL[0] > 0.0 || wL[1] > 0.0)) {
         // Umbra: if every texel the search or any filter kernel (at most as wide as the
         // search region, or min_filter) can read is in front of the receiver, PCF gives 0.
-        const double w = std::max(2.0 * searchHalfMax(in.map, r, wL), p_.minFilter);
-        if (pcfEarlyOut(in.map, r, w, pyramid_) == 0) return 0.0;
+        const double w = std::max(2.0 * searchHalfMax(in.map(), r, wL), p_.minFilter);
+        if (pcfEarlyOut(in.map(), r, w, pyramid_) == 0) return 0.0;
       }
       const PcssEstimate e =
-          pcssEstimate(in.map, r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest);
+          pcssEstimate(in.map(), r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest);
       if (!e.blockers && (wL[0] > 0.0 || wL[1] > 0.0)) return 1.0;
       const double fx = e.blockers ? e.filterTexels[0] : p_.minFilter, fy = e.blockers ? e.filterTexels[1] : p_.minFilter;
       if (p_.filter == PcssFilter::Pcf) {
@@ -153,7 +154,7 @@ class Pcss final : public ShadowAlgorithm {
         const double rot = k.sampling == PcfSampling::Poisson
                                ? 2.0 * std::numbers::pi * randomFloat(in.seed, pixel, in.lightIndex, 0, 0)
                                : 0.0;
-        return pcfFilter(in.map, r, 0.5 * (fx + fy), k, rot, &pyramid_);
+        return pcfFilter(in.map(), r, 0.5 * (fx + fy), k, rot, &pyramid_);
       }
       double mean[2] = {0.0, 0.0};
       if (p_.sat) {

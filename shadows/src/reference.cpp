@@ -1,15 +1,31 @@
-#include "penumbra/shadows/reference.h"
-
-#include <tbb/enumerable_thread_specific.h>
-
-#include <atomic>
-#include <chrono>
-
+// `reference`: ground-truth visibility with Embree shadow rays.
+//
+// For every view sample and light, shoot one shadow ray to each of the N samples of
+// the light's LightSampleSet (core/sampling.h) and return the visible fraction
+// V = visible / N. Ray rules (horizon, origin offset, segment end) are those of
+// rt/shadow_rays.h, which every sample-by-sample comparison must share. The Embree
+// scene is built once and refitted for each later animation frame. It reads no
+// light map, so it plans no light pass.
+//
+// This is a Monte Carlo estimate of the area-light visibility, with stratified
+// samples: its error against the exact value shrinks as N grows (tested against the
+// closed form on the `analytic` scenes).
+#include "penumbra/core/parallel.h"
+#include "penumbra/core/sampling.h"
+#include "penumbra/core/timer.h"
 #include "penumbra/rt/embree_scene.h"
+#include "penumbra/rt/shadow_rays.h"
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 
 namespace {
+
+struct ReferenceParams {
+  LightSampleSettings samples;          // N = 256, jittered, no rotation
+  RayQuery query = RayQuery::Packet16;  // rtcOccluded16 measured fastest (bench/README.md)
+  bool dumpMasks = false;               // keep per-sample occlusion bits (SampleMasks)
+};
 
 RayQuery parseQuery(const std::string& q) {
   if (q == "single") return RayQuery::Single;
@@ -17,19 +33,20 @@ RayQuery parseQuery(const std::string& q) {
   return RayQuery::Packet16;
 }
 
-class Reference final : public ShadowAlgorithm {
+class Reference final : public MaplessShadowAlgorithm {
  public:
   explicit Reference(const ReferenceParams& p) : p_(p) {}
 
   void beginFrame(const FrameContext& f) override { scene_.build(f.world); }
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch watch;
     LightSampleSettings s = p_.samples;
     s.seed ^= in.seed;
     const LightSampleSet set(s, in.lightIndex);
+    const Emitter emitter = in.light.emitter();
     SamplePositions shared;
-    shared.assign(set.worldPositions(in.light));
+    shared.assign(set.worldPositions(emitter));
     const int N = set.count(), W = in.view.width;
     if (p_.dumpMasks) {
       masks_.resize(in.view.width, in.view.height, N);
@@ -41,12 +58,13 @@ class Reference final : public ShadowAlgorithm {
       SamplePositions samples;
       std::vector<std::uint64_t> mask;
     };
-    tbb::enumerable_thread_specific<Local> locals([&] {
+    PerThread<Local> locals([&] {
       Local l;
       l.rotated.resize(N);
       l.mask.resize((N + 63) / 64);
       return l;
     });
+    locals.prepare();
     forEachRow(
         in.view, vis,
         [&](int y, std::span<float> row) {
@@ -60,7 +78,7 @@ class Reference final : public ShadowAlgorithm {
             }
             const SamplePositions* samples = &shared;
             if (s.rotatePerPixel) {
-              set.worldPositions(in.light, p, L.rotated);
+              set.worldPositions(emitter, p, L.rotated);
               L.samples.assign(L.rotated);
               samples = &L.samples;
             }
@@ -71,25 +89,25 @@ class Reference final : public ShadowAlgorithm {
         },
         in.progress);
     ShadowRayCounts total;
-    for (const Local& l : locals) {
+    locals.forEach([&](const Local& l) {
       total.traced += l.counts.traced;
       total.belowHorizon += l.counts.belowHorizon;
-    }
-    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+    const double sec = watch.seconds();
     counters_ = {{"samples", N},
                  {"rays_traced", static_cast<double>(total.traced)},
                  {"samples_below_horizon", static_cast<double>(total.belowHorizon)},
                  {"rays_per_second", sec > 0.0 ? total.traced / sec : 0.0}};
   }
 
-  [[nodiscard]] std::vector<std::pair<std::string, double>> counters() const override { return counters_; }
+  [[nodiscard]] Counters counters() const override { return counters_; }
   [[nodiscard]] const SampleMasks* sampleMasks() const override { return p_.dumpMasks ? &masks_ : nullptr; }
 
  private:
   ReferenceParams p_;
   EmbreeScene scene_;
   SampleMasks masks_;
-  std::vector<std::pair<std::string, double>> counters_;
+  Counters counters_;
 };
 
 }  // namespace
@@ -99,23 +117,15 @@ AlgorithmInfo referenceAlgorithmInfo() {
   info.name = "reference";
   info.summary = "ground truth: Embree shadow rays to every light sample, V = visible fraction";
   info.reference = "Monte Carlo area-light visibility with stratified samples; Embree 3 (Wald et al. 2014)";
-  info.params = {
-      {"samples", ParamType::Int, "256", "samples", "light samples per pixel: 1, 16, 64, 128, 256, 1024 or 4096", {}, 1, 4096},
-      {"pattern", ParamType::Choice, "jittered", "", "stratification of the samples (rt/light_samples.h)",
-       {"jittered", "grid", "centres"}},
-      {"rotate", ParamType::Bool, "false", "", "per-pixel Cranley-Patterson rotation of the sample set", {}},
-      {"seed", ParamType::Int, "0", "", "sample-set seed, combined with --seed", {}, 0, 4294967295.0},
+  info.params = lightSampleParams();
+  info.params.insert(info.params.end(), {
       {"query", ParamType::Choice, "packet16", "", "Embree query: single (rtcOccluded1), packet16 (rtcOccluded16), "
                                                    "stream (rtcOccluded1M)", {"single", "packet16", "stream"}},
       {"dump_masks", ParamType::Bool, "false", "", "keep per-sample occlusion bits (written as occlusion_masks.bin)", {}},
-  };
+  });
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
     ReferenceParams p;
-    p.samples.count = ps.getInt("samples");
-    validateSampleCount(p.samples.count, "--param reference.samples");
-    p.samples.pattern = parseSamplePattern(ps.getChoice("pattern"));
-    p.samples.rotatePerPixel = ps.getBool("rotate");
-    p.samples.seed = static_cast<std::uint64_t>(ps.getFloat("seed"));
+    p.samples = lightSampleSettings(ps);
     p.query = parseQuery(ps.getChoice("query"));
     p.dumpMasks = ps.getBool("dump_masks");
     return std::make_unique<Reference>(p);

@@ -1,5 +1,7 @@
 #include "sample_tests.h"
 
+#include "penumbra/core/parallel.h"
+
 namespace penumbra::detail {
 
 /// The table's mask for half-plane l. Lines are normalised to L1 length 1 in the
@@ -29,7 +31,8 @@ void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out) {
 
 void buildLut(SampleTable& S) {
   S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
-  tbb::parallel_for(0, S.lutAngles, [&](int ti) {
+  parallelFor(0, static_cast<std::size_t>(S.lutAngles), 1, [&](std::size_t angle) {
+    const int ti = static_cast<int>(angle);
     double ca, sb;
     diamondDirection((ti + 0.5) * 4.0 / S.lutAngles, ca, sb);
     for (int di = 0; di < S.lutOffsets; ++di) {
@@ -42,7 +45,7 @@ void buildLut(SampleTable& S) {
 }
 
 
-void prepareSampleTable(const LightSampleSet& set, const Light& light, int lutAngles, int lutOffsets, SampleTable& S) {
+void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lutAngles, int lutOffsets, SampleTable& S) {
   S.n = set.count();
   S.words = (S.n + 63) / 64;
   S.cols = set.columns();
@@ -58,11 +61,11 @@ void prepareSampleTable(const LightSampleSet& set, const Light& light, int lutAn
     S.maxX = std::max(S.maxX, std::abs(static_cast<double>(S.x[i])));
     S.maxY = std::max(S.maxY, std::abs(static_cast<double>(S.y[i])));
   }
-  S.rectStrata = light.shape == LightShape::Rect && S.n > 1;
+  S.rectStrata = light.shape == EmitterShape::Rect && S.n > 1;
   S.w = light.size.x;
   S.h = light.size.y;
-  S.hx = light.shape == LightShape::Rect ? 0.5 * light.size.x : light.shape == LightShape::Disk ? light.size.x : 1.0;
-  S.hy = light.shape == LightShape::Rect ? 0.5 * light.size.y : light.shape == LightShape::Disk ? light.size.x : 1.0;
+  S.hx = light.shape == EmitterShape::Rect ? 0.5 * light.size.x : light.shape == EmitterShape::Disk ? light.size.x : 1.0;
+  S.hy = light.shape == EmitterShape::Rect ? 0.5 * light.size.y : light.shape == EmitterShape::Disk ? light.size.x : 1.0;
   if (!(S.hx > 0.0)) S.hx = 1.0;
   if (!(S.hy > 0.0)) S.hy = 1.0;
   S.lutAngles = lutAngles;

@@ -2,8 +2,6 @@
 // shared by afsm and bitmask (not a public header).
 #pragma once
 
-#include <tbb/parallel_for.h>
-
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -17,7 +15,7 @@
 
 #include <glm/glm.hpp>
 
-#include "penumbra/rt/light_samples.h"
+#include "penumbra/core/sampling.h"
 
 namespace penumbra::detail {
 
@@ -78,7 +76,7 @@ void buildLut(SampleTable& S);
 
 /// Fills `table` with the samples of `set` on `light` in light-plane coordinates
 /// (and, with lutAngles > 0, the line table).
-void prepareSampleTable(const LightSampleSet& set, const Light& light, int lutAngles, int lutOffsets, SampleTable& table);
+void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lutAngles, int lutOffsets, SampleTable& table);
 
 /// Sets, in `mask`, the samples inside all `nl` half-planes (closed), testing the
 /// strata columns [c0, c1] x rows [r0, r1] in groups of four (extra samples of a

@@ -5,8 +5,8 @@
 #include <tbb/task_arena.h>
 
 #include "penumbra/raster/light_map.h"
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/render/frame_renderer.h"
 #include "test_support.h"
 
 namespace penumbra {
@@ -25,8 +25,8 @@ std::uint64_t hashVec(const std::vector<T>& v) {
 Hashes hashFrame(const FrameOutput& f) {
   Hashes h;
   h.view = hashVec(f.view.samples);
-  for (const auto& m : f.maps) h.depth = fnv1a64(m.lsDepth.data(), m.lsDepth.size() * sizeof(float), h.depth ^ 1);
-  for (const auto& v : f.visibility) h.vis ^= hashVec(v);
+  for (const auto& l : f.lights) for (const auto& m : l.maps) h.depth = fnv1a64(m.lsDepth.data(), m.lsDepth.size() * sizeof(float), h.depth ^ 1);
+  for (const auto& l : f.lights) h.vis ^= hashVec(l.visibility);
   h.rgb = hashVec(f.linearRgb);
   return h;
 }

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "penumbra/rt/light_samples.h"
+#include "penumbra/core/sampling.h"
 #include "penumbra/rt/shadow_rays.h"
 #include "penumbra/scenes/primitives.h"
 #include "test_support.h"
@@ -47,7 +47,7 @@ TEST(ShadowRays, UmbraPenumbraAndHorizon) {
   l.wsPosition = {0, 2, 0};
   l.wsNormal = {0, -1, 0};
   l.size = {0.4f, 0.4f};
-  const auto samples = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l);
+  const auto samples = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l.emitter());
   std::vector<std::uint64_t> mask(1);
   ShadowRayCounts c;
   // Directly under the square: its projection from p covers the whole light.
@@ -72,7 +72,7 @@ TEST(ShadowRays, SinglePacketAndStreamAgreeBitByBitOnAMesh) {
   buildWorldGeometry(s, w);
   EmbreeScene scene;
   scene.build(w);
-  const auto samples = LightSampleSet({256, SamplePattern::Jittered, 4, false}, 0).worldPositions(s.lights[0]);
+  const auto samples = LightSampleSet({256, SamplePattern::Jittered, 4, false}, 0).worldPositions(s.lights[0].emitter());
   std::mt19937 rng(5);
   std::uniform_int_distribution<std::size_t> pick(0, w.triangles.size() - 1);
   std::uniform_real_distribution<float> bary(0.0f, 1.0f);

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 #include "penumbra/scenes/mesh.h"
 #include "test_support.h"
 

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "penumbra/scenes/builtin.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 #include "penumbra/scenes/scene.h"
 #include "test_support.h"
 

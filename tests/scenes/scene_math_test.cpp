@@ -6,7 +6,7 @@
 
 #include "penumbra/scenes/primitives.h"
 #include "penumbra/scenes/scene.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 #include "test_support.h"
 
 namespace penumbra {
@@ -51,8 +51,9 @@ double signedVolume(const TriangleMesh& m) {
   return v;
 }
 
-/// Every edge used exactly twice, in opposite directions (closed and consistently wound).
-bool isClosedManifold(const TriangleMesh& m) {
+/// Every edge used exactly twice, in opposite directions (closed and consistently
+/// wound): an independent, map-based version of isClosedManifold.
+bool referenceIsClosed(const TriangleMesh& m) {
   std::map<std::pair<glm::vec3, glm::vec3>, int, bool (*)(const std::pair<glm::vec3, glm::vec3>&,
                                                           const std::pair<glm::vec3, glm::vec3>&)>
       edges([](const auto& a, const auto& b) {
@@ -71,20 +72,35 @@ bool isClosedManifold(const TriangleMesh& m) {
 TEST(Primitives, BoxIsClosedOutwardWithExactVolume) {
   const TriangleMesh box = makeBox({1, 2, 3});
   EXPECT_EQ(box.triangles.size(), 12u);
-  EXPECT_TRUE(isClosedManifold(box));
+  EXPECT_TRUE(referenceIsClosed(box));
   EXPECT_NEAR(signedVolume(box), 6.0, 1e-9);
   EXPECT_NEAR(signedVolume(makeBox({1, 2, 3}, true)), -6.0, 1e-9);
 }
 
 TEST(Primitives, SphereIsClosedOutwardAndConvergesToTheBallVolume) {
   const TriangleMesh s = makeSphere(1.0f, 64, 32);
-  EXPECT_TRUE(isClosedManifold(s));
+  EXPECT_TRUE(referenceIsClosed(s));
   EXPECT_EQ(s.triangles.size(), 64u * (2 * 32 - 2));
   const double v = signedVolume(s), exact = 4.0 / 3.0 * 3.14159265358979;
   EXPECT_LT(v, exact);  // inscribed polyhedron
   EXPECT_GT(v, exact * 0.99);
   for (std::size_t i = 0; i < s.positions.size(); ++i)
     EXPECT_NEAR(glm::dot(s.normals[i], s.positions[i]), 1.0f, 1e-5f);
+}
+
+TEST(Mesh, IsClosedManifoldAgreesWithAnEdgeCountOnClosedOpenAndMiswoundMeshes) {
+  const TriangleMesh box = makeBox({1, 2, 3}), sphere = makeSphere(1.0f, 16, 8), plane = makePlane(1.0f, 1.0f, 3);
+  TriangleMesh flipped = box;  // one triangle wound the wrong way: closed, but inconsistent
+  std::swap(flipped.triangles[3].y, flipped.triangles[3].z);
+  TriangleMesh holed = sphere;  // one triangle missing
+  holed.triangles.pop_back();
+  for (const TriangleMesh* m : std::initializer_list<const TriangleMesh*>{&box, &sphere, &plane, &flipped, &holed})
+    EXPECT_EQ(isClosedManifold(*m), referenceIsClosed(*m));
+  EXPECT_TRUE(isClosedManifold(box));
+  EXPECT_TRUE(isClosedManifold(sphere));
+  EXPECT_FALSE(isClosedManifold(plane));
+  EXPECT_FALSE(isClosedManifold(flipped));
+  EXPECT_FALSE(isClosedManifold(holed));
 }
 
 TEST(Primitives, PlaneFacesUpWithTheRequestedArea) {

@@ -4,11 +4,11 @@
 #include <cmath>
 
 #include "penumbra/eval/metrics.h"
-#include "penumbra/rt/random.h"
-#include "penumbra/shadows/algorithm.h"
+#include "penumbra/core/random.h"
+#include "penumbra/shadows/registry.h"
 #include "penumbra/shadows/analytic.h"
 #include "penumbra/shadows/filtering.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/pcf.h"
 #include "penumbra/shadows/pcss.h"
 #include "test_support.h"
@@ -28,7 +28,7 @@ Frame renderFrame(const Scene& scene, const std::string& algo, const Params& p, 
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
   FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
-  Frame out{f.visibility[0], f.view.samples, {}};
+  Frame out{f.lights[0].visibility, f.view.samples, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
   return out;
 }
@@ -104,7 +104,7 @@ std::vector<float> scanline(const Scene& scene, const std::string& algo, const P
   }
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
   const RasterView cam = makeCameraView(f.camera, world);
-  const ShadowInputs in{row, cam, world, f.lights[0], 0, map, 0, nullptr};
+  const ShadowInputs in{row, cam, world, f.lights[0], 0, std::span<const LightDepthMap>(&map, 1), 0, nullptr};
   a.algorithm->beginFrame(FrameContext{f, world, 0});
   a.algorithm->buildMaps(in);
   std::vector<float> v(n);

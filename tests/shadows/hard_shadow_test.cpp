@@ -6,10 +6,10 @@
 
 #include <cmath>
 
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/hard.h"
-#include "penumbra/shadows/shading.h"
+#include "penumbra/render/shading.h"
 #include "test_support.h"
 
 namespace penumbra {
@@ -66,11 +66,11 @@ struct Tally {
 
 Tally compare(const FrameOutput& f) {
   Tally t;
-  const std::vector<float>& vis = f.visibility[0];
+  const std::vector<float>& vis = f.lights[0].visibility;
   for (std::size_t i = 0; i < f.view.samples.size(); ++i) {
     const ViewSample& s = f.view.samples[i];
     if (!s.covered() || s.objectId != 0) continue;  // ground only
-    const int expected = clearAnalyticShadow(f.maps[0].view, glm::dvec3(s.wsPos));
+    const int expected = clearAnalyticShadow(f.lights[0].maps[0].view, glm::dvec3(s.wsPos));
     if (expected < 0) continue;
     const bool shadowed = vis[i] < 0.5f;
     if (shadowed != (expected == 1)) ++t.mismatches;
@@ -106,7 +106,7 @@ TEST(HardShadows, OutsideTheMapFrustumIsLitAndBackFacingIsShadowed) {
   FrameRenderer r(RenderOptions{});
   ConfiguredAlgorithm hard = makeAlgorithm("hard", {});
   const FrameOutput& f = r.render(scene, 0, *hard.algorithm);
-  const LightDepthMap& map = f.maps[0];
+  const LightDepthMap& map = f.lights[0].maps[0];
   ViewSample s;
   s.triId = 0;
   s.objectId = 0;

@@ -1,8 +1,8 @@
 // Algorithm registry and parameter parsing.
 #include <gtest/gtest.h>
 
-#include "penumbra/scenes/error.h"
-#include "penumbra/shadows/algorithm.h"
+#include "penumbra/core/error.h"
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 namespace {

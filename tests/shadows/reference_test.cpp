@@ -4,11 +4,11 @@
 
 #include <cmath>
 
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
 #include "penumbra/scenes/primitives.h"
-#include "penumbra/shadows/algorithm.h"
+#include "penumbra/shadows/registry.h"
 #include "penumbra/shadows/analytic.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/render/frame_renderer.h"
 #include "test_support.h"
 
 namespace penumbra {
@@ -48,7 +48,7 @@ Rendered render(Scene scene, const std::string& algo, std::vector<std::pair<std:
   ConfiguredAlgorithm a = makeAlgorithm(algo, params);
   FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
-  Rendered out{f.visibility[0], {}};
+  Rendered out{f.lights[0].visibility, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
   return out;
 }

@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "penumbra/eval/metrics.h"
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/render/frame_renderer.h"
 #include "test_support.h"
 
 namespace penumbra {
@@ -31,7 +31,7 @@ Rendered run(Scene scene, const std::string& algo, Params p, int width, int thre
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
   FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
-  Rendered out{f.visibility[0], f.masks[0], {}};
+  Rendered out{f.lights[0].visibility, f.lights[0].masks, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
   return out;
 }

@@ -8,8 +8,8 @@
 #include <utility>
 #include <vector>
 
-#include "penumbra/shadows/algorithm.h"
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/render/frame_renderer.h"
 
 namespace penumbra {
 

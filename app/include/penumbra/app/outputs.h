@@ -13,7 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "penumbra/shadows/frame_renderer.h"
+#include "penumbra/render/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 

@@ -26,6 +26,10 @@ struct TriangleMesh {
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;    // empty, or positions.size() entries
   std::vector<glm::uvec3> triangles;  // indices into positions
+  /// Closed and consistently wound (isClosedManifold), as set by the scene loader
+  /// for every object mesh. false is always safe: it only disables optimisations
+  /// that need a closed surface (afsm's back-face skip).
+  bool closed = false;
 
   [[nodiscard]] bool hasNormals() const { return !normals.empty(); }
 };
@@ -57,6 +61,12 @@ LoadedMesh loadMesh(const std::filesystem::path& path);
 /// the PLY header without parsing geometry. 0 for other formats. Used only to
 /// report counts that match the mesh README; geometry always comes from assimp.
 std::uint64_t declaredVertexCount(const std::filesystem::path& path);
+
+/// True when the mesh is closed and consistently wound: on positions compared
+/// exactly (so duplicated vertices count as one), every directed edge occurs once
+/// and so does its reverse. Then a segment from outside to any point enters the
+/// solid through a triangle facing that point.
+bool isClosedManifold(const TriangleMesh& mesh);
 
 /// Removes zero-area triangles in place; returns how many were removed.
 std::uint64_t dropDegenerateTriangles(TriangleMesh& mesh);

@@ -21,6 +21,8 @@
 
 #include <glm/glm.hpp>
 
+#include "penumbra/core/hash.h"
+#include "penumbra/core/sampling.h"
 #include "penumbra/scenes/mesh.h"
 
 namespace penumbra {
@@ -57,7 +59,8 @@ struct Camera {
   float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
 };
 
-enum class LightShape { Rect, Disk, Point };
+/// Rect, Disk or Point (the emitter shapes of core/sampling.h).
+using LightShape = EmitterShape;
 
 /// Settings of a light's light-space map (shadow map).
 struct LightMapSettings {
@@ -83,6 +86,8 @@ struct Light {
   LightMapSettings map;
 
   [[nodiscard]] Basis basis() const { return makeBasis(glm::dvec3(wsNormal), glm::dvec3(wsUpHint)); }
+  /// The emitting surface, for light sampling (core/sampling.h).
+  [[nodiscard]] Emitter emitter() const;
   /// Emitter area in scene units squared (0 for point lights).
   [[nodiscard]] double area() const;
   /// Largest extent of the emitter: rect diagonal, disk diameter, 0 for points.
@@ -159,7 +164,5 @@ Scene loadScene(const std::filesystem::path& path);
 /// Same, from text; `path` names the file in messages and anchors relative mesh paths.
 Scene parseScene(const std::string& text, const std::filesystem::path& path);
 
-/// FNV-1a 64-bit hash, used for scene content hashes and output hashes in tests.
-std::uint64_t fnv1a64(const void* data, std::size_t bytes, std::uint64_t seed = 0xcbf29ce484222325ull);
 
 }  // namespace penumbra

@@ -1,14 +1,30 @@
 // The one interface every shadow algorithm implements.
 //
-// Given the view samples, one light and that light's maps, an algorithm returns a
-// visibility buffer: V in [0, 1] per camera pixel, where 1 means the whole light is
-// visible (fully lit) and 0 means none of it is (umbra). Background pixels (no
-// surface) must hold 1. Pixels outside the light's map frustum have no shadow
-// information; map-based algorithms return 1 there.
+// Given the view samples, one light and the light-space maps it asked for, an
+// algorithm returns a visibility buffer: V in [0, 1] per camera pixel, where 1 means
+// the whole light is visible (fully lit) and 0 means none of it is (umbra).
+// Background pixels (no surface) must hold 1. Pixels outside every map's frustum
+// have no shadow information; map-based algorithms return 1 there.
 //
-// Threading: kernels are pure functions of their inputs. The only parallel loop
-// shadow algorithms use is forEachRow below (TBB over image rows), so results
-// never depend on the thread count.
+// Lifecycle, per frame (render/frame_renderer.h runs it; nothing else should):
+//   beginFrame(frame)                            once, before the lights
+//   for each light:
+//     planLightPasses(light, camera, view, ...)  which light-space maps to rasterize
+//     <the pipeline rasterizes each planned pass into a LightDepthMap>
+//     buildMaps(inputs)                          payloads from those maps (timed as map_build)
+//     computeVisibility(inputs, V)               the shadow pass (timed as shadow)
+//
+// The pipeline owns the rasterizer, the thread pool and all timing. An algorithm
+// decides *what* is rasterized (views, resolutions, raster settings, payloads) but
+// never rasterizes or times anything itself, so every algorithm's map cost is
+// measured the same way. The default plan is one pass from the light's map settings
+// (LightMapSettings in scenes/scene.h, after the run's map-size override); an
+// algorithm that reads no map (Embree rays, analytic visibility) plans none and is
+// charged nothing for it, and a cascaded method plans one pass per cascade.
+//
+// Threading: kernels are pure functions of their inputs. Per-pixel work runs through
+// forEachRow below, and anything else through core/parallel.h; an algorithm never
+// starts threads of its own, so results never depend on the thread count.
 #pragma once
 
 #include <cstdint>
@@ -18,16 +34,18 @@
 #include <string>
 #include <vector>
 
+#include "penumbra/core/counters.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/progress.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/shadows/params.h"
-#include "penumbra/shadows/progress.h"
 
 namespace penumbra {
 
 /// What an algorithm sees once per frame, before any light.
 struct FrameContext {
-  const Scene& scene;  // evaluated at the frame
+  const Scene& scene;  // evaluated at the frame, with the run's overrides applied
   const WorldGeometry& world;
   int frame = 0;
 };
@@ -48,6 +66,7 @@ struct SampleMasks {
     wordsPerPixel = (n + 63) / 64;
     bits.assign(static_cast<std::size_t>(w) * h * wordsPerPixel, 0ull);
   }
+  [[nodiscard]] bool empty() const { return bits.empty(); }
   [[nodiscard]] std::span<std::uint64_t> pixel(std::size_t p) {
     return {bits.data() + p * wordsPerPixel, static_cast<std::size_t>(wordsPerPixel)};
   }
@@ -56,15 +75,43 @@ struct SampleMasks {
   }
 };
 
+/// One light-space pass an algorithm asks the pipeline to rasterize.
+struct LightPass {
+  std::string label = "map";  // names the pass in stats.json ("map", "cascade 0", ...)
+  RasterView view;            // light-space view; its width x height is the map's resolution
+  RasterConfig raster;        // tile size, culling and coverage of this pass
+  bool triIds = false;        // also keep the nearest triangle of every texel (LightDepthMap::triId)
+};
+
+/// What an algorithm may look at when it plans a light's passes.
+struct LightPassContext {
+  const Light& light;  // at the frame; its map settings include the run's map-size override
+  std::size_t lightIndex = 0;
+  const RasterView& camera;
+  const ViewSampleBuffer& view;  // the camera's view samples (rendered before any light pass)
+  const WorldGeometry& world;
+  const RasterConfig& raster;    // the run's raster settings (tile size, culling)
+};
+
+/// The default plan: one pass of the light's own map (makeLightView) with the run's
+/// raster settings.
+LightPass defaultLightPass(const LightPassContext& ctx);
+
 struct ShadowInputs {
   const ViewSampleBuffer& view;
   const RasterView& camera;
   const WorldGeometry& world;
-  const Light& light;          // evaluated at the current frame
+  const Light& light;                   // evaluated at the current frame
   std::size_t lightIndex = 0;
-  const LightDepthMap& map;    // the light's depth map
-  std::uint64_t seed = 0;      // base seed for any random numbers (see docs/architecture.md)
-  Progress* progress = nullptr;  // optional; forEachRow advances it by one per row
+  std::span<const LightDepthMap> maps;  // the planned passes, rendered, in plan order
+  std::uint64_t seed = 0;               // base seed for any random numbers (docs/architecture.md)
+  Progress* progress = nullptr;         // optional; forEachRow advances it by one per row
+
+  /// The first (for most algorithms the only) planned map.
+  [[nodiscard]] const LightDepthMap& map() const {
+    PENUMBRA_CHECK(!maps.empty(), "the algorithm read a light map but planned no light pass");
+    return maps[0];
+  }
 };
 
 class ShadowAlgorithm {
@@ -74,40 +121,30 @@ class ShadowAlgorithm {
   /// refitting an acceleration structure. Timed as part of `map_build`. Throws
   /// InputError if the algorithm cannot handle the scene.
   virtual void beginFrame(const FrameContext& /*frame*/) {}
-  /// Map post-processing for this light (moments, prefiltered maps, ...), run after
-  /// the light's map is rendered and timed separately as `map_build`.
+  /// The light-space passes this algorithm needs for one light (default: one, from
+  /// the light's map settings). Must be a pure function of the context and the
+  /// algorithm's parameters. An empty list means no map is drawn for this light.
+  [[nodiscard]] virtual std::vector<LightPass> planLightPasses(const LightPassContext& ctx) const {
+    return {defaultLightPass(ctx)};
+  }
+  /// Map post-processing for this light (moments, prefiltered maps, pyramids...),
+  /// run after the planned maps are rendered and timed separately as `map_build`.
   virtual void buildMaps(const ShadowInputs& /*in*/) {}
   /// Writes V for every pixel; `visibility` has view.width * view.height entries.
   virtual void computeVisibility(const ShadowInputs& in, std::span<float> visibility) = 0;
   /// Counters of the last computeVisibility call (e.g. rays traced), for stats.json.
-  [[nodiscard]] virtual std::vector<std::pair<std::string, double>> counters() const { return {}; }
+  [[nodiscard]] virtual Counters counters() const { return {}; }
   /// Per-sample occlusion masks of the last computeVisibility call, when the
   /// algorithm produced them (e.g. reference with dump_masks=true).
   [[nodiscard]] virtual const SampleMasks* sampleMasks() const { return nullptr; }
 };
 
-struct AlgorithmInfo {
-  std::string name;       // as given to --algo
-  std::string summary;    // one line
-  std::string reference;  // the paper it implements
-  std::vector<ParamSpec> params;
-  std::function<std::unique_ptr<ShadowAlgorithm>(const ParamSet&)> create;
+/// An algorithm plans no light passes: every other default. Algorithms that read no
+/// map (reference, afsm, analytic) derive from this.
+class MaplessShadowAlgorithm : public ShadowAlgorithm {
+ public:
+  [[nodiscard]] std::vector<LightPass> planLightPasses(const LightPassContext&) const override { return {}; }
 };
-
-/// All algorithms, in a fixed order.
-const std::vector<AlgorithmInfo>& algorithmRegistry();
-/// Throws InputError listing the known names if `name` is unknown.
-const AlgorithmInfo& findAlgorithm(const std::string& name);
-
-/// An algorithm instance together with its effective parameters.
-struct ConfiguredAlgorithm {
-  const AlgorithmInfo* info = nullptr;
-  ParamSet params;
-  std::unique_ptr<ShadowAlgorithm> algorithm;
-};
-/// Creates `name` with `raw` parameters (key=value without the "name." prefix).
-ConfiguredAlgorithm makeAlgorithm(const std::string& name,
-                                  const std::vector<std::pair<std::string, std::string>>& raw);
 
 /// Runs fn(y, rowSpan) for every image row in parallel; rowSpan is the row's slice
 /// of `visibility`. This is the single level of parallelism for per-pixel kernels.

@@ -36,6 +36,5 @@ double analyticVisibility(const AxisRect& light, std::span<const AxisRect> occlu
 /// Area of the union of rectangles (exact up to rounding).
 double unionArea(std::span<const AxisRect> rects);
 
-AlgorithmInfo analyticAlgorithmInfo();
 
 }  // namespace penumbra

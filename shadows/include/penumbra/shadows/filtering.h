@@ -209,7 +209,7 @@ void forEachReceiver(const ShadowInputs& in, std::span<float> vis, const DepthBi
             row[x] = 1.0f;
             continue;
           }
-          const ReceiverLookup r = lookupReceiver(s, lightPos, in.map.view, bias, receiverPlane);
+          const ReceiverLookup r = lookupReceiver(s, lightPos, in.map().view, bias, receiverPlane);
           if (r.kind == ReceiverLookup::Kind::BackFacing) row[x] = 0.0f;
           else if (r.kind == ReceiverLookup::Kind::Outside) row[x] = 1.0f;
           else row[x] = static_cast<float>(fn(r, static_cast<std::size_t>(y) * in.view.width + x));

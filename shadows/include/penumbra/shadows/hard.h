@@ -29,6 +29,5 @@ struct HardShadowParams {
 float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
                            const HardShadowParams& p);
 
-AlgorithmInfo hardShadowAlgorithmInfo();
 
 }  // namespace penumbra

@@ -47,8 +47,4 @@ double chebyshevVisibility(double z, double m1, double m2, double minVariance, d
 /// ESM visibility from the log of the filtered exponentials.
 double esmVisibility(double z, double logMean, double exponent, bool studyClamp);
 
-AlgorithmInfo vsmAlgorithmInfo();
-AlgorithmInfo esmAlgorithmInfo();
-AlgorithmInfo csmAlgorithmInfo();
-
 }  // namespace penumbra

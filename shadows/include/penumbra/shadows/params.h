@@ -1,11 +1,17 @@
-// Named algorithm parameters: declared once with type, default, unit and help,
-// then parsed from "--param key=value" strings with clear errors.
+// Named algorithm parameters: declared once with type, default, unit and help
+// (ParamSpec), then parsed from key=value strings with clear errors. Wherever the
+// strings come from (the command line, a study file), errors are InputError
+// parameter errors naming `algorithm.key=value`, and each front end words them.
+// docs/algorithms.md's parameter tables are generated from the specs
+// (`penumbra algos --markdown`).
 #pragma once
 
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "penumbra/core/sampling.h"
 
 namespace penumbra {
 
@@ -17,7 +23,7 @@ struct ParamSpec {
   std::string defaultValue;          // as it would be typed on the command line
   std::string unit;                  // "texels", "scene units", "" for dimensionless
   std::string help;
-  std::vector<std::string> choices;  // Choice only
+  std::vector<std::string> choices;  // Choice: the allowed values; Int: if not empty, the allowed values
   double minValue = -1e300, maxValue = 1e300;  // Float and Int, inclusive
 };
 
@@ -25,8 +31,8 @@ struct ParamSpec {
 class ParamSet {
  public:
   /// Validates `raw` (key=value pairs without the algorithm prefix) against
-  /// `specs`. `context` prefixes error messages (e.g. "--param hard.bias").
-  /// Throws InputError for an unknown key, a malformed value or one out of range.
+  /// `specs`. Throws an InputError parameter error for an unknown key, a malformed
+  /// value or one out of range.
   static ParamSet parse(const std::string& algorithm, const std::vector<ParamSpec>& specs,
                         const std::vector<std::pair<std::string, std::string>>& raw);
 
@@ -41,5 +47,12 @@ class ParamSet {
   std::map<std::string, std::string> values_;
   std::map<std::string, double> numbers_;
 };
+
+/// The light-sample parameters shared by every algorithm that samples the light
+/// (reference, afsm, bitmask): `samples` (N), `pattern`, `rotate`, `seed`. One
+/// block, so that their defaults cannot drift apart and their masks compare.
+std::vector<ParamSpec> lightSampleParams();
+/// The settings those parameters describe; the run's seed is combined in later.
+LightSampleSettings lightSampleSettings(const ParamSet& ps);
 
 }  // namespace penumbra

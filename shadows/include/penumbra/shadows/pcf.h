@@ -52,7 +52,6 @@ int pcfEarlyOut(const LightDepthMap& map, const ReceiverLookup& r, double width,
 /// The fixed Poisson-disk pattern in the unit disk used for `n` taps.
 const std::vector<glm::dvec2>& poissonDisk(int n);
 
-AlgorithmInfo pcfAlgorithmInfo();
 
 /// Parameters shared by pcf and pcss (bias, receiver plane, kernel sampling).
 std::vector<ParamSpec> pcfCommonParams();

@@ -53,6 +53,5 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
                           double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr,
                           bool coneTest = true);
 
-AlgorithmInfo pcssAlgorithmInfo();
 
 }  // namespace penumbra

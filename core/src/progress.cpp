@@ -1,4 +1,4 @@
-#include "penumbra/shadows/progress.h"
+#include "penumbra/core/progress.h"
 
 #include <unistd.h>
 

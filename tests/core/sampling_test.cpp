@@ -1,23 +1,27 @@
-// Light-sample sets: stratification, determinism and area-uniform mappings.
+// Light-sample sets (stratification, determinism and area-uniform mappings) and the
+// horizon rule.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
+#include <vector>
 
-#include "penumbra/rt/light_samples.h"
-#include "penumbra/rt/random.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/sampling.h"
+#include "penumbra/core/random.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra {
 namespace {
 
-Light rectLight() {
-  Light l;
-  l.shape = LightShape::Rect;
-  l.wsPosition = {1, 4, -2};
-  l.wsNormal = {0, -1, 0};
-  l.wsUpHint = {0, 0, -1};
-  l.size = {2.0f, 0.5f};
+/// A 2 x 0.5 rect light centred at (1, 4, -2), facing -y, width along +x and height
+/// along -z.
+Emitter rectLight() {
+  Emitter l;
+  l.shape = EmitterShape::Rect;
+  l.wsCentre = {1, 4, -2};
+  l.right = {1, 0, 0};
+  l.up = {0, 0, -1};
+  l.size = {2.0, 0.5};
   return l;
 }
 
@@ -66,7 +70,7 @@ TEST(LightSamples, DeterministicPerSeedAndLight) {
 }
 
 TEST(LightSamples, RectMappingCoversTheLightUniformly) {
-  const Light l = rectLight();
+  const Emitter l = rectLight();
   const LightSampleSet set({4096, SamplePattern::Jittered, 1, false}, 0);
   const std::vector<glm::vec3> p = set.worldPositions(l);
   glm::dvec3 mean(0.0);
@@ -90,9 +94,9 @@ TEST(LightSamples, RectMappingCoversTheLightUniformly) {
 }
 
 TEST(LightSamples, DiskMappingPreservesArea) {
-  Light l = rectLight();
-  l.shape = LightShape::Disk;
-  l.size = {0.8f, 0.0f};
+  Emitter l = rectLight();
+  l.shape = EmitterShape::Disk;
+  l.size = {0.8, 0.0};
   const LightSampleSet set({4096, SamplePattern::Jittered, 2, false}, 0);
   int inner = 0;
   for (const auto& q : set.worldPositions(l)) {
@@ -104,9 +108,9 @@ TEST(LightSamples, DiskMappingPreservesArea) {
 }
 
 TEST(LightSamples, OneSampleIsTheCentreAndPerPixelRotationStaysOnTheLight) {
-  const Light l = rectLight();
+  const Emitter l = rectLight();
   const LightSampleSet one({1, SamplePattern::Jittered, 9, false}, 0);
-  EXPECT_EQ(one.worldPositions(l)[0], l.wsPosition);
+  EXPECT_EQ(one.worldPositions(l)[0], glm::vec3(l.wsCentre));
   const LightSampleSet rot({16, SamplePattern::Jittered, 9, true}, 0);
   std::vector<glm::vec3> a(16), b(16);
   rot.worldPositions(l, 10, a);
@@ -116,7 +120,38 @@ TEST(LightSamples, OneSampleIsTheCentreAndPerPixelRotationStaysOnTheLight) {
     EXPECT_GE(q.x, 0.0f);
     EXPECT_LE(q.x, 2.0f);
   }
-  EXPECT_THROW(LightSampleSet({100, SamplePattern::Jittered, 0, false}, 0), InputError);
+  EXPECT_FALSE(isSupportedSampleCount(100));
+  EXPECT_TRUE(isSupportedSampleCount(128));
+  EXPECT_DEATH(LightSampleSet({100, SamplePattern::Jittered, 0, false}, 0), "light-sample count 100");
+}
+
+TEST(Horizon, SamplesBehindTheTangentPlaneAreBelowAndTheMaskAgreesWithTheScalarRule) {
+  // A receiver at p facing +y: samples with y > p.y are above, y <= p.y below
+  // (exactly on the plane counts as below: the rule is a strict > 0).
+  const glm::vec3 p(0.25f, 1.0f, -0.5f), n(0.0f, 1.0f, 0.0f);
+  EXPECT_TRUE(aboveHorizon(n, p, {3.0f, 1.5f, 7.0f}));
+  EXPECT_FALSE(aboveHorizon(n, p, {3.0f, 1.0f, 7.0f}));
+  EXPECT_FALSE(aboveHorizon(n, p, {-3.0f, 0.5f, 7.0f}));
+  // A tilted normal and 37 samples (not a multiple of 4): the SIMD mask must set
+  // exactly the bits the scalar rule calls below.
+  const glm::vec3 nt = glm::normalize(glm::vec3(0.3f, 0.8f, -0.52f));
+  std::vector<float> x, y, z;
+  for (int i = 0; i < 40; ++i) {
+    x.push_back(randomFloat(3, 0, 0, i, 0) * 4.0f - 2.0f);
+    y.push_back(randomFloat(3, 0, 0, i, 1) * 4.0f - 1.0f);
+    z.push_back(randomFloat(3, 0, 0, i, 2) * 4.0f - 2.0f);
+  }
+  std::vector<std::uint64_t> mask(1, 0);
+  horizonMask(nt, p, x.data(), y.data(), z.data(), 37, mask);
+  int below = 0;
+  for (int i = 0; i < 37; ++i) {
+    const bool b = !aboveHorizon(nt, p, {x[i], y[i], z[i]});
+    below += b;
+    EXPECT_EQ(((mask[0] >> i) & 1u) != 0, b) << "sample " << i;
+  }
+  EXPECT_EQ(mask[0] >> 37, 0u);  // nothing beyond the count
+  EXPECT_GT(below, 5);
+  EXPECT_LT(below, 32);
 }
 
 }  // namespace

@@ -23,8 +23,8 @@
 namespace penumbra {
 
 /// Linear RGB per pixel. `visibility[i]` is light i's visibility buffer.
-void shadeFrame(const Scene& frameScene, const ViewSampleBuffer& view,
-                const std::vector<std::vector<float>>& visibility, std::vector<glm::vec3>& linearRgb);
+void shadeFrame(const Scene& frameScene, const ViewSampleBuffer& view, std::span<const std::span<const float>> visibility,
+                std::vector<glm::vec3>& linearRgb);
 
 /// Linear [0, inf) to 8-bit sRGB, clamped.
 std::uint8_t linearToSrgb8(float linear);

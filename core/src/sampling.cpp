@@ -1,10 +1,11 @@
-#include "penumbra/rt/light_samples.h"
+#include "penumbra/core/sampling.h"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 
-#include "penumbra/rt/random.h"
-#include "penumbra/scenes/error.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/random.h"
 
 namespace penumbra {
 
@@ -12,17 +13,36 @@ namespace {
 constexpr std::uint64_t kPixelRotation = 0xffffffffull;  // "sample index" used for the per-pixel rotation
 }
 
-void validateSampleCount(int count, const std::string& context) {
-  for (int n : {1, 16, 64, 128, 256, 1024, 4096})
-    if (count == n) return;
-  inputError(context, ": light-sample count must be 1, 16, 64, 128, 256, 1024 or 4096, got ", count);
+constexpr std::array<int, 7> kCounts = {1, 16, 64, 128, 256, 1024, 4096};
+
+std::span<const int> supportedSampleCounts() { return kCounts; }
+
+bool isSupportedSampleCount(int count) {
+  for (int n : kCounts)
+    if (count == n) return true;
+  return false;
 }
 
-SamplePattern parseSamplePattern(const std::string& name) {
-  if (name == "jittered") return SamplePattern::Jittered;
-  if (name == "grid") return SamplePattern::Grid;
-  if (name == "centres") return SamplePattern::Centres;
-  inputError("sample pattern '", name, "': expected jittered, grid or centres");
+bool parseSamplePattern(const std::string& name, SamplePattern& out) {
+  if (name == "jittered") out = SamplePattern::Jittered;
+  else if (name == "grid") out = SamplePattern::Grid;
+  else if (name == "centres") out = SamplePattern::Centres;
+  else return false;
+  return true;
+}
+
+void horizonMask(const glm::vec3& n, const glm::vec3& p, const float* x, const float* y, const float* z, int count,
+                 std::span<std::uint64_t> mask) {
+  int i = 0;
+#if defined(__SSE2__)
+  for (; i + 4 <= count; i += 4) {
+    const __m128 above = aboveHorizon4(n, p, _mm_loadu_ps(x + i), _mm_loadu_ps(y + i), _mm_loadu_ps(z + i));
+    const std::uint64_t below = static_cast<std::uint64_t>(_mm_movemask_ps(above)) ^ 0xfull;
+    mask[static_cast<std::size_t>(i) >> 6] |= below << (i & 63);
+  }
+#endif
+  for (; i < count; ++i)
+    if (!aboveHorizon(n, p, {x[i], y[i], z[i]})) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
 }
 
 const char* samplePatternName(SamplePattern p) {
@@ -36,7 +56,7 @@ const char* samplePatternName(SamplePattern p) {
 
 LightSampleSet::LightSampleSet(const LightSampleSettings& s, std::size_t lightIndex)
     : settings_(s), lightIndex_(lightIndex) {
-  validateSampleCount(s.count, "light samples");
+  PENUMBRA_CHECK(isSupportedSampleCount(s.count), "light-sample count ", s.count);
   if (s.count == 128) {
     cols_ = 16;
     rows_ = 8;
@@ -75,19 +95,18 @@ std::uint64_t LightSampleSet::signature() const {
                      settings_.seed, settings_.rotatePerPixel ? 1 : 0, lightIndex_);
 }
 
-glm::dvec2 LightSampleSet::mapToLightPlane(const Light& light, const glm::dvec2& uv) {
-  const glm::dvec3 p = mapToLight(light, uv) - glm::dvec3(light.wsPosition);
-  const Basis b = light.basis();
-  return {glm::dot(p, b.right), glm::dot(p, b.up)};
+glm::dvec2 LightSampleSet::mapToLightPlane(const Emitter& light, const glm::dvec2& uv) {
+  const glm::dvec3 p = mapToLight(light, uv) - light.wsCentre;
+  return {glm::dot(p, light.right), glm::dot(p, light.up)};
 }
 
-glm::dvec3 LightSampleSet::mapToLight(const Light& light, const glm::dvec2& uv) {
-  const Basis b = light.basis();
-  const glm::dvec3 c(light.wsPosition);
+glm::dvec3 LightSampleSet::mapToLight(const Emitter& light, const glm::dvec2& uv) {
+  const Emitter& b = light;
+  const glm::dvec3 c = light.wsCentre;
   switch (light.shape) {
-    case LightShape::Rect:
+    case EmitterShape::Rect:
       return c + b.right * ((uv.x - 0.5) * light.size.x) + b.up * ((uv.y - 0.5) * light.size.y);
-    case LightShape::Disk: {
+    case EmitterShape::Disk: {
       // Shirley & Chiu 1997, concentric mapping (area preserving).
       const double a = 2.0 * uv.x - 1.0, bb = 2.0 * uv.y - 1.0;
       double r = 0.0, phi = 0.0;
@@ -103,12 +122,12 @@ glm::dvec3 LightSampleSet::mapToLight(const Light& light, const glm::dvec2& uv) 
       const double R = light.size.x * r;
       return c + b.right * (R * std::cos(phi)) + b.up * (R * std::sin(phi));
     }
-    case LightShape::Point: return c;
+    case EmitterShape::Point: return c;
   }
   return c;
 }
 
-void LightSampleSet::worldPositions(const Light& light, std::uint64_t pixel, std::span<glm::vec3> out) const {
+void LightSampleSet::worldPositions(const Emitter& light, std::uint64_t pixel, std::span<glm::vec3> out) const {
   PENUMBRA_CHECK(out.size() == uv_.size(), "out ", out.size(), " samples ", uv_.size());
   glm::vec2 rot(0.0f);
   if (settings_.rotatePerPixel) {
@@ -122,7 +141,7 @@ void LightSampleSet::worldPositions(const Light& light, std::uint64_t pixel, std
   }
 }
 
-std::vector<glm::vec3> LightSampleSet::worldPositions(const Light& light) const {
+std::vector<glm::vec3> LightSampleSet::worldPositions(const Emitter& light) const {
   std::vector<glm::vec3> out(uv_.size());
   for (std::size_t i = 0; i < uv_.size(); ++i) out[i] = glm::vec3(mapToLight(light, glm::dvec2(uv_[i])));
   return out;

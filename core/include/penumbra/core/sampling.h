@@ -1,6 +1,12 @@
-// Light-sample sets: the N points on a light's surface that every sampling
-// algorithm (the Embree reference, occlusion bitmaps, sample-based visibility)
-// shares, so that their answers can be compared light sample by light sample.
+// Sampling shared by every algorithm that answers "which light samples does this
+// point see": the Embree reference (rt/), occlusion bitmaps and sample-based
+// visibility (shadows/). Two things must agree bit for bit between them, so they are
+// defined once, here:
+//  * the light-sample sets, so that answers can be compared sample by sample;
+//  * the horizon rule (below), so that all three occlude the same samples behind a
+//    receiver's own tangent plane.
+//
+// Light-sample sets: the N points on a light's surface.
 //
 // A set is defined in the light's canonical square (u, v) in [0, 1)^2 and mapped to
 // the emitter:
@@ -9,7 +15,7 @@
 //          in the (right, up) plane; it preserves area, so uniform (u, v) strata
 //          stay uniform by area.
 //   point: every sample is the centre.
-// `right` and `up` are the light's basis (scene.h). Sample i lies in stratum
+// `right` and `up` are the emitter's in-plane axes (the light's basis, scenes/scene.h). Sample i lies in stratum
 // (i mod kx, i div kx) of a kx x ky grid: kx = ky = sqrt(N) for square counts, and
 // 16 x 8 for N = 128.
 //
@@ -31,9 +37,47 @@
 
 #include <glm/glm.hpp>
 
-#include "penumbra/scenes/scene.h"
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace penumbra {
+
+enum class EmitterShape { Rect, Disk, Point };
+
+/// A light's emitting surface in world space (scenes' Light::emitter() builds it).
+struct Emitter {
+  EmitterShape shape = EmitterShape::Point;
+  glm::dvec3 wsCentre{0.0};
+  glm::dvec3 right{1, 0, 0}, up{0, 1, 0};  // unit in-plane axes
+  glm::dvec2 size{0.0};  // rect: width along right, height along up; disk: x = radius
+};
+
+/// The horizon rule. A light sample s is behind the tangent plane of a receiver at
+/// p with unit geometric normal n (turned towards the camera) when
+///     (n.x a.x + n.y a.y) + n.z a.z <= 0,   a = s - p,
+/// in float, evaluated in exactly this order (-ffp-contract=off keeps it unfused).
+/// Such a sample is occluded by the receiver itself, and no ray is traced for it.
+[[nodiscard]] inline bool aboveHorizon(const glm::vec3& n, const glm::vec3& p, const glm::vec3& s) {
+  const glm::vec3 a = s - p;
+  return (n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f;
+}
+
+#if defined(__SSE2__)
+/// aboveHorizon for four samples (SoA x, y, z), lane k set when sample k is above;
+/// the same IEEE operations in the same order as the scalar rule.
+[[nodiscard]] inline __m128 aboveHorizon4(const glm::vec3& n, const glm::vec3& p, __m128 sx, __m128 sy, __m128 sz) {
+  const __m128 h = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(n.x), _mm_sub_ps(sx, _mm_set1_ps(p.x))),
+                                         _mm_mul_ps(_mm_set1_ps(n.y), _mm_sub_ps(sy, _mm_set1_ps(p.y)))),
+                              _mm_mul_ps(_mm_set1_ps(n.z), _mm_sub_ps(sz, _mm_set1_ps(p.z))));
+  return _mm_cmpgt_ps(h, _mm_setzero_ps());
+}
+#endif
+
+/// Sets bit i of `mask` (64 samples per word) for every sample i of the SoA arrays
+/// (`count` samples; x, y, z padded to a multiple of 4) that is below the horizon.
+void horizonMask(const glm::vec3& n, const glm::vec3& p, const float* x, const float* y, const float* z, int count,
+                 std::span<std::uint64_t> mask);
 
 enum class SamplePattern { Jittered, Grid, Centres };
 
@@ -44,9 +88,11 @@ struct LightSampleSettings {
   bool rotatePerPixel = false;           // Cranley-Patterson rotation by a hash of the pixel
 };
 
-/// Throws InputError unless N is one of the supported counts.
-void validateSampleCount(int count, const std::string& context);
-SamplePattern parseSamplePattern(const std::string& name);  // "jittered", "grid", "centres"
+/// The supported counts N, ascending.
+std::span<const int> supportedSampleCounts();
+[[nodiscard]] bool isSupportedSampleCount(int count);
+/// "jittered", "grid" or "centres"; false for anything else.
+bool parseSamplePattern(const std::string& name, SamplePattern& out);
 const char* samplePatternName(SamplePattern p);
 
 class LightSampleSet {
@@ -66,15 +112,15 @@ class LightSampleSet {
 
   /// World positions of all samples on `light`, with the rotation of `pixel`
   /// applied when rotatePerPixel is set. `out` must hold count() entries.
-  void worldPositions(const Light& light, std::uint64_t pixel, std::span<glm::vec3> out) const;
+  void worldPositions(const Emitter& light, std::uint64_t pixel, std::span<glm::vec3> out) const;
   /// Same, without rotation (the set shared by every pixel).
-  [[nodiscard]] std::vector<glm::vec3> worldPositions(const Light& light) const;
+  [[nodiscard]] std::vector<glm::vec3> worldPositions(const Emitter& light) const;
 
   /// Maps a canonical (u, v) to the light's surface.
-  static glm::dvec3 mapToLight(const Light& light, const glm::dvec2& uv);
+  static glm::dvec3 mapToLight(const Emitter& light, const glm::dvec2& uv);
   /// The same point in the light's plane coordinates: offsets along right and up
   /// from the light's centre, in scene units.
-  static glm::dvec2 mapToLightPlane(const Light& light, const glm::dvec2& uv);
+  static glm::dvec2 mapToLightPlane(const Emitter& light, const glm::dvec2& uv);
   /// Order-sensitive hash of (N, pattern, seed, rotation, light index): two sets with
   /// the same hash hold the same samples, so their masks can be compared bit by bit.
   [[nodiscard]] std::uint64_t signature() const;

@@ -1,0 +1,183 @@
+// The one parallel facility. Every parallel loop in Penumbra goes through this
+// header, and it is the only place that includes TBB (in parallel.cpp), so the
+// policy lives in one file:
+//
+//  * A ThreadPool fixes the number of worker threads of a run. Loops started inside
+//    ThreadPool::execute run on at most that many threads.
+//  * parallelFor splits an index range into disjoint pieces. A loop body must write
+//    only what its own indices own; results must not depend on how the range is
+//    split, so they are the same for any thread count.
+//  * PerThread<T> gives each worker its own scratch value (buffers, counters). Sums
+//    over it are of integers, or are reduced in slot order by the caller where the
+//    order matters; there is no atomic float accumulation anywhere.
+//  * OrderedBins is the order-keeping binner (count, prefix sum, scatter) shared by
+//    the rasterizer and afsm: bin b lists its entries in submission order whatever
+//    the thread count.
+//
+// Kernels (per-pixel functions, tile rasterization, ...) never start threads
+// themselves; the owner of a stage calls parallelFor once around them.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "penumbra/core/error.h"
+
+namespace penumbra {
+
+/// A fixed set of worker threads. Not copyable; create one per run (or per study
+/// cell) and keep it for all the run's frames.
+class ThreadPool {
+ public:
+  /// `threads` worker threads; 0 = one per hardware thread. Requests above the
+  /// hardware's count are honoured (the OS time-slices them).
+  explicit ThreadPool(int threads = 0);
+  ~ThreadPool();
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+
+  /// Runs fn() with every parallel loop it starts confined to this pool.
+  void execute(const std::function<void()>& fn);
+  /// The number of worker threads (the one actually used, not the one asked for).
+  [[nodiscard]] int threads() const;
+
+  /// Hardware threads available to this process.
+  static int hardwareThreads();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Number of worker slots of the pool the caller runs in (the hardware count
+/// outside any pool), and the caller's slot in [0, currentConcurrency()).
+int currentConcurrency();
+int currentThreadSlot();
+
+/// Calls body(lo, hi) for disjoint ranges [lo, hi) covering [begin, end), of at
+/// least `grain` indices each (but the last), in parallel.
+void parallelForRange(std::size_t begin, std::size_t end, std::size_t grain,
+                      const std::function<void(std::size_t lo, std::size_t hi)>& body);
+
+/// Calls body(i) for every i in [begin, end), in parallel, `grain` indices per task.
+template <typename Body>
+void parallelFor(std::size_t begin, std::size_t end, std::size_t grain, Body&& body) {
+  parallelForRange(begin, end, grain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) body(i);
+  });
+}
+
+/// One T per worker slot. Call prepare() (on the owning thread, outside parallel
+/// code) before each parallel stage; local() then returns the calling worker's
+/// value, created from the factory on first use. Values persist across stages, so
+/// scratch buffers are allocated once.
+template <typename T>
+class PerThread {
+ public:
+  explicit PerThread(std::function<T()> make = [] { return T{}; }) : make_(std::move(make)) {}
+
+  /// Makes room for every slot of the current pool.
+  void prepare() {
+    const auto n = static_cast<std::size_t>(currentConcurrency());
+    if (slots_.size() < n) slots_.resize(n);
+  }
+  T& local() {
+    const auto s = static_cast<std::size_t>(currentThreadSlot());
+    PENUMBRA_CHECK(s < slots_.size(), "thread slot ", s, " of ", slots_.size(), ": PerThread::prepare() not called");
+    if (!slots_[s]) slots_[s].emplace(make_());
+    return *slots_[s];
+  }
+  /// Visits every value created so far, in slot order.
+  template <typename Fn>
+  void forEach(Fn&& fn) {
+    for (auto& v : slots_)
+      if (v) fn(*v);
+  }
+  template <typename Fn>
+  void forEach(Fn&& fn) const {
+    for (const auto& v : slots_)
+      if (v) fn(*v);
+  }
+
+ private:
+  std::function<T()> make_;
+  std::vector<std::optional<T>> slots_;
+};
+
+/// Distributes entries into `numBins` bins keeping submission order: every bin lists
+/// its entries ordered by (chunk, position within the chunk). The caller splits its
+/// items into chunks; `emit(chunk, sink)` calls `sink(bin, entry)` for the entries
+/// of one chunk, in order, and must do the same each time it is called: it is
+/// called twice per chunk, once to count and once to fill. Chunks run in parallel.
+///
+/// Counting is per (bin, chunk group), so memory stays below `maxCountCells`
+/// counters however many bins and chunks there are; chunks of a group are handled
+/// in order by one task. The result is identical for any grouping and thread count.
+template <typename Entry>
+class OrderedBins {
+ public:
+  static constexpr std::size_t kMaxCountCells = std::size_t(1) << 22;
+
+  template <typename Emit>
+  void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells) {
+    numBins_ = numBins;
+    const std::size_t groups =
+        std::clamp<std::size_t>(numBins ? maxCountCells / numBins : numChunks, 1, std::max<std::size_t>(numChunks, 1));
+    const std::size_t perGroup = (numChunks + groups - 1) / groups;
+    counts_.assign(numBins * groups, 0u);
+    auto forGroup = [&](std::size_t g, auto&& sink) {
+      const std::size_t c0 = g * perGroup, c1 = std::min(numChunks, c0 + perGroup);
+      for (std::size_t c = c0; c < c1; ++c) emit(c, sink);
+    };
+    parallelFor(0, groups, 1, [&](std::size_t g) {
+      forGroup(g, [&](std::size_t bin, const Entry&) { ++counts_[bin * groups + g]; });
+    });
+    // Exclusive prefix sum in (bin, group) order: counts_ become write cursors.
+    std::uint64_t running = 0;
+    largest_ = 0;
+    starts_.assign(numBins + 1, 0);
+    for (std::size_t b = 0; b < numBins; ++b) {
+      starts_[b] = running;
+      const std::uint64_t before = running;
+      for (std::size_t g = 0; g < groups; ++g) {
+        const std::uint32_t n = counts_[b * groups + g];
+        counts_[b * groups + g] = static_cast<std::uint32_t>(running);
+        running += n;
+      }
+      largest_ = std::max<std::uint64_t>(largest_, running - before);
+    }
+    PENUMBRA_CHECK(running < 0xffffffffull, "bin entries ", running);
+    starts_[numBins] = running;
+    entries_.resize(running);
+    parallelFor(0, groups, 1, [&](std::size_t g) {
+      forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[counts_[bin * groups + g]++] = e; });
+    });
+  }
+
+  [[nodiscard]] std::span<const Entry> bin(std::size_t b) const {
+    return {entries_.data() + starts_[b], static_cast<std::size_t>(starts_[b + 1] - starts_[b])};
+  }
+  [[nodiscard]] std::size_t numBins() const { return numBins_; }
+  /// Entries over all bins.
+  [[nodiscard]] std::size_t size() const { return entries_.size(); }
+  [[nodiscard]] std::uint64_t largestBin() const { return largest_; }
+  /// Bytes held by the bins (entries and offsets), for memory statistics.
+  [[nodiscard]] std::size_t bytes() const {
+    return entries_.size() * sizeof(Entry) + starts_.size() * sizeof(std::uint64_t) + counts_.size() * 4;
+  }
+
+ private:
+  std::size_t numBins_ = 0;
+  std::uint64_t largest_ = 0;
+  std::vector<std::uint32_t> counts_;
+  std::vector<std::uint64_t> starts_;
+  std::vector<Entry> entries_;
+};
+
+}  // namespace penumbra

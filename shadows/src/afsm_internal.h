@@ -1,0 +1,176 @@
+// Internal: the rooms of `afsm` (not a public header). The algorithm is documented
+// at the top of afsm.cpp; each step lives in its own file:
+//
+//   afsm_receivers.cpp  step 1: receivers in light space and the receiver grid
+//   afsm_triangles.cpp  step 2a: triangles in light space, planes, and the exact culls
+//   afsm_binning.cpp    step 2b: influence regions binned into tiles, in triangle order
+//   afsm_kernel.cpp     step 3: the pair test (slab clip, projection, sample tests)
+//                       and the per-tile loop over (triangle, receiver) pairs
+//
+// afsm.cpp is the façade: parameters, the horizon masks, the two half-space passes
+// and the resolve.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "penumbra/core/parallel.h"
+#include "penumbra/raster/view_samples.h"
+#include "penumbra/scenes/scene.h"
+#include "sample_tests.h"
+
+namespace penumbra::afsm {
+
+using namespace ::penumbra::detail;  // SampleTable, Line and the sample tests (sample_tests.h)
+
+constexpr int kTileCells = 8;  // tiles are kTileCells x kTileCells grid cells
+
+enum class TestKind { Exact, Lut };
+
+/// floor((v - origin) / step) clamped to [0, n - 1], clamped before the conversion:
+/// regions of triangles that cross the light's plane reach |x/z| ~ 1e8 and more,
+/// which overflows int (and the conversion is then undefined: on x86 it yields
+/// INT_MIN, which clamped the far end of a region to 0 and dropped its tiles).
+inline int clampedIndex(double v, double origin, double step, int n) {
+  const double q = std::floor((v - origin) / step);
+  if (!(q >= 0.0)) return 0;  // also NaN
+  return q >= static_cast<double>(n - 1) ? n - 1 : static_cast<int>(q);
+}
+
+/// The light's frame: light-space coordinates (x along right, y along up, z along the
+/// normal), z multiplied by `sign` in the mirrored pass for receivers behind the light.
+struct LightFrame {
+  glm::dvec3 c, R, U, F;
+  double sign = 1.0;
+  [[nodiscard]] glm::dvec3 toLight(const glm::dvec3& w) const {
+    const glm::dvec3 d = w - c;
+    return {glm::dot(d, R), glm::dot(d, U), sign * glm::dot(d, F)};
+  }
+};
+
+/// A triangle in light space (of the current half-space pass).
+struct TriLS {
+  glm::dvec3 v[3];
+  float zmin;
+  float a0, a1, b0, b1;  // image-plane bounding box of its part in front of the light plane
+  std::uint32_t id;
+  // Unit normal n, offset d (n . p = d on the plane), a tolerance for side tests, and
+  // the side the whole light rectangle is on: +1 / -1 beyond +tol / -tol, 0 if cut.
+  glm::dvec3 n{0.0};
+  double d = 0.0, scale = 0.0, tol = 0.0;  // scale: largest |coordinate|; tol = 1e-7 scale
+  int lightSide = 0;
+  bool deep = false;  // depth range > 5% of its nearest depth (see afsm.cpp, step 2)
+};
+
+/// The receivers of one tile: the bounds of o.x / o.z, o.y / o.z and o.z. They lie in
+/// the frustum piece spanned by these bounds, whose 8 corners are returned.
+struct TileBounds {
+  double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300, z0 = 1e300, z1 = -1e300;
+  /// a, b: o.x / o.z and o.y / o.z rounded to float (a relative 6e-8), so the bounds
+  /// are widened by 1e-6 relative, which keeps the frustum piece around every o.
+  void add(float a, float b, double z) {
+    const double sa = 1e-6 * std::abs(a) + 1e-30, sb = 1e-6 * std::abs(b) + 1e-30;
+    a0 = std::min(a0, a - sa);
+    a1 = std::max(a1, a + sa);
+    b0 = std::min(b0, b - sb);
+    b1 = std::max(b1, b + sb);
+    z0 = std::min(z0, z);
+    z1 = std::max(z1, z);
+  }
+  [[nodiscard]] bool used() const { return z0 <= z1; }
+  /// The deepest receiver, rounded to float as the triangles' nearest depths are.
+  [[nodiscard]] float zmax() const { return used() ? static_cast<float>(z1) : 0.0f; }
+  void corners(glm::dvec3 (&c)[8]) const {
+    int k = 0;
+    for (double z : {z0, z1})
+      for (double a : {a0, a1})
+        for (double b : {b0, b1}) c[k++] = {a * z, b * z, z};
+  }
+};
+
+struct Receiver {
+  std::uint32_t pixel;
+  glm::dvec3 o;       // ray origin (offset, as the reference), light space
+  double oScale;      // max |o_i| (tolerance of the pyramid test)
+  float a, b;         // image-plane position of o
+  float invZ;         // 1 / o.z
+};
+
+/// Step 1's product: the receivers of one half-space in a G x G grid over their
+/// image-plane positions, stored in cell order, grouped into tiles of
+/// kTileCells x kTileCells cells.
+struct ReceiverGrid {
+  int G = 0, tilesX = 0, tilesY = 0;
+  float a0 = 0, a1 = 0, b0 = 0, b1 = 0;  // grid bounds (quantiles, padded)
+  double cell = 0;                       // cell size in image-plane units
+  OrderedBins<Receiver> cells;           // cell cy * G + cx: its receivers, in pixel order
+  std::vector<TileBounds> tiles;
+  float globalZmax = 0.0f;   // deepest receiver of any tile
+  double peakBytes = 0.0;    // while sorting: receivers held twice, plus the grid
+
+  [[nodiscard]] int cellX(double a) const { return clampedIndex(a, a0, cell, G); }
+  [[nodiscard]] int cellY(double b) const { return clampedIndex(b, b0, cell, G); }
+};
+
+/// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`.
+void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
+                       double gridQuantile, ReceiverGrid& grid);
+
+/// Step 2a: the world's triangles in light space that can block some receiver: in
+/// front of the deepest receiver, not entirely behind the light's plane, and not
+/// skipped as back-facing parts of closed objects (`closed` per object). `S` gives
+/// the light's extent.
+struct TriangleSetup {
+  std::vector<TriLS> tris;
+  std::uint64_t backface = 0;  // triangles skipped by the back-face rule
+};
+void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
+                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TriangleSetup& out);
+
+/// The exact culls of deep triangles (afsm.cpp, step 2). All return true only when
+/// the triangle provably blocks no light sample for the receivers concerned.
+///  * every point of `ps` strictly on the light's side of T's plane;
+[[nodiscard]] bool onLightSide(const TriLS& T, const glm::dvec3* ps, int n);
+[[nodiscard]] bool tileOnLightSide(const TriLS& T, const TileBounds& b);
+///  * T strictly outside one side plane of the pyramid from every apex in `os`
+///    (|os| <= oScale) to the light's bounding rectangle;
+[[nodiscard]] bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale, const SampleTable& S);
+[[nodiscard]] bool outsideLightPyramid(const TriLS& T, const Receiver& rc, const SampleTable& S);
+[[nodiscard]] bool outsideLightPyramidOfTile(const TriLS& T, const TileBounds& b, const SampleTable& S);
+
+/// The influence region of T for receivers no deeper than `zmax`: its image box
+/// widened by the light's half-extent (wx, wy) x (1/z_t - 1/zmax).
+inline void influenceRange(const TriLS& T, float zmax, double wx, double wy, double& ta0, double& ta1, double& tb0,
+                           double& tb1) {
+  const double k = 1.0 / T.zmin - 1.0 / zmax;  // > 0 when the tile has receivers behind
+  ta0 = T.a0 - wx * k;
+  ta1 = T.a1 + wx * k;
+  tb0 = T.b0 - wy * k;
+  tb1 = T.b1 + wy * k;
+}
+
+/// Step 2b: every triangle (index into `tris`) in the bins of the tiles its
+/// influence region reaches, in triangle order.
+void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const SampleTable& S, double wx,
+                         double wy, OrderedBins<std::uint32_t>& bins);
+
+/// Step 3: per-pair and per-tile tests.
+struct PairCounts {
+  std::uint64_t tests = 0, fullSkips = 0, planeSkips = 0, pyramidSkips = 0;
+};
+/// Blocks, in `mask`, the samples s for which the segment o -> s crosses T.
+/// `scratch` holds 2 * S.words words.
+void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
+              std::uint64_t* scratch);
+/// Tests every (binned triangle, receiver in its region) pair, one task per tile;
+/// the masks of the grid's receivers are ORed in place.
+void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
+               const SampleTable& S, TestKind kind, double wx, double wy, std::vector<std::uint64_t>& maskBits,
+               int wordsPerPixel, PairCounts& counts);
+
+}  // namespace penumbra::afsm

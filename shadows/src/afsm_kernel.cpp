@@ -1,0 +1,157 @@
+// afsm step 3: the pair kernel and the per-tile loop over (triangle, receiver)
+// pairs (afsm_internal.h; the reasoning is in afsm.cpp, step 3).
+#include <algorithm>
+#include <cmath>
+
+#include "afsm_internal.h"
+
+namespace penumbra::afsm {
+
+
+
+void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
+              std::uint64_t* scratch) {
+  // Only the part of T between the light's plane and the receiver (0 < z < o.z) can
+  // meet a segment o -> s, so T is clipped to that slab first. The blocked samples
+  // are then exactly those inside every edge plane through o of the clipped polygon:
+  // a half-plane per edge in the light's plane (the polygon projected from o).
+  glm::dvec3 poly[8], tmp[8];
+  int n = 3;
+  poly[0] = T.v[0];
+  poly[1] = T.v[1];
+  poly[2] = T.v[2];
+  const double zLo = 1e-9 * o.z, zHi = o.z * (1.0 - 1e-7);
+  auto clip = [&](double bound, bool keepBelow) {
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+      const glm::dvec3 &a = poly[i], &b = poly[(i + 1) % n];
+      const bool ina = keepBelow ? a.z <= bound : a.z >= bound, inb = keepBelow ? b.z <= bound : b.z >= bound;
+      if (ina) tmp[m++] = a;
+      if (ina != inb) {
+        // From the inside vertex towards the outside one (shared edges give the same point).
+        const glm::dvec3& in = ina ? a : b;
+        const glm::dvec3& out = ina ? b : a;
+        tmp[m++] = in + (out - in) * ((bound - in.z) / (out.z - in.z));
+      }
+    }
+    std::copy(tmp, tmp + m, poly);
+    n = m;
+  };
+  if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) > zHi) clip(zHi, true);
+  // (Every vertex: the first clip may have produced a fourth, and missing one that
+  // lies behind the light's plane once let a floor crossing it block whole masks.)
+  if (n >= 3 && std::any_of(poly, poly + n, [&](const glm::dvec3& v) { return v.z < zLo; })) clip(zLo, false);
+  if (n < 3) return;
+  // The polygon projected from o onto z = 0; its bounds for the light test and
+  // the strata.
+  glm::dvec2 q[8];
+  double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300;
+  for (int k = 0; k < n; ++k) {
+    const double f = o.z / (o.z - poly[k].z);
+    q[k] = {o.x + (poly[k].x - o.x) * f, o.y + (poly[k].y - o.y) * f};
+    bx0 = std::min(bx0, q[k].x);
+    bx1 = std::max(bx1, q[k].x);
+    by0 = std::min(by0, q[k].y);
+    by1 = std::max(by1, q[k].y);
+  }
+  if (bx1 < -S.maxX || bx0 > S.maxX || by1 < -S.maxY || by0 > S.maxY) return;  // misses the light
+  // Each edge plane through o meets z = 0 in the line through the projected edge;
+  // orient the lines by the projected polygon's signed area (inside >= 0).
+  double area = 0.0;
+  for (int k = 0; k < n; ++k) area += q[k].x * q[(k + 1) % n].y - q[(k + 1) % n].x * q[k].y;
+  if (area == 0.0) return;  // seen edge-on from o
+  const double sg = area > 0.0 ? 1.0 : -1.0;
+  Line lines[8];
+  for (int k = 0; k < n; ++k) {
+    const double dx = q[(k + 1) % n].x - q[k].x, dy = q[(k + 1) % n].y - q[k].y;
+    lines[k] = {-dy * sg, dx * sg, (dy * q[k].x - dx * q[k].y) * sg};
+  }
+  const int nl = n;
+  if (kind == TestKind::Lut) {
+    std::uint64_t* acc = scratch;
+    std::uint64_t* t = scratch + S.words;
+    lutMask(S, lines[0], acc);
+    for (int l = 1; l < nl; ++l) {
+      lutMask(S, lines[l], t);
+      for (int k = 0; k < S.words; ++k) acc[k] &= t[k];
+    }
+    for (int k = 0; k < S.words; ++k) mask[k] |= acc[k];
+    return;
+  }
+  // Exact: candidate samples are those whose strata meet the projected bounds.
+  int c0, c1, r0, r1;
+  if (!strataRange(S, bx0, bx1, by0, by1, c0, c1, r0, r1)) return;
+  blockInside(S, lines, nl, c0, c1, r0, r1, mask);
+}
+
+void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
+               const SampleTable& S, TestKind kind, double wx, double wy, std::vector<std::uint64_t>& maskBits,
+               int wordsPerPixel, PairCounts& counts) {
+  const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
+  const int G = grid.G;
+  PerThread<PairCounts> tally;
+  PerThread<std::vector<std::uint64_t>> scratchOf(
+      [&] { return std::vector<std::uint64_t>(static_cast<std::size_t>(S.words) * 4); });
+  tally.prepare();
+  scratchOf.prepare();
+  auto maskOf = [&](std::uint32_t pixel) {
+    return std::span<std::uint64_t>(maskBits.data() + static_cast<std::size_t>(pixel) * wordsPerPixel,
+                                    static_cast<std::size_t>(wordsPerPixel));
+  };
+  // One task per tile: each receiver belongs to one tile, so each mask is written
+  // by one task.
+  parallelFor(0, grid.tiles.size(), 1, [&](std::size_t t) {
+    if (!grid.tiles[t].used()) return;
+    PairCounts& k = tally.local();
+    std::uint64_t* scratch = scratchOf.local().data();
+    const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
+    const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
+    const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
+    for (const std::uint32_t i : bins.bin(t)) {
+      const TriLS& T = tris[i];
+      double ta0, ta1, tb0, tb1;
+      influenceRange(T, grid.tiles[t].zmax(), wx, wy, ta0, ta1, tb0, tb1);
+      // Clamped to the grid first (see binInfluenceRegions), then to the tile.
+      const int x0 = std::max(cx0, grid.cellX(ta0)), x1 = std::min(cx1 - 1, grid.cellX(ta1));
+      const int y0 = std::max(cy0, grid.cellY(tb0)), y1 = std::min(cy1 - 1, grid.cellY(tb1));
+      for (int cy = y0; cy <= y1; ++cy)
+        for (int cx = x0; cx <= x1; ++cx)
+          for (const Receiver& rc : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) {
+            if (rc.o.z <= T.zmin) continue;  // in front of the whole triangle
+            // The influence region for this receiver's own depth (the tile used its
+            // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
+            // Slack of 1e-4 relative covers the float rounding of a, b and invZ.
+            const float kw = (1.0f / T.zmin - rc.invZ) * 1.0001f;
+            const float slackA = 1e-4f * (std::abs(rc.a) + 1e-6f), slackB = 1e-4f * (std::abs(rc.b) + 1e-6f);
+            if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
+                rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
+              continue;
+            if (T.deep) {  // the tile's culls again, for this receiver alone
+              if (onLightSide(T, &rc.o, 1)) {
+                ++k.planeSkips;
+                continue;
+              }
+              if (outsideLightPyramid(T, rc, S)) {
+                ++k.pyramidSkips;
+                continue;
+              }
+            }
+            const std::span<std::uint64_t> mask = maskOf(rc.pixel);
+            if (allSamplesSet(S, mask)) {
+              ++k.fullSkips;
+              continue;
+            }
+            ++k.tests;
+            testPair(T, rc.o, S, kind, mask, scratch);
+          }
+    }
+  });
+  tally.forEach([&](const PairCounts& k) {
+    counts.tests += k.tests;
+    counts.fullSkips += k.fullSkips;
+    counts.planeSkips += k.planeSkips;
+    counts.pyramidSkips += k.pyramidSkips;
+  });
+}
+
+}  // namespace penumbra::afsm

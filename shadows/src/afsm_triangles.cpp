@@ -1,0 +1,169 @@
+// afsm step 2a: triangles in light space, their planes, and the exact culls of deep
+// triangles (afsm_internal.h; the reasoning is in afsm.cpp, step 2).
+#include <algorithm>
+#include <cmath>
+
+#include "afsm_internal.h"
+
+namespace penumbra::afsm {
+
+namespace {
+
+/// T's plane and the side of it the light is on (see TriLS).
+void setPlane(TriLS& T, const SampleTable& S) {
+  const glm::dvec3 c = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+  const double len = glm::length(c);
+  double scale = S.maxX + S.maxY;
+  for (const glm::dvec3& v : T.v) scale = std::max({scale, std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+  T.scale = scale;
+  T.tol = 1e-7 * scale;
+  if (!(len > 0.0)) return;  // degenerate: lightSide stays 0 (never culled)
+  T.n = c / len;
+  T.d = glm::dot(T.n, T.v[0]);
+  double lo = 1e300, hi = -1e300;
+  for (int sx = -1; sx <= 1; sx += 2)
+    for (int sy = -1; sy <= 1; sy += 2) {
+      const double e = T.n.x * (sx * S.maxX) + T.n.y * (sy * S.maxY) - T.d;
+      lo = std::min(lo, e);
+      hi = std::max(hi, e);
+    }
+  T.lightSide = lo > T.tol ? 1 : hi < -T.tol ? -1 : 0;
+}
+
+}  // namespace
+
+void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
+                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TriangleSetup& out) {
+  const std::size_t nt = world.triangles.size();
+  struct Local {
+    std::vector<TriLS> tris;
+    std::uint64_t backface = 0;
+  };
+  constexpr std::size_t kChunk = 4096;
+  const std::size_t nChunks = (nt + kChunk - 1) / kChunk;
+  std::vector<Local> locals(nChunks);
+  parallelFor(0, nChunks, 1, [&](std::size_t c) {
+    Local& L = locals[c];
+    for (std::size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
+      const glm::uvec3 idx = world.triangles[t];
+      TriLS T;
+      for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
+      const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
+      if (zmin >= globalZmax) continue;                               // behind every receiver
+      if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) continue;  // behind the light plane
+      if (backfaceSkip && closed[world.triObject[t]]) {
+        // Entire light behind the triangle's (outward) plane: never the first hit.
+        const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+        bool allBehind = true;
+        for (int sx = -1; sx <= 1 && allBehind; sx += 2)
+          for (int sy = -1; sy <= 1 && allBehind; sy += 2)
+            // (times frame.sign: the mirrored frame reverses every cross product)
+            allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S.maxX, sy * S.maxY, 0.0) - T.v[0]) < 0.0;
+        if (allBehind) {
+          ++L.backface;
+          continue;
+        }
+      }
+      // Image bounding box of the part in front of the light plane (clip z at a
+      // small epsilon: the part behind cannot block front receivers).
+      const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
+      double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
+      auto addPoint = [&](const glm::dvec3& q) {
+        const double z = std::max(q.z, eps);
+        ia0 = std::min(ia0, q.x / z);
+        ia1 = std::max(ia1, q.x / z);
+        ib0 = std::min(ib0, q.y / z);
+        ib1 = std::max(ib1, q.y / z);
+      };
+      for (int k = 0; k < 3; ++k) {
+        const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
+        if (p.z > eps) addPoint(p);
+        if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
+      }
+      T.zmin = static_cast<float>(std::max(zmin, eps));
+      // The box test widens by the nearest depth for the whole triangle: tight for
+      // small triangles, loose for deep ones (floors, walls, anything crossing the
+      // light's plane), which get the per-receiver plane and pyramid tests too.
+      T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
+      T.a0 = static_cast<float>(ia0);
+      T.a1 = static_cast<float>(ia1);
+      T.b0 = static_cast<float>(ib0);
+      T.b1 = static_cast<float>(ib1);
+      T.id = static_cast<std::uint32_t>(t);
+      setPlane(T, S);
+      L.tris.push_back(T);
+    }
+  });
+  out.tris.clear();
+  out.tris.reserve(nt / 4);
+  out.backface = 0;
+  for (auto& L : locals) {
+    out.tris.insert(out.tris.end(), L.tris.begin(), L.tris.end());
+    out.backface += L.backface;
+  }
+}
+
+/// True when the points `ps` (every receiver of a tile: the 8 corners of its frustum
+/// piece; or one receiver) are all strictly on the light's side of T's plane: then
+/// every segment from them to a light point (inside the convex hull of the points and
+/// the light's rectangle) stays on that side and cannot meet T. This bounds the
+/// regions of triangles that cross the light's plane, which are otherwise unbounded
+/// (Sponza's walls and floors, most of its pairs).
+bool onLightSide(const TriLS& T, const glm::dvec3* ps, int n) {
+  if (T.lightSide == 0) return false;
+  for (int k = 0; k < n; ++k) {
+    const glm::dvec3& p = ps[k];
+    const double side = (glm::dot(T.n, p) - T.d) * T.lightSide;
+    if (!(side > T.tol + 1e-7 * std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}))) return false;
+  }
+  return true;
+}
+
+bool tileOnLightSide(const TriLS& T, const TileBounds& b) {
+  glm::dvec3 c[8];
+  b.corners(c);
+  return onLightSide(T, c, 8);
+}
+
+/// True when, for one of the four side planes, T is strictly outside it for all of
+/// the `n` apexes `os` (|os| <= oScale). The side plane through o and the edge x = X
+/// of the light's bounding rectangle (|x| <= X, |y| <= Y, z = 0) is
+/// o.z (p.x - X) - (o.x - X) p.z = 0, negative at the light's centre; the other three
+/// follow by symmetry. Every segment from o to a light sample lies inside the
+/// pyramid, so such a T blocks nothing. This rejects most of the pairs the influence
+/// region's box lets through (on Sponza 80-85% of them, whose projection from o would
+/// miss the light) before clipping.
+bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale, const SampleTable& S) {
+  const double X = S.maxX, Y = S.maxY;
+  const double eps = 1e-9 * (oScale + X + Y) * T.scale;
+  bool outXp = true, outXm = true, outYp = true, outYm = true;
+  for (int k = 0; k < n; ++k) {
+    const glm::dvec3& o = os[k];
+    for (const glm::dvec3& p : T.v) {
+      outXp = outXp && o.z * (p.x - X) - (o.x - X) * p.z > eps;
+      outXm = outXm && o.z * (p.x + X) - (o.x + X) * p.z < -eps;
+      outYp = outYp && o.z * (p.y - Y) - (o.y - Y) * p.z > eps;
+      outYm = outYm && o.z * (p.y + Y) - (o.y + Y) * p.z < -eps;
+    }
+    if (!(outXp || outXm || outYp || outYm)) return false;
+  }
+  return true;
+}
+
+bool outsideLightPyramid(const TriLS& T, const Receiver& rc, const SampleTable& S) {
+  return outsidePyramids(T, &rc.o, 1, rc.oScale, S);
+}
+
+/// The same for every receiver of a tile at once: each side-plane expression is
+/// linear in o, so over the tile's frustum piece it is extreme at one of its 8
+/// corners; T is outside the x = X plane of every receiver's pyramid iff it is for
+/// all 8 corners.
+bool outsideLightPyramidOfTile(const TriLS& T, const TileBounds& b, const SampleTable& S) {
+  glm::dvec3 c[8];
+  b.corners(c);
+  double scale = 0.0;
+  for (const glm::dvec3& q : c) scale = std::max({scale, std::abs(q.x), std::abs(q.y), std::abs(q.z)});
+  return outsidePyramids(T, c, 8, scale, S);
+}
+
+}  // namespace penumbra::afsm

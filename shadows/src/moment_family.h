@@ -1,0 +1,68 @@
+// Internal: what vsm, esm and convolution share (not a public header). Each is a
+// post-process of the light's depth map into a filterable payload, built in
+// buildMaps, prefiltered or turned into a summed-area table, then looked up per
+// receiver; see penumbra/shadows/moments.h for the three methods.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "penumbra/core/error.h"
+#include "penumbra/shadows/filtering.h"
+#include "penumbra/shadows/moments.h"
+#include "penumbra/shadows/registry.h"
+
+namespace penumbra::detail {
+
+inline float normalizedDepth(const LightDepthMap& map, const DepthRange& range, int x, int y) {
+  const float d = map.depthAt(x, y);
+  return std::isfinite(d) ? static_cast<float>(std::clamp(range.normalize(d), 0.0, 1.0)) : 1.0f;
+}
+
+inline PrefilterKind prefilterFrom(const ParamSet& ps) {
+  return ps.getChoice("filter") == "gaussian" ? PrefilterKind::Gaussian : PrefilterKind::Box;
+}
+
+inline int oddTaps(const std::string& algorithm, const ParamSet& ps, const char* key) {
+  const int t = ps.getInt(key);
+  if (t % 2 == 0) paramError(algorithm, key, t, "the kernel must have an odd number of taps");
+  return t;
+}
+
+inline std::vector<ParamSpec> filterParams() {
+  return {
+      {"kernel", ParamType::Int, "5", "texels", "prefilter width (odd): 1 = unfiltered, 3, 5, 7 as in the mobile study",
+       {}, 1, 255},
+      {"filter", ParamType::Choice, "box", "", "prefilter shape (Gaussian: sigma = kernel / 4)", {"box", "gaussian"}},
+  };
+}
+
+/// Common shape of the three: build a payload per light, then look it up.
+class MomentAlgorithm : public ShadowAlgorithm {
+ public:
+  MomentAlgorithm(int kernel, PrefilterKind filter, bool sat) : kernel_(kernel), filter_(filter), sat_(sat) {}
+
+  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
+    forEachReceiver(in, vis, DepthBias{0.0, 0.0, 10.0}, false, [&](const ReceiverLookup& r, std::size_t) {
+      return visibility(std::clamp(range_.normalize(r.z), 0.0, 1.0), r);
+    });
+  }
+
+ protected:
+  virtual double visibility(double zNorm, const ReceiverLookup& r) const = 0;
+  /// Box mean over the kernel from the SAT (kernel texels wide, centred on the receiver).
+  void satMean(const ReceiverLookup& r, double* out) const {
+    const double h = 0.5 * kernel_;
+    sat_table_.boxMean(r.sx - h, r.sy - h, r.sx + h, r.sy + h, out);
+  }
+  int kernel_;
+  PrefilterKind filter_;
+  bool sat_;
+  DepthRange range_;
+  MapImage image_, scratch_;  // kept across frames: rebuilding does not allocate
+  SummedAreaTable sat_table_;
+};
+
+}  // namespace penumbra::detail

@@ -1,0 +1,67 @@
+// `vsm`: variance shadow maps (Donnelly & Lauritzen, I3D 2006), with minimum
+// variance, light-bleeding reduction and the derivative term; documented with the
+// rest of the filtered-map family in penumbra/shadows/moments.h.
+#include <cmath>
+#include <numbers>
+
+#include "penumbra/core/parallel.h"
+#include "moment_family.h"
+
+namespace penumbra {
+
+namespace {
+
+using namespace detail;
+
+class Vsm final : public MomentAlgorithm {
+ public:
+  Vsm(int kernel, PrefilterKind f, bool sat, double minVar, double bleed, bool deriv)
+      : MomentAlgorithm(kernel, f, sat), minVar_(minVar), bleed_(bleed), deriv_(deriv) {}
+  void buildMaps(const ShadowInputs& in) override {
+    range_ = depthRange(in.map());
+    buildMomentImage(in.map(), range_, deriv_, image_);
+    if (sat_) sat_table_.build(image_);
+    else prefilter(image_, kernel_, filter_, scratch_);
+  }
+
+ protected:
+  double visibility(double z, const ReceiverLookup& r) const override {
+    double m[2];
+    if (sat_) {
+      satMean(r, m);
+    } else {
+      float f[2];
+      sampleBilinear(image_, r.sx, r.sy, f);
+      m[0] = f[0];
+      m[1] = f[1];
+    }
+    return chebyshevVisibility(z, m[0], m[1], minVar_, bleed_);
+  }
+
+ private:
+  double minVar_, bleed_;
+  bool deriv_;
+};
+
+}  // namespace
+
+AlgorithmInfo vsmAlgorithmInfo() {
+  AlgorithmInfo info;
+  info.name = "vsm";
+  info.summary = "variance shadow maps: prefiltered moments, Chebyshev bound, light-bleeding reduction";
+  info.reference = "W. Donnelly, A. Lauritzen, Variance Shadow Maps, I3D 2006; A. Lauritzen, GPU Gems 3 ch. 8, 2007";
+  info.params = filterParams();
+  info.params.push_back({"sat", ParamType::Bool, "false", "", "box-filter through a summed-area table instead of prefiltering", {}});
+  info.params.push_back({"min_variance", ParamType::Float, "1e-5", "normalised depth^2",
+                         "lower bound on the variance (against self-shadowing)", {}, 0.0, 1.0});
+  info.params.push_back({"bleed", ParamType::Float, "0", "", "light-bleeding reduction threshold t in [0, 1); 0 = off",
+                         {}, 0.0, 0.999});
+  info.params.push_back({"derivative_bias", ParamType::Bool, "true", "", "add (dz/dx^2 + dz/dy^2)/4 to the second moment", {}});
+  info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
+    return std::make_unique<Vsm>(oddTaps("vsm", ps, "kernel"), prefilterFrom(ps), ps.getBool("sat"), ps.getFloat("min_variance"),
+                                 ps.getFloat("bleed"), ps.getBool("derivative_bias"));
+  };
+  return info;
+}
+
+}  // namespace penumbra

@@ -1,0 +1,91 @@
+// The parallel facility: every index once, per-thread values, and the order-keeping
+// binner against a plain serial implementation.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+#include "penumbra/core/parallel.h"
+#include "penumbra/core/random.h"
+
+namespace penumbra {
+namespace {
+
+TEST(Parallel, ParallelForVisitsEveryIndexExactlyOnceForAnyPoolAndGrain) {
+  for (int threads : {1, 2, 3})
+    for (std::size_t grain : {1u, 7u, 1000u}) {
+      ThreadPool pool(threads);
+      EXPECT_EQ(pool.threads(), threads);
+      std::vector<int> hits(5000, 0);
+      pool.execute([&] { parallelFor(0, hits.size(), grain, [&](std::size_t i) { ++hits[i]; }); });
+      for (std::size_t i = 0; i < hits.size(); ++i) ASSERT_EQ(hits[i], 1) << "index " << i;
+    }
+  std::atomic<int> calls{0};
+  parallelFor(5, 5, 1, [&](std::size_t) { ++calls; });  // empty range
+  EXPECT_EQ(calls.load(), 0);
+}
+
+TEST(Parallel, PerThreadGivesEachWorkerItsOwnValueAndSumsAreExact) {
+  ThreadPool pool(3);
+  PerThread<std::uint64_t> sums;
+  pool.execute([&] {
+    sums.prepare();
+    parallelFor(0, 100000, 64, [&](std::size_t i) { sums.local() += i; });
+  });
+  std::uint64_t total = 0;
+  sums.forEach([&](std::uint64_t v) { total += v; });
+  EXPECT_EQ(total, 100000ull * 99999ull / 2);
+}
+
+TEST(Parallel, PerThreadWithoutPrepareIsAnInvariantFailure) {
+  PerThread<int> v;
+  EXPECT_DEATH(v.local(), "PerThread::prepare");
+}
+
+/// A serial reference: bin b lists (chunk, position) entries in submission order.
+std::vector<std::vector<std::uint32_t>> serialBins(const std::vector<std::vector<std::pair<std::size_t, std::uint32_t>>>& chunks,
+                                                   std::size_t numBins) {
+  std::vector<std::vector<std::uint32_t>> bins(numBins);
+  for (const auto& c : chunks)
+    for (const auto& [bin, entry] : c) bins[bin].push_back(entry);
+  return bins;
+}
+
+TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
+  // 37 chunks of pseudo-random (bin, entry) pairs; entry = global submission index.
+  const std::size_t numBins = 50;
+  std::vector<std::vector<std::pair<std::size_t, std::uint32_t>>> chunks(37);
+  std::uint32_t next = 0;
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    const int n = static_cast<int>(randomFloat(1, c, 0, 0, 0) * 40.0f);
+    for (int k = 0; k < n; ++k)
+      chunks[c].emplace_back(static_cast<std::size_t>(randomFloat(1, c, 0, k, 1) * numBins), next++);
+  }
+  const auto expected = serialBins(chunks, numBins);
+  std::uint64_t largest = 0;
+  for (const auto& b : expected) largest = std::max<std::uint64_t>(largest, b.size());
+  // Caps that give 37 groups (one chunk each), 5, 2 and 1 (serial counting).
+  for (std::size_t cap : {numBins * 100, numBins * 5, numBins * 2, std::size_t(1)})
+    for (int threads : {1, 2, 3}) {
+      ThreadPool pool(threads);
+      OrderedBins<std::uint32_t> bins;
+      pool.execute([&] {
+        bins.build(
+            numBins, chunks.size(),
+            [&](std::size_t c, auto&& sink) {
+              for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
+            },
+            cap);
+      });
+      ASSERT_EQ(bins.size(), next);
+      EXPECT_EQ(bins.largestBin(), largest);
+      for (std::size_t b = 0; b < numBins; ++b) {
+        const auto got = bins.bin(b);
+        ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b]) << "bin " << b << " cap " << cap;
+      }
+    }
+}
+
+}  // namespace
+}  // namespace penumbra
