@@ -48,7 +48,7 @@ class Convolution final : public MomentAlgorithm {
   double visibility(double z, const ReceiverLookup& r) const override {
     float basis[32];
     sampleBilinear(image_, r.sx, r.sy, basis);
-    const double zr = toCsmDepth(z) - offset_;  // in [0, 1 - offset]: d - zr never leaves [-1, 1]
+    const double zr = toCsmDepth(z) - offset_;  // in [0, 1 - 2 offset]: d - zr stays in (-1, 1)
     double v = 0.5;
     for (int k = 1; k <= terms_; ++k) {
       const double ck = std::numbers::pi * (2 * k - 1);
@@ -60,9 +60,10 @@ class Convolution final : public MomentAlgorithm {
   }
 
  private:
-  /// Normalised depth mapped into [offset, 1], so that the offset receiver depth stays
-  /// >= 0 and the argument d - z of the periodic series never wraps around.
-  [[nodiscard]] double toCsmDepth(double zn) const { return offset_ + (1.0 - offset_) * zn; }
+  /// Normalised depth mapped into [offset, 1 - offset], so that the offset receiver
+  /// depth stays >= 0 and the argument d - z of the period-2 series stays in
+  /// (-1, 1), away from the wrap-around point where it is 1/2.
+  [[nodiscard]] double toCsmDepth(double zn) const { return offset_ + (1.0 - 2.0 * offset_) * zn; }
   int terms_;
   double alpha_, offset_, scale_;
 };
@@ -80,7 +81,7 @@ AlgorithmInfo convolutionAlgorithmInfo() {
   info.params.push_back({"alpha", ParamType::Float, "1", "", "ringing suppression: term k is scaled by exp(-alpha (k/M)^2)",
                          {}, 0.0, 100.0});
   info.params.push_back({"offset", ParamType::Float, "0.05", "normalised depth",
-                         "receiver offset towards the light applied before reconstruction", {}, 0.0, 0.5});
+                         "receiver offset towards the light applied before reconstruction", {}, 0.0, 0.25});
   info.params.push_back({"scale", ParamType::Float, "2", "", "sharpening V = clamp(scale (f - 1/2) + 1/2); 1 = the pure "
                                                              "reconstruction, whose ripples reach 0.98 and 0.02", {}, 1.0, 16.0});
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {

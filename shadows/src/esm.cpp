@@ -25,7 +25,7 @@ class Esm final : public MomentAlgorithm {
       // exp(c (z - 1)) in (0, 1] stays a normal float for c <= kLinearMaxExponent, so
       // it can be filtered linearly (cheaper than log space, same result up to rounding).
       for (float& v : image_.data) v = std::exp(v);
-      prefilter(image_, kernel_, filter_, scratch_);
+      prefilter(image_, kernel_, filter_, scratch_, /*runningSum=*/false);  // values span 1e-35..1
     } else {
       prefilterLogSpace(image_, kernel_, filter_, scratch_);
     }

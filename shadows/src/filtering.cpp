@@ -66,7 +66,12 @@ DepthRange depthRange(const LightDepthMap& map) {
       hi = std::max(hi, static_cast<double>(d));
     }
   if (!std::isfinite(lo)) return {map.view.nearPlane, map.view.nearPlane * 2.0};
-  if (!(hi > lo)) hi = lo * (1.0 + 1e-6) + 1e-12;
+  // A map holding (nearly) one depth, e.g. a lone floor facing the light, would
+  // otherwise normalise by a range of a few float ulps, and the receivers' own
+  // rounding (1e-7 relative) would become shadows. Depth differences below 0.1% of
+  // the depth are far below any map's resolution, so the range is at least that.
+  const double minSpan = std::max(1e-3 * std::max(std::abs(lo), std::abs(hi)), 1e-12);
+  if (!(hi - lo >= minSpan)) hi = lo + minSpan;
   return {lo, hi};
 }
 
@@ -89,17 +94,19 @@ std::vector<float> kernelWeights(int taps, PrefilterKind kind) {
 
 }  // namespace
 
-void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {
+void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp, bool runningSum) {
   if (taps <= 1) return;
   const std::vector<float> w = kernelWeights(taps, kind);
   const int r = taps / 2, W = img.width, H = img.height, C = img.channels;
   PENUMBRA_CHECK(C <= 64, "channels ", C);
   tmp.resize(W, H, C);
   // One 1-D pass over `count` samples with stride `step` (in floats) from `src` to
-  // `dst`, edges clamped. Box: a running sum in double (add the entering sample,
-  // remove the leaving one), O(1) per output; Gaussian: direct convolution.
+  // `dst`, edges clamped. Box with runningSum: a running sum in double (add the
+  // entering sample, remove the leaving one), O(1) per output; otherwise direct
+  // convolution with the kernel's weights.
+  const bool running = kind == PrefilterKind::Box && runningSum;
   auto pass1d = [&](const float* src, float* dst, int count, std::size_t step) {
-    if (kind == PrefilterKind::Box) {
+    if (running) {
       double sum[64];
       auto at = [&](int i, int c) {
         return static_cast<double>(src[static_cast<std::size_t>(std::clamp(i, 0, count - 1)) * step + c]);
@@ -136,7 +143,7 @@ void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {
     for (int b = static_cast<int>(bLo); b != static_cast<int>(bHi); ++b) {
       const int x0 = b * kBlock, x1 = std::min(W, x0 + kBlock), n = (x1 - x0) * C;
       auto row = [&](int y) { return tmp.at(x0, std::clamp(y, 0, H - 1)); };
-      if (kind == PrefilterKind::Box) {
+      if (running) {
         std::fill(sum.begin(), sum.begin() + n, 0.0);
         for (int i = -r; i <= r; ++i) {
           const float* src = row(i);

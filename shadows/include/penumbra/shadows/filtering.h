@@ -72,7 +72,8 @@ inline int fastFloor(double v) {
 ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lightView,
                               const DepthBias& bias, bool receiverPlane);
 
-/// Finite depth range of a light map: [nearest, farthest] non-empty texel.
+/// Finite depth range of a light map: [nearest, farthest] non-empty texel, widened
+/// to at least 0.1% of the depth (a map of one flat receiver has no range).
 struct DepthRange {
   double minDepth = 0.0, maxDepth = 1.0;
   [[nodiscard]] double normalize(double z) const {
@@ -105,7 +106,14 @@ enum class PrefilterKind { Box, Gaussian };
 /// >= 1), edges clamped. Box: equal weights. Gaussian: weights exp(-i^2 / (2 s^2)),
 /// s = taps / 4, normalised; the same support as the box. `scratch` holds the
 /// intermediate pass; keep it alive across frames to avoid reallocating it.
-void prefilter(MapImage& image, int taps, PrefilterKind kind, MapImage& scratch);
+/// The box filter keeps a running sum (add the entering value, subtract the leaving
+/// one: O(1) per texel) unless `runningSum` is false. A running sum cancels
+/// catastrophically when the values span many orders of magnitude: after a 1 has
+/// passed through a window of 1e-35s the sum holds rounding residue, not their
+/// total. ESM's exp(c (z - 1)) maps are such values, so ESM sums each window
+/// directly (O(taps) per texel); moments and Fourier coefficients in [-1, 1] keep the
+/// running sum, whose error there is ~1e-16.
+void prefilter(MapImage& image, int taps, PrefilterKind kind, MapImage& scratch, bool runningSum = true);
 
 /// The same filter applied to values stored as logarithms: each output is
 /// log(sum_i w_i exp(L_i)), evaluated as m + log(sum_i w_i exp(L_i - m)) with m the

@@ -27,9 +27,13 @@
 //   reconstructed step so that lit surfaces are not half-shadowed by themselves
 //   (f(d = z) = 1/2 otherwise), and a sharpening V = clamp(s (f - 1/2) + 1/2) with
 //   s = 2 by default, because the truncated series ripples between about 0.98 and 0.02
-//   for M = 8 (s = 1 gives the raw reconstruction). Depth is mapped into [offset, 1]
-//   rather than [0, 1], so the offset receiver depth never goes below 0, where the
-//   period-2 series would wrap around and shadow the nearest surfaces.
+//   for M = 8 (s = 1 gives the raw reconstruction). Depth is mapped into
+//   [offset, 1 - offset] rather than [0, 1], so that d - z stays inside (-1, 1) at
+//   both ends: the series has period 2 and equals 1/2 at d - z = +-1, where a
+//   receiver at the nearest depth would be half-shadowed by the farthest texels and
+//   by empty ones (found by the conformance test: a lone floor under a wide light
+//   darkened to 0.89 near the map's empty border), and the offset receiver never
+//   goes below 0.
 #pragma once
 
 #include "penumbra/shadows/algorithm.h"
