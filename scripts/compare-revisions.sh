@@ -32,12 +32,11 @@ build_rev() {  # rev -> path of its penumbra binary (on stdout)
   echo "$dir/build/app/penumbra"
 }
 
-hashes() {  # binary out.tsv
-  local bin=$1 tsv=$2 tmp
+hashes() {  # binary out.tsv algorithm-names
+  local bin=$1 tsv=$2 algos=$3 tmp
   tmp=$(mktemp -d)
   : >"$tsv"
-  local algos scenes
-  algos=$("$bin" algos | grep -E '^[a-z]' | cut -d: -f1)
+  local scenes
   scenes=$("$bin" scenes | awk '/^  /{print $1}')
   for s in $scenes; do
     local frames=1
@@ -62,20 +61,22 @@ hashes() {  # binary out.tsv
 
 # Hash tables are cached per commit (WORKDIR/<sha>.tsv); a dirty tree is not a commit,
 # so pass revisions that are committed.
-table_for() {  # rev -> tsv path
+table_for() {  # rev algorithm-names -> tsv path
   local sha tsv
   sha=$(git -C "$repo" rev-parse --short=12 "$1")
   tsv="$work/$sha.tsv"
   if [ ! -s "$tsv" ]; then
     local bin
     bin=$(build_rev "$1")
-    hashes "$bin" "$tsv.part"
+    hashes "$bin" "$tsv.part" "$2"
     mv "$tsv.part" "$tsv"
   fi
   echo "$tsv"
 }
-old_tsv=$(table_for "$1")
-new_tsv=$(table_for "$2")
+old_bin=$(build_rev "$1")
+names=$("$old_bin" algos | grep -E '^[a-z]' | cut -d: -f1)
+old_tsv=$(table_for "$1" "$names")
+new_tsv=$(table_for "$2" "$names")
 
 # The new revision may list more algorithms; compare the old revision's rows.
 status=0

@@ -7,7 +7,8 @@ target_link_libraries(penumbra_test_support PUBLIC penumbra_render GTest::gtest)
 target_compile_definitions(penumbra_test_support PUBLIC
   PENUMBRA_TEST_MESH_DIR="${PENUMBRA_MESH_DIR}"
   PENUMBRA_TEST_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data"
-  PENUMBRA_CLI_PATH="$<TARGET_FILE:penumbra>")
+  PENUMBRA_CLI_PATH="$<TARGET_FILE:penumbra>"
+  PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # One executable per library folder, mirroring the source layout.
 function(penumbra_test name)
@@ -22,7 +23,7 @@ penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp 
               raster/determinism_test.cpp)
 penumbra_test(test_rt rt/embree_scene_test.cpp rt/shadow_rays_test.cpp)
 penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp shadows/reference_test.cpp
-              shadows/filtered_test.cpp shadows/sample_based_test.cpp)
+              shadows/filtered_test.cpp shadows/sample_based_test.cpp shadows/conformance_test.cpp)
 target_link_libraries(test_shadows PRIVATE penumbra_eval)
 penumbra_test(test_eval eval/metrics_test.cpp)
 target_link_libraries(test_eval PRIVATE penumbra_eval)

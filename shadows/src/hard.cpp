@@ -1,7 +1,11 @@
+// `hard`: hard shadow mapping, the minimal algorithm (docs/adding-an-algorithm.md
+// walks through this file). The method and its bias are documented with the kernel
+// in penumbra/shadows/hard.h.
 #include "penumbra/shadows/hard.h"
-#include "penumbra/shadows/registry.h"
 
 #include <cmath>
+
+#include "penumbra/shadows/registry.h"
 
 namespace penumbra {
 
@@ -26,6 +30,8 @@ float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, co
 
 namespace {
 
+// The default light-pass plan (one map from the light's settings) is what hard
+// shadows need, so only computeVisibility is overridden.
 class HardShadows final : public ShadowAlgorithm {
  public:
   explicit HardShadows(const HardShadowParams& p) : p_(p) {}

@@ -5,6 +5,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <fstream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -122,6 +123,72 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --threads -1", "threads");
   expectBadInput("render analytic --cull sideways", "cull");
   expectBadInput("render analytic --bogus", "bogus");
+  // Library errors are worded with the flags the user typed.
+  expectBadInput("render analytic --tile-size 3", "--tile-size 3: must be in [4, 256]");
+  expectBadInput("render analytic --param bias=-1", "--param hard.bias=-1: out of range");
+  expectBadInput("render analytic --algo nope", "--algo nope: unknown algorithm");
+  expectBadInput("render analytic --map-size 0x5", "--map-size 0x5");
+  expectBadInput("render analytic --resolution 20000x10", "--resolution 20000x10");
+  expectBadInput("render analytic --resolution wide", "expected WIDTHxHEIGHT");
+  expectBadInput("render analytic --algo afsm --param afsm.samples=100", "--param afsm.samples=100: must be one of");
+  expectBadInput("render analytic --algo afsm --param afsm.rotate=true", "--param afsm.rotate=true");
+  expectBadInput("compare analytic --algos hard@a --param hard@a.bias=-2", "--param hard@a.bias=-2");
+  expectBadInput("compare analytic --algos hard,nope", "--algos nope: unknown algorithm");
+  expectBadInput("compare analytic --algos 'hard@x/../../d'", "--algos hard@x/../../d");
+}
+
+TEST(Cli, ResolutionAndMapSizeOverrideTheSceneFile) {
+  const auto out = test::freshTempDir("override");
+  const auto r = runCli("render analytic -q --resolution 160x90 --map-size 256x128 --out " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream in(out / "stats.json");
+  const auto stats = nlohmann::json::parse(in);
+  EXPECT_EQ(stats["resolution"], nlohmann::json::array({160, 90}));
+  const auto& pass = stats["raster"]["lights"][0]["passes"][0];
+  EXPECT_EQ(pass["label"], "map");
+  EXPECT_EQ(pass["resolution"], nlohmann::json::array({256, 128}));
+  EXPECT_EQ(pass["raster"]["tiles"], nlohmann::json::array({8, 4}));  // 32-pixel tiles
+  auto img = OIIO::ImageInput::open((out / "image.png").string());
+  ASSERT_TRUE(img);
+  EXPECT_EQ(img->spec().width, 160);
+  EXPECT_EQ(img->spec().height, 90);
+}
+
+TEST(Cli, AlgorithmsThatReadNoMapDrawNone) {
+  const auto out = test::freshTempDir("mapless");
+  ASSERT_EQ(runCli("render analytic -q --algo reference --param samples=16 --out " + q(out)).exitCode, 0);
+  std::ifstream in(out / "stats.json");
+  const auto stats = nlohmann::json::parse(in);
+  EXPECT_TRUE(stats["raster"]["lights"][0]["passes"].empty());
+  EXPECT_EQ(stats["timings_ms"]["light_raster"], 0.0);
+}
+
+TEST(Docs, AlgorithmTablesMatchTheRegistry) {
+  // docs/algorithms.md embeds `penumbra algos --markdown` between two markers
+  // (scripts/gen-algorithm-docs.sh rewrites it).
+  std::ifstream f(std::filesystem::path(PENUMBRA_SOURCE_DIR) / "docs" / "algorithms.md");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string doc = ss.str();
+  const auto begin = doc.find('\n', doc.find("<!-- BEGIN generated"));
+  const auto end = doc.find("<!-- END generated -->");
+  ASSERT_NE(begin, std::string::npos);
+  ASSERT_NE(end, std::string::npos);
+  const auto r = runCli("algos --markdown");
+  ASSERT_EQ(r.exitCode, 0);
+  EXPECT_EQ(doc.substr(begin + 1, end - begin - 1), r.out)
+      << "docs/algorithms.md is out of date: run scripts/gen-algorithm-docs.sh";
+}
+
+TEST(Cli, AliasesSelectTheSameAlgorithm) {
+  const auto a = test::freshTempDir("alias"), b = test::freshTempDir("canonical");
+  ASSERT_EQ(runCli("render analytic -q --resolution 64x48 --algo csm --out " + q(a)).exitCode, 0);
+  ASSERT_EQ(runCli("render analytic -q --resolution 64x48 --algo convolution --out " + q(b)).exitCode, 0);
+  std::ifstream fa(a / "stats.json"), fb(b / "stats.json");
+  const auto ja = nlohmann::json::parse(fa), jb = nlohmann::json::parse(fb);
+  EXPECT_EQ(ja["algorithm"]["name"], "convolution");
+  EXPECT_EQ(ja["visibility_hash"], jb["visibility_hash"]);
+  EXPECT_NE(runCli("algos").out.find("alias: csm"), std::string::npos);
 }
 
 TEST(Cli, AFailedRenderNeverLeavesAStatsFileBehind) {

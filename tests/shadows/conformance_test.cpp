@@ -1,0 +1,212 @@
+// Conformance: the contract of shadows/algorithm.h, checked for every registered
+// algorithm. A new algorithm is tested here by being registered.
+//
+//  * background pixels are 1; V is in [0, 1] and never NaN;
+//  * pixels outside every planned map's frustum are 1 for map-based algorithms;
+//  * an empty scene and a scene without occluders give 1 everywhere;
+//  * several lights work, each light independently of the others;
+//  * output is bit-identical across tile sizes {4, 32, 256} and threads {1, 2, 3};
+//  * a bad parameter gives a one-line parameter error naming algorithm.key.
+//
+// The scenes are horizontal rectangles under rect lights facing straight down, so
+// that every algorithm (the exact `analytic` one included) accepts them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "penumbra/core/hash.h"
+#include "penumbra/render/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+
+namespace penumbra {
+namespace {
+
+/// A 6 x 6 floor, a 1 x 1 plate at height 1 off to the side, and rect lights facing
+/// down. The first light's map has a 40 degree field of view, so the plate's shadow
+/// (x from about 0.9 to 2.4 on the floor) runs out of the map's frustum (|x| < 1.09
+/// on the floor).
+std::string sceneJson(bool withPlate, int lights) {
+  std::string s = R"({
+  "camera": {"position": [0, 5, 5], "look_at": [0.5, 0, 0], "fov_y_deg": 55, "resolution": [96, 72]},
+  "objects": [
+    {"name": "floor", "primitive": "plane", "size": [6, 6]})";
+  if (withPlate)
+    s += R"(,
+    {"name": "plate", "primitive": "plane", "size": [1, 1], "transform": {"translate": [1.1, 1, 0]}})";
+  s += R"(
+  ],
+  "lights": [
+    {"name": "narrow", "type": "rect", "position": [0, 3, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
+     "size": [0.4, 0.4], "map": {"resolution": 128, "fov_deg": 40}})";
+  if (lights > 1)
+    s += R"(,
+    {"name": "wide", "type": "rect", "position": [-0.5, 4, 0.5], "normal": [0, -1, 0], "up": [0, 0, -1],
+     "size": [0.8, 0.6], "map": {"resolution": 128, "fov_deg": 120}})";
+  s += "\n  ]\n}\n";
+  return s;
+}
+
+Scene testScene(bool withPlate, int lights) {
+  return parseScene(sceneJson(withPlate, lights), "conformance.json");
+}
+
+/// Fast settings for the sampling algorithms (64 light samples instead of 256).
+std::vector<std::pair<std::string, std::string>> fastParams(const AlgorithmInfo& info) {
+  std::vector<std::pair<std::string, std::string>> p;
+  for (const ParamSpec& s : info.params)
+    if (s.key == "samples") p.emplace_back("samples", "64");
+  return p;
+}
+
+struct Rendered {
+  std::vector<std::vector<float>> visibility;  // per light
+  std::vector<std::vector<LightPass>> plans;   // per light
+  std::vector<std::uint8_t> covered;
+  std::vector<glm::dvec3> wsPos;
+  std::uint64_t hash = kFnvOffset;
+};
+
+Rendered render(const std::string& algo, const Scene& scene, int tile = 32, int threads = 2) {
+  ConfiguredAlgorithm a = makeAlgorithm(algo, fastParams(findAlgorithm(algo)));
+  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  const FrameOutput& f = r.render(scene, 0, *a.algorithm);
+  Rendered out;
+  for (std::size_t l = 0; l < f.lights.size(); ++l) {
+    out.visibility.push_back(f.lights[l].visibility);
+    out.hash = fnv1a64(f.lights[l].visibility.data(), f.lights[l].visibility.size() * sizeof(float), out.hash);
+    out.plans.push_back(a.algorithm->planLightPasses(
+        LightPassContext{f.scene.lights[l], l, f.camera, f.view, f.world, r.rasterConfig()}));
+  }
+  for (const ViewSample& s : f.view.samples) {
+    out.covered.push_back(s.covered() ? 1 : 0);
+    out.wsPos.emplace_back(s.wsPos);
+  }
+  return out;
+}
+
+/// How far below 1 an unoccluded, lit receiver may fall. 0 (exactly lit) unless the
+/// method itself compares without a bias: VSM's Chebyshev bound and ESM's exp(c dz)
+/// darken a receiver a rounding error behind the map's mean depth (dz ~ 1e-4 of the
+/// depth range for a lone floor) by var / (var + dz^2) and exp(-c dz) respectively.
+/// A new algorithm is exact here unless it is added, with its reason.
+double litTolerance(const std::string& algo) {
+  if (algo == "vsm") return 1e-3;
+  if (algo == "esm") return 1e-2;
+  return 0.0;
+}
+
+class Conformance : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Conformance, VisibilityIsInRangeAndBackgroundIsLit) {
+  const Rendered r = render(GetParam(), testScene(true, 2));
+  std::size_t background = 0;
+  for (const auto& vis : r.visibility)
+    for (std::size_t p = 0; p < vis.size(); ++p) {
+      ASSERT_FALSE(std::isnan(vis[p])) << "pixel " << p;
+      ASSERT_GE(vis[p], 0.0f) << "pixel " << p;
+      ASSERT_LE(vis[p], 1.0f) << "pixel " << p;
+      if (!r.covered[p]) {
+        ASSERT_EQ(vis[p], 1.0f) << "background pixel " << p;
+        ++background;
+      }
+    }
+  EXPECT_GT(background, 100u);  // the camera sees past the floor's edges
+}
+
+TEST_P(Conformance, MapBasedAlgorithmsLeavePixelsOutsideEveryMapLit) {
+  const Rendered r = render(GetParam(), testScene(true, 1));
+  if (r.plans[0].empty()) GTEST_SKIP() << GetParam() << " plans no light pass (it reads no map)";
+  std::size_t outside = 0, shadowedOutside = 0;
+  for (std::size_t p = 0; p < r.covered.size(); ++p) {
+    if (!r.covered[p]) continue;
+    bool inside = false;
+    for (const LightPass& pass : r.plans[0]) {
+      const glm::dvec3 q = pass.view.project(r.wsPos[p]);
+      inside = inside || (q.z > pass.view.nearPlane && q.x >= 0.0 && q.x < pass.view.width && q.y >= 0.0 &&
+                          q.y < pass.view.height);
+    }
+    if (inside) continue;
+    ++outside;
+    EXPECT_EQ(r.visibility[0][p], 1.0f) << "pixel " << p << " outside every map";
+    // The plate's shadow continues outside the map (x > 1.09 on the floor at y = 0).
+    shadowedOutside += r.wsPos[p].y < 1e-3 && r.wsPos[p].x > 1.3 && r.wsPos[p].x < 2.2 && std::abs(r.wsPos[p].z) < 0.4;
+  }
+  EXPECT_GT(outside, 200u);
+  EXPECT_GT(shadowedOutside, 5u);  // so the check above is not only about lit pixels
+}
+
+TEST_P(Conformance, EmptySceneAndSceneWithoutOccludersAreLitEverywhere) {
+  Scene empty = testScene(false, 2);
+  empty.objects.clear();
+  const Rendered e = render(GetParam(), empty);
+  for (const auto& vis : e.visibility)
+    for (float v : vis) ASSERT_EQ(v, 1.0f);
+  const Rendered floorOnly = render(GetParam(), testScene(false, 2));
+  const double tolerance = litTolerance(GetParam());
+  for (std::size_t l = 0; l < floorOnly.visibility.size(); ++l)
+    for (std::size_t p = 0; p < floorOnly.covered.size(); ++p)
+      ASSERT_GE(floorOnly.visibility[l][p], 1.0 - tolerance) << "light " << l << " pixel " << p;
+}
+
+TEST_P(Conformance, EachLightIsComputedIndependentlyOfTheOthers) {
+  // Light 0 of the two-light scene must equal the one-light scene's light 0.
+  const Rendered two = render(GetParam(), testScene(true, 2)), one = render(GetParam(), testScene(true, 1));
+  ASSERT_EQ(two.visibility.size(), 2u);
+  EXPECT_EQ(two.visibility[0], one.visibility[0]);
+  // The wide light sees the plate: some floor pixels are shadowed for it.
+  std::size_t shadowed = 0;
+  for (std::size_t p = 0; p < two.covered.size(); ++p) shadowed += two.covered[p] && two.visibility[1][p] < 0.5f;
+  EXPECT_GT(shadowed, 20u);
+}
+
+TEST_P(Conformance, OutputIsBitIdenticalForAnyTileSizeAndThreadCount) {
+  const Scene scene = testScene(true, 2);
+  const std::uint64_t reference = render(GetParam(), scene, 32, 2).hash;
+  for (int tile : {4, 32, 256})
+    for (int threads : {1, 2, 3})
+      EXPECT_EQ(render(GetParam(), scene, tile, threads).hash, reference) << "tile " << tile << " threads " << threads;
+}
+
+TEST_P(Conformance, BadParametersGiveOneLineNamingTheParameter) {
+  const AlgorithmInfo& info = findAlgorithm(GetParam());
+  auto expectRejected = [&](const std::string& key, const std::string& value) {
+    try {
+      (void)makeAlgorithm(info.name, {{key, value}});
+      ADD_FAILURE() << info.name << "." << key << "=" << value << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.kind(), InputError::Kind::Parameter) << e.what();
+      EXPECT_EQ(e.algorithm(), info.name);
+      EXPECT_EQ(e.key(), key);
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).find("--"), std::string::npos) << "names a flag: " << e.what();
+    }
+  };
+  expectRejected("no_such_parameter", "1");
+  for (const ParamSpec& p : info.params) {
+    switch (p.type) {
+      case ::penumbra::ParamType::Float:
+      case ::penumbra::ParamType::Int:
+        expectRejected(p.key, "not-a-number");
+        if (p.minValue > -1e300) expectRejected(p.key, std::to_string(p.minValue - 1.0));
+        if (p.maxValue < 1e300) expectRejected(p.key, std::to_string(p.maxValue + 1.0));
+        if (p.type == ::penumbra::ParamType::Int) expectRejected(p.key, "1.5");
+        break;
+      case ::penumbra::ParamType::Bool: expectRejected(p.key, "maybe"); break;
+      case ::penumbra::ParamType::Choice: expectRejected(p.key, "no-such-choice"); break;
+    }
+  }
+}
+
+std::vector<std::string> registeredNames() {
+  std::vector<std::string> names;
+  for (const AlgorithmInfo& a : algorithmRegistry()) names.push_back(a.name);
+  return names;
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, Conformance, ::testing::ValuesIn(registeredNames()),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
+
+}  // namespace
+}  // namespace penumbra
