@@ -240,6 +240,10 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   stats["algorithm"] = {{"name", algo.info->name}, {"params", algo.params.values()}};
   stats["cull"] = opt.cull == CullMode::Back ? "back" : opt.cull == CullMode::Front ? "front" : "none";
   stats["seed"] = opt.seed;
+  auto sizeJson = [](const std::optional<glm::ivec2>& v) {
+    return v ? nlohmann::json::array({v->x, v->y}) : nlohmann::json(nullptr);
+  };
+  stats["overrides"] = {{"resolution", sizeJson(opt.resolution)}, {"map_size", sizeJson(opt.mapSize)}};
   nlohmann::json counters = nlohmann::json::array();
   for (const LightOutput& L : f.lights) {
     nlohmann::json c = nlohmann::json::object();

@@ -2,7 +2,7 @@
 // on a real mesh (the built-in `bunny` scene: the 69k-triangle Stanford bunny).
 #include <gtest/gtest.h>
 
-#include <tbb/task_arena.h>
+#include "penumbra/core/parallel.h"
 
 #include "penumbra/raster/light_map.h"
 #include "penumbra/shadows/registry.h"
@@ -65,7 +65,7 @@ TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts)
   std::optional<std::uint64_t> first;
   for (int threads : {1, 2, 4})
     for (int tile : {4, 16, 64, 256}) {
-      tbb::task_arena arena(threads);
+      ThreadPool arena(threads);
       std::uint64_t h = 0;
       arena.execute([&] {
         TileRasterizer r;
