@@ -65,8 +65,8 @@ endif()
 
 # ---------------------------------------------------------------------------
 # Libraries, in dependency order (docs/architecture.md):
-#   core <- scenes <- raster, rt <- shadows <- render <- app
-#   core <- eval <- app
+#   core <- scenes <- raster, rt <- shadows <- render <- study <- app
+#   core <- eval <- study
 # core holds the cross-cutting services; it is the only code that includes TBB.
 # ---------------------------------------------------------------------------
 add_subdirectory(core)
@@ -76,6 +76,7 @@ add_subdirectory(rt)
 add_subdirectory(shadows)
 add_subdirectory(render)
 add_subdirectory(eval)
+add_subdirectory(study)
 add_subdirectory(app)
 
 if(PENUMBRA_BUILD_TESTS)

@@ -3,7 +3,7 @@ include(GoogleTest)
 
 add_library(penumbra_test_support STATIC support/test_support.cpp)
 target_include_directories(penumbra_test_support PUBLIC support)
-target_link_libraries(penumbra_test_support PUBLIC penumbra_render GTest::gtest)
+target_link_libraries(penumbra_test_support PUBLIC penumbra_study GTest::gtest)
 target_compile_definitions(penumbra_test_support PUBLIC
   PENUMBRA_TEST_MESH_DIR="${PENUMBRA_MESH_DIR}"
   PENUMBRA_TEST_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data"

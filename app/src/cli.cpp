@@ -11,13 +11,16 @@
 #include <set>
 #include <sstream>
 
-#include "penumbra/app/compare.h"
-#include "penumbra/app/outputs.h"
+#include "penumbra/study/compare.h"
+#include "penumbra/study/run.h"
+#include "penumbra/study/runner.h"
+#include "penumbra/study/spec.h"
+#include "penumbra/study/outputs.h"
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
-#include "version.h"
+#include "penumbra/core/version.h"
 
 namespace penumbra {
 
@@ -128,21 +131,25 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
 struct RenderArgs : CommonArgs {
   std::string algo = "hard";
   int frame = 0;
+  bool aov = false;
 };
 
 int cmdRender(const RenderArgs& a) {
   const auto tStart = std::chrono::steady_clock::now();
   const auto scenePath = resolveScenePath(a.scene);
   ConfiguredAlgorithm algo = makeAlgorithm(a.algo, splitParams(a.algo, a.params, /*allowBare=*/true));
-  const RenderOptions opt = a.options();  // validates every option
+  RenderOptions opt = a.options();  // validates every option
+  opt.aovs = a.aov;
   FrameRenderer renderer(opt);
   const Scene scene = loadScene(scenePath);
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
+  (void)sceneForRun(scene, a.frame, opt);  // the overrides fit this scene
   if (!a.quiet) printSceneSummary(scene);
   prepareOutputDir(a.out);
-  const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm, a.quiet ? "" : algo.info->name);
+  (void)runRender(renderer, scene, a.frame, *algo.algorithm, 1, a.quiet ? "" : algo.info->name);
+  const FrameOutput& f = renderer.last();
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
   writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(),
                        {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
@@ -153,7 +160,8 @@ int cmdRender(const RenderArgs& a) {
                  "shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
                  f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(), opt.tileSize,
                  t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total);
-    std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr, stats.json}\n", a.out.c_str());
+    std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
+                 a.out.c_str(), opt.aovs ? " aovs.exr," : "");
   }
   return 0;
 }
@@ -177,8 +185,42 @@ int cmdCompare(const CompareCliArgs& a) {
   req.options = a.options();
   req.quiet = a.quiet;
   CompareSetup setup = prepareCompare(req);  // validates everything before any output
-  if (!a.quiet) printSceneSummary(setup.scene);
+  if (!a.quiet) printSceneSummary(setup.scene());
   runCompare(setup);
+  return 0;
+}
+
+struct StudyCliArgs {
+  std::string study;
+  std::string out;
+  double scale = 1.0;
+  bool dryRun = false, noReport = false, list = false, quiet = false;
+};
+
+int cmdStudy(const StudyCliArgs& a) {
+  if (a.list) {
+    std::printf("built-in studies:\n");
+    for (const BuiltinStudy& b : listBuiltinStudies()) std::printf("  %-10s %s\n", b.name.c_str(), b.description.c_str());
+    return 0;
+  }
+  if (a.study.empty()) inputError("study: give a study file or a built-in study's name (penumbra study --list)");
+  const StudySpec spec = loadStudy(resolveStudyPath(a.study), a.scale);
+  const std::filesystem::path out = a.out.empty() ? std::filesystem::path("out") / ("study_" + spec.name) : std::filesystem::path(a.out);
+  StudyRunOptions opt;
+  opt.dryRun = a.dryRun;
+  opt.quiet = a.quiet;
+  opt.report = !a.noReport;
+  const StudySummary s = runStudy(spec, out, opt);
+  if (!a.quiet && !a.dryRun) {
+    std::fprintf(stderr,
+                 "study %s: %zu cells (%zu reused, %zu computed), %zu truths (%zu reused, %zu computed); renders %.1f s, "
+                 "total %.1f s (report %.1f s, of which plots %.1f s)\n",
+                 spec.name.c_str(), s.cells, s.cellsReused, s.cellsComputed, s.truths, s.truthsReused, s.truthsComputed,
+                 s.renderSeconds, s.totalSeconds, s.reportSeconds, s.plotSeconds);
+    std::fprintf(stderr, "wrote %s and %s\n", s.results.string().c_str(),
+                 s.report.empty() ? "(no report)" : s.report.string().c_str());
+  }
+  if (!a.dryRun && !s.report.empty()) std::printf("%s\n", std::filesystem::absolute(s.report).string().c_str());
   return 0;
 }
 
@@ -215,7 +257,7 @@ int cmdAlgos(bool markdown) {
 int runCli(int argc, char** argv) {
   CLI::App app{"penumbra: a CPU workbench for soft-shadow research.\n"
                "Renders scenes with a tile-based software rasterizer and measures shadow algorithms."};
-  app.set_version_flag("--version", std::string("penumbra ") + PENUMBRA_VERSION + " (" + PENUMBRA_GIT_REVISION + ")");
+  app.set_version_flag("--version", std::string("penumbra ") + penumbraVersion() + " (" + gitRevision() + ")");
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 2 bad input, 1 internal error. Docs: docs/cli.md");
 
@@ -225,6 +267,7 @@ int runCli(int argc, char** argv) {
   render->add_option("--algo", ra.algo, "shadow algorithm (see `penumbra algos`)")->capture_default_str();
   render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable");
   render->add_option("--frame", ra.frame, "animation frame to render, 0-based")->capture_default_str();
+  render->add_flag("--aov", ra.aov, "also write the algorithm's intermediate buffers (aovs.exr, one layer per buffer)");
 
   CompareCliArgs ca;
   ca.algos = "hard";
@@ -243,6 +286,18 @@ int runCli(int argc, char** argv) {
   compare->add_option("--param", ca.params,
                       "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable");
   compare->add_option("--frames", ca.frames, "frame range A:B (inclusive) or one frame F; default 0");
+
+  StudyCliArgs sa;
+  CLI::App* study = app.add_subcommand(
+      "study", "run a study (scenes x algorithms x sweeps x frames), cached and resumable, into results and a report");
+  study->add_option("study", sa.study, "study file, or the name of a built-in study (--list)");
+  study->add_option("--out", sa.out, "output directory (default out/study_<name>); rerunning reuses its cells");
+  study->add_option("--scale", sa.scale, "multiply every camera resolution and map size (quick runs), (0, 16]")
+      ->capture_default_str();
+  study->add_flag("--dry-run", sa.dryRun, "list the cells, mark those already in --out, estimate the time; run nothing");
+  study->add_flag("--no-report", sa.noReport, "write results.csv/json but not report/");
+  study->add_flag("--list", sa.list, "list the built-in studies");
+  study->add_flag("--quiet,-q", sa.quiet, "print nothing but errors (and the report's path)");
 
   CLI::App* scenes = app.add_subcommand("scenes", "list the built-in scenes");
   CLI::App* algos = app.add_subcommand("algos", "list the shadow algorithms and their parameters");
@@ -265,6 +320,7 @@ int runCli(int argc, char** argv) {
   try {
     if (render->parsed()) return cmdRender(ra);
     if (compare->parsed()) return cmdCompare(ca);
+    if (study->parsed()) return cmdStudy(sa);
     if (scenes->parsed()) return cmdScenes();
     if (algos->parsed()) return cmdAlgos(markdown);
   } catch (const InputError& e) {

@@ -3,6 +3,8 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "penumbra/core/error.h"
@@ -123,6 +125,97 @@ double temporalInstability(std::span<const float> v, std::span<const float> vPre
   IBA::zero(zero);
   const auto c = IBA::compare(d, zero, 0.0f, 0.0f, OIIO::ROI::All(), kThreads);
   return c.meanerror * static_cast<double>(n) / both;
+}
+
+ErrorStats regionErrorStats(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> region,
+                            int w, int h) {
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  PENUMBRA_CHECK(region.size() == n, "region ", region.size(), " for ", w, "x", h);
+  std::vector<float> mask(n);
+  std::uint64_t count = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (region[i]) {
+      mask[i] = 1.0f;
+      ++count;
+    }
+  OIIO::ImageBuf zero(floatSpec(w, h));
+  IBA::zero(zero);
+  const OIIO::ImageBuf diff = IBA::sub(wrap(v, w, h), wrap(ref, w, h), {}, kThreads);
+  return regionStats(IBA::mul(diff, maskImage(mask, w, h), {}, kThreads), zero, count);
+}
+
+ArtifactCount countArtifacts(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> covered,
+                             int w, int h, float threshold, std::uint64_t minPixels) {
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  PENUMBRA_CHECK(v.size() == n && ref.size() == n && covered.size() == n, "buffers for ", w, "x", h);
+  // Flood fill over the pixels above the threshold, in scan order (deterministic).
+  std::vector<std::uint8_t> bad(n), seen(n);
+  for (std::size_t i = 0; i < n; ++i) bad[i] = covered[i] && std::abs(v[i] - ref[i]) > threshold;
+  ArtifactCount out;
+  std::vector<std::size_t> stack;
+  for (std::size_t start = 0; start < n; ++start) {
+    if (!bad[start] || seen[start]) continue;
+    std::uint64_t size = 0;
+    stack.assign(1, start);
+    seen[start] = 1;
+    while (!stack.empty()) {
+      const std::size_t p = stack.back();
+      stack.pop_back();
+      ++size;
+      const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+          const std::size_t q = static_cast<std::size_t>(ny) * w + nx;
+          if (bad[q] && !seen[q]) {
+            seen[q] = 1;
+            stack.push_back(q);
+          }
+        }
+    }
+    if (size >= minPixels) {
+      ++out.regions;
+      out.pixels += size;
+      out.largest = std::max(out.largest, size);
+    }
+  }
+  return out;
+}
+
+double sampleAgreement(std::span<const std::uint64_t> a, std::span<const std::uint64_t> b,
+                       std::span<const std::uint8_t> covered, int samples, int wordsPerPixel) {
+  PENUMBRA_CHECK(a.size() == b.size() && a.size() == covered.size() * static_cast<std::size_t>(wordsPerPixel),
+                 "mask words ", a.size(), " / ", b.size(), " for ", covered.size(), " pixels x ", wordsPerPixel);
+  std::uint64_t differ = 0, pairs = 0;
+  const std::uint64_t lastBits = samples % 64 == 0 ? ~0ull : (1ull << (samples % 64)) - 1ull;
+  for (std::size_t p = 0; p < covered.size(); ++p) {
+    if (!covered[p]) continue;
+    for (int k = 0; k < wordsPerPixel; ++k) {
+      std::uint64_t x = a[p * wordsPerPixel + k] ^ b[p * wordsPerPixel + k];
+      if (k == wordsPerPixel - 1) x &= lastBits;
+      differ += static_cast<std::uint64_t>(std::popcount(x));
+    }
+    pairs += static_cast<std::uint64_t>(samples);
+  }
+  return pairs ? 1.0 - static_cast<double>(differ) / static_cast<double>(pairs) : 1.0;
+}
+
+std::vector<float> combinedVisibility(std::span<const std::span<const float>> visibility,
+                                      std::span<const std::span<const float>> weights) {
+  PENUMBRA_CHECK(visibility.size() == weights.size() && !visibility.empty(), "lights ", visibility.size(), " / ",
+                 weights.size());
+  const std::size_t n = visibility[0].size();
+  std::vector<float> out(n, 1.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    double num = 0.0, den = 0.0;
+    for (std::size_t l = 0; l < visibility.size(); ++l) {
+      num += static_cast<double>(weights[l][i]) * visibility[l][i];
+      den += weights[l][i];
+    }
+    if (den > 0.0) out[i] = static_cast<float>(num / den);
+  }
+  return out;
 }
 
 std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m) {

@@ -5,6 +5,9 @@
 #include "penumbra/core/timer.h"
 #include "penumbra/render/shading.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace penumbra {
 
 namespace {
@@ -21,6 +24,7 @@ void validateRenderOptions(const RenderOptions& o) {
   if (o.threads < 0) optionError("threads", o.threads, "must be >= 0 (0 = all hardware threads)");
   if (o.resolution) checkSize("resolution", *o.resolution);
   if (o.mapSize) checkSize("map_size", *o.mapSize);
+  if (!(o.sizeScale > 0.0 && o.sizeScale <= 16.0)) optionError("scale", o.sizeScale, "must be in (0, 16]");
 }
 
 Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& o) {
@@ -34,6 +38,19 @@ Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& o) {
       l.map.width = o.mapSize->x;
       l.map.height = o.mapSize->y;
     }
+  if (o.sizeScale != 1.0) {
+    auto scaled = [&](int v, const char* what) {
+      const long long r = std::max(1LL, std::llround(v * o.sizeScale));
+      if (r > kMaxImage) optionError("scale", o.sizeScale, what, " ", v, " scaled to ", r, " exceeds ", kMaxImage);
+      return static_cast<int>(r);
+    };
+    s.camera.width = scaled(s.camera.width, "camera width");
+    s.camera.height = scaled(s.camera.height, "camera height");
+    for (Light& l : s.lights) {
+      l.map.width = scaled(l.map.width, "map width");
+      l.map.height = scaled(l.map.height, "map height");
+    }
+  }
   return s;
 }
 
@@ -52,6 +69,7 @@ FrameRenderer::FrameRenderer(const RenderOptions& options) {
 FrameRenderer::~FrameRenderer() = default;
 
 const RenderOptions& FrameRenderer::options() const { return impl_->options; }
+const FrameOutput& FrameRenderer::last() const { return impl_->out; }
 int FrameRenderer::threads() const { return impl_->pool.threads(); }
 RasterConfig FrameRenderer::rasterConfig() const { return RasterConfig{impl_->options.tileSize, impl_->options.cull, false}; }
 
@@ -76,6 +94,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     o.timings.viewRaster = t.ms();
 
     t.restart();
+    algorithm.enableAovs(im.options.aovs);
     algorithm.beginFrame(FrameContext{o.scene, o.world, frame});
     o.timings.mapBuild += t.ms();
 
@@ -119,6 +138,8 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       L.counters = algorithm.counters();
       if (const SampleMasks* m = algorithm.sampleMasks()) L.masks = *m;
       else L.masks = SampleMasks{};
+      const std::span<const Aov> aovs = algorithm.aovs();
+      L.aovs.assign(aovs.begin(), aovs.end());
     }
     t.restart();
     std::vector<std::span<const float>> vis;

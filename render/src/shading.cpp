@@ -54,6 +54,22 @@ void shadeFrame(const Scene& scene, const ViewSampleBuffer& view, std::span<cons
   });
 }
 
+void unshadowedLuminance(const Scene& scene, const ViewSampleBuffer& view, std::size_t light, std::vector<float>& out) {
+  PENUMBRA_CHECK(light < scene.lights.size(), "light ", light, " of ", scene.lights.size());
+  const Light& l = scene.lights[light];
+  const float y = 0.2126f * l.intensity.x + 0.7152f * l.intensity.y + 0.0722f * l.intensity.z;
+  out.assign(view.samples.size(), 0.0f);
+  parallelFor(0, view.samples.size(), 4096, [&](std::size_t i) {
+    const ViewSample& s = view.samples[i];
+    if (!s.covered()) return;
+    const glm::vec3 d = l.wsPosition - s.wsPos;
+    const float len = glm::length(d);
+    if (!(len > 0.0f)) return;
+    const glm::vec3 toLight = d / len;
+    out[i] = y * std::max(0.0f, glm::dot(s.wsNormal, toLight)) * emitterTerm(l, -toLight);
+  });
+}
+
 std::uint8_t linearToSrgb8(float v) {
   v = std::clamp(v, 0.0f, 1.0f);
   const float s = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;

@@ -13,6 +13,7 @@
 #include <assimp/Importer.hpp>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/hash.h"
 
 namespace penumbra {
 
@@ -165,6 +166,17 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
   MeshInfo& info = out.info;
   info.path = p;
   info.submeshes = scene->mNumMeshes;
+  {
+    // The bytes assimp read, hashed in 1 MiB blocks (studies key their cells on it).
+    std::ifstream bytes(path, std::ios::binary);
+    std::vector<char> block(1 << 20);
+    std::uint64_t h = kFnvOffset;
+    while (bytes) {
+      bytes.read(block.data(), static_cast<std::streamsize>(block.size()));
+      h = fnv1a64(block.data(), static_cast<std::size_t>(bytes.gcount()), h);
+    }
+    info.contentHash = h;
+  }
 
   std::size_t totalVerts = 0;
   bool anyNormals = false;

@@ -12,6 +12,7 @@
 
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
+#include "penumbra/core/json_reader.h"
 #include "penumbra/scenes/primitives.h"
 #include "penumbra/scenes/scene.h"
 
@@ -23,173 +24,14 @@ using nlohmann::json;
 
 constexpr int kMaxResolution = 16384;
 
-const char* typeName(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "boolean";
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return "integer";
-    case json::value_t::number_float: return "number";
-    case json::value_t::string: return "string";
-    case json::value_t::array: return "array";
-    case json::value_t::object: return "object";
-    default: return "value";
-  }
-}
-
-/// A JSON object being read, with its JSON pointer for messages. Keys read are
-/// remembered so that `finish()` can reject the ones nobody asked for.
-class Node {
- public:
-  Node(const json& j, std::string ptr, const std::string& file) : j_(j), ptr_(std::move(ptr)), file_(file) {
-    if (!j_.is_object()) fail("expected an object, got ", typeName(j_));
-  }
-
-  template <typename... A>
-  [[noreturn]] void fail(const A&... a) const {
-    fileError(file_, ptr_.empty() ? "/" : ptr_, a...);
-  }
-  template <typename... A>
-  [[noreturn]] void failAt(const std::string& key, const A&... a) const {
-    fileError(file_, ptr_ + "/" + key, a...);
-  }
-
-  bool has(const std::string& key) const { return j_.contains(key); }
-  const json& raw(const std::string& key) {
-    seen_.insert(key);
-    return j_.at(key);
-  }
-  std::string path(const std::string& key) const { return ptr_ + "/" + key; }
-  const std::string& file() const { return file_; }
-
-  Node child(const std::string& key) {
-    if (!has(key)) fail("missing required key '", key, "'");
-    seen_.insert(key);
-    return Node(j_.at(key), path(key), file_);
-  }
-
-  double number(const std::string& key, std::optional<double> def = std::nullopt) {
-    if (!has(key)) {
-      if (def) return *def;
-      fail("missing required key '", key, "'");
-    }
-    return toNumber(raw(key), key);
-  }
-  double positive(const std::string& key, std::optional<double> def = std::nullopt) {
-    const double v = number(key, def);
-    if (!(v > 0.0)) failAt(key, "must be > 0, got ", v);
-    return v;
-  }
-  double nonNegative(const std::string& key, std::optional<double> def = std::nullopt) {
-    const double v = number(key, def);
-    if (!(v >= 0.0)) failAt(key, "must be >= 0, got ", v);
-    return v;
-  }
-  long long integer(const std::string& key, long long lo, long long hi, std::optional<long long> def = std::nullopt) {
-    if (!has(key)) {
-      if (def) return *def;
-      fail("missing required key '", key, "'");
-    }
-    const json& v = raw(key);
-    if (!v.is_number_integer()) failAt(key, "expected an integer, got ", typeName(v));
-    const long long x = v.get<long long>();
-    if (x < lo || x > hi) failAt(key, "must be in [", lo, ", ", hi, "], got ", x);
-    return x;
-  }
-  std::string string(const std::string& key, std::optional<std::string> def = std::nullopt) {
-    if (!has(key)) {
-      if (def) return *def;
-      fail("missing required key '", key, "'");
-    }
-    const json& v = raw(key);
-    if (!v.is_string()) failAt(key, "expected a string, got ", typeName(v));
-    return v.get<std::string>();
-  }
-  std::string choice(const std::string& key, const std::vector<std::string>& options,
-                     std::optional<std::string> def = std::nullopt) {
-    const std::string v = string(key, def);
-    if (std::find(options.begin(), options.end(), v) == options.end()) {
-      std::string list;
-      for (const auto& o : options) list += (list.empty() ? "" : ", ") + o;
-      failAt(key, "unknown value '", v, "' (expected one of: ", list, ")");
-    }
-    return v;
-  }
-  bool boolean(const std::string& key, bool def) {
-    if (!has(key)) return def;
-    const json& v = raw(key);
-    if (!v.is_boolean()) failAt(key, "expected true or false, got ", typeName(v));
-    return v.get<bool>();
-  }
-  glm::vec3 vec3(const std::string& key, std::optional<glm::vec3> def = std::nullopt) {
-    if (!has(key)) {
-      if (def) return *def;
-      fail("missing required key '", key, "'");
-    }
-    return toVec3(raw(key), path(key), file_);
-  }
-  /// A vec3, or one number meaning (x, x, x).
-  glm::vec3 vec3OrScalar(const std::string& key, glm::vec3 def) {
-    if (!has(key)) return def;
-    const json& v = raw(key);
-    if (v.is_number()) return glm::vec3(static_cast<float>(toNumber(v, key)));
-    return toVec3(v, path(key), file_);
-  }
-  glm::vec2 vec2(const std::string& key, std::optional<glm::vec2> def = std::nullopt) {
-    if (!has(key)) {
-      if (def) return *def;
-      fail("missing required key '", key, "'");
-    }
-    const json& v = raw(key);
-    if (!v.is_array() || v.size() != 2) failAt(key, "expected an array of 2 numbers, got ", describe(v));
-    return {static_cast<float>(toNumber(v[0], key + "/0")), static_cast<float>(toNumber(v[1], key + "/1"))};
-  }
-
-  /// Rejects keys that were never read.
-  void finish(const std::vector<std::string>& alsoAllowed = {}) const {
-    for (auto it = j_.begin(); it != j_.end(); ++it) {
-      if (seen_.count(it.key())) continue;
-      if (std::find(alsoAllowed.begin(), alsoAllowed.end(), it.key()) != alsoAllowed.end()) continue;
-      failAt(it.key(), "unknown key");
-    }
-  }
-
-  static std::string describe(const json& v) {
-    if (v.is_array()) return "an array of " + std::to_string(v.size());
-    return typeName(v);
-  }
-  double toNumber(const json& v, const std::string& key) const {
-    if (!v.is_number()) failAt(key, "expected a number, got ", typeName(v));
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) failAt(key, "must be finite, got ", x);
-    return x;
-  }
-  static glm::vec3 toVec3(const json& v, const std::string& ptr, const std::string& file) {
-    if (!v.is_array() || v.size() != 3)
-      fileError(file, ptr, "expected an array of 3 numbers, got ", describe(v));
-    glm::vec3 r;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) fileError(file, ptr + "/" + std::to_string(i), "expected a number, got ", typeName(v[i]));
-      const double x = v[i].get<double>();
-      if (!std::isfinite(x)) fileError(file, ptr + "/" + std::to_string(i), "must be finite, got ", x);
-      r[i] = static_cast<float>(x);
-    }
-    return r;
-  }
-
- private:
-  const json& j_;
-  std::string ptr_;
-  const std::string& file_;
-  std::set<std::string> seen_;
-};
+using Node = JsonNode;
 
 /// `resolution` is an integer (square) or [width, height].
 std::pair<int, int> readResolution(Node& n, const std::string& key, std::pair<int, int> def) {
   if (!n.has(key)) return def;
   const json& v = n.raw(key);
   auto check = [&](const json& e, const std::string& where) {
-    if (!e.is_number_integer()) n.failAt(where, "expected an integer, got ", typeName(e));
+    if (!e.is_number_integer()) n.failAt(where, "expected an integer, got ", jsonTypeName(e));
     const long long x = e.get<long long>();
     if (x < 1 || x > kMaxResolution) n.failAt(where, "resolution must be in [1, ", kMaxResolution, "], got ", x);
     return static_cast<int>(x);
@@ -366,7 +208,7 @@ void readAnimation(Node& root, Scene& s) {
   Node a = root.child("animation");
   s.animation.frameCount = static_cast<int>(a.integer("frames", 1, 100000));
   const json& tracks = a.has("tracks") ? a.raw("tracks") : json::array();
-  if (!tracks.is_array()) a.failAt("tracks", "expected an array, got ", typeName(tracks));
+  if (!tracks.is_array()) a.failAt("tracks", "expected an array, got ", jsonTypeName(tracks));
   for (std::size_t ti = 0; ti < tracks.size(); ++ti) {
     Node t(tracks[ti], a.path("tracks") + "/" + std::to_string(ti), a.file());
     Track tr;
@@ -425,29 +267,7 @@ void readAnimation(Node& root, Scene& s) {
 
 Scene parseScene(const std::string& text, const std::filesystem::path& path) {
   const std::string file = path.string();
-  json j;
-  try {
-    j = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    // Convert the byte offset into line:column for the user.
-    std::size_t line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    std::string what = e.what();
-    if (auto p = what.find("parse error"); p != std::string::npos) what = what.substr(p);
-    fileError(file, std::to_string(line) + ":" + std::to_string(col), "malformed JSON: ", what);
-  } catch (const json::exception& e) {
-    // e.g. out_of_range.406 for a number literal too large for a double (1e999).
-    std::string what = e.what();
-    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    fileError(file, "", "malformed JSON: ", what);
-  }
+  const json j = parseJsonText(text, file);
   Node root(j, "", file);
   Scene s;
   s.path = path;
@@ -498,6 +318,8 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
   }
   readAnimation(root, s);
   root.finish();
+  s.inputsHash = s.contentHash;
+  for (const MeshInfo& m : s.meshes) s.inputsHash = fnv1a64(&m.contentHash, sizeof m.contentHash, s.inputsHash);
   return s;
 }
 

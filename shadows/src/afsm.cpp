@@ -126,6 +126,12 @@ class Afsm final : public MaplessShadowAlgorithm {
     }
     timeBuild_ = watch.ms();
     timeRegion_ = timeTest_ = 0.0;
+    if (aovsOn_) {
+      aovs_ = {{"pair_tests", "", "triangles tested against the receiver (after the culls and full-mask skips)", {}}};
+      aovs_[0].values.assign(static_cast<std::size_t>(W) * H, 0.0f);
+    } else {
+      aovs_.clear();
+    }
     runPass(in, frame, front, 1.0);
     runPass(in, frame, back, -1.0);
 
@@ -164,6 +170,8 @@ class Afsm final : public MaplessShadowAlgorithm {
 
   [[nodiscard]] Counters counters() const override { return counters_; }
   [[nodiscard]] const SampleMasks* sampleMasks() const override { return p_.dumpMasks ? &masks_ : nullptr; }
+  void enableAovs(bool on) override { aovsOn_ = on; }
+  [[nodiscard]] std::span<const Aov> aovs() const override { return aovs_; }
 
  private:
   void prepareSamples(const LightSampleSet& set, const Emitter& light) {
@@ -215,7 +223,8 @@ class Afsm final : public MaplessShadowAlgorithm {
 
     // ---- 3. Tests, one task per tile (each receiver belongs to one tile).
     watch.restart();
-    testTiles(setup.tris, grid, bins, S_, p_.test, wx, wy, masks_.bits, masks_.wordsPerPixel, counts_.pairs);
+    testTiles(setup.tris, grid, bins, S_, p_.test, wx, wy, masks_.bits, masks_.wordsPerPixel, counts_.pairs,
+              aovsOn_ ? &aovs_[0].values : nullptr);
     timeTest_ += watch.ms();
   }
 
@@ -229,6 +238,8 @@ class Afsm final : public MaplessShadowAlgorithm {
   Counts counts_;
   double timeBuild_ = 0, timeRegion_ = 0, timeTest_ = 0;
   Counters counters_;
+  bool aovsOn_ = false;
+  std::vector<Aov> aovs_;
 };
 
 }  // namespace

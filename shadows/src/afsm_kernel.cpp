@@ -86,7 +86,7 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
                const SampleTable& S, TestKind kind, double wx, double wy, std::vector<std::uint64_t>& maskBits,
-               int wordsPerPixel, PairCounts& counts) {
+               int wordsPerPixel, PairCounts& counts, std::vector<float>* testsPerPixel) {
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
   PerThread<PairCounts> tally;
@@ -142,6 +142,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
               continue;
             }
             ++k.tests;
+            if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
             testPair(T, rc.o, S, kind, mask, scratch);
           }
     }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -45,13 +46,24 @@ class MomentAlgorithm : public ShadowAlgorithm {
   MomentAlgorithm(int kernel, PrefilterKind filter, bool sat) : kernel_(kernel), filter_(filter), sat_(sat) {}
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    forEachReceiver(in, vis, DepthBias{0.0, 0.0, 10.0}, false, [&](const ReceiverLookup& r, std::size_t) {
-      return visibility(std::clamp(range_.normalize(r.z), 0.0, 1.0), r);
+    aovs_ = aovsOn_ ? aovSpecs() : std::vector<Aov>{};
+    for (Aov& a : aovs_) a.values.assign(vis.size(), std::numeric_limits<float>::quiet_NaN());
+    forEachReceiver(in, vis, DepthBias{0.0, 0.0, 10.0}, false, [&](const ReceiverLookup& r, std::size_t pixel) {
+      const double z = std::clamp(range_.normalize(r.z), 0.0, 1.0);
+      if (aovsOn_) recordAovs(z, r, pixel);
+      return visibility(z, r);
     });
   }
+  void enableAovs(bool on) override { aovsOn_ = on; }
+  [[nodiscard]] std::span<const Aov> aovs() const override { return aovs_; }
 
  protected:
   virtual double visibility(double zNorm, const ReceiverLookup& r) const = 0;
+  /// The method's AOVs (names, units; values are filled per pixel by recordAovs).
+  [[nodiscard]] virtual std::vector<Aov> aovSpecs() const { return {}; }
+  virtual void recordAovs(double /*zNorm*/, const ReceiverLookup& /*r*/, std::size_t /*pixel*/) {}
+  bool aovsOn_ = false;
+  std::vector<Aov> aovs_;
   /// Box mean over the kernel from the SAT (kernel texels wide, centred on the receiver).
   void satMean(const ReceiverLookup& r, double* out) const {
     const double h = 0.5 * kernel_;

@@ -2,6 +2,7 @@
 #include "penumbra/shadows/registry.h"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "penumbra/core/random.h"
@@ -137,15 +138,38 @@ class Pcss final : public ShadowAlgorithm {
     } else if (l.shape == LightShape::Disk) {
       wL[0] = wL[1] = 2.0 * l.size.x;
     }
+    const std::size_t npix = vis.size();
+    if (aovsOn_) {
+      // NaN where not computed (background, back-facing, outside the map, early out).
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      aovs_ = {{"blocker_depth", "scene units", "average depth of the blockers found by the search", {}},
+               {"search_width", "texels", "width of the blocker-search region (the larger axis)", {}},
+               {"filter_width", "texels", "width of the filter kernel from the penumbra estimate (mean of the axes)", {}},
+               {"umbra_early_out", "", "1 where the min-max pyramid decided the umbra without taps", {}}};
+      for (Aov& a : aovs_) a.values.assign(npix, nan);
+    } else {
+      aovs_.clear();
+    }
     forEachReceiver(in, vis, p_.bias, p_.receiverPlane, [&](const ReceiverLookup& r, std::size_t pixel) -> double {
       if (p_.filter == PcssFilter::Pcf && (wL[0] > 0.0 || wL[1] > 0.0)) {
         // Umbra: if every texel the search or any filter kernel (at most as wide as the
         // search region, or min_filter) can read is in front of the receiver, PCF gives 0.
         const double w = std::max(2.0 * searchHalfMax(in.map(), r, wL), p_.minFilter);
-        if (pcfEarlyOut(in.map(), r, w, pyramid_) == 0) return 0.0;
+        if (pcfEarlyOut(in.map(), r, w, pyramid_) == 0) {
+          if (aovsOn_) aovs_[3].values[pixel] = 1.0f;
+          return 0.0;
+        }
       }
       const PcssEstimate e =
           pcssEstimate(in.map(), r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest);
+      if (aovsOn_) {
+        aovs_[3].values[pixel] = 0.0f;
+        aovs_[1].values[pixel] = static_cast<float>(2.0 * std::max(e.searchHalf[0], e.searchHalf[1]));
+        if (e.blockers) {
+          aovs_[0].values[pixel] = static_cast<float>(e.zBlocker);
+          aovs_[2].values[pixel] = static_cast<float>(0.5 * (e.filterTexels[0] + e.filterTexels[1]));
+        }
+      }
       if (!e.blockers && (wL[0] > 0.0 || wL[1] > 0.0)) return 1.0;
       const double fx = e.blockers ? e.filterTexels[0] : p_.minFilter, fy = e.blockers ? e.filterTexels[1] : p_.minFilter;
       if (p_.filter == PcssFilter::Pcf) {
@@ -191,6 +215,12 @@ class Pcss final : public ShadowAlgorithm {
   DepthRange range_;
   MapImage payload_;
   SummedAreaTable sat_;
+  bool aovsOn_ = false;
+  std::vector<Aov> aovs_;
+
+ public:
+  void enableAovs(bool on) override { aovsOn_ = on; }
+  [[nodiscard]] std::span<const Aov> aovs() const override { return aovs_; }
 };
 
 }  // namespace

@@ -25,8 +25,7 @@ class Vsm final : public MomentAlgorithm {
   }
 
  protected:
-  double visibility(double z, const ReceiverLookup& r) const override {
-    double m[2];
+  void moments(const ReceiverLookup& r, double (&m)[2]) const {
     if (sat_) {
       satMean(r, m);
     } else {
@@ -35,7 +34,23 @@ class Vsm final : public MomentAlgorithm {
       m[0] = f[0];
       m[1] = f[1];
     }
+  }
+  double visibility(double z, const ReceiverLookup& r) const override {
+    double m[2];
+    moments(r, m);
     return chebyshevVisibility(z, m[0], m[1], minVar_, bleed_);
+  }
+  [[nodiscard]] std::vector<Aov> aovSpecs() const override {
+    return {{"mean_depth", "normalised depth", "filtered first moment at the receiver", {}},
+            {"variance", "normalised depth^2", "filtered variance m2 - m1^2 at the receiver, before min_variance", {}},
+            {"receiver_depth", "normalised depth", "the receiver's depth compared against the moments", {}}};
+  }
+  void recordAovs(double z, const ReceiverLookup& r, std::size_t pixel) override {
+    double m[2];
+    moments(r, m);
+    aovs_[0].values[pixel] = static_cast<float>(m[0]);
+    aovs_[1].values[pixel] = static_cast<float>(m[1] - m[0] * m[0]);
+    aovs_[2].values[pixel] = static_cast<float>(z);
   }
 
  private:

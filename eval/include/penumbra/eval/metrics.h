@@ -53,4 +53,36 @@ double temporalInstability(std::span<const float> v, std::span<const float> vPre
 /// Column names and values of one metrics row, in a fixed order (metrics.csv).
 std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m);
 
+/// The same error statistics as computeMetrics' `all`, over the pixels where
+/// `region[i]` is nonzero (e.g. where two occluders' shadows overlap).
+ErrorStats regionErrorStats(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> region,
+                            int width, int height);
+
+/// Artifacts (the interim report's "smooth edge" criterion, counted): connected
+/// regions, with 8-connectivity, of covered pixels with |V - V_ref| > threshold,
+/// counting only regions of at least `minPixels` pixels (smaller ones are the
+/// reference's own noise at the default sample count).
+struct ArtifactCount {
+  std::uint64_t regions = 0;        // regions of at least minPixels pixels
+  std::uint64_t pixels = 0;         // pixels in those regions
+  std::uint64_t largest = 0;        // pixels in the largest region
+};
+ArtifactCount countArtifacts(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> covered,
+                             int width, int height, float threshold = 0.1f, std::uint64_t minPixels = 4);
+
+/// Per-sample agreement of two occlusion-mask sets over the same light samples:
+/// the fraction of (covered pixel, sample) pairs whose occlusion bits are equal.
+/// Masks are `wordsPerPixel` 64-bit words per pixel, sample i in word i / 64 bit
+/// i % 64 (shadows/algorithm.h's SampleMasks); bits beyond `samples` are ignored.
+double sampleAgreement(std::span<const std::uint64_t> a, std::span<const std::uint64_t> b,
+                       std::span<const std::uint8_t> covered, int samples, int wordsPerPixel);
+
+/// The visibility of the combined image of several lights: per pixel the
+/// light-weighted mean V_c = sum_l w_l V_l / sum_l w_l, with w_l the light's
+/// unshadowed direct contribution there (render/shading.h, unshadowedLuminance);
+/// 1 where no light reaches the pixel. The interim report's "multiple lights"
+/// criterion is the error of V_c against the truth's V_c.
+std::vector<float> combinedVisibility(std::span<const std::span<const float>> visibility,
+                                      std::span<const std::span<const float>> weights);
+
 }  // namespace penumbra

@@ -37,10 +37,13 @@ struct RenderOptions {
   std::uint64_t seed = 0;                  // base seed handed to the algorithm
   std::optional<glm::ivec2> resolution;    // camera image override, pixels, 1..16384 each; unset = the scene's
   std::optional<glm::ivec2> mapSize;       // every light's map override, texels, 1..16384 each; unset = the scene's
+  double sizeScale = 1.0;                  // multiplies the camera resolution and every map size, after the
+                                           // overrides (quick runs of a study); results rounded, at least 1
+  bool aovs = false;                       // ask the algorithm for its AOVs (LightOutput::aovs)
 };
 
-/// Throws an InputError option error (tile_size, threads, resolution, map_size)
-/// for a setting out of range.
+/// Throws an InputError option error (tile_size, threads, resolution, map_size,
+/// scale) for a setting out of range.
 void validateRenderOptions(const RenderOptions& options);
 
 /// The scene at `frame` with the options' overrides applied (camera resolution,
@@ -68,6 +71,7 @@ struct LightOutput {
   std::vector<float> visibility;         // V per pixel
   Counters counters;                     // the algorithm's counters
   SampleMasks masks;                     // when the algorithm produced them (else empty)
+  std::vector<Aov> aovs;                 // when RenderOptions::aovs is set and the algorithm has any
   double lightRasterMs = 0.0, mapBuildMs = 0.0, shadowMs = 0.0;
 };
 
@@ -96,6 +100,8 @@ class FrameRenderer {
   const FrameOutput& render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                             const std::string& progressLabel = "");
 
+  /// The output of the last render() call (valid until the next one).
+  [[nodiscard]] const FrameOutput& last() const;
   [[nodiscard]] const RenderOptions& options() const;
   /// Worker threads actually used.
   [[nodiscard]] int threads() const;

@@ -26,6 +26,13 @@ namespace penumbra {
 void shadeFrame(const Scene& frameScene, const ViewSampleBuffer& view, std::span<const std::span<const float>> visibility,
                 std::vector<glm::vec3>& linearRgb);
 
+/// Light `light`'s unshadowed direct contribution per pixel, as a luminance:
+///   Y(intensity) * max(0, n . l) * E(p)   (Rec. 709 weights; no albedo, no V),
+/// 0 for background pixels. These are the weights of the combined visibility of
+/// several lights (eval/metrics.h, combinedVisibility).
+void unshadowedLuminance(const Scene& frameScene, const ViewSampleBuffer& view, std::size_t light,
+                         std::vector<float>& out);
+
 /// Linear [0, inf) to 8-bit sRGB, clamped.
 std::uint8_t linearToSrgb8(float linear);
 

@@ -45,6 +45,7 @@ struct MeshInfo {
   std::uint32_t submeshes = 0;
   bool hasNormals = false;
   glm::vec3 boundsMin{0.0f}, boundsMax{0.0f};  // object-space bounds of kept geometry
+  std::uint64_t contentHash = 0;  // FNV-1a 64 of the file's bytes (studies key their cells on it)
 };
 
 struct LoadedMesh {

@@ -129,6 +129,7 @@ struct Scene {
   std::string name;
   std::string description;
   std::uint64_t contentHash = 0;  // FNV-1a 64 of the scene file's bytes
+  std::uint64_t inputsHash = 0;   // the scene file's bytes and every loaded mesh file's bytes, in load order
   Camera camera;
   float ambient = 0.03f;         // ambient term added to every lit surface, linear
   glm::vec3 background{0.02f};   // linear RGB of pixels with no surface

@@ -114,6 +114,17 @@ struct ShadowInputs {
   }
 };
 
+/// An arbitrary output variable: a named per-pixel intermediate buffer that shows
+/// *why* an algorithm gets a pixel wrong (PCSS's average blocker depth and filter
+/// width, VSM's variance, afsm's pair tests). One value per camera pixel, NaN where
+/// it does not apply (background, outside the map, not computed).
+struct Aov {
+  std::string name;         // snake_case, unique per algorithm ("blocker_depth")
+  std::string unit;         // "scene units", "texels", "" ...
+  std::string description;  // one line
+  std::vector<float> values;
+};
+
 class ShadowAlgorithm {
  public:
   virtual ~ShadowAlgorithm() = default;
@@ -137,6 +148,11 @@ class ShadowAlgorithm {
   /// Per-sample occlusion masks of the last computeVisibility call, when the
   /// algorithm produced them (e.g. reference with dump_masks=true).
   [[nodiscard]] virtual const SampleMasks* sampleMasks() const { return nullptr; }
+  /// AOVs: the pipeline calls enableAovs(true) before a frame when they are wanted;
+  /// aovs() then returns the last computeVisibility call's buffers. Computing them
+  /// must not change the visibility.
+  virtual void enableAovs(bool /*on*/) {}
+  [[nodiscard]] virtual std::span<const Aov> aovs() const { return {}; }
 };
 
 /// An algorithm plans no light passes: every other default. Algorithms that read no

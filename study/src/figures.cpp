@@ -1,11 +1,11 @@
-#include "penumbra/app/figures.h"
+#include "penumbra/study/figures.h"
 
 #include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
 #include <cstdlib>
 
-#include "penumbra/app/outputs.h"
+#include "penumbra/study/outputs.h"
 #include "penumbra/core/error.h"
 
 namespace penumbra {

@@ -1,6 +1,11 @@
 // `penumbra compare`: render several algorithms and a ground truth over a frame
 // range, and write per-algorithm outputs, error heat maps, metrics tables and a
 // contact sheet (docs/cli.md lists the files).
+//
+// A compare is a one-scene study: the request becomes a StudySpec (one scene, one
+// configuration per --algos entry, the frames, the truth), runs through the same
+// plan, run function and metrics as `penumbra study`, with an in-memory store
+// (nothing is cached), and writes its own layout from the renders as they finish.
 #pragma once
 
 #include <filesystem>
@@ -8,8 +13,12 @@
 #include <utility>
 #include <vector>
 
-#include "penumbra/shadows/registry.h"
+#include <memory>
+
 #include "penumbra/render/frame_renderer.h"
+#include "penumbra/shadows/registry.h"
+#include "penumbra/study/plan.h"
+#include "penumbra/study/spec.h"
 
 namespace penumbra {
 
@@ -30,18 +39,12 @@ struct CompareRequest {
   bool quiet = false;
 };
 
-struct CompareEntry {
-  std::string id;  // as listed in --algos (name or name@tag); also the output folder
-  ConfiguredAlgorithm algo;
-  bool reusesTruth = false;  // same algorithm and parameters as the ground truth
-};
-
 struct CompareSetup {
   CompareRequest request;
-  Scene scene;
-  ConfiguredAlgorithm truth;
-  std::vector<CompareEntry> entries;
+  std::unique_ptr<StudySpec> spec;  // the one-scene study (the plan points into it)
+  StudyPlan plan;
   int firstFrame = 0, lastFrame = 0;
+  [[nodiscard]] const Scene& scene() const { return plan.scenes.at(0).scene; }
 };
 
 /// Parses and validates the whole request, loads the scene and checks that every

@@ -1,4 +1,4 @@
-#include "penumbra/app/outputs.h"
+#include "penumbra/study/outputs.h"
 
 #include <OpenImageIO/imageio.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/render/shading.h"
-#include "version.h"
+#include "penumbra/core/version.h"
 
 namespace penumbra {
 
@@ -70,6 +70,29 @@ void writeExr(const std::filesystem::path& path, int width, int height, const st
   writeImage(path, spec, OIIO::TypeDesc::FLOAT, data.data());
 }
 
+std::vector<float> FloatImage::channel(std::size_t c) const {
+  PENUMBRA_CHECK(c < channels.size(), "channel ", c, " of ", channels.size());
+  const std::size_t n = static_cast<std::size_t>(width) * height, nc = channels.size();
+  std::vector<float> out(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = data[i * nc + c];
+  return out;
+}
+
+FloatImage readImage(const std::filesystem::path& path) {
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) fileError(path.string(), "", "cannot read image: ", OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  FloatImage img;
+  img.width = spec.width;
+  img.height = spec.height;
+  img.channels = spec.channelnames;
+  img.data.resize(static_cast<std::size_t>(spec.width) * spec.height * spec.nchannels);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, img.data.data()))
+    fileError(path.string(), "", "cannot read image: ", in->geterror());
+  in->close();
+  return img;
+}
+
 void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
   PENUMBRA_CHECK(rgb.size() == static_cast<std::size_t>(width) * height * 3, "png data ", rgb.size());
   OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
@@ -103,6 +126,23 @@ std::uint64_t hashVisibility(const FrameOutput& f) {
   return h;
 }
 
+bool writeAovs(const std::filesystem::path& path, const FrameOutput& f) {
+  std::vector<std::string> names;
+  std::vector<const std::vector<float>*> planes;
+  for (std::size_t l = 0; l < f.lights.size(); ++l)
+    for (const Aov& a : f.lights[l].aovs) {
+      names.push_back("L" + std::to_string(l) + "." + a.name);
+      planes.push_back(&a.values);
+    }
+  if (names.empty()) return false;
+  const std::size_t n = static_cast<std::size_t>(f.view.width) * f.view.height, nc = names.size();
+  std::vector<float> data(n * nc);
+  for (std::size_t c = 0; c < nc; ++c)
+    for (std::size_t i = 0; i < n; ++i) data[i * nc + c] = (*planes[c])[i];
+  writeExr(path, f.view.width, f.view.height, names, data);
+  return true;
+}
+
 std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, const FrameOutput& f) {
   const int w = f.view.width, h = f.view.height;
   const std::size_t n = static_cast<std::size_t>(w) * h;
@@ -132,7 +172,9 @@ std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, cons
   }
   writeExr(dir / "position.exr", w, h, {"R", "G", "B", "A"}, pos);
   writeExr(dir / "normal.exr", w, h, {"R", "G", "B"}, nrm);
-  return {"image.png", "visibility.exr", "position.exr", "normal.exr"};
+  std::vector<std::string> files = {"image.png", "visibility.exr", "position.exr", "normal.exr"};
+  if (writeAovs(dir / "aovs.exr", f)) files.push_back("aovs.exr");
+  return files;
 }
 
 nlohmann::json rasterStatsJson(const RasterStats& s) {
@@ -230,8 +272,8 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   for (const auto& m : scene.meshes)
     meshes.push_back({{"path", m.path}, {"declared_vertices", m.declaredVertices}, {"vertices", m.vertices},
                       {"triangles", m.triangles}, {"dropped_degenerate", m.droppedDegenerate}});
-  stats["penumbra_version"] = PENUMBRA_VERSION;
-  stats["git_revision"] = PENUMBRA_GIT_REVISION;
+  stats["penumbra_version"] = penumbraVersion();
+  stats["git_revision"] = gitRevision();
   stats["scene"] = {{"path", std::filesystem::absolute(scene.path).lexically_normal().string()},
                     {"name", scene.name},
                     {"content_hash", "fnv1a64:" + hash.str()},

@@ -25,14 +25,28 @@ void prepareOutputDir(const std::filesystem::path& dir);
 /// Writes a float image with the given channel names (EXR) atomically.
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
               const std::vector<float>& interleaved);
+/// Reads a float image (any format OpenImageIO reads): its channel names and the
+/// interleaved values. Throws InputError for a missing or unreadable file.
+struct FloatImage {
+  int width = 0, height = 0;
+  std::vector<std::string> channels;
+  std::vector<float> data;  // interleaved
+  /// One channel as a plane (width * height values).
+  [[nodiscard]] std::vector<float> channel(std::size_t c) const;
+};
+FloatImage readImage(const std::filesystem::path& path);
 /// Writes an 8-bit sRGB RGB image (PNG) atomically.
 void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb);
 /// Writes text atomically.
 void writeTextFile(const std::filesystem::path& path, const std::string& text);
 
-/// image.png, visibility.exr, position.exr, normal.exr for one frame. Returns the
-/// file names written.
+/// image.png, visibility.exr, position.exr, normal.exr for one frame, and aovs.exr
+/// when the algorithm exposed AOVs (channels `L<light>.<name>`). Returns the file
+/// names written.
 std::vector<std::string> writeFrameImages(const std::filesystem::path& dir, const FrameOutput& frame);
+/// aovs.exr: every light's AOVs as channels `L<light>.<name>`; false (nothing
+/// written) when there are none.
+bool writeAovs(const std::filesystem::path& path, const FrameOutput& frame);
 
 /// FNV-1a hash of the visibility buffers and of the tone-mapped image, for
 /// checking determinism from the command line.

@@ -1,0 +1,82 @@
+// Running a study: `penumbra study STUDY --out DIR` (docs/studies.md).
+//
+//   1. plan: load the scenes, expand the grid, compute every key (study/plan.h);
+//      every input problem is reported before anything is written;
+//   2. for each ground truth (in plan order): load it from DIR or compute and store
+//      it; then each of its cells: reuse it when DIR has its key, else render the
+//      configuration (repeat times), measure it against the truth and store it;
+//   3. aggregate every cell into DIR/results.csv and DIR/results.json (temporal
+//      instability between consecutive frames is computed here, from the stored
+//      visibility);
+//   4. build the report, DIR/report/index.html (study/report.h).
+//
+// Cells run one at a time, each with the requested threads, so timings are not
+// disturbed. Progress goes to stderr: cells done of total, the current cell and an
+// ETA from the cells measured so far.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "penumbra/study/plan.h"
+#include "penumbra/study/spec.h"
+#include "penumbra/study/store.h"
+
+namespace penumbra {
+
+struct StudyRunOptions {
+  bool dryRun = false;    // list the cells, mark the cached ones, estimate the time; run nothing
+  bool quiet = false;     // no progress
+  bool report = true;     // build report/index.html
+  /// Test hook: SIGKILL this process after this many computed cells (< 0: never).
+  /// Also read from the environment variable PENUMBRA_TEST_KILL_AFTER_CELLS.
+  int killAfterCells = -1;
+};
+
+/// One row of the results: one cell x one light.
+struct ResultsTable {
+  std::vector<std::string> columns;        // in order
+  std::vector<nlohmann::ordered_json> rows;
+};
+
+struct StudySummary {
+  std::size_t cells = 0, cellsReused = 0, cellsComputed = 0;
+  std::size_t truths = 0, truthsReused = 0, truthsComputed = 0;
+  double renderSeconds = 0.0;   // wall time inside renders (truths and cells)
+  double totalSeconds = 0.0;    // the whole run, report included
+  double reportSeconds = 0.0;   // building the report (plots included)
+  double plotSeconds = 0.0;     // of which, drawing the plots
+  std::filesystem::path results, report;
+};
+
+/// A computed render, with the renderer's output (compare writes its per-algorithm
+/// folders from it).
+struct RenderEvent {
+  const PlannedCell* cell = nullptr;      // nullptr for a ground truth's own run
+  const PlannedTruth* truth = nullptr;
+  const TruthData* truthData = nullptr;   // the truth it is measured against (nullptr for the truth itself)
+  const RunResult* run = nullptr;
+  const FrameOutput* frame = nullptr;
+  const CellMetrics* metrics = nullptr;   // nullptr for the truth itself
+};
+using RenderSink = std::function<void(const RenderEvent&)>;
+
+/// Runs the plan against `store`; returns the results table. `sink` may be empty.
+ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOptions& options, StudySummary& summary,
+                     const RenderSink& sink = {});
+
+/// The whole study into `outDir` (plan, run, results files, report).
+StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& options);
+
+/// results.csv text of a table.
+std::string resultsCsv(const ResultsTable& table);
+
+/// CPU model, cores, caches (sysfs) and memory of this machine, for machine.json.
+nlohmann::json machineDescription();
+
+}  // namespace penumbra

@@ -1,0 +1,61 @@
+// Where a study keeps its finished work, keyed by content (study/plan.h):
+//
+//   DIR/truths/<truth key>/   truth.json, visibility.exr (+ masks.bin, overlap.exr, weights.exr)
+//   DIR/renders/<render key>/ render.json, visibility.exr, image.png (+ aovs.exr)
+//   DIR/cells/<cell key>.json metrics of one render against one truth
+//
+// Every entry is written whole into a temporary sibling (`.tmp-<pid>-<key>`) and
+// renamed into place, so an entry either exists completely or not at all: a
+// SIGKILL at any moment loses at most the entries in flight, and the next run
+// removes the temporaries it left. The memory store keeps the same things in
+// memory (`penumbra compare`, which caches nothing).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "penumbra/study/run.h"
+
+namespace penumbra {
+
+/// A render as stored: what the metrics and the report need.
+struct StoredRender {
+  nlohmann::json meta;                          // render.json
+  std::vector<std::vector<float>> visibility;   // per light
+  std::filesystem::path image;                  // image.png (empty in memory)
+  std::filesystem::path aovs;                   // aovs.exr, when present
+};
+
+class StudyStore {
+ public:
+  virtual ~StudyStore() = default;
+  virtual bool hasTruth(const std::string& key) = 0;
+  /// `withMasks` false skips the per-sample masks (large; only sample agreement needs them).
+  virtual TruthData loadTruth(const std::string& key, bool withMasks = true) = 0;
+  virtual void saveTruth(const std::string& key, const TruthData& truth, const nlohmann::json& meta) = 0;
+
+  virtual bool hasRender(const std::string& key) = 0;
+  virtual StoredRender loadRender(const std::string& key) = 0;
+  /// `frame` is the renderer's output of this run (its images are written from it).
+  virtual void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame,
+                          const nlohmann::json& meta) = 0;
+
+  virtual std::optional<nlohmann::json> loadCell(const std::string& key) = 0;
+  virtual void saveCell(const std::string& key, const nlohmann::json& cell) = 0;
+
+  /// The directory entries live in (empty for the memory store).
+  [[nodiscard]] virtual std::filesystem::path directory() const { return {}; }
+};
+
+/// The on-disk store under `dir` (created if needed). Removes temporaries left by
+/// killed runs.
+std::unique_ptr<StudyStore> openDiskStore(const std::filesystem::path& dir);
+std::unique_ptr<StudyStore> makeMemoryStore();
+
+}  // namespace penumbra

@@ -1,0 +1,295 @@
+#include "penumbra/study/results.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "penumbra/core/error.h"
+#include "penumbra/core/version.h"
+#include "penumbra/eval/metrics.h"
+#include "penumbra/study/columns.h"
+
+namespace penumbra {
+
+namespace {
+
+using nlohmann::json;
+using ojson = nlohmann::ordered_json;
+
+/// Loads truths and renders for temporal instability, keeping the last few.
+class BufferCache {
+ public:
+  explicit BufferCache(StudyStore& s) : store_(s) {}
+  /// Drops everything when the cache holds more than a few frames; references
+  /// returned before the call are invalid after it.
+  void trim() {
+    if (truths_.size() > 8) truths_.clear();
+    if (renders_.size() > 8) renders_.clear();
+  }
+  const TruthData& truth(const std::string& key) {
+    auto it = truths_.find(key);
+    if (it == truths_.end()) it = truths_.emplace(key, store_.loadTruth(key, false)).first;
+    return it->second;
+  }
+  const std::vector<std::vector<float>>& render(const std::string& key) {
+    auto it = renders_.find(key);
+    if (it == renders_.end()) it = renders_.emplace(key, store_.loadRender(key).visibility).first;
+    return it->second;
+  }
+
+ private:
+  StudyStore& store_;
+  std::map<std::string, TruthData> truths_;
+  std::map<std::string, std::vector<std::vector<float>>> renders_;
+};
+
+bool matches(const ojson& row, const CellSelector& s, const std::string& scene) {
+  if (row.at("algorithm").get<std::string>() != s.label || row.at("scene").get<std::string>() != scene) return false;
+  for (const auto& [axis, value] : s.fixed) {
+    if (!row.contains(axis) || row.at(axis).is_null()) return false;
+    // Rows hold sweep values as text (sizes as WxH); compare in that form.
+    std::string want;
+    if (value.is_string()) want = value.get<std::string>();
+    else if (value.is_array() && value.size() == 2) want = value[0].dump() + "x" + value[1].dump();
+    else want = value.dump();
+    if (row.at(axis).get<std::string>() != want) return false;
+  }
+  return true;
+}
+
+std::string selectorText(const CellSelector& s) {
+  std::string t = s.label;
+  for (const auto& [k, v] : s.fixed) t += " " + k + "=" + v.dump();
+  return t;
+}
+
+}  // namespace
+
+ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
+  const StudySpec& spec = *plan.spec;
+  ResultsTable t;
+  t.columns = {"study", "scene", "frame", "algorithm", "algo", "params"};
+  for (const SweepAxis& a : spec.sweep) t.columns.push_back(a.axis);
+  for (const char* c : {"light", "light_name"}) t.columns.emplace_back(c);
+  for (const ResultsColumn& c : resultsMetricColumns()) t.columns.push_back(c.name);
+  std::vector<std::string> counterNames;
+  std::set<std::string> counterSeen;
+
+  // Temporal instability: the previous cell of each series, by frame order.
+  std::map<std::string, const PlannedCell*> previous;
+  std::vector<const PlannedCell*> order;
+  for (const PlannedCell& c : plan.cells) order.push_back(&c);
+  std::stable_sort(order.begin(), order.end(), [](const PlannedCell* a, const PlannedCell* b) {
+    return a->seriesKey != b->seriesKey ? a->seriesKey < b->seriesKey : a->frame < b->frame;
+  });
+  std::map<const PlannedCell*, std::vector<double>> temporal;
+  BufferCache cache(store);
+  for (const PlannedCell* c : order) {
+    auto it = previous.find(c->seriesKey);
+    if (it != previous.end()) {
+      const PlannedCell* p = it->second;
+      cache.trim();
+      const TruthData& tc = cache.truth(plan.truths[c->truth].key);
+      const TruthData& tp = cache.truth(plan.truths[p->truth].key);
+      const std::vector<std::vector<float>>& vc = cache.render(c->renderKey);
+      const std::vector<std::vector<float>>& vp = cache.render(p->renderKey);
+      std::vector<double> perLight;
+      if (tc.width == tp.width && tc.height == tp.height && vc.size() == vp.size())
+        for (std::size_t l = 0; l < vc.size(); ++l)
+          perLight.push_back(temporalInstability(vc[l], vp[l], tc.visibility[l], tp.visibility[l], tc.covered,
+                                                 tp.covered, tc.width, tc.height));
+      temporal[c] = perLight;
+    }
+    previous[c->seriesKey] = c;
+  }
+
+  for (const PlannedCell& c : plan.cells) {
+    const std::optional<json> cell = store.loadCell(c.cellKey);
+    PENUMBRA_CHECK(cell.has_value(), "cell ", c.cellKey, " missing after the run");
+    const json& r = cell->at("render");
+    std::string params;
+    for (auto it = cell->at("params").begin(); it != cell->at("params").end(); ++it)
+      params += (params.empty() ? "" : ";") + it.key() + "=" + it.value().get<std::string>();
+    const json& lights = cell->at("lights");
+    for (std::size_t l = 0; l < lights.size(); ++l) {
+      const json& L = lights[l];
+      ojson row;
+      row["study"] = spec.name;
+      row["scene"] = cell->at("scene");
+      row["frame"] = c.frame;
+      row["algorithm"] = cell->at("algorithm");
+      row["algo"] = cell->at("algo");
+      row["params"] = params;
+      for (const SweepAxis& a : spec.sweep) {
+        auto v = std::find_if(c.sweep.begin(), c.sweep.end(), [&](const auto& kv) { return kv.first == a.axis; });
+        row[a.axis] = v == c.sweep.end() ? ojson(nullptr) : ojson(v->second);
+      }
+      row["light"] = l;
+      row["light_name"] = L.at("light_name");
+      const json& m = L.at("metrics");
+      for (const ResultsColumn& col : resultsMetricColumns()) {
+        if (m.contains(col.name)) row[col.name] = m.at(col.name);
+        else row[col.name] = nullptr;
+      }
+      auto tm = temporal.find(&c);
+      row["temporal_instability"] =
+          tm != temporal.end() && l < tm->second.size() ? ojson(tm->second[l]) : ojson(nullptr);
+      for (const char* stage : {"shadow", "map_build", "light_raster"}) {
+        const json& s = L.at(std::string(stage) + "_ms");
+        row[std::string(stage) + "_ms"] = s.at("median");
+        row[std::string(stage) + "_ms_min"] = s.at("min");
+      }
+      for (const char* stage : {"view_raster", "total"}) {
+        const json& s = r.at(std::string(stage) + "_ms");
+        row[std::string(stage) + "_ms"] = s.at("median");
+        row[std::string(stage) + "_ms_min"] = s.at("min");
+      }
+      const double total = r.at("total_ms").at("median").get<double>();
+      row["fps"] = total > 0.0 ? 1000.0 / total : 0.0;
+      row["cpu_use"] = r.at("cpu_use");
+      for (auto it = L.at("counters").begin(); it != L.at("counters").end(); ++it) {
+        const std::string name = "counter." + it.key();
+        if (counterSeen.insert(name).second) counterNames.push_back(name);
+        row[name] = it.value();
+      }
+      row["threads"] = r.at("threads");
+      row["repeat"] = r.at("repeat");
+      row["triangles"] = r.at("triangles");
+      row["resolution"] = std::to_string(r.at("width").get<int>()) + "x" + std::to_string(r.at("height").get<int>());
+      row["git_revision"] = r.at("git_revision");
+      row["scene_hash"] = cell->at("scene_hash");
+      row["key"] = c.cellKey;
+      t.rows.push_back(std::move(row));
+    }
+  }
+  for (const std::string& n : counterNames) t.columns.push_back(n);
+  for (const char* c : {"threads", "repeat", "triangles", "resolution", "git_revision", "scene_hash", "key"})
+    t.columns.emplace_back(c);
+  return t;
+}
+
+std::optional<double> selectMetric(const ResultsTable& table, const CellSelector& selector, const std::string& scene,
+                                   const std::string& metric) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (const ojson& row : table.rows) {
+    if (!matches(row, selector, scene)) continue;
+    if (!row.contains(metric) || !row.at(metric).is_number()) continue;
+    sum += row.at(metric).get<double>();
+    ++n;
+  }
+  if (n == 0) return std::nullopt;
+  return sum / static_cast<double>(n);
+}
+
+json resultsJson(const StudyPlan& plan, const ResultsTable& table) {
+  const StudySpec& spec = *plan.spec;
+  std::vector<std::string> allScenes;
+  for (const StudyScene& s : spec.scenes) allScenes.push_back(s.label);
+
+  json claims = json::array();
+  for (const Claim& c : spec.claims) {
+    const std::vector<std::string>& scenes = c.scenes.empty() ? allScenes : c.scenes;
+    json details = json::array();
+    bool all = true, missing = false;
+    for (const std::string& scene : scenes) {
+      const std::optional<double> a = selectMetric(table, c.subject, scene, c.metric);
+      if (!a) {
+        missing = true;
+        details.push_back({{"scene", scene}, {"subject", selectorText(c.subject)}, {"value", nullptr}, {"holds", nullptr}});
+        continue;
+      }
+      if (c.kind == "threshold") {
+        const bool holds = c.better == "lower" ? *a < c.value : *a > c.value;
+        all = all && holds;
+        details.push_back({{"scene", scene}, {"subject", selectorText(c.subject)}, {"value", *a},
+                           {"threshold", c.value}, {"holds", holds}});
+        continue;
+      }
+      for (const CellSelector& o : c.others) {
+        const std::optional<double> b = selectMetric(table, o, scene, c.metric);
+        if (!b) {
+          missing = true;
+          details.push_back({{"scene", scene}, {"subject", selectorText(c.subject)}, {"value", *a},
+                             {"other", selectorText(o)}, {"other_value", nullptr}, {"holds", nullptr}});
+          continue;
+        }
+        const bool holds = c.better == "lower" ? *a * c.factor < *b : *a > *b * c.factor;
+        all = all && holds;
+        details.push_back({{"scene", scene}, {"subject", selectorText(c.subject)}, {"value", *a},
+                           {"other", selectorText(o)}, {"other_value", *b}, {"holds", holds}});
+      }
+    }
+    const std::string status = !all ? "contradicted" : missing ? "not evaluated" : "supported";
+    claims.push_back({{"text", c.text},
+                      {"kind", c.kind},
+                      {"metric", c.metric},
+                      {"better", c.better},
+                      {"factor", c.factor},
+                      {"status", status},
+                      {"details", details}});
+  }
+
+  json tables = json::array();
+  for (const StudyTable& t : spec.tables) {
+    const std::vector<std::string>& scenes = t.scenes.empty() ? allScenes : t.scenes;
+    json rows = json::array();
+    for (const auto& [label, sel] : t.rows) {
+      json ours = json::object();
+      for (const std::string& m : t.metrics) {
+        json v = json::array();
+        for (const std::string& scene : scenes) {
+          const std::optional<double> x = selectMetric(table, sel, scene, m);
+          v.push_back(x ? json(*x) : json(nullptr));
+        }
+        ours[m] = v;
+      }
+      json paper = nullptr;
+      if (auto it = t.paper.find(label); it != t.paper.end()) {
+        paper = json::array();
+        for (const auto& x : it->second) paper.push_back(x ? json(*x) : json(nullptr));
+      }
+      rows.push_back({{"label", label}, {"cells", selectorText(sel)}, {"ours", ours}, {"paper", paper}});
+    }
+    tables.push_back({{"id", t.id},
+                      {"title", t.title},
+                      {"scenes", scenes},
+                      {"metrics", t.metrics},
+                      {"paper_label", t.paperLabel},
+                      {"rows", rows}});
+  }
+
+  json plots = json::array();
+  for (const StudyPlot& p : spec.plots)
+    plots.push_back({{"id", p.id}, {"title", p.title}, {"x", p.x}, {"y", p.y}, {"log_x", p.logX}, {"log_y", p.logY}});
+
+  json rows = json::array();
+  for (const auto& r : table.rows) rows.push_back(json::parse(r.dump()));
+  json sweep = json::array();
+  for (const SweepAxis& a : spec.sweep) sweep.push_back(a.axis);
+  json algorithms = json::array();
+  for (const StudyAlgorithm& a : spec.algorithms) algorithms.push_back({{"label", a.label}, {"algorithm", a.name}});
+  json scenes = json::array();
+  for (const PlannedScene& s : plan.scenes)
+    scenes.push_back({{"label", s.spec->label}, {"path", s.spec->path.string()}, {"frames", s.frames},
+                      {"triangles", s.triangles}, {"inputs_hash", hex64(s.inputsHash)}});
+  return {{"study", spec.name},
+          {"description", spec.description},
+          {"notes", spec.notes},
+          {"penumbra_version", penumbraVersion()},
+          {"git_revision", gitRevision()},
+          {"program_hash", hex64(plan.programHash)},
+          {"truth", {{"algorithm", spec.truth.algorithm}, {"samples", spec.truth.samples}}},
+          {"scale", spec.settings.scale},
+          {"scenes", scenes},
+          {"algorithms", algorithms},
+          {"sweep", sweep},
+          {"columns", table.columns},
+          {"rows", rows},
+          {"claims", claims},
+          {"tables", tables},
+          {"plots", plots}};
+}
+
+}  // namespace penumbra

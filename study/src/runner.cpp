@@ -1,0 +1,416 @@
+#include "penumbra/study/runner.h"
+
+#include <signal.h>
+#include <sys/utsname.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "penumbra/core/error.h"
+#include "penumbra/core/hash.h"
+#include "penumbra/core/parallel.h"
+#include "penumbra/core/timer.h"
+#include "penumbra/core/version.h"
+#include "penumbra/study/columns.h"
+#include "penumbra/study/outputs.h"
+#include "penumbra/study/report.h"
+#include "penumbra/study/results.h"
+
+namespace penumbra {
+
+namespace {
+
+using nlohmann::json;
+using ojson = nlohmann::ordered_json;
+
+std::string paramString(const ParamSet& p) {
+  std::string s;
+  for (const auto& [k, v] : p.values()) s += (s.empty() ? "" : ";") + k + "=" + v;
+  return s;
+}
+
+json timing(const TimingStats& t) { return {{"median", t.median}, {"min", t.min}}; }
+
+json sizeJson(const std::optional<glm::ivec2>& s) { return s ? json::array({s->x, s->y}) : json(nullptr); }
+
+std::string formatSeconds(double s) {
+  char buf[64];
+  if (s < 60) std::snprintf(buf, sizeof buf, "%.0f s", s);
+  else if (s < 3600) std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s / 60), static_cast<int>(s) % 60);
+  else std::snprintf(buf, sizeof buf, "%dh%02dm", static_cast<int>(s / 3600), static_cast<int>(s / 60) % 60);
+  return buf;
+}
+
+std::string describeCell(const StudyPlan& plan, const PlannedCell& c) {
+  std::string s = plan.scenes[c.scene].spec->label + " frame " + std::to_string(c.frame) + " " +
+                  plan.spec->algorithms[c.algorithm].label;
+  std::string sw;
+  for (const auto& [k, v] : c.sweep) sw += (sw.empty() ? "" : ", ") + k + "=" + v;
+  if (!sw.empty()) s += " (" + sw + ")";
+  return s;
+}
+
+/// Keeps a few renderers alive, keyed by their options, so that consecutive cells
+/// with the same settings reuse buffers (no first-touch page faults) and pools.
+class RendererCache {
+ public:
+  FrameRenderer& get(const RenderOptions& o) {
+    std::ostringstream k;
+    k << o.tileSize << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
+      << (o.resolution ? o.resolution->x : 0) << 'x' << (o.resolution ? o.resolution->y : 0) << '/'
+      << (o.mapSize ? o.mapSize->x : 0) << 'x' << (o.mapSize ? o.mapSize->y : 0) << '/' << o.sizeScale << '/'
+      << o.aovs;
+    const std::string key = k.str();
+    for (auto it = entries_.begin(); it != entries_.end(); ++it)
+      if (it->first == key) {
+        std::rotate(entries_.begin(), it, it + 1);  // most recent first
+        return *entries_.front().second;
+      }
+    if (entries_.size() >= kKeep) entries_.pop_back();
+    entries_.insert(entries_.begin(), {key, std::make_unique<FrameRenderer>(o)});
+    return *entries_.front().second;
+  }
+
+ private:
+  static constexpr std::size_t kKeep = 3;
+  std::vector<std::pair<std::string, std::unique_ptr<FrameRenderer>>> entries_;
+};
+
+json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const RenderOptions& o) {
+  json lights = json::array();
+  for (std::size_t l = 0; l < run.lights.size(); ++l) {
+    const LightRun& L = run.lights[l];
+    json counters = json::object();
+    for (const auto& [k, v] : L.counters) counters[k] = v;
+    json passes = json::array();
+    for (const LightPassOutput& p : L.passes)
+      passes.push_back({{"label", p.label}, {"tile_size", p.raster.tileSize}, {"ms", p.ms},
+                        {"raster", rasterStatsJson(p.stats)}});
+    json aovs = json::array();
+    for (const Aov& av : L.aovs) aovs.push_back({{"name", av.name}, {"unit", av.unit}, {"description", av.description}});
+    lights.push_back({{"light", l},
+                      {"light_name", L.name},
+                      {"shadow_ms", timing(L.shadowMs)},
+                      {"map_build_ms", timing(L.mapBuildMs)},
+                      {"light_raster_ms", timing(L.lightRasterMs)},
+                      {"counters", counters},
+                      {"passes", passes},
+                      {"aovs", aovs}});
+  }
+  return {{"algorithm", a.info->name},
+          {"params", a.params.values()},
+          {"width", run.width},
+          {"height", run.height},
+          {"triangles", run.triangles},
+          {"threads", run.threads},
+          {"repeat", run.repeat},
+          {"cpu_use", run.cpuUse},
+          {"tile_size", o.tileSize},
+          {"resolution_override", sizeJson(o.resolution)},
+          {"map_size_override", sizeJson(o.mapSize)},
+          {"scale", o.sizeScale},
+          {"world_build_ms", timing(run.worldBuildMs)},
+          {"view_raster_ms", timing(run.viewRasterMs)},
+          {"shade_ms", timing(run.shadeMs)},
+          {"total_ms", timing(run.totalMs)},
+          {"view_raster", rasterStatsJson(run.viewStats)},
+          {"lights", lights},
+          {"penumbra_version", penumbraVersion()},
+          {"git_revision", gitRevision()}};
+}
+
+json cellJson(const StudyPlan& plan, const PlannedCell& c, const CellMetrics& m, const json& render) {
+  const StudySpec& spec = *plan.spec;
+  const PlannedScene& ps = plan.scenes[c.scene];
+  json sweep = json::object();
+  for (const auto& [k, v] : c.sweep) sweep[k] = v;
+  json lights = json::array();
+  for (std::size_t l = 0; l < m.lights.size(); ++l) {
+    const LightMetrics& lm = m.lights[l];
+    json metrics = json::object();
+    for (const auto& [k, v] : metricColumns(lm.m)) metrics[k] = v;
+    metrics["artifacts"] = lm.artifacts.regions;
+    metrics["artifact_pixels"] = lm.artifacts.pixels;
+    if (lm.overlap) {
+      metrics["overlap_rmse"] = lm.overlap->rmse;
+      metrics["overlap_mae"] = lm.overlap->mae;
+      metrics["overlap_pixels"] = lm.overlap->pixels;
+    }
+    metrics["combined_rmse"] = m.combined.rmse;
+    metrics["combined_mae"] = m.combined.mae;
+    if (lm.sampleAgreement) metrics["sample_agreement"] = *lm.sampleAgreement;
+    json L = render.at("lights").at(l);
+    L["metrics"] = metrics;
+    lights.push_back(L);
+  }
+  return {{"key", c.cellKey},
+          {"render_key", c.renderKey},
+          {"truth_key", plan.truths[c.truth].key},
+          {"scene", ps.spec->label},
+          {"scene_hash", hex64(ps.inputsHash)},
+          {"frame", c.frame},
+          {"algorithm", spec.algorithms[c.algorithm].label},
+          {"algo", spec.algorithms[c.algorithm].name},
+          {"params", render.at("params")},
+          {"sweep", sweep},
+          {"render", render},
+          {"lights", lights}};
+}
+
+}  // namespace
+
+ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOptions& opt, StudySummary& summary,
+                     const RenderSink& sink) {
+  const StudySpec& spec = *plan.spec;
+  const MetricSettings ms{spec.settings.artifactThreshold, spec.settings.artifactMinPixels};
+  int killAfter = opt.killAfterCells;
+  if (const char* env = std::getenv("PENUMBRA_TEST_KILL_AFTER_CELLS"); env && *env) killAfter = std::atoi(env);
+  summary.cells = plan.cells.size();
+  summary.truths = plan.truths.size();
+
+  // Estimates for the ETA: remaining estimate x (measured / estimated so far).
+  double estimatedTotal = 0.0;
+  std::vector<double> estimate(plan.cells.size());
+  for (std::size_t i = 0; i < plan.cells.size(); ++i) estimatedTotal += estimate[i] = estimateCellSeconds(plan, plan.cells[i]);
+  std::vector<double> truthEstimate(plan.truths.size());
+  for (std::size_t i = 0; i < plan.truths.size(); ++i) estimatedTotal += truthEstimate[i] = estimateTruthSeconds(plan, plan.truths[i]);
+  double estimatedRemaining = estimatedTotal, measured = 0.0, estimatedMeasured = 0.0;
+  auto eta = [&] {
+    const double k = estimatedMeasured > 0.0 ? measured / estimatedMeasured : 1.0;
+    return formatSeconds(std::max(0.0, estimatedRemaining * k));
+  };
+
+  RendererCache renderers;
+  std::size_t done = 0, computed = 0;
+  std::size_t ci = 0;
+  while (ci < plan.cells.size()) {
+    const std::size_t ti = plan.cells[ci].truth;
+    std::size_t cj = ci;
+    while (cj < plan.cells.size() && plan.cells[cj].truth == ti) ++cj;
+    const PlannedTruth& T = plan.truths[ti];
+    const PlannedScene& ps = plan.scenes[T.scene];
+
+    // Cells of this truth already stored.
+    std::vector<std::optional<json>> cached(cj - ci);
+    bool allCached = true;
+    for (std::size_t k = ci; k < cj; ++k) {
+      cached[k - ci] = store.loadCell(plan.cells[k].cellKey);
+      allCached = allCached && cached[k - ci].has_value();
+    }
+    // Renders produced by the truth's own run (sameRender), kept for evaluation.
+    std::map<std::size_t, RunResult> fromTruth;
+    TruthData truth;
+    bool haveTruth = false;
+    if (!allCached) {
+      if (store.hasTruth(T.key)) {
+        truth = store.loadTruth(T.key, T.masks);
+        ++summary.truthsReused;
+      } else {
+        ConfiguredAlgorithm a = makeAlgorithm(T.algorithm, T.params);
+        FrameRenderer& r = renderers.get(T.options);
+        if (!opt.quiet)
+          std::fprintf(stderr, "study %s: truth %s frame %d (%s)  ETA %s\n", spec.name.c_str(), ps.spec->label.c_str(),
+                       T.frame, paramString(a.params).c_str(), eta().c_str());
+        const Stopwatch w;
+        RunResult run = runRender(r, ps.scene, T.frame, *a.algorithm, 1, opt.quiet ? "" : "truth");
+        truth = truthFrom(run);
+        if (T.overlap) truth.overlap = overlapRegions(r.last(), spec.settings.overlapSamples, spec.settings.seed);
+        const json meta = {{"scene", ps.spec->label}, {"frame", T.frame}, {"algorithm", T.algorithm},
+                           {"params", a.params.values()}, {"render", renderMeta(run, a, T.options)}};
+        store.saveTruth(T.key, truth, meta);
+        if (sink) sink(RenderEvent{nullptr, &T, nullptr, &run, &r.last(), nullptr});
+        for (std::size_t k : T.sameRender) {
+          if (store.loadCell(plan.cells[k].cellKey)) continue;
+          store.saveRender(plan.cells[k].renderKey, run, r.last(), renderMeta(run, a, plan.cells[k].options));
+          fromTruth.emplace(k, run);
+          if (sink) {
+            const CellMetrics m = evaluate(run, truth, ms);
+            sink(RenderEvent{&plan.cells[k], &T, &truth, &run, &r.last(), &m});
+          }
+        }
+        const double s = w.seconds();
+        summary.renderSeconds += s;
+        measured += s;
+        estimatedMeasured += truthEstimate[ti];
+        ++summary.truthsComputed;
+      }
+      haveTruth = true;
+    }
+    estimatedRemaining -= truthEstimate[ti];
+
+    for (std::size_t k = ci; k < cj; ++k) {
+      const PlannedCell& c = plan.cells[k];
+      ++done;
+      estimatedRemaining -= estimate[k];
+      if (cached[k - ci]) {
+        ++summary.cellsReused;
+        continue;
+      }
+      PENUMBRA_CHECK(haveTruth, "cell without truth");
+      const StudyAlgorithm& alg = spec.algorithms[c.algorithm];
+      ConfiguredAlgorithm a = makeAlgorithm(alg.name, c.params);
+      const Stopwatch w;
+      json meta;
+      CellMetrics metrics;
+      if (auto it = fromTruth.find(k); it != fromTruth.end()) {
+        meta = renderMeta(it->second, a, c.options);
+        metrics = evaluate(it->second, truth, ms);
+      } else if (store.hasRender(c.renderKey) && !T.masks) {
+        // Rendered before (another truth's cell): measure the stored buffers.
+        StoredRender sr = store.loadRender(c.renderKey);
+        meta = sr.meta;
+        metrics = evaluate(sr.visibility, truth, ms);
+      } else {
+        FrameRenderer& r = renderers.get(c.options);
+        const RunResult run =
+            runRender(r, ps.scene, c.frame, *a.algorithm, c.repeat, opt.quiet ? "" : alg.label);
+        meta = renderMeta(run, a, c.options);
+        store.saveRender(c.renderKey, run, r.last(), meta);
+        metrics = evaluate(run, truth, ms);
+        if (sink) sink(RenderEvent{&c, &T, &truth, &run, &r.last(), &metrics});
+      }
+      store.saveCell(c.cellKey, cellJson(plan, c, metrics, meta));
+      const double s = w.seconds();
+      summary.renderSeconds += s;
+      measured += s;
+      estimatedMeasured += estimate[k];
+      ++summary.cellsComputed;
+      ++computed;
+      if (!opt.quiet)
+        std::fprintf(stderr, "study %s: [%zu/%zu] %s  %.2f s  ETA %s\n", spec.name.c_str(), done, plan.cells.size(),
+                     describeCell(plan, c).c_str(), s, eta().c_str());
+      if (killAfter >= 0 && static_cast<int>(computed) >= killAfter) {
+        std::fflush(stderr);
+        ::kill(::getpid(), SIGKILL);  // test hook: simulate a crash between cells
+      }
+    }
+    ci = cj;
+  }
+  return aggregateResults(plan, store);
+}
+
+std::string resultsCsv(const ResultsTable& t) {
+  std::ostringstream csv;
+  for (std::size_t i = 0; i < t.columns.size(); ++i) csv << (i ? "," : "") << t.columns[i];
+  csv << "\n";
+  for (const auto& r : t.rows) {
+    for (std::size_t i = 0; i < t.columns.size(); ++i) {
+      csv << (i ? "," : "");
+      if (!r.contains(t.columns[i])) continue;
+      const auto& v = r.at(t.columns[i]);
+      if (v.is_null()) continue;
+      if (v.is_string()) {
+        std::string s = v.get<std::string>();
+        std::string q;
+        for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+        csv << '"' << q << '"';
+      } else if (v.is_number_float()) {
+        csv << std::setprecision(9) << v.get<double>();
+      } else {
+        csv << v.dump();
+      }
+    }
+    csv << "\n";
+  }
+  return csv.str();
+}
+
+json machineDescription() {
+  json m;
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpu, line))
+    if (line.rfind("model name", 0) == 0) {
+      m["cpu"] = line.substr(line.find(':') + 2);
+      break;
+    }
+  m["hardware_threads"] = ThreadPool::hardwareThreads();
+  json caches = json::array();
+  for (int i = 0; i < 8; ++i) {
+    const std::string base = "/sys/devices/system/cpu/cpu0/cache/index" + std::to_string(i) + "/";
+    std::ifstream level(base + "level"), type(base + "type"), size(base + "size");
+    if (!level) break;
+    std::string lv, ty, sz;
+    level >> lv;
+    type >> ty;
+    size >> sz;
+    caches.push_back({{"level", lv}, {"type", ty}, {"size", sz}});
+  }
+  m["caches"] = caches;
+  std::ifstream mem("/proc/meminfo");
+  while (std::getline(mem, line))
+    if (line.rfind("MemTotal", 0) == 0) {
+      m["memory"] = line.substr(line.find(':') + 1);
+      break;
+    }
+  utsname u{};
+  if (uname(&u) == 0) m["os"] = std::string(u.sysname) + " " + u.release + " " + u.machine;
+  m["penumbra_version"] = penumbraVersion();
+  m["git_revision"] = gitRevision();
+  return m;
+}
+
+StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& opt) {
+  const Stopwatch total;
+  StudySummary summary;
+  const StudyPlan plan = planStudy(spec);  // every input problem before anything is written
+  if (opt.dryRun) {
+    std::unique_ptr<StudyStore> store;
+    std::error_code ec;
+    const bool existing = std::filesystem::is_directory(outDir / "cells", ec);
+    if (existing) store = openDiskStore(outDir);
+    double seconds = 0.0, cachedSeconds = 0.0;
+    std::size_t cached = 0;
+    std::set<std::size_t> truthsNeeded;
+    for (const PlannedCell& c : plan.cells) {
+      const bool hit = existing && store->loadCell(c.cellKey).has_value();
+      const double e = estimateCellSeconds(plan, c);
+      std::printf("%s %-60s %s  ~%s\n", hit ? "cached " : "pending", describeCell(plan, c).c_str(), c.cellKey.c_str(),
+                  formatSeconds(e).c_str());
+      (hit ? cachedSeconds : seconds) += e;
+      cached += hit;
+      if (!hit) truthsNeeded.insert(c.truth);
+    }
+    for (std::size_t t : truthsNeeded)
+      if (!(existing && store->hasTruth(plan.truths[t].key))) seconds += estimateTruthSeconds(plan, plan.truths[t]);
+    std::printf("%zu cells (%zu cached, %zu to run), %zu truths; estimated %s to run (a rough model, "
+                "study/plan.h)\n",
+                plan.cells.size(), cached, plan.cells.size() - cached, plan.truths.size(), formatSeconds(seconds).c_str());
+    summary.cells = plan.cells.size();
+    summary.cellsReused = cached;
+    return summary;
+  }
+
+  std::error_code ec;
+  std::filesystem::create_directories(outDir, ec);
+  if (ec || !std::filesystem::is_directory(outDir, ec))
+    inputError(outDir.string(), ": cannot create the study's output directory");
+  std::unique_ptr<StudyStore> store = openDiskStore(outDir);
+  writeTextFile(outDir / "study.json", spec.source.dump(2) + "\n");
+  writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
+
+  const ResultsTable table = runPlan(plan, *store, opt, summary);
+  const Stopwatch reportWatch;
+  const json doc = resultsJson(plan, table);
+  writeTextFile(outDir / "results.csv", resultsCsv(table));
+  writeTextFile(outDir / "results.json", doc.dump(1) + "\n");
+  summary.results = outDir / "results.csv";
+  if (opt.report) {
+    const ReportTimes t = buildReport(plan, *store, doc, outDir / "report", opt.quiet);
+    summary.plotSeconds = t.plotSeconds;
+    summary.report = outDir / "report" / "index.html";
+  }
+  summary.reportSeconds = reportWatch.seconds();
+  summary.totalSeconds = total.seconds();
+  return summary;
+}
+
+}  // namespace penumbra
