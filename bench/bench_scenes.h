@@ -11,6 +11,7 @@
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view.h"
 #include "penumbra/raster/view_samples.h"
+#include "penumbra/render/frame_renderer.h"
 #include "penumbra/scenes/scene.h"
 
 #ifndef PENUMBRA_BENCH_SCENE_DIR
@@ -75,6 +76,27 @@ inline const RenderedFrame& renderedFrame(int index) {
     renderViewSamples(r, s.camera, s.world, RasterConfig{}, slot->view);
     renderLightMap(r, s.light, s.world, RasterConfig{}, slot->map);
   });
+  return *slot;
+}
+
+/// The benchmark settings for the frame pipeline: the scene file's camera
+/// (1280 x 720 for the mobile scenes), every light's map at 2048^2, `threads`.
+inline RenderOptions benchOptions(int threads = 2) {
+  RenderOptions o;
+  o.threads = threads;
+  o.mapSize = glm::ivec2(2048, 2048);
+  return o;
+}
+
+/// The scene file of case `index` (the whole scene, floor included), loaded once.
+inline const Scene& benchFileScene(int index) {
+  static std::map<int, std::unique_ptr<Scene>> cache;
+  auto& slot = cache[index];
+  if (!slot) {
+    const std::string spec = kCases[index];
+    slot = std::make_unique<Scene>(
+        loadScene(std::string(PENUMBRA_BENCH_SCENE_DIR) + "/" + spec.substr(0, spec.find(':')) + ".json"));
+  }
   return *slot;
 }
 

@@ -1,9 +1,10 @@
 // Sample-based algorithms against the Embree reference with the same light
 // samples (N = 256, jittered, seed 0): 1280x720, 2 threads, the study's bunny
-// (scene 0) and Sponza (scene 2). View samples and light maps are rendered once;
-// each iteration times beginFrame + buildMaps + computeVisibility (the reference's
-// BVH is built once in beginFrame, then refitted; afsm's list build and bitmask's
-// pyramid are part of every iteration).
+// (scene 0) and Sponza (scene 2), through the experiment layer's run function
+// (study/run.h). Each iteration renders the frame; the (manual) benchmark time is
+// the pipeline's map_build (beginFrame: the reference's BVH refit; bitmask's
+// pyramid) + light_raster (bitmask's map; none for afsm and the reference, which
+// plan no light pass) + shadow stages.
 //
 //   ./build/bench/bench_samples --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 //
@@ -14,12 +15,10 @@
 
 #include "penumbra/core/parallel.h"
 
-#include <chrono>
 
 #include "bench_scenes.h"
-#include "penumbra/raster/light_map.h"
-#include "penumbra/raster/view_samples.h"
 #include "penumbra/shadows/registry.h"
+#include "penumbra/study/run.h"
 
 namespace penumbra {
 namespace {
@@ -37,28 +36,18 @@ const std::vector<std::pair<const char*, std::vector<std::pair<std::string, std:
 void BM_SampleBased(benchmark::State& state) {
   const int sceneIndex = static_cast<int>(state.range(0));
   const auto& [name, params] = cases()[state.range(1)];
-  const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
-  const bench::BenchScene& s = bench::benchScene(sceneIndex);
+  const Scene& scene = bench::benchFileScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(name, params);
-  ThreadPool arena(2);
-  std::vector<float> vis(p.view.samples.size());
-  const FrameContext ctx{s.scene, s.world, 0};
-  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, std::span<const LightDepthMap>(&p.map, 1), 0, nullptr};
-  arena.execute([&] {
-    a.algorithm->beginFrame(ctx);  // warm-up: BVH build, buffers
-    a.algorithm->buildMaps(in);
-    a.algorithm->computeVisibility(in, vis);
-  });
+  FrameRenderer renderer(bench::benchOptions());
+  (void)runRender(renderer, scene, 0, *a.algorithm, 1);  // warm-up: BVH build, buffers
+  Counters counters;
   for (auto _ : state) {
-    arena.execute([&] {
-      a.algorithm->beginFrame(ctx);
-      a.algorithm->buildMaps(in);
-      a.algorithm->computeVisibility(in, vis);
-    });
-    benchmark::DoNotOptimize(vis.data());
+    const RunResult r = runRender(renderer, scene, 0, *a.algorithm, 1);
+    state.SetIterationTime((r.mapBuildMs.median + r.lightRasterMs.median + r.shadowMs.median) * 1e-3);
+    counters = r.lights[0].counters;
   }
-  for (const auto& [k, v] : a.algorithm->counters()) state.counters[k] = v;
-  std::string label = s.label + " " + name;
+  for (const auto& [k, v] : counters) state.counters[k] = v;
+  std::string label = std::string(bench::kCases[sceneIndex]) + " " + name;
   for (const auto& [k, v] : params) label += " " + k + "=" + v;
   state.SetLabel(label);
 }
@@ -70,7 +59,7 @@ void args(benchmark::internal::Benchmark* b) {
   for (int scene : {0, 2})
     for (int i = 0; i < static_cast<int>(cases().size()); ++i)
       if (scene == 0 || i != 3) b->Args({scene, i});
-  b->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(2);
+  b->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(2);
 }
 BENCHMARK(BM_SampleBased)->Apply(args);
 

@@ -1,23 +1,22 @@
-// Shadow-pass cost of every map-based algorithm on the mobile study's Sponza
-// (1280x720 camera, 2048^2 map, 2 threads), with the view samples and the light
-// map rendered once and reused, so only buildMaps (map_build) and
-// computeVisibility (shadow) are timed.
+// Shadow-pass cost of every map-based algorithm on the mobile study's Sponza and
+// bunny (1280x720 camera, 2048^2 map, 2 threads), through the experiment layer's
+// run function (study/run.h): every iteration renders the whole frame, and the
+// benchmark's (manual) time is the frame's map_build + shadow stages only, as the
+// pipeline measured them.
 //
 //   ./build/bench/bench_shadows --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
-// Counters: map_ms (buildMaps) and shadow_ms (computeVisibility), last iteration;
-// the benchmark time is their sum. The target compares
+// Counters: map_ms (buildMaps) and shadow_ms (computeVisibility), last iteration.
+// The target compares
 //   pcss (7x7 search, 5x5 PCF) shadow + map  vs  3 x (hard shadow + map).
 #include <benchmark/benchmark.h>
 
 #include "penumbra/core/parallel.h"
 
-#include <chrono>
 
 #include "bench_scenes.h"
-#include "penumbra/raster/light_map.h"
-#include "penumbra/raster/view_samples.h"
 #include "penumbra/shadows/registry.h"
+#include "penumbra/study/run.h"
 
 namespace penumbra {
 namespace {
@@ -41,7 +40,7 @@ const std::vector<Case>& cases() {
       {"vsm 5x5", "vsm", {}},
       {"vsm sat 5x5", "vsm", {{"sat", "true"}}},
       {"esm 5x5", "esm", {}},
-      {"csm M=8 5x5", "csm", {}},
+      {"convolution M=8 5x5", "convolution", {}},
   };
   return c;
 }
@@ -49,40 +48,27 @@ const std::vector<Case>& cases() {
 void BM_Shadow(benchmark::State& state) {
   const int sceneIndex = static_cast<int>(state.range(0));
   const Case& c = cases()[state.range(1)];
-  const bench::RenderedFrame& p = bench::renderedFrame(sceneIndex);
-  const bench::BenchScene& s = bench::benchScene(sceneIndex);
+  const Scene& scene = bench::benchFileScene(sceneIndex);
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
-  ThreadPool arena(2);
-  std::vector<float> vis(p.view.samples.size());
-  const FrameContext ctx{s.scene, s.world, 0};
-  const ShadowInputs in{p.view, s.camera, s.world, s.scene.lights[0], 0, std::span<const LightDepthMap>(&p.map, 1), 0, nullptr};
+  FrameRenderer renderer(bench::benchOptions());
+  (void)runRender(renderer, scene, 0, *a.algorithm, 1);  // warm-up: first-touch allocation of every buffer
   double mapMs = 0.0, shadowMs = 0.0;
-  arena.execute([&] {
-    a.algorithm->beginFrame(ctx);
-    a.algorithm->buildMaps(in);  // warm-up: first-touch allocation of the payload buffers
-  });
   for (auto _ : state) {
-    arena.execute([&] {
-      const auto t0 = std::chrono::steady_clock::now();
-      a.algorithm->buildMaps(in);
-      const auto t1 = std::chrono::steady_clock::now();
-      a.algorithm->computeVisibility(in, vis);
-      const auto t2 = std::chrono::steady_clock::now();
-      mapMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
-      shadowMs = std::chrono::duration<double, std::milli>(t2 - t1).count();
-    });
-    benchmark::DoNotOptimize(vis.data());
+    const RunResult r = runRender(renderer, scene, 0, *a.algorithm, 1);
+    mapMs = r.mapBuildMs.median;
+    shadowMs = r.shadowMs.median;
+    state.SetIterationTime((mapMs + shadowMs) * 1e-3);
   }
   state.counters["map_ms"] = mapMs;
   state.counters["shadow_ms"] = shadowMs;
-  state.SetLabel(s.label + " " + c.label);
+  state.SetLabel(std::string(bench::kCases[sceneIndex]) + " " + c.label);
 }
 
 void args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "case"});
   for (int scene : {2, 0})
     for (int i = 0; i < static_cast<int>(cases().size()); ++i) b->Args({scene, i});
-  b->UseRealTime()->Unit(benchmark::kMillisecond);
+  b->UseManualTime()->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_Shadow)->Apply(args);
 

@@ -10,6 +10,8 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libassimp-dev
   fonts-dejavu-core
+  python3-matplotlib   # study reports: plots, run with /usr/bin/python3
+  chromium             # the report's test in a real (headless) browser
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
 for arg in "$@"; do

@@ -27,6 +27,16 @@ penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp 
 target_link_libraries(test_shadows PRIVATE penumbra_eval)
 penumbra_test(test_eval eval/metrics_test.cpp)
 target_link_libraries(test_eval PRIVATE penumbra_eval)
+penumbra_test(test_study study/study_test.cpp)
+add_dependencies(test_study penumbra)
 penumbra_test(test_app app/cli_test.cpp)
 add_dependencies(test_app penumbra)
 target_link_libraries(test_app PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)
+
+# The study report in headless Chromium (Debian's chromium, installed by
+# scripts/install-deps.sh): loads from file:// with every image, no console
+# messages, and plots that are not blank in a screenshot.
+add_test(NAME Report.OpensInHeadlessChromiumWithEveryImageAndNoConsoleErrors
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/study/report_browser_test.py
+                 $<TARGET_FILE:penumbra> ${CMAKE_CURRENT_BINARY_DIR}/report_browser_test)
+set_tests_properties(Report.OpensInHeadlessChromiumWithEveryImageAndNoConsoleErrors PROPERTIES TIMEOUT 900)

@@ -213,10 +213,11 @@ int cmdStudy(const StudyCliArgs& a) {
   const StudySummary s = runStudy(spec, out, opt);
   if (!a.quiet && !a.dryRun) {
     std::fprintf(stderr,
-                 "study %s: %zu cells (%zu reused, %zu computed), %zu truths (%zu reused, %zu computed); renders %.1f s, "
-                 "total %.1f s (report %.1f s, of which plots %.1f s)\n",
+                 "study %s: %zu cells (%zu reused, %zu computed), %zu truths (%zu reused, %zu computed); wall %.1f s: "
+                 "renders %.1f s, metrics %.1f s, plots %.1f s, the runner's own overhead %.1f s (%.1f%% of renders)\n",
                  spec.name.c_str(), s.cells, s.cellsReused, s.cellsComputed, s.truths, s.truthsReused, s.truthsComputed,
-                 s.renderSeconds, s.totalSeconds, s.reportSeconds, s.plotSeconds);
+                 s.totalSeconds, s.renderSeconds, s.metricSeconds, s.plotSeconds, s.overheadSeconds(),
+                 s.renderSeconds > 0 ? 100.0 * s.overheadSeconds() / s.renderSeconds : 0.0);
     std::fprintf(stderr, "wrote %s and %s\n", s.results.string().c_str(),
                  s.report.empty() ? "(no report)" : s.report.string().c_str());
   }

@@ -96,6 +96,7 @@ FloatImage readImage(const std::filesystem::path& path) {
 void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
   PENUMBRA_CHECK(rgb.size() == static_cast<std::size_t>(width) * height * 3, "png data ", rgb.size());
   OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+  spec.attribute("png:compressionLevel", 2);  // fast; the images are small and the content is unchanged
   writeImage(path, spec, OIIO::TypeDesc::UINT8, rgb.data());
 }
 
@@ -131,7 +132,11 @@ bool writeAovs(const std::filesystem::path& path, const FrameOutput& f) {
   std::vector<const std::vector<float>*> planes;
   for (std::size_t l = 0; l < f.lights.size(); ++l)
     for (const Aov& a : f.lights[l].aovs) {
-      names.push_back("L" + std::to_string(l) + "." + a.name);
+      std::string name = "L";  // built up: GCC 12 -Wrestrict false positive on "L" + ... (PR 105329)
+      name += std::to_string(l);
+      name += ".";
+      name += a.name;
+      names.push_back(name);
       planes.push_back(&a.values);
     }
   if (names.empty()) return false;

@@ -124,6 +124,8 @@ StudyPlan planStudy(const StudySpec& spec) {
     for (int frame : ps.frames)
       for (std::size_t ai = 0; ai < spec.algorithms.size(); ++ai) {
         const StudyAlgorithm& alg = spec.algorithms[ai];
+        if (!alg.scenes.empty() && std::find(alg.scenes.begin(), alg.scenes.end(), ss.label) == alg.scenes.end())
+          continue;
         // The axes that apply to this configuration, then their Cartesian product.
         std::vector<const SweepAxis*> axes;
         for (const SweepAxis& ax : spec.sweep) {
@@ -149,7 +151,7 @@ StudyPlan planStudy(const StudySpec& spec) {
           o.cull = set.cull;
           o.seed = set.seed;
           o.resolution = ss.resolution ? ss.resolution : set.resolution;
-          o.mapSize = ss.mapSize ? ss.mapSize : set.mapSize;
+          o.mapSize = alg.mapSize ? alg.mapSize : ss.mapSize ? ss.mapSize : set.mapSize;
           o.sizeScale = set.scale;
           o.aovs = set.aovs;
           int truthSamples = spec.truth.samples;
@@ -163,6 +165,10 @@ StudyPlan planStudy(const StudySpec& spec) {
             else if (ax.axis == "resolution") o.resolution = sizeOf(v);
             else if (ax.axis == "map_size") o.mapSize = sizeOf(v);
             else if (ax.axis == "truth_samples") truthSamples = v.get<int>();
+            else if (ax.axis == "light_samples") {
+              truthSamples = v.get<int>();
+              if (hasParam(alg.name, "samples")) setParam(c.params, "samples", std::to_string(v.get<int>()));
+            }
             else setParam(c.params, ax.axis.substr(ax.axis.find('.') + 1), paramText(v));
           }
           if (masks && hasParam(alg.name, "dump_masks") && !given(c.params, "dump_masks"))
@@ -231,7 +237,13 @@ StudyPlan planStudy(const StudySpec& spec) {
                                   {"aovs", o.aovs},
                                   {"repeat", c.repeat}};
           c.renderKey = keyOf(renderKey);
+          // The label and sweep values are in the cell's key (they are in its row):
+          // two labels of one configuration share the render, not the cell.
+          json sweepKey = json::object();
+          for (const auto& [k, v] : c.sweep) sweepKey[k] = v;
           c.cellKey = keyOf({{"kind", "cell"},
+                             {"label", alg.label},
+                             {"sweep", sweepKey},
                              {"render", c.renderKey},
                              {"truth", plan.truths[c.truth].key},
                              {"artifact_threshold", set.artifactThreshold},
@@ -255,11 +267,12 @@ StudyPlan planStudy(const StudySpec& spec) {
   }
   // Group by truth (first-appearance order), keeping the grid order inside a group.
   std::stable_sort(cells.begin(), cells.end(), [](const PlannedCell& a, const PlannedCell& b) { return a.truth < b.truth; });
-  // The same render can appear twice (e.g. an axis value repeated in two axes' products):
-  // keep the first cell of each key.
+  // Cells are distinct: the label and the sweep values are part of every key.
   std::set<std::string> seen;
-  for (PlannedCell& c : cells)
-    if (seen.insert(c.cellKey).second) plan.cells.push_back(std::move(c));
+  for (PlannedCell& c : cells) {
+    PENUMBRA_CHECK(seen.insert(c.cellKey).second, "duplicate cell key ", c.cellKey);
+    plan.cells.push_back(std::move(c));
+  }
   // Cells that are the truth's own configuration (same algorithm, effective
   // parameters and camera settings; truths plan no light passes, so map sizes and
   // tiles do not matter... but timings do: tile and threads must match too).

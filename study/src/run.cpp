@@ -39,7 +39,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   PENUMBRA_CHECK(repeat >= 1, "repeat=", repeat);
   RunResult r;
   r.repeat = repeat;
-  std::vector<double> world, view, shade, total;
+  std::vector<double> world, view, shade, total, frameRaster, frameMaps, frameShadow;
   std::vector<std::vector<double>> shadow, mapBuild, lightRaster;
   const double cpu0 = processCpuSeconds();
   const Stopwatch wall;
@@ -49,6 +49,9 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     view.push_back(f.timings.viewRaster);
     shade.push_back(f.timings.shade);
     total.push_back(f.timings.total);
+    frameRaster.push_back(f.timings.lightRaster);
+    frameMaps.push_back(f.timings.mapBuild);
+    frameShadow.push_back(f.timings.shadow);
     const std::size_t nl = f.lights.size();
     shadow.resize(nl);
     mapBuild.resize(nl);
@@ -85,6 +88,9 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   r.viewRasterMs = timingStats(view);
   r.shadeMs = timingStats(shade);
   r.totalMs = timingStats(total);
+  r.lightRasterMs = timingStats(frameRaster);
+  r.mapBuildMs = timingStats(frameMaps);
+  r.shadowMs = timingStats(frameShadow);
   for (std::size_t l = 0; l < r.lights.size(); ++l) {
     r.lights[l].shadowMs = timingStats(shadow[l]);
     r.lights[l].mapBuildMs = timingStats(mapBuild[l]);

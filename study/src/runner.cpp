@@ -221,8 +221,13 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
                        T.frame, paramString(a.params).c_str(), eta().c_str());
         const Stopwatch w;
         RunResult run = runRender(r, ps.scene, T.frame, *a.algorithm, 1, opt.quiet ? "" : "truth");
+        summary.renderSeconds += w.seconds();
         truth = truthFrom(run);
-        if (T.overlap) truth.overlap = overlapRegions(r.last(), spec.settings.overlapSamples, spec.settings.seed);
+        if (T.overlap) {
+          const Stopwatch ow;
+          truth.overlap = overlapRegions(r.last(), spec.settings.overlapSamples, spec.settings.seed);
+          summary.metricSeconds += ow.seconds();
+        }
         const json meta = {{"scene", ps.spec->label}, {"frame", T.frame}, {"algorithm", T.algorithm},
                            {"params", a.params.values()}, {"render", renderMeta(run, a, T.options)}};
         store.saveTruth(T.key, truth, meta);
@@ -237,7 +242,6 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
           }
         }
         const double s = w.seconds();
-        summary.renderSeconds += s;
         measured += s;
         estimatedMeasured += truthEstimate[ti];
         ++summary.truthsComputed;
@@ -262,24 +266,33 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
       CellMetrics metrics;
       if (auto it = fromTruth.find(k); it != fromTruth.end()) {
         meta = renderMeta(it->second, a, c.options);
+        const Stopwatch mw;
         metrics = evaluate(it->second, truth, ms);
-      } else if (store.hasRender(c.renderKey) && !T.masks) {
+        summary.metricSeconds += mw.seconds();
+      } else if (store.hasRender(c.renderKey) &&
+                 std::none_of(c.params.begin(), c.params.end(),
+                              [](const auto& kv) { return kv.first == "dump_masks" && kv.second == "true"; })) {
         // Rendered before (another truth's cell): measure the stored buffers.
         StoredRender sr = store.loadRender(c.renderKey);
         meta = sr.meta;
+        const Stopwatch mw;
         metrics = evaluate(sr.visibility, truth, ms);
+        summary.metricSeconds += mw.seconds();
       } else {
         FrameRenderer& r = renderers.get(c.options);
+        const Stopwatch rw;
         const RunResult run =
             runRender(r, ps.scene, c.frame, *a.algorithm, c.repeat, opt.quiet ? "" : alg.label);
+        summary.renderSeconds += rw.seconds();
         meta = renderMeta(run, a, c.options);
         store.saveRender(c.renderKey, run, r.last(), meta);
+        const Stopwatch mw;
         metrics = evaluate(run, truth, ms);
+        summary.metricSeconds += mw.seconds();
         if (sink) sink(RenderEvent{&c, &T, &truth, &run, &r.last(), &metrics});
       }
       store.saveCell(c.cellKey, cellJson(plan, c, metrics, meta));
       const double s = w.seconds();
-      summary.renderSeconds += s;
       measured += s;
       estimatedMeasured += estimate[k];
       ++summary.cellsComputed;
@@ -398,6 +411,7 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
   writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
 
   const ResultsTable table = runPlan(plan, *store, opt, summary);
+  summary.runSeconds = total.seconds();
   const Stopwatch reportWatch;
   const json doc = resultsJson(plan, table);
   writeTextFile(outDir / "results.csv", resultsCsv(table));

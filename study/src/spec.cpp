@@ -175,6 +175,19 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
         JsonNode n(v[i], ptr, file);
         a.name = n.string("algorithm");
         a.label = n.string("label", "");
+        a.mapSize = optionalSize(n, "map_size");
+        if (n.has("scenes")) {
+          const json& sv = n.raw("scenes");
+          if (!sv.is_array() || sv.empty()) n.failAt("scenes", "expected a non-empty array of scene labels");
+          for (std::size_t k = 0; k < sv.size(); ++k) {
+            const std::string sp = n.path("scenes") + "/" + std::to_string(k);
+            if (!sv[k].is_string()) fileError(file, sp, "expected a scene label");
+            const std::string label = sv[k].get<std::string>();
+            if (std::none_of(spec.scenes.begin(), spec.scenes.end(), [&](const StudyScene& x) { return x.label == label; }))
+              fileError(file, sp, "no scene '", label, "' in this study");
+            a.scenes.push_back(label);
+          }
+        }
         if (n.has("params")) {
           JsonNode p = n.child("params");
           for (auto it = n.raw("params").begin(); it != n.raw("params").end(); ++it)
@@ -309,10 +322,24 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
           if (!x.is_number_integer() || x.get<long long>() < 0) fileError(file, vp, "threads must be integers >= 0");
         } else if (a.axis == "resolution" || a.axis == "map_size") {
           (void)readSize(x, file, vp);
-        } else if (a.axis == "truth_samples") {
-          if (spec.truth.algorithm != "reference") fileError(file, ptr + "/axis", "truth_samples needs a reference truth");
+        } else if (a.axis == "truth_samples" || a.axis == "light_samples") {
+          if (spec.truth.algorithm != "reference") fileError(file, ptr + "/axis", a.axis, " needs a reference truth");
           if (!x.is_number_integer() || !isSupportedSampleCount(static_cast<int>(x.get<long long>())))
             fileError(file, vp, "must be 1, 16, 64, 128, 256, 1024 or 4096");
+          if (a.axis == "light_samples")
+            for (const StudyAlgorithm& alg : spec.algorithms) {
+              if (!std::any_of(findAlgorithm(alg.name).params.begin(), findAlgorithm(alg.name).params.end(),
+                               [](const ParamSpec& ps) { return ps.key == "samples"; }))
+                continue;
+              auto params = alg.params;
+              std::erase_if(params, [](const auto& kv) { return kv.first == "samples"; });
+              params.emplace_back("samples", paramString(x, file, vp));
+              try {
+                (void)makeAlgorithm(alg.name, params);
+              } catch (const InputError& e) {
+                fileError(file, vp, alg.label, ": ", e.problem());
+              }
+            }
         } else if (a.isParameter()) {
           const std::string label = a.axis.substr(0, a.axis.find('.')), key = a.axis.substr(a.axis.find('.') + 1);
           int applies = 0;
@@ -341,7 +368,8 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
                       label == "*" ? "no algorithm has parameter '" + key + "'" : "no algorithm labelled '" + label + "'");
         } else {
           fileError(file, ptr + "/axis", "unknown axis '", a.axis,
-                    "' (tile_size, threads, resolution, map_size, truth_samples, <label>.<parameter> or *.<parameter>)");
+                    "' (tile_size, threads, resolution, map_size, truth_samples, light_samples, <label>.<parameter> or "
+                    "*.<parameter>)");
         }
         a.values.push_back(x);
       }

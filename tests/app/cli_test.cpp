@@ -163,6 +163,19 @@ TEST(Cli, AlgorithmsThatReadNoMapDrawNone) {
   EXPECT_EQ(stats["timings_ms"]["light_raster"], 0.0);
 }
 
+TEST(Cli, StudyListsBuiltinsAndRejectsBadStudiesWithOneLine) {
+  const auto list = runCli("study --list");
+  EXPECT_EQ(list.exitCode, 0);
+  for (const char* s : {"quick", "s0", "mobile", "afsm"}) EXPECT_NE(list.out.find(s), std::string::npos) << s;
+  const auto dir = test::freshTempDir("studies");
+  test::writeFile(dir / "bad.json", R"({"scenes": ["cube"], "algorithms": [{"algorithm": "pcf", "params": {"taps": 2.5}}]})");
+  expectBadInput("study " + q(dir / "bad.json"), "bad.json: /algorithms/0/params/taps: expected an integer");
+  expectBadInput("study no_such_study", "no built-in study of that name");
+  expectBadInput("study quick --scale 0", "--scale 0");
+  // Nothing was run: no results.
+  EXPECT_FALSE(std::filesystem::exists(dir / "o" / "results.csv"));
+}
+
 TEST(Docs, AlgorithmTablesMatchTheRegistry) {
   // docs/algorithms.md embeds `penumbra algos --markdown` between two markers
   // (scripts/gen-algorithm-docs.sh rewrites it).

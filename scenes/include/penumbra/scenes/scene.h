@@ -67,7 +67,7 @@ struct LightMapSettings {
   int width = 1024;   // texels, 1..16384
   int height = 1024;  // texels, 1..16384
   ProjectionKind projection = ProjectionKind::Perspective;
-  float fovDeg = 0.0f;     // perspective: full field of view (both axes), degrees; 0 = spot cone or 90
+  float fovDeg = 0.0f;     // perspective: full vertical field of view, degrees (horizontal from the map's aspect); 0 = spot cone or 90
   glm::vec2 extent{0.0f};  // orthographic: world width/height of the map; 0 = fit the scene bounds
   float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
   float farPlane = 0.0f;   // orthographic only; 0 = automatic (past the scene bounds)

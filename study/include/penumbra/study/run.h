@@ -43,6 +43,9 @@ struct RunResult {
   std::vector<LightRun> lights;
   RasterStats viewStats;
   TimingStats worldBuildMs, viewRasterMs, shadeMs, totalMs;
+  /// Frame totals: every light's passes; begin-frame work (BVH refits) plus every
+  /// light's map post-processing; every light's shadow pass.
+  TimingStats lightRasterMs, mapBuildMs, shadowMs;
   double cpuUse = 0.0;     // process CPU time / wall time over the repetitions
   int threads = 0;         // worker threads used
   int repeat = 1;

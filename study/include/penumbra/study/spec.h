@@ -38,14 +38,19 @@ struct StudyAlgorithm {
   std::string label;
   std::string name;                                         // registry name (aliases resolved)
   std::vector<std::pair<std::string, std::string>> params;  // key=value as given
+  std::optional<glm::ivec2> mapSize;   // this configuration's map size (wins over the scene's and the study's)
+  std::vector<std::string> scenes;     // scene labels it runs on; empty = every scene
   std::string where;
 };
 
 /// A sweep axis; the grid is the Cartesian product of all axes. `axis` is one of
-///   tile_size, threads, resolution, map_size, truth_samples   (run settings), or
+///   tile_size, threads, resolution, map_size, truth_samples   (run settings),
+///   light_samples   the truth's samples and the `samples` parameter of every
+///                   configuration that has one, together (so masks compare), or
 ///   <label>.<key>   an algorithm parameter of one configuration, or
 ///   *.<key>         that parameter of every configuration that has it.
-/// Parameter axes multiply only the configurations they apply to.
+/// Parameter axes multiply only the configurations they apply to. Precedence of
+/// sizes: a sweep axis, then the configuration's, the scene's, the study's.
 struct SweepAxis {
   std::string axis;
   std::vector<nlohmann::json> values;  // validated for the axis

@@ -1,0 +1,381 @@
+// Studies: the file format's validation, grid expansion and keys, caching and
+// resume (kill with SIGKILL, rerun), recomputing exactly what changed, and the
+// study metrics against hand-derived values.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "penumbra/core/sampling.h"
+#include "penumbra/render/frame_renderer.h"
+#include "penumbra/study/plan.h"
+#include "penumbra/study/report.h"
+#include "penumbra/study/results.h"
+#include "penumbra/study/run.h"
+#include "penumbra/study/runner.h"
+#include "penumbra/study/spec.h"
+#include "test_support.h"
+
+namespace penumbra {
+namespace {
+
+std::string readFile(const std::filesystem::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+/// A small study: two built-in scenes at 96 x 72, three configurations, one sweep.
+std::string smallStudy(const std::string& pcfTaps = "[3, 5]", const std::string& hardBias = "0.5") {
+  return R"({
+  "name": "small",
+  "scenes": ["analytic", {"scene": "cube", "resolution": [80, 60]}],
+  "algorithms": [
+    {"label": "hard", "algorithm": "hard", "params": {"bias": )" + hardBias + R"(}},
+    "pcf",
+    {"label": "afsm", "algorithm": "afsm", "params": {"samples": 16}}
+  ],
+  "sweep": [{"axis": "pcf.taps", "values": )" + pcfTaps + R"(}],
+  "truth": {"algorithm": "reference", "samples": 16},
+  "settings": {"resolution": [96, 72], "map_size": 128, "threads": 2},
+  "claims": [{"text": "afsm agrees", "kind": "threshold", "metric": "sample_agreement", "better": "higher",
+              "subject": "afsm", "value": 0.999},
+             {"text": "pcf beats hard", "metric": "penumbra_rmse", "subject": "pcf", "others": ["hard"]}],
+  "tables": [{"title": "t", "rows": [{"label": "hard", "cells": "hard"}, {"label": "pcf 5", "cells": {"algorithm": "pcf", "pcf.taps": 5}}],
+              "metrics": ["rmse"], "paper": {"label": "paper", "values": {"hard": [1, null]}}}]
+})";
+}
+
+StudySpec studyFrom(const std::string& text, const std::string& name = "study.json") {
+  const auto dir = test::freshTempDir("spec");
+  test::writeFile(dir / name, text);
+  return loadStudy(dir / name);
+}
+
+std::string errorOf(const std::string& text) {
+  try {
+    (void)studyFrom(text);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
+  const std::string base = smallStudy();
+  struct Case {
+    std::string text, needle;
+  };
+  const std::vector<Case> cases = {
+      {"{", "study.json:1:"},  // syntax: line and column
+      {R"({"scenes": [], "algorithms": ["hard"]})", "/: 'scenes' must be a non-empty array"},
+      {R"({"scenes": ["no_such_scene"], "algorithms": ["hard"]})", "/scenes/0: no such scene file"},
+      {R"({"scenes": ["cube"], "algorithms": ["nope"]})", "/algorithms/0: unknown algorithm"},
+      {R"({"scenes": ["cube"], "algorithms": [{"algorithm": "hard", "params": {"bias": -1}}]})",
+       "/algorithms/0/params/bias: out of range"},
+      {R"({"scenes": ["cube"], "algorithms": [{"algorithm": "hard", "params": {"bais": 1}}]})",
+       "/algorithms/0/params/bais: unknown parameter"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard", "hard"]})", "/algorithms/1: label 'hard' is used twice"},
+      {R"({"scenes": ["cube"], "algorithms": [{"label": "../x", "algorithm": "hard"}]})", "/algorithms/0: label"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "sweep": [{"axis": "hard.taps", "values": [1]}]})",
+       "/sweep/0/axis: 'hard' (label hard) has no parameter 'taps'"},
+      {R"({"scenes": ["cube"], "algorithms": ["pcf"], "sweep": [{"axis": "pcf.taps", "values": [0]}]})",
+       "/sweep/0/values/0: out of range"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "sweep": [{"axis": "tile_size", "values": [3]}]})",
+       "/sweep/0/values/0: tile sizes must be integers in [4, 256]"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "sweep": [{"axis": "colour", "values": [1]}]})",
+       "/sweep/0/axis: unknown axis 'colour'"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "truth": {"samples": 100}})", "/truth/samples: must be 1, 16"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"tile_size": 1000}})", "/settings/tile_size"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"resolution": [0, 5]}})", "/settings/resolution/0"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "frames": "some"})", "/frames: expected \"all\""},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "claims": [{"text": "x", "metric": "speed", "subject": "hard", "others": ["hard"]}]})",
+       "/claims/0/metric: unknown metric 'speed'"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "claims": [{"text": "x", "metric": "rmse", "subject": "pcf", "others": ["hard"]}]})",
+       "/claims/0/subject: no algorithm labelled 'pcf'"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "colour": 1})", "/colour: unknown key"},
+  };
+  for (const Case& c : cases) {
+    const std::string e = errorOf(c.text);
+    EXPECT_NE(e.find(c.needle), std::string::npos) << "'" << c.needle << "' not in: '" << e << "'\n" << c.text;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    EXPECT_EQ(e.find("--"), std::string::npos) << "library message names a flag: " << e;
+  }
+  EXPECT_EQ(errorOf(base), "");  // the small study itself is valid
+}
+
+TEST(StudyPlan, GridExpandsOnlyTheAxesThatApplyAndSharesTruthsAcrossTiles) {
+  const StudySpec spec = studyFrom(smallStudy());
+  const StudyPlan plan = planStudy(spec);
+  // Per scene: hard 1 + pcf 2 (taps 3, 5) + afsm 1 = 4 cells; 2 scenes, 1 frame.
+  EXPECT_EQ(plan.cells.size(), 8u);
+  EXPECT_EQ(plan.truths.size(), 2u);
+  std::set<std::string> keys;
+  for (const PlannedCell& c : plan.cells) keys.insert(c.cellKey);
+  EXPECT_EQ(keys.size(), 8u);
+  // A tile-size axis multiplies every cell but not the truths (the truth does not
+  // depend on the tile size).
+  std::string tiled = smallStudy();
+  tiled.replace(tiled.find(R"("sweep": [)"), 10, R"("sweep": [{"axis": "tile_size", "values": [8, 16, 32]}, )");
+  const StudySpec spec2 = studyFrom(tiled);
+  const StudyPlan plan2 = planStudy(spec2);
+  EXPECT_EQ(plan2.cells.size(), 24u);
+  EXPECT_EQ(plan2.truths.size(), 2u);
+  // The per-scene resolution override wins over the study-wide one.
+  for (const PlannedCell& c : plan.cells) {
+    const glm::ivec2 want = plan.scenes[c.scene].spec->label == "cube" ? glm::ivec2(80, 60) : glm::ivec2(96, 72);
+    EXPECT_EQ(*c.options.resolution, want);
+  }
+  // Masks are kept for afsm (it can compare them) and for the truth.
+  bool afsmMasks = false;
+  for (const PlannedCell& c : plan.cells)
+    for (const auto& [k, v] : c.params) afsmMasks = afsmMasks || (k == "dump_masks" && v == "true");
+  EXPECT_TRUE(afsmMasks);
+  EXPECT_TRUE(plan.truths[0].masks);
+}
+
+TEST(StudyPlan, KeysChangeWithWhatDeterminesTheOutputAndNothingElse) {
+  const StudyPlan a = planStudy(studyFrom(smallStudy()));
+  const StudyPlan b = planStudy(studyFrom(smallStudy("[3, 5]", "0.7")));  // hard's bias changed
+  std::set<std::string> ka, kb;
+  for (const PlannedCell& c : a.cells) ka.insert(c.cellKey);
+  for (const PlannedCell& c : b.cells) kb.insert(c.cellKey);
+  std::vector<std::string> common;
+  std::set_intersection(ka.begin(), ka.end(), kb.begin(), kb.end(), std::back_inserter(common));
+  EXPECT_EQ(common.size(), 6u);  // only the two hard cells (one per scene) differ
+  // Writing a parameter's default explicitly changes nothing.
+  std::string explicitDefault = smallStudy();
+  explicitDefault.replace(explicitDefault.find(R"("pcf",)"), 6, R"({"label": "pcf", "algorithm": "pcf", "params": {"bilinear": true}},)");
+  const StudyPlan c = planStudy(studyFrom(explicitDefault));
+  std::set<std::string> kc;
+  for (const PlannedCell& x : c.cells) kc.insert(x.cellKey);
+  EXPECT_EQ(kc, ka);
+}
+
+/// Runs the CLI; returns the exit status (or 128 + signal).
+int runCliStatus(const std::string& args, const std::string& env = "") {
+  const std::string cmd = env + " '" + std::string(PENUMBRA_CLI_PATH) + "' " + args + " >/dev/null 2>&1";
+  const int st = std::system(cmd.c_str());
+  if (WIFSIGNALED(st)) return 128 + WTERMSIG(st);
+  const int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return code;  // the shell reports a killed child as 128 + signal too
+}
+
+/// results.csv without the columns that are timings (they differ between runs).
+std::string withoutTimings(const std::filesystem::path& csv) {
+  std::istringstream in(readFile(csv));
+  std::string header, line, out;
+  std::getline(in, header);
+  std::vector<std::string> cols;
+  {
+    std::istringstream h(header);
+    std::string c;
+    while (std::getline(h, c, ',')) cols.push_back(c);
+  }
+  auto timing = [](const std::string& c) {
+    return c.find("_ms") != std::string::npos || c == "fps" || c == "cpu_use" || c.rfind("counter.ms_", 0) == 0 ||
+           c == "counter.rays_per_second";
+  };
+  while (std::getline(in, line)) {
+    std::istringstream l(line);
+    std::string f;
+    std::size_t i = 0;
+    while (std::getline(l, f, ',')) {
+      if (i < cols.size() && !timing(cols[i])) out += f + ",";
+      ++i;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+TEST(StudyRun, AKilledStudyResumesReusingFinishedCellsWithIdenticalResults) {
+  const auto dir = test::freshTempDir("resume");
+  test::writeFile(dir / "small.json", smallStudy());
+  const std::string study = "study '" + (dir / "small.json").string() + "' --no-report -q --out ";
+  // Uninterrupted.
+  ASSERT_EQ(runCliStatus(study + "'" + (dir / "whole").string() + "'"), 0);
+  // Killed with SIGKILL after 3 computed cells, then rerun.
+  const int killed = runCliStatus(study + "'" + (dir / "killed").string() + "'", "PENUMBRA_TEST_KILL_AFTER_CELLS=3");
+  EXPECT_EQ(killed, 128 + 9);
+  EXPECT_FALSE(std::filesystem::exists(dir / "killed" / "results.csv"));
+  std::size_t finished = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "killed" / "cells"))
+    finished += e.path().extension() == ".json";
+  EXPECT_EQ(finished, 3u);
+  const auto r = test::runCli(study + "'" + (dir / "killed").string() + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  // -q prints only the report path; the summary line is checked in the next test.
+  EXPECT_EQ(withoutTimings(dir / "killed" / "results.csv"), withoutTimings(dir / "whole" / "results.csv"));
+  // No temporaries are left behind.
+  for (const char* sub : {"cells", "renders", "truths"})
+    for (const auto& e : std::filesystem::directory_iterator(dir / "killed" / sub))
+      EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+}
+
+TEST(StudyRun, ChangingOneParameterRecomputesExactlyTheAffectedCells) {
+  const auto dir = test::freshTempDir("recompute");
+  StudyRunOptions opt;
+  opt.quiet = true;
+  opt.report = false;
+  const StudySpec a = studyFrom(smallStudy());
+  const StudySummary first = runStudy(a, dir / "out", opt);
+  EXPECT_EQ(first.cellsComputed, 8u);
+  EXPECT_EQ(first.truthsComputed, 2u);
+  const StudySummary again = runStudy(a, dir / "out", opt);
+  EXPECT_EQ(again.cellsReused, 8u);
+  EXPECT_EQ(again.cellsComputed, 0u);
+  EXPECT_EQ(again.truthsComputed, 0u);
+  // hard's bias changes: its two cells (one per scene) are recomputed, nothing else.
+  const StudySpec b = studyFrom(smallStudy("[3, 5]", "0.7"));
+  const StudySummary changed = runStudy(b, dir / "out", opt);
+  EXPECT_EQ(changed.cellsComputed, 2u);
+  EXPECT_EQ(changed.cellsReused, 6u);
+  EXPECT_EQ(changed.truthsComputed, 0u);
+  // A new sweep value adds exactly its cells.
+  const StudySpec c = studyFrom(smallStudy("[3, 5, 7]", "0.7"));
+  const StudySummary grown = runStudy(c, dir / "out", opt);
+  EXPECT_EQ(grown.cellsComputed, 2u);
+  EXPECT_EQ(grown.cellsReused, 8u);
+}
+
+TEST(StudyRun, ResultsHoldEveryCellAndLightAndTheClaimsAreEvaluated) {
+  const auto dir = test::freshTempDir("results");
+  StudyRunOptions opt;
+  opt.quiet = true;
+  opt.report = false;
+  (void)runStudy(studyFrom(smallStudy()), dir, opt);
+  const auto doc = nlohmann::json::parse(readFile(dir / "results.json"));
+  EXPECT_EQ(doc["rows"].size(), 8u);  // 8 cells x 1 light
+  for (const auto& row : doc["rows"]) {
+    EXPECT_TRUE(row["rmse"].is_number());
+    EXPECT_TRUE(row["shadow_ms"].is_number());
+    EXPECT_FALSE(row["key"].get<std::string>().empty());
+    if (row["algorithm"] == "afsm") EXPECT_GE(row["sample_agreement"].get<double>(), 0.999);
+    else EXPECT_TRUE(row["sample_agreement"].is_null());
+  }
+  ASSERT_EQ(doc["claims"].size(), 2u);
+  EXPECT_EQ(doc["claims"][0]["status"], "supported");
+  EXPECT_EQ(doc["claims"][0]["details"].size(), 2u);  // one per scene
+  const auto& table = doc["tables"][0];
+  EXPECT_EQ(table["rows"][0]["paper"][0], 1.0);
+  EXPECT_TRUE(table["rows"][0]["paper"][1].is_null());
+  // The table's pcf row selects taps = 5 only: it equals that cell's RMSE.
+  double pcf5 = -1;
+  for (const auto& row : doc["rows"])
+    if (row["algorithm"] == "pcf" && row["pcf.taps"] == "5" && row["scene"] == "analytic") pcf5 = row["rmse"];
+  EXPECT_DOUBLE_EQ(table["rows"][1]["ours"]["rmse"][0].get<double>(), pcf5);
+  // machine.json and the CSV are there.
+  EXPECT_TRUE(nlohmann::json::parse(readFile(dir / "machine.json")).contains("hardware_threads"));
+  EXPECT_NE(readFile(dir / "results.csv").find("penumbra_rmse"), std::string::npos);
+}
+
+TEST(StudyMetrics, ArtifactsAreCountedAsConnectedRegionsOfAtLeastTheMinimumSize) {
+  // 12 x 8 image, truth 0.5 everywhere; the algorithm is off by 0.3 in three
+  // blobs: a 2 x 2 square, an L of 5 pixels touching only diagonally at one
+  // corner pixel (8-connected: one region), and a single pixel; plus 0.05 noise.
+  const int w = 12, h = 8;
+  std::vector<float> ref(w * h, 0.5f), v(w * h, 0.55f);
+  std::vector<std::uint8_t> cov(w * h, 1);
+  auto set = [&](int x, int y) { v[y * w + x] = 0.8f; };
+  set(1, 1), set(2, 1), set(1, 2), set(2, 2);          // 4 pixels
+  set(6, 3), set(7, 3), set(8, 3), set(8, 4), set(9, 5);  // 5 pixels, (9,5) diagonal to (8,4)
+  set(11, 7);                                           // 1 pixel
+  const ArtifactCount a = countArtifacts(v, ref, cov, w, h, 0.1f, 4);
+  EXPECT_EQ(a.regions, 2u);
+  EXPECT_EQ(a.pixels, 9u);
+  EXPECT_EQ(a.largest, 5u);
+  EXPECT_EQ(countArtifacts(v, ref, cov, w, h, 0.1f, 1).regions, 3u);
+  cov[9 * 0 + 11 + 7 * w] = 0;  // an uncovered pixel is never an artifact
+  EXPECT_EQ(countArtifacts(v, ref, cov, w, h, 0.1f, 1).regions, 2u);
+}
+
+TEST(StudyMetrics, SampleAgreementAndCombinedVisibilityByHand) {
+  // Two pixels, 70 samples (two words each); pixel 1 uncovered.
+  std::vector<std::uint64_t> a = {0b1011, 0, 0xff, 0xff}, b = {0b0011, 1ull << 5, 0, 0};
+  const std::vector<std::uint8_t> cov = {1, 0};
+  // Pixel 0 differs in bit 3 and in sample 69 (word 1 bit 5): 2 of 70.
+  EXPECT_DOUBLE_EQ(sampleAgreement(a, b, cov, 70, 2), 1.0 - 2.0 / 70.0);
+  b[1] = 1ull << 6;  // sample 70 does not exist: ignored
+  EXPECT_DOUBLE_EQ(sampleAgreement(a, b, cov, 70, 2), 1.0 - 1.0 / 70.0);
+  // Two lights with weights 3 and 1 at pixel 0, none at pixel 1.
+  const std::vector<float> v0 = {1.0f, 0.3f}, v1 = {0.0f, 0.7f}, w0 = {3.0f, 0.0f}, w1 = {1.0f, 0.0f};
+  const std::vector<std::span<const float>> vis = {v0, v1}, wts = {w0, w1};
+  const std::vector<float> c = combinedVisibility(vis, wts);
+  EXPECT_FLOAT_EQ(c[0], 0.75f);
+  EXPECT_FLOAT_EQ(c[1], 1.0f);  // no light reaches it: lit by convention
+}
+
+TEST(StudyMetrics, TheOverlapRegionMatchesTheGeometryOfTwoOccluders) {
+  // analytic_overlap: a 1 x 1 light at y = 4 facing down, 0.8 x 0.8 occluders
+  // "upper" at (-0.3, 2.5, 0) and "lower" at (0.3, 0.6, 0.1), ground at y = 0. Object
+  // k shadows ground point p when a segment from p to a light sample crosses k's
+  // square; the overlap is where both do. Computed here from the geometry.
+  Scene scene = loadScene(test::builtinScene("analytic_overlap"));
+  scene.camera.width = 160;
+  scene.camera.height = 120;
+  auto algo = makeAlgorithm("reference", {{"samples", "16"}});
+  FrameRenderer renderer(RenderOptions{32, 2, CullMode::None, 0});
+  const FrameOutput& f = renderer.render(scene, 0, *algo.algorithm);
+  const auto overlap = overlapRegions(f, 16, 0);
+  ASSERT_EQ(overlap.size(), 1u);
+  const Light& light = f.scene.lights[0];
+  const std::vector<glm::vec3> samples = LightSampleSet({16, SamplePattern::Jittered, 0, false}, 0).worldPositions(light.emitter());
+  struct Square {
+    double cx, cz, y;
+  };
+  const Square squares[2] = {{-0.3, 0.0, 2.5}, {0.3, 0.1, 0.6}};
+  std::size_t inRegion = 0, mismatch = 0;
+  for (std::size_t p = 0; p < f.view.samples.size(); ++p) {
+    const ViewSample& s = f.view.samples[p];
+    bool expected = false;
+    if (s.covered() && f.scene.objects[s.objectId].name == "ground") {
+      int shadowers = 0;
+      for (const Square& q : squares) {
+        bool any = false;
+        for (const glm::vec3& l : samples) {
+          const double t = (q.y - s.wsPos.y) / (l.y - s.wsPos.y);
+          const double x = s.wsPos.x + t * (l.x - s.wsPos.x), z = s.wsPos.z + t * (l.z - s.wsPos.z);
+          any = any || (std::abs(x - q.cx) <= 0.4 && std::abs(z - q.cz) <= 0.4);
+        }
+        shadowers += any;
+      }
+      expected = shadowers == 2;
+    }
+    inRegion += expected;
+    mismatch += expected != (overlap[0][p] != 0);
+  }
+  EXPECT_GT(inRegion, 150u);  // 259 at 160 x 120
+  EXPECT_LE(mismatch, inRegion / 50) << "of " << inRegion;  // edge ties only (ray offset, float)
+  RecordProperty("overlap_pixels", static_cast<int>(inRegion));
+  RecordProperty("mismatches", static_cast<int>(mismatch));
+}
+
+TEST(StudyReport, TheCropIsTheWindowOfLargestPenumbraError) {
+  const int w = 40, h = 30;
+  std::vector<float> err(w * h, 0.01f);
+  std::vector<std::uint8_t> pen(w * h, 1);
+  for (int y = 20; y < 26; ++y)
+    for (int x = 28; x < 34; ++x) err[y * w + x] = 1.0f;
+  // A larger error outside the penumbra does not count.
+  for (int y = 0; y < 6; ++y)
+    for (int x = 0; x < 6; ++x) {
+      err[y * w + x] = 5.0f;
+      pen[y * w + x] = 0;
+    }
+  const CropWindow c = largestErrorWindow(err, pen, w, h, 8);
+  EXPECT_EQ(c.size, 8);
+  EXPECT_LE(c.x, 28);
+  EXPECT_GE(c.x + 8, 34);
+  EXPECT_LE(c.y, 20);
+  EXPECT_GE(c.y + 8, 26);
+}
+
+}  // namespace
+}  // namespace penumbra
