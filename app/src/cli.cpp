@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include "penumbra/study/bands.h"
+#include "penumbra/study/cluster.h"
 #include "penumbra/study/compare.h"
 #include "penumbra/study/run.h"
 #include "penumbra/study/runner.h"
@@ -132,7 +134,10 @@ struct RenderArgs : CommonArgs {
   std::string algo = "hard";
   int frame = 0;
   bool aov = false;
+  std::string shard;
 };
+
+StudyShard parseShard(const std::string& text);
 
 int cmdRender(const RenderArgs& a) {
   const auto tStart = std::chrono::steady_clock::now();
@@ -140,19 +145,26 @@ int cmdRender(const RenderArgs& a) {
   ConfiguredAlgorithm algo = makeAlgorithm(a.algo, splitParams(a.algo, a.params, /*allowBare=*/true));
   RenderOptions opt = a.options();  // validates every option
   opt.aovs = a.aov;
-  FrameRenderer renderer(opt);
+  const StudyShard shard = parseShard(a.shard);
   const Scene scene = loadScene(scenePath);
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
-  (void)sceneForRun(scene, a.frame, opt);  // the overrides fit this scene
+  const Scene probe = sceneForRun(scene, a.frame, opt);  // the overrides fit this scene
+  nlohmann::json extra = {{"command", "render"}};
+  if (!a.shard.empty()) {
+    const glm::ivec2 rows = shardRows(probe.camera.height, shard.index, shard.count);
+    opt.rows = rows;
+    extra["shard"] = {{"index", shard.index}, {"count", shard.count}, {"rows", {rows.x, rows.y}}};
+  }
+  FrameRenderer renderer(opt);
   if (!a.quiet) printSceneSummary(scene);
   prepareOutputDir(a.out);
   (void)runRender(renderer, scene, a.frame, *algo.algorithm, 1, a.quiet ? "" : algo.info->name);
   const FrameOutput& f = renderer.last();
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
-  writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(),
-                       {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
+  extra["timings_ms"] = {{"wall_including_io", wallMs}};
+  writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(), extra);
   if (!a.quiet) {
     const auto& t = f.timings;
     std::fprintf(stderr,
@@ -194,8 +206,29 @@ struct StudyCliArgs {
   std::string study;
   std::string out;
   double scale = 1.0;
-  bool dryRun = false, noReport = false, list = false, quiet = false;
+  bool dryRun = false, noReport = false, list = false, quiet = false, reuseOnly = false;
+  std::string shard, stage = "all", executor = "local", slurmArgs;
+  int shards = 4;
+  bool noSubmit = false;
 };
+
+/// "I/N" with 0 <= I < N.
+StudyShard parseShard(const std::string& text) {
+  StudyShard s;
+  if (text.empty()) return s;
+  const auto slash = text.find('/');
+  try {
+    std::size_t a = 0, b = 0;
+    if (slash == std::string::npos) throw std::invalid_argument(text);
+    s.index = std::stoi(text.substr(0, slash), &a);
+    s.count = std::stoi(text.substr(slash + 1), &b);
+    if (a != slash || b != text.size() - slash - 1) throw std::invalid_argument(text);
+  } catch (const std::exception&) {
+    optionError("shard", text, "expected I/N, e.g. 0/4 (0 <= I < N)");
+  }
+  if (s.count < 1 || s.index < 0 || s.index >= s.count) optionError("shard", text, "expected 0 <= I < N and N >= 1");
+  return s;
+}
 
 int cmdStudy(const StudyCliArgs& a) {
   if (a.list) {
@@ -204,13 +237,48 @@ int cmdStudy(const StudyCliArgs& a) {
     return 0;
   }
   if (a.study.empty()) inputError("study: give a study file or a built-in study's name (penumbra study --list)");
-  const StudySpec spec = loadStudy(resolveStudyPath(a.study), a.scale);
+  const std::filesystem::path studyPath = resolveStudyPath(a.study);
+  const StudySpec spec = loadStudy(studyPath, a.scale);
   const std::filesystem::path out = a.out.empty() ? std::filesystem::path("out") / ("study_" + spec.name) : std::filesystem::path(a.out);
   StudyRunOptions opt;
   opt.dryRun = a.dryRun;
   opt.quiet = a.quiet;
   opt.report = !a.noReport;
+  opt.reuseOnly = a.reuseOnly;
+  opt.shard = parseShard(a.shard);
+  opt.stage = a.stage == "truths" ? StudyStage::Truths : a.stage == "cells" ? StudyStage::Cells : StudyStage::All;
+  if (a.executor == "slurm") {
+    if (opt.shard.sharded() || opt.stage != StudyStage::All || a.reuseOnly || a.dryRun)
+      inputError("--executor slurm plans the shards itself: drop --shard, --stage, --reuse-only and --dry-run");
+    const StudyPlan plan = planStudy(spec);  // every input problem before anything is written or submitted
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) inputError(out.string(), ": cannot create the study's output directory: ", ec.message());
+    SlurmRequest req;
+    req.study = studyPath;
+    req.out = out;
+    req.scale = a.scale;
+    req.shards = a.shards;
+    req.sbatchArgs = a.slurmArgs;
+    req.submit = !a.noSubmit;
+    const SlurmJobs jobs = submitSlurm(plan, req);
+    std::fprintf(stderr, "study %s: %zu cells, %zu truths; wrote %s/{truths,cells,report}.sbatch\n", spec.name.c_str(),
+                 plan.cells.size(), plan.truths.size(), jobs.dir.string().c_str());
+    if (!jobs.jobIds.empty())
+      std::printf("submitted jobs: truths %s, cells %s (after truths), report %s (after cells)\n",
+                  jobs.jobIds[0].c_str(), jobs.jobIds[1].c_str(), jobs.jobIds[2].c_str());
+    else
+      std::printf("not submitted; run: sbatch %s/truths.sbatch, then cells.sbatch and report.sbatch with "
+                  "--dependency=afterok:<previous job>\n", jobs.dir.string().c_str());
+    return 0;
+  }
   const StudySummary s = runStudy(spec, out, opt);
+  if (!a.quiet && !a.dryRun && (opt.shard.sharded() || opt.stage != StudyStage::All)) {
+    std::fprintf(stderr, "study %s shard %d/%d (%s): %zu cells (%zu reused, %zu computed), %zu truths computed; wall %.1f s\n",
+                 spec.name.c_str(), opt.shard.index, opt.shard.count, a.stage.c_str(), s.cellsReused + s.cellsComputed,
+                 s.cellsReused, s.cellsComputed, s.truthsComputed, s.totalSeconds);
+    return 0;
+  }
   if (!a.quiet && !a.dryRun) {
     std::fprintf(stderr,
                  "study %s: %zu cells (%zu reused, %zu computed), %zu truths (%zu reused, %zu computed); wall %.1f s: "
@@ -269,6 +337,14 @@ int runCli(int argc, char** argv) {
   render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable");
   render->add_option("--frame", ra.frame, "animation frame to render, 0-based")->capture_default_str();
   render->add_flag("--aov", ra.aov, "also write the algorithm's intermediate buffers (aovs.exr, one layer per buffer)");
+  render->add_option("--shard", ra.shard, "compute the shadows of band I of N (rows; 0 <= I < N) only; "
+                                          "`penumbra merge` assembles the bands (docs/cluster.md)");
+
+  std::string mergeOut = "out";
+  std::vector<std::string> mergeDirs;
+  CLI::App* merge = app.add_subcommand("merge", "assemble the band folders of a sharded render into one render folder");
+  merge->add_option("bands", mergeDirs, "the band folders (render --shard I/N), in any order")->required();
+  merge->add_option("--out", mergeOut, "output directory")->capture_default_str();
 
   CompareCliArgs ca;
   ca.algos = "hard";
@@ -299,6 +375,19 @@ int runCli(int argc, char** argv) {
   study->add_flag("--no-report", sa.noReport, "write results.csv/json but not report/");
   study->add_flag("--list", sa.list, "list the built-in studies");
   study->add_flag("--quiet,-q", sa.quiet, "print nothing but errors (and the report's path)");
+  study->add_option("--shard", sa.shard, "run only shard I of N (0 <= I < N), balanced by estimated cost; "
+                                         "writes the cells, not the results (docs/cluster.md)");
+  study->add_option("--stage", sa.stage, "with --shard: all (truths with their cells), truths, or cells")
+      ->check(CLI::IsMember({"all", "truths", "cells"}))
+      ->capture_default_str();
+  study->add_flag("--reuse-only", sa.reuseOnly, "compute nothing: aggregate the stored cells into results and the "
+                                                "report, or fail naming how many are missing");
+  study->add_option("--executor", sa.executor, "local, or slurm: write sbatch job arrays for the stages and submit them")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  study->add_option("--shards", sa.shards, "slurm: tasks per job array")->capture_default_str();
+  study->add_option("--slurm-args", sa.slurmArgs, "slurm: extra sbatch arguments for every job, e.g. \"--partition=gpu --time=2:00:00\"");
+  study->add_flag("--no-submit", sa.noSubmit, "slurm: write the scripts only");
 
   CLI::App* scenes = app.add_subcommand("scenes", "list the built-in scenes");
   CLI::App* algos = app.add_subcommand("algos", "list the shadow algorithms and their parameters");
@@ -322,6 +411,12 @@ int runCli(int argc, char** argv) {
     if (render->parsed()) return cmdRender(ra);
     if (compare->parsed()) return cmdCompare(ca);
     if (study->parsed()) return cmdStudy(sa);
+    if (merge->parsed()) {
+      std::vector<std::filesystem::path> dirs(mergeDirs.begin(), mergeDirs.end());
+      mergeRenderBands(dirs, mergeOut);
+      std::fprintf(stderr, "merged %zu bands into %s\n", dirs.size(), mergeOut.c_str());
+      return 0;
+    }
     if (scenes->parsed()) return cmdScenes();
     if (algos->parsed()) return cmdAlgos(markdown);
   } catch (const InputError& e) {

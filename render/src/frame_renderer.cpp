@@ -27,6 +27,12 @@ void validateRenderOptions(const RenderOptions& o) {
   if (!(o.sizeScale > 0.0 && o.sizeScale <= 16.0)) optionError("scale", o.sizeScale, "must be in (0, 16]");
 }
 
+glm::ivec2 shardRows(int height, int index, int count) {
+  PENUMBRA_CHECK(count >= 1 && index >= 0 && index < count, "shard ", index, "/", count);
+  const auto at = [&](int i) { return static_cast<int>(static_cast<long long>(height) * i / count); };
+  return {at(index), at(index + 1)};
+}
+
 Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& o) {
   Scene s = scene.atFrame(frame);
   if (o.resolution) {
@@ -59,6 +65,7 @@ struct FrameRenderer::Impl {
   ThreadPool pool;
   TileRasterizer raster;
   FrameOutput out;
+  ViewSampleBuffer bandView;  // the view samples of the rows band only (RenderOptions::rows)
   explicit Impl(const RenderOptions& o) : options(o), pool(o.threads) {}
 };
 
@@ -92,6 +99,18 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     renderViewSamples(im.raster, o.camera, o.world, cfg, o.view);
     o.viewStats = im.raster.stats();
     o.timings.viewRaster = t.ms();
+    // A band of rows: the shadow pass sees the band's view samples only.
+    const ViewSampleBuffer* shadowView = &o.view;
+    if (im.options.rows) {
+      const int y0 = std::clamp(im.options.rows->x, 0, o.view.height), y1 = std::clamp(im.options.rows->y, y0, o.view.height);
+      im.bandView.resize(o.view.width, o.view.height);
+      for (int y = 0; y < o.view.height; ++y)
+        for (int x = 0; x < o.view.width; ++x) {
+          const std::size_t i = static_cast<std::size_t>(y) * o.view.width + x;
+          im.bandView.samples[i] = y >= y0 && y < y1 ? o.view.samples[i] : ViewSample{};
+        }
+      shadowView = &im.bandView;
+    }
 
     t.restart();
     algorithm.enableAovs(im.options.aovs);
@@ -124,6 +143,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
                                                   std::to_string(frame),
                                               static_cast<std::uint64_t>(o.view.height));
       const ShadowInputs in{o.view, o.camera, o.world, light, li, L.maps, im.options.seed, progress.get()};
+      const ShadowInputs inBand{*shadowView, o.camera, o.world, light, li, L.maps, im.options.seed, progress.get()};
       t.restart();
       algorithm.buildMaps(in);
       L.mapBuildMs = t.ms();
@@ -131,7 +151,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
 
       t.restart();
       L.visibility.resize(o.view.samples.size());
-      algorithm.computeVisibility(in, L.visibility);
+      algorithm.computeVisibility(inBand, L.visibility);
       L.shadowMs = t.ms();
       o.timings.shadow += L.shadowMs;
       if (progress) progress->finish();

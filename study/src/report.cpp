@@ -135,7 +135,9 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
     const CropWindow win = largestErrorWindow(errSum, penumbra, W, H, std::max(24, std::min(W, H) / 5));
     const int cropOut = std::clamp(win.size * 3, 96, 240);
 
-    const std::string prefix = "images/s" + std::to_string(si) + "_";
+    std::string prefix = "images/s";  // (built up, as above)
+    prefix += std::to_string(si);
+    prefix += "_";
     auto save = [&](const OIIO::ImageBuf& img, const std::string& name) {
       writePngImage(tmp / (prefix + name), img);
       return prefix + name;
@@ -151,7 +153,8 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
     for (std::size_t k = 0; k < rows.size(); ++k) {
       const PlannedCell& c = *rows[k];
       const StoredRender& r = renders[k];
-      const std::string tag = "a" + std::to_string(c.algorithm);
+      std::string tag = "a";  // built up: GCC 12 -Wrestrict false positive on "a" + ... (PR 105329)
+      tag += std::to_string(c.algorithm);
       const OIIO::ImageBuf image = fromPng(r.image);
       const OIIO::ImageBuf vis = visibilityImage(r.visibility[0], W, H);
       const TruthData& tr = truth;  // cells of the first row's truth group

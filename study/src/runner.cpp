@@ -188,6 +188,39 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
     return formatSeconds(std::max(0.0, estimatedRemaining * k));
   };
 
+  // This run's part of the work.
+  std::vector<char> cellMine(plan.cells.size(), 1), truthMine(plan.truths.size(), 1);
+  if (opt.stage == StudyStage::Truths) std::fill(cellMine.begin(), cellMine.end(), 0);
+  if (opt.stage == StudyStage::Cells) std::fill(truthMine.begin(), truthMine.end(), 0);
+  if (opt.shard.sharded()) {
+    const int me = opt.shard.index;
+    if (opt.stage == StudyStage::Truths) {
+      const std::vector<int> a = shardAssignment(truthEstimate, opt.shard.count);
+      for (std::size_t t = 0; t < a.size(); ++t) truthMine[t] = a[t] == me;
+    } else if (opt.stage == StudyStage::Cells) {
+      const std::vector<int> a = shardAssignment(estimate, opt.shard.count);
+      for (std::size_t k = 0; k < a.size(); ++k) cellMine[k] = a[k] == me;
+    } else {
+      // Whole truth groups (a truth and its cells), so that no truth is computed twice.
+      std::vector<double> groupCost(plan.truths.size(), 0.0);
+      for (std::size_t t = 0; t < plan.truths.size(); ++t) groupCost[t] = truthEstimate[t];
+      for (std::size_t k = 0; k < plan.cells.size(); ++k) groupCost[plan.cells[k].truth] += estimate[k];
+      const std::vector<int> a = shardAssignment(groupCost, opt.shard.count);
+      for (std::size_t t = 0; t < a.size(); ++t) truthMine[t] = a[t] == me;
+      for (std::size_t k = 0; k < plan.cells.size(); ++k) cellMine[k] = truthMine[plan.cells[k].truth];
+    }
+  }
+  if (opt.reuseOnly) {
+    std::size_t missing = 0;
+    for (const PlannedCell& c : plan.cells) missing += !store.loadCell(c.cellKey).has_value();
+    if (missing)
+      inputError(missing, " of ", plan.cells.size(), " cells of study '", spec.name, "' are not in ",
+                 store.directory().string(), ": run (or rerun) the shards that did not finish");
+    return aggregateResults(plan, store);
+  }
+  std::size_t mineTotal = 0;
+  for (char m : cellMine) mineTotal += m != 0;
+
   RendererCache renderers;
   std::size_t done = 0, computed = 0;
   std::size_t ci = 0;
@@ -198,13 +231,18 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
     const PlannedTruth& T = plan.truths[ti];
     const PlannedScene& ps = plan.scenes[T.scene];
 
-    // Cells of this truth already stored.
+    // Cells of this truth already stored (cells of other shards count as stored).
     std::vector<std::optional<json>> cached(cj - ci);
     bool allCached = true;
     for (std::size_t k = ci; k < cj; ++k) {
+      if (!cellMine[k]) {
+        cached[k - ci] = json::object();
+        continue;
+      }
       cached[k - ci] = store.loadCell(plan.cells[k].cellKey);
       allCached = allCached && cached[k - ci].has_value();
     }
+    if (truthMine[ti]) allCached = false;  // this run owns the truth: make sure it exists
     // Renders produced by the truth's own run (sameRender), kept for evaluation.
     std::map<std::size_t, RunResult> fromTruth;
     TruthData truth;
@@ -249,9 +287,15 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
       haveTruth = true;
     }
     estimatedRemaining -= truthEstimate[ti];
+    if (!truthMine[ti] && std::none_of(cellMine.begin() + static_cast<std::ptrdiff_t>(ci),
+                                       cellMine.begin() + static_cast<std::ptrdiff_t>(cj), [](char m) { return m; })) {
+      ci = cj;
+      continue;
+    }
 
     for (std::size_t k = ci; k < cj; ++k) {
       const PlannedCell& c = plan.cells[k];
+      if (!cellMine[k]) continue;
       ++done;
       estimatedRemaining -= estimate[k];
       if (cached[k - ci]) {
@@ -264,10 +308,28 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
       const Stopwatch w;
       json meta;
       CellMetrics metrics;
+      const bool isTruth = std::find(T.sameRender.begin(), T.sameRender.end(), k) != T.sameRender.end();
       if (auto it = fromTruth.find(k); it != fromTruth.end()) {
         meta = renderMeta(it->second, a, c.options);
         const Stopwatch mw;
         metrics = evaluate(it->second, truth, ms);
+        summary.metricSeconds += mw.seconds();
+      } else if (isTruth && store.hasRender(c.renderKey)) {
+        // The truth's own configuration, run by an earlier stage: the truth is its
+        // render (masks included).
+        meta = store.loadRender(c.renderKey).meta;
+        RunResult asRun;
+        asRun.width = truth.width;
+        asRun.height = truth.height;
+        asRun.covered = truth.covered;
+        for (std::size_t l = 0; l < truth.visibility.size(); ++l) {
+          LightRun L;
+          L.visibility = truth.visibility[l];
+          if (l < truth.masks.size()) L.masks = truth.masks[l];
+          asRun.lights.push_back(std::move(L));
+        }
+        const Stopwatch mw;
+        metrics = evaluate(asRun, truth, ms);
         summary.metricSeconds += mw.seconds();
       } else if (store.hasRender(c.renderKey) &&
                  std::none_of(c.params.begin(), c.params.end(),
@@ -298,7 +360,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
       ++summary.cellsComputed;
       ++computed;
       if (!opt.quiet)
-        std::fprintf(stderr, "study %s: [%zu/%zu] %s  %.2f s  ETA %s\n", spec.name.c_str(), done, plan.cells.size(),
+        std::fprintf(stderr, "study %s: [%zu/%zu] %s  %.2f s  ETA %s\n", spec.name.c_str(), done, mineTotal,
                      describeCell(plan, c).c_str(), s, eta().c_str());
       if (killAfter >= 0 && static_cast<int>(computed) >= killAfter) {
         std::fflush(stderr);
@@ -307,7 +369,23 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
     }
     ci = cj;
   }
+  if (opt.shard.sharded() || opt.stage != StudyStage::All) return {};  // the whole run aggregates
   return aggregateResults(plan, store);
+}
+
+std::vector<int> shardAssignment(const std::vector<double>& costs, int count) {
+  PENUMBRA_CHECK(count >= 1, "shard count ", count);
+  std::vector<std::size_t> order(costs.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] > costs[b]; });
+  std::vector<double> load(static_cast<std::size_t>(count), 0.0);
+  std::vector<int> out(costs.size(), 0);
+  for (std::size_t i : order) {
+    const auto s = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    out[i] = static_cast<int>(s);
+    load[s] += costs[i];
+  }
+  return out;
 }
 
 std::string resultsCsv(const ResultsTable& t) {
@@ -412,6 +490,10 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
 
   const ResultsTable table = runPlan(plan, *store, opt, summary);
   summary.runSeconds = total.seconds();
+  if (opt.shard.sharded() || opt.stage != StudyStage::All) {
+    summary.totalSeconds = total.seconds();
+    return summary;  // a part of the study: the whole run (or --reuse-only) writes results and the report
+  }
   const Stopwatch reportWatch;
   const json doc = resultsJson(plan, table);
   writeTextFile(outDir / "results.csv", resultsCsv(table));

@@ -1,6 +1,11 @@
 #include "penumbra/study/store.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
 
 #include <cstring>
 #include <fstream>
@@ -14,6 +19,13 @@ namespace penumbra {
 namespace {
 
 using nlohmann::json;
+
+/// "<prefix><index>", built up (GCC 12 -Wrestrict false positive on "V" + ..., PR 105329).
+std::string channelName(const char* prefix, std::size_t index) {
+  std::string s = prefix;
+  s += std::to_string(index);
+  return s;
+}
 
 /// Planes (one per channel) into one interleaved EXR.
 void writePlanes(const std::filesystem::path& path, int w, int h, const std::vector<std::string>& names,
@@ -41,11 +53,49 @@ json readJson(const std::filesystem::path& p) {
   }
 }
 
+/// Temporaries are named `.tmp-<host>-<pid>-<name>`, so that a run can tell its own
+/// host's dead processes' leftovers (removed) from the work in flight of other
+/// shards on this host or elsewhere (kept; another host's are removed only when a
+/// day old).
+std::string hostName() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return "host";
+  std::string h = buf;
+  for (char& c : h)
+    if (c == '-' || c == '/') c = '_';
+  return h;
+}
+
+std::string tempPrefix() { return ".tmp-" + hostName() + "-" + std::to_string(::getpid()) + "-"; }
+
+/// Writes `bytes` to `path` through a temporary and a rename; checks every step.
+void atomicWrite(const std::filesystem::path& path, const std::string& bytes) {
+  const std::filesystem::path tmp = path.parent_path() / (tempPrefix() + path.filename().string());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    f.flush();
+    if (!f) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      inputError(path.string(), ": cannot write the study store's file (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    inputError(path.string(), ": cannot move the finished file into place: ", ec.message());
+  }
+}
+
 /// Writes an entry's files into a temporary sibling, then renames it into place.
+/// Shards of a study may write the same entry at once on a shared filesystem: the
+/// first complete one (with its `marker` file) wins and is never replaced, since
+/// equal keys mean equal content.
 template <typename Fn>
-void writeEntry(const std::filesystem::path& finalDir, Fn&& fill) {
-  const std::filesystem::path tmp =
-      finalDir.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + finalDir.filename().string());
+void writeEntry(const std::filesystem::path& finalDir, const char* marker, Fn&& fill) {
+  const std::filesystem::path tmp = finalDir.parent_path() / (tempPrefix() + finalDir.filename().string());
   std::error_code ec;
   std::filesystem::remove_all(tmp, ec);
   std::filesystem::create_directories(tmp, ec);
@@ -56,18 +106,42 @@ void writeEntry(const std::filesystem::path& finalDir, Fn&& fill) {
     std::filesystem::remove_all(tmp, ec);
     throw;
   }
-  std::filesystem::remove_all(finalDir, ec);  // a stale entry of the same key (e.g. one left incomplete by hand)
+  if (std::filesystem::exists(finalDir / marker, ec)) {  // another process finished it first
+    std::filesystem::remove_all(tmp, ec);
+    return;
+  }
+  std::filesystem::remove_all(finalDir, ec);  // an incomplete entry (left by hand): replace it
   std::filesystem::rename(tmp, finalDir, ec);
   if (ec) {
-    std::filesystem::remove_all(tmp, ec);
+    std::error_code ec2;
+    std::filesystem::remove_all(tmp, ec2);
+    if (std::filesystem::exists(finalDir / marker, ec2)) return;  // lost a race to an identical entry
     inputError(finalDir.string(), ": cannot move the finished entry into place: ", ec.message());
   }
 }
 
 void removeTemporaries(const std::filesystem::path& dir) {
   std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
-    if (e.path().filename().string().rfind(".tmp-", 0) == 0) std::filesystem::remove_all(e.path(), ec);
+  const std::string host = hostName();
+  const auto now = std::filesystem::file_time_type::clock::now();
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(".tmp-", 0) != 0) continue;
+    // .tmp-<host>-<pid>-<rest>
+    const std::string rest = name.substr(5);
+    const auto dash = rest.find('-');
+    const std::string h = dash == std::string::npos ? "" : rest.substr(0, dash);
+    const long pid = dash == std::string::npos ? 0 : std::strtol(rest.c_str() + dash + 1, nullptr, 10);
+    bool stale;
+    if (h == host && pid > 0) {
+      stale = ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;  // that process is gone
+    } else {
+      std::error_code tec;
+      const auto age = now - std::filesystem::last_write_time(e.path(), tec);
+      stale = !tec && age > std::chrono::hours(24);
+    }
+    if (stale) std::filesystem::remove_all(e.path(), ec);
+  }
 }
 
 std::string masksBytes(const SampleMasks& m) {
@@ -124,7 +198,7 @@ class DiskStore final : public StudyStore {
     for (int l = 0; l < lights; ++l) t.weights.push_back(w.channel(static_cast<std::size_t>(l)));
     t.masks.resize(lights);
     for (int l = 0; l < lights && withMasks; ++l) {
-      const auto mp = d / ("masks_L" + std::to_string(l) + ".bin");
+      const auto mp = d / (channelName("masks_L", l) + ".bin");
       if (exists(mp)) t.masks[l] = masksFrom(readBytes(mp), mp);
     }
     if (exists(d / "overlap.exr")) {
@@ -140,12 +214,12 @@ class DiskStore final : public StudyStore {
   }
 
   void saveTruth(const std::string& key, const TruthData& t, const json& meta) override {
-    writeEntry(dir_ / "truths" / key, [&](const std::filesystem::path& d) {
+    writeEntry(dir_ / "truths" / key, "truth.json", [&](const std::filesystem::path& d) {
       const std::size_t nl = t.visibility.size();
       std::vector<std::string> names;
       std::vector<const std::vector<float>*> planes;
       for (std::size_t l = 0; l < nl; ++l) {
-        names.push_back("V" + std::to_string(l));
+        names.push_back(channelName("V", l));
         planes.push_back(&t.visibility[l]);
       }
       std::vector<float> cov(t.covered.begin(), t.covered.end());
@@ -155,19 +229,19 @@ class DiskStore final : public StudyStore {
       names.clear();
       planes.clear();
       for (std::size_t l = 0; l < nl; ++l) {
-        names.push_back("W" + std::to_string(l));
+        names.push_back(channelName("W", l));
         planes.push_back(&t.weights[l]);
       }
       writePlanes(d / "weights.exr", t.width, t.height, names, planes);
       for (std::size_t l = 0; l < t.masks.size(); ++l)
-        if (!t.masks[l].empty()) writeTextFile(d / ("masks_L" + std::to_string(l) + ".bin"), masksBytes(t.masks[l]));
+        if (!t.masks[l].empty()) writeTextFile(d / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
       if (!t.overlap.empty()) {
         std::vector<std::vector<float>> o;
         names.clear();
         planes.clear();
         for (std::size_t l = 0; l < t.overlap.size(); ++l) o.emplace_back(t.overlap[l].begin(), t.overlap[l].end());
         for (std::size_t l = 0; l < o.size(); ++l) {
-          names.push_back("O" + std::to_string(l));
+          names.push_back(channelName("O", l));
           planes.push_back(&o[l]);
         }
         writePlanes(d / "overlap.exr", t.width, t.height, names, planes);
@@ -192,13 +266,13 @@ class DiskStore final : public StudyStore {
   }
 
   void saveRender(const std::string& key, const RunResult&, const FrameOutput& f, const json& meta) override {
-    writeEntry(dir_ / "renders" / key, [&](const std::filesystem::path& d) {
+    writeEntry(dir_ / "renders" / key, "render.json", [&](const std::filesystem::path& d) {
       const int w = f.view.width, h = f.view.height;
       writePng(d / "image.png", w, h, toneMap(f));
       std::vector<std::string> names;
       std::vector<const std::vector<float>*> planes;
       for (std::size_t l = 0; l < f.lights.size(); ++l) {
-        names.push_back("V" + std::to_string(l));
+        names.push_back(channelName("V", l));
         planes.push_back(&f.lights[l].visibility);
       }
       writePlanes(d / "visibility.exr", w, h, names, planes);
@@ -214,7 +288,7 @@ class DiskStore final : public StudyStore {
   }
 
   void saveCell(const std::string& key, const json& cell) override {
-    writeTextFile(dir_ / "cells" / (key + ".json"), cell.dump(2) + "\n");  // atomic (temporary + rename)
+    atomicWrite(dir_ / "cells" / (key + ".json"), cell.dump(2) + "\n");
   }
 
  private:

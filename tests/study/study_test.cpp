@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -18,6 +20,7 @@
 #include "penumbra/study/results.h"
 #include "penumbra/study/run.h"
 #include "penumbra/study/runner.h"
+#include "penumbra/study/outputs.h"
 #include "penumbra/study/spec.h"
 #include "test_support.h"
 
@@ -375,6 +378,149 @@ TEST(StudyReport, TheCropIsTheWindowOfLargestPenumbraError) {
   EXPECT_GE(c.x + 8, 34);
   EXPECT_LE(c.y, 20);
   EXPECT_GE(c.y + 8, 26);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(StudyShards, AssignmentIsDisjointCompleteDeterministicAndBalanced) {
+  std::vector<double> costs;
+  for (int i = 0; i < 37; ++i) costs.push_back(1.0 + (i * 7919 % 13));
+  for (int n : {1, 2, 3, 5, 37, 50}) {
+    const std::vector<int> a = shardAssignment(costs, n), b = shardAssignment(costs, n);
+    EXPECT_EQ(a, b);
+    std::vector<double> load(n, 0.0);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_GE(a[i], 0);
+      ASSERT_LT(a[i], n);  // every item in exactly one shard
+      load[a[i]] += costs[i];
+    }
+    // Greedy LPT: no shard exceeds the mean by more than the largest item.
+    double total = 0.0, largest = 0.0;
+    for (double c : costs) {
+      total += c;
+      largest = std::max(largest, c);
+    }
+    EXPECT_LE(*std::max_element(load.begin(), load.end()), total / n + largest) << n << " shards";
+  }
+}
+
+TEST(StudyShards, AnyShardCountGivesTheResultsOfAWholeRun) {
+  const auto dir = test::freshTempDir("shards");
+  const StudySpec spec = studyFrom(smallStudy());
+  StudyRunOptions whole;
+  whole.quiet = true;
+  whole.report = false;
+  (void)runStudy(spec, dir / "whole", whole);
+  const std::string expected = withoutTimings(dir / "whole" / "results.csv");
+  const std::size_t cells = planStudy(spec).cells.size();
+  for (int n : {1, 2, 3, static_cast<int>(cells)}) {
+    for (StudyStage stage : {StudyStage::All, StudyStage::Cells}) {
+      const auto out = dir / ("n" + std::to_string(n) + (stage == StudyStage::All ? "all" : "staged"));
+      std::size_t computed = 0;
+      if (stage == StudyStage::Cells)
+        for (int i = 0; i < n; ++i) {  // first the truths, as a cluster's first array does
+          StudyRunOptions o = whole;
+          o.stage = StudyStage::Truths;
+          o.shard = {i, n};
+          (void)runStudy(spec, out, o);
+        }
+      for (int i = 0; i < n; ++i) {
+        StudyRunOptions o = whole;
+        o.stage = stage;
+        o.shard = {i, n};
+        const StudySummary s = runStudy(spec, out, o);
+        computed += s.cellsComputed;
+        EXPECT_EQ(s.truthsComputed, 0u + (stage == StudyStage::All ? s.truthsComputed : 0u));
+      }
+      EXPECT_EQ(computed, cells) << n << " shards: the shards are disjoint and cover the study";
+      StudyRunOptions agg = whole;
+      agg.reuseOnly = true;
+      const StudySummary s = runStudy(spec, out, agg);
+      EXPECT_EQ(s.cellsComputed, 0u);
+      EXPECT_EQ(withoutTimings(out / "results.csv"), expected) << n << " shards";
+    }
+  }
+  // --reuse-only on an incomplete directory names what is missing.
+  StudyRunOptions o = whole;
+  o.shard = {0, 2};
+  (void)runStudy(spec, dir / "half", o);
+  StudyRunOptions agg = whole;
+  agg.reuseOnly = true;
+  try {
+    (void)runStudy(spec, dir / "half", agg);
+    ADD_FAILURE() << "reuse-only accepted an incomplete study";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cells of study 'small' are not in"), std::string::npos) << e.what();
+  }
+}
+
+TEST(StudyShards, AShardKilledMidWayAndRerunLosesAndDuplicatesNothing) {
+  const auto dir = test::freshTempDir("shardkill");
+  test::writeFile(dir / "small.json", smallStudy());
+  const std::string study = "study '" + (dir / "small.json").string() + "' --no-report -q --out '" +
+                            (dir / "out").string() + "'";
+  ASSERT_EQ(runCliStatus(study, ""), 0);  // a whole run, for the expected results
+  const std::string expected = withoutTimings(dir / "out" / "results.csv");
+  std::filesystem::remove_all(dir / "out");
+  EXPECT_EQ(runCliStatus(study + " --shard 0/2", "PENUMBRA_TEST_KILL_AFTER_CELLS=1"), 128 + 9);
+  EXPECT_EQ(runCliStatus(study + " --shard 0/2"), 0);
+  EXPECT_EQ(runCliStatus(study + " --shard 1/2"), 0);
+  EXPECT_EQ(runCliStatus(study + " --reuse-only"), 0);
+  EXPECT_EQ(withoutTimings(dir / "out" / "results.csv"), expected);
+  std::size_t entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "out" / "cells")) entries += e.path().extension() == ".json";
+  EXPECT_EQ(entries, planStudy(studyFrom(smallStudy())).cells.size());  // nothing duplicated, nothing lost
+}
+
+/// Bit patterns of an image file's pixels: NaN (no surface in an AOV) must compare equal to itself.
+std::vector<std::uint32_t> pixels(const std::filesystem::path& p) {
+  const std::vector<float> data = readImage(p).data;
+  std::vector<std::uint32_t> bits(data.size());
+  if (!data.empty()) std::memcpy(bits.data(), data.data(), data.size() * sizeof(float));
+  return bits;
+}
+
+TEST(RenderBands, MergedBandsEqualAWholeRenderForEveryAlgorithm) {
+  const auto dir = test::freshTempDir("bands");
+  for (const AlgorithmInfo& a : algorithmRegistry()) {
+    const std::string base = "render analytic -q --resolution 72x54 --map-size 128 --algo " + a.name +
+                             (a.name == "reference" || a.name == "afsm" || a.name == "bitmask"
+                                  ? " --param samples=16 --param dump_masks=true"
+                                  : "") +
+                             (a.name == "pcss" || a.name == "vsm" ? " --aov" : "");
+    const auto root = dir / a.name;
+    ASSERT_EQ(runCliStatus(base + " --out '" + (root / "whole").string() + "'"), 0) << a.name;
+    std::string bands;
+    for (int i = 0; i < 3; ++i) {
+      const auto b = root / ("band" + std::to_string(i));
+      ASSERT_EQ(runCliStatus(base + " --shard " + std::to_string(i) + "/3 --out '" + b.string() + "'"), 0);
+      bands += " '" + b.string() + "'";
+    }
+    ASSERT_EQ(runCliStatus("merge --out '" + (root / "merged").string() + "'" + bands), 0) << a.name;
+    const auto whole = nlohmann::json::parse(readFile(root / "whole" / "stats.json"));
+    const auto merged = nlohmann::json::parse(readFile(root / "merged" / "stats.json"));
+    EXPECT_EQ(merged["visibility_hash"], whole["visibility_hash"]) << a.name;
+    EXPECT_EQ(readFile(root / "merged" / "image.png"), readFile(root / "whole" / "image.png")) << a.name;
+    for (const char* f : {"visibility.exr", "position.exr", "normal.exr", "aovs.exr"}) {
+      if (!std::filesystem::exists(root / "whole" / f)) continue;
+      EXPECT_EQ(pixels(root / "merged" / f), pixels(root / "whole" / f)) << a.name << " " << f;
+    }
+    if (std::filesystem::exists(root / "whole" / "occlusion_masks.bin")) {
+      EXPECT_EQ(readFile(root / "merged" / "occlusion_masks.bin"), readFile(root / "whole" / "occlusion_masks.bin"))
+          << a.name;
+    }
+  }
+  // Bands of different renders are refused.
+  const auto other = dir / "other";
+  ASSERT_EQ(runCliStatus("render cube -q --resolution 72x54 --shard 1/3 --out '" + other.string() + "'"), 0);
+  const auto r = test::runCli("merge --out '" + (dir / "bad").string() + "' '" + (dir / "hard" / "band0").string() +
+                              "' '" + other.string() + "' '" + (dir / "hard" / "band2").string() + "'");
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("a band of another render"), std::string::npos) << r.err;
 }
 
 }  // namespace

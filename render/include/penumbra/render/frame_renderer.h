@@ -40,7 +40,15 @@ struct RenderOptions {
   double sizeScale = 1.0;                  // multiplies the camera resolution and every map size, after the
                                            // overrides (quick runs of a study); results rounded, at least 1
   bool aovs = false;                       // ask the algorithm for its AOVs (LightOutput::aovs)
+  /// Compute the shadow pass only for camera rows [x, y) (a band of a sharded
+  /// render, `render --shard`); other rows come out as background (V = 1). The
+  /// view pass, the light passes and buildMaps still see the whole frame, so a
+  /// band's rows are bit-identical to the same rows of a whole render.
+  std::optional<glm::ivec2> rows;
 };
+
+/// Rows [first, end) of shard `index` of `count` over an image `height` rows high.
+glm::ivec2 shardRows(int height, int index, int count);
 
 /// Throws an InputError option error (tile_size, threads, resolution, map_size,
 /// scale) for a setting out of range.

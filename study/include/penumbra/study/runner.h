@@ -29,14 +29,37 @@
 
 namespace penumbra {
 
+/// Which part of the work a (sharded) run does.
+enum class StudyStage { All, Truths, Cells };
+
+/// Shard `index` of `count` (0 <= index < count). Work is split deterministically,
+/// balanced by each item's estimated cost (shardAssignment): the shards of one
+/// count are disjoint and together cover the whole study.
+struct StudyShard {
+  int index = 0, count = 1;
+  [[nodiscard]] bool sharded() const { return count > 1; }
+};
+
 struct StudyRunOptions {
   bool dryRun = false;    // list the cells, mark the cached ones, estimate the time; run nothing
   bool quiet = false;     // no progress
-  bool report = true;     // build report/index.html
+  bool report = true;     // build report/index.html (whole runs only)
+  /// A sharded or staged run computes only its part of the store and writes no
+  /// results or report; a whole run (the default) does everything.
+  StudyShard shard;
+  StudyStage stage = StudyStage::All;
+  /// Compute nothing: every cell must be in the store already (the report job of a
+  /// cluster run); a missing one is an error naming how many are missing.
+  bool reuseOnly = false;
   /// Test hook: SIGKILL this process after this many computed cells (< 0: never).
   /// Also read from the environment variable PENUMBRA_TEST_KILL_AFTER_CELLS.
   int killAfterCells = -1;
 };
+
+/// The shard of each item (0..count-1), greedy longest-processing-time-first:
+/// items by decreasing cost (ties: lower index first), each to the shard with the
+/// least total so far (ties: the lower shard). Deterministic.
+std::vector<int> shardAssignment(const std::vector<double>& costs, int count);
 
 /// One row of the results: one cell x one light.
 struct ResultsTable {
