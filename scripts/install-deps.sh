@@ -12,6 +12,7 @@ PKGS=(
   fonts-dejavu-core
   python3-matplotlib   # study reports: plots, run with /usr/bin/python3
   chromium             # the report's test in a real (headless) browser
+  slurm-wlm munge      # the Slurm executor's end-to-end test (a one-node cluster in /tmp)
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
 for arg in "$@"; do

@@ -54,6 +54,15 @@ chmod 400 "$dir/munge/munge.key"
 munged --force --key-file="$dir/munge/munge.key" --socket="$dir/munge/munge.socket" \
   --pid-file="$dir/munge/munged.pid" --log-file="$dir/log/munged.log" --seed-file="$dir/munge/munge.seed"
 
+# Two free TCP ports (another test cluster, or a real Slurm, may hold the defaults).
+listening() {  # port: is anything listening on it?
+  local hex
+  hex=$(printf ':%04X ' "$1")
+  awk 'NR > 1 && $4 == "0A" {print $2 " "}' /proc/net/tcp /proc/net/tcp6 2>/dev/null | grep -q "$hex"
+}
+port=$((20000 + RANDOM % 20000))
+while listening "$port" || listening $((port + 1)); do port=$((port + 2)); done
+
 host=$(hostname -s)
 cpus=$(nproc)
 mem=$(awk '/MemTotal/ {print int($2 / 1024 * 0.8)}' /proc/meminfo)
@@ -71,8 +80,8 @@ SlurmctldPidFile=$dir/slurmctld.pid
 SlurmdPidFile=$dir/slurmd.pid
 SlurmctldLogFile=$dir/log/slurmctld.log
 SlurmdLogFile=$dir/log/slurmd.log
-SlurmctldPort=16817
-SlurmdPort=16818
+SlurmctldPort=$port
+SlurmdPort=$((port + 1))
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SchedulerType=sched/backfill
@@ -103,5 +112,5 @@ for _ in $(seq 1 60); do
   sleep 0.5
 done
 echo "$0: the Slurm node did not come up; logs in $dir/log" >&2
-tail -5 "$dir/log/slurmctld.log" "$dir/log/slurmd.log" >&2 || true
+tail -n 5 "$dir/log/slurmctld.log" "$dir/log/slurmd.log" >&2 || true
 exit 1

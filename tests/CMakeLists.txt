@@ -40,3 +40,11 @@ add_test(NAME Report.OpensInHeadlessChromiumWithEveryImageAndNoConsoleErrors
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/study/report_browser_test.py
                  $<TARGET_FILE:penumbra> ${CMAKE_CURRENT_BINARY_DIR}/report_browser_test)
 set_tests_properties(Report.OpensInHeadlessChromiumWithEveryImageAndNoConsoleErrors PROPERTIES TIMEOUT 900)
+
+# `penumbra study --executor slurm` against a real one-node Slurm (Debian's slurm-wlm
+# and munge, installed by scripts/install-deps.sh) started in a temporary directory:
+# three-task arrays, results equal to a local run, a retried array recomputes nothing.
+# Skipped (exit 77) when not root: the daemons need it on these machines.
+add_test(NAME Slurm.JobArraysGiveTheLocalRunsResults
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/study/slurm_test.sh $<TARGET_FILE:penumbra>)
+set_tests_properties(Slurm.JobArraysGiveTheLocalRunsResults PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

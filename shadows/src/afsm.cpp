@@ -52,6 +52,7 @@
 // that light point, so such a triangle can never be the first hit (exact for closed
 // objects and receivers outside them; open meshes are never skipped).
 #include <algorithm>
+#include <limits>
 #include <bit>
 
 #include "afsm_internal.h"
@@ -143,6 +144,7 @@ class Afsm final : public MaplessShadowAlgorithm {
             const std::size_t p = static_cast<std::size_t>(y) * W + x;
             if (!in.view.samples[p].covered()) {
               row[x] = 1.0f;
+              if (aovsOn_) aovs_[0].values[p] = std::numeric_limits<float>::quiet_NaN();  // no surface, as every AOV
               continue;
             }
             int blocked = 0;

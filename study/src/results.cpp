@@ -159,12 +159,13 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
       row["resolution"] = std::to_string(r.at("width").get<int>()) + "x" + std::to_string(r.at("height").get<int>());
       row["git_revision"] = r.at("git_revision");
       row["scene_hash"] = cell->at("scene_hash");
+      row["visibility_hash"] = L.value("visibility_hash", std::string());
       row["key"] = c.cellKey;
       t.rows.push_back(std::move(row));
     }
   }
   for (const std::string& n : counterNames) t.columns.push_back(n);
-  for (const char* c : {"threads", "repeat", "triangles", "resolution", "git_revision", "scene_hash", "key"})
+  for (const char* c : {"threads", "repeat", "triangles", "resolution", "git_revision", "scene_hash", "visibility_hash", "key"})
     t.columns.emplace_back(c);
   return t;
 }

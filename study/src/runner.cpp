@@ -98,6 +98,9 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
     for (const Aov& av : L.aovs) aovs.push_back({{"name", av.name}, {"unit", av.unit}, {"description", av.description}});
     lights.push_back({{"light", l},
                       {"light_name", L.name},
+                      // This light's visibility buffer, bit for bit (FNV-1a over the floats): what
+                      // "identical results" means across thread counts, tile sizes and machines.
+                      {"visibility_hash", hex64(fnv1a64(L.visibility.data(), L.visibility.size() * sizeof(float)))},
                       {"shadow_ms", timing(L.shadowMs)},
                       {"map_build_ms", timing(L.mapBuildMs)},
                       {"light_raster_ms", timing(L.lightRasterMs)},

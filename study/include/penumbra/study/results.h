@@ -13,7 +13,7 @@ namespace penumbra {
 /// Rows in plan order. Columns: identification (study, scene, frame, algorithm,
 /// algo, params, one per sweep axis, light, light_name), the metrics of
 /// resultsMetricColumns(), counter.<name> for every algorithm counter, provenance
-/// (threads, repeat, git_revision, scene_hash, key). temporal_instability is
+/// (threads, repeat, git_revision, scene_hash, visibility_hash, key). temporal_instability is
 /// computed here, between consecutive frames of a series (same scene, algorithm
 /// label and sweep values), from the stored visibility buffers.
 ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store);
