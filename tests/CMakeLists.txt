@@ -17,7 +17,7 @@ function(penumbra_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp)
+penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp core/files_test.cpp)
 penumbra_test(test_scenes scenes/loader_test.cpp scenes/scene_format_test.cpp scenes/scene_math_test.cpp)
 penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp raster/depth_test.cpp
               raster/determinism_test.cpp)
@@ -27,6 +27,6 @@ penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp 
 target_link_libraries(test_shadows PRIVATE penumbra_eval)
 penumbra_test(test_eval eval/metrics_test.cpp)
 target_link_libraries(test_eval PRIVATE penumbra_eval)
-penumbra_test(test_app app/cli_test.cpp)
+penumbra_test(test_app app/cli_test.cpp app/output_safety_test.cpp)
 add_dependencies(test_app penumbra)
 target_link_libraries(test_app PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)

@@ -1,9 +1,12 @@
 #include "penumbra/app/cli.h"
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -15,6 +18,8 @@
 #include "penumbra/app/outputs.h"
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
+#include "penumbra/core/files.h"
+#include "penumbra/core/interrupt.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
 #include "version.h"
@@ -68,6 +73,28 @@ std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& 
   return glm::ivec2(number(text.substr(0, x)), number(text.substr(x + 1)));
 }
 
+/// A non-negative 64-bit integer, all digits (no sign, no spaces).
+std::uint64_t parseSeed(const std::string& text) {
+  std::uint64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() || ptr != end)
+    optionError("seed", text, "must be an integer in [0, 18446744073709551615]");
+  return v;
+}
+
+/// Runs fn, naming files by their final paths in its errors rather than by the
+/// staging directory they were being written to.
+template <typename Fn>
+void writingInto(const OutputDirectory& out, Fn&& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    if (e.kind() != InputError::Kind::File) throw;
+    throw InputError::inFile(out.shownPath(e.file()).string(), e.where(), e.problem());
+  }
+}
+
 /// Options shared by render and compare.
 struct CommonArgs {
   std::string scene = kDefaultScene;
@@ -76,7 +103,7 @@ struct CommonArgs {
   int tileSize = 32;
   int threads = 0;
   std::string cull = "none";
-  std::uint64_t seed = 0;
+  std::string seed = "0";
   std::string resolution, mapSize;
   bool quiet = false;
 
@@ -84,7 +111,7 @@ struct CommonArgs {
     RenderOptions o;
     o.tileSize = tileSize;
     o.threads = threads;
-    o.seed = seed;
+    o.seed = parseSeed(seed);
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
     o.resolution = parseSize("resolution", resolution);
     o.mapSize = parseSize("map_size", mapSize);
@@ -119,7 +146,7 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--cull", a.cull, "face culling in every pass")
       ->check(CLI::IsMember({"none", "back", "front"}))
       ->capture_default_str();
-  cmd->add_option("--seed", a.seed, "base seed for algorithms that sample")->capture_default_str();
+  cmd->add_option("--seed", a.seed, "base seed for algorithms that sample, 0..2^64-1")->capture_default_str();
   cmd->add_option("--resolution", a.resolution, "camera image WIDTHxHEIGHT, overriding the scene file's");
   cmd->add_option("--map-size", a.mapSize, "every light's map resolution WIDTHxHEIGHT (or N), overriding the scene file's");
   cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
@@ -141,11 +168,15 @@ int cmdRender(const RenderArgs& a) {
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
   if (!a.quiet) printSceneSummary(scene);
-  prepareOutputDir(a.out);
+  // Everything is validated: stage the run beside --out and swap it in at the end.
+  OutputDirectory out(a.out);
   const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm, a.quiet ? "" : algo.info->name);
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
-  writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(),
-                       {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
+  writingInto(out, [&] {
+    writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(),
+                         {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
+    out.commit();
+  });
   if (!a.quiet) {
     const auto& t = f.timings;
     std::fprintf(stderr,
@@ -178,7 +209,15 @@ int cmdCompare(const CompareCliArgs& a) {
   req.quiet = a.quiet;
   CompareSetup setup = prepareCompare(req);  // validates everything before any output
   if (!a.quiet) printSceneSummary(setup.scene);
-  runCompare(setup);
+  // Stage the whole comparison beside --out and swap it in when the last file landed.
+  OutputDirectory out(req.out);
+  setup.request.out = out.staging();
+  writingInto(out, [&] {
+    runCompare(setup);
+    out.commit();
+  });
+  if (!a.quiet)
+    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n", a.out.c_str());
   return 0;
 }
 
@@ -217,7 +256,8 @@ int runCli(int argc, char** argv) {
                "Renders scenes with a tile-based software rasterizer and measures shadow algorithms."};
   app.set_version_flag("--version", std::string("penumbra ") + PENUMBRA_VERSION + " (" + PENUMBRA_GIT_REVISION + ")");
   app.require_subcommand(1);
-  app.footer("Exit codes: 0 success, 2 bad input, 1 internal error. Docs: docs/cli.md");
+  app.footer("Exit codes: 0 success, 2 bad input (or a failed write), 1 internal error, 130/143 interrupted by "
+             "SIGINT/SIGTERM. Docs: docs/cli.md");
 
   RenderArgs ra;
   CLI::App* render = app.add_subcommand("render", "render one frame of a scene with one shadow algorithm");
@@ -262,6 +302,11 @@ int runCli(int argc, char** argv) {
     return 2;
   }
 
+  // SIGINT/SIGTERM stop the run at the next safe point (core/interrupt.h). A file
+  // size limit (ulimit -f) makes writes fail with EFBIG, reported like a full disk,
+  // instead of killing the process with SIGXFSZ.
+  installInterruptHandlers();
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     if (render->parsed()) return cmdRender(ra);
     if (compare->parsed()) return cmdCompare(ca);
@@ -270,6 +315,11 @@ int runCli(int argc, char** argv) {
   } catch (const InputError& e) {
     std::fprintf(stderr, "penumbra: %s\n", cliMessage(e, compare->parsed() ? "--algos" : "--algo").c_str());
     return 2;
+  } catch (const Interrupted& e) {
+    // (A progress line on a terminal may be open: start a new line.)
+    std::fprintf(stderr, "%spenumbra: %s; temporary files removed, no output replaced\n", ::isatty(2) ? "\n" : "",
+                 e.what());
+    return interruptExitCode(e.signal());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "penumbra: internal error: %s\n", e.what());
     return 1;

@@ -353,8 +353,6 @@ void runCompare(CompareSetup& s) {
                      r["light"].get<int>(), r["rmse"].get<double>(), r["penumbra_rmse"].get<double>(),
                      r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>(),
                      r["sample_agreement"].is_null() ? "-" : fmt(r["sample_agreement"].get<double>(), 6).c_str());
-    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n",
-                 req.out.string().c_str());
   }
 }
 

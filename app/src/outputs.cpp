@@ -1,61 +1,47 @@
 #include "penumbra/app/outputs.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
-#include <unistd.h>
 
-#include <fstream>
+#include <algorithm>
 #include <sstream>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/files.h"
+#include "penumbra/core/interrupt.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/render/shading.h"
 #include "version.h"
 
 namespace penumbra {
 
-namespace {
-
-std::filesystem::path tempName(const std::filesystem::path& path) {
-  // Keep the extension: OpenImageIO picks the format from it.
-  return path.parent_path() / (".tmp-" + std::to_string(::getpid()) + "-" + path.filename().string());
-}
-
-void commit(const std::filesystem::path& tmp, const std::filesystem::path& path) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    inputError(path.string(), ": cannot move the finished file into place: ", ec.message());
+void writeImageFile(const std::filesystem::path& path, const OIIO::ImageSpec& specIn, OIIO::TypeDesc type,
+                    const void* data) {
+  checkInterrupt();
+  // Encoded in memory, then written through the checked atomic writer: every write
+  // and the close are checked there, so a full disk can never leave a truncated
+  // image under its final name. OpenImageIO picks the format from the extension.
+  OIIO::ImageSpec spec = specIn;
+  spec.attribute("DateTime", "");  // no capture time: identical runs give identical files
+  std::vector<unsigned char> bytes;
+  OIIO::Filesystem::IOVecOutput memory(bytes);
+  const std::string name = path.filename().string();
+  auto out = OIIO::ImageOutput::create(name, &memory);
+  if (!out) inputError(path.string(), ": cannot create an image writer: ", OIIO::geterror());
+  if (!out->open(name, spec) || !out->write_image(type, data) || !out->close()) {
+    std::string why = out->geterror();
+    std::replace(why.begin(), why.end(), '\n', ' ');
+    fileError(path.string(), "", "cannot encode the image: ", why.empty() ? "unknown error" : why);
   }
+  writeFileAtomic(path, std::span<const unsigned char>(bytes));
 }
-
-void writeImage(const std::filesystem::path& path, const OIIO::ImageSpec& spec, OIIO::TypeDesc type, const void* data) {
-  const auto tmp = tempName(path);
-  auto out = OIIO::ImageOutput::create(tmp.string());
-  if (!out) inputError(path.string(), ": cannot create image writer: ", OIIO::geterror());
-  if (!out->open(tmp.string(), spec) || !out->write_image(type, data) || !out->close()) {
-    const std::string why = out->geterror();
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    inputError(path.string(), ": cannot write image: ", why);
-  }
-  commit(tmp, path);
-}
-
-}  // namespace
 
 void prepareOutputDir(const std::filesystem::path& dir) {
+  checkInterrupt();
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) inputError(dir.string(), ": cannot create output directory: ", ec.message());
   if (!std::filesystem::is_directory(dir, ec)) inputError(dir.string(), ": output path exists and is not a directory");
-  std::filesystem::remove(dir / "stats.json", ec);
-  const auto probe = dir / (".tmp-probe-" + std::to_string(::getpid()));
-  {
-    std::ofstream f(probe);
-    if (!f) inputError(dir.string(), ": output directory is not writable");
-  }
-  std::filesystem::remove(probe, ec);
 }
 
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
@@ -67,28 +53,16 @@ void writeExr(const std::filesystem::path& path, int width, int height, const st
   for (std::size_t c = 0; c < channels.size(); ++c)
     if (channels[c] == "A") spec.alpha_channel = static_cast<int>(c);
   spec.attribute("compression", "zip");
-  writeImage(path, spec, OIIO::TypeDesc::FLOAT, data.data());
+  writeImageFile(path, spec, OIIO::TypeDesc::FLOAT, data.data());
 }
 
 void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
   PENUMBRA_CHECK(rgb.size() == static_cast<std::size_t>(width) * height * 3, "png data ", rgb.size());
   OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-  writeImage(path, spec, OIIO::TypeDesc::UINT8, rgb.data());
+  writeImageFile(path, spec, OIIO::TypeDesc::UINT8, rgb.data());
 }
 
-void writeTextFile(const std::filesystem::path& path, const std::string& text) {
-  const auto tmp = tempName(path);
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    if (!f.good()) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      inputError(path.string(), ": cannot write file");
-    }
-  }
-  commit(tmp, path);
-}
+void writeTextFile(const std::filesystem::path& path, const std::string& text) { writeFileAtomic(path, text); }
 
 std::vector<std::uint8_t> toneMap(const FrameOutput& f) {
   std::vector<std::uint8_t> rgb(f.linearRgb.size() * 3);

@@ -1,6 +1,8 @@
 // The only translation unit that includes TBB (see parallel.h).
 #include "penumbra/core/parallel.h"
 
+#include "penumbra/core/interrupt.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -47,8 +49,14 @@ int currentThreadSlot() {
 void parallelForRange(std::size_t begin, std::size_t end, std::size_t grain,
                       const std::function<void(std::size_t, std::size_t)>& body) {
   if (begin >= end) return;
+  checkInterrupt();
+  // Every task is a safe point (core/interrupt.h): TBB cancels the loop and
+  // rethrows Interrupted in the caller.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, std::max<std::size_t>(grain, 1)),
-                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      checkInterrupt();
+                      body(r.begin(), r.end());
+                    });
 }
 
 }  // namespace penumbra

@@ -1,6 +1,7 @@
 #include "penumbra/render/frame_renderer.h"
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/interrupt.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/core/timer.h"
 #include "penumbra/render/shading.h"
@@ -57,6 +58,7 @@ RasterConfig FrameRenderer::rasterConfig() const { return RasterConfig{impl_->op
 
 const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                                          const std::string& progressLabel) {
+  checkInterrupt();  // a safe point; parallel loops inside are others (core/interrupt.h)
   Impl& im = *impl_;
   FrameOutput& o = im.out;
   o.frame = frame;
@@ -82,6 +84,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     const std::size_t nl = o.scene.lights.size();
     o.lights.resize(nl);
     for (std::size_t li = 0; li < nl; ++li) {
+      checkInterrupt();
       const Light& light = o.scene.lights[li];
       LightOutput& L = o.lights[li];
       L.lightRasterMs = L.mapBuildMs = L.shadowMs = 0.0;

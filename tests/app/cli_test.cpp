@@ -191,20 +191,14 @@ TEST(Cli, AliasesSelectTheSameAlgorithm) {
   EXPECT_NE(runCli("algos").out.find("alias: csm"), std::string::npos);
 }
 
-TEST(Cli, AFailedRenderNeverLeavesAStatsFileBehind) {
-  const auto out = test::freshTempDir("stale");
-  ASSERT_EQ(runCli("render analytic -q --out " + q(out)).exitCode, 0);
-  ASSERT_TRUE(std::filesystem::exists(out / "stats.json"));
-  // Make the final image name unusable: the render fails while writing outputs,
-  // after the old stats.json has been removed, and no temporary file survives.
-  std::filesystem::remove(out / "image.png");
-  std::filesystem::create_directory(out / "image.png");
-  const auto r = runCli("render analytic -q --out " + q(out));
+TEST(Cli, AFailedRenderNeverLeavesADirectoryBehind) {
+  // The error is found after rendering started (analytic rejects the scene when it
+  // starts the frame): no output directory, no staging directory, no temporary.
+  const auto root = test::freshTempDir("late");
+  const auto r = runCli("render two_objects -q --algo analytic --out " + q(root / "out"));
   EXPECT_EQ(r.exitCode, 2) << r.err;
-  EXPECT_NE(r.err.find("image.png"), std::string::npos) << r.err;
-  EXPECT_FALSE(std::filesystem::exists(out / "stats.json"));
-  for (const auto& e : std::filesystem::directory_iterator(out))
-    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+  EXPECT_FALSE(std::filesystem::exists(root / "out"));
+  EXPECT_TRUE(std::filesystem::is_empty(root));
 }
 
 std::vector<std::string> csvLines(const std::filesystem::path& p) {

@@ -1,9 +1,12 @@
 // Files written by `penumbra render` (see docs/cli.md for the full list).
 //
-// Every file is written to a temporary name in the output directory and renamed
-// into place when complete, so a crash or error never leaves a truncated file
-// under a final name. stats.json is written last: its presence marks a complete
-// output directory, and an old one is removed before rendering starts.
+// Every file goes through core/files.h: written under a temporary name, every write
+// and the close checked, renamed into place only when complete (a full disk gives
+// an InputError, never a truncated file under its final name). Images are encoded
+// in memory first and carry no capture time, so identical runs give byte-identical
+// images. The directory these functions write into is the staging directory of an
+// OutputDirectory (core/files.h): the command line commits it after the last file,
+// so a run's output directory appears whole or not at all.
 #pragma once
 
 #include <cstdint>
@@ -18,11 +21,12 @@
 
 namespace penumbra {
 
-/// Creates `dir` if needed and removes a stale stats.json. Throws InputError if
-/// the directory cannot be created or written.
+/// Creates `dir` (a directory inside a staging directory) if needed. Throws
+/// InputError if it cannot be created or is not a directory.
 void prepareOutputDir(const std::filesystem::path& dir);
 
-/// Writes a float image with the given channel names (EXR) atomically.
+/// Writes a float image with the given channel names (EXR) atomically. Throws
+/// InputError when the image cannot be encoded or written.
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
               const std::vector<float>& interleaved);
 /// Writes an 8-bit sRGB RGB image (PNG) atomically.

@@ -61,7 +61,9 @@ int currentConcurrency();
 int currentThreadSlot();
 
 /// Calls body(lo, hi) for disjoint ranges [lo, hi) covering [begin, end), of at
-/// least `grain` indices each (but the last), in parallel.
+/// least `grain` indices each (but the last), in parallel. Each task is a safe
+/// point of core/interrupt.h: after SIGINT/SIGTERM the loop stops and Interrupted
+/// propagates to the caller.
 void parallelForRange(std::size_t begin, std::size_t end, std::size_t grain,
                       const std::function<void(std::size_t lo, std::size_t hi)>& body);
 

@@ -91,8 +91,9 @@ class FrameRenderer {
 
   /// Renders `frame` of `scene` with `algorithm`. The returned reference stays
   /// valid until the next call. Throws InputError for a bad frame, or when the
-  /// algorithm cannot handle the scene. A non-empty `progressLabel` shows progress
-  /// of each light's shadow pass on stderr.
+  /// algorithm cannot handle the scene, and Interrupted (core/interrupt.h) after
+  /// SIGINT/SIGTERM; discard the renderer then. A non-empty `progressLabel` shows
+  /// progress of each light's shadow pass on stderr.
   const FrameOutput& render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                             const std::string& progressLabel = "");
 
