@@ -19,8 +19,10 @@ class Esm final : public MomentAlgorithm {
     range_ = depthRange(in.map());
     buildExpLogImage(in.map(), range_, c_, image_);
     if (sat_) {
-      // exp(c (z - 1)) lies in (0, 1]: no overflow, and doubles keep its sums exact.
-      sat_table_.build(image_, [](double l) { return std::exp(l); });
+      // exp(c (z - 1)) lies in (0, 1] but spans e^-c..1: a double table's box sums
+      // cancel to rounding residue in front of lit surfaces (V = 0 there), so the
+      // table holds the values exactly (ExactSummedAreaTable).
+      exactSat_.build(image_, [](double l) { return std::exp(l); });
     } else if (linear()) {
       // exp(c (z - 1)) in (0, 1] stays a normal float for c <= kLinearMaxExponent, so
       // it can be filtered linearly (cheaper than log space, same result up to rounding).
@@ -35,8 +37,8 @@ class Esm final : public MomentAlgorithm {
   double visibility(double z, const ReceiverLookup& r) const override {
     double logMean;
     if (sat_) {
-      double m;
-      satMean(r, &m);
+      const double h = 0.5 * kernel_;
+      const double m = exactSat_.boxMean(r.sx - h, r.sy - h, r.sx + h, r.sy + h);
       logMean = m > 0.0 ? std::log(m) : -1e30;
     } else if (linear()) {
       float m;
@@ -51,6 +53,7 @@ class Esm final : public MomentAlgorithm {
  private:
   static constexpr double kLinearMaxExponent = 80.0;  // exp(-80) = 1.8e-35 > FLT_MIN
   [[nodiscard]] bool linear() const { return c_ <= kLinearMaxExponent; }
+  ExactSummedAreaTable exactSat_;
   double c_;
   bool study_;
 };
@@ -63,12 +66,17 @@ AlgorithmInfo esmAlgorithmInfo() {
   info.summary = "exponential shadow maps: exp(c z) filtered in log space";
   info.reference = "T. Annen, T. Mertens, H.-P. Seidel, E. Flerackers, J. Kautz, Exponential Shadow Maps, GI 2008";
   info.params = filterParams();
-  info.params.push_back({"sat", ParamType::Bool, "false", "", "box-filter through a summed-area table instead of prefiltering", {}});
+  info.params.push_back({"sat", ParamType::Bool, "false", "",
+                         "box-filter through an exact summed-area table instead of prefiltering (exponent <= 80)", {}});
   info.params.push_back({"exponent", ParamType::Float, "80", "1 / normalised depth", "c: sharpness of the exponential test",
                          {}, 0.1, 1000.0});
   info.params.push_back({"clamp", ParamType::Choice, "none", "", "study: the mobile study's clamp(exp, 0.5, 1) remapped to V",
                          {"none", "study"}});
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
+    if (ps.getBool("sat") && ps.getFloat("exponent") > 80.0)
+      paramError("esm", "exponent", ps.values().at("exponent"),
+                 "sat=true supports exponents up to 80 (the table holds exp(c (z - 1)) in fixed point down to "
+                 "e^-110); without sat, larger exponents are filtered in log space");
     return std::make_unique<Esm>(oddTaps("esm", ps, "kernel"), prefilterFrom(ps), ps.getBool("sat"), ps.getFloat("exponent"),
                                  ps.getChoice("clamp") == "study");
   };

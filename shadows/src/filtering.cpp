@@ -325,4 +325,114 @@ void SummedAreaTable::boxMean(double x0, double y0, double x1, double y1, double
   for (int c = 0; c < channels_; ++c) out[c] = area > 0.0 ? ((s11[c] - s01[c]) - (s10[c] - s00[c])) / area : 0.0;
 }
 
+namespace {
+
+using Fixed = ExactSummedAreaTable::Fixed;
+
+void addTo(Fixed& a, const Fixed& b) {
+  std::uint64_t carry = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t s = a.w[k] + b.w[k];
+    const std::uint64_t c1 = s < a.w[k];
+    const std::uint64_t t = s + carry;
+    carry = c1 | (t < s);
+    a.w[k] = t;
+  }
+}
+
+Fixed minus(const Fixed& a, const Fixed& b) {
+  Fixed r;
+  std::uint64_t borrow = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t d = a.w[k] - b.w[k];
+    const std::uint64_t b1 = a.w[k] < b.w[k];
+    const std::uint64_t e = d - borrow;
+    borrow = b1 | (d < borrow);
+    r.w[k] = e;
+  }
+  return r;
+}
+
+/// Sum of the integer box [x0, x1) x [y0, y1), exact until the final conversion to double.
+template <typename At>
+double rectSum(const At& at, int x0, int y0, int x1, int y1) {
+  if (x1 <= x0 || y1 <= y0) return 0.0;
+  Fixed s = at(x1, y1);
+  addTo(s, at(x0, y0));
+  return ExactSummedAreaTable::toDouble(minus(minus(s, at(x0, y1)), at(x1, y0)));
+}
+
+}  // namespace
+
+ExactSummedAreaTable::Fixed ExactSummedAreaTable::toFixed(double v) {
+  PENUMBRA_CHECK(v >= 0.0 && v <= 1.0, "exact summed-area table value ", v, " outside [0, 1]");
+  Fixed f;
+  if (v == 0.0) return f;
+  int e = 0;
+  const double m = std::frexp(v, &e);  // v = m 2^e, m in [0.5, 1)
+  const auto mant = static_cast<std::uint64_t>(std::ldexp(m, 53));  // exact: 53 bits
+  const int shift = e - 53 + 160;  // v 2^160 = mant 2^shift
+  if (shift >= 0) {
+    const int word = shift / 64, bit = shift % 64;
+    f.w[word] |= mant << bit;
+    if (bit > 0 && word + 1 < 3) f.w[word + 1] |= mant >> (64 - bit);
+  } else if (-shift <= 53) {
+    f.w[0] = (mant + (std::uint64_t(1) << (-shift - 1))) >> -shift;  // round half up
+  }
+  return f;
+}
+
+double ExactSummedAreaTable::toDouble(const Fixed& f) {
+  // Exact words scaled down by 2^160; each step rounds once (the same way on every
+  // machine: IEEE doubles, no contraction).
+  const double hi = static_cast<double>(f.w[2]), mid = static_cast<double>(f.w[1]), lo = static_cast<double>(f.w[0]);
+  return std::ldexp(hi, 128 - 160) + std::ldexp(mid, 64 - 160) + std::ldexp(lo, -160);
+}
+
+void ExactSummedAreaTable::prefixSums() {
+  const int W = width_, H = height_;
+  parallelForRange(1, H + 1, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
+      for (int x = 2; x <= W; ++x) addTo(at(x, y), at(x - 1, y));
+  });
+  parallelForRange(1, W + 1, 64, [&](std::size_t colsLo, std::size_t colsHi) {
+    for (int y = 2; y <= H; ++y)
+      for (int x = static_cast<int>(colsLo); x != static_cast<int>(colsHi); ++x) addTo(at(x, y), at(x, y - 1));
+  });
+}
+
+double ExactSummedAreaTable::boxMean(double x0, double y0, double x1, double y1) const {
+  x0 = std::clamp(x0, 0.0, static_cast<double>(width_));
+  x1 = std::clamp(x1, 0.0, static_cast<double>(width_));
+  y0 = std::clamp(y0, 0.0, static_cast<double>(height_));
+  y1 = std::clamp(y1, 0.0, static_cast<double>(height_));
+  const double area = (x1 - x0) * (y1 - y0);
+  if (!(area > 0.0)) return 0.0;
+  // The integral of the piecewise-constant image over [x0, x1] is, along one axis,
+  //   (1 - f1) S[a, b) + f1 S[a, b + 1) - f0 S[a, a + 1)
+  // with a = floor(x0), f0 = x0 - a, b = floor(x1), f1 = x1 - b (what bilinear
+  // interpolation of the table gives), and S exact integer-box sums; in 2-D the
+  // product of the two axes' three terms. No term is a difference of large sums.
+  auto split = [](double v, int n, int& i, double& f) {
+    i = std::min(static_cast<int>(v), n - 1);
+    f = v - i;
+  };
+  int a, b, c, d;
+  double fa, fb, fc, fd;
+  split(x0, width_, a, fa);
+  split(x1, width_, b, fb);
+  split(y0, height_, c, fc);
+  split(y1, height_, d, fd);
+  const int xs[3][2] = {{a, b}, {a, b + 1}, {a, a + 1}};
+  const double wx[3] = {1.0 - fb, fb, -fa};
+  const int ys[3][2] = {{c, d}, {c, d + 1}, {c, c + 1}};
+  const double wy[3] = {1.0 - fd, fd, -fc};
+  auto get = [&](int x, int y) -> const Fixed& { return at(x, y); };
+  double sum = 0.0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (wx[i] != 0.0 && wy[j] != 0.0) sum += wx[i] * wy[j] * rectSum(get, xs[i][0], ys[j][0], xs[i][1], ys[j][1]);
+  return std::max(sum, 0.0) / area;
+}
+
 }  // namespace penumbra

@@ -123,9 +123,15 @@ class Pcss final : public ShadowAlgorithm {
     if (p_.filter == PcssFilter::Vsm) buildMomentImage(in.map(), range_, p_.derivativeBias, payload_);
     if (p_.filter == PcssFilter::Esm) {
       buildExpLogImage(in.map(), range_, p_.exponent, payload_);
+      if (p_.sat) {
+        // Exact table: a double one cancels for values spanning e^-80..1 (see
+        // ExactSummedAreaTable), which blackened lit receivers with blockers nearby.
+        exactSat_.build(payload_, [](double l) { return std::exp(l); });
+        return;
+      }
       for (float& v : payload_.data) v = std::exp(v);  // in (0, 1]: averaged linearly below
     }
-    if (p_.filter != PcssFilter::Pcf && p_.sat) sat_.build(payload_);
+    if (p_.filter == PcssFilter::Vsm && p_.sat) sat_.build(payload_);
   }
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
@@ -157,7 +163,9 @@ class Pcss final : public ShadowAlgorithm {
         return pcfFilter(in.map(), r, 0.5 * (fx + fy), k, rot, &pyramid_);
       }
       double mean[2] = {0.0, 0.0};
-      if (p_.sat) {
+      if (p_.sat && p_.filter == PcssFilter::Esm) {
+        mean[0] = exactSat_.boxMean(r.sx - 0.5 * fx, r.sy - 0.5 * fy, r.sx + 0.5 * fx, r.sy + 0.5 * fy);
+      } else if (p_.sat) {
         sat_.boxMean(r.sx - 0.5 * fx, r.sy - 0.5 * fy, r.sx + 0.5 * fx, r.sy + 0.5 * fy, mean);
       } else {
         const int n = p_.filterTaps;
@@ -191,6 +199,7 @@ class Pcss final : public ShadowAlgorithm {
   DepthRange range_;
   MapImage payload_;
   SummedAreaTable sat_;
+  ExactSummedAreaTable exactSat_;
 };
 
 }  // namespace
@@ -211,7 +220,9 @@ AlgorithmInfo pcssAlgorithmInfo() {
       {"min_variance", ParamType::Float, "1e-5", "normalised depth^2", "vsm filter: variance floor", {}, 0.0, 1.0},
       {"bleed", ParamType::Float, "0", "", "vsm filter: light-bleeding reduction threshold", {}, 0.0, 0.999},
       {"derivative_bias", ParamType::Bool, "true", "", "vsm filter: derivative term in the second moment", {}},
-      {"exponent", ParamType::Float, "80", "1 / normalised depth", "esm filter: exponent c", {}, 0.1, 1000.0},
+      {"exponent", ParamType::Float, "80", "1 / normalised depth",
+       "esm filter: exponent c (at most 80: exp(c (z - 1)) is averaged linearly and must stay a normal float)", {},
+       0.1, 80.0},
       {"clamp", ParamType::Choice, "none", "", "esm filter: the study's clamp", {"none", "study"}},
   };
   for (auto& p : pcfCommonParams()) info.params.push_back(p);

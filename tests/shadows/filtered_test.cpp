@@ -1,6 +1,7 @@
 // The filtered shadow-map family against independently derived expectations.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "penumbra/eval/metrics.h"
@@ -265,6 +266,119 @@ TEST(Filtered, SummedAreaTableMatchesBruteForceOn2048Squared) {
     sat.boxMean(fx0, fy0, fx1, fy1, &mean);
     ASSERT_NEAR(mean, sum / ((fx1 - fx0) * (fy1 - fy0)), 1e-5) << "fractional box " << k;
   }
+}
+
+TEST(Filtered, ExactSummedAreaTableKeepsTinyBoxesNextToOnes) {
+  // A map of 1s with a 20 x 20 block of 1e-35 (ESM's exp(c (z - 1)) of a surface
+  // nearer the light than its surroundings). Inside the block every box mean is
+  // 1e-35; a double table's prefix sums reach ~2000 there, so its differences are
+  // rounding residue (~1e-13, 0 or negative).
+  const int W = 64, H = 48;
+  MapImage img;
+  img.resize(W, H, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) *img.at(x, y) = (x >= 20 && x < 40 && y >= 10 && y < 30) ? 1e-35f : 1.0f;
+  ExactSummedAreaTable sat;
+  sat.build(img, [](double v) { return v; });
+  const double tiny = static_cast<double>(1e-35f);
+  for (const auto& b : std::vector<std::array<double, 4>>{{20, 10, 40, 30}, {25.3, 12.7, 32.1, 19.9}, {21, 11, 22, 12}})
+    EXPECT_NEAR(sat.boxMean(b[0], b[1], b[2], b[3]) / tiny, 1.0, 1e-9) << b[0] << "," << b[1];
+  // A box half over the block: (area of 1s + area of 1e-35s * 1e-35) / area.
+  EXPECT_NEAR(sat.boxMean(10.0, 15.0, 30.0, 25.0), 0.5, 1e-12);
+  // Fractional edges against brute force on random values spanning 1e-35..1.
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      *img.at(x, y) = static_cast<float>(std::exp(-80.0 * uniformFloat(hashCombine(static_cast<std::uint64_t>(x), y))));
+  sat.build(img, [](double v) { return v; });
+  for (int k = 0; k < 200; ++k) {
+    const double x0 = 40.0 * uniformFloat(hashCombine(k, 1)), y0 = 30.0 * uniformFloat(hashCombine(k, 2));
+    const double x1 = x0 + 0.2 + 20.0 * uniformFloat(hashCombine(k, 3)), y1 = y0 + 0.2 + 15.0 * uniformFloat(hashCombine(k, 4));
+    double sum = 0.0;
+    for (int y = static_cast<int>(y0); y <= static_cast<int>(y1) && y < H; ++y)
+      for (int x = static_cast<int>(x0); x <= static_cast<int>(x1) && x < W; ++x) {
+        const double cx = std::max(0.0, std::min(x1, x + 1.0) - std::max(x0, double(x)));
+        const double cy = std::max(0.0, std::min(y1, y + 1.0) - std::max(y0, double(y)));
+        sum += cx * cy * static_cast<double>(*img.at(x, y));
+      }
+    const double brute = sum / ((x1 - x0) * (y1 - y0));
+    ASSERT_NEAR(sat.boxMean(x0, y0, x1, y1) / brute, 1.0, 1e-9) << "box " << k;
+  }
+  EXPECT_EQ(ExactSummedAreaTable::toDouble(ExactSummedAreaTable::toFixed(1.0)), 1.0);
+  EXPECT_EQ(ExactSummedAreaTable::toDouble(ExactSummedAreaTable::toFixed(std::ldexp(1.0, -150))), std::ldexp(1.0, -150));
+}
+
+/// A 2 x 2 platform at y = 1 on a floor at y = 0, and a 1 x 1 plate at y = 2 over
+/// x in [2.5, 3.5], |z| <= 0.5, under a 1 x 1 light at y = 4 facing down.
+///  * The platform's top is fully lit (nothing is between it and the light) and
+///    is the nearest surface of the map, its surroundings (the floor) 1 farther:
+///    ESM's exp(c (z - 1)) is e^-c there, next to 1s.
+///  * The plate's umbra on the floor: a floor point (x, 0, z) sees light point
+///    (lx, 4, lz) through y = 2 at ((x + lx) / 2, (z + lz) / 2), so it is blocked for
+///    every light point iff x in [5.5, 6.5] and |z| <= 0.5.
+Scene platformScene() {
+  return parseScene(R"({
+    "camera": {"position": [2, 14, 5], "look_at": [2, 0, 0], "fov_y_deg": 50, "resolution": [240, 180]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [30, 30]},
+                {"name": "platform", "primitive": "plane", "size": [2, 2], "transform": {"translate": [0, 1, 0]}},
+                {"name": "plate", "primitive": "plane", "size": [1, 1], "transform": {"translate": [3, 2, 0]}}],
+    "lights": [{"type": "rect", "size": 1, "position": [0, 4, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
+                "map": {"resolution": 512, "fov_deg": 130}}]})",
+                    "platform.json");
+}
+
+TEST(Filtered, LitSurfacesNearerTheLightThanTheirSurroundingsStayLit) {
+  // The defect: ESM's box prefilter with a running sum (fixed in a8f6128) and its
+  // summed-area table (a double table, fixed with ExactSummedAreaTable) returned a
+  // mean of 0 or rounding residue over the platform's e^-80 texels: V = 0.1 or 0 on
+  // a lit surface. The earlier tests checked umbra and lit limits on receivers that
+  // were the farthest surface of their kernels, where the sums do not cancel.
+  const Scene scene = platformScene();
+  std::vector<std::pair<std::string, Params>> configs;
+  for (const char* k : {"1", "3", "5", "7"})
+    for (const char* sat : {"false", "true"}) {
+      configs.push_back({"esm", {{"kernel", k}, {"filter", "box"}, {"sat", sat}}});
+      configs.push_back({"esm", {{"kernel", k}, {"filter", "box"}, {"sat", sat}, {"exponent", "40"}}});
+    }
+  configs.push_back({"esm", {{"filter", "gaussian"}}});
+  configs.push_back({"esm", {{"exponent", "300"}}});  // log-space path
+  for (const char* sat : {"false", "true"}) {
+    configs.push_back({"pcss", {{"filter", "esm"}, {"sat", sat}}});
+    configs.push_back({"pcss", {{"filter", "esm"}, {"sat", sat}, {"filter_taps", "9"}}});
+  }
+  for (const auto& [name, params] : configs) {
+    std::string label = name;
+    for (const auto& [k, v] : params) label += " " + k + "=" + v;
+    const Frame f = renderFrame(scene, name, params);
+    int top = 0, umbra = 0, floorLit = 0;
+    double worstTop = 1.0, worstUmbra = 0.0;
+    for (std::size_t i = 0; i < f.vis.size(); ++i) {
+      const ViewSample& s = f.samples[i];
+      if (!s.covered()) continue;
+      const glm::vec3 p = s.wsPos;
+      if (s.objectId == 1 && std::abs(p.x) < 0.95f && std::abs(p.z) < 0.95f) {
+        worstTop = std::min(worstTop, static_cast<double>(f.vis[i]));
+        ++top;
+      } else if (s.objectId == 0 && p.x > 5.7f && p.x < 6.3f && std::abs(p.z) < 0.3f) {
+        worstUmbra = std::max(worstUmbra, static_cast<double>(f.vis[i]));
+        ++umbra;
+      } else if (s.objectId == 0 && p.x < -2.0f) {
+        EXPECT_GE(f.vis[i], 0.99f) << label << " floor at " << p.x << "," << p.z;
+        ++floorLit;
+      }
+    }
+    EXPECT_GT(top, 300) << label;
+    EXPECT_GT(umbra, 20) << label;
+    EXPECT_GT(floorLit, 300) << label;
+    EXPECT_GE(worstTop, 0.99) << label << ": the platform's top is lit";
+    EXPECT_LE(worstUmbra, 0.01) << label << ": the plate's umbra";
+    if (HasFailure()) return;
+  }
+}
+
+TEST(Filtered, EsmSummedAreaTablesRejectExponentsTheyCannotHold) {
+  EXPECT_THROW(makeAlgorithm("esm", {{"sat", "true"}, {"exponent", "81"}}), InputError);
+  EXPECT_NO_THROW(makeAlgorithm("esm", {{"sat", "false"}, {"exponent", "500"}}));
+  EXPECT_THROW(makeAlgorithm("pcss", {{"filter", "esm"}, {"exponent", "100"}}), InputError);
 }
 
 TEST(Filtered, PyramidEarlyOutsChangeNothing) {

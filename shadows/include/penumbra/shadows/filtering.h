@@ -203,6 +203,54 @@ void SummedAreaTable::build(const MapImage& img, Fn&& fn) {
   prefixSums();
 }
 
+/// Summed-area table of one channel of values in [0, 1], held exactly: every value
+/// is rounded once to a 192-bit fixed-point integer with 160 fractional bits, and
+/// the table's sums and box differences are integer arithmetic, so a box sum is
+/// exact whatever the rest of the map holds. A double table cannot do this for
+/// values spanning many orders of magnitude: its prefix sums grow to the map's
+/// total (~1e6 for a map of 1s), so the box of e^-80 = 1.8e-35 values in front of a
+/// lit surface comes out as rounding residue of ~1e-10, or as 0 or a negative
+/// number, and ESM's V = exp(c (mu - z)) becomes 0 or garbage. ESM's exp(c (z - 1))
+/// payload is such a map (esm and pcss's esm filter with sat=true use this table).
+/// Resolution: values are multiples of 2^-160 = 6.8e-49, so exp(c (z - 1)) keeps
+/// at least 45 significant bits for c <= 80 (the largest exponent those allow).
+/// Maps up to 2^28 texels (16384^2) cannot overflow (2^28 x 2^160 < 2^192).
+/// 24 bytes per table entry.
+class ExactSummedAreaTable {
+ public:
+  struct Fixed {  // little-endian 64-bit words
+    std::uint64_t w[3] = {0, 0, 0};
+  };
+  /// The table of fn(image value) for a one-channel image; fn must return [0, 1].
+  template <typename Fn>
+  void build(const MapImage& image, Fn&& fn);
+  /// Mean over [x0, x1] x [y0, y1] exactly as SummedAreaTable::boxMean defines it
+  /// (continuous texel coordinates, clamped to the map, fractional edges weighted
+  /// by coverage), to double precision relative to the box's own sum.
+  [[nodiscard]] double boxMean(double x0, double y0, double x1, double y1) const;
+  /// The fixed-point value of v in [0, 1] (round half up), for tests.
+  static Fixed toFixed(double v);
+  static double toDouble(const Fixed& f);
+
+ private:
+  int width_ = 0, height_ = 0;
+  std::vector<Fixed> table_;  // (width+1) x (height+1); row and column 0 are zero
+  [[nodiscard]] const Fixed& at(int x, int y) const { return table_[static_cast<std::size_t>(y) * (width_ + 1) + x]; }
+  Fixed& at(int x, int y) { return table_[static_cast<std::size_t>(y) * (width_ + 1) + x]; }
+  void prefixSums();
+};
+
+template <typename Fn>
+void ExactSummedAreaTable::build(const MapImage& img, Fn&& fn) {
+  PENUMBRA_CHECK(img.channels == 1, "exact summed-area tables are single-channel, got ", img.channels);
+  width_ = img.width;
+  height_ = img.height;
+  table_.assign(static_cast<std::size_t>(width_ + 1) * (height_ + 1), Fixed{});
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) at(x + 1, y + 1) = toFixed(fn(static_cast<double>(*img.at(x, y))));
+  prefixSums();
+}
+
 /// Per-pixel visibility loop shared by the filtered algorithms: background -> 1,
 /// back-facing -> 0, outside the map -> 1, otherwise fn(lookup, pixel index).
 template <typename Fn>

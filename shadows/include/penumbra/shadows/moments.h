@@ -16,7 +16,10 @@
 //   mu_e the filtered exp(c z). Stored as exp(c (z - 1)) in (0, 1], which cannot
 //   overflow; for c <= 80 it stays a normal float and is filtered linearly, for larger
 //   c it is stored and filtered as logarithms L = c (z - 1) (log-sum-exp), so any
-//   exponent is safe; SAT sums are in double. `clamp=study` reproduces the
+//   exponent is safe. Box filters sum each window directly and summed-area tables
+//   hold the values exactly (ExactSummedAreaTable): a running sum or a double table
+//   cancels once a 1 has passed through a window of e^-80s, and lit surfaces nearer
+//   the light than their surroundings went black (V = 0). sat=true needs c <= 80. `clamp=study` reproduces the
 //   mobile study's clamp(exp(...), 0.5, 1) of a shading factor in which 0.5 was full
 //   shadow, i.e. V = 2 clamp(V, 0.5, 1) - 1.
 // csm: Annen et al., "Convolution Shadow Maps", EGSR 2007. The step H(d - z) is
