@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "penumbra/core/error.h"
+#include "penumbra/shadows/hard.h"
 
 namespace penumbra {
 
@@ -27,8 +28,8 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos,
   r.sx = ls.x;
   r.sy = ls.y;
   r.z = ls.z;
-  r.texelWorld = lv.pixelWorldSize(ls.z);
-  const double tanTheta = std::min(std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta, bias.maxSlope);
+  r.texelWorld = lv.texelFootprint(ls.z);
+  const double tanTheta = std::min(slopeTangent(s, lv), bias.maxSlope);  // hard.h: the map's ray, not the centre
   r.bias = r.texelWorld * (bias.constant + bias.slope * tanTheta);
   r.base = r.z - r.bias;
   if (receiverPlane) {

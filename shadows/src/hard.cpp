@@ -4,10 +4,24 @@
 #include "penumbra/shadows/hard.h"
 
 #include <cmath>
+#include <limits>
 
 #include "penumbra/shadows/registry.h"
 
 namespace penumbra {
+
+double slopeTangent(const ViewSample& s, const RasterView& lv) {
+  const glm::dvec3 n(s.wsGeomNormal);
+  double c;
+  if (lv.kind == ProjectionKind::Orthographic) {
+    c = std::abs(glm::dot(n, lv.basis.forward));
+  } else {
+    const glm::dvec3 toEye = lv.wsEye - glm::dvec3(s.wsPos);  // (the expression the bias always used)
+    const double dist = glm::length(toEye);
+    c = dist > 0.0 ? std::abs(glm::dot(n, toEye) / dist) : 1.0;
+  }
+  return c > 0.0 ? std::sqrt(std::max(0.0, 1.0 - c * c)) / c : std::numeric_limits<double>::infinity();
+}
 
 float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
                            const HardShadowParams& p) {
@@ -22,9 +36,9 @@ float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, co
   if (!(ls.z > lv.nearPlane)) return 1.0f;
   if (!(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return 1.0f;
   const int tx = static_cast<int>(ls.x), ty = static_cast<int>(ls.y);
-  const double tanTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta;
+  const double tanTheta = slopeTangent(s, lv);
   const double bias =
-      lv.pixelWorldSize(ls.z) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
+      lv.texelFootprint(ls.z) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
   return ls.z - bias <= map.depthAt(tx, ty) ? 1.0f : 0.0f;
 }
 

@@ -381,6 +381,54 @@ TEST(Filtered, EsmSummedAreaTablesRejectExponentsTheyCannotHold) {
   EXPECT_THROW(makeAlgorithm("pcss", {{"filter", "esm"}, {"exponent", "100"}}), InputError);
 }
 
+TEST(Filtered, OrthographicMapsShowNoAcneOnUnoccludedSurfaces) {
+  // Surfaces nothing can shadow (V = 1 everywhere) under lights with orthographic
+  // maps fitted to the scene. The defect: the slope term of the bias used the
+  // angle to the light's centre, but an orthographic map's rays run along the
+  // light's normal, and the footprint was a texel's width only, although fitted
+  // orthographic texels are not square. A wall facing the light's centre but struck
+  // obliquely by the map's rays got a bias of 0.5 texel where its slope needs 1.9:
+  // acne (19.6% of two_objects' pixels over-darkened with an orthographic map).
+  //  1. A floor at y = 0 and a wall at z = -3 facing +z; light at (0, 3, 1) looking at
+  //     (0, 0, -1). The map's rays, along (0, -3, -2), travel away from both
+  //     surfaces' other parts, and both lie in front of the light's plane.
+  //  2. A lone floor under a light 60 degrees from vertical.
+  const std::vector<std::string> scenes = {R"({
+    "camera": {"position": [0, 2.5, 6], "look_at": [0, 1, -2], "fov_y_deg": 60, "resolution": [200, 150]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [8, 8], "transform": {"translate": [0, 0, 1]}},
+                {"name": "wall", "primitive": "plane", "size": [8, 4],
+                 "transform": {"rotate_deg": [90, 0, 0], "translate": [0, 2, -3]}}],
+    "lights": [{"type": "rect", "size": 0.5, "position": [0, 3, 1], "look_at": [0, 0, -1],
+                "map": {"projection": "orthographic", "resolution": [512, 256]}}]})",
+                                           R"({
+    "camera": {"position": [0, 9, 4], "look_at": [0, 0, 0], "fov_y_deg": 80, "resolution": [200, 150]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [16, 6]}],
+    "lights": [{"type": "rect", "size": 0.5, "position": [-5.196, 3, 0.5], "look_at": [0, 0, 0.5],
+                "map": {"projection": "orthographic", "resolution": [256, 512]}}]})"};
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    const Scene scene = parseScene(scenes[k], "ortho" + std::to_string(k) + ".json");
+    for (const auto& [name, params] : std::vector<std::pair<std::string, Params>>{
+             {"hard", {}}, {"pcf", {}}, {"pcss", {}}, {"pcss", {{"filter", "vsm"}}}, {"vsm", {}}, {"esm", {}}, {"csm", {}}}) {
+      const Frame f = renderFrame(scene, name, params);
+      int covered = 0, dark = 0;
+      for (std::size_t i = 0; i < f.vis.size(); ++i) {
+        // Skipped: 0.5 from the surfaces' outer edges and 0.25 from the corner of
+        // scene 1, where filters legitimately mix in texels of the other surface or
+        // empty ones at the farthest depth (effects of any projection, not acne).
+        const glm::vec3 p = f.samples[i].wsPos;
+        const bool inside = k == 0 ? std::abs(p.x) < 3.5f && p.z < 4.5f && p.y < 3.5f && p.y > 0.25f * (p.z < -2.99f) &&
+                                         (p.z < -2.99f || p.z > -2.75f)
+                                   : p.x < 7.5f;
+        if (!f.covered[i] || !inside) continue;
+        ++covered;
+        dark += f.vis[i] < 0.99f;
+      }
+      EXPECT_GT(covered, 4000) << name << " scene " << k;
+      EXPECT_EQ(dark, 0) << name << " scene " << k << ": over-darkened pixels on unoccluded surfaces";
+    }
+  }
+}
+
 TEST(Filtered, PyramidEarlyOutsChangeNothing) {
   // The min-max shortcuts must return exactly what the taps would.
   const Scene scene = loadScene(test::builtinScene("analytic_overlap"));

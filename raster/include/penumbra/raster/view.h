@@ -16,6 +16,8 @@
 //    d = (far - viewDepth) / (far - near).
 #pragma once
 
+#include <algorithm>
+
 #include <glm/glm.hpp>
 
 #include "penumbra/scenes/scene.h"
@@ -52,6 +54,27 @@ struct RasterView {
   /// World-space width of one pixel at the given view depth.
   [[nodiscard]] double pixelWorldSize(double viewDepthValue) const {
     return kind == ProjectionKind::Perspective ? 2.0 * tanHalfX * viewDepthValue / width : 2.0 * halfWidth / width;
+  }
+  /// World-space footprint of one texel at the given view depth: the larger of its
+  /// width and height. Orthographic views fitted to a scene have non-square texels
+  /// (halfWidth / width != halfHeight / height); perspective texels are square
+  /// (makeLightView derives tanHalfX from the aspect ratio) unless built otherwise.
+  [[nodiscard]] double texelFootprint(double viewDepthValue) const {
+    if (kind == ProjectionKind::Perspective) {
+      // (The x footprint, as pixelWorldSize computes it, unless y is really larger:
+      // square texels keep the same bits as before this function existed.)
+      const double x = pixelWorldSize(viewDepthValue);
+      return tanHalfY / height > (tanHalfX / width) * (1.0 + 1e-9) ? 2.0 * tanHalfY * viewDepthValue / height : x;
+    }
+    return 2.0 * std::max(halfWidth / width, halfHeight / height);
+  }
+  /// Unit direction of the view's ray through wsPos, travelling away from the
+  /// view: from the eye for perspective views, along forward for orthographic ones.
+  [[nodiscard]] glm::dvec3 rayDirection(const glm::dvec3& wsPos) const {
+    if (kind == ProjectionKind::Orthographic) return basis.forward;
+    const glm::dvec3 d = wsPos - wsEye;
+    const double len = glm::length(d);
+    return len > 0.0 ? d / len : basis.forward;
   }
 };
 

@@ -5,14 +5,21 @@
 //     lit  <=>  lsDepth(p) - bias <= map[texel(p)]
 // The bias is expressed in texel footprints, so it scales with the map resolution
 // and with distance from the light instead of with the scene's units:
-//     bias = texelWorldSize(lsDepth(p)) * (constant + slope * min(tan(theta), maxSlope))
-// where theta is the angle between the receiver's geometric normal and the
-// direction to the light's centre. The slope term is the depth change across one
-// texel of a plane tilted by theta, which is what causes acne when unbiased.
+//     bias = texelFootprint(lsDepth(p)) * (constant + slope * min(tan(theta), maxSlope))
+// where theta is the angle between the receiver's geometric normal and the map's
+// ray through p: the direction to the light's centre for a perspective map, the
+// light's normal for an orthographic one (its rays are parallel). The slope term is
+// the depth change across one texel of a plane tilted by theta, which is what
+// causes acne when unbiased; the footprint is the larger side of a texel
+// (orthographic maps fitted to the scene have non-square texels). Both used to
+// take the perspective case for orthographic maps (the angle to the light's centre,
+// the texel's width only): far from the light's axis the bias came out too small,
+// and 19.6% of two_objects' pixels were over-darkened by acne with an
+// orthographic map.
 //
-// Receivers facing away from the light (cos(theta) <= 0) are in their own shadow:
-// V = 0. Receivers outside the map's frustum (behind its near plane or projecting
-// outside the image) get V = 1.
+// Receivers facing away from the light's centre (as shading sees it) are in their
+// own shadow: V = 0. Receivers outside the map's frustum (behind its near plane or
+// projecting outside the image) get V = 1.
 #pragma once
 
 #include "penumbra/shadows/algorithm.h"
@@ -24,6 +31,11 @@ struct HardShadowParams {
   float slopeBias = 1.0f;     // texel footprints per unit tan(theta), default 1
   float maxSlope = 10.0f;     // clamp on tan(theta), default 10
 };
+
+/// tan(theta) of the slope term: theta between the sample's geometric normal and
+/// the map's ray through it (RasterView::rayDirection); +inf for a ray along the
+/// surface. Shared by every map-based algorithm's bias.
+double slopeTangent(const ViewSample& s, const RasterView& lightView);
 
 /// Pure kernel: visibility of one view sample.
 float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
