@@ -68,6 +68,11 @@ ScreenVert snapVertex(const glm::dvec4& c, const RasterView& view) {
   const double iw = 1.0 / c.w;
   const double sx = (c.x * iw * 0.5 + 0.5) * view.width;
   const double sy = (0.5 - c.y * iw * 0.5) * view.height;
+  // Clipped vertices lie inside the guard band (|s| < 2^17 pixels, 2^25 in fixed
+  // point), so the conversion is defined; a non-finite vertex can only come from a
+  // non-finite world, which checkWorldExtent rejects before rasterization.
+  PENUMBRA_CHECK(std::abs(sx) < 1e9 && std::abs(sy) < 1e9, "snapped vertex (", sx, ", ", sy, ") from clip (", c.x, ", ",
+                 c.y, ", ", c.z, ", ", c.w, ")");
   return {static_cast<std::int32_t>(std::nearbyint(sx * kSub)), static_cast<std::int32_t>(std::nearbyint(sy * kSub)),
           c.z * iw};
 }

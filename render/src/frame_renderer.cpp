@@ -69,6 +69,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     const Stopwatch total;
     Stopwatch t;
     buildWorldGeometry(o.scene, o.world);
+    checkWorldExtent(o.scene, o.world, frame);
     o.timings.worldBuild = t.ms();
 
     t.restart();

@@ -4,15 +4,18 @@
 #include <assimp/scene.h>
 
 #include <algorithm>
+#include <cctype>
+#include <optional>
+#include <string_view>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <memory>
-#include <sstream>
 
 #include <assimp/Importer.hpp>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/memory.h"
 
 namespace penumbra {
 
@@ -56,79 +59,201 @@ std::uint64_t dropDegenerateTriangles(TriangleMesh& mesh) {
   return before - mesh.triangles.size();
 }
 
-std::uint64_t declaredVertexCount(const std::filesystem::path& path) {
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return 0;
-  std::string line;
-  std::uint64_t n = 0;
-  if (ext == ".obj") {
-    while (std::getline(in, line))
-      if (line.size() > 2 && line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) ++n;
-  } else if (ext == ".ply") {
-    while (std::getline(in, line)) {
-      if (line.rfind("element vertex", 0) == 0) {
-        try {
-          n = std::stoull(line.substr(14));
-        } catch (const std::exception&) {
-          n = 0;
-        }
-      }
-      if (line.rfind("end_header", 0) == 0) break;
-    }
-  }
-  return n;
-}
-
 namespace {
 
-/// PLY and OFF headers declare element counts before any data. assimp trusts them
-/// and reserves memory up front, so a corrupt count can exhaust memory before any
-/// error is raised. Reject counts the file is too small to hold: every vertex
-/// needs at least 6 bytes ("0 0 0\n", or 12 in binary) and every face at least 4.
-void checkDeclaredCounts(const std::filesystem::path& path, std::uintmax_t fileSize) {
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  long double needed = 0.0L;
-  auto count = [&](const std::string& s) -> long double {
-    try {
-      return std::stold(s);
-    } catch (const std::exception&) {
-      return 0.0L;
-    }
-  };
-  if (ext == ".ply") {
-    for (int i = 0; i < 200 && std::getline(in, line); ++i) {
-      if (line.rfind("element vertex", 0) == 0) needed += 6.0L * count(line.substr(14));
-      if (line.rfind("element face", 0) == 0) needed += 4.0L * count(line.substr(12));
-      if (line.rfind("end_header", 0) == 0) break;
-    }
-  } else if (ext == ".off") {
-    bool sawMagic = false;
-    for (int i = 0; i < 200 && std::getline(in, line); ++i) {
-      if (line.empty() || line[0] == '#') continue;
-      if (!sawMagic && line.find("OFF") != std::string::npos && line.find_first_of("0123456789") == std::string::npos) {
-        sawMagic = true;
-        continue;
-      }
-      std::istringstream ss(line);
-      std::string nv, nf;
-      ss >> nv >> nf;
-      needed = 6.0L * count(nv) + 4.0L * count(nf);
-      break;
-    }
+constexpr std::size_t kMaxHeaderBytes = 1 << 20;  // PLY headers are a few hundred bytes
+
+/// Whitespace-separated tokens of one line.
+std::vector<std::string> tokens(std::string_view line) {
+  std::vector<std::string> t;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    const std::size_t b = i;
+    while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i > b) t.emplace_back(line.substr(b, i - b));
   }
-  if (needed > static_cast<long double>(fileSize))
-    fileError(path.string(), "", "malformed mesh: its header declares more vertices and faces than its ", fileSize,
-               " bytes can hold");
+  return t;
 }
+
+/// A count: digits only; values above 2^62 are as absurd as 2^62 and are capped.
+std::optional<std::uint64_t> parseCount(const std::string& s) {
+  if (s.empty() || s.size() > 30) return std::nullopt;
+  std::uint64_t v = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return std::nullopt;
+    v = std::min<std::uint64_t>(v * 10 + static_cast<std::uint64_t>(c - '0'), std::uint64_t(1) << 62);
+  }
+  return v;
+}
+
+/// Bytes of one PLY scalar type, 0 if unknown.
+int plyTypeBytes(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+bool isOffMagic(const std::string& t) {
+  // [ST][C][N][4]OFF, as Geomview's OFF format (and assimp's loader) spell it.
+  std::string u = t;
+  for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return u.size() >= 3 && u.size() <= 9 && u.compare(u.size() - 3, 3, "OFF") == 0 &&
+         std::all_of(u.begin(), u.end() - 3,
+                     [](char c) { return c == 'S' || c == 'T' || c == 'C' || c == 'N' || c == '4'; });
+}
+
+std::string readHead(const std::filesystem::path& path, std::size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(n, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(n));
+  head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+  return head;
+}
+
+std::uint64_t saturate(long double v) { return static_cast<std::uint64_t>(std::min<long double>(v, 1.8e19L)); }
 
 }  // namespace
 
-LoadedMesh loadMesh(const std::filesystem::path& path) {
+MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, const std::string& name) {
+  MeshHeader h;
+  // PLY: the content starts with the magic line "ply", whatever the file is called.
+  const bool ply = head.size() >= 4 && head.compare(0, 3, "ply") == 0 && (head[3] == '\n' || head[3] == '\r');
+  if (ply) {
+    h.format = MeshHeader::Format::Ply;
+    std::size_t pos = 0;
+    bool ended = false, sawFormat = false;
+    std::uint64_t minBytes = 0;  // per element of the element being declared
+    std::string element;
+    std::uint64_t count = 0;
+    auto closeElement = [&] {
+      if (element.empty()) return;
+      // Every element takes at least one byte in the file, even one without
+      // properties: a huge count of empty elements would make the reader spin.
+      h.minDataBytes = saturate(static_cast<long double>(h.minDataBytes) +
+                                static_cast<long double>(count) * static_cast<long double>(std::max<std::uint64_t>(minBytes, 1)));
+      h.elements = saturate(static_cast<long double>(h.elements) + static_cast<long double>(count));
+      if (element == "vertex") h.vertices = count;
+      if (element == "face") h.faces = count;
+      element.clear();
+    };
+    for (int line = 1; pos < head.size(); ++line) {
+      const std::size_t eol = head.find('\n', pos);
+      if (eol == std::string_view::npos) break;
+      const std::vector<std::string> t = tokens(head.substr(pos, eol - pos));
+      pos = eol + 1;
+      const std::string where = std::to_string(line) + ":1";
+      if (line == 1) continue;  // "ply"
+      if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
+      if (t[0] == "format") {
+        if (t.size() < 2 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
+          fileError(name, where, "malformed PLY header: unknown format line");
+        h.binary = t[1] != "ascii";
+        sawFormat = true;
+      } else if (t[0] == "element") {
+        closeElement();
+        if (t.size() != 3) fileError(name, where, "malformed PLY header: expected 'element <name> <count>'");
+        const auto c = parseCount(t[2]);
+        if (!c) fileError(name, where, "malformed PLY header: element count '", t[2], "' is not a non-negative integer");
+        element = t[1];
+        count = *c;
+        minBytes = 0;
+      } else if (t[0] == "property") {
+        if (element.empty()) fileError(name, where, "malformed PLY header: property before any element");
+        if (t.size() >= 2 && t[1] == "list") {
+          if (t.size() != 5 || plyTypeBytes(t[2]) == 0 || plyTypeBytes(t[3]) == 0)
+            fileError(name, where, "malformed PLY header: expected 'property list <count type> <item type> <name>'");
+          minBytes += h.binary ? static_cast<std::uint64_t>(plyTypeBytes(t[2])) : 2;  // the count; items may be 0
+        } else {
+          if (t.size() != 3 || plyTypeBytes(t[1]) == 0)
+            fileError(name, where, "malformed PLY header: expected 'property <type> <name>'");
+          minBytes += h.binary ? static_cast<std::uint64_t>(plyTypeBytes(t[1])) : 2;  // "0 "
+        }
+      } else if (t[0] == "end_header") {
+        closeElement();
+        ended = true;
+        h.headerBytes = pos;
+        break;
+      }
+      // Other keywords are left to assimp, which rejects what it cannot read.
+    }
+    if (!ended)
+      fileError(name, "", "malformed PLY header: no end_header in the first ",
+                std::min<std::uint64_t>(fileSize, kMaxHeaderBytes), " bytes");
+    if (!sawFormat) fileError(name, "", "malformed PLY header: no format line");
+  } else {
+    // OFF: the first token outside '#' comments is the magic, then the counts.
+    std::vector<std::string> t;
+    std::size_t pos = 0;
+    while (pos < head.size() && t.size() < 3) {
+      std::size_t eol = head.find('\n', pos);
+      if (eol == std::string_view::npos) eol = head.size();
+      std::string_view line = head.substr(pos, eol - pos);
+      pos = eol + 1;
+      if (const auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+      for (auto& tok : tokens(line)) t.push_back(std::move(tok));
+      if (!t.empty() && !isOffMagic(t[0])) break;
+    }
+    if (!t.empty() && isOffMagic(t[0])) {
+      h.format = MeshHeader::Format::Off;
+      const auto nv = t.size() > 1 ? parseCount(t[1]) : std::nullopt;
+      const auto nf = t.size() > 2 ? parseCount(t[2]) : std::nullopt;
+      if (!nv || !nf)
+        fileError(name, "", "malformed OFF header: expected the vertex and face counts after '", t[0], "'");
+      h.vertices = *nv;
+      h.faces = *nf;
+      h.elements = saturate(static_cast<long double>(*nv) + static_cast<long double>(*nf));
+      // "0 0 0\n" per vertex and "0\n" per face at the least.
+      h.minDataBytes = saturate(6.0L * static_cast<long double>(*nv) + 2.0L * static_cast<long double>(*nf));
+      h.headerBytes = std::min<std::uint64_t>(pos, head.size());
+    }
+  }
+  if (h.format != MeshHeader::Format::Other &&
+      static_cast<long double>(h.headerBytes) + static_cast<long double>(h.minDataBytes) > static_cast<long double>(fileSize))
+    fileError(name, "", "malformed mesh: its header declares ", h.vertices, " vertices and ", h.faces,
+              " faces, more than its ", fileSize, " bytes can hold");
+  return h;
+}
+
+std::uint64_t estimateMeshLoadBytes(const MeshHeader& h, std::uint64_t fileSize) {
+  // Measured with assimp 5.2 (Debian 12) and Penumbra's own copy: peak RSS growth
+  // of the load was 29 MB for the ASCII bunny PLY (35,947 vertices and 69,451 faces
+  // declared: 275 B per element), 41 MB for the binary 100k-face dragon PLY (270 B),
+  // and 17.5 to 18 times the file size for OBJ files (bunny, buddha). The factors
+  // below carry a margin of about 1.4.
+  const long double bytes = h.format == MeshHeader::Format::Other
+                                ? 25.0L * static_cast<long double>(fileSize)
+                                : 400.0L * static_cast<long double>(h.elements) + 4.0L * static_cast<long double>(fileSize);
+  return saturate(bytes);
+}
+
+MeshHeader readMeshHeader(const std::filesystem::path& path) {
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  return inspectMeshHeader(readHead(path, kMaxHeaderBytes), ec ? 0 : size, path.string());
+}
+
+std::uint64_t declaredVertexCount(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  try {
+    const MeshHeader h = readMeshHeader(path);
+    if (h.format != MeshHeader::Format::Other) return h.vertices;
+  } catch (const InputError&) {
+    return 0;
+  }
+  if (ext != ".obj") return 0;
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::uint64_t n = 0;
+  while (std::getline(in, line))
+    if (line.size() > 2 && line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) ++n;
+  return n;
+}
+
+LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& options) {
   const std::string p = path.string();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fileError(p, "", "mesh file not found");
@@ -138,7 +263,16 @@ LoadedMesh loadMesh(const std::filesystem::path& path) {
     if (!probe) fileError(p, "", "mesh file cannot be opened for reading");
     if (probe.peek() == std::ifstream::traits_type::eof()) fileError(p, "", "mesh file is empty");
   }
-  checkDeclaredCounts(path, std::filesystem::file_size(path, ec));
+  // Before assimp allocates anything: a header whose counts the file cannot hold is
+  // malformed (assimp trusts the counts and reserves memory for them), and a mesh
+  // whose load would need more memory than the run may use is refused.
+  const std::uint64_t fileSize = std::filesystem::file_size(path, ec);
+  const MeshHeader header = readMeshHeader(path);
+  const std::uint64_t limit = options.maxBytes ? options.maxBytes : defaultMemoryLimit();
+  if (const std::uint64_t need = estimateMeshLoadBytes(header, fileSize); need > limit)
+    fileError(p, "", "loading this mesh needs about ", formatBytes(need), " (estimated from its ",
+              header.format == MeshHeader::Format::Other ? "size" : "header", "), above the memory limit max_memory=",
+              formatBytes(limit));
 
   Assimp::Importer importer;
   // Points and lines are removed so only triangles (and polygons, triangulated)

@@ -160,4 +160,17 @@ void buildWorldGeometry(const Scene& scene, WorldGeometry& out) {
 }
 
 
+void checkWorldExtent(const Scene& scene, const WorldGeometry& world, int frame) {
+  auto reach = [](const glm::vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+  double r = 0.0;
+  for (const glm::vec3& p : world.wsPositions) {
+    const double a = reach(p);
+    if (!(a <= r)) r = std::isnan(a) ? std::numeric_limits<double>::infinity() : a;  // NaN counts as unbounded
+  }
+  for (const Light& l : scene.lights) r = std::max(r, reach(l.wsPosition) + 0.5 * l.worldSize());
+  if (!(r <= kMaxSceneExtent))
+    fileError(scene.path.string(), "", "at frame ", frame, " the scene reaches ", r,
+              " in world space, beyond the supported +-", kMaxSceneExtent, " scene units");
+}
+
 }  // namespace penumbra

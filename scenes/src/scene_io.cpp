@@ -12,6 +12,7 @@
 
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/scenes/primitives.h"
 #include "penumbra/scenes/scene.h"
 
@@ -158,22 +159,24 @@ class Node {
     if (v.is_array()) return "an array of " + std::to_string(v.size());
     return typeName(v);
   }
-  double toNumber(const json& v, const std::string& key) const {
-    if (!v.is_number()) failAt(key, "expected a number, got ", typeName(v));
+  /// Every number of a scene file becomes a float, so it is checked as one: finite,
+  /// and within +-kMaxSceneValue, which also keeps products of scene values (world
+  /// positions, light samples, ray directions) far from float overflow and inside
+  /// what Embree accepts (|coordinate| < 1.8e18).
+  double toNumber(const json& v, const std::string& key) const { return checkedNumber(v, ptr_ + "/" + key, file_); }
+  static double checkedNumber(const json& v, const std::string& ptr, const std::string& file) {
+    if (!v.is_number()) fileError(file, ptr, "expected a number, got ", typeName(v));
     const double x = v.get<double>();
-    if (!std::isfinite(x)) failAt(key, "must be finite, got ", x);
+    if (!std::isfinite(x)) fileError(file, ptr, "must be finite, got ", x);
+    if (!(std::abs(x) <= kMaxSceneValue))
+      fileError(file, ptr, "must be within +-", kMaxSceneValue, " (the largest magnitude of a scene value), got ", x);
     return x;
   }
   static glm::vec3 toVec3(const json& v, const std::string& ptr, const std::string& file) {
     if (!v.is_array() || v.size() != 3)
       fileError(file, ptr, "expected an array of 3 numbers, got ", describe(v));
     glm::vec3 r;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) fileError(file, ptr + "/" + std::to_string(i), "expected a number, got ", typeName(v[i]));
-      const double x = v[i].get<double>();
-      if (!std::isfinite(x)) fileError(file, ptr + "/" + std::to_string(i), "must be finite, got ", x);
-      r[i] = static_cast<float>(x);
-    }
+    for (int i = 0; i < 3; ++i) r[i] = static_cast<float>(checkedNumber(v[i], ptr + "/" + std::to_string(i), file));
     return r;
   }
 
@@ -240,7 +243,25 @@ std::filesystem::path expandMeshPath(const std::string& raw) {
   return meshDir() / rest;
 }
 
-Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<MeshInfo>& meshes) {
+/// Bytes a mesh of this size holds while the scene is parsed: positions and normals
+/// (24 B per vertex), triangles (12 B) and isClosedManifold's sorted edges (72 B).
+constexpr std::uint64_t geometryBytes(std::uint64_t tris, std::uint64_t verts) { return 84 * tris + 24 * verts; }
+
+/// Parse-time geometry memory: meshes (their load estimates) and primitives, against
+/// the run's limit, so that no object is built that the run could not hold.
+struct GeometryBudget {
+  std::uint64_t limit = 0, used = 0;
+};
+
+/// Triangles and vertices a primitive will have, before it is built.
+std::pair<std::uint64_t, std::uint64_t> primitiveSize(const std::string& kind, std::uint64_t a, std::uint64_t b) {
+  if (kind == "plane" || kind == "quad") return {2 * a * a, (a + 1) * (a + 1)};
+  if (kind == "sphere") return {2 * a * b, (a + 1) * (b + 1)};
+  return {12, 24};
+}
+
+Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<MeshInfo>& meshes,
+                  const SceneLoadOptions& options, GeometryBudget& budget) {
   Object o;
   o.name = n.string("name", "");
   o.albedo = n.vec3OrScalar("albedo", glm::vec3(0.8f));
@@ -257,22 +278,34 @@ Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<Me
     if (p.is_relative()) p = sceneDir / p;
     LoadedMesh lm;
     try {
-      lm = loadMesh(p.lexically_normal());
+      const MeshLoadOptions mo{budget.limit > budget.used ? budget.limit - budget.used : 1};
+      lm = options.meshLoader ? options.meshLoader(p.lexically_normal(), mo) : loadMesh(p.lexically_normal(), mo);
     } catch (const InputError& e) {
       // Keep the mesh loader's message and say which scene entry asked for it.
       n.failAt("mesh", e.what());
     }
     mesh = std::move(lm.mesh);
+    budget.used += geometryBytes(mesh.triangles.size(), mesh.positions.size());
     meshes.push_back(lm.info);
     o.source = "mesh " + lm.info.path;
     if (n.has("fit_size")) fitMesh(mesh, static_cast<float>(n.positive("fit_size")));
   } else {
     const std::string kind = n.choice("primitive", {"plane", "quad", "box", "sphere"});
     o.source = "primitive " + kind;
+    // Checked against the budget before anything is built.
+    auto reserve = [&](std::uint64_t tris, std::uint64_t verts) {
+      const std::uint64_t need = geometryBytes(tris, verts);
+      if (budget.used + need > budget.limit)
+        n.fail("this ", kind, " has ", tris, " triangles; the scene's geometry would need about ",
+               formatBytes(budget.used + need), ", above the memory limit max_memory=", formatBytes(budget.limit));
+      budget.used += need;
+    };
     if (kind == "plane" || kind == "quad") {
       const glm::vec2 s = n.vec2("size", glm::vec2(1.0f));
       if (!(s.x > 0.0f && s.y > 0.0f)) n.failAt("size", "both extents must be > 0");
       const int sub = static_cast<int>(n.integer("subdivisions", 1, 1024, 1));
+      const auto [tris, verts] = primitiveSize(kind, static_cast<std::uint64_t>(sub), 0);
+      reserve(tris, verts);
       mesh = makePlane(s.x, s.y, sub);
     } else if (kind == "box") {
       const glm::vec3 s = n.vec3OrScalar("size", glm::vec3(1.0f));
@@ -282,6 +315,8 @@ Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<Me
       const float r = static_cast<float>(n.positive("radius", 0.5));
       const int seg = static_cast<int>(n.integer("segments", 3, 4096, 32));
       const int rings = static_cast<int>(n.integer("rings", 2, 4096, 16));
+      const auto [tris, verts] = primitiveSize(kind, static_cast<std::uint64_t>(seg), static_cast<std::uint64_t>(rings));
+      reserve(tris, verts);
       mesh = makeSphere(r, seg, rings);
     }
   }
@@ -300,6 +335,8 @@ void readMapSettings(Node& light, LightMapSettings& m, float spotFov) {
                        : ProjectionKind::Orthographic;
     m.fovDeg = static_cast<float>(n.nonNegative("fov_deg", 0.0));
     if (m.fovDeg >= 179.0f) n.failAt("fov_deg", "must be below 179 degrees, got ", m.fovDeg);
+    if (m.fovDeg > 0.0f && m.fovDeg < kMinFovDeg)
+      n.failAt("fov_deg", "must be 0 (automatic) or at least ", kMinFovDeg, " degrees, got ", m.fovDeg);
     m.extent = n.vec2("extent", glm::vec2(0.0f));
     if (m.extent.x < 0.0f || m.extent.y < 0.0f) n.failAt("extent", "must be >= 0");
     m.nearPlane = static_cast<float>(n.nonNegative("near", 0.0));
@@ -354,6 +391,7 @@ Light readLight(Node& n) {
     if (type == "spot") {
       l.spotFovDeg = static_cast<float>(n.positive("fov_deg"));
       if (l.spotFovDeg >= 180.0f) n.failAt("fov_deg", "must be below 180 degrees, got ", l.spotFovDeg);
+      if (l.spotFovDeg < kMinFovDeg) n.failAt("fov_deg", "must be at least ", kMinFovDeg, " degrees, got ", l.spotFovDeg);
     }
   }
   readMapSettings(n, l.map, l.spotFovDeg);
@@ -423,7 +461,68 @@ void readAnimation(Node& root, Scene& s) {
 
 }  // namespace
 
-Scene parseScene(const std::string& text, const std::filesystem::path& path) {
+namespace {
+
+/// Largest Euclidean norm of a mesh's positions (object space).
+double meshRadius(const TriangleMesh& m) {
+  double r = 0.0;
+  for (const auto& p : m.positions) r = std::max(r, glm::length(glm::dvec3(p)));
+  return r;
+}
+
+double maxAbs(const glm::vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
+
+/// Rejects scenes whose world-space geometry or lights can leave +-kMaxSceneExtent
+/// at any frame. A point of an object is R S p + t, so each world coordinate is at
+/// most max|t_i| + max|s_i| |p|; animated values are bounded by their keys (times
+/// 1.25 for smooth tracks: Catmull-Rom weights sum to at most 1.25 in magnitude).
+/// Conservative: a scene can be refused whose exact extent is slightly inside.
+void checkExtents(const Scene& s, const std::string& file) {
+  auto fail = [&](const std::string& where, const std::string& what, double reach) {
+    fileError(file, where, what, " can reach ", reach, " in world space, beyond the supported +-", kMaxSceneExtent,
+              " scene units (check its transform, size and mesh units)");
+  };
+  // Largest |value| of each animated property over a track's keys, with its overshoot.
+  auto animated = [&](Track::Target target, std::size_t index, const std::string& prop, double base) {
+    double m = base;
+    for (const Track& tr : s.animation.tracks) {
+      if (tr.target != target || tr.index != index) continue;
+      const double k = tr.interpolation == Interpolation::Smooth ? 1.25 : 1.0;
+      for (const Keyframe& kf : tr.keys)
+        if (const auto it = kf.values.find(prop); it != kf.values.end()) m = std::max(m, k * maxAbs(it->second));
+    }
+    return m;
+  };
+  auto trackOf = [&](Track::Target target, std::size_t index) -> std::string {
+    for (std::size_t t = 0; t < s.animation.tracks.size(); ++t)
+      if (s.animation.tracks[t].target == target && s.animation.tracks[t].index == index)
+        return "/animation/tracks/" + std::to_string(t);
+    return "";
+  };
+  for (std::size_t i = 0; i < s.objects.size(); ++i) {
+    const Object& o = s.objects[i];
+    const double r = meshRadius(*o.mesh);
+    const double fixed = maxAbs(o.transform.translate) + maxAbs(o.transform.scale) * r;
+    if (!(fixed <= kMaxSceneExtent)) fail("/objects/" + std::to_string(i), "the object", fixed);
+    const double moving = animated(Track::Target::Object, i, "translate", maxAbs(o.transform.translate)) +
+                          animated(Track::Target::Object, i, "scale", maxAbs(o.transform.scale)) * r;
+    if (!(moving <= kMaxSceneExtent))
+      fail(trackOf(Track::Target::Object, i), "the animated object '" + o.name + "'", moving);
+  }
+  for (std::size_t i = 0; i < s.lights.size(); ++i) {
+    const Light& l = s.lights[i];
+    const double half = 0.5 * l.worldSize();
+    const double fixed = maxAbs(l.wsPosition) + half;
+    if (!(fixed <= kMaxSceneExtent)) fail("/lights/" + std::to_string(i), "the light's emitter", fixed);
+    const double moving = animated(Track::Target::Light, i, "position", maxAbs(l.wsPosition)) + half;
+    if (!(moving <= kMaxSceneExtent))
+      fail(trackOf(Track::Target::Light, i), "the animated light '" + l.name + "'", moving);
+  }
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& text, const std::filesystem::path& path, const SceneLoadOptions& options) {
   const std::string file = path.string();
   json j;
   try {
@@ -466,19 +565,22 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
     if (!(glm::length(s.camera.wsUp) > 0.0f)) c.failAt("up", "must be nonzero");
     s.camera.fovYDeg = static_cast<float>(c.positive("fov_y_deg", 45.0));
     if (s.camera.fovYDeg >= 179.0f) c.failAt("fov_y_deg", "must be below 179 degrees, got ", s.camera.fovYDeg);
+    if (s.camera.fovYDeg < kMinFovDeg)
+      c.failAt("fov_y_deg", "must be at least ", kMinFovDeg, " degrees, got ", s.camera.fovYDeg);
     std::tie(s.camera.width, s.camera.height) = readResolution(c, "resolution", {640, 480});
     s.camera.nearPlane = static_cast<float>(c.nonNegative("near", 0.0));
     c.finish();
   }
 
   const std::filesystem::path dir = path.parent_path();
+  GeometryBudget budget{options.maxBytes ? options.maxBytes : defaultMemoryLimit(), 0};
   {
     const json& objs = root.has("objects") ? root.raw("objects") : json();
     if (!objs.is_array() || objs.empty()) root.fail("'objects' must be a non-empty array");
     std::set<std::string> names;
     for (std::size_t i = 0; i < objs.size(); ++i) {
       Node n(objs[i], "/objects/" + std::to_string(i), file);
-      Object o = readObject(n, dir, s.meshes);
+      Object o = readObject(n, dir, s.meshes, options, budget);
       if (o.name.empty()) o.name = "object" + std::to_string(i);
       if (!names.insert(o.name).second) n.failAt("name", "duplicate object name '", o.name, "'");
       s.objects.push_back(std::move(o));
@@ -498,10 +600,11 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
   }
   readAnimation(root, s);
   root.finish();
+  checkExtents(s, file);
   return s;
 }
 
-Scene loadScene(const std::filesystem::path& path) {
+Scene loadScene(const std::filesystem::path& path, const SceneLoadOptions& options) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fileError(path.string(), "", "scene file not found");
   std::ifstream in(path, std::ios::binary);
@@ -509,7 +612,7 @@ Scene loadScene(const std::filesystem::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) fileError(path.string(), "", "error while reading the scene file");
-  return parseScene(ss.str(), path);
+  return parseScene(ss.str(), path, options);
 }
 
 }  // namespace penumbra

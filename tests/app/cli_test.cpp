@@ -276,3 +276,33 @@ TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Cli, SceneExtentIsBoundedToWhatEmbreeHandles) {
+  // A rect light or object scale of 1e20 used to abort in Embree's ray.valid()
+  // assertion with --algo reference (and in every compare); now it is bad input,
+  // while the largest scene allowed (+-1e9 scene units) renders.
+  const auto dir = test::freshTempDir("extent");
+  const std::string base = R"({"camera": {"position": [0, 6e8, 9e8], "look_at": [0, 0, 0], "resolution": [48, 36]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [1e9, 1e9]},
+                {"name": "box", "primitive": "box", "size": 1e8, "transform": {"translate": [2e8, 1e8, 0]}}],
+    "lights": [{"type": "rect", "size": [SIZE, 2e8], "position": [-8e8, 8e8, 0], "look_at": [0, 0, 0]}]})";
+  auto scene = [&](const std::string& size) {
+    std::string t = base;
+    t.replace(t.find("SIZE"), 4, size);
+    return t;
+  };
+  test::writeFile(dir / "huge.json", scene("1e20"));
+  expectBadInput("render " + q(dir / "huge.json") + " --algo reference --param samples=16", "/lights/0/size/0");
+  test::writeFile(dir / "edge.json", scene("2e8"));
+  const auto r = runCli("render " + q(dir / "edge.json") + " -q --algo reference --param samples=16 --out " +
+                        q(dir / "out"));
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream in(dir / "out" / "stats.json");
+  EXPECT_TRUE(nlohmann::json::parse(in).contains("visibility_hash"));
+}
+
+}  // namespace
+}  // namespace penumbra

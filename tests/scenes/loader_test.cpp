@@ -149,10 +149,10 @@ TEST(MeshLoader, AssimpInvalidCorpusCasesFailCleanly) {
   }
   test::writeFile(dir / "OutOfMemory.off", "OFF\n353535235358 6 0\n-0.5 -0.5 0.5\n0.5 -0.5 0.5\n-0.5 0.5 0.5\n"
                                            "0.5 0.5 0.5\n4 0 1 3 2\n");
-  expectMeshError(dir / "OutOfMemory.off", "header declares more vertices");
+  expectMeshError(dir / "OutOfMemory.off", "header declares 353535235358 vertices");
   test::writeFile(dir / "huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
                                     "property float y\nproperty float z\nend_header\n");
-  expectMeshError(dir / "huge.ply", "header declares more vertices");
+  expectMeshError(dir / "huge.ply", "header declares 4000000000 vertices");
 }
 
 TEST(MeshLoader, ValidSmallFilesInEveryFormatLoad) {
@@ -186,6 +186,98 @@ TEST(MeshLoader, ValidSmallFilesInEveryFormatLoad) {
   const LoadedMesh gltf = loadMesh(dir / "tri.gltf");
   EXPECT_EQ(gltf.info.triangles, 1u);
   EXPECT_FLOAT_EQ(gltf.info.boundsMin.z, 5.0f);  // node transforms are applied
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// The old guard read PLY headers by line prefix ("element vertex") for at most
+// 200 lines and only for files named .ply: more comment lines, two spaces, a tab or
+// PLY content under another name went past it, and a 250-byte file then made
+// assimp reserve 1.7-5.6 GB and spin for minutes.
+TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
+  const auto dir = test::freshTempDir("header");
+  std::string comments;
+  for (int i = 0; i < 300; ++i) comments += "comment padding line " + std::to_string(i) + "\n";
+  const std::string tail = "property float x\nproperty float y\nproperty float z\n"
+                           "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"many_lines.ply", "ply\nformat ascii 1.0\n" + comments + "element vertex 300000000\n" + tail},
+      {"two_spaces.ply", "ply\nformat ascii 1.0\nelement  vertex  300000000\n" + tail},
+      {"tab.ply", "ply\nformat ascii 1.0\nelement\tvertex\t300000000\n" + tail},
+      {"crlf.ply", "ply\r\nformat ascii 1.0\r\nelement vertex 300000000\r\n" + tail},
+      {"renamed.dat", "ply\nformat binary_little_endian 1.0\nelement vertex 300000000\n" + tail},
+      {"renamed.obj", "ply\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
+      {"empty_elements.ply", "ply\nformat ascii 1.0\nelement nothing 900000000000\nend_header\n"},
+      {"off_one_line.txt", "OFF 200000000 1 0\n0 0 0\n"},
+      {"off_comments.off", "# a comment\n\nOFF\n# another\n100000000 100000000 0\n0 0 0\n"},
+  };
+  for (const auto& [name, content] : files) {
+    test::writeFile(dir / name, content);
+    expectMeshError(dir / name, "header declares");
+  }
+  // A malformed header is named with its line.
+  test::writeFile(dir / "badprop.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\nend_header\n");
+  expectMeshError(dir / "badprop.ply", "badprop.ply:4:1: malformed PLY header");
+  test::writeFile(dir / "noend.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
+  expectMeshError(dir / "noend.ply", "no end_header");
+}
+
+TEST(MeshLoader, TheHeaderGivesCountsAndTheLeastDataSize) {
+  const std::string h = "ply\nformat binary_little_endian 1.0\ncomment x\nelement vertex 10\nproperty float x\n"
+                        "property float y\nproperty float z\nproperty uchar red\nelement face 4\n"
+                        "property list uchar int vertex_indices\nend_header\n";
+  const MeshHeader m = inspectMeshHeader(h, h.size() + 1000, "m.ply");
+  EXPECT_EQ(m.format, MeshHeader::Format::Ply);
+  EXPECT_TRUE(m.binary);
+  EXPECT_EQ(m.vertices, 10u);
+  EXPECT_EQ(m.faces, 4u);
+  EXPECT_EQ(m.elements, 14u);
+  EXPECT_EQ(m.minDataBytes, 10u * 13u + 4u * 1u);  // 3 floats + 1 byte per vertex; the list count per face
+  EXPECT_EQ(m.headerBytes, h.size());
+  EXPECT_THROW(inspectMeshHeader(h, h.size() + 100, "m.ply"), InputError);  // 134 data bytes do not fit in 100
+  EXPECT_EQ(inspectMeshHeader("v 0 0 0\nf 1 2 3\n", 16, "x.obj").format, MeshHeader::Format::Other);
+  const MeshHeader off = inspectMeshHeader("COFF\n8 6 12\n", 1000, "c.off");
+  EXPECT_EQ(off.format, MeshHeader::Format::Off);
+  EXPECT_EQ(off.vertices, 8u);
+  EXPECT_EQ(off.faces, 6u);
+}
+
+TEST(MeshLoader, MeshesAreCappedByTheMemoryLimitBeforeAssimpAllocates) {
+  const auto dir = test::freshTempDir("cap");
+  std::string ply = "ply\nformat ascii 1.0\nelement vertex 3000\nproperty float x\nproperty float y\nproperty float z\n"
+                    "element face 1000\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int i = 0; i < 3000; ++i)  // corners (0,0,z), (1,0,z), (0,1,z): no triangle is degenerate
+    ply += std::to_string(i % 3 == 1) + " " + std::to_string(i % 3 == 2) + " " + std::to_string(i / 3) + "\n";
+  for (int i = 0; i < 1000; ++i)
+    ply += "3 " + std::to_string(3 * i) + " " + std::to_string(3 * i + 1) + " " + std::to_string(3 * i + 2) + "\n";
+  test::writeFile(dir / "m.ply", ply);
+  const std::uint64_t need = estimateMeshLoadBytes(readMeshHeader(dir / "m.ply"), ply.size());
+  EXPECT_EQ(need, 400u * 4000u + 4u * ply.size());
+  try {
+    (void)loadMesh(dir / "m.ply", MeshLoadOptions{need - 1});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("above the memory limit max_memory="), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(loadMesh(dir / "m.ply", MeshLoadOptions{need}).info.triangles, 1000u);
+}
+
+TEST(MeshLoader, TheEstimateCoversTheMeasuredPeakOfRealMeshes) {
+  PENUMBRA_REQUIRE_MESHES();
+  // The factors of estimateMeshLoadBytes must not refuse the shared meshes under a
+  // limit a few times their real peak: each loads with a limit of 2x its estimate
+  // and is refused below its estimate (the estimate is what is compared).
+  for (const char* f : {"stanford_bunny.ply", "stanford_dragon_100k.ply", "happy_buddha_100k.obj"}) {
+    const auto p = test::meshDirIfPresent() / f;
+    const std::uint64_t need = estimateMeshLoadBytes(readMeshHeader(p), std::filesystem::file_size(p));
+    EXPECT_LT(need, 200u << 20) << f;  // tens of MB, not GB
+    EXPECT_NO_THROW(loadMesh(p, MeshLoadOptions{2 * need})) << f;
+    EXPECT_THROW(loadMesh(p, MeshLoadOptions{need / 2}), InputError) << f;
+  }
 }
 
 }  // namespace

@@ -136,3 +136,101 @@ TEST(SceneFormat, EveryBuiltinSceneParses) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// Values that are finite doubles but overflow float, or products that leave what
+// floats and Embree handle. They used to pass validation and then abort in
+// makeBasis (camera 1e39), trip Embree's ray.valid() assertion (rect light or
+// object scale 1e20, with reference) or render silently all-lit (scale or translate
+// 1e38, fov 1e-40, map near 1e30).
+TEST(SceneFormat, ValuesBeyondWhatFloatsAndEmbreeHandleAreRejected) {
+  expectSceneError(replaced(kValid, "\"position\": [0, 1, 5]", "\"position\": [1e39, 1, 5]"),
+                   {"/camera/position/0", "must be within +-1e+09", "1e+39"});
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0], \"resolution\"", "\"look_at\": [0, -1e39, 0], \"resolution\""),
+                   {"/camera/look_at/1"});
+  expectSceneError(replaced(kValid, "\"translate\": [0, 0.5, 0]", "\"translate\": [0, 0.5, 0], \"scale\": 1e38"),
+                   {"/objects/1/transform/scale"});
+  expectSceneError(replaced(kValid, "\"translate\": [0, 0.5, 0]", "\"translate\": [1e38, 0.5, 0]"),
+                   {"/objects/1/transform/translate/0"});
+  expectSceneError(replaced(kValid, "\"resolution\": [64, 48]", "\"resolution\": [64, 48], \"fov_y_deg\": 1e-40"),
+                   {"/camera/fov_y_deg", "at least 0.01 degrees"});
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0]}]", "\"look_at\": [0, 0, 0], \"map\": {\"near\": 1e30}}]"),
+                   {"/lights/0/map/near"});
+  expectSceneError(replaced(kValid, "\"look_at\": [0, 0, 0]}]", "\"look_at\": [0, 0, 0], \"map\": {\"fov_deg\": 1e-20}}]"),
+                   {"/lights/0/map/fov_deg", "0 (automatic) or at least 0.01"});
+  expectSceneError(replaced(kValid, "\"size\": [1, 1]", "\"size\": [1e20, 1]"), {"/lights/0/size/0"});
+  expectSceneError(replaced(kValid, "\"size\": [1, 1]", "\"size\": 1e20"), {"/lights/0/size"});
+}
+
+TEST(SceneFormat, WorldSpaceExtentIsBoundedAtEveryFrame) {
+  // Each value is in range, but the box (half-diagonal 0.87) scaled by 1e9 reaches
+  // 8.7e8 + 5e8 in world space.
+  expectSceneError(replaced(kValid, "\"translate\": [0, 0.5, 0]", "\"translate\": [5e8, 0.5, 0], \"scale\": 1e9"),
+                   {"/objects/1", "can reach", "beyond the supported +-1e+09"});
+  // A rect light whose emitter corners leave the range.
+  expectSceneError(replaced(replaced(kValid, "\"size\": [1, 1]", "\"size\": [1e9, 1]"), "\"position\": [0, 3, 0]",
+                            "\"position\": [6e8, 3, 0]"),
+                   {"/lights/0", "emitter can reach"});
+  // Animated: the smooth track's keys stay in range, its overshoot bound does not.
+  const std::string animated = replaced(kValid, "}]\n}", R"(}],
+    "animation": {"frames": 10, "tracks": [{"target": "object:box", "interpolation": "smooth",
+      "keys": [{"frame": 0, "translate": [0, 0, 0]}, {"frame": 9, "translate": [9.9e8, 0, 0]}]}]}
+  })");
+  expectSceneError(animated, {"/animation/tracks/0", "animated object 'box'"});
+  // The largest allowed scene renders with every algorithm family (test_shadows:
+  // Conformance and test_app's extreme scene); here just that it parses.
+  EXPECT_NO_THROW(parseScene(replaced(kValid, "\"translate\": [0, 0.5, 0]", "\"translate\": [5e8, 0.5, 0], \"scale\": 5e8"),
+                             "ok.json"));
+}
+
+TEST(SceneFormat, ScenesBuiltInCodeAreCheckedBeforeRendering) {
+  Scene s = parseScene(kValid, "code.json");
+  s.objects[1].transform.scale = glm::vec3(1e30f);
+  WorldGeometry w;
+  buildWorldGeometry(s, w);
+  EXPECT_THROW(checkWorldExtent(s, w, 0), InputError);
+  s.objects[1].transform.scale = glm::vec3(std::numeric_limits<float>::quiet_NaN());
+  buildWorldGeometry(s, w);
+  EXPECT_THROW(checkWorldExtent(s, w, 0), InputError);  // NaN positions count as unbounded
+  s.objects[1].transform.scale = glm::vec3(1.0f);
+  buildWorldGeometry(s, w);
+  EXPECT_NO_THROW(checkWorldExtent(s, w, 0));
+}
+
+TEST(SceneFormat, PrimitivesAreCheckedAgainstTheMemoryLimitBeforeTheyAreBuilt) {
+  const std::string huge = replaced(kValid, "\"primitive\": \"box\", \"size\": 1",
+                                    "\"primitive\": \"sphere\", \"segments\": 4096, \"rings\": 4096");
+  SceneLoadOptions small;
+  small.maxBytes = 100u << 20;  // 4096 x 4096 x 2 triangles need about 3.2 GB
+  try {
+    (void)parseScene(huge, "bad.json", small);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("/objects/1: this sphere has 33554432 triangles"), std::string::npos) << m;
+    EXPECT_NE(m.find("above the memory limit max_memory=100 MiB"), std::string::npos) << m;
+  }
+  EXPECT_NO_THROW(parseScene(kValid, "ok.json", small));
+}
+
+TEST(SceneFormat, MeshEntriesGoThroughTheGivenLoader) {
+  SceneLoadOptions o;
+  std::vector<std::string> asked;
+  o.meshLoader = [&](const std::filesystem::path& p, const MeshLoadOptions& mo) {
+    asked.push_back(p.filename().string());
+    EXPECT_GT(mo.maxBytes, 0u);
+    LoadedMesh m;
+    m.mesh.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    m.mesh.triangles = {{0, 1, 2}};
+    m.info.path = p.string();
+    return m;
+  };
+  const Scene s = parseScene(replaced(kValid, "\"primitive\": \"box\", \"size\": 1", "\"mesh\": \"tri.obj\""), "m.json", o);
+  EXPECT_EQ(asked, std::vector<std::string>{"tri.obj"});
+  EXPECT_EQ(s.objects[1].mesh->triangles.size(), 1u);
+}
+
+}  // namespace
+}  // namespace penumbra

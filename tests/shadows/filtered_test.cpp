@@ -484,3 +484,19 @@ TEST(Filtered, IdenticalAcrossThreadsAndTiles) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Filtered, FastFloorIsDefinedForEveryDouble) {
+  // std::clamp lets NaN through, and converting NaN or a huge value to int is
+  // undefined behaviour (-fsanitize=float-cast-overflow reported it).
+  EXPECT_EQ(fastFloor(std::numeric_limits<double>::quiet_NaN()), -1073741824);
+  EXPECT_EQ(fastFloor(1e300), 1073741824);
+  EXPECT_EQ(fastFloor(-std::numeric_limits<double>::infinity()), -1073741824);
+  EXPECT_EQ(fastFloor(-0.5), -1);
+  EXPECT_EQ(fastFloor(2.0), 2);
+}
+
+}  // namespace
+}  // namespace penumbra

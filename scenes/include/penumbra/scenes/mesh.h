@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -52,13 +53,45 @@ struct LoadedMesh {
   MeshInfo info;
 };
 
+struct MeshLoadOptions {
+  /// Memory the load may take (assimp's and Penumbra's copies), bytes; 0 = the
+  /// default limit (core/memory.h: defaultMemoryLimit()).
+  std::uint64_t maxBytes = 0;
+};
+
 /// Loads OBJ, PLY (ASCII and binary), glTF and every other format assimp reads.
 /// Throws InputError "<path>: <problem>" for a missing, unreadable, malformed or
-/// non-finite mesh, or one that has no triangles.
-LoadedMesh loadMesh(const std::filesystem::path& path);
+/// non-finite mesh, or one that has no triangles; and, before assimp allocates
+/// anything, for a PLY or OFF header whose counts the file cannot hold, or a load
+/// whose estimated memory (estimateMeshLoadBytes) exceeds options.maxBytes.
+LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& options = {});
+
+/// What a mesh file's header declares. The format is sniffed from the content, not
+/// the extension (assimp picks its reader by content when the extension is
+/// unknown, so PLY content named "x.dat" is read as PLY).
+struct MeshHeader {
+  enum class Format { Other, Ply, Off } format = Format::Other;
+  bool binary = false;             // PLY binary_little_endian / binary_big_endian
+  std::uint64_t vertices = 0;      // "element vertex N" / OFF's first count
+  std::uint64_t faces = 0;         // "element face N" / OFF's second count
+  std::uint64_t elements = 0;      // every declared element (PLY: all elements' counts)
+  std::uint64_t minDataBytes = 0;  // the least the declared data can take in the file
+  std::uint64_t headerBytes = 0;
+};
+/// Tokenises a PLY header (every line up to end_header, as tokens rather than line
+/// prefixes, so spacing, comment lines and their number do not matter) or the start
+/// of an OFF file, from the file's first bytes `head` (up to 1 MiB). Throws
+/// InputError naming `name` for a malformed PLY or OFF header, or for declared
+/// counts that need more than `fileSize` bytes. Other content is Format::Other.
+MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, const std::string& name);
+MeshHeader readMeshHeader(const std::filesystem::path& path);
+/// Estimated peak memory of loading a mesh with this header and file size, bytes:
+/// per declared element for PLY and OFF, a multiple of the file size otherwise
+/// (factors measured with Debian 12's assimp, documented in mesh.cpp).
+std::uint64_t estimateMeshLoadBytes(const MeshHeader& header, std::uint64_t fileSize);
 
 /// Number of vertex records the file declares, read from the OBJ "v" lines or
-/// the PLY header without parsing geometry. 0 for other formats. Used only to
+/// the PLY/OFF header without parsing geometry. 0 for other formats. Used only to
 /// report counts that match the mesh README; geometry always comes from assimp.
 std::uint64_t declaredVertexCount(const std::filesystem::path& path);
 

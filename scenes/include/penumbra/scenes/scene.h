@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -159,10 +160,41 @@ struct WorldGeometry {
 /// calling it once per frame does not allocate after the first frame.
 void buildWorldGeometry(const Scene& scene, WorldGeometry& out);
 
-/// Parses and validates a scene file; loads its meshes. Throws InputError.
-Scene loadScene(const std::filesystem::path& path);
+/// The largest magnitude of any number in a scene file (positions, sizes, scales,
+/// planes, angles...). Each value is read as a double and used as a float; bounding
+/// it keeps every value finite as a float and every product of a few of them (world
+/// positions, light samples, ray directions) far from overflow.
+inline constexpr double kMaxSceneValue = 1e9;
+/// World-space coordinates of geometry and light emitters stay within
+/// +-kMaxSceneExtent at every frame (Embree refuses rays beyond 1.8e18; the
+/// rasterizer's clip-space arithmetic needs finite values).
+inline constexpr double kMaxSceneExtent = 1e9;
+/// Smallest field of view of a camera, spot cone or perspective map, degrees.
+inline constexpr double kMinFovDeg = 0.01;
+
+/// How a scene file is loaded.
+struct SceneLoadOptions {
+  /// Memory the scene's geometry may take while it is loaded (each mesh's load
+  /// estimate, then every mesh and primitive), bytes; 0 = defaultMemoryLimit()
+  /// (core/memory.h). Exceeding it is an InputError naming the object.
+  std::uint64_t maxBytes = 0;
+  /// Loads the file of a "mesh" entry; empty = loadMesh. Fuzzers substitute small
+  /// in-memory meshes; a study runner may share loaded meshes between cells.
+  std::function<LoadedMesh(const std::filesystem::path&, const MeshLoadOptions&)> meshLoader;
+};
+
+/// Parses and validates a scene file; loads its meshes. Throws InputError for any
+/// problem, including values beyond kMaxSceneValue, world-space geometry or lights
+/// that can leave +-kMaxSceneExtent at some frame, and fields of view below
+/// kMinFovDeg.
+Scene loadScene(const std::filesystem::path& path, const SceneLoadOptions& options = {});
 /// Same, from text; `path` names the file in messages and anchors relative mesh paths.
-Scene parseScene(const std::string& text, const std::filesystem::path& path);
+Scene parseScene(const std::string& text, const std::filesystem::path& path, const SceneLoadOptions& options = {});
+
+/// Throws InputError when `world` (built from `frameScene`, the scene at `frame`)
+/// has a non-finite coordinate or one beyond +-kMaxSceneExtent: the safety net for
+/// scenes built in code, which skip the loader's checks. FrameRenderer calls it.
+void checkWorldExtent(const Scene& frameScene, const WorldGeometry& world, int frame);
 
 
 }  // namespace penumbra

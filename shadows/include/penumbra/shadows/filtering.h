@@ -58,8 +58,11 @@ struct ReceiverLookup {
 /// floor() for the texel loops, without a libm call (baseline x86-64 has no SSE4.1
 /// round instruction). v is clamped to +-2^30 first: search regions of receivers
 /// next to a tiny near plane can exceed int, and callers clamp to the map anyway.
+/// NaN becomes -2^30 (std::clamp would let it through to an undefined conversion).
 inline int fastFloor(double v) {
-  v = std::clamp(v, -1073741824.0, 1073741824.0);
+  constexpr double kLimit = 1073741824.0;
+  if (!(v >= -kLimit)) v = -kLimit;  // also NaN
+  if (v > kLimit) v = kLimit;
   const int i = static_cast<int>(v);
   return i - (v < static_cast<double>(i) ? 1 : 0);
 }
