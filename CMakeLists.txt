@@ -26,6 +26,7 @@ endif()
 
 option(PENUMBRA_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PENUMBRA_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(PENUMBRA_FUZZ "Build the libFuzzer targets fuzz_<name> (clang; the fuzz and asan presets)" OFF)
 
 # Where the shared real meshes live. Built-in scenes refer to them as ${MESHES}/file;
 # the PENUMBRA_MESHES environment variable overrides this at run time.
@@ -77,6 +78,7 @@ add_subdirectory(shadows)
 add_subdirectory(render)
 add_subdirectory(eval)
 add_subdirectory(app)
+add_subdirectory(fuzz)  # the fuzz harnesses (a library in every build) and, with PENUMBRA_FUZZ, fuzz_<name>
 
 if(PENUMBRA_BUILD_TESTS)
   enable_testing()

@@ -20,6 +20,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/files.h"
 #include "penumbra/core/interrupt.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
 #include "version.h"
@@ -95,6 +96,14 @@ void writingInto(const OutputDirectory& out, Fn&& fn) {
   }
 }
 
+/// stats.json's "memory": the limit, the estimate by part, and the peak measured
+/// when the file is written (after the images were encoded: the run's peak).
+nlohmann::json memoryJson(const MemoryEstimate& e, std::uint64_t limit) {
+  nlohmann::json parts = nlohmann::json::object();
+  for (const auto& [name, bytes] : e.parts) parts[name] = bytes;
+  return {{"limit_bytes", limit}, {"estimate_bytes", e.total()}, {"estimate_parts_bytes", parts}};
+}
+
 /// Options shared by render and compare.
 struct CommonArgs {
   std::string scene = kDefaultScene;
@@ -104,7 +113,7 @@ struct CommonArgs {
   int threads = 0;
   std::string cull = "none";
   std::string seed = "0";
-  std::string resolution, mapSize;
+  std::string resolution, mapSize, maxMemory;
   bool quiet = false;
 
   [[nodiscard]] RenderOptions options() const {
@@ -115,6 +124,11 @@ struct CommonArgs {
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
     o.resolution = parseSize("resolution", resolution);
     o.mapSize = parseSize("map_size", mapSize);
+    if (!maxMemory.empty()) {
+      const auto bytes = parseByteSize(maxMemory);
+      if (!bytes) optionError("max_memory", maxMemory, "expected a size such as 8G, 512M, 1.5GiB or 60% (of memory)");
+      o.maxMemory = *bytes;
+    }
     validateRenderOptions(o);
     return o;
   }
@@ -149,6 +163,10 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--seed", a.seed, "base seed for algorithms that sample, 0..2^64-1")->capture_default_str();
   cmd->add_option("--resolution", a.resolution, "camera image WIDTHxHEIGHT, overriding the scene file's");
   cmd->add_option("--map-size", a.mapSize, "every light's map resolution WIDTHxHEIGHT (or N), overriding the scene file's");
+  cmd->add_option("--max-memory", a.maxMemory,
+                  "refuse runs whose estimated peak memory exceeds this (8G, 512M, 60%); default " +
+                      std::to_string(static_cast<int>(kDefaultMemoryFraction * 100)) + "% of memory (" +
+                      formatBytes(defaultMemoryLimit()) + ")");
   cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
 }
 
@@ -163,18 +181,22 @@ int cmdRender(const RenderArgs& a) {
   ConfiguredAlgorithm algo = makeAlgorithm(a.algo, splitParams(a.algo, a.params, /*allowBare=*/true));
   const RenderOptions opt = a.options();  // validates every option
   FrameRenderer renderer(opt);
-  const Scene scene = loadScene(scenePath);
+  const Scene scene = loadScene(scenePath, SceneLoadOptions{memoryLimit(opt), {}});
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
   if (!a.quiet) printSceneSummary(scene);
+  // Refuse before allocating what the machine cannot hold.
+  const MemoryEstimate memory = estimateRunMemory(scene, opt, {algo.algorithm.get()});
+  checkMemoryLimit(memory, memoryLimit(opt));
   // Everything is validated: stage the run beside --out and swap it in at the end.
   OutputDirectory out(a.out);
   const FrameOutput& f = renderer.render(scene, a.frame, *algo.algorithm, a.quiet ? "" : algo.info->name);
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
   writingInto(out, [&] {
     writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(),
-                         {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}}});
+                         {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}},
+                          {"memory", memoryJson(memory, memoryLimit(opt))}});
     out.commit();
   });
   if (!a.quiet) {
@@ -196,6 +218,37 @@ struct CompareCliArgs : CommonArgs {
   std::string frames;
 };
 
+/// compare's estimate: one FrameRenderer rendering the truth and every entry (each
+/// algorithm instance keeping its buffers), plus what runCompare keeps besides:
+/// the truth's visibility and masks, every entry's previous frame, a copy of the
+/// truth's frame when an entry reuses it, and the contact sheet's cells and canvas.
+MemoryEstimate estimateCompareMemory(const CompareSetup& s) {
+  std::vector<const ShadowAlgorithm*> algos = {s.truth.algorithm.get()};
+  bool reuse = false;
+  for (const CompareEntry& e : s.entries) {
+    algos.push_back(e.algo.algorithm.get());
+    reuse = reuse || e.reusesTruth;
+  }
+  MemoryEstimate m = estimateRunMemory(s.scene, s.request.options, algos);
+  const auto& o = s.request.options;
+  const std::uint64_t px = static_cast<std::uint64_t>(o.resolution ? o.resolution->x : s.scene.camera.width) *
+                           static_cast<std::uint64_t>(o.resolution ? o.resolution->y : s.scene.camera.height);
+  const std::uint64_t lights = s.scene.lights.size(), entries = s.entries.size();
+  std::uint64_t maskWords = 0;
+  for (const ShadowAlgorithm* a : algos) {
+    MemoryEstimateContext ctx;
+    ctx.viewWidth = 1;
+    ctx.viewHeight = 1;
+    maskWords = std::max(maskWords, a->estimateMemory(ctx).maskWords);
+  }
+  // Truth visibility and masks, previous frames (4 B per light and entry), coverage;
+  // sheet cells (an 8-bit image and two float RGB images per row) and the canvas.
+  m.add("comparison", px * (4 * lights + 8 * maskWords * lights + 4 * lights * (entries + 1) + 1 +
+                            (entries + 1) * (3 + 24 + 36)));
+  if (reuse) m.add("comparison", px * (sizeof(ViewSample) + 4 * lights + 12 + 8 * maskWords * lights));
+  return m;
+}
+
 int cmdCompare(const CompareCliArgs& a) {
   CompareRequest req;
   req.scenePath = resolveScenePath(a.scene);
@@ -209,6 +262,7 @@ int cmdCompare(const CompareCliArgs& a) {
   req.quiet = a.quiet;
   CompareSetup setup = prepareCompare(req);  // validates everything before any output
   if (!a.quiet) printSceneSummary(setup.scene);
+  checkMemoryLimit(estimateCompareMemory(setup), memoryLimit(req.options));
   // Stage the whole comparison beside --out and swap it in when the last file landed.
   OutputDirectory out(req.out);
   setup.request.out = out.staging();

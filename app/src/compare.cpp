@@ -179,7 +179,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     s.entries.push_back(std::move(e));
   }
   validateRenderOptions(req.options);
-  s.scene = loadScene(req.scenePath);
+  s.scene = loadScene(req.scenePath, SceneLoadOptions{memoryLimit(req.options), {}});
   std::tie(s.firstFrame, s.lastFrame) = parseFrames(req.frames, s.scene.frameCount(), req.scenePath.string());
   // Let every algorithm look at the first frame now, so that an algorithm that
   // cannot handle the scene fails before anything is written.

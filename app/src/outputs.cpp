@@ -9,6 +9,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/files.h"
 #include "penumbra/core/interrupt.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/render/shading.h"
 #include "version.h"
@@ -225,6 +226,9 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
     counters.push_back(c);
   }
   stats["algorithm_counters"] = counters;
+  // The process's peak so far, after the images were encoded: the run's peak (a
+  // front end adds its estimate and limit under the same key).
+  stats["memory"] = {{"peak_measured_bytes", peakResidentBytes()}};
   stats.merge_patch(extra);
   files.push_back("stats.json");
   stats["outputs"] = files;

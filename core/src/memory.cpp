@@ -48,6 +48,13 @@ std::uint64_t peakResidentBytes() {
   return static_cast<std::uint64_t>(r.ru_maxrss) * 1024u;  // Linux reports KiB
 }
 
+std::uint64_t currentResidentBytes() {
+  std::ifstream f("/proc/self/statm");
+  std::uint64_t size = 0, resident = 0;
+  if (!(f >> size >> resident)) return 0;
+  return resident * static_cast<std::uint64_t>(::sysconf(_SC_PAGE_SIZE));
+}
+
 std::string formatBytes(std::uint64_t bytes) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB", "PiB"};
   double v = static_cast<double>(bytes);

@@ -1,7 +1,10 @@
 #include "penumbra/render/frame_renderer.h"
 
+#include <algorithm>
+
 #include "penumbra/core/error.h"
 #include "penumbra/core/interrupt.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/core/timer.h"
 #include "penumbra/render/shading.h"
@@ -19,9 +22,80 @@ void checkSize(const char* name, const glm::ivec2& s) {
 
 void validateRenderOptions(const RenderOptions& o) {
   if (o.tileSize < 4 || o.tileSize > 256) optionError("tile_size", o.tileSize, "must be in [4, 256]");
-  if (o.threads < 0) optionError("threads", o.threads, "must be >= 0 (0 = all hardware threads)");
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    optionError("threads", o.threads, "must be in [0, ", kMaxThreads, "] (0 = all hardware threads)");
   if (o.resolution) checkSize("resolution", *o.resolution);
   if (o.mapSize) checkSize("map_size", *o.mapSize);
+}
+
+void MemoryEstimate::add(const std::string& part, std::uint64_t bytes) {
+  for (auto& [name, b] : parts)
+    if (name == part) {
+      b += bytes;
+      return;
+    }
+  parts.emplace_back(part, bytes);
+}
+
+std::uint64_t MemoryEstimate::total() const {
+  std::uint64_t t = 0;
+  for (const auto& [name, b] : parts) t += b;
+  return t;
+}
+
+std::string MemoryEstimate::describe() const {
+  auto sorted = parts;
+  std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::string s;
+  for (const auto& [name, b] : sorted)
+    if (b > 0) s += (s.empty() ? "" : ", ") + name + " " + formatBytes(b);
+  return s;
+}
+
+std::uint64_t memoryLimit(const RenderOptions& o) { return o.maxMemory ? o.maxMemory : defaultMemoryLimit(); }
+
+MemoryEstimate estimateRunMemory(const Scene& scene, const RenderOptions& options,
+                                 const std::vector<const ShadowAlgorithm*>& algorithms) {
+  // Sizes as the pipeline will allocate them (render(), the rasterizer, the
+  // writers of app/outputs.h); every part is an upper bound up to small constants.
+  MemoryEstimateContext ctx;
+  ctx.viewWidth = options.resolution ? options.resolution->x : scene.camera.width;
+  ctx.viewHeight = options.resolution ? options.resolution->y : scene.camera.height;
+  for (const Object& o : scene.objects) {
+    ctx.triangles += o.mesh->triangles.size();
+    ctx.vertices += o.mesh->positions.size();
+  }
+  for (const Light& l : scene.lights)
+    ctx.lightMaps.push_back(options.mapSize ? *options.mapSize : glm::ivec2(l.map.width, l.map.height));
+  const std::uint64_t px = ctx.pixels(), lights = scene.lights.size();
+  MemoryEstimate e;
+  e.add("loaded", currentResidentBytes());
+  e.add("view samples", sizeof(ViewSample) * px);
+  std::uint64_t mapBytes = 0, maskWords = 0, algoBytes = 0;
+  for (const ShadowAlgorithm* a : algorithms) {
+    const AlgorithmMemory m = a->estimateMemory(ctx);
+    mapBytes = std::max<std::uint64_t>(mapBytes, (m.triIds ? 8 : 4) * m.mapTexels);
+    maskWords = std::max(maskWords, m.maskWords);
+    algoBytes += m.bytes;
+  }
+  // Visibility (4 B) per light, linear RGB (12 B), the masks copied per light.
+  e.add("frame buffers", px * (4 * lights + 12 + 8 * maskWords * lights));
+  // Clip, outcode and snapped vertex (52 B), set-up triangle and bin entries (~100 B),
+  // bin counters (at most 2^22 x 4 B) and tile buffers.
+  e.add("rasterizer", 52 * ctx.vertices + 100 * ctx.triangles + (std::uint64_t(17) << 20));
+  e.add("world geometry", 24 * ctx.vertices + 16 * ctx.triangles);
+  e.add("light maps", mapBytes);
+  e.add("algorithms", algoBytes);
+  // image.png (3 B), visibility.exr (4 B per light), position.exr (16 B), normal.exr
+  // (12 B) alive together, one encoded file (at most its raw size), the masks file.
+  e.add("outputs", px * (31 + 4 * lights + 16 + 8 * maskWords * lights));
+  return e;
+}
+
+void checkMemoryLimit(const MemoryEstimate& e, std::uint64_t limit) {
+  if (e.total() <= limit) return;
+  optionError("max_memory", formatBytes(limit), "the run needs about ", formatBytes(e.total()), " (", e.describe(),
+              "); lower the resolution, the map sizes or the sample count, or raise the limit");
 }
 
 Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& o) {

@@ -67,6 +67,14 @@ using namespace afsm;
 
 class Afsm final : public MaplessShadowAlgorithm {
  public:
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    // Masks; receivers twice while they are sorted into cells (2 x sizeof(Receiver))
+    // and the pixel lists; per triangle its light-space setup and a few bin entries.
+    const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
+    return {0, false, p_.dumpMasks ? words : 0,
+            8 * words * ctx.pixels() + (2 * sizeof(Receiver) + 8) * ctx.pixels() + (sizeof(TriLS) + 48) * ctx.triangles +
+                (std::uint64_t(1) << 24)};
+  }
   struct Params {
     LightSampleSettings samples;
     TestKind test = TestKind::Exact;

@@ -1,5 +1,7 @@
 #include "penumbra/shadows/algorithm.h"
 
+#include <algorithm>
+
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 
@@ -11,6 +13,18 @@ LightPass defaultLightPass(const LightPassContext& ctx) {
   p.view = makeLightView(ctx.light, ctx.world);
   p.raster = ctx.raster;
   return p;
+}
+
+std::uint64_t MemoryEstimateContext::largestMap() const {
+  std::uint64_t m = 0;
+  for (const auto& s : lightMaps) m = std::max<std::uint64_t>(m, static_cast<std::uint64_t>(s.x) * s.y);
+  return m;
+}
+
+std::uint64_t MemoryEstimateContext::allMaps() const {
+  std::uint64_t m = 0;
+  for (const auto& s : lightMaps) m += static_cast<std::uint64_t>(s.x) * s.y;
+  return m;
 }
 
 void forEachRow(const ViewSampleBuffer& view, std::span<float> visibility,

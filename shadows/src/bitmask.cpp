@@ -56,6 +56,12 @@ class Bitmask final : public ShadowAlgorithm {
   };
   explicit Bitmask(const Params& p) : p_(p) {}
 
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
+    const std::uint64_t tables = 2 * 4096 * words * 8 + 64 * static_cast<std::uint64_t>(p_.samples.count);
+    return {ctx.allMaps(), false, p_.dumpMasks ? words : 0, 8 * words * ctx.pixels() + 3 * ctx.largestMap() + tables};
+  }
+
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     pyramid_.build(in.map());

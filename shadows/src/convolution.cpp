@@ -18,6 +18,9 @@ class Convolution final : public MomentAlgorithm {
  public:
   Convolution(int kernel, PrefilterKind f, int terms, double alpha, double offset, double scale)
       : MomentAlgorithm(kernel, f, false), terms_(terms), alpha_(alpha), offset_(offset), scale_(scale) {}
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    return payloadMemory(ctx, 2 * terms_, 0);  // cos and sin of every term
+  }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     const int W = in.map().width(), H = in.map().height(), M = terms_;

@@ -15,6 +15,9 @@ using namespace detail;
 class Esm final : public MomentAlgorithm {
  public:
   Esm(int kernel, PrefilterKind f, bool sat, double c, bool study) : MomentAlgorithm(kernel, f, sat), c_(c), study_(study) {}
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    return payloadMemory(ctx, 1, 24);  // ExactSummedAreaTable: 24 bytes per entry
+  }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     buildExpLogImage(in.map(), range_, c_, image_);

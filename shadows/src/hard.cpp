@@ -49,6 +49,9 @@ namespace {
 class HardShadows final : public ShadowAlgorithm {
  public:
   explicit HardShadows(const HardShadowParams& p) : p_(p) {}
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    return {ctx.allMaps(), false, 0, 0};  // reads the map only
+  }
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const glm::dvec3 lightPos(in.light.wsPosition);
     forEachRow(in.view, vis, [&](int y, std::span<float> row) {

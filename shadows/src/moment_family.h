@@ -44,6 +44,14 @@ class MomentAlgorithm : public ShadowAlgorithm {
  public:
   MomentAlgorithm(int kernel, PrefilterKind filter, bool sat) : kernel_(kernel), filter_(filter), sat_(sat) {}
 
+  /// The payload of `channels` floats per texel, its prefilter scratch, and with
+  /// sat=true a table of `satBytes` per texel instead of the scratch.
+  [[nodiscard]] AlgorithmMemory payloadMemory(const MemoryEstimateContext& ctx, int channels, int satBytes) const {
+    const std::uint64_t m = ctx.largestMap();
+    return {ctx.allMaps(), false, 0,
+            4 * channels * m + (sat_ ? static_cast<std::uint64_t>(satBytes) : 4u * channels) * m};
+  }
+
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     forEachReceiver(in, vis, DepthBias{0.0, 0.0, 10.0}, false, [&](const ReceiverLookup& r, std::size_t) {
       return visibility(std::clamp(range_.normalize(r.z), 0.0, 1.0), r);

@@ -188,6 +188,9 @@ class Pcf final : public ShadowAlgorithm {
  public:
   Pcf(const PcfKernel& k, double spacing, const DepthBias& b, bool receiverPlane)
       : k_(k), spacing_(spacing), bias_(b), receiverPlane_(receiverPlane) {}
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    return {ctx.allMaps(), false, 0, 3 * ctx.largestMap()};  // the min-max pyramid
+  }
   void buildMaps(const ShadowInputs& in) override { pyramid_.build(in.map()); }
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const double width = k_.taps * spacing_;

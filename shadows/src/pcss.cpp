@@ -117,6 +117,14 @@ class Pcss final : public ShadowAlgorithm {
   };
   explicit Pcss(const Params& p) : p_(p) {}
 
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    const std::uint64_t m = ctx.largestMap();
+    std::uint64_t b = 3 * m;  // min-max pyramid
+    if (p_.filter == PcssFilter::Vsm) b += 8 * m + (p_.sat ? 16 * m : 0);  // moments; double table of 2 channels
+    if (p_.filter == PcssFilter::Esm) b += 4 * m + (p_.sat ? 24 * m : 0);  // exp payload; exact table
+    return {ctx.allMaps(), false, 0, b};
+  }
+
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     pyramid_.build(in.map());

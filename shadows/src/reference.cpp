@@ -33,6 +33,12 @@ RayQuery parseQuery(const std::string& q) {
   return RayQuery::Packet16;
 }
 
+/// Embree's memory per triangle (its buffers and the BVH), for estimateMemory:
+/// measured 62, 46 and 47 bytes per triangle resident after beginFrame on the bunny,
+/// Sponza and dragon scenes (69k-237k triangles); the rest allows for the BVH
+/// builder's temporary arrays, which were not measured separately.
+constexpr std::uint64_t kEmbreeBytesPerTriangle = 160;
+
 class Reference final : public MaplessShadowAlgorithm {
  public:
   explicit Reference(const ReferenceParams& p) : p_(p) {}
@@ -102,6 +108,13 @@ class Reference final : public MaplessShadowAlgorithm {
 
   [[nodiscard]] Counters counters() const override { return counters_; }
   [[nodiscard]] const SampleMasks* sampleMasks() const override { return p_.dumpMasks ? &masks_ : nullptr; }
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    // Embree's buffers and BVH (PER_TRIANGLE bytes, see below), masks when kept.
+    const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
+    return {0, false, p_.dumpMasks ? words : 0,
+            kEmbreeBytesPerTriangle * ctx.triangles + 16 * ctx.vertices + (p_.dumpMasks ? 8 * words * ctx.pixels() : 0) +
+                (std::uint64_t(8) << 20)};
+  }
 
  private:
   ReferenceParams p_;

@@ -17,6 +17,9 @@ class Vsm final : public MomentAlgorithm {
  public:
   Vsm(int kernel, PrefilterKind f, bool sat, double minVar, double bleed, bool deriv)
       : MomentAlgorithm(kernel, f, sat), minVar_(minVar), bleed_(bleed), deriv_(deriv) {}
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
+    return payloadMemory(ctx, 2, 16);  // moments; SummedAreaTable: 2 doubles per entry
+  }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     buildMomentImage(in.map(), range_, deriv_, image_);

@@ -17,6 +17,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "test_support.h"
 
 extern char** environ;
@@ -213,6 +215,67 @@ TEST(OutputSafety, NegativeSeedsAreRejected) {
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("--seed -1: must be an integer in [0, 18446744073709551615]"), std::string::npos) << r.err;
   EXPECT_EQ(runCli("render analytic -q --seed 1x --out /nonexistent/never").exitCode, 2);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAsan = true;
+#else
+constexpr bool kAsan = false;
+#endif
+#else
+constexpr bool kAsan = false;
+#endif
+
+TEST(ResourceLimits, TheLargestResolutionIsRefusedWithItsEstimate) {
+  // 16384^2 needs about 29 GB (view samples alone: 48 B x 2^28 = 12 GiB) and ended in
+  // "internal error: std::bad_alloc", exit 1. Now: refused before allocating.
+  const fs::path root = test::freshTempDir("huge");
+  const auto r = runCli("render analytic -q --resolution 16384x16384 --max-memory 8G --out " + q(root / "out"));
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--max-memory 8.00 GiB: the run needs about"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("view samples 12.0 GiB"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(root / "out"));
+  const auto bad = runCli("render analytic -q --max-memory lots --out " + q(root / "out"));
+  EXPECT_EQ(bad.exitCode, 2);
+  EXPECT_NE(bad.err.find("--max-memory lots: expected a size"), std::string::npos) << bad.err;
+}
+
+TEST(ResourceLimits, StatsRecordTheEstimateAndTheMeasuredPeak) {
+  const fs::path root = test::freshTempDir("stats");
+  for (const char* args : {"analytic --algo hard", "two_objects --algo vsm --param sat=true --map-size 2048"}) {
+    const auto r = runCli(std::string("render ") + args + " -q --out " + q(root / "out"));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::ifstream in(root / "out" / "stats.json");
+    const auto m = nlohmann::json::parse(in)["memory"];
+    const double estimate = m["estimate_bytes"].get<double>(), peak = m["peak_measured_bytes"].get<double>();
+    EXPECT_GT(m["limit_bytes"].get<double>(), 0.0);
+    EXPECT_TRUE(m["estimate_parts_bytes"].contains("view samples"));
+    EXPECT_TRUE(m["estimate_parts_bytes"].contains("algorithms"));
+    if (kAsan) continue;  // ASan's shadow memory and quarantine inflate the measured peak
+    // Measured (Release): estimates 1.02-1.36 times the peak on a dozen runs.
+    EXPECT_GE(estimate, 0.95 * peak) << args;
+    EXPECT_LE(estimate, 2.0 * peak) << args;
+  }
+}
+
+TEST(ResourceLimits, MoreThreadsThanCoresAreUsedSilentlyAndRecorded) {
+  const fs::path root = test::freshTempDir("threads");
+  const auto r = runCli("render analytic -q --threads 8 --resolution 64x48 --out " + q(root / "out"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(r.err, "") << "TBB warned under -q";
+  std::ifstream in(root / "out" / "stats.json");
+  EXPECT_EQ(nlohmann::json::parse(in)["threads"], 8);  // the count in effect (ThreadPool::threads)
+  EXPECT_EQ(runCli("render analytic -q --threads 5000 --out " + q(root / "o2")).exitCode, 2);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/files.h"
 #include "penumbra/core/interrupt.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/core/parallel.h"
 #include "test_support.h"
 
@@ -269,6 +270,28 @@ TEST_F(Interruption, RealSignalsSetTheFlag) {
   ::raise(SIGINT);
   EXPECT_EQ(pendingInterrupt(), SIGINT);
   EXPECT_THROW(checkInterrupt(), Interrupted);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Memory, SizesParseAndPrintInBinaryUnits) {
+  EXPECT_EQ(parseByteSize("8G"), std::optional<std::uint64_t>(8ull << 30));
+  EXPECT_EQ(parseByteSize("512m"), std::optional<std::uint64_t>(512ull << 20));
+  EXPECT_EQ(parseByteSize("1.5GiB"), std::optional<std::uint64_t>(3ull << 29));
+  EXPECT_EQ(parseByteSize("2000"), std::optional<std::uint64_t>(2000));
+  EXPECT_EQ(parseByteSize("100%"), std::optional<std::uint64_t>(physicalMemoryBytes()));
+  for (const char* bad : {"", "G", "-1G", "0", "12x", "101%", "1e3", "8 G"}) EXPECT_FALSE(parseByteSize(bad)) << bad;
+  EXPECT_EQ(formatBytes(100), "100 B");
+  EXPECT_EQ(formatBytes(3ull << 29), "1.50 GiB");
+  EXPECT_EQ(formatBytes(312ull << 20), "312 MiB");
+  EXPECT_GT(defaultMemoryLimit(), 0u);
+  EXPECT_LE(defaultMemoryLimit(), physicalMemoryBytes());
+  EXPECT_GT(peakResidentBytes(), 0u);
+  EXPECT_GT(currentResidentBytes(), 0u);
 }
 
 }  // namespace

@@ -26,6 +26,8 @@ std::uint64_t defaultMemoryLimit();
 
 /// Peak resident set size of this process so far (getrusage ru_maxrss), bytes.
 std::uint64_t peakResidentBytes();
+/// Resident set size of this process now (/proc/self/statm), bytes; 0 if unknown.
+std::uint64_t currentResidentBytes();
 
 /// "1.5 GiB", "312 MiB", "12 KiB", "100 B" (binary units, 3 significant digits).
 std::string formatBytes(std::uint64_t bytes);

@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,11 +38,43 @@ struct RenderOptions {
   std::uint64_t seed = 0;                  // base seed handed to the algorithm
   std::optional<glm::ivec2> resolution;    // camera image override, pixels, 1..16384 each; unset = the scene's
   std::optional<glm::ivec2> mapSize;       // every light's map override, texels, 1..16384 each; unset = the scene's
+  std::uint64_t maxMemory = 0;             // bytes the run may use (checkMemoryLimit, SceneLoadOptions); 0 = defaultMemoryLimit()
 };
+
+/// Largest worker-thread count a run may ask for.
+inline constexpr int kMaxThreads = 1024;
 
 /// Throws an InputError option error (tile_size, threads, resolution, map_size)
 /// for a setting out of range.
 void validateRenderOptions(const RenderOptions& options);
+
+/// A run's peak memory, estimated before anything large is allocated, by part
+/// (bytes). Parts: "loaded" (the process's resident memory when the estimate is
+/// made: libraries and the loaded scene), "view samples", "frame buffers"
+/// (visibility, colour and mask copies per light), "rasterizer", "world geometry",
+/// "light maps", "algorithms" (ShadowAlgorithm::estimateMemory, summed over the
+/// run's algorithm instances, which keep their buffers between frames), "outputs"
+/// (the images and files being encoded), and whatever a front end adds.
+struct MemoryEstimate {
+  std::vector<std::pair<std::string, std::uint64_t>> parts;
+  void add(const std::string& part, std::uint64_t bytes);
+  [[nodiscard]] std::uint64_t total() const;
+  /// "view samples 12 GiB, light maps 8.0 MiB, ..." (largest first).
+  [[nodiscard]] std::string describe() const;
+};
+
+/// The estimate for rendering `scene` (at any of its frames: sizes do not animate)
+/// with the run's options, once with each of `algorithms` (compare renders a ground
+/// truth and every entry with one FrameRenderer).
+MemoryEstimate estimateRunMemory(const Scene& scene, const RenderOptions& options,
+                                 const std::vector<const ShadowAlgorithm*>& algorithms);
+
+/// The run's memory limit: options.maxMemory, or defaultMemoryLimit() (core/memory.h).
+std::uint64_t memoryLimit(const RenderOptions& options);
+
+/// Throws the option error max_memory=<limit>: "the run needs about <total> (<parts>)..."
+/// when estimate.total() exceeds limit.
+void checkMemoryLimit(const MemoryEstimate& estimate, std::uint64_t limit);
 
 /// The scene at `frame` with the options' overrides applied (camera resolution,
 /// light map sizes). Throws InputError for a frame out of range.

@@ -114,8 +114,50 @@ struct ShadowInputs {
   }
 };
 
+/// What a run's memory estimate knows before anything is rendered (the scene at
+/// frame 0 with the run's overrides): see ShadowAlgorithm::estimateMemory.
+struct MemoryEstimateContext {
+  int viewWidth = 0, viewHeight = 0;              // camera pixels
+  std::uint64_t triangles = 0, vertices = 0;      // world geometry
+  std::vector<glm::ivec2> lightMaps;              // per light: its map's width x height (LightMapSettings)
+
+  [[nodiscard]] std::uint64_t pixels() const { return static_cast<std::uint64_t>(viewWidth) * viewHeight; }
+  /// Texels of the largest light map, and of all of them.
+  [[nodiscard]] std::uint64_t largestMap() const;
+  [[nodiscard]] std::uint64_t allMaps() const;
+};
+
+/// An algorithm's part of a run's peak memory.
+struct AlgorithmMemory {
+  /// Texels of the light maps the pipeline rasterizes for it per frame, over all
+  /// lights (they are all kept in the frame's LightOutputs), and whether they keep
+  /// triangle ids (4 more bytes per texel).
+  std::uint64_t mapTexels = 0;
+  bool triIds = false;
+  /// 64-bit words per pixel of per-sample masks the algorithm returns from
+  /// sampleMasks(), which the pipeline copies into every light's LightOutput.
+  std::uint64_t maskWords = 0;
+  /// Bytes the algorithm itself holds at its peak: payloads, prefilter scratch,
+  /// tables, pyramids, per-sample masks, acceleration structures. Buffers reused
+  /// from light to light count once, at the largest light.
+  std::uint64_t bytes = 0;
+};
+
 class ShadowAlgorithm {
  public:
+  /// This algorithm's part of the run's memory, for the estimate that refuses runs
+  /// over the memory limit before they allocate (render/frame_renderer.h,
+  /// estimateRunMemory; docs/cli.md --max-memory). Estimate from above, within a
+  /// factor of about 1.5: too low lets a run die of std::bad_alloc half-way, too
+  /// high refuses runs that fit. The default suits a map-based algorithm that keeps
+  /// two float images per texel of its largest map (a payload and a scratch copy)
+  /// and plans the default passes (one map per light); MaplessShadowAlgorithm's
+  /// default plans no map and holds nothing. Override it when an algorithm holds
+  /// more (summed-area tables, masks, ray-tracing structures) or plans other passes.
+  [[nodiscard]] virtual AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const {
+    return {ctx.allMaps(), false, 0, 8 * ctx.largestMap()};
+  }
+
   virtual ~ShadowAlgorithm() = default;
   /// Once per frame, before the lights: per-frame set-up such as building or
   /// refitting an acceleration structure. Timed as part of `map_build`. Throws
@@ -144,6 +186,7 @@ class ShadowAlgorithm {
 class MaplessShadowAlgorithm : public ShadowAlgorithm {
  public:
   [[nodiscard]] std::vector<LightPass> planLightPasses(const LightPassContext&) const override { return {}; }
+  [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext&) const override { return {}; }
 };
 
 /// Runs fn(y, rowSpan) for every image row in parallel; rowSpan is the row's slice
