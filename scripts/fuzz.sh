@@ -3,11 +3,14 @@
 #
 #   scripts/fuzz.sh TARGET SECONDS [libFuzzer options...]     e.g. scripts/fuzz.sh scene 600
 #
+# SECONDS = 0 runs every input of the corpus once and stops (a replay).
 # TARGET is a name registered in fuzz/CMakeLists.txt (scene, mesh; `penumbra_fuzz_target(<name>
 # <harness>)` adds one, see fuzz/README.md). The script configures and builds the `fuzz`
-# preset (clang 14, ASan + UBSan + float-cast-overflow, libFuzzer) if needed, or uses the
-# build directory in $FUZZ_BUILD_DIR (CI passes the asan preset's build-asan, which has the
-# targets too). The corpus grows in $FUZZ_WORK (default <build>/fuzz-work/TARGET/corpus) and
+# preset (clang 14, libFuzzer, UBSan + float-cast-overflow, no ASan: fast, for campaigns) if
+# needed, or uses the build directory in $FUZZ_BUILD_DIR: CI passes the asan preset's
+# build-asan (ASan + UBSan + float-cast-overflow), which has the targets too, and
+# `FUZZ_WORK=build-fuzz/fuzz-work/mesh FUZZ_BUILD_DIR=build-asan scripts/fuzz.sh mesh 0`
+# replays a campaign's corpus under ASan. The corpus grows in $FUZZ_WORK (default <build>/fuzz-work/TARGET/corpus) and
 # starts from the committed seeds (fuzz/seeds/TARGET/), the regression inputs
 # (fuzz/regressions/TARGET/) and seeds generated now by fuzz/make-seeds.py (the built-in
 # scenes; small pieces of the shared meshes, never committed). Findings (crash-*, leak-*,
@@ -49,7 +52,12 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 log="$work/last-run.log"
 set +e
-"$exe" -max_total_time="$seconds" -print_final_stats=1 -timeout=30 -rss_limit_mb=4096 -max_len=65536 \
+if [ "$seconds" -eq 0 ]; then
+  limit=(-runs=0)  # replay: run every input of the corpus once (e.g. a campaign's corpus under ASan)
+else
+  limit=(-max_total_time="$seconds")
+fi
+"$exe" "${limit[@]}" -print_final_stats=1 -timeout=30 -rss_limit_mb=4096 -max_len=65536 \
   -artifact_prefix="$work/findings/" "$@" "${dirs[@]}" 2>&1 | tee "$log" | grep -E "^#[0-9]+ +(INITED|DONE|pulse)|ERROR|SUMMARY|Test unit written|stat::" >&2
 status=${PIPESTATUS[0]}
 set -e

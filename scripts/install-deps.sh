@@ -5,11 +5,13 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git python3
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libassimp-dev
   fonts-dejavu-core
+  # The asan and fuzz presets: clang 14 with its sanitizer and libFuzzer runtimes.
+  clang-14 libclang-rt-14-dev
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
 for arg in "$@"; do

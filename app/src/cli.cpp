@@ -173,6 +173,7 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
 struct RenderArgs : CommonArgs {
   std::string algo = "hard";
   int frame = 0;
+  bool reproducible = false;
 };
 
 int cmdRender(const RenderArgs& a) {
@@ -196,7 +197,8 @@ int cmdRender(const RenderArgs& a) {
   writingInto(out, [&] {
     writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(),
                          {{"command", "render"}, {"timings_ms", {{"wall_including_io", wallMs}}},
-                          {"memory", memoryJson(memory, memoryLimit(opt))}});
+                          {"memory", memoryJson(memory, memoryLimit(opt))}},
+                         a.reproducible);
     out.commit();
   });
   if (!a.quiet) {
@@ -319,6 +321,9 @@ int runCli(int argc, char** argv) {
   render->add_option("--algo", ra.algo, "shadow algorithm (see `penumbra algos`)")->capture_default_str();
   render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable");
   render->add_option("--frame", ra.frame, "animation frame to render, 0-based")->capture_default_str();
+  render->add_flag("--reproducible", ra.reproducible,
+                   "leave timings and measured memory out of stats.json, so that every output file is "
+                   "byte-identical across identical runs (images always are)");
 
   CompareCliArgs ca;
   ca.algos = "hard";

@@ -167,6 +167,23 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
 
 namespace penumbra {
 
+nlohmann::json withoutMeasurements(const nlohmann::json& j) {
+  if (j.is_array()) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& v : j) out.push_back(withoutMeasurements(v));
+    return out;
+  }
+  if (!j.is_object()) return j;
+  nlohmann::json out = nlohmann::json::object();
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const bool measured = k == "timings_ms" || k == "ms" || k == "memory" || k.rfind("ms_", 0) == 0 ||
+                          (k.size() > 11 && k.compare(k.size() - 11, 11, "_per_second") == 0);
+    if (!measured) out[k] = withoutMeasurements(it.value());
+  }
+  return out;
+}
+
 bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& f) {
   std::uint32_t lights = 0, samples = 0, words = 0;
   for (const LightOutput& L : f.lights)
@@ -195,7 +212,8 @@ bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& f) {
 
 std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, const FrameOutput& f,
                                               const Scene& scene, const ConfiguredAlgorithm& algo,
-                                              const RenderOptions& opt, int threads, const nlohmann::json& extra) {
+                                              const RenderOptions& opt, int threads, const nlohmann::json& extra,
+                                              bool reproducible) {
   std::vector<std::string> files = writeFrameImages(dir, f);
   if (writeSampleMasks(dir / "occlusion_masks.bin", f)) files.push_back("occlusion_masks.bin");
   nlohmann::json stats = frameStatsJson(f, RasterConfig{opt.tileSize, opt.cull, false}, threads);
@@ -232,6 +250,10 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   stats.merge_patch(extra);
   files.push_back("stats.json");
   stats["outputs"] = files;
+  if (reproducible) {
+    stats = withoutMeasurements(stats);
+    stats["reproducible"] = true;
+  }
   writeTextFile(dir / "stats.json", stats.dump(2) + "\n");
   return files;
 }

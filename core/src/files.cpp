@@ -191,6 +191,11 @@ OutputDirectory::OutputDirectory(const fs::path& requested) {
                 "choose a new or empty directory");
   }
   const fs::path parent = t.parent_path();
+  // Parents this run creates are removed again if it does not commit.
+  for (fs::path p = parent; !p.empty() && !fs::exists(fs::symlink_status(p, ec)); p = p.parent_path()) {
+    createdParents_.push_back(p);
+    if (p == p.parent_path()) break;
+  }
   fs::create_directories(parent, ec);
   if (ec) fileError(parent.string(), "", "cannot create the output directory's parent: ", ec.message());
   removeStaleTemporaries(parent);
@@ -207,9 +212,10 @@ fs::path OutputDirectory::shownPath(const fs::path& p) const {
 }
 
 OutputDirectory::~OutputDirectory() {
-  if (committed_ || staging_.empty()) return;
+  if (committed_) return;
   std::error_code ec;
-  fs::remove_all(staging_, ec);
+  if (!staging_.empty()) fs::remove_all(staging_, ec);
+  for (const fs::path& p : createdParents_) fs::remove(p, ec);  // deepest first; only if still empty
 }
 
 void OutputDirectory::commit() {

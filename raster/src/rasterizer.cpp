@@ -103,10 +103,12 @@ struct Scratch {
 
 
 /// Writes depth/prim for pixels [lo, hi] of one row where the triangle wins the
-/// depth test. The expression for d is the same in every code path and tile:
+/// depth test; drow and prow point at the row's pixel `base` (the tile's first
+/// column), so pixel x is element x - base. The expression for d is the same in
+/// every code path and tile:
 ///   d = clamp(rowD + dzdx * ((float(x) + 0.5f) - x0), dmin, dmax)
 /// (SSE2 computes it with the same IEEE operations in the same order).
-inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow, std::uint32_t* prow) {
+inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow, std::uint32_t* prow) {
   int x = lo;
 #if defined(__SSE2__)
   const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
@@ -117,20 +119,21 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow
     const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
     __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
     d = _mm_min_ps(_mm_max_ps(d, vMin), vMax);
-    const __m128 old = _mm_loadu_ps(drow + x);
+    const __m128 old = _mm_loadu_ps(drow + (x - base));
     const __m128 win = _mm_cmpgt_ps(d, old);
-    _mm_storeu_ps(drow + x, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
+    _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
     const __m128i m = _mm_castps_si128(win);
-    const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + x));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + x), _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
+    const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + (x - base)),
+                     _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
   }
 #endif
   for (; x <= hi; ++x) {
     float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
     d = std::min(std::max(d, t.dmin), t.dmax);
-    if (d > drow[x]) {
-      drow[x] = d;
-      prow[x] = t.prim;
+    if (d > drow[x - base]) {
+      drow[x - base] = d;
+      prow[x - base] = t.prim;
     }
   }
 }
@@ -165,16 +168,18 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     for (int y = ys; y <= ye; ++y) {
       std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
-      const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
+      // (Row pointers at the tile's first column, indexed by x - x0: a pointer
+      // moved before the buffer's start is undefined behaviour even if never read.)
+      const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
       float* drow = depth + off;
       std::uint32_t* prow = prim + off;
       for (int x = xs; x <= xe; ++x) {
         if ((e0 | e1 | e2) >= 0) {
           float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
           d = std::min(std::max(d, t.dmin), t.dmax);
-          if (d > drow[x]) {
-            drow[x] = d;
-            prow[x] = t.prim;
+          if (d > drow[x - x0]) {
+            drow[x - x0] = d;
+            prow[x - x0] = t.prim;
           }
         }
         e0 += stepX[0];
@@ -202,8 +207,8 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     }
     if (lo <= hi) {
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
-      const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
-      depthSpan(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), depth + off, prim + off);
+      const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
+      depthSpan(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off, prim + off);
     }
     row[0] += stepY[0];
     row[1] += stepY[1];

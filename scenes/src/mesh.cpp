@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cctype>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <string_view>
 #include <cmath>
 #include <fstream>
@@ -16,6 +18,24 @@
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/memory.h"
+
+// Debian's assimp is built with ASSIMP_BUILD_DEBUG: its ai_assert checks abort the
+// process on inputs its importers do not expect (fuzzing found a 345-byte binary PLY
+// whose faces make TriangulateProcess.cpp:238 fail: `penumbra render` died with
+// SIGABRT). Every ai_assert in libassimp calls Assimp::aiAssertViolation through the
+// PLT, so this definition interposes the library's: the violation becomes an
+// exception, which Importer::ReadFile catches (it returns no scene and keeps the
+// message as its error string), and loadMesh reports a malformed mesh. The test
+// MeshLoader.AssimpInternalChecksBecomeInputErrors fails if the interposition ever
+// stops working.
+namespace Assimp {
+void aiAssertViolation(const char* failedExpression, const char* file, int line) {
+  std::string where = file ? file : "?";
+  if (const auto slash = where.find_last_of('/'); slash != std::string::npos) where = where.substr(slash + 1);
+  throw std::runtime_error(std::string("assimp's internal check failed: ") + (failedExpression ? failedExpression : "?") +
+                           " (" + where + ":" + std::to_string(line) + ")");
+}
+}  // namespace Assimp
 
 namespace penumbra {
 
@@ -106,6 +126,9 @@ bool isOffMagic(const std::string& t) {
 }
 
 std::string readHead(const std::filesystem::path& path, std::size_t n) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec) n = static_cast<std::size_t>(std::min<std::uintmax_t>(n, size));
   std::ifstream in(path, std::ios::binary);
   std::string head(n, '\0');
   in.read(head.data(), static_cast<std::streamsize>(n));

@@ -280,3 +280,25 @@ TEST(ResourceLimits, MoreThreadsThanCoresAreUsedSilentlyAndRecorded) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(OutputSafety, ReproducibleRunsGiveByteIdenticalDirectories) {
+  const fs::path root = test::freshTempDir("reproducible");
+  for (const char* d : {"a", "b"}) {
+    const auto r = runCli("render analytic -q --reproducible --algo reference --param samples=16 --resolution 96x64 --out " +
+                          q(root / d));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  const auto a = snapshot(root / "a"), b = snapshot(root / "b");
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a.count("stats.json"), 1u);
+  EXPECT_EQ(a.at("stats.json").find("timings_ms"), std::string::npos);
+  EXPECT_EQ(a.at("stats.json").find("rays_per_second"), std::string::npos);
+  EXPECT_NE(a.at("stats.json").find("\"reproducible\": true"), std::string::npos);
+  EXPECT_NE(a.at("stats.json").find("visibility_hash"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -296,3 +296,20 @@ TEST(Memory, SizesParseAndPrintInBinaryUnits) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(OutputDirectory, ParentsCreatedForARunThatFailsAreRemoved) {
+  const fs::path root = test::freshTempDir("parents");
+  { OutputDirectory out(root / "a" / "b" / "run"); }
+  EXPECT_TRUE(fs::is_empty(root));
+  {
+    OutputDirectory out(root / "a" / "b" / "run");
+    out.commit();
+  }
+  EXPECT_TRUE(isCompleteOutputDirectory(root / "a" / "b" / "run"));
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -282,3 +282,22 @@ TEST(MeshLoader, TheEstimateCoversTheMeasuredPeakOfRealMeshes) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(MeshLoader, AssimpInternalChecksBecomeInputErrors) {
+  // Found by fuzzing (fuzz/regressions/mesh/assimp-triangulate-assert.ply.bin, whose
+  // first byte is the mesh harness's extension choice): a binary PLY whose faces make
+  // assimp's TriangulateProcess fail an ai_assert, which aborted the process.
+  std::ifstream f(std::filesystem::path(PENUMBRA_SOURCE_DIR) / "fuzz/regressions/mesh/assimp-triangulate-assert.ply.bin",
+                  std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 100u);
+  const auto dir = test::freshTempDir("assert");
+  test::writeFile(dir / "faces.ply", bytes.substr(1));
+  expectMeshError(dir / "faces.ply", "assimp's internal check failed: numOut != pMesh->mNumFaces");
+}
+
+}  // namespace
+}  // namespace penumbra

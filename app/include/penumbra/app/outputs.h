@@ -47,16 +47,24 @@ std::vector<std::uint8_t> toneMap(const FrameOutput& frame);
 nlohmann::json frameStatsJson(const FrameOutput& frame, const RasterConfig& config, int threads);
 nlohmann::json rasterStatsJson(const RasterStats& s);
 
+/// `stats` without what differs between identical runs: wall-clock times (every
+/// "timings_ms" and "ms" object, counters named "ms_*" or "*_per_second") and
+/// measured memory ("memory"). With it, `render --reproducible` writes a directory
+/// whose every file is byte-identical across runs of the same inputs and build.
+nlohmann::json withoutMeasurements(const nlohmann::json& stats);
+
 /// Writes the per-sample occlusion masks of every light that has them to
 /// occlusion_masks.bin (format in docs/cli.md). Returns false if no light has masks.
 bool writeSampleMasks(const std::filesystem::path& path, const FrameOutput& frame);
 
 /// Everything `render` writes for one frame: the images, occlusion masks when the
-/// algorithm produced them, and stats.json (last). `extra` is merged into stats.json.
-/// Returns the file names written.
+/// algorithm produced them, and stats.json (last). `extra` is merged into stats.json;
+/// with `reproducible` stats.json goes through withoutMeasurements and records
+/// "reproducible": true. Returns the file names written.
 std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, const FrameOutput& frame,
                                               const Scene& scene, const ConfiguredAlgorithm& algo,
                                               const RenderOptions& options, int threads,
-                                              const nlohmann::json& extra = nlohmann::json::object());
+                                              const nlohmann::json& extra = nlohmann::json::object(),
+                                              bool reproducible = false);
 
 }  // namespace penumbra

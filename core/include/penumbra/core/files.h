@@ -59,6 +59,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "penumbra/core/interrupt.h"
 
@@ -121,6 +122,7 @@ class OutputDirectory {
  public:
   /// Throws InputError when `target` exists and is not a directory, is not
   /// replaceable (see above), or when its parent cannot be created or written.
+  /// Parent directories it creates are removed again if the run never commits.
   explicit OutputDirectory(const std::filesystem::path& target);
   ~OutputDirectory();
   OutputDirectory(const OutputDirectory&) = delete;
@@ -142,6 +144,7 @@ class OutputDirectory {
 
  private:
   std::filesystem::path target_, staging_;
+  std::vector<std::filesystem::path> createdParents_;  // deepest first
   bool committed_ = false;
 };
 
