@@ -5,7 +5,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git python3
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libassimp-dev
@@ -13,6 +13,8 @@ PKGS=(
   python3-matplotlib   # study reports: plots, run with /usr/bin/python3
   chromium             # the report's test in a real (headless) browser
   slurm-wlm munge      # the Slurm executor's end-to-end test (a one-node cluster in /tmp)
+  # The asan and fuzz presets: clang 14 with its sanitizer and libFuzzer runtimes.
+  clang-14 libclang-rt-14-dev
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).
 for arg in "$@"; do

@@ -1,9 +1,12 @@
 #include "penumbra/app/cli.h"
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -20,6 +23,9 @@
 #include "penumbra/study/outputs.h"
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
+#include "penumbra/core/files.h"
+#include "penumbra/core/interrupt.h"
+#include "penumbra/core/memory.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
 #include "penumbra/core/version.h"
@@ -73,6 +79,36 @@ std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& 
   return glm::ivec2(number(text.substr(0, x)), number(text.substr(x + 1)));
 }
 
+/// A non-negative 64-bit integer, all digits (no sign, no spaces).
+std::uint64_t parseSeed(const std::string& text) {
+  std::uint64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() || ptr != end)
+    optionError("seed", text, "must be an integer in [0, 18446744073709551615]");
+  return v;
+}
+
+/// Runs fn, naming files by their final paths in its errors rather than by the
+/// staging directory they were being written to.
+template <typename Fn>
+void writingInto(const OutputDirectory& out, Fn&& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    if (e.kind() != InputError::Kind::File) throw;
+    throw InputError::inFile(out.shownPath(e.file()).string(), e.where(), e.problem());
+  }
+}
+
+/// stats.json's "memory": the limit, the estimate by part, and the peak measured
+/// when the file is written (after the images were encoded: the run's peak).
+nlohmann::json memoryJson(const MemoryEstimate& e, std::uint64_t limit) {
+  nlohmann::json parts = nlohmann::json::object();
+  for (const auto& [name, bytes] : e.parts) parts[name] = bytes;
+  return {{"limit_bytes", limit}, {"estimate_bytes", e.total()}, {"estimate_parts_bytes", parts}};
+}
+
 /// Options shared by render and compare.
 struct CommonArgs {
   std::string scene = kDefaultScene;
@@ -81,18 +117,23 @@ struct CommonArgs {
   int tileSize = 32;
   int threads = 0;
   std::string cull = "none";
-  std::uint64_t seed = 0;
-  std::string resolution, mapSize;
+  std::string seed = "0";
+  std::string resolution, mapSize, maxMemory;
   bool quiet = false;
 
   [[nodiscard]] RenderOptions options() const {
     RenderOptions o;
     o.tileSize = tileSize;
     o.threads = threads;
-    o.seed = seed;
+    o.seed = parseSeed(seed);
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
     o.resolution = parseSize("resolution", resolution);
     o.mapSize = parseSize("map_size", mapSize);
+    if (!maxMemory.empty()) {
+      const auto bytes = parseByteSize(maxMemory);
+      if (!bytes) optionError("max_memory", maxMemory, "expected a size such as 8G, 512M, 1.5GiB or 60% (of memory)");
+      o.maxMemory = *bytes;
+    }
     validateRenderOptions(o);
     return o;
   }
@@ -124,9 +165,13 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("--cull", a.cull, "face culling in every pass")
       ->check(CLI::IsMember({"none", "back", "front"}))
       ->capture_default_str();
-  cmd->add_option("--seed", a.seed, "base seed for algorithms that sample")->capture_default_str();
+  cmd->add_option("--seed", a.seed, "base seed for algorithms that sample, 0..2^64-1")->capture_default_str();
   cmd->add_option("--resolution", a.resolution, "camera image WIDTHxHEIGHT, overriding the scene file's");
   cmd->add_option("--map-size", a.mapSize, "every light's map resolution WIDTHxHEIGHT (or N), overriding the scene file's");
+  cmd->add_option("--max-memory", a.maxMemory,
+                  "refuse runs whose estimated peak memory exceeds this (8G, 512M, 60%); default " +
+                      std::to_string(static_cast<int>(kDefaultMemoryFraction * 100)) + "% of memory (" +
+                      formatBytes(defaultMemoryLimit()) + ")");
   cmd->add_flag("--quiet,-q", a.quiet, "print nothing but errors");
 }
 
@@ -135,6 +180,7 @@ struct RenderArgs : CommonArgs {
   int frame = 0;
   bool aov = false;
   std::string shard;
+  bool reproducible = false;
 };
 
 StudyShard parseShard(const std::string& text);
@@ -146,7 +192,7 @@ int cmdRender(const RenderArgs& a) {
   RenderOptions opt = a.options();  // validates every option
   opt.aovs = a.aov;
   const StudyShard shard = parseShard(a.shard);
-  const Scene scene = loadScene(scenePath);
+  const Scene scene = loadScene(scenePath, SceneLoadOptions{memoryLimit(opt), {}});
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
@@ -159,12 +205,20 @@ int cmdRender(const RenderArgs& a) {
   }
   FrameRenderer renderer(opt);
   if (!a.quiet) printSceneSummary(scene);
-  prepareOutputDir(a.out);
+  // Refuse before allocating what the machine cannot hold.
+  const MemoryEstimate memory = estimateRunMemory(scene, opt, {algo.algorithm.get()});
+  checkMemoryLimit(memory, memoryLimit(opt));
+  // Everything is validated: stage the run beside --out and swap it in at the end.
+  OutputDirectory out(a.out);
   (void)runRender(renderer, scene, a.frame, *algo.algorithm, 1, a.quiet ? "" : algo.info->name);
   const FrameOutput& f = renderer.last();
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
   extra["timings_ms"] = {{"wall_including_io", wallMs}};
-  writeRenderDirectory(a.out, f, scene, algo, opt, renderer.threads(), extra);
+  extra["memory"] = memoryJson(memory, memoryLimit(opt));
+  writingInto(out, [&] {
+    writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(), extra, a.reproducible);
+    out.commit();
+  });
   if (!a.quiet) {
     const auto& t = f.timings;
     std::fprintf(stderr,
@@ -185,6 +239,37 @@ struct CompareCliArgs : CommonArgs {
   std::string frames;
 };
 
+/// compare's estimate: one FrameRenderer rendering the truth and every entry (each
+/// algorithm instance keeping its buffers), plus what runCompare keeps besides:
+/// the truth's visibility and masks, every entry's previous frame, and the contact
+/// sheet's cells and canvas.
+MemoryEstimate estimateCompareMemory(const CompareSetup& s) {
+  const StudySpec& spec = *s.spec;
+  std::vector<ConfiguredAlgorithm> owned;
+  owned.push_back(makeAlgorithm(spec.truth.algorithm, s.plan.truths.at(0).params));
+  for (const StudyAlgorithm& a : spec.algorithms) owned.push_back(makeAlgorithm(a.name, a.params));
+  std::vector<const ShadowAlgorithm*> algos;
+  for (const ConfiguredAlgorithm& c : owned) algos.push_back(c.algorithm.get());
+  const Scene& scene = s.scene();
+  MemoryEstimate m = estimateRunMemory(scene, s.request.options, algos);
+  const auto& o = s.request.options;
+  const std::uint64_t px = static_cast<std::uint64_t>(o.resolution ? o.resolution->x : scene.camera.width) *
+                           static_cast<std::uint64_t>(o.resolution ? o.resolution->y : scene.camera.height);
+  const std::uint64_t lights = scene.lights.size(), entries = spec.algorithms.size();
+  std::uint64_t maskWords = 0;
+  for (const ShadowAlgorithm* a : algos) {
+    MemoryEstimateContext ctx;
+    ctx.viewWidth = 1;
+    ctx.viewHeight = 1;
+    maskWords = std::max(maskWords, a->estimateMemory(ctx).maskWords);
+  }
+  // Truth visibility and masks, previous frames (4 B per light and entry), coverage;
+  // sheet cells (an 8-bit image and two float RGB images per row) and the canvas.
+  m.add("comparison", px * (4 * lights + 8 * maskWords * lights + 4 * lights * (entries + 1) + 1 +
+                            (entries + 1) * (3 + 24 + 36)));
+  return m;
+}
+
 int cmdCompare(const CompareCliArgs& a) {
   CompareRequest req;
   req.scenePath = resolveScenePath(a.scene);
@@ -198,7 +283,16 @@ int cmdCompare(const CompareCliArgs& a) {
   req.quiet = a.quiet;
   CompareSetup setup = prepareCompare(req);  // validates everything before any output
   if (!a.quiet) printSceneSummary(setup.scene());
-  runCompare(setup);
+  checkMemoryLimit(estimateCompareMemory(setup), memoryLimit(req.options));
+  // Stage the whole comparison beside --out and swap it in when the last file landed.
+  OutputDirectory out(req.out);
+  setup.request.out = out.staging();
+  writingInto(out, [&] {
+    runCompare(setup);
+    out.commit();
+  });
+  if (!a.quiet)
+    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n", a.out.c_str());
   return 0;
 }
 
@@ -328,7 +422,8 @@ int runCli(int argc, char** argv) {
                "Renders scenes with a tile-based software rasterizer and measures shadow algorithms."};
   app.set_version_flag("--version", std::string("penumbra ") + penumbraVersion() + " (" + gitRevision() + ")");
   app.require_subcommand(1);
-  app.footer("Exit codes: 0 success, 2 bad input, 1 internal error. Docs: docs/cli.md");
+  app.footer("Exit codes: 0 success, 2 bad input (or a failed write), 1 internal error, 130/143 interrupted by "
+             "SIGINT/SIGTERM. Docs: docs/cli.md");
 
   RenderArgs ra;
   CLI::App* render = app.add_subcommand("render", "render one frame of a scene with one shadow algorithm");
@@ -339,6 +434,9 @@ int runCli(int argc, char** argv) {
   render->add_flag("--aov", ra.aov, "also write the algorithm's intermediate buffers (aovs.exr, one layer per buffer)");
   render->add_option("--shard", ra.shard, "compute the shadows of band I of N (rows; 0 <= I < N) only; "
                                           "`penumbra merge` assembles the bands (docs/cluster.md)");
+  render->add_flag("--reproducible", ra.reproducible,
+                   "leave timings and measured memory out of stats.json, so that every output file is "
+                   "byte-identical across identical runs (images always are)");
 
   std::string mergeOut = "out";
   std::vector<std::string> mergeDirs;
@@ -407,6 +505,11 @@ int runCli(int argc, char** argv) {
     return 2;
   }
 
+  // SIGINT/SIGTERM stop the run at the next safe point (core/interrupt.h). A file
+  // size limit (ulimit -f) makes writes fail with EFBIG, reported like a full disk,
+  // instead of killing the process with SIGXFSZ.
+  installInterruptHandlers();
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     if (render->parsed()) return cmdRender(ra);
     if (compare->parsed()) return cmdCompare(ca);
@@ -422,6 +525,11 @@ int runCli(int argc, char** argv) {
   } catch (const InputError& e) {
     std::fprintf(stderr, "penumbra: %s\n", cliMessage(e, compare->parsed() ? "--algos" : "--algo").c_str());
     return 2;
+  } catch (const Interrupted& e) {
+    // (A progress line on a terminal may be open: start a new line.)
+    std::fprintf(stderr, "%spenumbra: %s; temporary files removed, no output replaced\n", ::isatty(2) ? "\n" : "",
+                 e.what());
+    return interruptExitCode(e.signal());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "penumbra: internal error: %s\n", e.what());
     return 1;

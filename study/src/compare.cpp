@@ -179,7 +179,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   set.mapSize = req.options.mapSize;
   set.aovs = req.options.aovs;
   set.scale = req.options.sizeScale;
-  const Scene probe = loadScene(req.scenePath);
+  const Scene probe = loadScene(req.scenePath, SceneLoadOptions{memoryLimit(req.options), {}});
   std::tie(s.firstFrame, s.lastFrame) = parseFrames(req.frames, probe.frameCount(), req.scenePath.string());
   spec->frames.all = false;
   spec->frames.list.clear();
@@ -335,8 +335,6 @@ void runCompare(CompareSetup& s) {
                      r["light"].get<int>(), r["rmse"].get<double>(), r["penumbra_rmse"].get<double>(),
                      r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>(),
                      r["sample_agreement"].is_null() ? "-" : fmt(r["sample_agreement"].get<double>(), 6).c_str());
-    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n",
-                 req.out.string().c_str());
   }
 }
 

@@ -204,20 +204,14 @@ TEST(Cli, AliasesSelectTheSameAlgorithm) {
   EXPECT_NE(runCli("algos").out.find("alias: csm"), std::string::npos);
 }
 
-TEST(Cli, AFailedRenderNeverLeavesAStatsFileBehind) {
-  const auto out = test::freshTempDir("stale");
-  ASSERT_EQ(runCli("render analytic -q --out " + q(out)).exitCode, 0);
-  ASSERT_TRUE(std::filesystem::exists(out / "stats.json"));
-  // Make the final image name unusable: the render fails while writing outputs,
-  // after the old stats.json has been removed, and no temporary file survives.
-  std::filesystem::remove(out / "image.png");
-  std::filesystem::create_directory(out / "image.png");
-  const auto r = runCli("render analytic -q --out " + q(out));
+TEST(Cli, AFailedRenderNeverLeavesADirectoryBehind) {
+  // The error is found after rendering started (analytic rejects the scene when it
+  // starts the frame): no output directory, no staging directory, no temporary.
+  const auto root = test::freshTempDir("late");
+  const auto r = runCli("render two_objects -q --algo analytic --out " + q(root / "out"));
   EXPECT_EQ(r.exitCode, 2) << r.err;
-  EXPECT_NE(r.err.find("image.png"), std::string::npos) << r.err;
-  EXPECT_FALSE(std::filesystem::exists(out / "stats.json"));
-  for (const auto& e : std::filesystem::directory_iterator(out))
-    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+  EXPECT_FALSE(std::filesystem::exists(root / "out"));
+  EXPECT_TRUE(std::filesystem::is_empty(root));
 }
 
 std::vector<std::string> csvLines(const std::filesystem::path& p) {
@@ -291,6 +285,36 @@ TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
   expectBadInput("compare analytic --algos hard --reference bogus", "reference");
   PENUMBRA_REQUIRE_MESHES();
   expectBadInput("compare cube --algos hard --reference analytic", "analytic");
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Cli, SceneExtentIsBoundedToWhatEmbreeHandles) {
+  // A rect light or object scale of 1e20 used to abort in Embree's ray.valid()
+  // assertion with --algo reference (and in every compare); now it is bad input,
+  // while the largest scene allowed (+-1e9 scene units) renders.
+  const auto dir = test::freshTempDir("extent");
+  const std::string base = R"({"camera": {"position": [0, 6e8, 9e8], "look_at": [0, 0, 0], "resolution": [48, 36]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [1e9, 1e9]},
+                {"name": "box", "primitive": "box", "size": 1e8, "transform": {"translate": [2e8, 1e8, 0]}}],
+    "lights": [{"type": "rect", "size": [SIZE, 2e8], "position": [-8e8, 8e8, 0], "look_at": [0, 0, 0]}]})";
+  auto scene = [&](const std::string& size) {
+    std::string t = base;
+    t.replace(t.find("SIZE"), 4, size);
+    return t;
+  };
+  test::writeFile(dir / "huge.json", scene("1e20"));
+  expectBadInput("render " + q(dir / "huge.json") + " --algo reference --param samples=16", "/lights/0/size/0");
+  test::writeFile(dir / "edge.json", scene("2e8"));
+  const auto r = runCli("render " + q(dir / "edge.json") + " -q --algo reference --param samples=16 --out " +
+                        q(dir / "out"));
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream in(dir / "out" / "stats.json");
+  EXPECT_TRUE(nlohmann::json::parse(in).contains("visibility_hash"));
 }
 
 }  // namespace

@@ -24,6 +24,9 @@ namespace penumbra {
 /// Parses `text` (comments allowed); syntax errors become file errors at line:column.
 nlohmann::json parseJsonText(const std::string& text, const std::string& file);
 
+/// Largest magnitude of a number in an input file (scene, study): see JsonNode::toNumber.
+inline constexpr double kMaxJsonValue = 1e9;
+
 inline const char* jsonTypeName(const nlohmann::json& j) {
   switch (j.type()) {
     case nlohmann::json::value_t::null: return "null";
@@ -159,22 +162,24 @@ class JsonNode {
     if (v.is_array()) return "an array of " + std::to_string(v.size());
     return jsonTypeName(v);
   }
-  double toNumber(const nlohmann::json& v, const std::string& key) const {
-    if (!v.is_number()) failAt(key, "expected a number, got ", jsonTypeName(v));
+  /// Numbers of input files become floats, so each is checked as one: finite, and
+  /// within +-kMaxJsonValue, which also keeps products of scene values (world
+  /// positions, light samples, ray directions) far from float overflow and inside
+  /// what Embree accepts (|coordinate| < 1.8e18).
+  double toNumber(const nlohmann::json& v, const std::string& key) const { return checkedNumber(v, ptr_ + "/" + key, file_); }
+  static double checkedNumber(const nlohmann::json& v, const std::string& ptr, const std::string& file) {
+    if (!v.is_number()) fileError(file, ptr, "expected a number, got ", jsonTypeName(v));
     const double x = v.get<double>();
-    if (!std::isfinite(x)) failAt(key, "must be finite, got ", x);
+    if (!std::isfinite(x)) fileError(file, ptr, "must be finite, got ", x);
+    if (!(std::abs(x) <= kMaxJsonValue))
+      fileError(file, ptr, "must be within +-", kMaxJsonValue, " (the largest magnitude of an input value), got ", x);
     return x;
   }
   static glm::vec3 toVec3(const nlohmann::json& v, const std::string& ptr, const std::string& file) {
     if (!v.is_array() || v.size() != 3)
       fileError(file, ptr, "expected an array of 3 numbers, got ", describe(v));
     glm::vec3 r;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) fileError(file, ptr + "/" + std::to_string(i), "expected a number, got ", jsonTypeName(v[i]));
-      const double x = v[i].get<double>();
-      if (!std::isfinite(x)) fileError(file, ptr + "/" + std::to_string(i), "must be finite, got ", x);
-      r[i] = static_cast<float>(x);
-    }
+    for (int i = 0; i < 3; ++i) r[i] = static_cast<float>(checkedNumber(v[i], ptr + "/" + std::to_string(i), file));
     return r;
   }
 
