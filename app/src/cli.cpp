@@ -198,6 +198,7 @@ int cmdAlgos(bool markdown) {
     std::printf("%s: %s\n", a.name.c_str(), a.summary.c_str());
     for (const auto& alias : a.aliases) std::printf("  alias: %s (the same algorithm)\n", alias.c_str());
     std::printf("  reference: %s\n", a.reference.c_str());
+    std::printf("  lights: %s\n", lightTypesText(a.lights).c_str());
     for (const auto& p : a.params) {
       std::string type = p.type == ParamType::Float ? "float" : p.type == ParamType::Int ? "int"
                          : p.type == ParamType::Bool ? "bool" : "";

@@ -157,12 +157,19 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
   for (std::size_t l = 0; l < f.lights.size(); ++l) {
     const Light& light = f.scene.lights[l];
     const LightOutput& L = f.lights[l];
-    const char* shape = light.shape == LightShape::Rect ? "rect" : light.shape == LightShape::Disk ? "disk" : "point";
+    const char* shape = light.shape == LightShape::Rect          ? "rect"
+                        : light.shape == LightShape::Disk        ? "disk"
+                        : light.shape == LightShape::Directional ? "directional"
+                                                                 : "point";
     nlohmann::json passes = nlohmann::json::array();
     for (std::size_t k = 0; k < L.passes.size(); ++k)
       passes.push_back({{"label", L.passes[k].label},
                         {"resolution", {L.maps[k].width(), L.maps[k].height()}},
                         {"tile_size", L.passes[k].raster.tileSize},
+                        {"projection", L.maps[k].view.kind == ProjectionKind::Perspective    ? "perspective"
+                                       : L.maps[k].view.kind == ProjectionKind::Orthographic ? "orthographic"
+                                                                                              : "general"},
+                        {"second_depth", L.passes[k].raster.secondDepth},
                         {"ms", L.passes[k].ms},
                         {"raster", rasterStatsJson(L.passes[k].stats)}});
     lights.push_back({{"name", light.name}, {"shape", shape}, {"passes", passes}});
@@ -179,6 +186,7 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
       {"timings_ms",
        {{"world_build", f.timings.worldBuild},
         {"view_raster", f.timings.viewRaster},
+        {"light_plan", f.timings.lightPlan},
         {"light_raster", f.timings.lightRaster},
         {"map_build", f.timings.mapBuild},
         {"shadow", f.timings.shadow},

@@ -95,7 +95,33 @@ std::uint64_t LightSampleSet::signature() const {
                      settings_.seed, settings_.rotatePerPixel ? 1 : 0, lightIndex_);
 }
 
+namespace {
+/// Shirley & Chiu 1997, concentric mapping of [0, 1)^2 to the unit disk (area
+/// preserving), as polar (r, phi); r may be negative (the map's convention).
+glm::dvec2 concentricPolar(const glm::dvec2& uv) {
+  const double a = 2.0 * uv.x - 1.0, bb = 2.0 * uv.y - 1.0;
+  double r = 0.0, phi = 0.0;
+  if (a == 0.0 && bb == 0.0) {
+    r = 0.0;
+  } else if (std::abs(a) > std::abs(bb)) {
+    r = a;
+    phi = std::numbers::pi / 4.0 * (bb / a);
+  } else {
+    r = bb;
+    phi = std::numbers::pi / 2.0 - std::numbers::pi / 4.0 * (a / bb);
+  }
+  return {r, phi};
+}
+/// The disk of radius `radius` (the expression order of the original disk map).
+glm::dvec2 concentricDisk(const glm::dvec2& uv, double radius) {
+  const glm::dvec2 rp = concentricPolar(uv);
+  const double R = radius * rp.x;
+  return {R * std::cos(rp.y), R * std::sin(rp.y)};
+}
+}  // namespace
+
 glm::dvec2 LightSampleSet::mapToLightPlane(const Emitter& light, const glm::dvec2& uv) {
+  if (light.directional()) return concentricDisk(uv, light.size.x);
   const glm::dvec3 p = mapToLight(light, uv) - light.wsCentre;
   return {glm::dot(p, light.right), glm::dot(p, light.up)};
 }
@@ -107,22 +133,14 @@ glm::dvec3 LightSampleSet::mapToLight(const Emitter& light, const glm::dvec2& uv
     case EmitterShape::Rect:
       return c + b.right * ((uv.x - 0.5) * light.size.x) + b.up * ((uv.y - 0.5) * light.size.y);
     case EmitterShape::Disk: {
-      // Shirley & Chiu 1997, concentric mapping (area preserving).
-      const double a = 2.0 * uv.x - 1.0, bb = 2.0 * uv.y - 1.0;
-      double r = 0.0, phi = 0.0;
-      if (a == 0.0 && bb == 0.0) {
-        r = 0.0;
-      } else if (std::abs(a) > std::abs(bb)) {
-        r = a;
-        phi = std::numbers::pi / 4.0 * (bb / a);
-      } else {
-        r = bb;
-        phi = std::numbers::pi / 2.0 - std::numbers::pi / 4.0 * (a / bb);
-      }
-      const double R = light.size.x * r;
-      return c + b.right * (R * std::cos(phi)) + b.up * (R * std::sin(phi));
+      const glm::dvec2 q = concentricDisk(uv, light.size.x);
+      return c + b.right * q.x + b.up * q.y;
     }
     case EmitterShape::Point: return c;
+    case EmitterShape::Directional: {
+      const glm::dvec2 q = concentricDisk(uv, light.size.x);
+      return glm::normalize(light.wsToLight + b.right * q.x + b.up * q.y);
+    }
   }
   return c;
 }

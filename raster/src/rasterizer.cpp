@@ -91,7 +91,7 @@ struct ChunkOut {
 };
 
 struct Scratch {
-  std::vector<float> depth;
+  std::vector<float> depth, depth2;
   std::vector<std::uint32_t> prim;
   double msRaster = 0.0, msResolve = 0.0;
 };
@@ -101,9 +101,24 @@ struct Scratch {
 /// depth test. The expression for d is the same in every code path and tile:
 ///   d = clamp(rowD + dzdx * ((float(x) + 0.5f) - x0), dmin, dmax)
 /// (SSE2 computes it with the same IEEE operations in the same order).
-inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow, std::uint32_t* prow) {
+/// The depth test of one fragment. Two layers: the nearest (d1, prim) and the
+/// second-nearest d2; a fragment that loses to d1 may still become d2.
+template <bool kTwoLayers>
+inline void depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1, float* d2) {
+  if (d > d1) {
+    if constexpr (kTwoLayers) *d2 = d1;
+    d1 = d;
+    p1 = prim;
+  } else if constexpr (kTwoLayers) {
+    if (d > *d2) *d2 = d;
+  }
+}
+
+template <bool kTwoLayers>
+inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow, std::uint32_t* prow, float* d2row) {
   int x = lo;
 #if defined(__SSE2__)
+  if constexpr (!kTwoLayers) {
   const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
   const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
   const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
@@ -119,14 +134,12 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow
     const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + x));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + x), _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
   }
+  }
 #endif
   for (; x <= hi; ++x) {
     float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
     d = std::min(std::max(d, t.dmin), t.dmax);
-    if (d > drow[x]) {
-      drow[x] = d;
-      prow[x] = t.prim;
-    }
+    depthTest<kTwoLayers>(d, t.prim, drow[x], prow[x], kTwoLayers ? d2row + x : nullptr);
   }
 }
 
@@ -134,8 +147,9 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, float* drow
 /// covered pixels form one span; its ends come exactly from the integer edge
 /// functions E_k(x) = row_k + S_k (x - xs) >= 0, S_k = A_k * 256, so the span
 /// method covers precisely the pixels a per-pixel edge test would.
+template <bool kTwoLayers>
 inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
-                            float* depth, std::uint32_t* prim) {
+                            float* depth, std::uint32_t* prim, float* depth2) {
   const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
   const int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
   if (xs > xe || ys > ye) return;
@@ -163,14 +177,12 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
       float* drow = depth + off;
       std::uint32_t* prow = prim + off;
+      float* d2row = kTwoLayers ? depth2 + off : nullptr;
       for (int x = xs; x <= xe; ++x) {
         if ((e0 | e1 | e2) >= 0) {
           float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
           d = std::min(std::max(d, t.dmin), t.dmax);
-          if (d > drow[x]) {
-            drow[x] = d;
-            prow[x] = t.prim;
-          }
+          depthTest<kTwoLayers>(d, t.prim, drow[x], prow[x], kTwoLayers ? d2row + x : nullptr);
         }
         e0 += stepX[0];
         e1 += stepX[1];
@@ -198,7 +210,8 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     if (lo <= hi) {
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride - x0;
-      depthSpan(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), depth + off, prim + off);
+      depthSpan<kTwoLayers>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), depth + off, prim + off,
+                            kTwoLayers ? depth2 + off : nullptr);
     }
     row[0] += stepY[0];
     row[1] += stepY[1];
@@ -414,13 +427,14 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   watch.restart();
   im.scratch.prepare();
   im.scratch.forEach([](Scratch& s) { s.msRaster = s.msResolve = 0.0; });
-  const bool conservative = cfg.conservative;
+  const bool conservative = cfg.conservative, twoLayers = cfg.secondDepth;
   parallelFor(0, numTiles, 1, [&](std::size_t tile) {
     Scratch& s = im.scratch.local();
     if (s.depth.size() < static_cast<std::size_t>(T) * T) {
       s.depth.resize(static_cast<std::size_t>(T) * T);
       s.prim.resize(static_cast<std::size_t>(T) * T);
     }
+    if (twoLayers && s.depth2.size() < static_cast<std::size_t>(T) * T) s.depth2.resize(static_cast<std::size_t>(T) * T);
     const Stopwatch tileWatch;
     const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
     const int x0 = tx * T, y0 = ty * T;
@@ -430,9 +444,18 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     std::uint32_t* prim = s.prim.data();
     std::fill_n(depth, static_cast<std::size_t>(w) * h, 0.0f);
     std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
-    for (const SetupTri* t : im.bins.bin(tile)) rasterizeInTile(*t, conservative, x0, y0, x1, y1, w, depth, prim);
+    float* depth2 = nullptr;
+    if (twoLayers) {
+      depth2 = s.depth2.data();
+      std::fill_n(depth2, static_cast<std::size_t>(w) * h, 0.0f);
+      for (const SetupTri* t : im.bins.bin(tile))
+        rasterizeInTile<true>(*t, conservative, x0, y0, x1, y1, w, depth, prim, depth2);
+    } else {
+      for (const SetupTri* t : im.bins.bin(tile))
+        rasterizeInTile<false>(*t, conservative, x0, y0, x1, y1, w, depth, prim, nullptr);
+    }
     const double msRaster = tileWatch.ms();
-    resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
+    resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim, depth2});
     const double msTotal = tileWatch.ms();
     s.msRaster += msRaster;
     s.msResolve += msTotal - msRaster;

@@ -3,12 +3,14 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/core/timer.h"
+#include "penumbra/raster/footprint.h"
 #include "penumbra/render/shading.h"
 
 namespace penumbra {
 
 namespace {
 constexpr int kMaxImage = 16384;
+constexpr int kMaxRefinementRounds = 64;
 
 void checkSize(const char* name, const glm::ivec2& s) {
   if (s.x < 1 || s.y < 1 || s.x > kMaxImage || s.y > kMaxImage)
@@ -84,19 +86,36 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     for (std::size_t li = 0; li < nl; ++li) {
       const Light& light = o.scene.lights[li];
       LightOutput& L = o.lights[li];
-      L.lightRasterMs = L.mapBuildMs = L.shadowMs = 0.0;
+      L.lightPlanMs = L.lightRasterMs = L.mapBuildMs = L.shadowMs = 0.0;
 
-      // The algorithm's plan, executed here: the pipeline owns the rasterizer.
-      const std::vector<LightPass> plan =
-          algorithm.planLightPasses(LightPassContext{light, li, o.camera, o.view, o.world, cfg});
-      L.maps.resize(plan.size());
-      L.passes.resize(plan.size());
-      for (std::size_t k = 0; k < plan.size(); ++k) {
+      // The algorithm's plan, executed here: the pipeline owns the rasterizer. Then
+      // refinement rounds (adaptive maps) until the algorithm asks for no more.
+      LightPassContext ctx{light, li, o.camera, o.view, o.world, cfg};
+      t.restart();
+      std::vector<LightPass> plan = algorithm.planLightPasses(ctx);
+      L.lightPlanMs += t.ms();
+      std::size_t done = 0;
+      L.maps.clear();
+      L.passes.clear();
+      for (int round = 0; !plan.empty(); ++round) {
+        PENUMBRA_CHECK(round < kMaxRefinementRounds, "light ", li, ": more than ", kMaxRefinementRounds,
+                       " refinement rounds");
+        L.maps.resize(done + plan.size());
+        L.passes.resize(done + plan.size());
+        for (std::size_t k = 0; k < plan.size(); ++k) {
+          t.restart();
+          renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[done + k],
+                         LightMapPayloads{plan[k].triIds});
+          L.passes[done + k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
+          L.lightRasterMs += L.passes[done + k].ms;
+        }
+        done += plan.size();
         t.restart();
-        renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[k], LightMapPayloads{plan[k].triIds});
-        L.passes[k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
-        L.lightRasterMs += L.passes[k].ms;
+        ctx.rendered = L.maps;
+        plan = algorithm.refineLightPasses(ctx);
+        L.lightPlanMs += t.ms();
       }
+      o.timings.lightPlan += L.lightPlanMs;
       o.timings.lightRaster += L.lightRasterMs;
 
       std::unique_ptr<Progress> progress;
@@ -119,6 +138,19 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       L.counters = algorithm.counters();
       if (const SampleMasks* m = algorithm.sampleMasks()) L.masks = *m;
       else L.masks = SampleMasks{};
+      L.texelFootprint.clear();
+      if (im.options.texelFootprint) {
+        std::vector<std::int32_t> mapIndex(o.view.samples.size(), -1);
+        if (!L.maps.empty()) algorithm.mapOfPixels(in, mapIndex);
+        L.texelFootprint.resize(o.view.samples.size());
+        parallelFor(0, o.view.samples.size(), 4096, [&](std::size_t p) {
+          const int m = mapIndex[p];
+          L.texelFootprint[p] =
+              m < 0 ? 0.0f
+                    : static_cast<float>(texelFootprintPixels(o.camera, L.maps[static_cast<std::size_t>(m)].view,
+                                                              o.view.samples[p], p % o.view.width, p / o.view.width));
+        });
+      }
     }
     t.restart();
     std::vector<std::span<const float>> vis;

@@ -18,6 +18,7 @@ float emitterTerm(const Light& l, const glm::vec3& fromLight) {
     case LightShape::Point:
       if (l.spotFovDeg > 0.0f) return c >= std::cos(glm::radians(0.5f * l.spotFovDeg)) ? 1.0f : 0.0f;
       return c > 0.0f ? 1.0f : 0.0f;
+    case LightShape::Directional: return 1.0f;  // lights every point (from -wsNormal)
   }
   return 0.0f;
 }
@@ -42,6 +43,11 @@ void shadeFrame(const Scene& scene, const ViewSampleBuffer& view, std::span<cons
       glm::vec3 sum(scene.ambient);
       for (std::size_t li = 0; li < scene.lights.size(); ++li) {
         const Light& l = scene.lights[li];
+        if (l.directional()) {
+          const float lambert = std::max(0.0f, -glm::dot(s.wsNormal, l.wsNormal));
+          sum += l.intensity * (lambert * visibility[li][i]);
+          continue;
+        }
         const glm::vec3 d = l.wsPosition - s.wsPos;
         const float len = glm::length(d);
         if (!(len > 0.0f)) continue;

@@ -9,6 +9,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "embree_ray.h"
 #include "penumbra/core/error.h"
@@ -32,6 +33,10 @@ inline int popcount16(std::uint32_t v) {
 RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
   return detail::makeEmbreeRay(o, sample - o, 0.0f, kTFar);
 }
+/// A ray from o along the direction of a directional light's sample, without end.
+RTCRay directionRay(const glm::vec3& o, const glm::vec3& dir) {
+  return detail::makeEmbreeRay(o, dir, 0.0f, std::numeric_limits<float>::infinity());
+}
 }  // namespace
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
@@ -48,7 +53,8 @@ glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
   return out;
 }
 
-void SamplePositions::assign(std::span<const glm::vec3> positions) {
+void SamplePositions::assign(std::span<const glm::vec3> positions, bool areDirections) {
+  directions = areDirections;
   aos.assign(positions.begin(), positions.end());
   const std::size_t padded = (positions.size() + 15) / 16 * 16;
   x.resize(padded);
@@ -83,9 +89,14 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   int visible = 0;
   auto setBit = [&](int i) { mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63); };
+  // Directions are points at infinity: the horizon rule takes a = omega (p = 0), and
+  // rays have no end (see the header).
+  const bool dirs = sp.directions;
+  const glm::vec3 horizonP = dirs ? glm::vec3(0.0f) : wsPos;
+  auto makeRay = [&](const glm::vec3& sample) { return dirs ? directionRay(o, sample) : shadowRay(o, sample); };
   // Samples behind the tangent plane are occluded without a ray (core/sampling.h).
   auto belowHorizon = [&](int i) {
-    if (aboveHorizon(n, wsPos, samples[i])) return false;
+    if (aboveHorizon(n, horizonP, samples[i])) return false;
     setBit(i);
     ++counts.belowHorizon;
     return true;
@@ -95,7 +106,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
     case RayQuery::Single: {
       for (int i = 0; i < N; ++i) {
         if (belowHorizon(i)) continue;
-        RTCRay r = shadowRay(o, samples[i]);
+        RTCRay r = makeRay(samples[i]);
         rtcOccluded1(rs, &ctx, &r);
         ++counts.traced;
         if (r.tfar < 0.0f) setBit(i);
@@ -125,8 +136,10 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
         const std::uint32_t lanes = n16 == 16 ? 0xffffu : (1u << n16) - 1u;
         std::uint32_t aboveBits = 0;
 #if defined(__SSE2__)
-        const __m128 ox = _mm_set1_ps(o.x), oy = _mm_set1_ps(o.y), oz = _mm_set1_ps(o.z);
-        const __m128 tfar = _mm_set1_ps(kTFar), zero = _mm_setzero_ps();
+        // Directions: dir = sample (subtract 0) and tfar = inf.
+        const __m128 ox = _mm_set1_ps(dirs ? 0.0f : o.x), oy = _mm_set1_ps(dirs ? 0.0f : o.y),
+                     oz = _mm_set1_ps(dirs ? 0.0f : o.z);
+        const __m128 tfar = _mm_set1_ps(dirs ? std::numeric_limits<float>::infinity() : kTFar), zero = _mm_setzero_ps();
         for (int k = 0; k < 16; k += 4) {
           const __m128 sx = _mm_loadu_ps(&sp.x[base + k]), sy = _mm_loadu_ps(&sp.y[base + k]),
                        sz = _mm_loadu_ps(&sp.z[base + k]);
@@ -134,18 +147,18 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           _mm_store_ps(&r.dir_y[k], _mm_sub_ps(sy, oy));
           _mm_store_ps(&r.dir_z[k], _mm_sub_ps(sz, oz));
           _mm_store_ps(&r.tfar[k], tfar);
-          const __m128 ok = aboveHorizon4(n, wsPos, sx, sy, sz);
+          const __m128 ok = aboveHorizon4(n, horizonP, sx, sy, sz);
           _mm_store_ps(reinterpret_cast<float*>(&valid[k]), ok);
           aboveBits |= static_cast<std::uint32_t>(_mm_movemask_ps(ok)) << k;
         }
 #else
         for (int k = 0; k < 16; ++k) {
           const float sx = sp.x[base + k], sy = sp.y[base + k], sz = sp.z[base + k];
-          r.dir_x[k] = sx - o.x;
-          r.dir_y[k] = sy - o.y;
-          r.dir_z[k] = sz - o.z;
-          r.tfar[k] = kTFar;
-          const bool ok = aboveHorizon(n, wsPos, {sx, sy, sz});
+          r.dir_x[k] = dirs ? sx : sx - o.x;
+          r.dir_y[k] = dirs ? sy : sy - o.y;
+          r.dir_z[k] = dirs ? sz : sz - o.z;
+          r.tfar[k] = dirs ? std::numeric_limits<float>::infinity() : kTFar;
+          const bool ok = aboveHorizon(n, horizonP, {sx, sy, sz});
           valid[k] = ok ? -1 : 0;
           aboveBits |= static_cast<std::uint32_t>(ok) << k;
         }
@@ -179,7 +192,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
       index.clear();
       for (int i = 0; i < N; ++i) {
         if (belowHorizon(i)) continue;
-        RTCRay r = shadowRay(o, samples[i]);
+        RTCRay r = makeRay(samples[i]);
         rays.push_back(r);
         index.push_back(i);
       }

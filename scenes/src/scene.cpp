@@ -48,14 +48,30 @@ Emitter Light::emitter() const {
   e.right = b.right;
   e.up = b.up;
   e.size = glm::dvec2(size);
+  if (shape == LightShape::Directional) {
+    e.wsCentre = glm::dvec3(0.0);
+    e.size = {std::tan(glm::radians(0.5 * static_cast<double>(angularDiameterDeg))), 0.0};
+    e.wsToLight = -b.forward;
+  }
   return e;
+}
+
+const char* Light::typeName() const {
+  switch (shape) {
+    case LightShape::Rect: return "rect";
+    case LightShape::Disk: return "disk";
+    case LightShape::Point: return spotFovDeg > 0.0f ? "spot" : "point";
+    case LightShape::Directional: return "directional";
+  }
+  return "?";
 }
 
 double Light::area() const {
   switch (shape) {
     case LightShape::Rect: return static_cast<double>(size.x) * size.y;
     case LightShape::Disk: return std::numbers::pi * size.x * size.x;
-    case LightShape::Point: return 0.0;
+    case LightShape::Point:
+    case LightShape::Directional: return 0.0;
   }
   return 0.0;
 }
@@ -64,7 +80,8 @@ double Light::worldSize() const {
   switch (shape) {
     case LightShape::Rect: return std::hypot(static_cast<double>(size.x), static_cast<double>(size.y));
     case LightShape::Disk: return 2.0 * size.x;
-    case LightShape::Point: return 0.0;
+    case LightShape::Point:
+    case LightShape::Directional: return 0.0;
   }
   return 0.0;
 }
@@ -111,7 +128,7 @@ Scene Scene::atFrame(int frame) const {
         Light& l = s.lights[tr.index];
         if (prop == "position") l.wsPosition = v;
         else if (prop == "look_at") l.wsLookAt = v;
-        else if (prop == "normal") l.wsNormal = v;
+        else if (prop == "normal" || prop == "direction") l.wsNormal = v;
       }
     }
   }
@@ -120,7 +137,7 @@ Scene Scene::atFrame(int frame) const {
     const float len = glm::length(l.wsNormal);
     if (!(len > 0.0f) || !std::isfinite(len))
       fileError(path.string(), "", "light '", l.name, "' at frame ", frame,
-                 " has no direction (look_at equals position or normal is zero)");
+                 " has no direction (look_at equals position, or normal or direction is zero)");
     l.wsNormal /= len;
   }
   return s;

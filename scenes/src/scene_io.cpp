@@ -310,10 +310,45 @@ void readMapSettings(Node& light, LightMapSettings& m, float spotFov) {
   if (m.fovDeg == 0.0f) m.fovDeg = (spotFov > 0.0f && spotFov < 179.0f) ? spotFov : 90.0f;
 }
 
+/// A directional light (a sun): a direction, an angular diameter and an
+/// orthographic map fitted to the view (or the scene); no position.
+Light readDirectionalLight(Node& n, Light l) {
+  l.shape = LightShape::Directional;
+  for (const char* key : {"position", "look_at", "normal"})
+    if (n.has(key))
+      n.failAt(key, "a directional light has no ", key, "; give its 'direction' (the direction its light travels)");
+  l.wsPosition = glm::vec3(0.0f);
+  l.wsNormal = n.vec3("direction");
+  if (!(glm::length(l.wsNormal) > 0.0f)) n.failAt("direction", "must be nonzero");
+  l.wsNormal = glm::normalize(l.wsNormal);
+  l.wsUpHint = n.vec3("up", glm::vec3(0.0f, 1.0f, 0.0f));
+  if (!(glm::length(l.wsUpHint) > 0.0f)) n.failAt("up", "must be nonzero");
+  l.intensity = n.vec3OrScalar("intensity", glm::vec3(1.0f));
+  for (int i = 0; i < 3; ++i)
+    if (l.intensity[i] < 0.0f) n.failAt("intensity", "must be >= 0, got ", l.intensity[i]);
+  l.angularDiameterDeg = static_cast<float>(n.nonNegative("angular_diameter_deg", 0.53));
+  if (l.angularDiameterDeg >= 20.0f)
+    n.failAt("angular_diameter_deg", "must be below 20 degrees, got ", l.angularDiameterDeg);
+  l.map.projection = ProjectionKind::Orthographic;
+  if (n.has("map")) {
+    Node m = n.child("map");
+    std::tie(l.map.width, l.map.height) = readResolution(m, "resolution", {l.map.width, l.map.height});
+    l.map.fit = m.choice("fit", {"view", "scene"}, "view") == "view" ? MapFit::View : MapFit::Scene;
+    for (const char* key : {"projection", "fov_deg", "extent", "near", "far"})
+      if (m.has(key))
+        m.failAt(key, "a directional light's map is orthographic and fitted ('fit': view or scene); '", key,
+                 "' does not apply");
+    m.finish();
+  }
+  n.finish();
+  return l;
+}
+
 Light readLight(Node& n) {
   Light l;
   l.name = n.string("name", "");
-  const std::string type = n.choice("type", {"rect", "disk", "spot", "point"});
+  const std::string type = n.choice("type", {"rect", "disk", "spot", "point", "directional"});
+  if (type == "directional") return readDirectionalLight(n, l);
   l.wsPosition = n.vec3("position");
   if (n.has("look_at") == n.has("normal")) n.fail("a light needs exactly one of 'look_at' or 'normal'");
   if (n.has("look_at")) {
@@ -385,7 +420,8 @@ void readAnimation(Node& root, Scene& s) {
       auto it = std::find_if(s.lights.begin(), s.lights.end(), [&](const Light& l) { return l.name == name; });
       if (name.empty() || it == s.lights.end()) t.failAt("target", "no light named '", name, "'");
       tr.index = static_cast<std::size_t>(it - s.lights.begin());
-      allowed = {"position", s.lights[tr.index].wsLookAt ? "look_at" : "normal"};
+      if (s.lights[tr.index].directional()) allowed = {"direction"};
+      else allowed = {"position", s.lights[tr.index].wsLookAt ? "look_at" : "normal"};
     } else {
       t.failAt("target", "expected \"object:<name>\" or \"light:<name>\", got '", target, "'");
     }

@@ -46,6 +46,10 @@
 // samples and horizon rule (core/sampling.h: samples behind the receiver's geometric
 // tangent plane are occluded) and the ray origin offset of rt/shadow_rays.h. Receivers behind the
 // light's plane are handled by the same procedure in the mirrored half-space.
+// Directional lights (suns) run the same steps in a projective image of light space
+// in which the sun's directions become points of a plane (LightFrame in
+// afsm_internal.h), so the result is exact for them too: for N = 1 it is the hard
+// shadow of the sun's central direction, which the aliasing metrics compare against.
 // Receivers stop testing once their mask is full (umbra). A triangle of a closed,
 // consistently wound object whose plane has the entire light behind it is skipped: a
 // segment from outside the object to the light enters it through a triangle facing
@@ -91,14 +95,29 @@ class Afsm final : public MaplessShadowAlgorithm {
     ss.seed ^= in.seed;
     const LightSampleSet set(ss, in.lightIndex);
     const Emitter emitter = in.light.emitter();
-    prepareSamples(set, emitter);
+    const Basis lb = in.light.basis();
+    LightFrame frame{glm::dvec3(in.light.wsPosition), lb.right, lb.up, lb.forward, 1.0};
+    Emitter tableEmitter = emitter;
+    if (emitter.directional()) {
+      // The projective frame of a sun (afsm_internal.h): centred on the scene, the
+      // singular plane one diameter beyond its far side, samples at D q.
+      frame.projective = true;
+      frame.c = 0.5 * (glm::dvec3(in.world.boundsMin) + glm::dvec3(in.world.boundsMax));
+      frame.D = std::max(in.world.diameter(), 1e-6);
+      frame.z0 = 0.5 * (std::abs(lb.forward.x) * (in.world.boundsMax.x - in.world.boundsMin.x) +
+                        std::abs(lb.forward.y) * (in.world.boundsMax.y - in.world.boundsMin.y) +
+                        std::abs(lb.forward.z) * (in.world.boundsMax.z - in.world.boundsMin.z)) +
+                 frame.D;
+      tableEmitter.size.x *= frame.D;
+    }
+    prepareSamples(set, tableEmitter);
     SamplePositions world;
-    world.assign(set.worldPositions(emitter));
+    world.assign(set.worldPositions(emitter), emitter.directional());
+    // Directions are points at infinity: the horizon rule's p is 0 (core/sampling.h).
+    const bool dirs = emitter.directional();
     const int W = in.view.width, H = in.view.height;
     masks_.resize(W, H, S_.n);
     masks_.sampleSet = set.signature();
-    const Basis lb = in.light.basis();
-    LightFrame frame{glm::dvec3(in.light.wsPosition), lb.right, lb.up, lb.forward, 1.0};
 
     // Receivers: horizon bits (the rule of core/sampling.h, as the reference) and
     // the half-space of each ray origin. Rows are gathered in order, so the lists
@@ -114,7 +133,8 @@ class Afsm final : public MaplessShadowAlgorithm {
           std::span<std::uint64_t> m = masks_.pixel(p);
           std::fill(m.begin(), m.end(), 0ull);
           if (!s.covered()) continue;
-          horizonMask(s.wsGeomNormal, s.wsPos, world.x.data(), world.y.data(), world.z.data(), S_.n, m);
+          horizonMask(s.wsGeomNormal, dirs ? glm::vec3(0.0f) : s.wsPos, world.x.data(), world.y.data(), world.z.data(),
+                      S_.n, m);
           const glm::dvec3 o(offsetRayOrigin(s.wsPos, s.wsGeomNormal));
           (frame.toLight(o).z > 0.0 ? rowFront[y] : rowBack[y]).push_back(static_cast<std::uint32_t>(p));
         }

@@ -44,11 +44,28 @@ inline int clampedIndex(double v, double origin, double step, int n) {
 
 /// The light's frame: light-space coordinates (x along right, y along up, z along the
 /// normal), z multiplied by `sign` in the mirrored pass for receivers behind the light.
+///
+/// Directional lights (`projective`): the sun is at z = -infinity. The projective map
+///     (x, y, z) -> D (x, y, 1) / (z0 - z),   z0 = beyond the scene's far side,
+/// sends the plane at infinity to z' = 0 and keeps every scene point at 0 < z' <= 1
+/// (z0 - z >= D, the scene's diameter). It preserves lines, planes, convexity and
+/// orientation (Jacobian determinant D^3 / (z0 - z)^4 > 0) on z < z0, and a sample
+/// direction omega ~ (q.x, q.y, -1) (core/sampling.h) becomes the point D (q.x, q.y, 0):
+/// the ray o + t omega, t >= 0, becomes the segment from o' to that point. So the
+/// directional problem is exactly the area-light problem in the mapped space, with
+/// the light's "plane" at z' = 0 and its samples at D q, and every step below runs
+/// unchanged. The image-plane position x'/z' = x is the orthographic one.
 struct LightFrame {
   glm::dvec3 c, R, U, F;
   double sign = 1.0;
+  bool projective = false;  // directional light: the map above
+  double z0 = 0.0, D = 1.0;
   [[nodiscard]] glm::dvec3 toLight(const glm::dvec3& w) const {
     const glm::dvec3 d = w - c;
+    if (projective) {
+      const double k = D / (z0 - glm::dot(d, F));
+      return {k * glm::dot(d, R), k * glm::dot(d, U), k};
+    }
     return {glm::dot(d, R), glm::dot(d, U), sign * glm::dot(d, F)};
   }
 };

@@ -135,6 +135,7 @@ AlgorithmInfo analyticAlgorithmInfo() {
   info.name = "analytic";
   info.summary = "exact visibility of a -y facing rect light over axis-aligned parallel rectangles";
   info.reference = "closed-form projected-area visibility; union area by coordinate compression";
+  info.lights = kAreaLights;  // rect lights facing -y only (checked in beginFrame)
   info.create = [](const ParamSet&) -> std::unique_ptr<ShadowAlgorithm> { return std::make_unique<Analytic>(); };
   return info;
 }

@@ -56,6 +56,11 @@ class Bitmask final : public ShadowAlgorithm {
   };
   explicit Bitmask(const Params& p) : p_(p) {}
 
+  void beginFrame(const FrameContext& f) override {
+    // Micropatches are backprojected onto the light's plane, which a sun does not have.
+    requireLightTypes(f, "bitmask", kAreaLights | kPointLights);
+  }
+
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     pyramid_.build(in.map());
@@ -285,6 +290,7 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
       {"max_slope", ParamType::Float, "10", "", "clamp on tan(theta) and on the receiver-plane slope", {}, 0.0, 1e6},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   });
+  info.lights = kAreaLights | kPointLights;
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
     Bitmask::Params p;
     p.samples = lightSampleSettings(ps);

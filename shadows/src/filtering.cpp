@@ -10,11 +10,11 @@
 
 namespace penumbra {
 
-ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lv,
+ReceiverLookup lookupReceiver(const ViewSample& s, const LightCentre& light, const RasterView& lv,
                               const DepthBias& bias, bool receiverPlane) {
   ReceiverLookup r;
   const glm::dvec3 p(s.wsPos), n(s.wsGeomNormal);
-  const glm::dvec3 toLight = wsLightPos - p;
+  const glm::dvec3 toLight = light.toLight(p);
   const double dist = glm::length(toLight);
   const double cosTheta = dist > 0.0 ? glm::dot(n, toLight) / dist : 1.0;
   if (cosTheta <= 0.0) {
@@ -22,12 +22,12 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos,
     return r;
   }
   const glm::dvec3 ls = lv.project(p);
-  if (!(ls.z > lv.nearPlane) || !(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return r;
+  if (!lv.inDepthRange(p) || !(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return r;
   r.kind = ReceiverLookup::Kind::Inside;
   r.sx = ls.x;
   r.sy = ls.y;
   r.z = ls.z;
-  r.texelWorld = lv.pixelWorldSize(ls.z);
+  r.texelWorld = lv.texelWorldSize(p);
   const double tanTheta = std::min(std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta, bias.maxSlope);
   r.bias = r.texelWorld * (bias.constant + bias.slope * tanTheta);
   r.base = r.z - r.bias;
@@ -40,7 +40,18 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos,
     // rays are parallel and depth changes linearly.
     const double nr = glm::dot(n, lv.basis.right), nu = glm::dot(n, lv.basis.up), nf = glm::dot(n, lv.basis.forward);
     double gx, gy;
-    if (lv.kind == ProjectionKind::Perspective) {
+    if (lv.kind == ProjectionKind::General) {
+      // The plane's depth along the texel rays one texel away, minus at the receiver.
+      auto planeDepth = [&](double x, double y) {
+        const Ray ray = lv.ray(x, y);
+        const double den = glm::dot(n, ray.dir);
+        if (!(std::abs(den) > 1e-12 * glm::length(ray.dir))) return std::numeric_limits<double>::infinity();
+        return lv.viewDepth(ray.origin + ray.dir * (glm::dot(n, p - ray.origin) / den));
+      };
+      const double d0 = planeDepth(ls.x, ls.y);
+      gx = planeDepth(ls.x + 1.0, ls.y) - d0;
+      gy = planeDepth(ls.x, ls.y + 1.0) - d0;
+    } else if (lv.kind == ProjectionKind::Perspective) {
       const double a = (2.0 * ls.x / lv.width - 1.0) * lv.tanHalfX, b = (1.0 - 2.0 * ls.y / lv.height) * lv.tanHalfY;
       const double D = nf + nr * a + nu * b, k = glm::dot(n, p - lv.wsEye);
       const double Dx = D + nr * (2.0 * lv.tanHalfX / lv.width), Dy = D - nu * (2.0 * lv.tanHalfY / lv.height);

@@ -9,22 +9,22 @@
 
 namespace penumbra {
 
-float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
+float hardShadowVisibility(const ViewSample& s, const LightCentre& light, const LightDepthMap& map,
                            const HardShadowParams& p) {
   if (!s.covered()) return 1.0f;
   const glm::dvec3 wsPos(s.wsPos);
-  const glm::dvec3 toLight = wsLightPos - wsPos;
+  const glm::dvec3 toLight = light.toLight(wsPos);
   const double dist = glm::length(toLight);
   const double cosTheta = dist > 0.0 ? glm::dot(glm::dvec3(s.wsGeomNormal), toLight) / dist : 1.0;
   if (cosTheta <= 0.0) return 0.0f;
   const RasterView& lv = map.view;
   const glm::dvec3 ls = lv.project(wsPos);  // (ssX, ssY, lsDepth)
-  if (!(ls.z > lv.nearPlane)) return 1.0f;
+  if (!lv.inDepthRange(wsPos)) return 1.0f;
   if (!(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return 1.0f;
   const int tx = static_cast<int>(ls.x), ty = static_cast<int>(ls.y);
   const double tanTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta)) / cosTheta;
   const double bias =
-      lv.pixelWorldSize(ls.z) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
+      lv.texelWorldSize(wsPos) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
   return ls.z - bias <= map.depthAt(tx, ty) ? 1.0f : 0.0f;
 }
 
@@ -36,9 +36,9 @@ class HardShadows final : public ShadowAlgorithm {
  public:
   explicit HardShadows(const HardShadowParams& p) : p_(p) {}
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const glm::dvec3 lightPos(in.light.wsPosition);
+    const LightCentre light = in.light.centre();
     forEachRow(in.view, vis, [&](int y, std::span<float> row) {
-      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), lightPos, in.map(), p_);
+      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), light, in.map(), p_);
     });
   }
 

@@ -10,7 +10,8 @@
 namespace penumbra {
 
 PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2], double zMin,
-                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid, bool coneTest) {
+                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid, bool coneTest,
+                          bool directional) {
   PcssEstimate e;
   const RasterView& v = map.view;
   const bool persp = v.kind == ProjectionKind::Perspective;
@@ -91,7 +92,7 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
   e.blockers = true;
   e.zBlocker = sum / count;
   for (int a = 0; a < 2; ++a) {
-    e.penumbraWorld[a] = (r.z - e.zBlocker) / e.zBlocker * wL[a];
+    e.penumbraWorld[a] = directional ? (r.z - e.zBlocker) / r.z * wL[a] : (r.z - e.zBlocker) / e.zBlocker * wL[a];
     e.filterTexels[a] = std::max(minFilter, e.penumbraWorld[a] / texelWorld[a]);
   }
   return e;
@@ -137,16 +138,20 @@ class Pcss final : public ShadowAlgorithm {
     } else if (l.shape == LightShape::Disk) {
       wL[0] = wL[1] = 2.0 * l.size.x;
     }
+    const bool sun = l.directional();
+    const double sunTan = sun ? std::tan(glm::radians(0.5 * static_cast<double>(l.angularDiameterDeg))) : 0.0;
     forEachReceiver(in, vis, p_.bias, p_.receiverPlane, [&](const ReceiverLookup& r, std::size_t pixel) -> double {
-      if (p_.filter == PcssFilter::Pcf && (wL[0] > 0.0 || wL[1] > 0.0)) {
+      double wLr[2] = {wL[0], wL[1]};
+      if (sun) wLr[0] = wLr[1] = 2.0 * sunTan * r.z;  // see pcssEstimate
+      if (p_.filter == PcssFilter::Pcf && (wLr[0] > 0.0 || wLr[1] > 0.0)) {
         // Umbra: if every texel the search or any filter kernel (at most as wide as the
         // search region, or min_filter) can read is in front of the receiver, PCF gives 0.
-        const double w = std::max(2.0 * searchHalfMax(in.map(), r, wL), p_.minFilter);
+        const double w = std::max(2.0 * searchHalfMax(in.map(), r, wLr), p_.minFilter);
         if (pcfEarlyOut(in.map(), r, w, pyramid_) == 0) return 0.0;
       }
       const PcssEstimate e =
-          pcssEstimate(in.map(), r, wL, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest);
-      if (!e.blockers && (wL[0] > 0.0 || wL[1] > 0.0)) return 1.0;
+          pcssEstimate(in.map(), r, wLr, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest, sun);
+      if (!e.blockers && (wLr[0] > 0.0 || wLr[1] > 0.0)) return 1.0;
       const double fx = e.blockers ? e.filterTexels[0] : p_.minFilter, fy = e.blockers ? e.filterTexels[1] : p_.minFilter;
       if (p_.filter == PcssFilter::Pcf) {
         PcfKernel k = p_.kernel;

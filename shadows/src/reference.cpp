@@ -7,6 +7,9 @@
 // scene is built once and refitted for each later animation frame. It reads no
 // light map, so it plans no light pass.
 //
+// A directional light's samples are directions (core/sampling.h): each ray leaves
+// the receiver towards the sun without end.
+//
 // This is a Monte Carlo estimate of the area-light visibility, with stratified
 // samples: its error against the exact value shrinks as N grows (tested against the
 // closed form on the `analytic` scenes).
@@ -46,7 +49,7 @@ class Reference final : public MaplessShadowAlgorithm {
     const LightSampleSet set(s, in.lightIndex);
     const Emitter emitter = in.light.emitter();
     SamplePositions shared;
-    shared.assign(set.worldPositions(emitter));
+    shared.assign(set.worldPositions(emitter), emitter.directional());
     const int N = set.count(), W = in.view.width;
     if (p_.dumpMasks) {
       masks_.resize(in.view.width, in.view.height, N);
@@ -79,7 +82,7 @@ class Reference final : public MaplessShadowAlgorithm {
             const SamplePositions* samples = &shared;
             if (s.rotatePerPixel) {
               set.worldPositions(emitter, p, L.rotated);
-              L.samples.assign(L.rotated);
+              L.samples.assign(L.rotated, emitter.directional());
               samples = &L.samples;
             }
             const int visible = traceReceiver(scene_, v.wsPos, v.wsGeomNormal, *samples, p_.query, L.mask, L.counts);

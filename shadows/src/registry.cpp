@@ -88,7 +88,7 @@ std::string algorithmParameterMarkdown() {
       for (std::size_t i = 0; i < a.aliases.size(); ++i) md << (i ? ", " : " ") << "`" << a.aliases[i] << "`";
       md << ".";
     }
-    md << "\n\n*" << a.reference << "*\n\n";
+    md << "\n\n*" << a.reference << "*\n\nLights: " << lightTypesText(a.lights) << ".\n\n";
     if (a.params.empty()) {
       md << "No parameters.\n\n";
       continue;

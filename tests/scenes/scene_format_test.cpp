@@ -2,6 +2,8 @@
 // the JSON location and the problem.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "penumbra/scenes/builtin.h"
 #include "penumbra/core/error.h"
 #include "penumbra/scenes/scene.h"
@@ -132,6 +134,70 @@ TEST(SceneFormat, EveryBuiltinSceneParses) {
     EXPECT_FALSE(s.description.empty());
     for (int f = 0; f < s.frameCount(); f += std::max(1, s.frameCount() / 4)) (void)s.atFrame(f);
   }
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+const char* kSun = R"({
+  "camera": {"position": [0, 1, 5], "look_at": [0, 0, 0], "resolution": [64, 48]},
+  "objects": [{"name": "floor", "primitive": "plane", "size": [4, 4]}],
+  "lights": [{"name": "sun", "type": "directional", "direction": [1, -2, 0], "angular_diameter_deg": 0.5,
+              "map": {"resolution": [256, 128], "fit": "scene"}}]
+})";
+
+TEST(SceneFormat, DirectionalLightsParse) {
+  const Scene s = parseScene(kSun, "sun.json");
+  const Light& l = s.lights[0];
+  EXPECT_EQ(l.shape, LightShape::Directional);
+  EXPECT_TRUE(l.directional());
+  EXPECT_NEAR(l.wsNormal.x, 1.0f / std::sqrt(5.0f), 1e-6f);
+  EXPECT_NEAR(l.wsNormal.y, -2.0f / std::sqrt(5.0f), 1e-6f);
+  EXPECT_FLOAT_EQ(l.angularDiameterDeg, 0.5f);
+  EXPECT_EQ(l.map.width, 256);
+  EXPECT_EQ(l.map.height, 128);
+  EXPECT_EQ(l.map.fit, MapFit::Scene);
+  EXPECT_EQ(l.map.projection, ProjectionKind::Orthographic);
+  EXPECT_STREQ(l.typeName(), "directional");
+  // The emitter: samples within tan(0.25 deg) of -direction, at unit distance.
+  const Emitter e = l.emitter();
+  EXPECT_EQ(e.shape, EmitterShape::Directional);
+  EXPECT_NEAR(e.size.x, std::tan(0.25 * 3.14159265358979323846 / 180.0), 1e-12);
+  EXPECT_NEAR(glm::length(e.wsToLight + glm::dvec3(l.wsNormal)), 0.0, 1e-7);
+  // Defaults: the sun's 0.53 degrees and a map fitted to the view.
+  const Scene d = parseScene(replaced(replaced(kSun, "\"angular_diameter_deg\": 0.5,", ""), ", \"fit\": \"scene\"", ""),
+                             "sun.json");
+  EXPECT_FLOAT_EQ(d.lights[0].angularDiameterDeg, 0.53f);
+  EXPECT_EQ(d.lights[0].map.fit, MapFit::View);
+}
+
+TEST(SceneFormat, DirectionalLightsRejectWhatDoesNotApply) {
+  expectSceneError(replaced(kSun, "\"direction\": [1, -2, 0]", "\"direction\": [1, -2, 0], \"position\": [0, 3, 0]"),
+                   {"/lights/0/position", "no position", "direction"});
+  expectSceneError(replaced(kSun, "\"direction\": [1, -2, 0]", "\"normal\": [1, -2, 0]"), {"/lights/0/normal"});
+  expectSceneError(replaced(kSun, "\"direction\": [1, -2, 0]", "\"direction\": [0, 0, 0]"),
+                   {"/lights/0/direction", "nonzero"});
+  expectSceneError(replaced(kSun, "\"angular_diameter_deg\": 0.5", "\"angular_diameter_deg\": 25"),
+                   {"/lights/0/angular_diameter_deg", "below 20"});
+  expectSceneError(replaced(kSun, "\"fit\": \"scene\"", "\"fit\": \"scene\", \"fov_deg\": 30"),
+                   {"/lights/0/map/fov_deg", "orthographic"});
+  expectSceneError(replaced(kSun, "\"fit\": \"scene\"", "\"fit\": \"camera\""), {"/lights/0/map/fit", "view, scene"});
+  expectSceneError(replaced(kSun, "\"direction\": [1, -2, 0]", "\"direction\": [1, -2, 0], \"size\": 1"),
+                   {"/lights/0/size", "unknown key"});
+}
+
+TEST(SceneFormat, DirectionalLightsAnimateTheirDirection) {
+  std::string text = replaced(kSun, "\n}", R"(,
+  "animation": {"frames": 3, "tracks": [{"target": "light:sun", "keys": [
+    {"frame": 0, "direction": [0, -1, 0]}, {"frame": 2, "direction": [1, -1, 0]}]}]}
+})");
+  const Scene s = parseScene(text, "sun.json");
+  const Scene mid = s.atFrame(1);
+  EXPECT_NEAR(mid.lights[0].wsNormal.x, 0.5f / std::sqrt(1.25f), 1e-6f);
+  expectSceneError(replaced(text, "{\"frame\": 0, \"direction\"", "{\"frame\": 0, \"position\""), {"keys/0/position"});
 }
 
 }  // namespace

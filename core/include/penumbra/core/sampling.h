@@ -15,6 +15,13 @@
 //          in the (right, up) plane; it preserves area, so uniform (u, v) strata
 //          stay uniform by area.
 //   point: every sample is the centre.
+//   directional (a sun of angular diameter theta): the sample is a *direction*, the
+//          unit vector towards the light through the point q of the concentric disk
+//          of radius tan(theta / 2) in the tangent plane at unit distance:
+//            omega = normalize(towards + q.x * right + q.y * up),
+//          i.e. the disk map above applied to the sun's tangent plane. (Uniform in q,
+//          not exactly in solid angle; for the sun's 0.53 degrees the two differ by
+//          less than 1e-5 relative.) A directional sample is a point at infinity.
 // `right` and `up` are the emitter's in-plane axes (the light's basis, scenes/scene.h). Sample i lies in stratum
 // (i mod kx, i div kx) of a kx x ky grid: kx = ky = sqrt(N) for square counts, and
 // 16 x 8 for N = 128.
@@ -43,14 +50,18 @@
 
 namespace penumbra {
 
-enum class EmitterShape { Rect, Disk, Point };
+enum class EmitterShape { Rect, Disk, Point, Directional };
 
 /// A light's emitting surface in world space (scenes' Light::emitter() builds it).
 struct Emitter {
   EmitterShape shape = EmitterShape::Point;
-  glm::dvec3 wsCentre{0.0};
+  glm::dvec3 wsCentre{0.0};                // unused for directional lights
   glm::dvec3 right{1, 0, 0}, up{0, 1, 0};  // unit in-plane axes
-  glm::dvec2 size{0.0};  // rect: width along right, height along up; disk: x = radius
+  glm::dvec2 size{0.0};  // rect: width along right, height along up; disk: x = radius;
+                         // directional: x = tan(angular radius), the disk radius at unit distance
+  glm::dvec3 wsToLight{0, 0, 1};  // directional only: unit direction towards the light (minus its travel direction)
+
+  [[nodiscard]] bool directional() const { return shape == EmitterShape::Directional; }
 };
 
 /// The horizon rule. A light sample s is behind the tangent plane of a receiver at
@@ -58,6 +69,9 @@ struct Emitter {
 ///     (n.x a.x + n.y a.y) + n.z a.z <= 0,   a = s - p,
 /// in float, evaluated in exactly this order (-ffp-contract=off keeps it unfused).
 /// Such a sample is occluded by the receiver itself, and no ray is traced for it.
+/// For a directional light the sample is a direction omega (a point at infinity) and
+/// a = omega: the rule is aboveHorizon(n, 0, omega), whose s - 0 is exact, so it is
+/// the same expression in the same order.
 [[nodiscard]] inline bool aboveHorizon(const glm::vec3& n, const glm::vec3& p, const glm::vec3& s) {
   const glm::vec3 a = s - p;
   return (n.x * a.x + n.y * a.y) + n.z * a.z > 0.0f;
@@ -111,15 +125,18 @@ class LightSampleSet {
   [[nodiscard]] std::span<const float> gridV() const { return gridV_; }
 
   /// World positions of all samples on `light`, with the rotation of `pixel`
-  /// applied when rotatePerPixel is set. `out` must hold count() entries.
+  /// applied when rotatePerPixel is set. `out` must hold count() entries. For a
+  /// directional light these are the samples' unit directions towards the light.
   void worldPositions(const Emitter& light, std::uint64_t pixel, std::span<glm::vec3> out) const;
   /// Same, without rotation (the set shared by every pixel).
   [[nodiscard]] std::vector<glm::vec3> worldPositions(const Emitter& light) const;
 
-  /// Maps a canonical (u, v) to the light's surface.
+  /// Maps a canonical (u, v) to the light's surface (directional: to the unit
+  /// direction towards the light).
   static glm::dvec3 mapToLight(const Emitter& light, const glm::dvec2& uv);
   /// The same point in the light's plane coordinates: offsets along right and up
-  /// from the light's centre, in scene units.
+  /// from the light's centre, in scene units. Directional: the offsets q in the
+  /// tangent plane at unit distance (tan units), omega ~ towards + q.x right + q.y up.
   static glm::dvec2 mapToLightPlane(const Emitter& light, const glm::dvec2& uv);
   /// Order-sensitive hash of (N, pattern, seed, rotation, light index): two sets with
   /// the same hash hold the same samples, so their masks can be compared bit by bit.

@@ -6,7 +6,11 @@
 //  * lsDepth is the *linear* depth of the nearest surface at the texel centre: its
 //    distance from the light's plane along the light's forward axis, in scene units
 //    (for perspective maps this is the view-space z, not the distance to the light
-//    centre). A texel where nothing was drawn holds +infinity.
+//    centre). A texel where nothing was drawn holds +infinity. General (warped,
+//    cropped) views unproject each texel centre at its d (view.h).
+//  * lsDepth2 (only when the pass's RasterConfig::secondDepth is set): the linear
+//    depth of the second-nearest surface at the texel centre, +infinity where fewer
+//    than two surfaces cover it (mid-point shadow maps).
 //  * The payload is pluggable: renderLightMap runs extra TileResolvers on every
 //    finished tile, so later algorithms can add channels (moments, ...) in the same
 //    pass instead of re-rasterizing.
@@ -26,10 +30,21 @@ struct LightDepthMap {
   RasterView view;
   std::vector<float> lsDepth;          // width * height, row-major
   std::vector<std::uint32_t> triId;    // nearest triangle per texel (kNoPrim if none); empty unless requested
+  std::vector<float> lsDepth2;         // second-nearest surface per texel (+inf if none); empty unless requested
 
   [[nodiscard]] int width() const { return view.width; }
   [[nodiscard]] int height() const { return view.height; }
   [[nodiscard]] float depthAt(int x, int y) const { return lsDepth[static_cast<std::size_t>(y) * view.width + x]; }
+};
+
+/// Writes lsDepth2 of each finished tile (needs TileView::depth2).
+class LightSecondDepthResolver final : public TileResolver {
+ public:
+  explicit LightSecondDepthResolver(LightDepthMap& out) : out_(out) {}
+  void resolveTile(const TileView& tile) override;
+
+ private:
+  LightDepthMap& out_;
 };
 
 /// Writes lsDepth of each finished tile.
@@ -69,7 +84,8 @@ struct LightMapPayloads {
   std::span<TileResolver* const> extra = {};  // further per-tile payloads, run after depth
 };
 
-/// Renders the light's depth map (and any extra payloads) for `lightView`.
+/// Renders the light's depth map (and any extra payloads) for `lightView`; with
+/// config.secondDepth also lsDepth2.
 void renderLightMap(TileRasterizer& rasterizer, const RasterView& lightView, const WorldGeometry& world,
                     const RasterConfig& config, LightDepthMap& out, const LightMapPayloads& payloads = {});
 

@@ -25,7 +25,12 @@
 //    Depth is the triangle's plane at the pixel centre clamped to the triangle's
 //    depth range. Zero-area triangles cover nothing in either mode.
 //  * Depth is float reversed depth d = z/w (see view.h): the test is d > stored, the
-//    clear value is 0, and on equal depth the earlier-submitted triangle wins. d is
+//    clear value is 0, and on equal depth the earlier-submitted triangle wins.
+//    With RasterConfig::secondDepth the tile also keeps the second-nearest depth
+//    (the largest d below the nearest one, or equal to it for a later triangle at the
+//    same depth; 0 if the pixel has fewer than two fragments), for mid-point shadow
+//    maps (Woo 1992), in the same pass: no re-rasterization. The depth-only path is a
+//    separate instantiation of the tile loop and is not slowed by it. d is
 //    evaluated per pixel from the triangle's screen-space plane with the same
 //    expression in every tile, so results never depend on the tile size.
 //  * Determinism: outputs are bit-identical for any thread count and tile size:
@@ -55,6 +60,7 @@ struct RasterConfig {
   int tileSize = 32;              // pixels, square tiles, 4..256
   CullMode cull = CullMode::None;
   bool conservative = false;      // every pixel the triangle touches at all
+  bool secondDepth = false;       // also keep the second-nearest depth (TileView::depth2)
 };
 
 struct RasterStats {
@@ -81,6 +87,7 @@ struct TileView {
   int stride = 0;
   const float* depth = nullptr;          // reversed depth d, 0 where nothing was drawn
   const std::uint32_t* prim = nullptr;   // triangle index, kNoPrim where nothing was drawn
+  const float* depth2 = nullptr;         // with RasterConfig::secondDepth: second-nearest d, 0 if none; else null
 };
 
 /// Receives finished tiles. resolveTile is called concurrently for distinct tiles

@@ -37,6 +37,7 @@ struct RenderOptions {
   std::uint64_t seed = 0;                  // base seed handed to the algorithm
   std::optional<glm::ivec2> resolution;    // camera image override, pixels, 1..16384 each; unset = the scene's
   std::optional<glm::ivec2> mapSize;       // every light's map override, texels, 1..16384 each; unset = the scene's
+  bool texelFootprint = false;             // also compute LightOutput::texelFootprint (aliasing metrics)
 };
 
 /// Throws an InputError option error (tile_size, threads, resolution, map_size)
@@ -47,10 +48,11 @@ void validateRenderOptions(const RenderOptions& options);
 /// light map sizes). Throws InputError for a frame out of range.
 Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& options);
 
-/// Wall-clock milliseconds. light_raster, map_build and shadow are summed over lights.
+/// Wall-clock milliseconds. light_plan, light_raster, map_build and shadow are summed
+/// over lights; light_plan is the algorithms' planning and refinement of their passes.
 struct FrameTimings {
-  double worldBuild = 0.0, viewRaster = 0.0, lightRaster = 0.0, mapBuild = 0.0, shadow = 0.0, shade = 0.0,
-         total = 0.0;
+  double worldBuild = 0.0, viewRaster = 0.0, lightPlan = 0.0, lightRaster = 0.0, mapBuild = 0.0, shadow = 0.0,
+         shade = 0.0, total = 0.0;
 };
 
 /// One rasterized light pass.
@@ -68,7 +70,12 @@ struct LightOutput {
   std::vector<float> visibility;         // V per pixel
   Counters counters;                     // the algorithm's counters
   SampleMasks masks;                     // when the algorithm produced them (else empty)
-  double lightRasterMs = 0.0, mapBuildMs = 0.0, shadowMs = 0.0;
+  /// With RenderOptions::texelFootprint: per pixel, the side in pixels of the square
+  /// with the screen area of one texel of the map that decides it (texelFootprintPixels,
+  /// raster/footprint.h); 0 where no map does (background, outside every map, mapless
+  /// algorithms). Else empty.
+  std::vector<float> texelFootprint;
+  double lightPlanMs = 0.0, lightRasterMs = 0.0, mapBuildMs = 0.0, shadowMs = 0.0;
 };
 
 struct FrameOutput {

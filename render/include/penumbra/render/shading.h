@@ -6,7 +6,8 @@
 // n is the shading normal, l_i the unit direction to light i's centre, and E_i the
 // emitter term: for rect and disk lights the cosine at the emitter,
 // max(0, -l_i . n_light) (a one-sided Lambertian emitter); for spot lights 1 inside
-// the cone and 0 outside; for point lights 1 in front of the light's plane. There is
+// the cone and 0 outside; for point lights 1 in front of the light's plane; for
+// directional lights l_i = -(travel direction) everywhere and E_i = 1. There is
 // no distance falloff. Pixels with no surface get the scene's background colour.
 // Tone mapping clamps linear values to [0, 1] and applies the sRGB transfer curve.
 #pragma once

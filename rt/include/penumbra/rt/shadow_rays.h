@@ -15,6 +15,10 @@
 //  * Segment: origin + t (s - origin) for t in [0, 1 - 1e-4]; geometry within 0.01%
 //    of the distance from the light sample does not count (a light embedded in a
 //    surface is not occluded by that surface).
+//  * Directional lights: each sample is a unit direction omega towards the light (a
+//    point at infinity; core/sampling.h). The ray is origin + t omega for t in
+//    [0, +inf): everything beyond the receiver towards the light counts, however far.
+//    The horizon rule takes a = omega (aboveHorizon(n, 0, omega)).
 //  * A sample is visible iff Embree reports no hit (RTC_SCENE_FLAG_ROBUST, so rays
 //    do not leak through shared edges).
 #pragma once
@@ -48,7 +52,8 @@ glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n);
 struct SamplePositions {
   std::vector<glm::vec3> aos;
   std::vector<float> x, y, z;  // size: count rounded up to 16; padding repeats the last sample
-  void assign(std::span<const glm::vec3> positions);
+  bool directions = false;     // the samples are unit directions of a directional light (points at infinity)
+  void assign(std::span<const glm::vec3> positions, bool areDirections = false);
   [[nodiscard]] int count() const { return static_cast<int>(aos.size()); }
 };
 

@@ -8,7 +8,9 @@
 //    `right = normalize(forward × upHint)` and its image y axis points *down* along
 //    -up (row 0 is the top row, as in PNG/EXR).
 //  * A light faces along its normal: it emits into the half-space
-//    dot(p - wsPosition, wsNormal) > 0.
+//    dot(p - wsPosition, wsNormal) > 0. A directional light (a sun) has no
+//    position: its normal is the direction its light travels, and it lights every
+//    point from the direction -wsNormal.
 #pragma once
 
 #include <cstdint>
@@ -47,7 +49,16 @@ struct Transform {
   [[nodiscard]] glm::dmat4 matrix() const;
 };
 
-enum class ProjectionKind { Perspective, Orthographic };
+/// Perspective and Orthographic come from scene files; General is a full 4x4
+/// projective light view built by an algorithm (warped and cropped maps: PSM,
+/// LiSPSM, cascades, adaptive pages; raster/view.h), never read from a file.
+enum class ProjectionKind { Perspective, Orthographic, General };
+
+/// What a directional light's map is fitted to.
+enum class MapFit {
+  View,   // the camera's view samples (every visible receiver), extruded towards the light to the scene bounds
+  Scene,  // the whole scene's bounds
+};
 
 struct Camera {
   glm::vec3 wsPosition{0.0f, 1.0f, 5.0f};
@@ -59,7 +70,7 @@ struct Camera {
   float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
 };
 
-/// Rect, Disk or Point (the emitter shapes of core/sampling.h).
+/// Rect, Disk, Point or Directional (the emitter shapes of core/sampling.h).
 using LightShape = EmitterShape;
 
 /// Settings of a light's light-space map (shadow map).
@@ -71,26 +82,55 @@ struct LightMapSettings {
   glm::vec2 extent{0.0f};  // orthographic: world width/height of the map; 0 = fit the scene bounds
   float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
   float farPlane = 0.0f;   // orthographic only; 0 = automatic (past the scene bounds)
+  MapFit fit = MapFit::View;  // directional lights only (their map is orthographic, fitted)
+};
+
+/// Where a shadow kernel's central light ray comes from: the emitter's centre, or a
+/// direction for a directional light (a point at infinity).
+struct LightCentre {
+  glm::dvec3 ws{0.0};       // centre (finite), or the unit direction towards the light (at infinity)
+  bool atInfinity = false;
+  LightCentre() = default;
+  /// A finite light centre (implicit, so kernels keep taking a position).
+  LightCentre(const glm::dvec3& wsCentre) : ws(wsCentre) {}  // NOLINT(google-explicit-constructor)
+  static LightCentre direction(const glm::dvec3& wsToLight) {
+    LightCentre c;
+    c.ws = wsToLight;
+    c.atInfinity = true;
+    return c;
+  }
+  /// From p towards the light: ws - p (not normalised) for a finite light; the unit
+  /// direction for a directional one.
+  [[nodiscard]] glm::dvec3 toLight(const glm::dvec3& p) const { return atInfinity ? ws : ws - p; }
 };
 
 struct Light {
   std::string name;
   LightShape shape = LightShape::Rect;
-  glm::vec3 wsPosition{0.0f, 2.0f, 0.0f};  // centre of the emitter
-  glm::vec3 wsNormal{0.0f, -1.0f, 0.0f};   // unit direction the light faces
+  glm::vec3 wsPosition{0.0f, 2.0f, 0.0f};  // centre of the emitter; unused (0) for directional lights
+  glm::vec3 wsNormal{0.0f, -1.0f, 0.0f};   // unit direction the light faces (directional: travels)
   std::optional<glm::vec3> wsLookAt;       // when set, wsNormal is derived from it every frame
   glm::vec3 wsUpHint{0.0f, 1.0f, 0.0f};    // orients the rect and the map's image rows
   glm::vec2 size{0.0f};  // Rect: world width (along right) and height (along up); Disk: x = radius
   float spotFovDeg = 0.0f;  // Point: full cone angle in degrees; 0 = no cone (lights its half-space)
+  float angularDiameterDeg = 0.0f;  // Directional: full angle the sun subtends, degrees, in [0, 20)
   glm::vec3 intensity{1.0f};  // linear RGB radiance scale; see shadows/shading.h
   LightMapSettings map;
 
   [[nodiscard]] Basis basis() const { return makeBasis(glm::dvec3(wsNormal), glm::dvec3(wsUpHint)); }
+  [[nodiscard]] bool directional() const { return shape == LightShape::Directional; }
+  /// The centre the kernels aim at: wsPosition, or -wsNormal at infinity.
+  [[nodiscard]] LightCentre centre() const {
+    return directional() ? LightCentre::direction(-glm::dvec3(wsNormal)) : LightCentre(glm::dvec3(wsPosition));
+  }
+  /// "rect", "disk", "spot", "point" or "directional", as in scene files.
+  [[nodiscard]] const char* typeName() const;
   /// The emitting surface, for light sampling (core/sampling.h).
   [[nodiscard]] Emitter emitter() const;
-  /// Emitter area in scene units squared (0 for point lights).
+  /// Emitter area in scene units squared (0 for point and directional lights).
   [[nodiscard]] double area() const;
-  /// Largest extent of the emitter: rect diagonal, disk diameter, 0 for points.
+  /// Largest extent of the emitter: rect diagonal, disk diameter, 0 for points and
+  /// directional lights.
   [[nodiscard]] double worldSize() const;
 };
 
@@ -111,7 +151,7 @@ struct Keyframe {
 };
 
 /// Keys for one object or light. Properties: objects "translate", "rotate_deg",
-/// "scale"; lights "position", "look_at", "normal".
+/// "scale"; lights "position", "look_at", "normal"; directional lights "direction".
 struct Track {
   enum class Target { Object, Light } target = Target::Object;
   std::size_t index = 0;  // into Scene::objects or Scene::lights

@@ -11,6 +11,8 @@
 //   for each light:
 //     planLightPasses(light, camera, view, ...)  which light-space maps to rasterize
 //     <the pipeline rasterizes each planned pass into a LightDepthMap>
+//     refineLightPasses(..., maps so far)        more passes after looking at the maps
+//     <rasterized, and refine asked again, until it plans none> (adaptive maps)
 //     buildMaps(inputs)                          payloads from those maps (timed as map_build)
 //     computeVisibility(inputs, V)               the shadow pass (timed as shadow)
 //
@@ -79,7 +81,7 @@ struct SampleMasks {
 struct LightPass {
   std::string label = "map";  // names the pass in stats.json ("map", "cascade 0", ...)
   RasterView view;            // light-space view; its width x height is the map's resolution
-  RasterConfig raster;        // tile size, culling and coverage of this pass
+  RasterConfig raster;        // tile size, culling, coverage and second depth layer of this pass
   bool triIds = false;        // also keep the nearest triangle of every texel (LightDepthMap::triId)
 };
 
@@ -91,11 +93,28 @@ struct LightPassContext {
   const ViewSampleBuffer& view;  // the camera's view samples (rendered before any light pass)
   const WorldGeometry& world;
   const RasterConfig& raster;    // the run's raster settings (tile size, culling)
+  std::span<const LightDepthMap> rendered = {};  // refineLightPasses only: the passes rendered so far
 };
 
 /// The default plan: one pass of the light's own map (makeLightView) with the run's
-/// raster settings.
+/// raster settings. A directional light's map is orthographic, fitted to the
+/// receivers (its map's `fit`: the covered view samples, with a margin of 4 texels,
+/// or the scene's bounds) and extruded towards the light to the scene's bounds
+/// (makeDirectionalView).
 LightPass defaultLightPass(const LightPassContext& ctx);
+
+/// World positions of the covered view samples, in pixel order (the receivers that
+/// light views are fitted to).
+std::vector<glm::dvec3> coveredPositions(const ViewSampleBuffer& view);
+
+/// Light types an algorithm supports (AlgorithmInfo::lights): area lights (rect,
+/// disk), point lights (spot, point) and directional lights (suns).
+enum LightTypes : unsigned { kAreaLights = 1u, kPointLights = 2u, kDirectionalLights = 4u, kAllLights = 7u };
+/// "area, point and directional", for messages and documentation.
+std::string lightTypesText(unsigned types);
+/// Throws a one-line InputError if a light of `frame` is of a type not in `types`:
+/// "<algorithm>: light '<name>' is a <type> light; <algorithm> supports <list> lights".
+void requireLightTypes(const FrameContext& frame, const std::string& algorithm, unsigned types);
 
 struct ShadowInputs {
   const ViewSampleBuffer& view;
@@ -127,6 +146,12 @@ class ShadowAlgorithm {
   [[nodiscard]] virtual std::vector<LightPass> planLightPasses(const LightPassContext& ctx) const {
     return {defaultLightPass(ctx)};
   }
+  /// Further passes after the planned ones are rendered (ctx.rendered holds every
+  /// pass of this light so far, in order): asked again after each round until it
+  /// returns none. For methods that refine where the maps show they must (adaptive
+  /// shadow maps). Must be a pure function of the context and the parameters. The
+  /// default plans no refinement.
+  [[nodiscard]] virtual std::vector<LightPass> refineLightPasses(const LightPassContext& /*ctx*/) const { return {}; }
   /// Map post-processing for this light (moments, prefiltered maps, pyramids...),
   /// run after the planned maps are rendered and timed separately as `map_build`.
   virtual void buildMaps(const ShadowInputs& /*in*/) {}
@@ -137,6 +162,11 @@ class ShadowAlgorithm {
   /// Per-sample occlusion masks of the last computeVisibility call, when the
   /// algorithm produced them (e.g. reference with dump_masks=true).
   [[nodiscard]] virtual const SampleMasks* sampleMasks() const { return nullptr; }
+  /// The map (index into in.maps) whose texels decide each pixel, -1 where none does
+  /// (background, outside every map), for the texel-footprint metric. Default: the
+  /// first map, in plan order, whose frustum holds the receiver. Algorithms that
+  /// select maps otherwise (cascades by depth, adaptive pages by level) override it.
+  virtual void mapOfPixels(const ShadowInputs& in, std::span<std::int32_t> mapIndex) const;
 };
 
 /// An algorithm plans no light passes: every other default. Algorithms that read no

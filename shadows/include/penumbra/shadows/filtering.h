@@ -65,11 +65,13 @@ inline int fastFloor(double v) {
 }
 
 /// Projects a view sample. Back-facing means the geometric normal faces away from
-/// the light's centre (V = 0 by convention); Outside means the receiver is behind
-/// the near plane or outside the map (V = 1). With receiverPlane, gx/gy are the
+/// the light's centre, or for a directional light its direction (V = 0 by
+/// convention); Outside means the receiver is outside the map's depth range or image
+/// (V = 1). Any view kind works; General (warped) views take the receiver plane's
+/// depth along the texel rays one texel away. With receiverPlane, gx/gy are the
 /// exact depth changes of the receiver's tangent plane one texel away, clamped to
 /// maxSlope texel footprints.
-ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lightView,
+ReceiverLookup lookupReceiver(const ViewSample& s, const LightCentre& light, const RasterView& lightView,
                               const DepthBias& bias, bool receiverPlane);
 
 /// Finite depth range of a light map: [nearest, farthest] non-empty texel, widened
@@ -207,7 +209,7 @@ void SummedAreaTable::build(const MapImage& img, Fn&& fn) {
 /// back-facing -> 0, outside the map -> 1, otherwise fn(lookup, pixel index).
 template <typename Fn>
 void forEachReceiver(const ShadowInputs& in, std::span<float> vis, const DepthBias& bias, bool receiverPlane, Fn&& fn) {
-  const glm::dvec3 lightPos(in.light.wsPosition);
+  const LightCentre light = in.light.centre();
   forEachRow(
       in.view, vis,
       [&](int y, std::span<float> row) {
@@ -217,7 +219,7 @@ void forEachReceiver(const ShadowInputs& in, std::span<float> vis, const DepthBi
             row[x] = 1.0f;
             continue;
           }
-          const ReceiverLookup r = lookupReceiver(s, lightPos, in.map().view, bias, receiverPlane);
+          const ReceiverLookup r = lookupReceiver(s, light, in.map().view, bias, receiverPlane);
           if (r.kind == ReceiverLookup::Kind::BackFacing) row[x] = 0.0f;
           else if (r.kind == ReceiverLookup::Kind::Outside) row[x] = 1.0f;
           else row[x] = static_cast<float>(fn(r, static_cast<std::size_t>(y) * in.view.width + x));

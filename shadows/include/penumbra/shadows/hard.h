@@ -12,7 +12,9 @@
 //
 // Receivers facing away from the light (cos(theta) <= 0) are in their own shadow:
 // V = 0. Receivers outside the map's frustum (behind its near plane or projecting
-// outside the image) get V = 1.
+// outside the image) get V = 1. For a directional light theta is measured to the
+// light's direction; any map view works (General warped maps too: the texel size is
+// RasterView::texelWorldSize at the receiver).
 #pragma once
 
 #include "penumbra/shadows/algorithm.h"
@@ -26,7 +28,7 @@ struct HardShadowParams {
 };
 
 /// Pure kernel: visibility of one view sample.
-float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
+float hardShadowVisibility(const ViewSample& s, const LightCentre& light, const LightDepthMap& map,
                            const HardShadowParams& p);
 
 

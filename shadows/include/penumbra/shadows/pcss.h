@@ -30,6 +30,9 @@
 // texel any kernel can read in front of it) without reading taps; both shortcuts
 // return exactly what the taps would. Kernels are square for pcf (the mean of the two axes) and
 // rectangular for SAT filters. Point lights (w_L = 0) reduce to PCF of `min_filter`.
+// Directional lights (suns of angular diameter theta, orthographic maps): the
+// blocker cone at depth z_b is 2 tan(theta / 2) (z - z_b) wide, and the penumbra
+// w = (z - z_blocker) 2 tan(theta / 2).
 #pragma once
 
 #include "penumbra/shadows/algorithm.h"
@@ -49,9 +52,13 @@ struct PcssEstimate {
 /// Steps 1 and 2 for one receiver (pure). `lightSize` is w_L along the map's x and y.
 /// With a min-max pyramid, a search region without any texel in front of the receiver
 /// returns "no blockers" without reading the taps (the taps would find none).
+/// `directional`: a sun of angular diameter theta on an orthographic map; pass
+/// w_L = 2 tan(theta / 2) z (the light's size as a finite light at the receiver's
+/// depth would need to be), which makes the search and cone widths exact, and the
+/// penumbra is then (z - z_blocker) 2 tan(theta / 2) = (z - z_blocker) / z w_L.
 PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&lightSize)[2],
                           double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr,
-                          bool coneTest = true);
+                          bool coneTest = true, bool directional = false);
 
 
 }  // namespace penumbra

@@ -21,6 +21,7 @@ struct AlgorithmInfo {
   std::vector<std::string> aliases;  // older names that still work, documented in `penumbra algos`
   std::string summary;               // one line
   std::string reference;             // the paper it implements
+  unsigned lights = kAllLights;      // LightTypes it supports; the others are rejected with a one-line InputError
   std::vector<ParamSpec> params;
   std::function<std::unique_ptr<ShadowAlgorithm>(const ParamSet&)> create;
 };
