@@ -235,8 +235,10 @@ int runCli(int argc, char** argv) {
   compare->add_option("--algos", ca.algos,
                       "comma-separated algorithms; name@tag makes a variant with its own --param name@tag.key=value")
       ->capture_default_str();
-  compare->add_option("--reference", ca.reference, "ground truth: reference (Embree rays) or analytic (exact)")
-      ->check(CLI::IsMember({"reference", "analytic"}))
+  compare->add_option("--reference", ca.reference,
+                      "ground truth: reference (Embree rays), afsm (alias-free shadow maps; with "
+                      "--reference-samples 1 the exact hard shadow) or analytic (exact)")
+      ->check(CLI::IsMember({"reference", "afsm", "analytic"}))
       ->capture_default_str();
   compare->add_option("--reference-samples", ca.referenceSamples,
                       "light samples of the Embree ground truth: 1, 16, 64, 128, 256, 1024 or 4096")

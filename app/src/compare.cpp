@@ -14,6 +14,7 @@
 
 #include "penumbra/app/figures.h"
 #include "penumbra/app/outputs.h"
+#include "penumbra/eval/aliasing.h"
 #include "penumbra/eval/metrics.h"
 #include "penumbra/core/error.h"
 
@@ -141,10 +142,10 @@ CompareSetup prepareCompare(const CompareRequest& req) {
       inputError("--param ", p, ": '", target, "' is not in --algos (", list, ") and is not 'truth'");
     }
   }
-  if (req.reference != "reference" && req.reference != "analytic")
-    inputError("--reference ", req.reference, ": expected reference or analytic");
+  if (req.reference != "reference" && req.reference != "analytic" && req.reference != "afsm")
+    inputError("--reference ", req.reference, ": expected reference, afsm or analytic");
   auto truthParams = splitParams("truth", req.params, false);
-  if (req.reference == "reference") {
+  if (req.reference == "reference" || req.reference == "afsm") {
     if (!isSupportedSampleCount(req.referenceSamples))
       inputError("--reference-samples ", req.referenceSamples, ": must be 1, 16, 64, 128, 256, 1024 or 4096");
     bool has = false;
@@ -210,10 +211,14 @@ void runCompare(CompareSetup& s) {
     return d;
   };
 
-  FrameRenderer renderer(req.options);
-  const std::string truthLabel = req.reference == "reference"
-                                     ? "reference N=" + s.truth.params.values().at("samples")
-                                     : std::string("analytic");
+  RenderOptions options = req.options;
+  options.texelFootprint = true;  // for the aliasing columns (cheap; none for mapless algorithms)
+  FrameRenderer renderer(options);
+  const std::string truthLabel = req.reference == "analytic"
+                                     ? std::string("analytic")
+                                     : req.reference + " N=" + s.truth.params.values().at("samples");
+  std::ostringstream histogramCsv;  // footprint_histogram.csv
+  histogramCsv << "algorithm,light,frame,texel_px_low,texel_px_high,pixels\n";
   const std::size_t nl = s.scene.lights.size();
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   // Previous frame, for temporal instability.
@@ -255,6 +260,19 @@ void runCompare(CompareSetup& s) {
                               {"light_name", s.scene.lights[l].name},
                               {"frame", frame}};
         for (const auto& [k, v] : metricColumns(m)) row[k] = v;
+        // Aliasing against the truth (meaningful when it is a hard shadow: afsm or the
+        // reference with one sample; docs/metrics.md) and the texel footprint.
+        const AliasingMetrics am = computeAliasing(L.visibility, truthVis[l], covered, L.texelFootprint, width, height);
+        for (const auto& [k, v] : aliasingColumns(am)) {
+          const bool footprintColumn = k.rfind("texel_", 0) == 0;  // empty for mapless algorithms
+          row[k] = footprintColumn && am.footprintPixels == 0 ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(v);
+        }
+        for (std::size_t b = 0; b < am.histogram.counts.size(); ++b)
+          histogramCsv << e.id << "," << l << "," << frame << "," << FootprintHistogram::binLow(static_cast<int>(b)) << ","
+                       << FootprintHistogram::binHigh(static_cast<int>(b)) << "," << am.histogram.counts[b] << "\n";
+        if (am.footprintPixels > 0)
+          writePngImage(dir / (l == 0 ? std::string("footprint.png") : "footprint_L" + std::to_string(l) + ".png"),
+                        footprintHeatmap(L.texelFootprint, covered, width, height));
         if (frame > s.firstFrame && prevVis.count(e.id))
           row["temporal_instability"] = temporalInstability(L.visibility, prevVis[e.id][l], truthVis[l],
                                                             prevTruth[l], covered, prevCovered, width, height);
@@ -266,6 +284,7 @@ void runCompare(CompareSetup& s) {
           row["sample_agreement"] = nullptr;
         row["shadow_ms"] = L.shadowMs;
         row["map_build_ms"] = L.mapBuildMs;
+        row["light_plan_ms"] = L.lightPlanMs;
         row["light_raster_ms"] = L.lightRasterMs;
         row["total_ms"] = F.timings.total;
         rows.push_back(row);
@@ -332,6 +351,7 @@ void runCompare(CompareSetup& s) {
     csv << "\n";
   }
   writeTextFile(req.out / "metrics.csv", csv.str());
+  writeTextFile(req.out / "footprint_histogram.csv", histogramCsv.str());
   nlohmann::ordered_json doc = {{"scene", std::filesystem::absolute(s.scene.path).lexically_normal().string()},
                         {"truth", {{"algorithm", s.truth.info->name}, {"params", s.truth.params.values()}}},
                         {"frames", {s.firstFrame, s.lastFrame}},
@@ -345,15 +365,16 @@ void runCompare(CompareSetup& s) {
                 contactSheet(title, {"image", "visibility (light 0)", "V - V_ref (light 0)"}, sheet, warning));
   if (!warning.empty()) std::fprintf(stderr, "penumbra: warning: %s\n", warning.c_str());
   if (!req.quiet) {
-    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %12s %10s\n", "algorithm", "light", "RMSE", "pen. RMSE", "leak",
-                 "over-dark", "shadow ms", "agreement");
+    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %10s %12s %10s\n", "algorithm", "light", "RMSE", "pen. RMSE",
+                 "leak", "over-dark", "mismatch", "shadow ms", "agreement");
     for (const auto& r : rows)
       if (r["frame"] == s.firstFrame)
-        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %12.2f %10s\n", r["algorithm"].get<std::string>().c_str(),
-                     r["light"].get<int>(), r["rmse"].get<double>(), r["penumbra_rmse"].get<double>(),
-                     r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>(),
+        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %10.5f %12.2f %10s\n",
+                     r["algorithm"].get<std::string>().c_str(), r["light"].get<int>(), r["rmse"].get<double>(),
+                     r["penumbra_rmse"].get<double>(), r["light_leak"].get<double>(), r["over_darkening"].get<double>(),
+                     r["mismatch"].get<double>(), r["shadow_ms"].get<double>(),
                      r["sample_agreement"].is_null() ? "-" : fmt(r["sample_agreement"].get<double>(), 6).c_str());
-    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n",
+    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, footprint_histogram.csv, sheet.png, truth/, <algorithm>/}\n",
                  req.out.string().c_str());
   }
 }

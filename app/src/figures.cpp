@@ -3,6 +3,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 
 #include "penumbra/app/outputs.h"
@@ -43,6 +44,21 @@ OIIO::ImageBuf errorHeatmap(std::span<const float> v, std::span<const float> ref
   for (std::size_t i = 0; i < n; ++i)
     if (!covered[i])
       rgb.setpixel(static_cast<int>(i % w), static_cast<int>(i / w), kBackground, 3);
+  return rgb;
+}
+
+OIIO::ImageBuf footprintHeatmap(std::span<const float> fp, std::span<const std::uint8_t> covered, int w, int h) {
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  std::vector<float> t(n);
+  for (std::size_t i = 0; i < n; ++i)
+    t[i] = fp[i] > 0.0f ? std::clamp(static_cast<float>(std::log2(static_cast<double>(fp[i])) / 6.0 + 0.5), 0.0f, 1.0f)
+                        : 0.5f;
+  OIIO::ImageBuf rgb = IBA::color_map(fromFloats(t, w, h, 1), 0, 5, 3, kCoolWarm);
+  const float none[3] = {0.0f, 0.0f, 0.0f};
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!covered[i]) rgb.setpixel(static_cast<int>(i % w), static_cast<int>(i / w), kBackground, 3);
+    else if (!(fp[i] > 0.0f)) rgb.setpixel(static_cast<int>(i % w), static_cast<int>(i / w), none, 3);
+  }
   return rgb;
 }
 

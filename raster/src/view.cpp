@@ -196,7 +196,11 @@ namespace penumbra {
 RasterView makeDirectionalView(const Light& light, const WorldGeometry& world, std::span<const glm::dvec3> wsFocus,
                                int width, int height, double marginTexels) {
   PENUMBRA_CHECK(light.directional(), "light ", light.name, " is not directional");
-  const Basis b = light.basis();
+  return makeDirectionalView(light.basis(), world, wsFocus, width, height, marginTexels);
+}
+
+RasterView makeDirectionalView(const Basis& b, const WorldGeometry& world, std::span<const glm::dvec3> wsFocus,
+                               int width, int height, double marginTexels) {
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300, zFar = -1e300;
   for (const glm::dvec3& p : wsFocus) {
     const double x = glm::dot(p, b.right), y = glm::dot(p, b.up), z = glm::dot(p, b.forward);

@@ -14,6 +14,11 @@
   X(hard)                      \
   X(pcf)                       \
   X(pcss)                      \
+  X(midpoint)                  \
+  X(lispsm)                    \
+  X(psm)                       \
+  X(cascades)                  \
+  X(adaptive)                  \
   X(vsm)                       \
   X(esm)                       \
   X(convolution)               \

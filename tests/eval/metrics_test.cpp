@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "penumbra/eval/metrics.h"
 
@@ -53,6 +54,49 @@ TEST(Metrics, TemporalInstabilityMeasuresChangeThatTheReferenceDoesNotHave) {
   EXPECT_NEAR(temporalInstability(v1, v0, ref, ref, cov, cov, 2, 2), 0.2 / 4.0, 1e-7);
   // If the reference moves the same way, the change is correct and costs nothing.
   EXPECT_NEAR(temporalInstability(v1, v0, v1, v0, cov, cov, 2, 2), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+#include "penumbra/eval/aliasing.h"
+
+namespace penumbra {
+namespace {
+
+TEST(Aliasing, HandCountedMismatchAndFootprints) {
+  // 4 x 2: pixel 7 is background. exact: lit, lit, shadow, shadow, lit, shadow, lit.
+  //   v:  lit (ok), shadow (over-dark), shadow (ok), lit (leak), lit (ok), 0.4 (ok),
+  //       0.5 (ok: V >= 1/2 is lit).
+  const std::vector<float> exact = {1, 1, 0, 0, 1, 0, 1, 0};
+  const std::vector<float> v = {1, 0, 0, 1, 1, 0.4f, 0.5f, 0};
+  const std::vector<std::uint8_t> cov = {1, 1, 1, 1, 1, 1, 1, 0};
+  // Footprints: 6 pixels decided by a map, one (pixel 6) by none; log2 = -3, -1, 0.25,
+  // 1.25, 3, inf (-> the top bin, 256).
+  const std::vector<float> fp = {0.125f, 0.5f, std::exp2(0.25f), std::exp2(1.25f), 8.0f,
+                                 std::numeric_limits<float>::infinity(), 0.0f, 5.0f};
+  const AliasingMetrics m = computeAliasing(v, exact, cov, fp, 4, 2);
+  EXPECT_EQ(m.covered, 7u);
+  EXPECT_DOUBLE_EQ(m.overDarkening, 1.0 / 7.0);
+  EXPECT_DOUBLE_EQ(m.leak, 1.0 / 7.0);
+  EXPECT_DOUBLE_EQ(m.mismatch, 2.0 / 7.0);
+  EXPECT_EQ(m.footprintPixels, 6u);
+  EXPECT_DOUBLE_EQ(m.undersampled, 4.0 / 6.0);  // 2^0.25, 2^1.25, 8, inf
+  // Median of {-3, -1, 0.25, 1.25, 3, 8} (log2): the 3rd value's 1/100-octave bin.
+  EXPECT_NEAR(std::log2(m.footprintMedian), 0.25, 0.01);
+  EXPECT_NEAR(std::log2(m.footprintP90), 8.0, 0.01);  // 0.9 * 6 = 5.4: the 6th value
+  ASSERT_EQ(m.histogram.counts.size(), 32u);
+  // Half-octave bins from log2 = -8: -3 -> bin 10, -1 -> 14, 0.25 -> 16, 1.25 -> 18,
+  // 3 -> 22, 8 -> 31 (the top edge counts into the last bin).
+  std::vector<std::uint64_t> expected(32, 0);
+  for (int b : {10, 14, 16, 18, 22, 31}) expected[b] = 1;
+  EXPECT_EQ(m.histogram.counts, expected);
+  EXPECT_DOUBLE_EQ(FootprintHistogram::binLow(16), 1.0);
+  EXPECT_DOUBLE_EQ(FootprintHistogram::binHigh(16), std::sqrt(2.0));
+  // Without footprints only the mismatch is computed.
+  const AliasingMetrics n = computeAliasing(v, exact, cov, {}, 4, 2);
+  EXPECT_EQ(n.footprintPixels, 0u);
+  EXPECT_TRUE(n.histogram.counts.empty());
 }
 
 }  // namespace

@@ -21,6 +21,12 @@ inline constexpr float kErrorScale = 0.5f;  // |V - V_ref| at which the heat map
 
 OIIO::ImageBuf errorHeatmap(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> covered,
                             int width, int height);
+/// Texel footprint heat map (raster/footprint.h): log2 of the footprint on the same
+/// cool-warm scale, from 1/8 pixel (blue: oversampled) through 1 pixel (grey) to 8
+/// pixels and more (red: undersampled, jagged). Pixels no map decides are black,
+/// background dark grey.
+OIIO::ImageBuf footprintHeatmap(std::span<const float> footprint, std::span<const std::uint8_t> covered, int width,
+                                int height);
 /// V as grey levels (0 black, 1 white).
 OIIO::ImageBuf visibilityImage(std::span<const float> v, int width, int height);
 /// 8-bit sRGB RGB bytes as an image.

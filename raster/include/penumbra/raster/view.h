@@ -119,5 +119,8 @@ RasterView makeLightView(const Light& light, const WorldGeometry& world);
 /// empty focus fits the scene's bounds.
 RasterView makeDirectionalView(const Light& light, const WorldGeometry& world, std::span<const glm::dvec3> wsFocus,
                                int width, int height, double marginTexels = 2.0);
+/// The same in a given frame (basis.forward: the light's travel direction).
+RasterView makeDirectionalView(const Basis& basis, const WorldGeometry& world, std::span<const glm::dvec3> wsFocus,
+                               int width, int height, double marginTexels = 2.0);
 
 }  // namespace penumbra
