@@ -8,21 +8,36 @@
 namespace penumbra {
 
 namespace {
-/// Linear depth of texel (x, y) of a General view from its reversed depth d.
-inline float generalDepth(const RasterView& v, int x, int y, float d) {
-  if (!(d > 0.0f)) return std::numeric_limits<float>::infinity();
-  return static_cast<float>(v.viewDepthAt(x + 0.5, y + 0.5, d));
+/// Linear depths of one row of a General view's tile. Along a texel's line the world
+/// point is h / h.w with h = Minv (nx, ny, d, 1) = H(nx, ny) + c2 d, so its depth is
+/// (F . (H + c2 d).xyz) / (H + c2 d).w - F . eye: two affine functions per texel
+/// instead of a 4 x 4 product (the same value up to rounding as viewDepthAt).
+void generalDepthRow(const RasterView& v, int x0, int y, int count, const float* d, float* dst) {
+  const glm::dmat4& m = v.worldFromClip;
+  const glm::dvec3 F = v.basis.forward;
+  const double ny = 1.0 - 2.0 * (y + 0.5) / v.height;
+  const glm::dvec4 row = m[1] * ny + m[3];  // H at nx = 0
+  const double numRow = glm::dot(F, glm::dvec3(row)), numX = glm::dot(F, glm::dvec3(m[0])),
+               numD = glm::dot(F, glm::dvec3(m[2]));
+  const double denRow = row.w, denX = m[0].w, denD = m[2].w, eye = glm::dot(F, v.wsEye);
+  for (int i = 0; i < count; ++i) {
+    if (!(d[i] > 0.0f)) {
+      dst[i] = std::numeric_limits<float>::infinity();
+      continue;
+    }
+    const double nx = 2.0 * (x0 + i + 0.5) / v.width - 1.0;
+    const double num = numRow + numX * nx + numD * d[i], den = denRow + denX * nx + denD * d[i];
+    dst[i] = static_cast<float>(num / den - eye);
+  }
 }
 }  // namespace
 
 void LightDepthResolver::resolveTile(const TileView& tile) {
   const RasterView& v = out_.view;
   if (v.kind == ProjectionKind::General) {
-    for (int y = 0; y < tile.height; ++y) {
-      const float* d = tile.depth + static_cast<std::size_t>(y) * tile.stride;
-      float* dst = out_.lsDepth.data() + static_cast<std::size_t>(tile.y0 + y) * v.width + tile.x0;
-      for (int x = 0; x < tile.width; ++x) dst[x] = generalDepth(v, tile.x0 + x, tile.y0 + y, d[x]);
-    }
+    for (int y = 0; y < tile.height; ++y)
+      generalDepthRow(v, tile.x0, tile.y0 + y, tile.width, tile.depth + static_cast<std::size_t>(y) * tile.stride,
+                      out_.lsDepth.data() + static_cast<std::size_t>(tile.y0 + y) * v.width + tile.x0);
     return;
   }
   const bool perspective = v.kind == ProjectionKind::Perspective;
@@ -49,11 +64,16 @@ void LightSecondDepthResolver::resolveTile(const TileView& tile) {
   for (int y = 0; y < tile.height; ++y) {
     const float* d = tile.depth2 + static_cast<std::size_t>(y) * tile.stride;
     float* dst = out_.lsDepth2.data() + static_cast<std::size_t>(tile.y0 + y) * v.width + tile.x0;
-    for (int x = 0; x < tile.width; ++x) {
-      if (!(d[x] > 0.0f)) dst[x] = std::numeric_limits<float>::infinity();
-      else if (v.kind == ProjectionKind::General) dst[x] = generalDepth(v, tile.x0 + x, tile.y0 + y, d[x]);
-      else dst[x] = static_cast<float>(v.viewDepthFromD(d[x]));
+    if (v.kind == ProjectionKind::General) {
+      generalDepthRow(v, tile.x0, tile.y0 + y, tile.width, d, dst);
+      continue;
     }
+    // The first layer's float expressions (LightDepthResolver), so equal d give equal depths.
+    const float nearF = static_cast<float>(v.nearPlane), farF = static_cast<float>(v.farPlane),
+                rangeF = static_cast<float>(v.farPlane - v.nearPlane);
+    const bool perspective = v.kind == ProjectionKind::Perspective;
+    for (int x = 0; x < tile.width; ++x)
+      dst[x] = !(d[x] > 0.0f) ? std::numeric_limits<float>::infinity() : perspective ? nearF / d[x] : farF - d[x] * rangeF;
   }
 }
 
