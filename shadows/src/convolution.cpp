@@ -17,30 +17,10 @@ using namespace detail;
 class Convolution final : public MomentAlgorithm {
  public:
   Convolution(int kernel, PrefilterKind f, int terms, double alpha, double offset, double scale)
-      : MomentAlgorithm(kernel, f, false), terms_(terms), alpha_(alpha), offset_(offset), scale_(scale) {}
+      : MomentAlgorithm(kernel, f, false), b_{terms, alpha, offset, scale} {}
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
-    const int W = in.map().width(), H = in.map().height(), M = terms_;
-    image_.resize(W, H, 2 * M);
-    parallelFor(0, static_cast<std::size_t>(H), 1, [&](std::size_t yy) {
-      const int y = static_cast<int>(yy);
-        for (int x = 0; x < W; ++x) {
-          const double d = toCsmDepth(normalizedDepth(in.map(), range_, x, y));
-          float* o = image_.at(x, y);
-          // cos and sin of (2k - 1) pi d by angle addition: one sincos per texel, then a
-          // rotation by 2 pi d per term (in double; the error after 16 terms is ~1e-15).
-          const double c1 = std::cos(std::numbers::pi * d), s1 = std::sin(std::numbers::pi * d);
-          const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
-          double ck = c1, sk = s1;
-          for (int k = 1; k <= M; ++k) {
-            o[2 * (k - 1)] = static_cast<float>(ck);
-            o[2 * (k - 1) + 1] = static_cast<float>(sk);
-            const double nc = ck * c2 - sk * s2, ns = sk * c2 + ck * s2;
-            ck = nc;
-            sk = ns;
-          }
-        }
-    });
+    buildConvolutionImage(in.map(), range_, b_, image_);
     prefilter(image_, kernel_, filter_, scratch_);
   }
 
@@ -48,24 +28,11 @@ class Convolution final : public MomentAlgorithm {
   double visibility(double z, const ReceiverLookup& r) const override {
     float basis[32];
     sampleBilinear(image_, r.sx, r.sy, basis);
-    const double zr = toCsmDepth(z) - offset_;  // in [0, 1 - 2 offset]: d - zr stays in (-1, 1)
-    double v = 0.5;
-    for (int k = 1; k <= terms_; ++k) {
-      const double ck = std::numbers::pi * (2 * k - 1);
-      const double damp = std::exp(-alpha_ * (static_cast<double>(k) / terms_) * (static_cast<double>(k) / terms_));
-      // sin(c_k (d - z)) = sin(c_k d) cos(c_k z) - cos(c_k d) sin(c_k z), with filtered basis values.
-      v += 2.0 / ck * damp * (basis[2 * (k - 1) + 1] * std::cos(ck * zr) - basis[2 * (k - 1)] * std::sin(ck * zr));
-    }
-    return std::clamp(scale_ * (v - 0.5) + 0.5, 0.0, 1.0);
+    return convolutionVisibility(z, basis, b_);
   }
 
  private:
-  /// Normalised depth mapped into [offset, 1 - offset], so that the offset receiver
-  /// depth stays >= 0 and the argument d - z of the period-2 series stays in
-  /// (-1, 1), away from the wrap-around point where it is 1/2.
-  [[nodiscard]] double toCsmDepth(double zn) const { return offset_ + (1.0 - 2.0 * offset_) * zn; }
-  int terms_;
-  double alpha_, offset_, scale_;
+  ConvolutionBasis b_;
 };
 
 }  // namespace

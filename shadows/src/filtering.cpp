@@ -327,8 +327,8 @@ void SummedAreaTable::boxMean(double x0, double y0, double x1, double y1, double
   y0 = std::clamp(y0, 0.0, static_cast<double>(height_));
   y1 = std::clamp(y1, 0.0, static_cast<double>(height_));
   const double area = (x1 - x0) * (y1 - y0);
-  double s11[8], s01[8], s10[8], s00[8];
-  PENUMBRA_CHECK(channels_ <= 8, "channels ", channels_);
+  double s11[32], s01[32], s10[32], s00[32];  // up to 32 channels (CSM's 2 x 16 terms)
+  PENUMBRA_CHECK(channels_ <= 32, "channels ", channels_);
   integral(x1, y1, s11);
   integral(x0, y1, s01);
   integral(x1, y0, s10);

@@ -64,4 +64,40 @@ double esmVisibility(double z, double logMean, double c, bool studyClamp) {
   return v;
 }
 
+void buildConvolutionImage(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& b, MapImage& out) {
+  const int W = map.width(), H = map.height(), M = b.terms;
+  out.resize(W, H, 2 * M);
+  parallelFor(0, static_cast<std::size_t>(H), 1, [&](std::size_t yy) {
+    const int y = static_cast<int>(yy);
+    for (int x = 0; x < W; ++x) {
+      const double d = b.toCsmDepth(normalizedDepth(map, range, x, y));
+      float* o = out.at(x, y);
+      // cos and sin of (2k - 1) pi d by angle addition: one sincos per texel, then a
+      // rotation by 2 pi d per term (in double; the error after 16 terms is ~1e-15).
+      const double c1 = std::cos(std::numbers::pi * d), s1 = std::sin(std::numbers::pi * d);
+      const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
+      double ck = c1, sk = s1;
+      for (int k = 1; k <= M; ++k) {
+        o[2 * (k - 1)] = static_cast<float>(ck);
+        o[2 * (k - 1) + 1] = static_cast<float>(sk);
+        const double nc = ck * c2 - sk * s2, ns = sk * c2 + ck * s2;
+        ck = nc;
+        sk = ns;
+      }
+    }
+  });
+}
+
+double convolutionVisibility(double z, const float* basis, const ConvolutionBasis& b) {
+  const double zr = b.toCsmDepth(z) - b.offset;  // in [0, 1 - 2 offset]: d - zr stays in (-1, 1)
+  double v = 0.5;
+  for (int k = 1; k <= b.terms; ++k) {
+    const double ck = std::numbers::pi * (2 * k - 1);
+    const double damp = std::exp(-b.alpha * (static_cast<double>(k) / b.terms) * (static_cast<double>(k) / b.terms));
+    // sin(c_k (d - z)) = sin(c_k d) cos(c_k z) - cos(c_k d) sin(c_k z), with filtered basis values.
+    v += 2.0 / ck * damp * (basis[2 * (k - 1) + 1] * std::cos(ck * zr) - basis[2 * (k - 1)] * std::sin(ck * zr));
+  }
+  return std::clamp(b.scale * (v - 0.5) + 0.5, 0.0, 1.0);
+}
+
 }  // namespace penumbra

@@ -22,6 +22,7 @@
   X(vsm)                       \
   X(esm)                       \
   X(convolution)               \
+  X(mipcsm)                    \
   X(bitmask)                   \
   X(afsm)                      \
   X(reference)                 \

@@ -322,3 +322,36 @@ TEST(Filtered, IdenticalAcrossThreadsAndTiles) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Filtered, MipmappedCsmFollowsThePenumbraLikeItsSatVariant) {
+  // On the `analytic` scene (exact visibility known) the filter width chosen per pixel
+  // from the PCSS estimate must track the true penumbra much better than CSM's one
+  // fixed kernel, with the mipmap's trilinear lookup close to the SAT's exact box.
+  Scene scene = loadScene(test::builtinScene("analytic"));
+  scene.camera.width = 160;
+  scene.camera.height = 120;
+  scene.lights[0].map.width = scene.lights[0].map.height = 256;
+  const Frame exact = renderFrame(scene, "analytic", {});
+  const Frame mip = renderFrame(scene, "mipcsm", {}), sat = renderFrame(scene, "mipcsm", {{"lookup", "sat"}});
+  const Frame fixed = renderFrame(scene, "convolution", {});
+  auto pen = [&](const Frame& f) { return computeMetrics(f.vis, exact.vis, exact.covered, 160, 120).penumbra.mae; };
+  double between = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < mip.vis.size(); ++i)
+    if (exact.covered[i]) {
+      between += std::abs(mip.vis[i] - sat.vis[i]);
+      ++n;
+    }
+  between /= n;
+  std::printf("analytic penumbra MAE: mipcsm %.4f, mipcsm sat %.4f, convolution %.4f; |mip - sat| %.4f\n", pen(mip),
+              pen(sat), pen(fixed), between);
+  EXPECT_LT(pen(mip), 0.6 * pen(fixed));
+  EXPECT_LT(pen(sat), 0.6 * pen(fixed));
+  EXPECT_LT(between, 0.02);
+}
+
+}  // namespace
+}  // namespace penumbra

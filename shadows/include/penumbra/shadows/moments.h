@@ -51,4 +51,19 @@ double chebyshevVisibility(double z, double m1, double m2, double minVariance, d
 /// ESM visibility from the log of the filtered exponentials.
 double esmVisibility(double z, double logMean, double exponent, bool studyClamp);
 
+/// CSM's settings (the `convolution` and `mipcsm` parameters).
+struct ConvolutionBasis {
+  int terms = 8;         // M
+  double alpha = 1.0;    // damping exp(-alpha (k/M)^2)
+  double offset = 0.05;  // depth margin and receiver offset, normalised depth
+  double scale = 2.0;    // sharpening
+  /// Normalised depth mapped into [offset, 1 - offset].
+  [[nodiscard]] double toCsmDepth(double zn) const { return offset + (1.0 - 2.0 * offset) * zn; }
+};
+/// cos and sin of (2k - 1) pi d of every texel (2M channels, interleaved per term).
+void buildConvolutionImage(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& b, MapImage& out);
+/// The reconstructed, damped, offset and sharpened step for normalised receiver depth
+/// z from filtered basis values (2M floats).
+double convolutionVisibility(double z, const float* basis, const ConvolutionBasis& b);
+
 }  // namespace penumbra
