@@ -5,6 +5,9 @@
 //
 //   ./build/bench/bench_raster --benchmark_filter=LightDepth/bunny --benchmark_repetitions=5
 //
+// BM_LightDepthTwoLayers is the same light pass with the second depth layer
+// (RasterConfig::secondDepth) that mid-point shadow maps read.
+//
 // Counters: tris/s (triangles submitted per second) and px/s (image pixels per
 // second). Buffers are reused across iterations exactly as across frames, so the
 // steady state measured here does not allocate.
@@ -55,6 +58,25 @@ void BM_LightDepth(benchmark::State& state) {
   state.SetLabel(L.label + " 2048^2");
 }
 
+// The same pass keeping a second depth layer (RasterConfig::secondDepth, for
+// `midpoint`): the cost of the payload against BM_LightDepth.
+void BM_LightDepthTwoLayers(benchmark::State& state) {
+  const bench::BenchScene& L = bench::benchScene(static_cast<int>(state.range(0)));
+  const int tile = static_cast<int>(state.range(1)), threads = static_cast<int>(state.range(2));
+  ThreadPool arena(threads);
+  TileRasterizer r;
+  LightDepthMap map;
+  const RasterConfig cfg{tile, CullMode::None, false, true};
+  arena.execute([&] { renderLightMap(r, L.light, L.world, cfg, map); });
+  for (auto _ : state) {
+    arena.execute([&] { renderLightMap(r, L.light, L.world, cfg, map); });
+    benchmark::DoNotOptimize(map.lsDepth2.data());
+    benchmark::ClobberMemory();
+  }
+  setCounters(state, r.stats(), L.light.width, L.light.height);
+  state.SetLabel(L.label + " 2048^2 two layers");
+}
+
 void BM_ViewSamples(benchmark::State& state) {
   const bench::BenchScene& L = bench::benchScene(static_cast<int>(state.range(0)));
   const int tile = static_cast<int>(state.range(1)), threads = static_cast<int>(state.range(2));
@@ -81,6 +103,7 @@ void rasterArgs(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_LightDepth)->Apply(rasterArgs);
+BENCHMARK(BM_LightDepthTwoLayers)->Apply(rasterArgs);
 BENCHMARK(BM_ViewSamples)->Apply(rasterArgs);
 
 }  // namespace

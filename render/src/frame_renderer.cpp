@@ -67,6 +67,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
   const RasterConfig cfg = rasterConfig();
   im.pool.execute([&] {
     const Stopwatch total;
+    double footprintMs = 0.0;
     Stopwatch t;
     buildWorldGeometry(o.scene, o.world);
     o.timings.worldBuild = t.ms();
@@ -140,6 +141,8 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       else L.masks = SampleMasks{};
       L.texelFootprint.clear();
       if (im.options.texelFootprint) {
+        // A measurement, not part of the frame: its time is left out of `total`.
+        const Stopwatch measure;
         std::vector<std::int32_t> mapIndex(o.view.samples.size(), -1);
         if (!L.maps.empty()) algorithm.mapOfPixels(in, mapIndex);
         L.texelFootprint.resize(o.view.samples.size());
@@ -150,6 +153,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
                     : static_cast<float>(texelFootprintPixels(o.camera, L.maps[static_cast<std::size_t>(m)].view,
                                                               o.view.samples[p], p % o.view.width, p / o.view.width));
         });
+        footprintMs += measure.ms();
       }
     }
     t.restart();
@@ -157,7 +161,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     for (const LightOutput& L : o.lights) vis.emplace_back(L.visibility);
     shadeFrame(o.scene, o.view, vis, o.linearRgb);
     o.timings.shade = t.ms();
-    o.timings.total = total.ms();
+    o.timings.total = total.ms() - footprintMs;
   });
   return o;
 }

@@ -125,6 +125,7 @@ struct Case {
   std::string algo;
   bool suns = false;
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.algo << (c.suns ? " under suns" : " under rect lights"); }
 
 class Conformance : public ::testing::TestWithParam<Case> {
  protected:

@@ -226,7 +226,9 @@ TEST(Cascades, EveryViewSampleFallsInExactlyOneCascadeOrItsBlendBand) {
         EXPECT_TRUE(inside(r.maps[next].view, glm::dvec3(s.wsPos))) << "pixel " << p << " band of " << c;
       }
     }
-    if (blend > 0.0) EXPECT_GT(banded, 100);
+    if (blend > 0.0) {
+      EXPECT_GT(banded, 100);
+    }
   }
 }
 

@@ -50,6 +50,7 @@ Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& options);
 
 /// Wall-clock milliseconds. light_plan, light_raster, map_build and shadow are summed
 /// over lights; light_plan is the algorithms' planning and refinement of their passes.
+/// total leaves out the texel footprint (RenderOptions::texelFootprint), a measurement.
 struct FrameTimings {
   double worldBuild = 0.0, viewRaster = 0.0, lightPlan = 0.0, lightRaster = 0.0, mapBuild = 0.0, shadow = 0.0,
          shade = 0.0, total = 0.0;
