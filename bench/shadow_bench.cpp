@@ -8,15 +8,27 @@
 // Counters: map_ms (buildMaps) and shadow_ms (computeVisibility), last iteration;
 // the benchmark time is their sum. The target compares
 //   pcss (7x7 search, 5x5 PCF) shadow + map  vs  3 x (hard shadow + map).
+//
+// BM_WarpedFrame: whole frames (FrameRenderer, 2 threads, warm: one frame rendered
+// before timing, so buffers are reused as across an animation) of the warped study's
+// methods on the sun scenes at equal map texels (--map-size 2048: one 2048^2 map, four
+// 1024^2 cascades, sixteen 512^2 pages). Counters per light stage of the last
+// iteration: plan_ms (planning and refinement), raster_ms (every light pass),
+// build_ms, shadow_ms; the benchmark time is the frame's total.
+//
+//   ./build/bench/bench_shadows --benchmark_filter=WarpedFrame --benchmark_repetitions=5
+//       --benchmark_report_aggregates_only=true   (one line)
 #include <benchmark/benchmark.h>
 
 #include "penumbra/core/parallel.h"
 
 #include <chrono>
+#include <map>
 
 #include "bench_scenes.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
+#include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
 
 namespace penumbra {
@@ -85,6 +97,58 @@ void args(benchmark::internal::Benchmark* b) {
   b->UseRealTime()->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_Shadow)->Apply(args);
+
+struct WarpedCase {
+  const char* label;
+  const char* algo;
+  std::vector<std::pair<std::string, std::string>> params;
+};
+
+const std::vector<WarpedCase>& warpedCases() {
+  static const std::vector<WarpedCase> c = {
+      {"uniform (hard)", "hard", {}},
+      {"lispsm", "lispsm", {}},
+      {"psm", "psm", {}},
+      {"cascades practical", "cascades", {}},
+      {"cascades log", "cascades", {{"split", "log"}}},
+      {"cascades + lispsm", "cascades", {{"warp", "lispsm"}}},
+      {"adaptive 16 pages", "adaptive", {}},
+      {"midpoint", "midpoint", {}},
+  };
+  return c;
+}
+
+void BM_WarpedFrame(benchmark::State& state) {
+  static const char* kScenes[] = {"sun_ground", "sun_sponza"};
+  const char* name = kScenes[state.range(0)];
+  const WarpedCase& c = warpedCases()[state.range(1)];
+  static std::map<std::string, Scene> scenes;
+  if (!scenes.count(name)) scenes[name] = loadScene(std::string(PENUMBRA_BENCH_SCENE_DIR) + "/" + name + ".json");
+  const Scene& scene = scenes[name];
+  ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
+  RenderOptions o{32, 2, CullMode::None, 0};
+  o.mapSize = glm::ivec2(2048, 2048);
+  FrameRenderer r(o);
+  (void)r.render(scene, 0, *a.algorithm);  // warm-up
+  const FrameOutput* f = nullptr;
+  for (auto _ : state) {
+    f = &r.render(scene, 0, *a.algorithm);
+    benchmark::DoNotOptimize(f->lights[0].visibility.data());
+  }
+  state.counters["plan_ms"] = f->timings.lightPlan;
+  state.counters["raster_ms"] = f->timings.lightRaster;
+  state.counters["build_ms"] = f->timings.mapBuild;
+  state.counters["shadow_ms"] = f->timings.shadow;
+  state.SetLabel(std::string(name) + " " + c.label);
+}
+
+void warpedArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"scene", "case"});
+  for (int scene : {0, 1})
+    for (int i = 0; i < static_cast<int>(warpedCases().size()); ++i) b->Args({scene, i});
+  b->UseRealTime()->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_WarpedFrame)->Apply(warpedArgs);
 
 }  // namespace
 }  // namespace penumbra

@@ -28,6 +28,7 @@
 #include <cmath>
 #include <map>
 #include <tuple>
+#include <unordered_map>
 
 #include "map_filter.h"
 #include "penumbra/core/parallel.h"
@@ -46,6 +47,10 @@ struct Page {
   int level = 0, x = 0, y = 0;
   bool operator<(const Page& o) const { return std::tie(level, y, x) < std::tie(o.level, o.y, o.x); }
   bool operator==(const Page& o) const { return level == o.level && x == o.x && y == o.y; }
+  /// A unique key (levels <= 12: x, y < 4096).
+  [[nodiscard]] std::uint64_t key() const {
+    return (static_cast<std::uint64_t>(level) << 48) | (static_cast<std::uint64_t>(y) << 24) | static_cast<std::uint64_t>(x);
+  }
 };
 
 class Adaptive final : public ShadowAlgorithm {
@@ -90,7 +95,7 @@ class Adaptive final : public ShadowAlgorithm {
         if (!atShadowEdge(s, light, map)) continue;
         if (!(texelFootprintPixels(ctx.camera, map.view, s, x, y) > 1.0)) continue;
         Page child;
-        if (!childUnder(pg, glm::dvec3(s.wsPos), child) || st.index.count(child)) continue;
+        if (!childUnder(pg, glm::dvec3(s.wsPos), child) || st.index.count(child.key())) continue;
         ++perRow[y][child];
       }
     });
@@ -152,8 +157,8 @@ class Adaptive final : public ShadowAlgorithm {
     std::size_t lightIndex = static_cast<std::size_t>(-1);
     RasterView base;
     int pageW = 1, pageH = 1;
-    std::vector<Page> pages;           // in plan order: pages[i] is map i
-    std::map<Page, int> index;         // page -> map index
+    std::vector<Page> pages;                       // in plan order: pages[i] is map i
+    std::unordered_map<std::uint64_t, int> index;  // key(page) -> map index
   };
 
   /// Registers `pg` and returns its pass.
@@ -166,7 +171,7 @@ class Adaptive final : public ShadowAlgorithm {
     pass.label = "page " + std::to_string(pg.level) + "/" + std::to_string(pg.x) + "/" + std::to_string(pg.y);
     pass.raster = raster;
     pass.view = cropView(st.base, x0, y0, x1, y1, st.pageW, st.pageH);
-    st.index[pg] = static_cast<int>(st.pages.size());
+    st.index[pg.key()] = static_cast<int>(st.pages.size());
     st.pages.push_back(pg);
     return pass;
   }
@@ -190,7 +195,7 @@ class Adaptive final : public ShadowAlgorithm {
     for (int level = 0; level <= p_.maxLevel; ++level) {
       const int n = 1 << level;
       const Page pg{level, std::min(n - 1, static_cast<int>(bx * n)), std::min(n - 1, static_cast<int>(by * n))};
-      const auto it = state_.index.find(pg);
+      const auto it = state_.index.find(pg.key());
       if (it == state_.index.end()) break;  // children exist only under existing pages
       found = it->second;
     }
