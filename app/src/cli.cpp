@@ -292,7 +292,8 @@ int cmdCompare(const CompareCliArgs& a) {
     out.commit();
   });
   if (!a.quiet)
-    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, sheet.png, truth/, <algorithm>/}\n", a.out.c_str());
+    std::fprintf(stderr, "wrote %s/{metrics.csv, metrics.json, footprint_histogram.csv, sheet.png, truth/, <algorithm>/}\n",
+                 a.out.c_str());
   return 0;
 }
 
@@ -403,6 +404,7 @@ int cmdAlgos(bool markdown) {
     std::printf("%s: %s\n", a.name.c_str(), a.summary.c_str());
     for (const auto& alias : a.aliases) std::printf("  alias: %s (the same algorithm)\n", alias.c_str());
     std::printf("  reference: %s\n", a.reference.c_str());
+    std::printf("  lights: %s\n", lightTypesText(a.lights).c_str());
     for (const auto& p : a.params) {
       std::string type = p.type == ParamType::Float ? "float" : p.type == ParamType::Int ? "int"
                          : p.type == ParamType::Bool ? "bool" : "";
@@ -452,8 +454,10 @@ int runCli(int argc, char** argv) {
   compare->add_option("--algos", ca.algos,
                       "comma-separated algorithms; name@tag makes a variant with its own --param name@tag.key=value")
       ->capture_default_str();
-  compare->add_option("--reference", ca.reference, "ground truth: reference (Embree rays) or analytic (exact)")
-      ->check(CLI::IsMember({"reference", "analytic"}))
+  compare->add_option("--reference", ca.reference,
+                      "ground truth: reference (Embree rays), afsm (alias-free shadow maps; with "
+                      "--reference-samples 1 the exact hard shadow) or analytic (exact)")
+      ->check(CLI::IsMember({"reference", "afsm", "analytic"}))
       ->capture_default_str();
   compare->add_option("--reference-samples", ca.referenceSamples,
                       "light samples of the Embree ground truth: 1, 16, 64, 128, 256, 1024 or 4096")

@@ -7,6 +7,7 @@
 #include "penumbra/core/memory.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/core/timer.h"
+#include "penumbra/raster/footprint.h"
 #include "penumbra/render/shading.h"
 
 #include <algorithm>
@@ -16,6 +17,7 @@ namespace penumbra {
 
 namespace {
 constexpr int kMaxImage = 16384;
+constexpr int kMaxRefinementRounds = 64;
 
 void checkSize(const char* name, const glm::ivec2& s) {
   if (s.x < 1 || s.y < 1 || s.x > kMaxImage || s.y > kMaxImage)
@@ -166,6 +168,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
   const RasterConfig cfg = rasterConfig();
   im.pool.execute([&] {
     const Stopwatch total;
+    double footprintMs = 0.0;
     Stopwatch t;
     buildWorldGeometry(o.scene, o.world);
     checkWorldExtent(o.scene, o.world, frame);
@@ -200,19 +203,36 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       checkInterrupt();
       const Light& light = o.scene.lights[li];
       LightOutput& L = o.lights[li];
-      L.lightRasterMs = L.mapBuildMs = L.shadowMs = 0.0;
+      L.lightPlanMs = L.lightRasterMs = L.mapBuildMs = L.shadowMs = 0.0;
 
-      // The algorithm's plan, executed here: the pipeline owns the rasterizer.
-      const std::vector<LightPass> plan =
-          algorithm.planLightPasses(LightPassContext{light, li, o.camera, o.view, o.world, cfg});
-      L.maps.resize(plan.size());
-      L.passes.resize(plan.size());
-      for (std::size_t k = 0; k < plan.size(); ++k) {
+      // The algorithm's plan, executed here: the pipeline owns the rasterizer. Then
+      // refinement rounds (adaptive maps) until the algorithm asks for no more.
+      LightPassContext ctx{light, li, o.camera, o.view, o.world, cfg};
+      t.restart();
+      std::vector<LightPass> plan = algorithm.planLightPasses(ctx);
+      L.lightPlanMs += t.ms();
+      std::size_t done = 0;
+      L.maps.clear();
+      L.passes.clear();
+      for (int round = 0; !plan.empty(); ++round) {
+        PENUMBRA_CHECK(round < kMaxRefinementRounds, "light ", li, ": more than ", kMaxRefinementRounds,
+                       " refinement rounds");
+        L.maps.resize(done + plan.size());
+        L.passes.resize(done + plan.size());
+        for (std::size_t k = 0; k < plan.size(); ++k) {
+          t.restart();
+          renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[done + k],
+                         LightMapPayloads{plan[k].triIds});
+          L.passes[done + k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
+          L.lightRasterMs += L.passes[done + k].ms;
+        }
+        done += plan.size();
         t.restart();
-        renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[k], LightMapPayloads{plan[k].triIds});
-        L.passes[k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
-        L.lightRasterMs += L.passes[k].ms;
+        ctx.rendered = L.maps;
+        plan = algorithm.refineLightPasses(ctx);
+        L.lightPlanMs += t.ms();
       }
+      o.timings.lightPlan += L.lightPlanMs;
       o.timings.lightRaster += L.lightRasterMs;
 
       std::unique_ptr<Progress> progress;
@@ -238,13 +258,29 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       else L.masks = SampleMasks{};
       const std::span<const Aov> aovs = algorithm.aovs();
       L.aovs.assign(aovs.begin(), aovs.end());
+      L.texelFootprint.clear();
+      if (im.options.texelFootprint) {
+        // A measurement, not part of the frame: its time is left out of `total`.
+        const Stopwatch measure;
+        std::vector<std::int32_t> mapIndex(o.view.samples.size(), -1);
+        if (!L.maps.empty()) algorithm.mapOfPixels(in, mapIndex);
+        L.texelFootprint.resize(o.view.samples.size());
+        parallelFor(0, o.view.samples.size(), 4096, [&](std::size_t p) {
+          const int m = mapIndex[p];
+          L.texelFootprint[p] =
+              m < 0 ? 0.0f
+                    : static_cast<float>(texelFootprintPixels(o.camera, L.maps[static_cast<std::size_t>(m)].view,
+                                                              o.view.samples[p], p % o.view.width, p / o.view.width));
+        });
+        footprintMs += measure.ms();
+      }
     }
     t.restart();
     std::vector<std::span<const float>> vis;
     for (const LightOutput& L : o.lights) vis.emplace_back(L.visibility);
     shadeFrame(o.scene, o.view, vis, o.linearRgb);
     o.timings.shade = t.ms();
-    o.timings.total = total.ms();
+    o.timings.total = total.ms() - footprintMs;
   });
   return o;
 }

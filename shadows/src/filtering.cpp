@@ -11,11 +11,11 @@
 
 namespace penumbra {
 
-ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos, const RasterView& lv,
+ReceiverLookup lookupReceiver(const ViewSample& s, const LightCentre& light, const RasterView& lv,
                               const DepthBias& bias, bool receiverPlane) {
   ReceiverLookup r;
   const glm::dvec3 p(s.wsPos), n(s.wsGeomNormal);
-  const glm::dvec3 toLight = wsLightPos - p;
+  const glm::dvec3 toLight = light.toLight(p);
   const double dist = glm::length(toLight);
   const double cosTheta = dist > 0.0 ? glm::dot(n, toLight) / dist : 1.0;
   if (cosTheta <= 0.0) {
@@ -23,13 +23,13 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos,
     return r;
   }
   const glm::dvec3 ls = lv.project(p);
-  if (!(ls.z > lv.nearPlane) || !(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return r;
+  if (!lv.inDepthRange(p) || !(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return r;
   r.kind = ReceiverLookup::Kind::Inside;
   r.sx = ls.x;
   r.sy = ls.y;
   r.z = ls.z;
-  r.texelWorld = lv.texelFootprint(ls.z);
-  const double tanTheta = std::min(slopeTangent(s, lv), bias.maxSlope);  // hard.h: the map's ray, not the centre
+  r.texelWorld = lv.texelWorldSize(p);
+  const double tanTheta = std::min(slopeTangent(s, lv, cosTheta), bias.maxSlope);  // hard.h: the map's ray
   r.bias = r.texelWorld * (bias.constant + bias.slope * tanTheta);
   r.base = r.z - r.bias;
   if (receiverPlane) {
@@ -41,7 +41,18 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const glm::dvec3& wsLightPos,
     // rays are parallel and depth changes linearly.
     const double nr = glm::dot(n, lv.basis.right), nu = glm::dot(n, lv.basis.up), nf = glm::dot(n, lv.basis.forward);
     double gx, gy;
-    if (lv.kind == ProjectionKind::Perspective) {
+    if (lv.kind == ProjectionKind::General) {
+      // The plane's depth along the texel rays one texel away, minus at the receiver.
+      auto planeDepth = [&](double x, double y) {
+        const Ray ray = lv.ray(x, y);
+        const double den = glm::dot(n, ray.dir);
+        if (!(std::abs(den) > 1e-12 * glm::length(ray.dir))) return std::numeric_limits<double>::infinity();
+        return lv.viewDepth(ray.origin + ray.dir * (glm::dot(n, p - ray.origin) / den));
+      };
+      const double d0 = planeDepth(ls.x, ls.y);
+      gx = planeDepth(ls.x + 1.0, ls.y) - d0;
+      gy = planeDepth(ls.x, ls.y + 1.0) - d0;
+    } else if (lv.kind == ProjectionKind::Perspective) {
       const double a = (2.0 * ls.x / lv.width - 1.0) * lv.tanHalfX, b = (1.0 - 2.0 * ls.y / lv.height) * lv.tanHalfY;
       const double D = nf + nr * a + nu * b, k = glm::dot(n, p - lv.wsEye);
       const double Dx = D + nr * (2.0 * lv.tanHalfX / lv.width), Dy = D - nu * (2.0 * lv.tanHalfY / lv.height);
@@ -317,8 +328,8 @@ void SummedAreaTable::boxMean(double x0, double y0, double x1, double y1, double
   y0 = std::clamp(y0, 0.0, static_cast<double>(height_));
   y1 = std::clamp(y1, 0.0, static_cast<double>(height_));
   const double area = (x1 - x0) * (y1 - y0);
-  double s11[8], s01[8], s10[8], s00[8];
-  PENUMBRA_CHECK(channels_ <= 8, "channels ", channels_);
+  double s11[32], s01[32], s10[32], s00[32];  // up to 32 channels (CSM's 2 x 16 terms)
+  PENUMBRA_CHECK(channels_ <= 32, "channels ", channels_);
   integral(x1, y1, s11);
   integral(x0, y1, s01);
   integral(x1, y0, s10);

@@ -10,35 +10,37 @@
 
 namespace penumbra {
 
-double slopeTangent(const ViewSample& s, const RasterView& lv) {
+double slopeTangent(const ViewSample& s, const RasterView& lv, double cosThetaToLight) {
   const glm::dvec3 n(s.wsGeomNormal);
   double c;
   if (lv.kind == ProjectionKind::Orthographic) {
     c = std::abs(glm::dot(n, lv.basis.forward));
-  } else {
+  } else if (lv.kind == ProjectionKind::Perspective) {
     const glm::dvec3 toEye = lv.wsEye - glm::dvec3(s.wsPos);  // (the expression the bias always used)
     const double dist = glm::length(toEye);
     c = dist > 0.0 ? std::abs(glm::dot(n, toEye) / dist) : 1.0;
+  } else {
+    c = std::abs(cosThetaToLight);
   }
   return c > 0.0 ? std::sqrt(std::max(0.0, 1.0 - c * c)) / c : std::numeric_limits<double>::infinity();
 }
 
-float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
+float hardShadowVisibility(const ViewSample& s, const LightCentre& light, const LightDepthMap& map,
                            const HardShadowParams& p) {
   if (!s.covered()) return 1.0f;
   const glm::dvec3 wsPos(s.wsPos);
-  const glm::dvec3 toLight = wsLightPos - wsPos;
+  const glm::dvec3 toLight = light.toLight(wsPos);
   const double dist = glm::length(toLight);
   const double cosTheta = dist > 0.0 ? glm::dot(glm::dvec3(s.wsGeomNormal), toLight) / dist : 1.0;
   if (cosTheta <= 0.0) return 0.0f;
   const RasterView& lv = map.view;
   const glm::dvec3 ls = lv.project(wsPos);  // (ssX, ssY, lsDepth)
-  if (!(ls.z > lv.nearPlane)) return 1.0f;
+  if (!lv.inDepthRange(wsPos)) return 1.0f;
   if (!(ls.x >= 0.0 && ls.x < lv.width && ls.y >= 0.0 && ls.y < lv.height)) return 1.0f;
   const int tx = static_cast<int>(ls.x), ty = static_cast<int>(ls.y);
-  const double tanTheta = slopeTangent(s, lv);
+  const double tanTheta = slopeTangent(s, lv, cosTheta);
   const double bias =
-      lv.texelFootprint(ls.z) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
+      lv.texelWorldSize(wsPos) * (p.constantBias + p.slopeBias * std::min(tanTheta, static_cast<double>(p.maxSlope)));
   return ls.z - bias <= map.depthAt(tx, ty) ? 1.0f : 0.0f;
 }
 
@@ -53,9 +55,9 @@ class HardShadows final : public ShadowAlgorithm {
     return {ctx.allMaps(), false, 0, 0};  // reads the map only
   }
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const glm::dvec3 lightPos(in.light.wsPosition);
+    const LightCentre light = in.light.centre();
     forEachRow(in.view, vis, [&](int y, std::span<float> row) {
-      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), lightPos, in.map(), p_);
+      for (int x = 0; x < in.view.width; ++x) row[x] = hardShadowVisibility(in.view.at(x, y), light, in.map(), p_);
     });
   }
 

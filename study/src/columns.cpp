@@ -32,10 +32,19 @@ const std::vector<ResultsColumn>& resultsMetricColumns() {
                                              "both frames (smooth motion); empty for a scene's first frame"});
     c.push_back({"sample_agreement", "fraction", "(pixel, light sample) pairs whose occlusion bit equals the truth's; "
                                                  "empty unless both keep masks over the same samples"});
-    for (const char* stage : {"shadow", "map_build", "light_raster", "view_raster", "total"}) {
+    c.push_back({"mismatch", "fraction", "covered pixels whose binary visibility (V >= 1/2) differs from the truth's "
+                                         "(aliasing against a hard truth: afsm or reference with 1 sample)"});
+    c.push_back({"mismatch_over_dark", "fraction", "covered pixels with V < 1/2 where the truth is >= 1/2"});
+    c.push_back({"mismatch_leak", "fraction", "covered pixels with V >= 1/2 where the truth is < 1/2"});
+    c.push_back({"texel_px_median", "pixels", "median texel footprint over the pixels a map decides; empty unless the "
+                                              "study sets texel_footprint, and for mapless algorithms"});
+    c.push_back({"texel_px_p90", "pixels", "90th percentile of the same"});
+    c.push_back({"texel_undersampled", "fraction", "pixels a map decides whose texel footprint exceeds one pixel"});
+    for (const char* stage : {"shadow", "map_build", "light_plan", "light_raster", "view_raster", "total"}) {
       c.push_back({std::string(stage) + "_ms", "ms", std::string("median wall time of the ") + stage +
-                                                         " stage over the cell's repetitions (shadow, map_build and "
-                                                         "light_raster: this light; view_raster, total: the frame)"});
+                                                         " stage over the cell's repetitions (shadow, map_build, "
+                                                         "light_plan and light_raster: this light; view_raster, "
+                                                         "total: the frame)"});
       c.push_back({std::string(stage) + "_ms_min", "ms", "the same, minimum over the repetitions"});
     }
     c.push_back({"fps", "1/s", "1000 / total_ms: frames per second of the whole frame"});

@@ -17,6 +17,7 @@
 #include "penumbra/study/outputs.h"
 #include "penumbra/study/runner.h"
 #include "penumbra/study/store.h"
+#include "penumbra/eval/aliasing.h"
 #include "penumbra/eval/metrics.h"
 #include "penumbra/core/error.h"
 
@@ -121,10 +122,10 @@ CompareSetup prepareCompare(const CompareRequest& req) {
       inputError("--param ", p, ": '", target, "' is not in --algos (", list, ") and is not 'truth'");
     }
   }
-  if (req.reference != "reference" && req.reference != "analytic")
-    inputError("--reference ", req.reference, ": expected reference or analytic");
+  if (req.reference != "reference" && req.reference != "analytic" && req.reference != "afsm")
+    inputError("--reference ", req.reference, ": expected reference, afsm or analytic");
   auto truthParams = splitParams("truth", req.params, false);
-  if (req.reference == "reference") {
+  if (req.reference != "analytic") {
     if (!isSupportedSampleCount(req.referenceSamples))
       inputError("--reference-samples ", req.referenceSamples, ": must be 1, 16, 64, 128, 256, 1024 or 4096");
     bool has = false;
@@ -167,7 +168,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     else spec->truth.params.emplace_back(k, v);
   {
     auto tp = spec->truth.params;
-    if (req.reference == "reference") tp.emplace_back("samples", std::to_string(spec->truth.samples));
+    if (req.reference != "analytic") tp.emplace_back("samples", std::to_string(spec->truth.samples));
     (void)make(req.reference, "truth", tp);
   }
   StudySettings& set = spec->settings;
@@ -178,6 +179,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   set.resolution = req.options.resolution;
   set.mapSize = req.options.mapSize;
   set.aovs = req.options.aovs;
+  set.texelFootprint = true;  // for the aliasing columns and footprint.png (cheap; none for mapless algorithms)
   set.scale = req.options.sizeScale;
   const Scene probe = loadScene(req.scenePath, SceneLoadOptions{memoryLimit(req.options), {}});
   std::tie(s.firstFrame, s.lastFrame) = parseFrames(req.frames, probe.frameCount(), req.scenePath.string());
@@ -194,7 +196,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   const FrameContext ctx{first, world, s.firstFrame};
   {
     auto tp = s.spec->truth.params;
-    if (req.reference == "reference") tp.emplace_back("samples", std::to_string(s.spec->truth.samples));
+    if (req.reference != "analytic") tp.emplace_back("samples", std::to_string(s.spec->truth.samples));
     make(req.reference, "truth", tp).algorithm->beginFrame(ctx);
   }
   for (const StudyAlgorithm& a : s.spec->algorithms) make(a.name, a.label, a.params).algorithm->beginFrame(ctx);
@@ -211,6 +213,8 @@ nlohmann::ordered_json metricsRows(const CellMetrics& m, const std::string& id, 
                                   {"light", l},      {"light_name", scene.lights[l].name}, {"frame", frame}};
     for (const auto& [k, v] : metricColumns(m.lights[l].m)) row[k] = v;
     row["artifacts"] = m.lights[l].artifacts.regions;
+    for (const auto& [k, v] : aliasingColumns(m.lights[l].aliasing))
+      if (k.rfind("texel_", 0) != 0) row[k] = v;  // the footprint columns are in metrics.csv
     row["sample_agreement"] = m.lights[l].sampleAgreement ? nlohmann::ordered_json(*m.lights[l].sampleAgreement)
                                                           : nlohmann::ordered_json(nullptr);
     perLight.push_back(row);
@@ -240,12 +244,14 @@ void runCompare(CompareSetup& s) {
   };
   const Scene& scene = s.scene();
   auto truthParams = spec.truth.params;
-  if (spec.truth.algorithm == "reference") truthParams.emplace_back("samples", std::to_string(spec.truth.samples));
+  if (spec.truth.algorithm != "analytic") truthParams.emplace_back("samples", std::to_string(spec.truth.samples));
   // (dump_masks as the plan decided)
   const ConfiguredAlgorithm truthAlgo = makeAlgorithm(spec.truth.algorithm, s.plan.truths.at(0).params);
-  const std::string truthLabel = spec.truth.algorithm == "reference"
-                                     ? "reference N=" + truthAlgo.params.values().at("samples")
-                                     : std::string("analytic");
+  const std::string truthLabel = spec.truth.algorithm == "analytic"
+                                     ? std::string("analytic")
+                                     : spec.truth.algorithm + " N=" + truthAlgo.params.values().at("samples");
+  std::ostringstream histogramCsv;  // footprint_histogram.csv
+  histogramCsv << "algorithm,light,frame,texel_px_low,texel_px_high,pixels\n";
   std::map<std::size_t, SheetRow> sheetRows;  // algorithm index -> first-frame row
   std::optional<SheetRow> truthRow;
   int width = 0, height = 0;
@@ -273,6 +279,17 @@ void runCompare(CompareSetup& s) {
       const std::string name = l == 0 ? "error.png" : "error_L" + std::to_string(l) + ".png";
       writePngImage(dir / name, errorHeatmap(F.lights[l].visibility, e.truthData->visibility[l], e.truthData->covered,
                                              width, height));
+    }
+    for (std::size_t l = 0; l < F.lights.size(); ++l) {
+      const std::vector<float>& fp = F.lights[l].texelFootprint;
+      if (fp.empty()) continue;
+      const AliasingMetrics am = computeAliasing(F.lights[l].visibility, F.lights[l].visibility, covered, fp, width, height);
+      for (std::size_t b = 0; b < am.histogram.counts.size(); ++b)
+        histogramCsv << alg.label << "," << l << "," << F.frame << "," << FootprintHistogram::binLow(static_cast<int>(b))
+                     << "," << FootprintHistogram::binHigh(static_cast<int>(b)) << "," << am.histogram.counts[b] << "\n";
+      if (am.footprintPixels > 0)
+        writePngImage(dir / (l == 0 ? std::string("footprint.png") : "footprint_L" + std::to_string(l) + ".png"),
+                      footprintHeatmap(fp, covered, width, height));
     }
     writeRenderDirectory(dir, F, scene, a, req.options, e.run->threads,
                          {{"command", "compare"},
@@ -317,6 +334,7 @@ void runCompare(CompareSetup& s) {
                                                 {"artifact_min_pixels", spec.settings.artifactMinPixels}}},
                                 {"rows", rows}};
   writeTextFile(req.out / "metrics.json", doc.dump(2) + "\n");
+  writeTextFile(req.out / "footprint_histogram.csv", histogramCsv.str());
 
   std::vector<SheetRow> sheet;
   if (truthRow) sheet.push_back(*truthRow);
@@ -327,13 +345,14 @@ void runCompare(CompareSetup& s) {
                 contactSheet(title, {"image", "visibility (light 0)", "V - V_ref (light 0)"}, sheet, warning));
   if (!warning.empty()) std::fprintf(stderr, "penumbra: warning: %s\n", warning.c_str());
   if (!req.quiet) {
-    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %12s %10s\n", "algorithm", "light", "RMSE", "pen. RMSE", "leak",
-                 "over-dark", "shadow ms", "agreement");
+    std::fprintf(stderr, "%-24s %6s %10s %10s %10s %10s %10s %12s %10s\n", "algorithm", "light", "RMSE", "pen. RMSE",
+                 "leak", "over-dark", "mismatch", "shadow ms", "agreement");
     for (const auto& r : out.rows)
       if (r["frame"] == s.firstFrame)
-        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %12.2f %10s\n", r["algorithm"].get<std::string>().c_str(),
-                     r["light"].get<int>(), r["rmse"].get<double>(), r["penumbra_rmse"].get<double>(),
-                     r["light_leak"].get<double>(), r["over_darkening"].get<double>(), r["shadow_ms"].get<double>(),
+        std::fprintf(stderr, "%-24s %6d %10.5f %10.5f %10.5f %10.5f %10.5f %12.2f %10s\n",
+                     r["algorithm"].get<std::string>().c_str(), r["light"].get<int>(), r["rmse"].get<double>(),
+                     r["penumbra_rmse"].get<double>(), r["light_leak"].get<double>(), r["over_darkening"].get<double>(),
+                     r["mismatch"].get<double>(), r["shadow_ms"].get<double>(),
                      r["sample_agreement"].is_null() ? "-" : fmt(r["sample_agreement"].get<double>(), 6).c_str());
   }
 }

@@ -154,6 +154,7 @@ StudyPlan planStudy(const StudySpec& spec) {
           o.mapSize = alg.mapSize ? alg.mapSize : ss.mapSize ? ss.mapSize : set.mapSize;
           o.sizeScale = set.scale;
           o.aovs = set.aovs;
+          o.texelFootprint = set.texelFootprint;
           int truthSamples = spec.truth.samples;
           for (std::size_t k = 0; k < axes.size(); ++k) {
             const SweepAxis& ax = *axes[k];
@@ -187,8 +188,8 @@ StudyPlan planStudy(const StudySpec& spec) {
           t.frame = frame;
           t.algorithm = spec.truth.algorithm;
           t.params = spec.truth.params;
+          if (t.algorithm != "analytic") setParam(t.params, "samples", std::to_string(truthSamples));
           if (t.algorithm == "reference") {
-            setParam(t.params, "samples", std::to_string(truthSamples));
             if (masks) setParam(t.params, "dump_masks", "true");
           }
           t.options = RenderOptions{};
@@ -235,6 +236,7 @@ StudyPlan planStudy(const StudySpec& spec) {
                                   {"map_size", sizeJson(o.mapSize)},
                                   {"scale", o.sizeScale},
                                   {"aovs", o.aovs},
+                                  {"texel_footprint", o.texelFootprint},
                                   {"repeat", c.repeat}};
           c.renderKey = keyOf(renderKey);
           // The label and sweep values are in the cell's key (they are in its row):

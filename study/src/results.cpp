@@ -135,7 +135,7 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
       auto tm = temporal.find(&c);
       row["temporal_instability"] =
           tm != temporal.end() && l < tm->second.size() ? ojson(tm->second[l]) : ojson(nullptr);
-      for (const char* stage : {"shadow", "map_build", "light_raster"}) {
+      for (const char* stage : {"shadow", "map_build", "light_plan", "light_raster"}) {
         const json& s = L.at(std::string(stage) + "_ms");
         row[std::string(stage) + "_ms"] = s.at("median");
         row[std::string(stage) + "_ms_min"] = s.at("min");

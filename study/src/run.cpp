@@ -40,7 +40,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   RunResult r;
   r.repeat = repeat;
   std::vector<double> world, view, shade, total, frameRaster, frameMaps, frameShadow;
-  std::vector<std::vector<double>> shadow, mapBuild, lightRaster;
+  std::vector<std::vector<double>> shadow, mapBuild, lightPlan, lightRaster;
   const double cpu0 = processCpuSeconds();
   const Stopwatch wall;
   for (int rep = 0; rep < repeat; ++rep) {
@@ -55,10 +55,12 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     const std::size_t nl = f.lights.size();
     shadow.resize(nl);
     mapBuild.resize(nl);
+    lightPlan.resize(nl);
     lightRaster.resize(nl);
     for (std::size_t l = 0; l < nl; ++l) {
       shadow[l].push_back(f.lights[l].shadowMs);
       mapBuild[l].push_back(f.lights[l].mapBuildMs);
+      lightPlan[l].push_back(f.lights[l].lightPlanMs);
       lightRaster[l].push_back(f.lights[l].lightRasterMs);
     }
     if (rep > 0) continue;
@@ -78,6 +80,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
       L.aovs = f.lights[l].aovs;
       L.counters = f.lights[l].counters;
       L.passes = f.lights[l].passes;
+      L.texelFootprint = f.lights[l].texelFootprint;
       unshadowedLuminance(f.scene, f.view, l, L.unshadowed);
     }
   }
@@ -94,6 +97,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   for (std::size_t l = 0; l < r.lights.size(); ++l) {
     r.lights[l].shadowMs = timingStats(shadow[l]);
     r.lights[l].mapBuildMs = timingStats(mapBuild[l]);
+    r.lights[l].lightPlanMs = timingStats(lightPlan[l]);
     r.lights[l].lightRasterMs = timingStats(lightRaster[l]);
   }
   return r;
@@ -165,6 +169,7 @@ LightMetrics lightMetrics(std::span<const float> v, const TruthData& t, std::siz
   m.m = computeMetrics(v, t.visibility[l], t.covered, t.width, t.height);
   m.artifacts = countArtifacts(v, t.visibility[l], t.covered, t.width, t.height, ms.artifactThreshold,
                                static_cast<std::uint64_t>(ms.artifactMinPixels));
+  m.aliasing = computeAliasing(v, t.visibility[l], t.covered, {}, t.width, t.height);
   if (l < t.overlap.size() && !t.overlap[l].empty())
     m.overlap = regionErrorStats(v, t.visibility[l], t.overlap[l], t.width, t.height);
   return m;

@@ -67,7 +67,7 @@ class RendererCache {
     k << o.tileSize << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
       << (o.resolution ? o.resolution->x : 0) << 'x' << (o.resolution ? o.resolution->y : 0) << '/'
       << (o.mapSize ? o.mapSize->x : 0) << 'x' << (o.mapSize ? o.mapSize->y : 0) << '/' << o.sizeScale << '/'
-      << o.aovs;
+      << o.aovs << '/' << o.texelFootprint;
     const std::string key = k.str();
     for (auto it = entries_.begin(); it != entries_.end(); ++it)
       if (it->first == key) {
@@ -94,6 +94,16 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
     for (const LightPassOutput& p : L.passes)
       passes.push_back({{"label", p.label}, {"tile_size", p.raster.tileSize}, {"ms", p.ms},
                         {"raster", rasterStatsJson(p.stats)}});
+    // Texel footprints depend on the render alone, so they travel with it (a stored
+    // render measured against another truth keeps them).
+    json footprint = nullptr;
+    if (!L.texelFootprint.empty()) {
+      const AliasingMetrics fm =
+          computeAliasing(L.visibility, L.visibility, run.covered, L.texelFootprint, run.width, run.height);
+      if (fm.footprintPixels > 0)
+        footprint = {{"pixels", fm.footprintPixels}, {"median", fm.footprintMedian}, {"p90", fm.footprintP90},
+                     {"undersampled", fm.undersampled}, {"histogram", fm.histogram.counts}};
+    }
     json aovs = json::array();
     for (const Aov& av : L.aovs) aovs.push_back({{"name", av.name}, {"unit", av.unit}, {"description", av.description}});
     lights.push_back({{"light", l},
@@ -103,7 +113,9 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
                       {"visibility_hash", hex64(fnv1a64(L.visibility.data(), L.visibility.size() * sizeof(float)))},
                       {"shadow_ms", timing(L.shadowMs)},
                       {"map_build_ms", timing(L.mapBuildMs)},
+                      {"light_plan_ms", timing(L.lightPlanMs)},
                       {"light_raster_ms", timing(L.lightRasterMs)},
+                      {"texel_footprint", footprint},
                       {"counters", counters},
                       {"passes", passes},
                       {"aovs", aovs}});
@@ -150,7 +162,15 @@ json cellJson(const StudyPlan& plan, const PlannedCell& c, const CellMetrics& m,
     metrics["combined_rmse"] = m.combined.rmse;
     metrics["combined_mae"] = m.combined.mae;
     if (lm.sampleAgreement) metrics["sample_agreement"] = *lm.sampleAgreement;
+    metrics["mismatch"] = lm.aliasing.mismatch;
+    metrics["mismatch_over_dark"] = lm.aliasing.overDarkening;
+    metrics["mismatch_leak"] = lm.aliasing.leak;
     json L = render.at("lights").at(l);
+    if (const json& fp = L.value("texel_footprint", json()); fp.is_object()) {
+      metrics["texel_px_median"] = fp.at("median");
+      metrics["texel_px_p90"] = fp.at("p90");
+      metrics["texel_undersampled"] = fp.at("undersampled");
+    }
     L["metrics"] = metrics;
     lights.push_back(L);
   }

@@ -219,8 +219,8 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
   // ---- truth
   if (root.has("truth")) {
     JsonNode n = root.child("truth");
-    spec.truth.algorithm = n.choice("algorithm", {"reference", "analytic"}, std::string("reference"));
-    if (spec.truth.algorithm == "reference") {
+    spec.truth.algorithm = n.choice("algorithm", {"reference", "afsm", "analytic"}, std::string("reference"));
+    if (spec.truth.algorithm != "analytic") {
       spec.truth.samples = static_cast<int>(n.integer("samples", 1, 4096, 256));
       if (!isSupportedSampleCount(spec.truth.samples))
         n.failAt("samples", "must be 1, 16, 64, 128, 256, 1024 or 4096, got ", spec.truth.samples);
@@ -234,7 +234,7 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
     }
     n.finish();
     auto params = spec.truth.params;
-    if (spec.truth.algorithm == "reference") params.emplace_back("samples", std::to_string(spec.truth.samples));
+    if (spec.truth.algorithm != "analytic") params.emplace_back("samples", std::to_string(spec.truth.samples));
     validateAlgorithm(spec.truth.algorithm, params, file, "/truth", "/truth/params");
   }
 
@@ -251,6 +251,7 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
     s.mapSize = optionalSize(n, "map_size");
     s.repeat = static_cast<int>(n.integer("repeat", 1, 1000, 1));
     s.aovs = n.boolean("aovs", true);
+    s.texelFootprint = n.boolean("texel_footprint", false);
     s.overlap = n.boolean("overlap", false);
     s.overlapSamples = static_cast<int>(n.integer("overlap_samples", 1, 4096, 16));
     if (!isSupportedSampleCount(s.overlapSamples))
@@ -323,7 +324,8 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
         } else if (a.axis == "resolution" || a.axis == "map_size") {
           (void)readSize(x, file, vp);
         } else if (a.axis == "truth_samples" || a.axis == "light_samples") {
-          if (spec.truth.algorithm != "reference") fileError(file, ptr + "/axis", a.axis, " needs a reference truth");
+          if (spec.truth.algorithm == "analytic")
+            fileError(file, ptr + "/axis", a.axis, " needs a sampled truth (reference or afsm)");
           if (!x.is_number_integer() || !isSupportedSampleCount(static_cast<int>(x.get<long long>())))
             fileError(file, vp, "must be 1, 16, 64, 128, 256, 1024 or 4096");
           if (a.axis == "light_samples")

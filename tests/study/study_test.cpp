@@ -487,7 +487,9 @@ std::vector<std::uint32_t> pixels(const std::filesystem::path& p) {
 TEST(RenderBands, MergedBandsEqualAWholeRenderForEveryAlgorithm) {
   const auto dir = test::freshTempDir("bands");
   for (const AlgorithmInfo& a : algorithmRegistry()) {
-    const std::string base = "render analytic -q --resolution 72x54 --map-size 128 --algo " + a.name +
+    // The analytic scene's rect light, or a sun for the methods made for directional lights.
+    const std::string scene = (a.lights & kAreaLights) ? "analytic" : "sun_ground";
+    const std::string base = "render " + scene + " -q --resolution 72x54 --map-size 128 --algo " + a.name +
                              (a.name == "reference" || a.name == "afsm" || a.name == "bitmask"
                                   ? " --param samples=16 --param dump_masks=true"
                                   : "") +

@@ -47,6 +47,7 @@ struct RenderOptions {
   /// band's rows are bit-identical to the same rows of a whole render.
   std::optional<glm::ivec2> rows;
   std::uint64_t maxMemory = 0;             // bytes the run may use (checkMemoryLimit, SceneLoadOptions); 0 = defaultMemoryLimit()
+  bool texelFootprint = false;             // also compute LightOutput::texelFootprint (aliasing metrics)
 };
 
 /// Rows [first, end) of shard `index` of `count` over an image `height` rows high.
@@ -91,10 +92,12 @@ void checkMemoryLimit(const MemoryEstimate& estimate, std::uint64_t limit);
 /// light map sizes). Throws InputError for a frame out of range.
 Scene sceneForRun(const Scene& scene, int frame, const RenderOptions& options);
 
-/// Wall-clock milliseconds. light_raster, map_build and shadow are summed over lights.
+/// Wall-clock milliseconds. light_plan, light_raster, map_build and shadow are summed
+/// over lights; light_plan is the algorithms' planning and refinement of their passes.
+/// total leaves out the texel footprint (RenderOptions::texelFootprint), a measurement.
 struct FrameTimings {
-  double worldBuild = 0.0, viewRaster = 0.0, lightRaster = 0.0, mapBuild = 0.0, shadow = 0.0, shade = 0.0,
-         total = 0.0;
+  double worldBuild = 0.0, viewRaster = 0.0, lightPlan = 0.0, lightRaster = 0.0, mapBuild = 0.0, shadow = 0.0,
+         shade = 0.0, total = 0.0;
 };
 
 /// One rasterized light pass.
@@ -113,7 +116,12 @@ struct LightOutput {
   Counters counters;                     // the algorithm's counters
   SampleMasks masks;                     // when the algorithm produced them (else empty)
   std::vector<Aov> aovs;                 // when RenderOptions::aovs is set and the algorithm has any
-  double lightRasterMs = 0.0, mapBuildMs = 0.0, shadowMs = 0.0;
+  /// With RenderOptions::texelFootprint: per pixel, the side in pixels of the square
+  /// with the screen area of one texel of the map that decides it (texelFootprintPixels,
+  /// raster/footprint.h); 0 where no map does (background, outside every map, mapless
+  /// algorithms). Else empty.
+  std::vector<float> texelFootprint;
+  double lightPlanMs = 0.0, lightRasterMs = 0.0, mapBuildMs = 0.0, shadowMs = 0.0;
 };
 
 struct FrameOutput {

@@ -17,9 +17,12 @@
 // and 19.6% of two_objects' pixels were over-darkened by acne with an
 // orthographic map.
 //
-// Receivers facing away from the light's centre (as shading sees it) are in their
-// own shadow: V = 0. Receivers outside the map's frustum (behind its near plane or
-// projecting outside the image) get V = 1.
+// Receivers facing away from the light (cos(theta) <= 0 to the light's centre, or
+// to a directional light's direction) are in their own shadow: V = 0. Receivers
+// outside the map's frustum (behind its near plane or projecting outside the image)
+// get V = 1. Any map view works: for General (warped) views the texel size is
+// RasterView::texelWorldSize at the receiver and theta is measured to the light
+// (their rays are neither parallel nor through one eye in world space).
 #pragma once
 
 #include "penumbra/shadows/algorithm.h"
@@ -33,12 +36,14 @@ struct HardShadowParams {
 };
 
 /// tan(theta) of the slope term: theta between the sample's geometric normal and
-/// the map's ray through it (RasterView::rayDirection); +inf for a ray along the
-/// surface. Shared by every map-based algorithm's bias.
-double slopeTangent(const ViewSample& s, const RasterView& lightView);
+/// the map's ray through it (RasterView::rayDirection) for perspective and
+/// orthographic views; for General views, the angle whose cosine is
+/// `cosThetaToLight` (to the light's centre or a sun's direction). +inf for a ray
+/// along the surface. Shared by every map-based algorithm's bias.
+double slopeTangent(const ViewSample& s, const RasterView& lightView, double cosThetaToLight);
 
 /// Pure kernel: visibility of one view sample.
-float hardShadowVisibility(const ViewSample& s, const glm::dvec3& wsLightPos, const LightDepthMap& map,
+float hardShadowVisibility(const ViewSample& s, const LightCentre& light, const LightDepthMap& map,
                            const HardShadowParams& p);
 
 

@@ -11,6 +11,7 @@
 
 #include <glm/glm.hpp>
 
+#include "penumbra/eval/aliasing.h"
 #include "penumbra/eval/metrics.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/shadows/registry.h"
@@ -31,7 +32,8 @@ struct LightRun {
   Counters counters;
   std::vector<LightPassOutput> passes;
   std::vector<float> unshadowed;  // render/shading.h unshadowedLuminance, the combined-metric weights
-  TimingStats shadowMs, mapBuildMs, lightRasterMs;
+  std::vector<float> texelFootprint;  // RenderOptions::texelFootprint: pixels per texel side, 0 where no map decides
+  TimingStats shadowMs, mapBuildMs, lightPlanMs, lightRasterMs;
 };
 
 /// What one run produced (the first repetition's output; every repetition is
@@ -85,6 +87,7 @@ struct LightMetrics {
   ArtifactCount artifacts;
   std::optional<ErrorStats> overlap;      // when the truth has overlap regions
   std::optional<double> sampleAgreement;  // when both keep masks over the same samples
+  AliasingMetrics aliasing;               // binary mismatch against the truth (no footprint: see renderMeta)
 };
 struct CellMetrics {
   std::vector<LightMetrics> lights;

@@ -82,6 +82,7 @@ struct StudySettings {
   std::optional<glm::ivec2> mapSize;     // study-wide map override (a scene's own wins)
   int repeat = 1;                        // timed renders per cell; medians and minima reported
   bool aovs = true;                      // keep algorithms' AOVs for the report
+  bool texelFootprint = false;           // measure texel footprints (texel_px_* columns; docs/metrics.md)
   bool overlap = false;                  // compute the overlap-region metrics (per-occluder truth)
   int overlapSamples = 16;               // light samples of the per-occluder visibility
   float artifactThreshold = 0.1f;        // |V - V_ref| above this is an artifact pixel
