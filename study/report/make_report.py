@@ -209,37 +209,54 @@ class Report:
         return self.save(fig, "temporal_%d.png" % index)
 
     def custom_plot(self, spec, index):
+        """One line per configuration; for several scenes (x not 'triangles'), one
+        panel per scene so that lines of different scenes never share axes."""
         x, y = spec["x"], spec["y"]
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
-        lines = {}
-        for r in self.rows:
-            if x == "frame":
-                xv = r["frame"]
-            elif x == "triangles":
-                xv = r.get("triangles")
-            else:
-                xv = axis_number(r.get(x))
-            if xv is None:
-                continue
-            other = [a for a in self.sweep if a != x]
-            key = (r["algorithm"],) + tuple(r.get(a) for a in other) + ((r["scene"],) if x != "triangles" else ())
-            lines.setdefault(key, {}).setdefault(xv, []).append(r.get(y))
-        for key, pts in sorted(lines.items(), key=lambda kv: str(kv[0])):
-            xs = sorted(pts)
-            ys = [mean(pts[v]) for v in xs]
-            if all(v is None for v in ys):
-                continue
-            ax.plot(xs, [v if v is not None else float("nan") for v in ys], marker="o",
-                    label=" ".join(str(k) for k in key if k is not None))
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
-        if spec.get("log_x"):
-            ax.set_xscale("log")
-        if spec.get("log_y"):
-            ax.set_yscale("log")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-        ax.set_title(spec["title"])
+        per_scene = x != "triangles"
+        scenes = sorted({r["scene"] for r in self.rows}) if per_scene else [None]
+        ncols = min(2, len(scenes))
+        nrows = (len(scenes) + ncols - 1) // ncols
+        fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 if ncols == 1 else 11, 4.2 if nrows == 1 else 3.4 * nrows),
+                                 squeeze=False)
+        other = [a for a in self.sweep if a != x]
+        for si, scene in enumerate(scenes):
+            ax = axes[si // ncols][si % ncols]
+            lines = {}
+            for r in self.rows:
+                if scene is not None and r["scene"] != scene:
+                    continue
+                if x == "frame":
+                    xv = r["frame"]
+                elif x == "triangles":
+                    xv = r.get("triangles")
+                else:
+                    xv = axis_number(r.get(x))
+                if xv is None:
+                    continue
+                key = (r["algorithm"],) + tuple(r.get(a) for a in other)
+                lines.setdefault(key, {}).setdefault(xv, []).append(r.get(y))
+            for key, pts in sorted(lines.items(), key=lambda kv: str(kv[0])):
+                xs = sorted(pts)
+                ys = [mean(pts[v]) for v in xs]
+                if all(v is None for v in ys):
+                    continue
+                ax.plot(xs, [v if v is not None else float("nan") for v in ys], marker="o",
+                        label=" ".join(str(k) for k in key if k is not None))
+            ax.set_xlabel(x)
+            ax.set_ylabel(y)
+            if spec.get("log_x"):
+                ax.set_xscale("log")
+            if spec.get("log_y"):
+                ax.set_yscale("log")
+            ax.grid(True, alpha=0.3)
+            if scene is not None:
+                ax.set_title(scene, fontsize=9)
+            if si == 0:
+                ax.legend(fontsize=7)
+        for si in range(len(scenes), nrows * ncols):
+            axes[si // ncols][si % ncols].set_visible(False)
+        fig.suptitle(spec["title"])
+        fig.tight_layout(rect=(0, 0, 1, 0.95))
         return self.save(fig, "custom_%d.png" % index)
 
     # ---- HTML -------------------------------------------------------------------
