@@ -159,5 +159,40 @@ void buildWorldGeometry(const Scene& scene, WorldGeometry& out) {
   out.boundsMax = hi;
 }
 
+std::vector<ReceiverPlane> receiverPlanes(const Scene& scene) {
+  std::vector<ReceiverPlane> out;
+  for (std::size_t oi = 0; oi < scene.objects.size(); ++oi) {
+    const Object& o = scene.objects[oi];
+    if (!o.receiver) continue;
+    const glm::dmat4 M = o.transform.matrix();
+    const glm::dmat3 N = glm::transpose(glm::inverse(glm::dmat3(M)));
+    ReceiverPlane r;
+    r.object = oi;
+    r.wsPoint = glm::dvec3(M * glm::dvec4(glm::dvec3(o.receiver->osPoint), 1.0));
+    r.wsNormal = glm::normalize(N * glm::dvec3(o.receiver->osNormal));
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<std::int32_t> receiverTriangles(const Scene& scene, const WorldGeometry& world,
+                                            const std::vector<ReceiverPlane>& receivers) {
+  std::vector<std::int32_t> out(world.triangles.size(), kNoReceiver);
+  if (receivers.empty()) return out;
+  std::vector<std::int32_t> ofObject(scene.objects.size(), kNoReceiver);
+  for (std::size_t r = 0; r < receivers.size(); ++r) ofObject[receivers[r].object] = static_cast<std::int32_t>(r);
+  const double tolerance = 1e-5 * std::max(1.0, world.diameter());
+  for (std::size_t t = 0; t < world.triangles.size(); ++t) {
+    const std::int32_t r = ofObject[world.triObject[t]];
+    if (r == kNoReceiver) continue;
+    const ReceiverPlane& p = receivers[static_cast<std::size_t>(r)];
+    bool onPlane = true;
+    for (int k = 0; k < 3; ++k)
+      onPlane = onPlane && std::abs(glm::dot(glm::dvec3(world.wsPositions[world.triangles[t][k]]) - p.wsPoint,
+                                             p.wsNormal)) <= tolerance;
+    if (onPlane) out[t] = r;
+  }
+  return out;
+}
 
 }  // namespace penumbra

@@ -240,6 +240,42 @@ std::filesystem::path expandMeshPath(const std::string& raw) {
   return meshDir() / rest;
 }
 
+/// `receiver`: true on a plane or quad primitive (its plane), or the name of a box
+/// face ("+x", "-x", "+y", "-y", "+z", "-z": the face on that side of the box's
+/// centre, in object space; "-y" is a room's floor). Projection shadows fall only on
+/// planes, so nothing else can be a receiver.
+void readReceiver(Node& n, const std::string& kind, const TriangleMesh& mesh, Object& o) {
+  const json& v = n.raw("receiver");
+  if (kind == "plane" || kind == "quad") {
+    if (!v.is_boolean()) n.failAt("receiver", "expected true or false for a ", kind, " primitive, got ", Node::describe(v));
+    if (v.get<bool>()) o.receiver = ReceiverMark{{0.0f, 0.0f, 0.0f}, {0.0f, 1.0f, 0.0f}, "plane"};
+    return;
+  }
+  if (kind == "box") {
+    const std::vector<std::string> faces = {"+x", "-x", "+y", "-y", "+z", "-z"};
+    const std::string f = v.is_string() ? v.get<std::string>() : std::string();
+    const auto it = std::find(faces.begin(), faces.end(), f);
+    if (it == faces.end())
+      n.failAt("receiver", "a box receiver names one face: \"+x\", \"-x\", \"+y\", \"-y\", \"+z\" or \"-z\" (got ",
+               v.is_string() ? "'" + f + "'" : Node::describe(v), ")");
+    const int axis = static_cast<int>(it - faces.begin()) / 2;
+    const float sign = (it - faces.begin()) % 2 == 0 ? 1.0f : -1.0f;
+    // The box is centred at the origin; its half extent along the axis is the largest
+    // |coordinate| of its vertices on that axis.
+    float half = 0.0f;
+    for (const glm::vec3& p : mesh.positions) half = std::max(half, std::abs(p[axis]));
+    ReceiverMark m;
+    m.osPoint[axis] = sign * half;
+    m.osNormal = glm::vec3(0.0f);
+    m.osNormal[axis] = sign;
+    m.face = f;
+    o.receiver = m;
+    return;
+  }
+  n.failAt("receiver", "only plane and quad primitives (true) and box faces (\"-y\", ...) can be receivers: "
+                       "projection shadows fall on planes; this object is a ", kind);
+}
+
 Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<MeshInfo>& meshes) {
   Object o;
   o.name = n.string("name", "");
@@ -285,6 +321,7 @@ Object readObject(Node& n, const std::filesystem::path& sceneDir, std::vector<Me
       mesh = makeSphere(r, seg, rings);
     }
   }
+  if (n.has("receiver")) readReceiver(n, hasPrim ? o.source.substr(10) : "mesh", mesh, o);
   mesh.closed = isClosedManifold(mesh);
   o.mesh = std::make_shared<const TriangleMesh>(std::move(mesh));
   n.finish();
@@ -468,6 +505,9 @@ Scene parseScene(const std::string& text, const std::filesystem::path& path) {
     if (s.camera.fovYDeg >= 179.0f) c.failAt("fov_y_deg", "must be below 179 degrees, got ", s.camera.fovYDeg);
     std::tie(s.camera.width, s.camera.height) = readResolution(c, "resolution", {640, 480});
     s.camera.nearPlane = static_cast<float>(c.nonNegative("near", 0.0));
+    s.camera.gaze = c.vec2("gaze", glm::vec2(0.5f, 0.5f));
+    if (!(s.camera.gaze.x >= 0.0f && s.camera.gaze.x <= 1.0f && s.camera.gaze.y >= 0.0f && s.camera.gaze.y <= 1.0f))
+      c.failAt("gaze", "normalised screen coordinates must be in [0, 1], got [", s.camera.gaze.x, ", ", s.camera.gaze.y, "]");
     c.finish();
   }
 

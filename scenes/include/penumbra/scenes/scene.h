@@ -57,6 +57,10 @@ struct Camera {
   int width = 640;        // pixels, 1..16384
   int height = 480;       // pixels, 1..16384
   float nearPlane = 0.0f;  // scene units; 0 = automatic (1e-4 × scene diameter)
+  /// Where the viewer looks, in normalised screen coordinates: x from 0 (left edge) to
+  /// 1 (right edge), y from 0 (top) to 1 (bottom). The image centre by default. Only
+  /// the periphery term of projection-shadow priorities reads it (shadows/projection_shadows.h).
+  glm::vec2 gaze{0.5f, 0.5f};
 };
 
 /// Rect, Disk or Point (the emitter shapes of core/sampling.h).
@@ -94,12 +98,23 @@ struct Light {
   [[nodiscard]] double worldSize() const;
 };
 
+/// A receiver plane in object space: the plane through `osPoint` with unit normal
+/// `osNormal`. Projection shadows (shadows/projection_shadows.h) fall only on the
+/// triangles of the marked object that lie in this plane (docs/scenes.md: the
+/// `receiver` key of a plane, quad or box primitive).
+struct ReceiverMark {
+  glm::vec3 osPoint{0.0f};
+  glm::vec3 osNormal{0.0f, 1.0f, 0.0f};
+  std::string face;  // "plane" for plane/quad primitives, else the box face ("-y", "+x", ...)
+};
+
 struct Object {
   std::string name;
   std::shared_ptr<const TriangleMesh> mesh;  // object space
   Transform transform;
   glm::vec3 albedo{0.8f};  // linear RGB in [0,1]
   std::string source;      // "mesh <path>" or "primitive <kind>", for reports
+  std::optional<ReceiverMark> receiver;  // set when the scene file marks the object as a receiver
 };
 
 enum class Interpolation { Linear, Smooth };
@@ -154,6 +169,25 @@ struct WorldGeometry {
 
   [[nodiscard]] double diameter() const { return glm::length(glm::dvec3(boundsMax - boundsMin)); }
 };
+
+/// A receiver plane in world space at the scene's current frame.
+struct ReceiverPlane {
+  std::size_t object = 0;  // index into Scene::objects
+  glm::dvec3 wsPoint{0.0};
+  glm::dvec3 wsNormal{0.0, 1.0, 0.0};  // unit; its sign is the object's, not the light's side
+};
+
+/// The receiver planes of `scene` (evaluated at a frame), in object order.
+std::vector<ReceiverPlane> receiverPlanes(const Scene& scene);
+
+inline constexpr std::int32_t kNoReceiver = -1;
+
+/// For every triangle of `world` (built from `scene`), the index into `receivers` of
+/// the receiver it belongs to: a triangle of a receiver's object whose three vertices
+/// lie within 1e-5 x max(1, world diameter) of the receiver's plane. kNoReceiver for
+/// every other triangle.
+std::vector<std::int32_t> receiverTriangles(const Scene& scene, const WorldGeometry& world,
+                                            const std::vector<ReceiverPlane>& receivers);
 
 /// Transforms every object of `scene` to world space. Reuses `out`'s storage, so
 /// calling it once per frame does not allocate after the first frame.
