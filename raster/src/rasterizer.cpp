@@ -217,7 +217,8 @@ struct TileRasterizer::Impl {
   PerThread<Scratch> scratch;
 
   // Appends the setup of one snapped triangle, or counts why it was dropped.
-  static void setupTriangle(const ScreenVert (&v)[3], std::uint32_t prim, const RasterView& view,
+  // `area` is the pixel rectangle drawn into: the image, or the scissor within it.
+  static void setupTriangle(const ScreenVert (&v)[3], std::uint32_t prim, const PixelRect& area,
                             const RasterConfig& cfg, ChunkOut& out) {
     std::int32_t X[3] = {v[0].X, v[1].X, v[2].X}, Y[3] = {v[0].Y, v[1].Y, v[2].Y};
     double d[3] = {v[0].d, v[1].d, v[2].d};
@@ -258,11 +259,11 @@ struct TileRasterizer::Impl {
       py0 = floorDiv(minY - kHalf + kSub - 1, kSub);
       py1 = floorDiv(maxY - kHalf, kSub);
     }
-    px0 = std::max<std::int64_t>(px0, 0);
-    py0 = std::max<std::int64_t>(py0, 0);
-    px1 = std::min<std::int64_t>(px1, view.width - 1);
-    py1 = std::min<std::int64_t>(py1, view.height - 1);
-    if (px0 > px1 || py0 > py1) return;  // covers no pixel (centre) of the image
+    px0 = std::max<std::int64_t>(px0, area.x0);
+    py0 = std::max<std::int64_t>(py0, area.y0);
+    px1 = std::min<std::int64_t>(px1, area.x1 - 1);
+    py1 = std::min<std::int64_t>(py1, area.y1 - 1);
+    if (px0 > px1 || py0 > py1) return;  // covers no pixel (centre) of the image (or scissor)
     t.minPx = static_cast<std::int16_t>(px0);
     t.maxPx = static_cast<std::int16_t>(px1);
     t.minPy = static_cast<std::int16_t>(py0);
@@ -330,6 +331,13 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   Impl& im = *impl_;
   RasterStats st;
   st.trianglesIn = triangles.size();
+  PixelRect area{0, 0, view.width, view.height};
+  if (cfg.scissor) {
+    area.x0 = std::clamp(cfg.scissor->x0, 0, view.width);
+    area.x1 = std::clamp(cfg.scissor->x1, area.x0, view.width);
+    area.y0 = std::clamp(cfg.scissor->y0, 0, view.height);
+    area.y1 = std::clamp(cfg.scissor->y1, area.y0, view.height);
+  }
 
   // ---- 1+2. Transform, clip, set up -------------------------------------------------
   Stopwatch watch;
@@ -364,7 +372,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
       const unsigned need = (o0 | o1 | o2) & kClipMask;
       if (!need) {
         const ScreenVert v[3] = {im.screen[tri.x], im.screen[tri.y], im.screen[tri.z]};
-        Impl::setupTriangle(v, prim, view, cfg, out);
+        Impl::setupTriangle(v, prim, area, cfg, out);
         continue;
       }
       ++out.stats.clipped;
@@ -374,7 +382,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
       for (int k = 0; k < n; ++k) sv[k] = snapVertex(poly[k], view);
       for (int k = 1; k + 1 < n; ++k) {
         const ScreenVert v[3] = {sv[0], sv[k], sv[k + 1]};
-        Impl::setupTriangle(v, prim, view, cfg, out);
+        Impl::setupTriangle(v, prim, area, cfg, out);
       }
     }
   });
@@ -415,7 +423,14 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   im.scratch.prepare();
   im.scratch.forEach([](Scratch& s) { s.msRaster = s.msResolve = 0.0; });
   const bool conservative = cfg.conservative;
-  parallelFor(0, numTiles, 1, [&](std::size_t tile) {
+  // The tiles meeting `area` (all of them without a scissor), on the image's grid.
+  const int atx0 = area.x0 / T, aty0 = area.y0 / T;
+  const int atx1 = area.empty() ? atx0 : (area.x1 + T - 1) / T, aty1 = area.empty() ? aty0 : (area.y1 + T - 1) / T;
+  const int areaTilesX = atx1 - atx0;
+  const std::size_t areaTiles = static_cast<std::size_t>(areaTilesX) * static_cast<std::size_t>(aty1 - aty0);
+  parallelFor(0, areaTiles, 1, [&](std::size_t areaTile) {
+    const std::size_t tile = static_cast<std::size_t>(aty0 + static_cast<int>(areaTile / areaTilesX)) * tilesX +
+                             static_cast<std::size_t>(atx0 + static_cast<int>(areaTile % areaTilesX));
     Scratch& s = im.scratch.local();
     if (s.depth.size() < static_cast<std::size_t>(T) * T) {
       s.depth.resize(static_cast<std::size_t>(T) * T);
@@ -432,7 +447,14 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
     for (const SetupTri* t : im.bins.bin(tile)) rasterizeInTile(*t, conservative, x0, y0, x1, y1, w, depth, prim);
     const double msRaster = tileWatch.ms();
-    resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
+    if (!cfg.scissor) {
+      resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim});
+    } else {
+      const int cx0 = std::max(x0, area.x0), cy0 = std::max(y0, area.y0);
+      const int cx1 = std::min(x1, area.x1), cy1 = std::min(y1, area.y1);
+      const std::size_t off = static_cast<std::size_t>(cy0 - y0) * w + static_cast<std::size_t>(cx0 - x0);
+      resolver.resolveTile(TileView{cx0, cy0, cx1 - cx0, cy1 - cy0, w, depth + off, prim + off});
+    }
     const double msTotal = tileWatch.ms();
     s.msRaster += msRaster;
     s.msResolve += msTotal - msRaster;

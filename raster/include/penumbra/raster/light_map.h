@@ -10,6 +10,14 @@
 //  * The payload is pluggable: renderLightMap runs extra TileResolvers on every
 //    finished tile, so later algorithms can add channels (moments, ...) in the same
 //    pass instead of re-rasterizing.
+//  * A pass drawn with a scissor (RasterConfig::scissor) stores only the scissor's
+//    texels: `window` is that rectangle of the image and the buffers hold
+//    window.width() x window.height() values, row-major from the window's top-left.
+//    Without a scissor the window is the whole image and the buffers are indexed
+//    y * width() + x, as every map-based algorithm does. depthAt/triIdAt take image
+//    coordinates inside the window in both cases.
+//  * The view need not be a light's: the pipeline also draws passes of an
+//    algorithm's own geometry from the camera (shadows/algorithm.h, LightPass).
 #pragma once
 
 #include <cstdint>
@@ -24,12 +32,19 @@ namespace penumbra {
 
 struct LightDepthMap {
   RasterView view;
-  std::vector<float> lsDepth;          // width * height, row-major
+  PixelRect window;                    // the stored texels: the whole image, or the pass's scissor within it
+  std::vector<float> lsDepth;          // window.width() * window.height(), row-major (the whole image: width * height)
   std::vector<std::uint32_t> triId;    // nearest triangle per texel (kNoPrim if none); empty unless requested
 
   [[nodiscard]] int width() const { return view.width; }
   [[nodiscard]] int height() const { return view.height; }
-  [[nodiscard]] float depthAt(int x, int y) const { return lsDepth[static_cast<std::size_t>(y) * view.width + x]; }
+  [[nodiscard]] std::size_t index(int x, int y) const {
+    return static_cast<std::size_t>(y - window.y0) * static_cast<std::size_t>(window.width()) +
+           static_cast<std::size_t>(x - window.x0);
+  }
+  /// (x, y) in image coordinates, inside `window`.
+  [[nodiscard]] float depthAt(int x, int y) const { return lsDepth[index(x, y)]; }
+  [[nodiscard]] std::uint32_t triIdAt(int x, int y) const { return triId[index(x, y)]; }
 };
 
 /// Writes lsDepth of each finished tile.
@@ -72,5 +87,10 @@ struct LightMapPayloads {
 /// Renders the light's depth map (and any extra payloads) for `lightView`.
 void renderLightMap(TileRasterizer& rasterizer, const RasterView& lightView, const WorldGeometry& world,
                     const RasterConfig& config, LightDepthMap& out, const LightMapPayloads& payloads = {});
+/// The same for any triangles (indices into `wsPositions`): the map of a pass that
+/// draws an algorithm's own geometry; triId then indexes `triangles`.
+void renderLightMap(TileRasterizer& rasterizer, const RasterView& view, std::span<const glm::vec3> wsPositions,
+                    std::span<const glm::uvec3> triangles, const RasterConfig& config, LightDepthMap& out,
+                    const LightMapPayloads& payloads = {});
 
 }  // namespace penumbra

@@ -38,6 +38,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -51,10 +52,29 @@ inline constexpr std::uint32_t kNoPrim = 0xffffffffu;
 
 enum class CullMode { None, Back, Front };  // front faces are counter-clockwise seen from the eye
 
+/// A pixel rectangle [x0, x1) x [y0, y1) of an image.
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  [[nodiscard]] int width() const { return x1 - x0; }
+  [[nodiscard]] int height() const { return y1 - y0; }
+  [[nodiscard]] bool empty() const { return x1 <= x0 || y1 <= y0; }
+  [[nodiscard]] std::size_t pixels() const {
+    return empty() ? 0 : static_cast<std::size_t>(width()) * static_cast<std::size_t>(height());
+  }
+  [[nodiscard]] bool contains(int x, int y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
+  friend bool operator==(const PixelRect&, const PixelRect&) = default;
+};
+
 struct RasterConfig {
   int tileSize = 32;              // pixels, square tiles, 4..256
   CullMode cull = CullMode::None;
   bool conservative = false;      // every pixel the triangle touches at all
+  /// The scissor test (as in OpenGL): only pixels inside the rectangle (clamped to
+  /// the image) are rasterized, and only the tiles meeting it are handed to the
+  /// resolver, each clipped to it. Unset = the whole image. Coverage and depth of a
+  /// pixel inside the scissor are the same as without it (tiles stay on the
+  /// image's grid), so a scissored draw is the unscissored one restricted to it.
+  std::optional<PixelRect> scissor;
 };
 
 struct RasterStats {
@@ -74,7 +94,8 @@ struct RasterStats {
   double msTransformSetup = 0.0, msBinning = 0.0, msRaster = 0.0, msResolve = 0.0;
 };
 
-/// A finished tile handed to a TileResolver. Row-major, `stride` values per row.
+/// A finished tile handed to a TileResolver (clipped to the scissor, if any).
+/// Row-major, `stride` values per row.
 struct TileView {
   int x0 = 0, y0 = 0;          // top-left pixel of the tile
   int width = 0, height = 0;   // may be smaller than the tile size at the image border
@@ -99,7 +120,7 @@ class TileRasterizer {
   TileRasterizer& operator=(const TileRasterizer&) = delete;
 
   /// Rasterizes `triangles` (indices into `wsPositions`) into `view`'s image and
-  /// hands every tile of the image to `resolver`. Prim ids are indices into
+  /// hands every tile of the image (of the scissor, if set) to `resolver`. Prim ids are indices into
   /// `triangles`. Runs in the calling thread's TBB arena.
   void draw(const RasterView& view, std::span<const glm::vec3> wsPositions,
             std::span<const glm::uvec3> triangles, const RasterConfig& config, TileResolver& resolver);
