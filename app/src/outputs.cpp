@@ -159,12 +159,15 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
     const LightOutput& L = f.lights[l];
     const char* shape = light.shape == LightShape::Rect ? "rect" : light.shape == LightShape::Disk ? "disk" : "point";
     nlohmann::json passes = nlohmann::json::array();
-    for (std::size_t k = 0; k < L.passes.size(); ++k)
+    for (std::size_t k = 0; k < L.passes.size(); ++k) {
       passes.push_back({{"label", L.passes[k].label},
                         {"resolution", {L.maps[k].width(), L.maps[k].height()}},
                         {"tile_size", L.passes[k].raster.tileSize},
                         {"ms", L.passes[k].ms},
                         {"raster", rasterStatsJson(L.passes[k].stats)}});
+      if (const auto& w = L.maps[k].window; L.passes[k].raster.scissor)
+        passes.back()["scissor"] = {w.x0, w.y0, w.x1, w.y1};
+    }
     lights.push_back({{"name", light.name}, {"shape", shape}, {"passes", passes}});
   }
   std::ostringstream vh;
@@ -251,6 +254,7 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
     counters.push_back(c);
   }
   stats["algorithm_counters"] = counters;
+  if (!f.algorithmReport.is_null()) stats["algorithm_report"] = f.algorithmReport;
   stats.merge_patch(extra);
   files.push_back("stats.json");
   stats["outputs"] = files;

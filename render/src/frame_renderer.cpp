@@ -76,7 +76,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
     o.timings.viewRaster = t.ms();
 
     t.restart();
-    algorithm.beginFrame(FrameContext{o.scene, o.world, frame});
+    algorithm.beginFrame(FrameContext{o.scene, o.world, frame, im.options.seed});
     o.timings.mapBuild += t.ms();
 
     const std::size_t nl = o.scene.lights.size();
@@ -93,7 +93,11 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       L.passes.resize(plan.size());
       for (std::size_t k = 0; k < plan.size(); ++k) {
         t.restart();
-        renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[k], LightMapPayloads{plan[k].triIds});
+        if (plan[k].geometry)
+          renderLightMap(im.raster, plan[k].view, plan[k].geometry->wsPositions, plan[k].geometry->triangles,
+                         plan[k].raster, L.maps[k], LightMapPayloads{plan[k].triIds});
+        else
+          renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[k], LightMapPayloads{plan[k].triIds});
         L.passes[k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
         L.lightRasterMs += L.passes[k].ms;
       }
@@ -120,6 +124,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       if (const SampleMasks* m = algorithm.sampleMasks()) L.masks = *m;
       else L.masks = SampleMasks{};
     }
+    o.algorithmReport = algorithm.frameReport();
     t.restart();
     std::vector<std::span<const float>> vis;
     for (const LightOutput& L : o.lights) vis.emplace_back(L.visibility);

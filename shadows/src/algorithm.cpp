@@ -1,5 +1,7 @@
 #include "penumbra/shadows/algorithm.h"
 
+#include <nlohmann/json.hpp>
+
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 
@@ -12,6 +14,8 @@ LightPass defaultLightPass(const LightPassContext& ctx) {
   p.raster = ctx.raster;
   return p;
 }
+
+nlohmann::json ShadowAlgorithm::frameReport() const { return nullptr; }
 
 void forEachRow(const ViewSampleBuffer& view, std::span<float> visibility,
                 const std::function<void(int y, std::span<float> row)>& fn, Progress* progress) {

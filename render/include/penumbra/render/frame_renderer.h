@@ -19,6 +19,7 @@
 #include <vector>
 
 #include <glm/glm.hpp>
+#include <nlohmann/json.hpp>
 
 #include "penumbra/core/counters.h"
 #include "penumbra/raster/light_map.h"
@@ -81,6 +82,7 @@ struct FrameOutput {
   std::vector<LightOutput> lights;  // one per scene light
   std::vector<glm::vec3> linearRgb;
   FrameTimings timings;
+  nlohmann::json algorithmReport;  // ShadowAlgorithm::frameReport() of this frame (null if none)
 };
 
 class FrameRenderer {

@@ -20,7 +20,10 @@
 // measured the same way. The default plan is one pass from the light's map settings
 // (LightMapSettings in scenes/scene.h, after the run's map-size override); an
 // algorithm that reads no map (Embree rays, analytic visibility) plans none and is
-// charged nothing for it, and a cascaded method plans one pass per cascade.
+// charged nothing for it, and a cascaded method plans one pass per cascade. A pass
+// may also draw the algorithm's own triangles instead of the scene (LightPass::
+// geometry), from any view: projection shadows draw their shadow polygons from the
+// camera onto the receiver planes, scissored to the shadows' screen bounds.
 //
 // Threading: kernels are pure functions of their inputs. Per-pixel work runs through
 // forEachRow below, and anything else through core/parallel.h; an algorithm never
@@ -33,6 +36,8 @@
 #include <span>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include "penumbra/core/counters.h"
 #include "penumbra/core/error.h"
@@ -48,6 +53,7 @@ struct FrameContext {
   const Scene& scene;  // evaluated at the frame, with the run's overrides applied
   const WorldGeometry& world;
   int frame = 0;
+  std::uint64_t seed = 0;  // the run's base seed, as in ShadowInputs::seed
 };
 
 /// Per-sample occlusion of one light: for pixel p, bit i of the words
@@ -75,12 +81,25 @@ struct SampleMasks {
   }
 };
 
-/// One light-space pass an algorithm asks the pipeline to rasterize.
+/// Triangles a pass draws instead of the scene: world-space positions and index
+/// triples into them. The pass's map then holds, per texel, the depth of and
+/// (with triIds) the index into `triangles` of the nearest of them.
+struct PassGeometry {
+  std::vector<glm::vec3> wsPositions;
+  std::vector<glm::uvec3> triangles;
+};
+
+/// One pass an algorithm asks the pipeline to rasterize for a light.
 struct LightPass {
   std::string label = "map";  // names the pass in stats.json ("map", "cascade 0", ...)
-  RasterView view;            // light-space view; its width x height is the map's resolution
-  RasterConfig raster;        // tile size, culling and coverage of this pass
+  RasterView view;            // usually light-space; its width x height is the map's resolution
+  RasterConfig raster;        // tile size, culling, coverage and scissor of this pass
   bool triIds = false;        // also keep the nearest triangle of every texel (LightDepthMap::triId)
+  /// null: the pass draws the scene (WorldGeometry), as every shadow map does. Set:
+  /// it draws these triangles instead, e.g. shadow polygons seen from the camera.
+  /// Such a pass is not a map of the scene, so the frustum rule (pixels outside
+  /// every map are lit) is not about it.
+  std::shared_ptr<const PassGeometry> geometry;
 };
 
 /// What an algorithm may look at when it plans a light's passes.
@@ -122,8 +141,10 @@ class ShadowAlgorithm {
   /// InputError if the algorithm cannot handle the scene.
   virtual void beginFrame(const FrameContext& /*frame*/) {}
   /// The light-space passes this algorithm needs for one light (default: one, from
-  /// the light's map settings). Must be a pure function of the context and the
-  /// algorithm's parameters. An empty list means no map is drawn for this light.
+  /// the light's map settings). Must be a pure function of the context, the
+  /// algorithm's parameters and what beginFrame computed for this frame (projection
+  /// shadows build their polygons there, where it is timed). An empty list means no
+  /// map is drawn for this light.
   [[nodiscard]] virtual std::vector<LightPass> planLightPasses(const LightPassContext& ctx) const {
     return {defaultLightPass(ctx)};
   }
@@ -137,6 +158,11 @@ class ShadowAlgorithm {
   /// Per-sample occlusion masks of the last computeVisibility call, when the
   /// algorithm produced them (e.g. reference with dump_masks=true).
   [[nodiscard]] virtual const SampleMasks* sampleMasks() const { return nullptr; }
+  /// Structured output of the last frame, for data that is not a flat counter (the
+  /// shadow entities of projection shadows: outlines, bounds, velocities, tiers).
+  /// Called once per frame after the last light; stats.json writes it as
+  /// `algorithm_report`. null (the default) writes nothing.
+  [[nodiscard]] virtual nlohmann::json frameReport() const;
 };
 
 /// An algorithm plans no light passes: every other default. Algorithms that read no
