@@ -47,6 +47,8 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
+# Boost.Geometry (header-only, Debian's libboost-dev): convex hulls of projection shadows.
+find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 # Debian 12's OpenImageIOConfig.cmake references a missing /usr/include/opencv4,
 # so OpenImageIO comes from pkg-config.

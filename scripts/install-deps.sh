@@ -8,7 +8,7 @@ PKGS=(
   build-essential cmake pkg-config git
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libcli11-dev libassimp-dev
+  nlohmann-json3-dev libcli11-dev libassimp-dev libboost-dev
   fonts-dejavu-core
 )
 # --with-peer adds Mesa's llvmpipe and EGL, for bench/bench_llvmpipe (optional).

@@ -19,6 +19,10 @@
   X(convolution)               \
   X(bitmask)                   \
   X(afsm)                      \
+  X(vague)                     \
+  X(correct)                   \
+  X(detailed)                  \
+  X(heuristic)                 \
   X(reference)                 \
   X(analytic)
 

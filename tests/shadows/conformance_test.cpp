@@ -2,7 +2,8 @@
 // algorithm. A new algorithm is tested here by being registered.
 //
 //  * background pixels are 1; V is in [0, 1] and never NaN;
-//  * pixels outside every planned map's frustum are 1 for map-based algorithms;
+//  * pixels outside every planned map's frustum are 1 for map-based algorithms
+//    (maps of the scene; a pass of an algorithm's own geometry is not such a map);
 //  * an empty scene and a scene without occluders give 1 everywhere;
 //  * several lights work, each light independently of the others;
 //  * output is bit-identical across tile sizes {4, 32, 256} and threads {1, 2, 3};
@@ -26,12 +27,13 @@ namespace {
 /// A 6 x 6 floor, a 1 x 1 plate at height 1 off to the side, and rect lights facing
 /// down. The first light's map has a 40 degree field of view, so the plate's shadow
 /// (x from about 0.9 to 2.4 on the floor) runs out of the map's frustum (|x| < 1.09
-/// on the floor).
+/// on the floor). The floor is marked as a receiver plane, which only projection
+/// shadows read (they cast shadows on nothing else).
 std::string sceneJson(bool withPlate, int lights) {
   std::string s = R"({
   "camera": {"position": [0, 5, 5], "look_at": [0.5, 0, 0], "fov_y_deg": 55, "resolution": [96, 72]},
   "objects": [
-    {"name": "floor", "primitive": "plane", "size": [6, 6]})";
+    {"name": "floor", "primitive": "plane", "size": [6, 6], "receiver": true})";
   if (withPlate)
     s += R"(,
     {"name": "plate", "primitive": "plane", "size": [1, 1], "transform": {"translate": [1.1, 1, 0]}})";
@@ -117,12 +119,17 @@ TEST_P(Conformance, VisibilityIsInRangeAndBackgroundIsLit) {
 
 TEST_P(Conformance, MapBasedAlgorithmsLeavePixelsOutsideEveryMapLit) {
   const Rendered r = render(GetParam(), testScene(true, 1));
-  if (r.plans[0].empty()) GTEST_SKIP() << GetParam() << " plans no light pass (it reads no map)";
+  // Maps of the scene only: a pass of the algorithm's own geometry (projection
+  // shadows' polygons, drawn from the camera) holds no shadow map to be outside of.
+  std::vector<LightPass> maps;
+  for (const LightPass& pass : r.plans[0])
+    if (!pass.geometry) maps.push_back(pass);
+  if (maps.empty()) GTEST_SKIP() << GetParam() << " plans no map of the scene (it reads no shadow map)";
   std::size_t outside = 0, shadowedOutside = 0;
   for (std::size_t p = 0; p < r.covered.size(); ++p) {
     if (!r.covered[p]) continue;
     bool inside = false;
-    for (const LightPass& pass : r.plans[0]) {
+    for (const LightPass& pass : maps) {
       const glm::dvec3 q = pass.view.project(r.wsPos[p]);
       inside = inside || (q.z > pass.view.nearPlane && q.x >= 0.0 && q.x < pass.view.width && q.y >= 0.0 &&
                           q.y < pass.view.height);
