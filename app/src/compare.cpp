@@ -63,6 +63,20 @@ std::vector<std::uint8_t> coveredMask(const FrameOutput& f) {
   return m;
 }
 
+/// Named regions of a frame for region metrics (docs/metrics.md): "receiver", the
+/// pixels on the scene's receiver planes, when it has any.
+std::vector<RegionMask> frameRegions(const FrameOutput& f) {
+  const std::vector<ReceiverPlane> receivers = receiverPlanes(f.scene);
+  if (receivers.empty()) return {};
+  const std::vector<std::int32_t> tri = receiverTriangles(f.scene, f.world, receivers);
+  RegionMask r{"receiver", std::vector<std::uint8_t>(f.view.samples.size(), 0)};
+  for (std::size_t i = 0; i < r.mask.size(); ++i) {
+    const ViewSample& v = f.view.samples[i];
+    r.mask[i] = v.covered() && tri[v.triId] != kNoReceiver ? 1 : 0;
+  }
+  return {r};
+}
+
 std::string fmt(double v, int precision = 4) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(precision) << v;
@@ -219,6 +233,7 @@ void runCompare(CompareSetup& s) {
   // Previous frame, for temporal instability.
   std::vector<std::vector<float>> prevTruth;
   std::vector<std::uint8_t> prevCovered;
+  std::vector<RegionMask> prevRegions;
   std::map<std::string, std::vector<std::vector<float>>> prevVis;
   std::vector<SheetRow> sheet;
   int width = 0, height = 0;
@@ -234,6 +249,8 @@ void runCompare(CompareSetup& s) {
       truthMasks.push_back(L.masks);
     }
     const std::vector<std::uint8_t> covered = coveredMask(T);
+    std::vector<RegionMask> regions = frameRegions(T);
+    for (RegionMask& r : regions) r.mask = regionMask(covered, r.mask);
     writeRenderDirectory(dirFor("truth", frame), T, s.scene, s.truth, req.options, renderer.threads(),
                          {{"command", "compare"}, {"role", "ground truth"}});
     if (frame == s.firstFrame)
@@ -260,6 +277,19 @@ void runCompare(CompareSetup& s) {
                                                             prevTruth[l], covered, prevCovered, width, height);
         else
           row["temporal_instability"] = nullptr;
+        // The same metrics over each region (e.g. receiver_rmse), in the same order.
+        for (std::size_t g = 0; g < regions.size(); ++g) {
+          const RegionMask& reg = regions[g];
+          const VisibilityMetrics rm = computeMetrics(L.visibility, truthVis[l], reg.mask, width, height);
+          for (const auto& [k, v] : metricColumns(rm, reg.name + "_")) row[k] = v;
+          const bool prev = frame > s.firstFrame && prevVis.count(e.id) && g < prevRegions.size() &&
+                            prevRegions[g].name == reg.name;
+          row[reg.name + "_temporal_instability"] =
+              prev ? nlohmann::ordered_json(temporalInstability(L.visibility, prevVis[e.id][l], truthVis[l],
+                                                                prevTruth[l], reg.mask, prevRegions[g].mask, width,
+                                                                height))
+                   : nlohmann::ordered_json(nullptr);
+        }
         if (!L.masks.empty() && !truthMasks[l].empty() && L.masks.sampleSet == truthMasks[l].sampleSet)
           row["sample_agreement"] = sampleAgreement(L.masks, truthMasks[l], covered);
         else
@@ -305,6 +335,7 @@ void runCompare(CompareSetup& s) {
     }
     prevTruth = truthVis;
     prevCovered = covered;
+    prevRegions = regions;
     if (!req.quiet) std::fprintf(stderr, "compare: frame %d done\n", frame);
   }
 

@@ -125,22 +125,29 @@ double temporalInstability(std::span<const float> v, std::span<const float> vPre
   return c.meanerror * static_cast<double>(n) / both;
 }
 
-std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m) {
+std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m, const std::string& prefix) {
   std::vector<std::pair<std::string, double>> cols;
-  auto region = [&](const std::string& prefix, const ErrorStats& s) {
-    cols.emplace_back(prefix + "rmse", s.rmse);
-    cols.emplace_back(prefix + "mae", s.mae);
-    cols.emplace_back(prefix + "max_abs", s.maxAbs);
-    cols.emplace_back(prefix + "p99_abs", s.p99Abs);
-    cols.emplace_back(prefix + "pixels", static_cast<double>(s.pixels));
+  auto region = [&](const std::string& part, const ErrorStats& s) {
+    cols.emplace_back(prefix + part + "rmse", s.rmse);
+    cols.emplace_back(prefix + part + "mae", s.mae);
+    cols.emplace_back(prefix + part + "max_abs", s.maxAbs);
+    cols.emplace_back(prefix + part + "p99_abs", s.p99Abs);
+    cols.emplace_back(prefix + part + "pixels", static_cast<double>(s.pixels));
   };
   region("", m.all);
   region("umbra_", m.umbra);
   region("lit_", m.lit);
   region("penumbra_", m.penumbra);
-  cols.emplace_back("light_leak", m.lightLeak);
-  cols.emplace_back("over_darkening", m.overDarkening);
+  cols.emplace_back(prefix + "light_leak", m.lightLeak);
+  cols.emplace_back(prefix + "over_darkening", m.overDarkening);
   return cols;
+}
+
+std::vector<std::uint8_t> regionMask(std::span<const std::uint8_t> covered, std::span<const std::uint8_t> region) {
+  PENUMBRA_CHECK(covered.size() == region.size(), "covered ", covered.size(), " region ", region.size());
+  std::vector<std::uint8_t> m(covered.size());
+  for (std::size_t i = 0; i < m.size(); ++i) m[i] = covered[i] && region[i] ? 1 : 0;
+  return m;
 }
 
 }  // namespace penumbra

@@ -11,6 +11,11 @@
 // The statistics themselves come from OpenImageIO's ImageBufAlgo (sub, mul, abs,
 // clamp, compare, histogram), run single-threaded so that results are bit-identical
 // from run to run; the percentile has a resolution of 1e-4.
+//
+// Regions: every statistic can be restricted to a region of the image, a named
+// pixel mask (RegionMask, e.g. "receiver": the pixels on the scene's receiver
+// planes). Passing regionMask(covered, region) as `covered` restricts computeMetrics
+// and temporalInstability to it; metricColumns(m, "receiver_") names the columns.
 #pragma once
 
 #include <cstdint>
@@ -50,7 +55,18 @@ double temporalInstability(std::span<const float> v, std::span<const float> vPre
                            std::span<const float> refPrev, std::span<const std::uint8_t> covered,
                            std::span<const std::uint8_t> coveredPrev, int width, int height);
 
-/// Column names and values of one metrics row, in a fixed order (metrics.csv).
-std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m);
+/// Column names and values of one metrics row, in a fixed order (metrics.csv), each
+/// name prefixed by `prefix` (a region's columns: "receiver_rmse", ...).
+std::vector<std::pair<std::string, double>> metricColumns(const VisibilityMetrics& m, const std::string& prefix = "");
+
+/// A named region of the image: mask[i] nonzero for the pixels inside it.
+struct RegionMask {
+  std::string name;
+  std::vector<std::uint8_t> mask;
+};
+
+/// covered AND region, pixel by pixel (both width*height values): the `covered`
+/// argument that restricts a metric to the region.
+std::vector<std::uint8_t> regionMask(std::span<const std::uint8_t> covered, std::span<const std::uint8_t> region);
 
 }  // namespace penumbra
