@@ -26,3 +26,6 @@ target_compile_definitions(bench_shadows PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMA
 add_executable(bench_samples sample_bench.cpp)
 target_link_libraries(bench_samples PRIVATE penumbra_render benchmark::benchmark)
 target_compile_definitions(bench_samples PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
+
+add_executable(bench_projection projection_bench.cpp)
+target_link_libraries(bench_projection PRIVATE penumbra_render benchmark::benchmark)

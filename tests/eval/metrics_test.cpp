@@ -35,6 +35,28 @@ TEST(Metrics, HandComputedRegionsLeakAndDarkening) {
   EXPECT_NEAR(m.all.p99Abs, 0.2, 1e-4);
 }
 
+TEST(Metrics, RegionMaskRestrictsEveryStatisticToTheRegion) {
+  // The same 4x2 buffers; the region is pixels 2, 3 and 7 (7 is background, so the
+  // region holds two covered pixels, both penumbra, with errors -0.2 and +0.15).
+  const std::vector<float> ref = {0.0f, 0.01f, 0.5f, 0.5f, 1.0f, 1.0f, 0.99f, 0.0f};
+  const std::vector<float> v = {0.2f, 0.01f, 0.3f, 0.65f, 1.0f, 0.8f, 0.99f, 123.0f};
+  const std::vector<std::uint8_t> cov = {1, 1, 1, 1, 1, 1, 1, 0}, region = {0, 0, 1, 1, 0, 0, 0, 1};
+  const std::vector<std::uint8_t> mask = regionMask(cov, region);
+  EXPECT_EQ(mask, (std::vector<std::uint8_t>{0, 0, 1, 1, 0, 0, 0, 0}));
+  const VisibilityMetrics m = computeMetrics(v, ref, mask, 4, 2);
+  EXPECT_EQ(m.covered, 2u);
+  EXPECT_NEAR(m.all.mae, (0.2 + 0.15) / 2.0, 1e-6);
+  EXPECT_NEAR(m.all.rmse, std::sqrt((0.04 + 0.0225) / 2.0), 1e-6);
+  EXPECT_EQ(m.penumbra.pixels, 2u);
+  EXPECT_EQ(m.umbra.pixels + m.lit.pixels, 0u);
+  EXPECT_NEAR(m.lightLeak, 0.5, 1e-9);
+  EXPECT_NEAR(m.overDarkening, 0.5, 1e-9);
+  const auto cols = metricColumns(m, "receiver_");
+  EXPECT_EQ(cols.front().first, "receiver_rmse");
+  EXPECT_EQ(cols.back().first, "receiver_over_darkening");
+  EXPECT_EQ(cols.size(), metricColumns(m).size());
+}
+
 TEST(Metrics, PerfectMatchIsZeroEverywhere) {
   const std::vector<float> ref = {0.0f, 0.3f, 1.0f, 0.7f};
   const std::vector<std::uint8_t> cov = {1, 1, 1, 1};

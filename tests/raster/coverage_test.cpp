@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "penumbra/raster/light_map.h"
 #include "penumbra/raster/rasterizer.h"
 #include "test_support.h"
 
@@ -220,6 +221,64 @@ TEST(Rasterizer, BackFaceCullingUsesCounterClockwiseFront) {
   EXPECT_EQ(r.stats().culledFace, 0u);
   r.draw(view, pos, back, RasterConfig{8, CullMode::Back, false}, cap);
   EXPECT_EQ(r.stats().culledFace, 1u);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+TEST(Scissor, ScissoredDrawIsTheFullDrawRestrictedToTheScissor) {
+  // Random triangles drawn whole and with a scissor, for several tile sizes: inside
+  // the scissor every pixel's primitive and depth are those of the full draw; the
+  // resolver is never handed a pixel outside it.
+  std::mt19937 rng(77);
+  const int W = 97, H = 71;
+  std::uniform_real_distribution<double> ux(-10.0, W + 10.0), uy(-10.0, H + 10.0);
+  Fixture f;
+  f.view = pixelAlignedOrthoView(W, H);
+  for (int i = 0; i < 60; ++i) {
+    for (int k = 0; k < 3; ++k) f.positions.push_back(screenToWorld(f.view, ux(rng), uy(rng)));
+    f.positions.back().z = -1.0f - 0.01f * static_cast<float>(i % 7);  // different depths
+    f.tris.emplace_back(3 * i, 3 * i + 1, 3 * i + 2);
+  }
+  TileRasterizer r;
+  CaptureResolver full(W, H);
+  r.draw(f.view, f.positions, f.tris, RasterConfig{16, CullMode::None, false}, full);
+  const PixelRect scissors[] = {{13, 7, 58, 40}, {0, 0, 5, 71}, {90, 60, 200, 200}, {-5, -5, 3, 2}, {30, 30, 30, 50}};
+  for (const PixelRect& sc : scissors)
+    for (int tile : {4, 16, 32, 256}) {
+      CaptureResolver cut(W, H);
+      r.draw(f.view, f.positions, f.tris, RasterConfig{tile, CullMode::None, false, sc}, cut);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y) * W + x;
+          if (sc.contains(x, y)) {
+            ASSERT_EQ(cut.prim[p], full.prim[p]) << x << "," << y << " tile " << tile;
+            ASSERT_EQ(cut.depth[p], full.depth[p]) << x << "," << y << " tile " << tile;
+          } else {
+            ASSERT_EQ(cut.prim[p], kNoPrim) << "pixel " << x << "," << y << " outside the scissor was resolved";
+          }
+        }
+    }
+}
+
+TEST(Scissor, ScissoredLightMapStoresItsWindow) {
+  Fixture f = singleTriangle(40, 30, {2, 2}, {38, 4}, {20, 28});
+  TileRasterizer r;
+  LightDepthMap whole, part;
+  renderLightMap(r, f.view, f.positions, f.tris, RasterConfig{8, CullMode::None, false}, whole, LightMapPayloads{true});
+  renderLightMap(r, f.view, f.positions, f.tris, RasterConfig{8, CullMode::None, false, PixelRect{10, 5, 31, 19}}, part,
+                 LightMapPayloads{true});
+  EXPECT_EQ(whole.window, (PixelRect{0, 0, 40, 30}));
+  EXPECT_EQ(part.window, (PixelRect{10, 5, 31, 19}));
+  ASSERT_EQ(part.lsDepth.size(), 21u * 14u);
+  for (int y = 5; y < 19; ++y)
+    for (int x = 10; x < 31; ++x) {
+      EXPECT_EQ(part.depthAt(x, y), whole.depthAt(x, y));
+      EXPECT_EQ(part.triIdAt(x, y), whole.triIdAt(x, y));
+    }
 }
 
 }  // namespace

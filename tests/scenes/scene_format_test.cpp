@@ -121,6 +121,52 @@ TEST(SceneFormat, AnimationErrorsAreSpecific) {
                    {"/animation/tracks/0/keys/0", "normal"});
 }
 
+TEST(SceneFormat, ReceiversArePlanesAndBoxFacesOnly) {
+  expectSceneError(replaced(kValid, "\"size\": [4, 4]", "\"size\": [4, 4], \"receiver\": \"-y\""),
+                   {"/objects/0/receiver", "expected true or false"});
+  expectSceneError(replaced(kValid, "\"size\": 1,", "\"size\": 1, \"receiver\": \"bottom\","),
+                   {"/objects/1/receiver", "one face", "'bottom'"});
+  expectSceneError(replaced(kValid, "\"primitive\": \"box\", \"size\": 1,",
+                            "\"primitive\": \"sphere\", \"receiver\": true,"),
+                   {"/objects/1/receiver", "sphere"});
+  expectSceneError(replaced(kValid, "\"resolution\": [64, 48]", "\"resolution\": [64, 48], \"gaze\": [0.5, 1.5]"),
+                   {"/camera/gaze", "[0, 1]"});
+}
+
+TEST(SceneFormat, ReceiverPlanesAndTheirTriangles) {
+  // A floor plane lifted to y = 0.25 and an inward room box whose floor face is marked.
+  const Scene s = parseScene(R"({
+    "camera": {"position": [0, 1, 5], "look_at": [0, 0, 0], "gaze": [0.25, 0.75]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [4, 4], "receiver": true, "transform": {"translate": [0, 0.25, 0]}},
+                {"name": "room", "primitive": "box", "size": [8, 5, 8], "inward": true, "receiver": "-y", "transform": {"translate": [0, 2.5, 0]}},
+                {"name": "box", "primitive": "box", "size": 1}],
+    "lights": [{"name": "key", "type": "rect", "size": [1, 1], "position": [0, 3, 0], "look_at": [0, 0, 0]}]})",
+                             "ok.json");
+  EXPECT_EQ(s.camera.gaze, glm::vec2(0.25f, 0.75f));
+  const std::vector<ReceiverPlane> r = receiverPlanes(s);
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].object, 0u);
+  EXPECT_NEAR(r[0].wsPoint.y, 0.25, 1e-12);
+  EXPECT_NEAR(r[0].wsNormal.y, 1.0, 1e-12);
+  EXPECT_EQ(r[1].object, 1u);
+  EXPECT_NEAR(r[1].wsPoint.y, 0.0, 1e-12);  // the room's floor: 2.5 - 5/2
+  EXPECT_NEAR(std::abs(r[1].wsNormal.y), 1.0, 1e-12);
+  WorldGeometry w;
+  buildWorldGeometry(s, w);
+  const std::vector<std::int32_t> tri = receiverTriangles(s, w, r);
+  int floorTris = 0, roomTris = 0, others = 0;
+  for (std::size_t t = 0; t < tri.size(); ++t) {
+    if (tri[t] == 0) ++floorTris;
+    else if (tri[t] == 1) ++roomTris;
+    else ++others;
+    if (tri[t] == 1)
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(w.wsPositions[w.triangles[t][k]].y, 0.0f, 1e-6f);
+  }
+  EXPECT_EQ(floorTris, 2);   // the plane's two triangles
+  EXPECT_EQ(roomTris, 2);    // the room's floor face, not its walls or ceiling
+  EXPECT_EQ(others, 10 + 12);
+}
+
 TEST(SceneFormat, EveryBuiltinSceneParses) {
   PENUMBRA_REQUIRE_MESHES();
   const auto scenes = listBuiltinScenes();
