@@ -67,10 +67,36 @@ bool projectToPlane(std::span<const glm::vec3> wsPoints, const PlaneFrame& plane
   return true;
 }
 
-std::vector<glm::dvec2> convexHull(std::span<const glm::dvec2> points) {
+std::vector<glm::dvec2> convexHull(std::span<const glm::dvec2> points, bool prefilter) {
   bg::model::multi_point<BgPoint> mp;
   mp.reserve(points.size());
-  for (const glm::dvec2& p : points) mp.emplace_back(p.x, p.y);
+  // Akl-Toussaint throw-away: the support points of eight directions (every 45
+  // degrees), in counter-clockwise order, span a convex polygon of input points; a
+  // point strictly inside it is not a hull vertex, so only the others go to Boost.
+  // For the projection of a tessellated sphere that leaves about one point in ten.
+  std::vector<glm::dvec2> poly;
+  if (prefilter && points.size() > 16) {
+    static constexpr double kDir[8][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}, {-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+    std::size_t best[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (std::size_t i = 1; i < points.size(); ++i)
+      for (int d = 0; d < 8; ++d)
+        if (kDir[d][0] * points[i].x + kDir[d][1] * points[i].y >
+            kDir[d][0] * points[best[d]].x + kDir[d][1] * points[best[d]].y)
+          best[d] = i;
+    for (int d = 0; d < 8; ++d)
+      if (poly.empty() || points[best[d]] != poly.back()) poly.push_back(points[best[d]]);
+    while (poly.size() > 1 && poly.back() == poly.front()) poly.pop_back();
+  }
+  auto strictlyInside = [&](const glm::dvec2& p) {
+    for (std::size_t k = 0; k < poly.size(); ++k) {
+      const glm::dvec2 a = poly[k], b = poly[(k + 1) % poly.size()];
+      if (!((b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x) > 0.0)) return false;
+    }
+    return true;
+  };
+  const bool filter = poly.size() >= 3;
+  for (const glm::dvec2& p : points)
+    if (!filter || !strictlyInside(p)) mp.emplace_back(p.x, p.y);
   BgRing hull;
   if (!mp.empty()) bg::convex_hull(mp, hull);
   std::vector<glm::dvec2> out;

@@ -39,6 +39,7 @@
 #include <nlohmann/json.hpp>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/parallel.h"
 #include "penumbra/raster/view.h"
 #include "penumbra/shadows/projection_shadows.h"
 
@@ -170,71 +171,87 @@ class ProjectionShadows final : public ShadowAlgorithm {
     const double diag = std::hypot(static_cast<double>(camera_.width), static_cast<double>(camera_.height));
     const glm::dvec2 gaze(f.scene.camera.gaze.x * camera_.width, f.scene.camera.gaze.y * camera_.height);
 
-    std::vector<glm::dvec2> projected;
-    for (std::size_t li = 0; li < f.scene.lights.size(); ++li) {
+    // One task per (light, receiver, occluder), in that order; each builds its own
+    // entity (or records why there is none), so the result does not depend on how
+    // parallelFor splits the tasks.
+    struct Task {
+      std::size_t light, receiver, object;
+      std::optional<Entity> entity;
+      Skipped skipped;
+    };
+    std::vector<Task> tasks;
+    for (std::size_t li = 0; li < f.scene.lights.size(); ++li)
+      for (std::size_t ri = 0; ri < receivers_.size(); ++ri)
+        for (std::size_t oi = 0; oi < f.scene.objects.size(); ++oi)
+          if (!isReceiver[oi] && ranges[oi].count > 0) tasks.push_back(Task{li, ri, oi, std::nullopt, {}});
+    scratch_.prepare();
+    parallelFor(0, tasks.size(), 1, [&](std::size_t t) {
+      Task& task = tasks[t];
+      std::vector<glm::dvec2>& projected = scratch_.local();
+      const std::size_t li = task.light, ri = task.receiver, oi = task.object;
       const Light& light = f.scene.lights[li];
       const glm::dvec3 lc(light.wsPosition);
-      for (std::size_t ri = 0; ri < receivers_.size(); ++ri) {
-        const PlaneFrame plane = makePlaneFrame(receivers_[ri].wsPoint, receivers_[ri].wsNormal, lc);
-        const double hL = plane.height(lc);
-        for (std::size_t oi = 0; oi < f.scene.objects.size(); ++oi) {
-          if (isReceiver[oi] || ranges[oi].count == 0) continue;
-          if (!(hL > 0.0)) {
-            ++skipped_.lightOnPlane;
-            continue;
+      const PlaneFrame plane = makePlaneFrame(receivers_[ri].wsPoint, receivers_[ri].wsNormal, lc);
+      const double hL = plane.height(lc);
+      if (!(hL > 0.0)) {
+        ++task.skipped.lightOnPlane;
+        return;
+      }
+      const std::span<const glm::vec3> verts(f.world.wsPositions.data() + ranges[oi].first, ranges[oi].count);
+      Entity e;
+      e.light = li;
+      e.receiver = ri;
+      e.object = oi;
+      e.occluderVertices = static_cast<int>(verts.size());
+      e.lightHeight = hL;
+      if (!buildHull(verts, plane, lc, projected, e.hull, &e.silhouetteHeight, &task.skipped)) return;
+      e.moments = polygonMoments(e.hull);
+      const std::vector<glm::dvec3> outline = worldOutline(plane, e.hull);
+      e.bounds = screenBounds(camera_, outline);
+      const glm::dvec3 wsCentroid = plane.toWorld(e.moments.centroid);
+      e.centroidOnScreen = camera_.viewDepth(wsCentroid) > camera_.nearPlane;
+      if (e.centroidOnScreen) e.screenCentroid = glm::dvec2(camera_.project(wsCentroid));
+      // Velocity: the same shadow's centroid one frame earlier, on screen.
+      if (previous && e.centroidOnScreen && ri < prevReceivers.size() && prevRanges[oi].count == verts.size()) {
+        const glm::dvec3 plc(previous->lights[li].wsPosition);
+        const PlaneFrame pplane = makePlaneFrame(prevReceivers[ri].wsPoint, prevReceivers[ri].wsNormal, plc);
+        std::vector<glm::dvec2> phull;
+        Skipped unusedSkips;
+        const std::span<const glm::vec3> pverts(prevWorld.wsPositions.data() + prevRanges[oi].first,
+                                                prevRanges[oi].count);
+        if (pplane.height(plc) > 0.0 && buildHull(pverts, pplane, plc, projected, phull, nullptr, &unusedSkips)) {
+          const glm::dvec3 pc = pplane.toWorld(polygonMoments(phull).centroid);
+          if (prevCamera.viewDepth(pc) > prevCamera.nearPlane) {
+            e.velocity = e.screenCentroid - glm::dvec2(prevCamera.project(pc));
+            e.hasPrevious = true;
           }
-          const std::span<const glm::vec3> verts(f.world.wsPositions.data() + ranges[oi].first, ranges[oi].count);
-          Entity e;
-          e.light = li;
-          e.receiver = ri;
-          e.object = oi;
-          e.occluderVertices = static_cast<int>(verts.size());
-          e.lightHeight = hL;
-          if (!buildHull(verts, plane, lc, projected, e.hull, &e.silhouetteHeight, &skipped_)) continue;
-          e.moments = polygonMoments(e.hull);
-          const std::vector<glm::dvec3> outline = worldOutline(plane, e.hull);
-          e.bounds = screenBounds(camera_, outline);
-          const glm::dvec3 wsCentroid = plane.toWorld(e.moments.centroid);
-          e.centroidOnScreen = camera_.viewDepth(wsCentroid) > camera_.nearPlane;
-          if (e.centroidOnScreen) e.screenCentroid = glm::dvec2(camera_.project(wsCentroid));
-          // Velocity: the same shadow's centroid one frame earlier, on screen.
-          if (previous && e.centroidOnScreen && ri < prevReceivers.size() && prevRanges[oi].count == verts.size()) {
-            const glm::dvec3 plc(previous->lights[li].wsPosition);
-            const PlaneFrame pplane = makePlaneFrame(prevReceivers[ri].wsPoint, prevReceivers[ri].wsNormal, plc);
-            std::vector<glm::dvec2> phull;
-            double unusedHeight = 0.0;
-            Skipped unusedSkips;
-            const std::span<const glm::vec3> pverts(prevWorld.wsPositions.data() + prevRanges[oi].first,
-                                                    prevRanges[oi].count);
-            if (pplane.height(plc) > 0.0 &&
-                buildHull(pverts, pplane, plc, projected, phull, &unusedHeight, &unusedSkips)) {
-              const glm::dvec3 pc = pplane.toWorld(polygonMoments(phull).centroid);
-              if (prevCamera.viewDepth(pc) > prevCamera.nearPlane) {
-                e.velocity = e.screenCentroid - glm::dvec2(prevCamera.project(pc));
-                e.hasPrevious = true;
-              }
-            }
-          }
-          // Penumbra estimate (§3.5.4-5): w_L h_o / (h_L - h_o), in scene units and in
-          // pixels at the centroid.
-          const double wL = light.worldSize();
-          e.penumbraWidth = wL * e.silhouetteHeight / (hL - e.silhouetteHeight);
-          const double depth = camera_.viewDepth(wsCentroid);
-          e.penumbraPx = depth > camera_.nearPlane ? e.penumbraWidth / camera_.pixelWorldSize(depth) : 0.0;
-          e.detailedEstimate =
-              widen(e.bounds, static_cast<int>(std::ceil(0.5 * e.penumbraPx)) + 1, camera_.width, camera_.height);
-          // Priority terms (§3.5), each in [0, 1].
-          const double d = glm::length(wsCentroid - camera_.wsEye);
-          e.terms.distance = lookDistance / (lookDistance + d);
-          e.terms.motion = 1.0 / (1.0 + (glm::length(e.velocity) / diag) / s_.motionScale);
-          e.terms.periphery =
-              e.centroidOnScreen ? 1.0 - std::min(1.0, glm::length(e.screenCentroid - gaze) / (0.5 * diag)) : 0.0;
-          e.terms.lightExtent = wL / (wL + hL);
-          e.terms.occluderRatio = std::clamp(e.silhouetteHeight / hL, 0.0, 1.0);
-          e.priority = priorityScore(e.terms, s_.weights);
-          entities_.push_back(std::move(e));
         }
       }
+      // Penumbra estimate (§3.5.4-5): w_L h_o / (h_L - h_o), in scene units and in
+      // pixels at the centroid.
+      const double wL = light.worldSize();
+      e.penumbraWidth = wL * e.silhouetteHeight / (hL - e.silhouetteHeight);
+      const double depth = camera_.viewDepth(wsCentroid);
+      e.penumbraPx = depth > camera_.nearPlane ? e.penumbraWidth / camera_.pixelWorldSize(depth) : 0.0;
+      e.detailedEstimate =
+          widen(e.bounds, static_cast<int>(std::ceil(0.5 * e.penumbraPx)) + 1, camera_.width, camera_.height);
+      // Priority terms (§3.5), each in [0, 1].
+      const double d = glm::length(wsCentroid - camera_.wsEye);
+      e.terms.distance = lookDistance / (lookDistance + d);
+      e.terms.motion = 1.0 / (1.0 + (glm::length(e.velocity) / diag) / s_.motionScale);
+      e.terms.periphery =
+          e.centroidOnScreen ? 1.0 - std::min(1.0, glm::length(e.screenCentroid - gaze) / (0.5 * diag)) : 0.0;
+      e.terms.lightExtent = wL / (wL + hL);
+      e.terms.occluderRatio = std::clamp(e.silhouetteHeight / hL, 0.0, 1.0);
+      e.priority = priorityScore(e.terms, s_.weights);
+      task.entity = std::move(e);
+    });
+    for (Task& t : tasks) {
+      skipped_.aboveLight += t.skipped.aboveLight;
+      skipped_.belowReceiver += t.skipped.belowReceiver;
+      skipped_.degenerate += t.skipped.degenerate;
+      skipped_.lightOnPlane += t.skipped.lightOnPlane;
+      if (t.entity) entities_.push_back(std::move(*t.entity));
     }
 
     // Tiers: forced, or scheduled under the budget by the cost model.
@@ -250,8 +267,10 @@ class ProjectionShadows final : public ShadowAlgorithm {
     if (s_.mode == ProjectionMode::Heuristic) tiers = scheduleTiers(items_, settingsForPlan_, s_.costModel, s_.budgetMs);
     scheduled_ = planFeatures(items_, tiers, settingsForPlan_);
 
-    // The tiers' polygons.
+    // The tiers' polygons: vague fits, and the K jittered hulls of every detailed
+    // shadow, one task per (shadow, position).
     std::vector<std::vector<glm::dvec3>> lightPositions(f.scene.lights.size());
+    std::vector<std::pair<std::size_t, std::size_t>> jitterTasks;
     for (std::size_t i = 0; i < entities_.size(); ++i) {
       Entity& e = entities_[i];
       e.tier = tiers[i];
@@ -259,23 +278,30 @@ class ProjectionShadows final : public ShadowAlgorithm {
       if (e.tier != ShadowTier::Detailed) continue;
       std::vector<glm::dvec3>& positions = lightPositions[e.light];
       if (positions.empty()) positions = jitterWorldPositions(f.scene.lights[e.light], e.light, f.seed);
-      const Light& light = f.scene.lights[e.light];
+      e.jitter.assign(positions.size(), {});
+      for (std::size_t k = 0; k < positions.size(); ++k) jitterTasks.emplace_back(i, k);
+    }
+    std::vector<PixelRect> jitterBounds(jitterTasks.size());
+    parallelFor(0, jitterTasks.size(), 1, [&](std::size_t t) {
+      Entity& e = entities_[jitterTasks[t].first];
+      const std::size_t k = jitterTasks[t].second;
+      const glm::dvec3& pos = lightPositions[e.light][k];
       const PlaneFrame plane = makePlaneFrame(receivers_[e.receiver].wsPoint, receivers_[e.receiver].wsNormal,
-                                              glm::dvec3(light.wsPosition));
+                                              glm::dvec3(f.scene.lights[e.light].wsPosition));
       const std::span<const glm::vec3> verts(f.world.wsPositions.data() + ranges[e.object].first,
                                              ranges[e.object].count);
-      e.jitter.assign(positions.size(), {});
-      for (std::size_t k = 0; k < positions.size(); ++k) {
-        double unusedHeight = 0.0;
-        Skipped unusedSkips;
-        if (!(plane.height(positions[k]) > 0.0) ||
-            !buildHull(verts, plane, positions[k], projected, e.jitter[k], &unusedHeight, &unusedSkips)) {
-          e.jitter[k].clear();
-          ++e.jitterFailed;
-          continue;
-        }
-        e.detailedBounds = unite(e.detailedBounds, screenBounds(camera_, worldOutline(plane, e.jitter[k])));
+      Skipped unusedSkips;
+      if (!(plane.height(pos) > 0.0) ||
+          !buildHull(verts, plane, pos, scratch_.local(), e.jitter[k], nullptr, &unusedSkips)) {
+        e.jitter[k].clear();
+        return;
       }
+      jitterBounds[t] = screenBounds(camera_, worldOutline(plane, e.jitter[k]));
+    });
+    for (std::size_t t = 0; t < jitterTasks.size(); ++t) {
+      Entity& e = entities_[jitterTasks[t].first];
+      if (e.jitter[jitterTasks[t].second].empty()) ++e.jitterFailed;
+      e.detailedBounds = unite(e.detailedBounds, jitterBounds[t]);
     }
     buildPlans(f.scene);
     actual_ = actualFeatures(f.scene);
@@ -477,26 +503,24 @@ class ProjectionShadows final : public ShadowAlgorithm {
     std::size_t first = 0, count = 0;
   };
 
+  /// Each object's vertices in `world`: buildWorldGeometry appends every object's
+  /// mesh positions in object order. Objects without triangles get none.
   static std::vector<VertexRange> vertexRanges(const Scene& scene, const WorldGeometry& world) {
     std::vector<VertexRange> r(scene.objects.size());
-    std::vector<std::size_t> lo(scene.objects.size(), std::numeric_limits<std::size_t>::max()),
-        hi(scene.objects.size(), 0);
-    for (std::size_t t = 0; t < world.triangles.size(); ++t) {
-      const std::uint32_t o = world.triObject[t];
-      for (int k = 0; k < 3; ++k) {
-        lo[o] = std::min<std::size_t>(lo[o], world.triangles[t][k]);
-        hi[o] = std::max<std::size_t>(hi[o], world.triangles[t][k]);
-      }
+    std::size_t first = 0;
+    for (std::size_t o = 0; o < r.size(); ++o) {
+      const TriangleMesh& m = *scene.objects[o].mesh;
+      if (!m.triangles.empty()) r[o] = {first, m.positions.size()};
+      first += m.positions.size();
     }
-    for (std::size_t o = 0; o < r.size(); ++o)
-      if (lo[o] <= hi[o]) r[o] = {lo[o], hi[o] - lo[o] + 1};
+    PENUMBRA_CHECK(first == world.wsPositions.size(), "vertices ", first, " world ", world.wsPositions.size());
     return r;
   }
 
   /// Projects `verts` from `light` onto `plane` and takes the hull. false (with the
   /// reason counted) when the occluder reaches the light's height, lies entirely
-  /// below the plane, or projects to a degenerate hull. `silhouette` receives the
-  /// mean height of the vertices on the hull.
+  /// below the plane, or projects to a degenerate hull. `silhouette`, if not null,
+  /// receives the mean height of the vertices on the hull.
   static bool buildHull(std::span<const glm::vec3> verts, const PlaneFrame& plane, const glm::dvec3& light,
                         std::vector<glm::dvec2>& projected, std::vector<glm::dvec2>& hull, double* silhouette,
                         Skipped* skipped) {
@@ -517,14 +541,23 @@ class ProjectionShadows final : public ShadowAlgorithm {
       ++skipped->degenerate;
       return false;
     }
-    // The hull's points are input points: find their vertices' heights.
+    if (!silhouette) return true;
+    // The hull's points are input points: the silhouette height is the mean height
+    // of the vertices that project onto hull vertices (each hull vertex counted once,
+    // through its first preimage). One pass with a binary search in the sorted hull.
+    auto less = [](const glm::dvec2& a, const glm::dvec2& b) { return a.x != b.x ? a.x < b.x : a.y < b.y; };
+    std::vector<glm::dvec2> sorted = hull;
+    std::sort(sorted.begin(), sorted.end(), less);
+    std::vector<bool> found(sorted.size(), false);
     double sum = 0.0;
-    for (const glm::dvec2& h : hull)
-      for (std::size_t i = 0; i < projected.size(); ++i)
-        if (projected[i] == h) {
-          sum += plane.height(glm::dvec3(verts[i]));
-          break;
-        }
+    for (std::size_t i = 0; i < projected.size(); ++i) {
+      const auto it = std::lower_bound(sorted.begin(), sorted.end(), projected[i], less);
+      if (it == sorted.end() || *it != projected[i]) continue;
+      const std::size_t j = static_cast<std::size_t>(it - sorted.begin());
+      if (found[j]) continue;
+      found[j] = true;
+      sum += plane.height(glm::dvec3(verts[i]));
+    }
     *silhouette = std::max(0.0, sum / static_cast<double>(hull.size()));
     return true;
   }
@@ -678,6 +711,7 @@ class ProjectionShadows final : public ShadowAlgorithm {
   Skipped skipped_;
   std::vector<std::string> objectNames_, receiverNames_, lightNames_;
   Counters counters_;
+  PerThread<std::vector<glm::dvec2>> scratch_;  // projected points, per worker
 };
 
 }  // namespace

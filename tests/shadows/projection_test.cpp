@@ -101,6 +101,29 @@ TEST(ProjectionKernels, HullOfAKnownPointSet) {
   EXPECT_EQ(polygonMoments(convexHull(line)).area, 0.0);
 }
 
+TEST(ProjectionKernels, PrefilteredHullEqualsBoostsHullOfAllPoints) {
+  // Random clouds, lattice clouds (ties in every support direction) and the
+  // projection-like ring of a sphere: the throw-away filter must never drop a hull vertex.
+  std::uint64_t h = 99;
+  auto next = [&] {
+    h = h * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(h >> 11) / 9007199254740992.0;
+  };
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<glm::dvec2> pts;
+    const int n = 17 + static_cast<int>(next() * 400);
+    for (int i = 0; i < n; ++i) {
+      if (trial % 3 == 0) pts.emplace_back(std::floor(next() * 6), std::floor(next() * 4));  // lattice
+      else if (trial % 3 == 1) pts.emplace_back(next() * 3 - 1, next() * 2 + 5);
+      else {
+        const double a = next() * 2 * std::numbers::pi, r = 1.0 - 0.3 * next() * next();
+        pts.emplace_back(2.0 * r * std::cos(a), r * std::sin(a));
+      }
+    }
+    EXPECT_EQ(convexHull(pts, true), convexHull(pts, false)) << "trial " << trial;
+  }
+}
+
 std::vector<glm::dvec2> rotatedRectangle(glm::dvec2 c, double w, double h, double deg) {
   const double a = glm::radians(deg);
   const glm::dvec2 u(std::cos(a), std::sin(a)), v(-u.y, u.x);

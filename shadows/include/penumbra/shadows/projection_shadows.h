@@ -88,8 +88,11 @@ bool projectToPlane(std::span<const glm::vec3> wsPoints, const PlaneFrame& plane
 
 /// Convex hull with Boost.Geometry (Andrew's monotone chain): counter-clockwise,
 /// without the closing repeat and without collinear points. Fewer than three points,
-/// or all collinear, give a degenerate hull (size < 3).
-std::vector<glm::dvec2> convexHull(std::span<const glm::dvec2> points);
+/// or all collinear, give a degenerate hull (zero area). With `prefilter` (the
+/// default) the points strictly inside the polygon of the support points of eight
+/// directions are dropped first (Akl & Toussaint 1978), which changes nothing but
+/// the time: §5.2.3 found the hull to be correct shadows' bottleneck.
+std::vector<glm::dvec2> convexHull(std::span<const glm::dvec2> points, bool prefilter = true);
 
 /// Area, centroid and the centred second moments (covariance) of a simple polygon,
 /// counter-clockwise (area > 0). Area and centroid come from Boost.Geometry.
