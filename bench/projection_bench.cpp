@@ -10,9 +10,10 @@
 // (map_build = beginFrame, light_raster = the polygon passes, shadow =
 // computeVisibility) and the plan's counts (stats.json's algorithm_report.features).
 // After the benchmarks it fits each stage's coefficients by non-negative least
-// squares on relative errors, prints the C++ block of projection_cost_model.h, and a
-// table of measured against predicted frame times with the fit's own coefficients
-// and with the ones compiled in.
+// squares on relative errors to each stage's least disturbed iteration (the machine
+// is shared; other processes only add time), prints the C++ block of
+// projection_cost_model.h, and a table of measured against predicted frame times
+// with the fit's own coefficients and with the ones compiled in.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -86,7 +87,9 @@ constexpr std::array<std::array<int, 2>, 3> kResolutions = {{{320, 240}, {640, 4
 struct Sample {
   std::string label;
   CostFeatures f;
-  double build = 0, raster = 0, shadow = 0;  // median ms
+  double build = 0, raster = 0, shadow = 0;           // median ms over the iterations
+  double buildMin = 0, rasterMin = 0, shadowMin = 0;  // the least disturbed iteration
+  double totalMedian = 0;                             // median of the per-iteration sums
 };
 std::vector<Sample>& samples() {
   static std::vector<Sample> s;
@@ -122,17 +125,19 @@ void BM_ProjectionFrame(benchmark::State& state) {
   FrameRenderer renderer(o);
   ConfiguredAlgorithm a = makeAlgorithm(var.algo, var.params);
   (void)renderer.render(scene, 0, *a.algorithm);  // warm-up: buffers reach their size
-  std::vector<double> build, raster, shadow;
+  std::vector<double> build, raster, shadow, total;
   CostFeatures f;
   for (auto _ : state) {
     const FrameOutput& out = renderer.render(scene, 0, *a.algorithm);
     build.push_back(out.timings.mapBuild);
     raster.push_back(out.timings.lightRaster);
     shadow.push_back(out.timings.shadow);
+    total.push_back(out.timings.mapBuild + out.timings.lightRaster + out.timings.shadow);
     f = featuresOf(out.algorithmReport["features"]);
   }
+  auto least = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); };
   Sample s{std::string(spec.label) + ", " + var.label + ", " + std::to_string(res[0]) + "x" + std::to_string(res[1]), f,
-           median(build), median(raster), median(shadow)};
+           median(build), median(raster), median(shadow), least(build), least(raster), least(shadow), median(total)};
   state.counters["build_ms"] = s.build;
   state.counters["raster_ms"] = s.raster;
   state.counters["shadow_ms"] = s.shadow;
@@ -215,13 +220,15 @@ void fitAndPrint() {
   if (S.size() < 6) return;
   std::vector<std::vector<double>> Xb, Xr, Xs;
   std::vector<double> yb, yr, ys;
+  // Fitted to each stage's least disturbed iteration: the machine is shared, and
+  // other processes only ever add time (bench/README.md).
   for (const Sample& s : S) {
     Xb.push_back({1.0, s.f.shadows, s.f.projectedVertices});
-    yb.push_back(s.build);
+    yb.push_back(s.buildMin);
     Xr.push_back({s.f.passes, s.f.passPixels, s.f.passTriangles});
-    yr.push_back(s.raster);
+    yr.push_back(s.rasterMin);
     Xs.push_back({s.f.lights, s.f.shadowPixels, s.f.accumulatedPixels});
-    ys.push_back(s.shadow);
+    ys.push_back(s.shadowMin);
   }
   const std::vector<double> b = fitStage(Xb, yb), r = fitStage(Xr, yr), sh = fitStage(Xs, ys);
   const CostModel fit{b[0], b[1], b[2], r[0], r[1], r[2], sh[0], sh[1], sh[2]};
@@ -231,19 +238,22 @@ void fitAndPrint() {
               fit.perTriangle);
   std::printf("    /*perLight=*/%.4g, /*perPixel=*/%.4g, /*perAccumulated=*/%.4g,\n};\n// END calibrated by bench_projection\n\n",
               fit.perLight, fit.perPixel, fit.perAccumulated);
-  std::printf("%-44s %9s %9s %9s %9s %9s %8s %9s %8s\n", "case", "build", "raster", "shadow", "measured", "fit",
-              "fit/meas", "compiled", "comp/meas");
-  std::vector<double> relFit, relCompiled;
+  std::printf("ms; 'min' = sum of the stages' least disturbed iterations, 'median' = median of the frames' sums\n");
+  std::printf("%-50s %8s %8s %8s %8s %8s %8s %8s %9s %8s\n", "case", "build", "raster", "shadow", "min", "median", "fit",
+              "fit/min", "compiled", "comp/min");
+  std::vector<double> relFit, relCompiled, relMedian;
   for (const Sample& s : S) {
-    const double m = s.build + s.raster + s.shadow, p = fit.totalMs(s.f), c = kCalibratedCostModel.totalMs(s.f);
+    const double m = s.buildMin + s.rasterMin + s.shadowMin, p = fit.totalMs(s.f), c = kCalibratedCostModel.totalMs(s.f);
     relFit.push_back(std::abs(p / m - 1.0));
     relCompiled.push_back(std::abs(c / m - 1.0));
-    std::printf("%-44s %9.3f %9.3f %9.3f %9.3f %9.3f %8.2f %9.3f %8.2f\n", s.label.c_str(), s.build, s.raster,
-                s.shadow, m, p, p / m, c, c / m);
+    relMedian.push_back(std::abs(c / s.totalMedian - 1.0));
+    std::printf("%-50s %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.2f %9.3f %8.2f\n", s.label.c_str(), s.buildMin,
+                s.rasterMin, s.shadowMin, m, s.totalMedian, p, p / m, c, c / m);
   }
-  std::printf("median |predicted/measured - 1|: fit %.3f, compiled-in %.3f; max: fit %.3f, compiled-in %.3f\n",
+  std::printf("median |predicted/min - 1|: fit %.3f, compiled-in %.3f (max %.3f, %.3f); "
+              "compiled-in against the medians: %.3f\n",
               median(relFit), median(relCompiled), *std::max_element(relFit.begin(), relFit.end()),
-              *std::max_element(relCompiled.begin(), relCompiled.end()));
+              *std::max_element(relCompiled.begin(), relCompiled.end()), median(relMedian));
 }
 
 }  // namespace

@@ -26,7 +26,9 @@ std::vector<ParamSpec> detailedParams() {
                                             "screen bounds (§4.4.1); false covers the whole image", {}},
   };
   for (ParamSpec s : lightSampleParams()) {
-    s.help = "jitter=set: " + s.help;
+    if (s.key == "seed") s.help = "seed of the jitter positions (every kind), combined with the run's seed";
+    else if (s.key == "rotate") s.help = "must stay false: projection shadows use one set of positions for every pixel";
+    else s.help = "jitter=set: " + s.help;
     p.push_back(s);
   }
   return p;

@@ -328,32 +328,43 @@ class ProjectionShadows final : public ShadowAlgorithm {
     PENUMBRA_CHECK(in.maps.size() == plan.passes.size(), "maps ", in.maps.size(), " passes ", plan.passes.size());
     const glm::vec3 lc = in.light.wsPosition;
     const int W = in.view.width, K = plan.positions;
-    const bool noClip = !s_.clip;
     auto covered = [&](int pass, int x, int y) {
       const LightDepthMap& m = in.maps[static_cast<std::size_t>(pass)];
       return m.window.contains(x, y) && m.triIdAt(x, y) != kNoPrim;
     };
-    // Receivers that have jitter passes (the accumulation buffers of this light).
+    // The accumulation buffers of this light: one per receiver with detailed shadows,
+    // over its accumulation window (the jitter passes' scissor, or the whole image),
+    // which is also every jitter map's window.
     std::vector<std::size_t> accumulated;
     for (std::size_t r = 0; r < plan.receivers.size(); ++r)
       if (plan.receivers[r].jitterFirst >= 0) accumulated.push_back(r);
-    std::vector<std::uint64_t> rowCounts(static_cast<std::size_t>(in.view.height), 0);
+    std::vector<int> slot(plan.receivers.size(), -1);
+    for (std::size_t a = 0; a < accumulated.size(); ++a) slot[accumulated[a]] = static_cast<int>(a);
+    std::vector<std::uint64_t> rowReads(static_cast<std::size_t>(in.view.height), 0);
     forEachRow(
         in.view, vis,
         [&](int y, std::span<float> row) {
-          std::uint64_t acc = 0;
-          std::vector<int> counts(accumulated.size());
+          // Accumulate this row of every buffer: each jitter map adds 1 where it is
+          // covered, for every pixel of the window (as the accumulation buffer does,
+          // receiver or not).
+          std::vector<std::vector<std::uint16_t>> counts(accumulated.size());
+          std::uint64_t reads = 0;
+          for (std::size_t a = 0; a < accumulated.size(); ++a) {
+            const ReceiverPasses& rp = plan.receivers[accumulated[a]];
+            const PixelRect& w = rp.accumulation;
+            if (y < w.y0 || y >= w.y1) continue;
+            counts[a].assign(static_cast<std::size_t>(w.width()), 0);
+            std::uint16_t* c = counts[a].data();
+            for (int k = 0; k < K; ++k) {
+              const LightDepthMap& m = in.maps[static_cast<std::size_t>(rp.jitterFirst + k)];
+              PENUMBRA_CHECK(m.window == w, "jitter map window differs from the accumulation window");
+              const std::uint32_t* ids = m.triId.data() + m.index(w.x0, y);
+              for (int i = 0; i < w.width(); ++i) c[i] = static_cast<std::uint16_t>(c[i] + (ids[i] != kNoPrim));
+            }
+            reads += static_cast<std::uint64_t>(K) * static_cast<std::uint64_t>(w.width());
+          }
+          rowReads[static_cast<std::size_t>(y)] = reads;
           for (int x = 0; x < W; ++x) {
-            // Unclipped: every pixel of the image is accumulated for every receiver
-            // with detailed shadows, as with an accumulation buffer without scissor.
-            if (noClip)
-              for (std::size_t a = 0; a < accumulated.size(); ++a) {
-                const int first = plan.receivers[accumulated[a]].jitterFirst;
-                int c = 0;
-                for (int k = 0; k < K; ++k) c += covered(first + k, x, y) ? 1 : 0;
-                counts[a] = c;
-                acc += static_cast<std::uint64_t>(K);
-              }
             const ViewSample& s = in.view.at(x, y);
             row[x] = 1.0f;
             if (!s.covered()) continue;
@@ -368,25 +379,15 @@ class ProjectionShadows final : public ShadowAlgorithm {
               row[x] = 0.0f;
               continue;
             }
-            if (rp.jitterFirst < 0) continue;
-            int c = 0;
-            if (noClip) {
-              c = counts[static_cast<std::size_t>(std::find(accumulated.begin(), accumulated.end(),
-                                                            static_cast<std::size_t>(r)) -
-                                                  accumulated.begin())];
-            } else if (rp.accumulation.contains(x, y)) {
-              for (int k = 0; k < K; ++k) c += covered(rp.jitterFirst + k, x, y) ? 1 : 0;
-              acc += static_cast<std::uint64_t>(K);
-            }
+            const int a = slot[static_cast<std::size_t>(r)];
+            if (a < 0 || counts[static_cast<std::size_t>(a)].empty() || !rp.accumulation.contains(x, y)) continue;
+            const int c = counts[static_cast<std::size_t>(a)][static_cast<std::size_t>(x - rp.accumulation.x0)];
             row[x] = static_cast<float>(K - c) / static_cast<float>(K);
           }
-          rowCounts[static_cast<std::size_t>(y)] = acc;
         },
         in.progress);
-    // Clipped mode reads the jitter maps only at receiver pixels inside the
-    // scissor; the model counts the scissor's area (K x pixels), as GL would.
     std::uint64_t acc = 0;
-    for (std::uint64_t c : rowCounts) acc += c;
+    for (std::uint64_t c : rowReads) acc += c;
     int tiers[4] = {0, 0, 0, 0};
     for (const Entity& e : entities_)
       if (e.light == li) ++tiers[static_cast<int>(e.tier)];
