@@ -3,12 +3,16 @@
 // scheduler decides without reading a clock (docs/contributing.md).
 //
 // The coefficients below were fitted by least squares to the stage times that the
-// frame pipeline measured for the vague, correct and detailed tiers on the
-// `rtshadow_*` scenes (2 threads, the project's 2-core machine), by
+// frame pipeline measured for the vague, correct and detailed tiers on synthetic
+// scenes (2 to 10 boxes, 4 spheres of 16 to 192 segments, over a receiver plane;
+// 320x240 to 1280x720; 2 threads on the project's 2-core machine), by
 //
-//   ./build/bench/bench_projection --benchmark_min_time=0.05
+//   ./build/bench/bench_projection --benchmark_min_time=0.3
 //
 // which prints this block (bench/README.md has the run, the fit and its residuals).
+// The block below is from the run of 2026-12-15 (load average 5-9 on the 2 cores
+// from other users of the machine; the fit uses each stage's least disturbed
+// iteration).
 // Other machines or thread counts need their own run: the model predicts the
 // calibration machine's times, and the budget is in those milliseconds.
 #pragma once
@@ -50,9 +54,9 @@ struct CostModel {
 
 // BEGIN calibrated by bench_projection
 inline constexpr CostModel kCalibratedCostModel{
-    /*build0=*/0.05, /*perShadow=*/0.005, /*perVertex=*/1e-4,
-    /*perPass=*/0.05, /*perPassPixel=*/2e-6, /*perTriangle=*/1e-4,
-    /*perLight=*/0.05, /*perPixel=*/3e-6, /*perAccumulated=*/1e-6,
+    /*build0=*/0.04005, /*perShadow=*/0.003287, /*perVertex=*/7.318e-05,
+    /*perPass=*/0.007598, /*perPassPixel=*/1.215e-06, /*perTriangle=*/0.0001669,
+    /*perLight=*/0, /*perPixel=*/2.669e-06, /*perAccumulated=*/6.633e-07,
 };
 // END calibrated by bench_projection
 
