@@ -477,6 +477,37 @@ TEST(ProjectionShadows, ScissoringAndThreadsAndTilesNeverChangeTheResult) {
   for (std::size_t p = 0; p < none.vis.size(); ++p) EXPECT_EQ(none.vis[p], 1.0f);
 }
 
+TEST(ProjectionShadows, HeuristicUnderATightBudgetMixesTiersKeepsItsModelAndIsDeterministic) {
+  // RTShadow's timing scene with 6 cubes at 320 x 240, with a budget halfway between
+  // the model's all-correct and all-detailed plans.
+  Scene scene = loadScene(test::builtinScene("rtshadow_6"));
+  scene.camera.width = 320;
+  scene.camera.height = 240;
+  const double correctMs = renderFrame(scene, "correct", {}).report["predicted_ms"]["total"].get<double>();
+  const double detailedMs = renderFrame(scene, "detailed", {}).report["predicted_ms"]["total"].get<double>();
+  ASSERT_LT(correctMs, detailedMs);
+  const std::string budget = std::to_string(0.5 * (correctMs + detailedMs));
+  const Frame h = renderFrame(scene, "heuristic", {{"budget_ms", budget}});
+  EXPECT_GT(h.report["tiers"]["detailed"].get<int>(), 0);
+  EXPECT_GT(h.report["tiers"]["correct"].get<int>() + h.report["tiers"]["vague"].get<int>(), 0);
+  EXPECT_LE(h.report["scheduled_ms"]["total"].get<double>(), std::stod(budget));
+  // The highest-priority shadow is detailed (it fits on its own).
+  double top = -1.0;
+  std::string topTier;
+  for (const nlohmann::json& e : h.report["shadows"])
+    if (e["priority"].get<double>() > top) {
+      top = e["priority"].get<double>();
+      topTier = e["tier"];
+    }
+  EXPECT_EQ(topTier, "detailed");
+  for (int tile : {4, 256})
+    for (int threads : {1, 3}) {
+      const Frame again = renderFrame(scene, "heuristic", {{"budget_ms", budget}}, 0, tile, threads);
+      EXPECT_EQ(again.vis, h.vis) << "tile " << tile << " threads " << threads;
+      EXPECT_EQ(again.report["shadows"], h.report["shadows"]);
+    }
+}
+
 TEST(ProjectionShadows, VagueQuadOfAFlatRectangularPlateIsItsCorrectShadow) {
   // A horizontal plate under a point light projects to a rectangle (scaled by
   // h_L / (h_L - h)), whose vague quad is the rectangle itself.
