@@ -42,6 +42,7 @@ struct FrameRenderer::Impl {
   ThreadPool pool;
   TileRasterizer raster;
   FrameOutput out;
+  std::vector<LightDepthMap> spareMaps;  // maps of longer earlier plans, kept for their buffers
   explicit Impl(const RenderOptions& o) : options(o), pool(o.threads) {}
 };
 
@@ -89,7 +90,21 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       // The algorithm's plan, executed here: the pipeline owns the rasterizer.
       const std::vector<LightPass> plan =
           algorithm.planLightPasses(LightPassContext{light, li, o.camera, o.view, o.world, cfg});
-      L.maps.resize(plan.size());
+      // Maps beyond this plan's count go to a spare pool with their buffers, and
+      // longer plans take them back, so that alternating algorithms (compare) with
+      // different pass counts does not free and re-fault their memory every frame.
+      while (L.maps.size() > plan.size()) {
+        im.spareMaps.push_back(std::move(L.maps.back()));
+        L.maps.pop_back();
+      }
+      while (L.maps.size() < plan.size()) {
+        if (im.spareMaps.empty()) {
+          L.maps.emplace_back();
+          continue;
+        }
+        L.maps.push_back(std::move(im.spareMaps.back()));
+        im.spareMaps.pop_back();
+      }
       L.passes.resize(plan.size());
       for (std::size_t k = 0; k < plan.size(); ++k) {
         t.restart();
