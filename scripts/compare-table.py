@@ -5,7 +5,8 @@
 
 - `stages_ms`: the median over frames of the shadow stages' wall time from each
   entry's stats.json (timings_ms.map_build + light_raster + shadow), skipping the
-  first frame when there are several (it also pays first-touch allocation);
+  first frame when there are several (it also pays first-touch allocation), and
+  `min`, the least disturbed of those frames (other processes only add time);
 - `predicted`: the same median of algorithm_report.predicted_ms.total, for
   algorithms with a cost model (projection shadows);
 - the mean over frames and lights of metrics.csv's rmse, receiver_rmse,
@@ -44,7 +45,8 @@ def main(dirs):
                     predicted.append(rep["predicted_ms"]["total"])
                     for k, v in rep["tiers"].items():
                         tiers[k] = tiers.get(k, 0) + v
-            line = f"{os.path.basename(out.rstrip('/'))} {i} frames {len(times)} stages_ms {statistics.median(times):.3f}"
+            line = (f"{os.path.basename(out.rstrip('/'))} {i} frames {len(times)} stages_ms {statistics.median(times):.3f}"
+                    f" min {min(times):.3f}")
             line += f" predicted {statistics.median(predicted):.3f}" if predicted else " predicted -"
             for c in COLUMNS:
                 vals = [float(r[c]) for r in rows if r["algorithm"] == i and r.get(c) not in (None, "")]
