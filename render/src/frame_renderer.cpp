@@ -143,6 +143,7 @@ struct FrameRenderer::Impl {
   TileRasterizer raster;
   FrameOutput out;
   ViewSampleBuffer bandView;  // the view samples of the rows band only (RenderOptions::rows)
+  std::vector<LightDepthMap> spareMaps;  // maps of longer earlier plans, kept for their buffers
   explicit Impl(const RenderOptions& o) : options(o), pool(o.threads) {}
 };
 
@@ -194,7 +195,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
 
     t.restart();
     algorithm.enableAovs(im.options.aovs);
-    algorithm.beginFrame(FrameContext{o.scene, o.world, frame});
+    algorithm.beginFrame(FrameContext{o.scene, o.world, frame, im.options.seed});
     o.timings.mapBuild += t.ms();
 
     const std::size_t nl = o.scene.lights.size();
@@ -211,18 +212,38 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       t.restart();
       std::vector<LightPass> plan = algorithm.planLightPasses(ctx);
       L.lightPlanMs += t.ms();
+      // Maps beyond the plan's count go to a spare pool with their buffers, and
+      // longer plans take them back, so that alternating algorithms (compare) with
+      // different pass counts does not free and re-fault their memory every frame.
+      auto keepMaps = [&](std::size_t n) {
+        while (L.maps.size() > n) {
+          im.spareMaps.push_back(std::move(L.maps.back()));
+          L.maps.pop_back();
+        }
+        while (L.maps.size() < n) {
+          if (im.spareMaps.empty()) {
+            L.maps.emplace_back();
+            continue;
+          }
+          L.maps.push_back(std::move(im.spareMaps.back()));
+          im.spareMaps.pop_back();
+        }
+      };
       std::size_t done = 0;
-      L.maps.clear();
       L.passes.clear();
       for (int round = 0; !plan.empty(); ++round) {
         PENUMBRA_CHECK(round < kMaxRefinementRounds, "light ", li, ": more than ", kMaxRefinementRounds,
                        " refinement rounds");
-        L.maps.resize(done + plan.size());
+        keepMaps(done + plan.size());
         L.passes.resize(done + plan.size());
         for (std::size_t k = 0; k < plan.size(); ++k) {
           t.restart();
-          renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, L.maps[done + k],
-                         LightMapPayloads{plan[k].triIds});
+          LightDepthMap& map = L.maps[done + k];
+          if (plan[k].geometry)
+            renderLightMap(im.raster, plan[k].view, plan[k].geometry->wsPositions, plan[k].geometry->triangles,
+                           plan[k].raster, map, LightMapPayloads{plan[k].triIds});
+          else
+            renderLightMap(im.raster, plan[k].view, o.world, plan[k].raster, map, LightMapPayloads{plan[k].triIds});
           L.passes[done + k] = LightPassOutput{plan[k].label, plan[k].raster, im.raster.stats(), t.ms()};
           L.lightRasterMs += L.passes[done + k].ms;
         }
@@ -232,6 +253,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
         plan = algorithm.refineLightPasses(ctx);
         L.lightPlanMs += t.ms();
       }
+      keepMaps(done);
       o.timings.lightPlan += L.lightPlanMs;
       o.timings.lightRaster += L.lightRasterMs;
 
@@ -275,6 +297,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
         footprintMs += measure.ms();
       }
     }
+    o.algorithmReport = algorithm.frameReport();
     t.restart();
     std::vector<std::span<const float>> vis;
     for (const LightOutput& L : o.lights) vis.emplace_back(L.visibility);

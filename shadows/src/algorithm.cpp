@@ -1,6 +1,7 @@
 #include "penumbra/shadows/algorithm.h"
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
@@ -83,6 +84,7 @@ void ShadowAlgorithm::mapOfPixels(const ShadowInputs& in, std::span<std::int32_t
     }
   });
 }
+nlohmann::json ShadowAlgorithm::frameReport() const { return nullptr; }
 
 void forEachRow(const ViewSampleBuffer& view, std::span<float> visibility,
                 const std::function<void(int y, std::span<float> row)>& fn, Progress* progress) {

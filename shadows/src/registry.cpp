@@ -25,6 +25,10 @@
   X(mipcsm)                    \
   X(bitmask)                   \
   X(afsm)                      \
+  X(vague)                     \
+  X(correct)                   \
+  X(detailed)                  \
+  X(heuristic)                 \
   X(reference)                 \
   X(analytic)
 

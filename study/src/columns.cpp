@@ -1,5 +1,7 @@
 #include "penumbra/study/columns.h"
 
+#include "penumbra/eval/metrics.h"
+
 namespace penumbra {
 
 const std::vector<ResultsColumn>& resultsMetricColumns() {
@@ -32,6 +34,9 @@ const std::vector<ResultsColumn>& resultsMetricColumns() {
                                              "both frames (smooth motion); empty for a scene's first frame"});
     c.push_back({"sample_agreement", "fraction", "(pixel, light sample) pairs whose occlusion bit equals the truth's; "
                                                  "empty unless both keep masks over the same samples"});
+    for (const auto& [name, v] : metricColumns(VisibilityMetrics{}, "receiver_"))
+      c.push_back({name, "", "the same as " + name.substr(9) + ", over the pixels of the scene's receiver planes "
+                             "(scenes.md); empty for scenes without receivers"});
     c.push_back({"mismatch", "fraction", "covered pixels whose binary visibility (V >= 1/2) differs from the truth's "
                                          "(aliasing against a hard truth: afsm or reference with 1 sample)"});
     c.push_back({"mismatch_over_dark", "fraction", "covered pixels with V < 1/2 where the truth is >= 1/2"});

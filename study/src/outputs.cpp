@@ -184,7 +184,7 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
                         : light.shape == LightShape::Directional ? "directional"
                                                                  : "point";
     nlohmann::json passes = nlohmann::json::array();
-    for (std::size_t k = 0; k < L.passes.size(); ++k)
+    for (std::size_t k = 0; k < L.passes.size(); ++k) {
       passes.push_back({{"label", L.passes[k].label},
                         {"resolution", {L.maps[k].width(), L.maps[k].height()}},
                         {"tile_size", L.passes[k].raster.tileSize},
@@ -194,6 +194,9 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
                         {"second_depth", L.passes[k].raster.secondDepth},
                         {"ms", L.passes[k].ms},
                         {"raster", rasterStatsJson(L.passes[k].stats)}});
+      if (const auto& w = L.maps[k].window; L.passes[k].raster.scissor)
+        passes.back()["scissor"] = {w.x0, w.y0, w.x1, w.y1};
+    }
     lights.push_back({{"name", light.name}, {"shape", shape}, {"passes", passes}});
   }
   std::ostringstream vh;
@@ -302,6 +305,7 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   // The process's peak so far, after the images were encoded: the run's peak (a
   // front end adds its estimate and limit under the same key).
   stats["memory"] = {{"peak_measured_bytes", peakResidentBytes()}};
+  if (!f.algorithmReport.is_null()) stats["algorithm_report"] = f.algorithmReport;
   stats.merge_patch(extra);
   files.push_back("stats.json");
   stats["outputs"] = files;

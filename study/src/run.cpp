@@ -69,6 +69,14 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     r.covered.resize(f.view.samples.size());
     for (std::size_t i = 0; i < r.covered.size(); ++i) r.covered[i] = f.view.samples[i].covered() ? 1 : 0;
     r.linearRgb = f.linearRgb;
+    if (const std::vector<ReceiverPlane> planes = receiverPlanes(f.scene); !planes.empty()) {
+      const std::vector<std::int32_t> tri = receiverTriangles(f.scene, f.world, planes);
+      r.receiver.resize(f.view.samples.size());
+      for (std::size_t i = 0; i < r.receiver.size(); ++i) {
+        const ViewSample& v = f.view.samples[i];
+        r.receiver[i] = v.covered() && tri[v.triId] != kNoReceiver ? 1 : 0;
+      }
+    }
     r.viewStats = f.viewStats;
     r.triangles = f.world.triangles.size();
     r.lights.resize(nl);
@@ -108,6 +116,7 @@ TruthData truthFrom(const RunResult& r) {
   t.width = r.width;
   t.height = r.height;
   t.covered = r.covered;
+  t.receiver = r.receiver;
   for (const LightRun& l : r.lights) {
     t.visibility.push_back(l.visibility);
     t.masks.push_back(l.masks);
@@ -170,6 +179,7 @@ LightMetrics lightMetrics(std::span<const float> v, const TruthData& t, std::siz
   m.artifacts = countArtifacts(v, t.visibility[l], t.covered, t.width, t.height, ms.artifactThreshold,
                                static_cast<std::uint64_t>(ms.artifactMinPixels));
   m.aliasing = computeAliasing(v, t.visibility[l], t.covered, {}, t.width, t.height);
+  if (!t.receiver.empty()) m.receiver = computeMetrics(v, t.visibility[l], t.receiver, t.width, t.height);
   if (l < t.overlap.size() && !t.overlap[l].empty())
     m.overlap = regionErrorStats(v, t.visibility[l], t.overlap[l], t.width, t.height);
   return m;

@@ -162,6 +162,8 @@ json cellJson(const StudyPlan& plan, const PlannedCell& c, const CellMetrics& m,
     metrics["combined_rmse"] = m.combined.rmse;
     metrics["combined_mae"] = m.combined.mae;
     if (lm.sampleAgreement) metrics["sample_agreement"] = *lm.sampleAgreement;
+    if (lm.receiver)
+      for (const auto& [k, v] : metricColumns(*lm.receiver, "receiver_")) metrics[k] = v;
     metrics["mismatch"] = lm.aliasing.mismatch;
     metrics["mismatch_over_dark"] = lm.aliasing.overDarkening;
     metrics["mismatch_leak"] = lm.aliasing.leak;

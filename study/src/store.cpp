@@ -201,6 +201,11 @@ class DiskStore final : public StudyStore {
       const auto mp = d / (channelName("masks_L", l) + ".bin");
       if (exists(mp)) t.masks[l] = masksFrom(readBytes(mp), mp);
     }
+    if (exists(d / "receiver.exr")) {
+      const std::vector<float> plane = readImage(d / "receiver.exr").channel(0);
+      t.receiver.resize(plane.size());
+      for (std::size_t i = 0; i < plane.size(); ++i) t.receiver[i] = plane[i] > 0.5f ? 1 : 0;
+    }
     if (exists(d / "overlap.exr")) {
       const FloatImage o = readImage(d / "overlap.exr");
       for (int l = 0; l < lights; ++l) {
@@ -235,6 +240,10 @@ class DiskStore final : public StudyStore {
       writePlanes(d / "weights.exr", t.width, t.height, names, planes);
       for (std::size_t l = 0; l < t.masks.size(); ++l)
         if (!t.masks[l].empty()) writeTextFile(d / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
+      if (!t.receiver.empty()) {
+        const std::vector<float> rec(t.receiver.begin(), t.receiver.end());
+        writePlanes(d / "receiver.exr", t.width, t.height, {"receiver"}, {&rec});
+      }
       if (!t.overlap.empty()) {
         std::vector<std::vector<float>> o;
         names.clear();

@@ -41,6 +41,7 @@ struct LightRun {
 struct RunResult {
   int width = 0, height = 0;
   std::vector<std::uint8_t> covered;  // 1 where the camera sees a surface
+  std::vector<std::uint8_t> receiver; // 1 where it sees a receiver plane (scenes.md); empty if the scene has none
   std::vector<glm::vec3> linearRgb;
   std::vector<LightRun> lights;
   RasterStats viewStats;
@@ -67,6 +68,7 @@ struct TruthData {
   std::vector<SampleMasks> masks;               // per light; empty unless kept
   std::vector<std::vector<std::uint8_t>> overlap;  // per light: 1 where >= 2 occluders' shadows overlap; empty if not computed
   std::vector<std::vector<float>> weights;      // per light: unshadowed luminance (combined metric)
+  std::vector<std::uint8_t> receiver;           // 1 on receiver-plane pixels; empty if the scene has none
 };
 TruthData truthFrom(const RunResult& r);
 
@@ -88,6 +90,7 @@ struct LightMetrics {
   std::optional<ErrorStats> overlap;      // when the truth has overlap regions
   std::optional<double> sampleAgreement;  // when both keep masks over the same samples
   AliasingMetrics aliasing;               // binary mismatch against the truth (no footprint: see renderMeta)
+  std::optional<VisibilityMetrics> receiver;  // the same metrics over the receiver-plane pixels, when there are any
 };
 struct CellMetrics {
   std::vector<LightMetrics> lights;
