@@ -3,9 +3,9 @@
 # executables fuzz_<name> exist only with PENUMBRA_FUZZ=ON (the `fuzz` and `asan`
 # presets, clang), whose flags instrument every library for coverage
 # (-fsanitize=fuzzer-no-link).
-add_library(penumbra_fuzz_harness STATIC scene_harness.cpp mesh_harness.cpp)
+add_library(penumbra_fuzz_harness STATIC scene_harness.cpp mesh_harness.cpp study_harness.cpp)
 target_include_directories(penumbra_fuzz_harness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(penumbra_fuzz_harness PUBLIC penumbra_render penumbra_shadows penumbra_scenes)
+target_link_libraries(penumbra_fuzz_harness PUBLIC penumbra_study penumbra_render penumbra_shadows penumbra_scenes)
 
 # One line per target: penumbra_fuzz_target(<name> <harness function of harness.h>).
 # fuzz_<name> then fuzzes with the seeds of fuzz/seeds/<name>/ (scripts/fuzz.sh <name>).
@@ -25,3 +25,4 @@ endif()
 
 penumbra_fuzz_target(scene sceneInput)
 penumbra_fuzz_target(mesh meshInput)
+penumbra_fuzz_target(study studyInput)

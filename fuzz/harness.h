@@ -27,6 +27,11 @@ int sceneInput(const std::uint8_t* data, std::size_t size);
 /// must have finite positions, triangles indexing them and no degenerate triangle.
 int meshInput(const std::uint8_t* data, std::size_t size);
 
+/// The study-file loader: parseStudy on the bytes; for studies of small built-in
+/// scenes only, also the grid expansion and cell keys (planStudy), which must plan
+/// at least one cell with non-empty keys.
+int studyInput(const std::uint8_t* data, std::size_t size);
+
 /// Every harness by target name: fuzz_<name>, fuzz/seeds/<name>/,
 /// fuzz/regressions/<name>/. Adding a target: write its harness function here,
 /// list it below, and add one line to fuzz/CMakeLists.txt (see fuzz/README.md).
@@ -35,6 +40,6 @@ struct NamedHarness {
   const char* name;
   Harness run;
 };
-inline constexpr NamedHarness kHarnesses[] = {{"scene", sceneInput}, {"mesh", meshInput}};
+inline constexpr NamedHarness kHarnesses[] = {{"scene", sceneInput}, {"mesh", meshInput}, {"study", studyInput}};
 
 }  // namespace penumbra::fuzz

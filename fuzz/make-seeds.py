@@ -3,6 +3,7 @@
 
     make-seeds.py TARGET OUTDIR [MESHDIR]
 
+study: the built-in studies (study/data/*.json).
 scene: the built-in scenes (scenes/data/*.json), with their ${MESHES} references as
        they are (the scene harness loads small in-memory meshes instead).
 mesh:  small pieces of the shared meshes (MESHDIR, default ../shared/data/meshes):
@@ -21,6 +22,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 # Index = first byte of a mesh input: must match kExtensions in fuzz/mesh_harness.cpp.
 EXT = {".ply": 0, ".off": 1, ".obj": 2, ".stl": 3, ".gltf": 4}
 KEEP = 40  # vertices per piece
+
+
+def study_seeds(out):
+    for f in sorted((ROOT / "study" / "data").glob("*.json")):
+        shutil.copy(f, out / f.name)
 
 
 def scene_seeds(out):
@@ -163,6 +169,8 @@ def main():
         scene_seeds(out)
     elif target == "mesh":
         mesh_seeds(out, meshdir)
+    elif target == "study":
+        study_seeds(out)
     n = len(list(out.iterdir()))
     print("make-seeds: %d generated seed(s) for %s in %s" % (n, target, out))
 

@@ -212,8 +212,10 @@ class Report:
         """One line per configuration; for several scenes (x not 'triangles'), one
         panel per scene so that lines of different scenes never share axes."""
         x, y = spec["x"], spec["y"]
+        only = set(spec.get("scenes") or [])
+        rows = [r for r in self.rows if not only or r["scene"] in only]
         per_scene = x != "triangles"
-        scenes = sorted({r["scene"] for r in self.rows}) if per_scene else [None]
+        scenes = sorted({r["scene"] for r in rows}) if per_scene else [None]
         ncols = min(2, len(scenes))
         nrows = (len(scenes) + ncols - 1) // ncols
         fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 if ncols == 1 else 11, 4.2 if nrows == 1 else 3.4 * nrows),
@@ -222,7 +224,7 @@ class Report:
         for si, scene in enumerate(scenes):
             ax = axes[si // ncols][si % ncols]
             lines = {}
-            for r in self.rows:
+            for r in rows:
                 if scene is not None and r["scene"] != scene:
                     continue
                 if x == "frame":

@@ -52,6 +52,9 @@ const std::vector<ResultsColumn>& resultsMetricColumns() {
                                                          "total: the frame)"});
       c.push_back({std::string(stage) + "_ms_min", "ms", "the same, minimum over the repetitions"});
     }
+    c.push_back({"shadow_stages_ms", "ms", "median over the repetitions of the frame's shadow work: every light's "
+                                           "light_plan + light_raster + map_build + shadow (what a shadow budget covers)"});
+    c.push_back({"shadow_stages_ms_min", "ms", "the same, minimum over the repetitions"});
     c.push_back({"fps", "1/s", "1000 / total_ms: frames per second of the whole frame"});
     c.push_back({"cpu_use", "", "process CPU time over wall time during the cell's renders (2 = two cores busy)"});
     return c;

@@ -140,7 +140,7 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
         row[std::string(stage) + "_ms"] = s.at("median");
         row[std::string(stage) + "_ms_min"] = s.at("min");
       }
-      for (const char* stage : {"view_raster", "total"}) {
+      for (const char* stage : {"view_raster", "total", "shadow_stages"}) {
         const json& s = r.at(std::string(stage) + "_ms");
         row[std::string(stage) + "_ms"] = s.at("median");
         row[std::string(stage) + "_ms_min"] = s.at("min");
@@ -263,7 +263,8 @@ json resultsJson(const StudyPlan& plan, const ResultsTable& table) {
 
   json plots = json::array();
   for (const StudyPlot& p : spec.plots)
-    plots.push_back({{"id", p.id}, {"title", p.title}, {"x", p.x}, {"y", p.y}, {"log_x", p.logX}, {"log_y", p.logY}});
+    plots.push_back({{"id", p.id}, {"title", p.title}, {"x", p.x}, {"y", p.y}, {"log_x", p.logX}, {"log_y", p.logY},
+                     {"scenes", p.scenes}});
 
   json rows = json::array();
   for (const auto& r : table.rows) rows.push_back(json::parse(r.dump()));

@@ -39,7 +39,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   PENUMBRA_CHECK(repeat >= 1, "repeat=", repeat);
   RunResult r;
   r.repeat = repeat;
-  std::vector<double> world, view, shade, total, frameRaster, frameMaps, frameShadow;
+  std::vector<double> world, view, shade, total, frameRaster, frameMaps, frameShadow, frameStages;
   std::vector<std::vector<double>> shadow, mapBuild, lightPlan, lightRaster;
   const double cpu0 = processCpuSeconds();
   const Stopwatch wall;
@@ -52,6 +52,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     frameRaster.push_back(f.timings.lightRaster);
     frameMaps.push_back(f.timings.mapBuild);
     frameShadow.push_back(f.timings.shadow);
+    frameStages.push_back(f.timings.lightPlan + f.timings.lightRaster + f.timings.mapBuild + f.timings.shadow);
     const std::size_t nl = f.lights.size();
     shadow.resize(nl);
     mapBuild.resize(nl);
@@ -102,6 +103,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   r.lightRasterMs = timingStats(frameRaster);
   r.mapBuildMs = timingStats(frameMaps);
   r.shadowMs = timingStats(frameShadow);
+  r.shadowStagesMs = timingStats(frameStages);
   for (std::size_t l = 0; l < r.lights.size(); ++l) {
     r.lights[l].shadowMs = timingStats(shadow[l]);
     r.lights[l].mapBuildMs = timingStats(mapBuild[l]);

@@ -136,6 +136,7 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
           {"view_raster_ms", timing(run.viewRasterMs)},
           {"shade_ms", timing(run.shadeMs)},
           {"total_ms", timing(run.totalMs)},
+          {"shadow_stages_ms", timing(run.shadowStagesMs)},
           {"view_raster", rasterStatsJson(run.viewStats)},
           {"lights", lights},
           {"penumbra_version", penumbraVersion()},

@@ -492,6 +492,7 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
       checkMetric(p.y, file, n.path("y"));
       p.logX = n.boolean("log_x", false);
       p.logY = n.boolean("log_y", false);
+      p.scenes = readSceneLabels(n, "scenes", sceneLabels);
       n.finish();
       spec.plots.push_back(std::move(p));
     }

@@ -14,6 +14,8 @@
 #include <vector>
 
 #include "harness.h"
+#include "penumbra/study/plan.h"
+#include "penumbra/study/spec.h"
 #include "penumbra/scenes/mesh.h"
 #include "penumbra/scenes/scene.h"
 
@@ -64,6 +66,11 @@ TEST(FuzzReplay, CommittedSeedsAreValidInputs) {
     std::ifstream in(f);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     EXPECT_NO_THROW((void)parseScene(text, f, o)) << f;
+  }
+  for (const fs::path& f : filesIn(kFuzzDir / "seeds" / "study")) {
+    std::ifstream in(f);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NO_THROW((void)planStudy(parseStudy(text, f))) << f;
   }
   const fs::path dir = fs::temp_directory_path() / ("penumbra-seeds-" + std::to_string(::getpid()));
   fs::create_directories(dir);

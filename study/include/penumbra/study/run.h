@@ -49,6 +49,9 @@ struct RunResult {
   /// Frame totals: every light's passes; begin-frame work (BVH refits) plus every
   /// light's map post-processing; every light's shadow pass.
   TimingStats lightRasterMs, mapBuildMs, shadowMs;
+  /// Per repetition the sum of the three (every light's shadow work: what a shadow
+  /// budget covers), then its median and minimum.
+  TimingStats shadowStagesMs;
   double cpuUse = 0.0;     // process CPU time / wall time over the repetitions
   int threads = 0;         // worker threads used
   int repeat = 1;

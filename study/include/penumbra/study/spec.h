@@ -136,6 +136,7 @@ struct StudyPlot {
   std::string id, title;
   std::string x, y;
   bool logX = false, logY = false;
+  std::vector<std::string> scenes;  // scene labels to plot; empty = all
   std::string where;
 };
 
