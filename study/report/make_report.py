@@ -185,6 +185,29 @@ class Report:
             out.append((axis, self.save(fig, "sweep_%d_%d.png" % (index, a_i))))
         return out
 
+    def footprint_plot(self, scene_data, index):
+        """The texel-footprint histogram of each configuration's grid row (light 0)."""
+        rows = [g for g in scene_data["grid"] if g.get("footprint_histogram")]
+        if not rows:
+            return None
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        for g in rows:
+            h = g["footprint_histogram"]
+            counts, edges = h["counts"], h["edges_px"]
+            total = float(sum(counts)) or 1.0
+            centres = [(edges[b] * edges[b + 1]) ** 0.5 for b in range(len(counts))]
+            label = " ".join([g["label"]] + ["%s=%s" % (k, v) for k, v in sorted(g["sweep"].items())])
+            ax.plot(centres, [c / total for c in counts], marker=".", label=label)
+        ax.axvline(1.0, color="#888", linewidth=0.8)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("texel footprint (pixels per texel side; > 1 undersampled)")
+        ax.set_ylabel("fraction of the pixels a map decides")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+        ax.set_title("%s: texel footprints, light 0" % scene_data["label"])
+        fig.tight_layout()
+        return self.save(fig, "footprint_%d.png" % index)
+
     def temporal_plot(self, scene, index):
         rows = self.scene_rows(scene)
         frames = sorted({r["frame"] for r in rows})
@@ -415,6 +438,9 @@ class Report:
                 plots.append((p, "error against time; the line is the Pareto front"))
             for axis, path in self.sweep_plots(s["label"], i):
                 plots.append((path, "penumbra RMSE and time against " + axis))
+            fpp = self.footprint_plot(s, i)
+            if fpp:
+                plots.append((fpp, "texel-footprint histogram of each configuration (images' sweep values)"))
             t = self.temporal_plot(s["label"], i)
             if t:
                 plots.append((t, "error and temporal instability per frame"))

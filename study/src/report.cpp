@@ -12,6 +12,7 @@
 #include <set>
 
 #include "penumbra/core/error.h"
+#include "penumbra/eval/aliasing.h"
 #include "penumbra/core/timer.h"
 #include "penumbra/study/figures.h"
 #include "penumbra/study/outputs.h"
@@ -170,6 +171,13 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
                   {"image_crop", save(crop(image, win, cropOut), tag + "_image_crop.png")},
                   {"visibility_crop", save(crop(vis, win, cropOut), tag + "_vis_crop.png")},
                   {"error_crop", comparable ? json(save(crop(err, win, cropOut), tag + "_err_crop.png")) : json(nullptr)}};
+      // The texel-footprint histogram of light 0 (studies with texel_footprint), with the
+      // bins' lower edges in pixels.
+      if (const json& fp = r.meta.at("lights").at(0).value("texel_footprint", json()); fp.is_object()) {
+        json edges = json::array();
+        for (int b = 0; b <= FootprintHistogram::kBins; ++b) edges.push_back(FootprintHistogram::binLow(b));
+        row["footprint_histogram"] = {{"counts", fp.at("histogram")}, {"edges_px", edges}};
+      }
       if (comparable && !r.aovs.empty()) {
         const ErrorStats pen = regionErrorStats(r.visibility[0], tr.visibility[0], penumbra, W, H);
         if (pen.rmse > worst) {
