@@ -26,9 +26,9 @@ using namespace detail;
 
 constexpr double kMarginTexels = 4.0;  // as the default directional map (algorithm.cpp)
 
-class Lispsm final : public ShadowAlgorithm {
+class Lispsm final : public OneMapFilterAlgorithm {
  public:
-  Lispsm(const MapFilter& f, double n) : f_(f), n_(n) {}
+  Lispsm(const MapFilter& f, double n) : OneMapFilterAlgorithm(f), n_(n) {}
 
   void beginFrame(const FrameContext& frame) override { requireLightTypes(frame, "lispsm", kDirectionalLights); }
 
@@ -48,26 +48,6 @@ class Lispsm final : public ShadowAlgorithm {
     return {p};
   }
 
-  void buildMaps(const ShadowInputs& in) override {
-    if (f_.pcf) pyramid_.build(in.map());
-  }
-
-  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const LightCentre light = in.light.centre();
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, in.map(), &pyramid_, f_, in.seed,
-                                                                          p, in.lightIndex))
-                                 : 1.0f;
-          }
-        },
-        in.progress);
-  }
-
   [[nodiscard]] Counters counters() const override {
     return {{"warped", info_.warped ? 1.0 : 0.0},
             {"sin_gamma", info_.sinGamma},
@@ -76,9 +56,7 @@ class Lispsm final : public ShadowAlgorithm {
   }
 
  private:
-  MapFilter f_;
   double n_;
-  MinMaxPyramid pyramid_;
   mutable WarpInfo info_;  // of the last plan (the light being rendered), for the counters
 };
 

@@ -8,7 +8,9 @@
 #include <numbers>
 #include <vector>
 
+#include "penumbra/core/parallel.h"
 #include "penumbra/core/random.h"
+#include "penumbra/shadows/algorithm.h"
 #include "penumbra/shadows/filtering.h"
 #include "penumbra/shadows/params.h"
 #include "penumbra/shadows/pcf.h"
@@ -76,5 +78,36 @@ inline double mapFilterVisibility(const ViewSample& s, const LightCentre& light,
                          : 0.0;
   return pcfFilter(map, r, f.width, f.kernel, rot, f.pcf ? pyramid : nullptr);
 }
+
+/// The per-receiver test of mapFilterVisibility over a method's one planned map:
+/// `lispsm` and `psm`, which differ only in how they plan that map's view.
+class OneMapFilterAlgorithm : public ShadowAlgorithm {
+ public:
+  explicit OneMapFilterAlgorithm(const MapFilter& f) : f_(f) {}
+
+  void buildMaps(const ShadowInputs& in) override {
+    if (f_.pcf) pyramid_.build(in.map());
+  }
+
+  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
+    const LightCentre light = in.light.centre();
+    forEachRow(
+        in.view, vis,
+        [&](int y, std::span<float> row) {
+          for (int x = 0; x < in.view.width; ++x) {
+            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
+            const ViewSample& s = in.view.samples[p];
+            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, in.map(), &pyramid_, f_, in.seed,
+                                                                          p, in.lightIndex))
+                                 : 1.0f;
+          }
+        },
+        in.progress);
+  }
+
+ protected:
+  MapFilter f_;
+  MinMaxPyramid pyramid_;
+};
 
 }  // namespace penumbra::detail

@@ -28,9 +28,9 @@ using namespace detail;
 
 constexpr double kMarginTexels = 4.0;
 
-class Psm final : public ShadowAlgorithm {
+class Psm final : public OneMapFilterAlgorithm {
  public:
-  Psm(const MapFilter& f, bool moveBack) : f_(f), moveBack_(moveBack) {}
+  Psm(const MapFilter& f, bool moveBack) : OneMapFilterAlgorithm(f), moveBack_(moveBack) {}
 
   void beginFrame(const FrameContext& frame) override { requireLightTypes(frame, "psm", kDirectionalLights); }
 
@@ -47,26 +47,6 @@ class Psm final : public ShadowAlgorithm {
     return {p};
   }
 
-  void buildMaps(const ShadowInputs& in) override {
-    if (f_.pcf) pyramid_.build(in.map());
-  }
-
-  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const LightCentre light = in.light.centre();
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, in.map(), &pyramid_, f_, in.seed,
-                                                                          p, in.lightIndex))
-                                 : 1.0f;
-          }
-        },
-        in.progress);
-  }
-
   [[nodiscard]] Counters counters() const override {
     return {{"warped", info_.warped ? 1.0 : 0.0},
             {"fallback_uniform", info_.fallback ? 1.0 : 0.0},
@@ -76,9 +56,7 @@ class Psm final : public ShadowAlgorithm {
   }
 
  private:
-  MapFilter f_;
   bool moveBack_;
-  MinMaxPyramid pyramid_;
   mutable WarpInfo info_;  // of the last plan, for the counters
 };
 
