@@ -54,11 +54,11 @@ void EmbreeScene::build(const WorldGeometry& world) {
     im.numTris = nt;
   }
   auto* v = static_cast<float*>(rtcGetGeometryBufferData(im.geom, RTC_BUFFER_TYPE_VERTEX, 0));
-  std::memcpy(v, world.wsPositions.data(), nv * sizeof(glm::vec3));
+  if (nv > 0) std::memcpy(v, world.wsPositions.data(), nv * sizeof(glm::vec3));  // (an empty world's data() may be null)
   v[nv * 3] = v[nv * 3 + 1] = v[nv * 3 + 2] = 0.0f;
   if (!refitted_) {
     auto* idx = static_cast<unsigned*>(rtcGetGeometryBufferData(im.geom, RTC_BUFFER_TYPE_INDEX, 0));
-    std::memcpy(idx, world.triangles.data(), nt * sizeof(glm::uvec3));
+    if (nt > 0) std::memcpy(idx, world.triangles.data(), nt * sizeof(glm::uvec3));
     rtcCommitGeometry(im.geom);
     rtcAttachGeometryByID(im.scene, im.geom, 0);
     rtcReleaseGeometry(im.geom);
