@@ -3,7 +3,8 @@
 #
 #   release  GCC Release build: the whole test suite (benchmarks are built, not run)
 #   asan     clang 14, ASan + UBSan + float-cast-overflow: the whole test suite again
-#   fuzz     each libFuzzer target for $FUZZ_SECONDS (default 60) s, from the asan build
+#   fuzz     each libFuzzer target for $FUZZ_RUNS inputs (default 1500; seed $FUZZ_SEED, default 1),
+#            at most $FUZZ_SECONDS (default 60) s, from the asan build
 #
 # The README's test command is `./scripts/install-deps.sh && ./scripts/check.sh`, which
 # .ci/run runs verbatim in a fresh clone. `scripts/check.sh release` (or asan, fuzz, in any
@@ -39,7 +40,10 @@ fuzz() {
   [ -x build-asan/fuzz/fuzz_scene ] || { cmake --preset asan && cmake --build --preset asan; }
   for exe in $(find build-asan/fuzz -maxdepth 1 -type f -name 'fuzz_*' -perm -u+x | sort); do
     t=${exe##*/fuzz_}
-    FUZZ_BUILD_DIR=build-asan scripts/fuzz.sh "$t" "$fuzz_seconds"
+    # A fixed seed and run count make CI's fuzzing reproducible: the same inputs on
+    # every machine (a slower one runs a prefix of them within the time limit), so
+    # a green run here is a green run there. Campaigns vary the seed (fuzz/README.md).
+    FUZZ_BUILD_DIR=build-asan scripts/fuzz.sh "$t" "$fuzz_seconds" -seed="${FUZZ_SEED:-1}" -runs="${FUZZ_RUNS:-1500}"
   done
 }
 

@@ -143,8 +143,12 @@ std::uint64_t saturate(long double v) { return static_cast<std::uint64_t>(std::m
 
 MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, const std::string& name) {
   MeshHeader h;
-  // PLY: the content starts with the magic line "ply", whatever the file is called.
-  const bool ply = head.size() >= 4 && head.compare(0, 3, "ply") == 0 && (head[3] == '\n' || head[3] == '\r');
+  // PLY: the content starts with the magic "ply", whatever the file is called. Any
+  // case, and whatever follows: assimp's PLY reader accepts "Ply"/"PLY" too, so a
+  // stricter test would let such files reach it unchecked (fuzzing found a 422-byte
+  // "Ply" file with a garbled binary header that crashed assimp with SIGSEGV).
+  const auto lower = [](char c) { return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
+  const bool ply = head.size() >= 3 && lower(head[0]) == 'p' && lower(head[1]) == 'l' && lower(head[2]) == 'y';
   if (ply) {
     h.format = MeshHeader::Format::Ply;
     std::size_t pos = 0;
