@@ -79,8 +79,10 @@ inline double mapFilterVisibility(const ViewSample& s, const LightCentre& light,
   return pcfFilter(map, r, f.width, f.kernel, rot, f.pcf ? pyramid : nullptr);
 }
 
-/// The per-receiver test of mapFilterVisibility over a method's one planned map:
-/// `lispsm` and `psm`, which differ only in how they plan that map's view.
+/// The per-receiver test of mapFilterVisibility over one map per light: by default
+/// the planned map (`lispsm`, `psm`, which differ only in how they plan its view);
+/// a method that derives another map from it (`midpoint`) overrides buildMaps and
+/// testedMap.
 class OneMapFilterAlgorithm : public ShadowAlgorithm {
  public:
   explicit OneMapFilterAlgorithm(const MapFilter& f) : f_(f) {}
@@ -91,14 +93,15 @@ class OneMapFilterAlgorithm : public ShadowAlgorithm {
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const LightCentre light = in.light.centre();
+    const LightDepthMap& map = testedMap(in);
     forEachRow(
         in.view, vis,
         [&](int y, std::span<float> row) {
           for (int x = 0; x < in.view.width; ++x) {
             const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
             const ViewSample& s = in.view.samples[p];
-            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, in.map(), &pyramid_, f_, in.seed,
-                                                                          p, in.lightIndex))
+            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, map, &pyramid_, f_, in.seed, p,
+                                                                          in.lightIndex))
                                  : 1.0f;
           }
         },
@@ -106,6 +109,9 @@ class OneMapFilterAlgorithm : public ShadowAlgorithm {
   }
 
  protected:
+  /// The map the receivers are tested against (its pyramid_ built by buildMaps).
+  [[nodiscard]] virtual const LightDepthMap& testedMap(const ShadowInputs& in) const { return in.map(); }
+
   MapFilter f_;
   MinMaxPyramid pyramid_;
 };

@@ -27,9 +27,9 @@ namespace {
 
 using namespace detail;
 
-class Midpoint final : public ShadowAlgorithm {
+class Midpoint final : public OneMapFilterAlgorithm {
  public:
-  explicit Midpoint(const MapFilter& f) : f_(f) {}
+  explicit Midpoint(const MapFilter& f) : OneMapFilterAlgorithm(f) {}
 
   [[nodiscard]] std::vector<LightPass> planLightPasses(const LightPassContext& ctx) const override {
     LightPass p = defaultLightPass(ctx);
@@ -52,26 +52,10 @@ class Midpoint final : public ShadowAlgorithm {
     if (f_.pcf) pyramid_.build(mid_);
   }
 
-  void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
-    const LightCentre light = in.light.centre();
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, mid_, &pyramid_, f_, in.seed, p,
-                                                                          in.lightIndex))
-                                 : 1.0f;
-          }
-        },
-        in.progress);
-  }
-
  private:
-  MapFilter f_;
+  /// The midpoint depths, tested instead of the planned map.
+  [[nodiscard]] const LightDepthMap& testedMap(const ShadowInputs&) const override { return mid_; }
   LightDepthMap mid_;
-  MinMaxPyramid pyramid_;
 };
 
 }  // namespace
