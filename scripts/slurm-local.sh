@@ -23,14 +23,27 @@ fi
 dir=$(mkdir -p "$dir" && cd "$dir" && pwd)
 
 stop() {
-  for p in slurmd slurmctld munged; do
-    if [ -f "$dir/$p.pid" ]; then
-      kill "$(cat "$dir/$p.pid")" 2>/dev/null || true
-      rm -f "$dir/$p.pid"
+  # SIGTERM, then wait for each daemon to exit: slurmctld saves its state into
+  # $dir/state on shutdown, so returning early races a caller's `rm -rf $dir`
+  # (CI once failed on "cannot remove .../state: Directory not empty").
+  local pids=() f p
+  for f in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
+    if [ -f "$f" ]; then
+      p=$(cat "$f")
+      if [ -n "$p" ] && kill "$p" 2>/dev/null; then pids+=("$p"); fi
+      rm -f "$f"
     fi
   done
-  # munged writes its own pid file
-  if [ -f "$dir/munge/munged.pid" ]; then kill "$(cat "$dir/munge/munged.pid")" 2>/dev/null || true; fi
+  for p in "${pids[@]}"; do
+    for _ in $(seq 1 100); do  # up to 10 s each, then SIGKILL
+      kill -0 "$p" 2>/dev/null || break
+      sleep 0.1
+    done
+    if kill -0 "$p" 2>/dev/null; then
+      kill -9 "$p" 2>/dev/null || true
+      sleep 0.2
+    fi
+  done
 }
 
 if [ "$cmd" = stop ]; then

@@ -32,7 +32,10 @@ done
 tmp=$(mktemp -d /tmp/penumbra-slurm-test.XXXXXX)
 cleanup() {
   "$root/scripts/slurm-local.sh" stop "$tmp/cluster" || true
-  if [ "${KEEP_SLURM_TEST:-0}" = 1 ]; then echo "kept $tmp"; else rm -rf "$tmp"; fi
+  # A daemon that outlived stop's wait may still write into the state directory:
+  # one retry, and a leftover temporary directory never fails the test.
+  if [ "${KEEP_SLURM_TEST:-0}" = 1 ]; then echo "kept $tmp"
+  else rm -rf "$tmp" 2>/dev/null || { sleep 1; rm -rf "$tmp" || echo "slurm_test: left $tmp behind" >&2; }; fi
 }
 trap cleanup EXIT
 eval "$("$root/scripts/slurm-local.sh" start "$tmp/cluster")"
