@@ -20,7 +20,8 @@ endfunction()
 penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp core/files_test.cpp)
 penumbra_test(test_scenes scenes/loader_test.cpp scenes/scene_format_test.cpp scenes/scene_math_test.cpp)
 penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp raster/depth_test.cpp
-              raster/determinism_test.cpp raster/views_test.cpp)
+              raster/determinism_test.cpp raster/views_test.cpp raster/stats_test.cpp
+              raster/tiled_gpu_test.cpp)
 penumbra_test(test_rt rt/embree_scene_test.cpp rt/shadow_rays_test.cpp)
 penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp shadows/reference_test.cpp
               shadows/filtered_test.cpp shadows/sample_based_test.cpp shadows/conformance_test.cpp

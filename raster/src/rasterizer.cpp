@@ -99,6 +99,12 @@ struct Scratch {
   std::vector<float> depth, depth2;
   std::vector<std::uint32_t> prim;
   double msRaster = 0.0, msResolve = 0.0;
+  bool ranTiles = false;
+};
+
+/// Exact per-tile work counts, owned by the tile's task.
+struct FragmentCounts {
+  std::uint64_t tested = 0, written = 0;
 };
 
 
@@ -110,22 +116,26 @@ struct Scratch {
 /// (SSE2 computes it with the same IEEE operations in the same order).
 /// The depth test of one fragment. Two layers: the nearest (d1, prim) and the
 /// second-nearest d2; a fragment that loses to d1 may still become d2.
+/// Returns whether the fragment became the nearest (a nearest-layer write).
 template <bool kTwoLayers>
-inline void depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1, float* d2) {
+inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1, float* d2) {
   if (d > d1) {
     if constexpr (kTwoLayers) *d2 = d1;
     d1 = d;
     p1 = prim;
+    return true;
   } else if constexpr (kTwoLayers) {
     if (d > *d2) *d2 = d;
   }
+  return false;
 }
 
 /// d2row (two layers only) is indexed like drow.
 template <bool kTwoLayers>
 inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow, std::uint32_t* prow,
-                      float* d2row) {
+                      float* d2row, FragmentCounts& fc) {
   int x = lo;
+  fc.tested += static_cast<std::uint64_t>(hi - lo + 1);
 #if defined(__SSE2__)
   if constexpr (!kTwoLayers) {
   const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
@@ -138,6 +148,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
     d = _mm_min_ps(_mm_max_ps(d, vMin), vMax);
     const __m128 old = _mm_loadu_ps(drow + (x - base));
     const __m128 win = _mm_cmpgt_ps(d, old);
+    fc.written += static_cast<std::uint64_t>(__builtin_popcount(static_cast<unsigned>(_mm_movemask_ps(win))));
     _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
     const __m128i m = _mm_castps_si128(win);
     const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
@@ -149,7 +160,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
   for (; x <= hi; ++x) {
     float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
     d = std::min(std::max(d, t.dmin), t.dmax);
-    depthTest<kTwoLayers>(d, t.prim, drow[x - base], prow[x - base], kTwoLayers ? d2row + (x - base) : nullptr);
+    fc.written += depthTest<kTwoLayers>(d, t.prim, drow[x - base], prow[x - base], kTwoLayers ? d2row + (x - base) : nullptr);
   }
 }
 
@@ -159,7 +170,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
 /// method covers precisely the pixels a per-pixel edge test would.
 template <bool kTwoLayers>
 inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
-                            float* depth, std::uint32_t* prim, float* depth2) {
+                            float* depth, std::uint32_t* prim, float* depth2, FragmentCounts& fc) {
   const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
   const int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
   if (xs > xe || ys > ye) return;
@@ -194,7 +205,9 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
         if ((e0 | e1 | e2) >= 0) {
           float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
           d = std::min(std::max(d, t.dmin), t.dmax);
-          depthTest<kTwoLayers>(d, t.prim, drow[x - x0], prow[x - x0], kTwoLayers ? d2row + (x - x0) : nullptr);
+          ++fc.tested;
+          fc.written +=
+              depthTest<kTwoLayers>(d, t.prim, drow[x - x0], prow[x - x0], kTwoLayers ? d2row + (x - x0) : nullptr);
         }
         e0 += stepX[0];
         e1 += stepX[1];
@@ -223,7 +236,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
       depthSpan<kTwoLayers>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off, prim + off,
-                            kTwoLayers ? depth2 + off : nullptr);
+                            kTwoLayers ? depth2 + off : nullptr, fc);
     }
     row[0] += stepY[0];
     row[1] += stepY[1];
@@ -240,6 +253,7 @@ struct TileRasterizer::Impl {
   std::vector<std::size_t> chunkBase;
   OrderedBins<const SetupTri*> bins;  // per tile, in submission order; point into chunks[].tris
   PerThread<Scratch> scratch;
+  std::vector<FragmentCounts> tileCounts;  // per drawn tile, written by that tile's task
 
   // Appends the setup of one snapped triangle, or counts why it was dropped.
   // `area` is the pixel rectangle drawn into: the image, or the scissor within it.
@@ -288,7 +302,10 @@ struct TileRasterizer::Impl {
     py0 = std::max<std::int64_t>(py0, area.y0);
     px1 = std::min<std::int64_t>(px1, area.x1 - 1);
     py1 = std::min<std::int64_t>(py1, area.y1 - 1);
-    if (px0 > px1 || py0 > py1) return;  // covers no pixel (centre) of the image (or scissor)
+    if (px0 > px1 || py0 > py1) {  // covers no pixel (centre) of the image (or scissor)
+      ++out.stats.culledNoPixel;
+      return;
+    }
     t.minPx = static_cast<std::int16_t>(px0);
     t.maxPx = static_cast<std::int16_t>(px1);
     t.minPy = static_cast<std::int16_t>(py0);
@@ -351,6 +368,8 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
                           std::span<const glm::uvec3> triangles, const RasterConfig& cfg, TileResolver& resolver) {
   if (cfg.tileSize < 4 || cfg.tileSize > 256)
     inputError("tile size must be in [4, 256], got ", cfg.tileSize);
+  if (cfg.tileHeight != 0 && (cfg.tileHeight < 4 || cfg.tileHeight > 256))
+    inputError("tile height must be in [4, 256] (0 = the tile size), got ", cfg.tileHeight);
   PENUMBRA_CHECK(view.width >= 1 && view.height >= 1 && view.width <= 16384 && view.height <= 16384,
                  "view ", view.width, "x", view.height);
   Impl& im = *impl_;
@@ -419,6 +438,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     st.culledFrustum += s.culledFrustum;
     st.clipped += s.clipped;
     st.degenerate += s.degenerate;
+    st.culledNoPixel += s.culledNoPixel;
   }
   const std::size_t numSetup = im.chunkBase[numChunks];
   st.trianglesBinned = numSetup;
@@ -426,14 +446,18 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
 
   // ---- 3. Binning, in submission order ------------------------------------------------
   watch.restart();
-  const int T = cfg.tileSize;
-  const int tilesX = (view.width + T - 1) / T, tilesY = (view.height + T - 1) / T;
+  const int TW = cfg.tileWidth(), TH = cfg.tileRows();
+  const int tilesX = (view.width + TW - 1) / TW, tilesY = (view.height + TH - 1) / TH;
   const std::size_t numTiles = static_cast<std::size_t>(tilesX) * tilesY;
+  st.width = view.width;
+  st.height = view.height;
   st.tilesX = tilesX;
   st.tilesY = tilesY;
+  st.tileWidth = TW;
+  st.tileHeight = TH;
   im.bins.build(numTiles, numChunks, [&](std::size_t c, auto&& sink) {
     for (const SetupTri& t : im.chunks[c].tris) {
-      const int tx0 = t.minPx / T, tx1 = t.maxPx / T, ty0 = t.minPy / T, ty1 = t.maxPy / T;
+      const int tx0 = t.minPx / TW, tx1 = t.maxPx / TW, ty0 = t.minPy / TH, ty1 = t.maxPy / TH;
       for (int ty = ty0; ty <= ty1; ++ty)
         for (int tx = tx0; tx <= tx1; ++tx) sink(static_cast<std::size_t>(ty) * tilesX + tx, &t);
     }
@@ -441,31 +465,41 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   st.binEntries = im.bins.size();
   st.maxTrisPerTile = static_cast<std::uint32_t>(im.bins.largestBin());
   st.meanTrisPerTile = numTiles ? static_cast<double>(st.binEntries) / numTiles : 0.0;
+  st.overlapFactor = numSetup ? static_cast<double>(st.binEntries) / static_cast<double>(numSetup) : 0.0;
+  st.binBytes = im.bins.bytes();
+  const std::size_t tilePixels = static_cast<std::size_t>(TW) * TH;
+  st.tileBufferBytes = tilePixels * (sizeof(float) + sizeof(std::uint32_t) + (cfg.secondDepth ? sizeof(float) : 0));
   st.msBinning = watch.ms();
 
   // ---- 4. Per-tile rasterization and resolve ----------------------------------------
   watch.restart();
   im.scratch.prepare();
-  im.scratch.forEach([](Scratch& s) { s.msRaster = s.msResolve = 0.0; });
+  im.scratch.forEach([](Scratch& s) {
+    s.msRaster = s.msResolve = 0.0;
+    s.ranTiles = false;
+  });
   const bool conservative = cfg.conservative, twoLayers = cfg.secondDepth;
   // The tiles meeting `area` (all of them without a scissor), on the image's grid.
-  const int atx0 = area.x0 / T, aty0 = area.y0 / T;
-  const int atx1 = area.empty() ? atx0 : (area.x1 + T - 1) / T, aty1 = area.empty() ? aty0 : (area.y1 + T - 1) / T;
+  const int atx0 = area.x0 / TW, aty0 = area.y0 / TH;
+  const int atx1 = area.empty() ? atx0 : (area.x1 + TW - 1) / TW, aty1 = area.empty() ? aty0 : (area.y1 + TH - 1) / TH;
   const int areaTilesX = atx1 - atx0;
   const std::size_t areaTiles = static_cast<std::size_t>(areaTilesX) * static_cast<std::size_t>(aty1 - aty0);
+  im.tileCounts.assign(areaTiles, FragmentCounts{});
   parallelFor(0, areaTiles, 1, [&](std::size_t areaTile) {
     const std::size_t tile = static_cast<std::size_t>(aty0 + static_cast<int>(areaTile / areaTilesX)) * tilesX +
                              static_cast<std::size_t>(atx0 + static_cast<int>(areaTile % areaTilesX));
     Scratch& s = im.scratch.local();
-    if (s.depth.size() < static_cast<std::size_t>(T) * T) {
-      s.depth.resize(static_cast<std::size_t>(T) * T);
-      s.prim.resize(static_cast<std::size_t>(T) * T);
+    if (s.depth.size() < tilePixels) {
+      s.depth.resize(tilePixels);
+      s.prim.resize(tilePixels);
     }
-    if (twoLayers && s.depth2.size() < static_cast<std::size_t>(T) * T) s.depth2.resize(static_cast<std::size_t>(T) * T);
+    if (twoLayers && s.depth2.size() < tilePixels) s.depth2.resize(tilePixels);
+    s.ranTiles = true;
+    FragmentCounts& fc = im.tileCounts[areaTile];
     const Stopwatch tileWatch;
     const int tx = static_cast<int>(tile % tilesX), ty = static_cast<int>(tile / tilesX);
-    const int x0 = tx * T, y0 = ty * T;
-    const int x1 = std::min(x0 + T, view.width), y1 = std::min(y0 + T, view.height);
+    const int x0 = tx * TW, y0 = ty * TH;
+    const int x1 = std::min(x0 + TW, view.width), y1 = std::min(y0 + TH, view.height);
     const int w = x1 - x0, h = y1 - y0;
     float* depth = s.depth.data();
     std::uint32_t* prim = s.prim.data();
@@ -476,10 +510,10 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
       depth2 = s.depth2.data();
       std::fill_n(depth2, static_cast<std::size_t>(w) * h, 0.0f);
       for (const SetupTri* t : im.bins.bin(tile))
-        rasterizeInTile<true>(*t, conservative, x0, y0, x1, y1, w, depth, prim, depth2);
+        rasterizeInTile<true>(*t, conservative, x0, y0, x1, y1, w, depth, prim, depth2, fc);
     } else {
       for (const SetupTri* t : im.bins.bin(tile))
-        rasterizeInTile<false>(*t, conservative, x0, y0, x1, y1, w, depth, prim, nullptr);
+        rasterizeInTile<false>(*t, conservative, x0, y0, x1, y1, w, depth, prim, nullptr, fc);
     }
     const double msRaster = tileWatch.ms();
     if (!cfg.scissor) {
@@ -504,6 +538,28 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   const double cpu = cpuRaster + cpuResolve;
   st.msRaster = cpu > 0.0 ? wall * cpuRaster / cpu : wall;
   st.msResolve = cpu > 0.0 ? wall * cpuResolve / cpu : 0.0;
+  im.scratch.forEach([&](const Scratch& s) {
+    if (s.ranTiles) st.threadBusyMs.push_back(s.msRaster + s.msResolve);
+  });
+  st.msTileWall = wall;
+  // Exact counters, summed in tile order.
+  st.tilesDrawn = areaTiles;
+  for (std::size_t a = 0; a < areaTiles; ++a) {
+    const std::size_t tile = static_cast<std::size_t>(aty0 + static_cast<int>(a / areaTilesX)) * tilesX +
+                             static_cast<std::size_t>(atx0 + static_cast<int>(a % areaTilesX));
+    const FragmentCounts& fc = im.tileCounts[a];
+    st.fragmentsTested += fc.tested;
+    st.fragmentsWritten += fc.written;
+    st.maxTileFragments = std::max(st.maxTileFragments, fc.tested);
+    const std::uint64_t n = im.bins.bin(tile).size();
+    int b = 0;
+    while (b + 1 < kTileHistogramBins && (std::uint64_t(1) << b) <= n) ++b;  // n in [2^(b-1), 2^b - 1]
+    ++st.trisPerTileHistogram[b];
+  }
+  st.tileImbalance = st.fragmentsTested && areaTiles
+                         ? static_cast<double>(st.maxTileFragments) * static_cast<double>(areaTiles) /
+                               static_cast<double>(st.fragmentsTested)
+                         : 0.0;
   stats_ = st;
 }
 

@@ -27,6 +27,8 @@ void checkSize(const char* name, const glm::ivec2& s) {
 
 void validateRenderOptions(const RenderOptions& o) {
   if (o.tileSize < 4 || o.tileSize > 256) optionError("tile_size", o.tileSize, "must be in [4, 256]");
+  if (o.tileHeight != 0 && (o.tileHeight < 4 || o.tileHeight > 256))
+    optionError("tile_size", detail::concat(o.tileSize, "x", o.tileHeight), "the tile height must be in [4, 256]");
   if (o.threads < 0 || o.threads > kMaxThreads)
     optionError("threads", o.threads, "must be in [0, ", kMaxThreads, "] (0 = all hardware threads)");
   if (o.resolution) checkSize("resolution", *o.resolution);
@@ -156,7 +158,11 @@ FrameRenderer::~FrameRenderer() = default;
 const RenderOptions& FrameRenderer::options() const { return impl_->options; }
 const FrameOutput& FrameRenderer::last() const { return impl_->out; }
 int FrameRenderer::threads() const { return impl_->pool.threads(); }
-RasterConfig FrameRenderer::rasterConfig() const { return RasterConfig{impl_->options.tileSize, impl_->options.cull, false}; }
+RasterConfig FrameRenderer::rasterConfig() const {
+  RasterConfig c{impl_->options.tileSize, impl_->options.cull, false};
+  c.tileHeight = impl_->options.tileHeight;
+  return c;
+}
 
 const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                                          const std::string& progressLabel) {

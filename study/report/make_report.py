@@ -16,6 +16,8 @@ import math
 import os
 import sys
 
+from tiles_report import TilesSection
+
 try:
     import matplotlib
 
@@ -108,6 +110,13 @@ class Report:
         self.rows = self.results["rows"]
         self.sweep = self.results["sweep"]
         self.nplots = 0
+
+    def machine(self):
+        path = os.path.join(self.root, "..", "machine.json")
+        if not os.path.exists(path):
+            return None
+        with open(path) as f:
+            return json.load(f)
 
     # ---- plots ------------------------------------------------------------------
     def save(self, fig, name):
@@ -397,6 +406,10 @@ class Report:
             for i, p in enumerate(r["plots"]):
                 parts.append('<figure><img class="plot" src="%s" alt="%s"><figcaption>%s</figcaption></figure>'
                              % (esc(self.custom_plot(p, i)), esc(p["title"]), esc(p["title"])))
+        tiles = TilesSection(self, self.machine())
+        if tiles.present():
+            nav.append('<a href="#tiles">tiles</a>')
+            parts.append(tiles.html(plt))
         for i, s in enumerate(self.data["scenes"]):
             sid = "scene%d" % i
             nav.append('<a href="#%s">%s</a>' % (sid, esc(s["label"])))

@@ -173,6 +173,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   }
   StudySettings& set = spec->settings;
   set.tileSize = req.options.tileSize;
+  set.tileHeight = req.options.tileHeight;
   set.threads = req.options.threads;
   set.cull = req.options.cull;
   set.seed = req.options.seed;

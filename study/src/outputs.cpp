@@ -165,12 +165,26 @@ nlohmann::json rasterStatsJson(const RasterStats& s) {
       {"clipped", s.clipped},
       {"degenerate", s.degenerate},
       {"triangles_binned", s.trianglesBinned},
+      {"culled_no_pixel", s.culledNoPixel},
       {"bin_entries", s.binEntries},
+      {"overlap_factor", s.overlapFactor},
+      {"image", {s.width, s.height}},
       {"tiles", {s.tilesX, s.tilesY}},
+      {"tile", {s.tileWidth, s.tileHeight}},
+      {"tiles_drawn", s.tilesDrawn},
       {"mean_tris_per_tile", s.meanTrisPerTile},
       {"max_tris_per_tile", s.maxTrisPerTile},
+      {"tris_per_tile_histogram", std::vector<std::uint64_t>(std::begin(s.trisPerTileHistogram),
+                                                             std::end(s.trisPerTileHistogram))},
+      {"fragments_tested", s.fragmentsTested},
+      {"fragments_written", s.fragmentsWritten},
+      {"max_tile_fragments", s.maxTileFragments},
+      {"tile_imbalance", s.tileImbalance},
+      {"bin_bytes", s.binBytes},
+      {"tile_buffer_bytes", s.tileBufferBytes},
       {"ms", {{"transform_setup", s.msTransformSetup}, {"binning", s.msBinning}, {"raster", s.msRaster},
-              {"resolve", s.msResolve}}},
+              {"resolve", s.msResolve}, {"thread_busy", s.threadBusyMs},
+              {"tile_wall", s.msTileWall}}},
   };
 }
 
@@ -188,6 +202,7 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
       passes.push_back({{"label", L.passes[k].label},
                         {"resolution", {L.maps[k].width(), L.maps[k].height()}},
                         {"tile_size", L.passes[k].raster.tileSize},
+                        {"tile", {L.passes[k].raster.tileWidth(), L.passes[k].raster.tileRows()}},
                         {"projection", L.maps[k].view.kind == ProjectionKind::Perspective    ? "perspective"
                                        : L.maps[k].view.kind == ProjectionKind::Orthographic ? "orthographic"
                                                                                               : "general"},
@@ -204,6 +219,7 @@ nlohmann::json frameStatsJson(const FrameOutput& f, const RasterConfig& config, 
   return {
       {"resolution", {f.view.width, f.view.height}},
       {"tile_size", config.tileSize},
+      {"tile", {config.tileWidth(), config.tileRows()}},
       {"threads", threads},
       {"frame", f.frame},
       {"triangles", f.world.triangles.size()},
@@ -274,7 +290,9 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
                                               bool reproducible) {
   std::vector<std::string> files = writeFrameImages(dir, f);
   if (writeSampleMasks(dir / "occlusion_masks.bin", f)) files.push_back("occlusion_masks.bin");
-  nlohmann::json stats = frameStatsJson(f, RasterConfig{opt.tileSize, opt.cull, false}, threads);
+  RasterConfig rc{opt.tileSize, opt.cull, false};
+  rc.tileHeight = opt.tileHeight;
+  nlohmann::json stats = frameStatsJson(f, rc, threads);
   std::ostringstream hash;
   hash << std::hex << scene.contentHash;
   nlohmann::json meshes = nlohmann::json::array();

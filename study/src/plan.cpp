@@ -147,6 +147,7 @@ StudyPlan planStudy(const StudySpec& spec) {
           c.repeat = set.repeat;
           RenderOptions& o = c.options;
           o.tileSize = set.tileSize;
+          o.tileHeight = set.tileHeight;
           o.threads = set.threads;
           o.cull = set.cull;
           o.seed = set.seed;
@@ -161,7 +162,11 @@ StudyPlan planStudy(const StudySpec& spec) {
             const json& v = ax.values[idx[k]];
             c.sweep.emplace_back(ax.axis, valueText(v));
             c.sweepJson[ax.axis] = v;
-            if (ax.axis == "tile_size") o.tileSize = v.get<int>();
+            if (ax.axis == "tile_size") {
+              const glm::ivec2 t = sizeOf(v);
+              o.tileSize = t.x;
+              o.tileHeight = t.y == t.x ? 0 : t.y;
+            }
             else if (ax.axis == "threads") o.threads = v.get<int>();
             else if (ax.axis == "resolution") o.resolution = sizeOf(v);
             else if (ax.axis == "map_size") o.mapSize = sizeOf(v);
@@ -194,6 +199,7 @@ StudyPlan planStudy(const StudySpec& spec) {
           }
           t.options = RenderOptions{};
           t.options.tileSize = set.tileSize;
+          t.options.tileHeight = set.tileHeight;
           t.options.threads = set.threads;
           t.options.cull = o.cull;
           t.options.seed = o.seed;
@@ -229,6 +235,7 @@ StudyPlan planStudy(const StudySpec& spec) {
                                   {"algorithm", alg.name},
                                   {"params", effectiveParams(alg.name, c.params)},
                                   {"tile_size", o.tileSize},
+                                  {"tile_height", o.tileHeight},
                                   {"threads", o.threads},
                                   {"cull", static_cast<int>(o.cull)},
                                   {"seed", o.seed},
@@ -282,7 +289,7 @@ StudyPlan planStudy(const StudySpec& spec) {
     const PlannedCell& c = plan.cells[i];
     PlannedTruth& t = plan.truths[c.truth];
     const RenderOptions &a = c.options, &b = t.options;
-    if (spec.algorithms[c.algorithm].name == t.algorithm && c.repeat == 1 && a.tileSize == b.tileSize &&
+    if (spec.algorithms[c.algorithm].name == t.algorithm && c.repeat == 1 && a.tileSize == b.tileSize && a.tileHeight == b.tileHeight &&
         a.threads == b.threads && a.cull == b.cull && a.seed == b.seed && a.resolution == b.resolution &&
         a.sizeScale == b.sizeScale &&
         effectiveParams(t.algorithm, c.params) == effectiveParams(t.algorithm, t.params))

@@ -8,6 +8,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/version.h"
 #include "penumbra/eval/metrics.h"
+#include "penumbra/raster/tiled_gpu.h"
 #include "penumbra/study/columns.h"
 
 namespace penumbra {
@@ -56,6 +57,82 @@ bool matches(const ojson& row, const CellSelector& s, const std::string& scene) 
     if (row.at(axis).get<std::string>() != want) return false;
   }
   return true;
+}
+
+// The raster columns (settings raster_stats): exact counters of rasterStatsJson, then
+// timings (stage medians and the tile stage's thread busy fractions).
+const char* const kRasterCounters[] = {
+    "triangles_in",     "triangles_binned",  "culled_face",        "culled_frustum", "culled_no_pixel",
+    "degenerate",       "clipped",           "bin_entries",        "overlap_factor", "mean_tris_per_tile",
+    "max_tris_per_tile", "tiles_drawn",      "fragments_tested",   "fragments_written", "max_tile_fragments",
+    "tile_imbalance",   "bin_bytes",         "tile_buffer_bytes"};
+const char* const kRasterTimes[] = {"ms_setup", "ms_binning", "ms_raster", "ms_resolve", "busy_max", "busy_mean"};
+
+std::vector<std::string> rasterColumns(const std::string& prefix) {
+  std::vector<std::string> c = {prefix + ".tile_w", prefix + ".tile_h"};
+  for (const char* n : kRasterCounters) c.push_back(prefix + "." + n);
+  for (const char* n : kRasterTimes) c.push_back(prefix + "." + n);
+  return c;
+}
+
+void putRasterColumns(ojson& row, const std::string& prefix, const json* s) {
+  if (!s) {
+    for (const std::string& c : rasterColumns(prefix)) row[c] = nullptr;
+    return;
+  }
+  row[prefix + ".tile_w"] = s->at("tile").at(0);
+  row[prefix + ".tile_h"] = s->at("tile").at(1);
+  for (const char* n : kRasterCounters) row[prefix + "." + n] = s->at(n);
+  const json& ms = s->at("ms");
+  row[prefix + ".ms_setup"] = ms.at("transform_setup");
+  row[prefix + ".ms_binning"] = ms.at("binning");
+  row[prefix + ".ms_raster"] = ms.at("raster");
+  row[prefix + ".ms_resolve"] = ms.at("resolve");
+  const double wall = ms.value("tile_wall", 0.0);
+  double busyMax = 0.0, busySum = 0.0;
+  std::size_t n = 0;
+  for (const json& b : ms.value("thread_busy", json::array())) {
+    busyMax = std::max(busyMax, b.get<double>());
+    busySum += b.get<double>();
+    ++n;
+  }
+  row[prefix + ".busy_max"] = wall > 0.0 && n ? ojson(busyMax / wall) : ojson(nullptr);
+  row[prefix + ".busy_mean"] = wall > 0.0 && n ? ojson(busySum / static_cast<double>(n) / wall) : ojson(nullptr);
+}
+
+// The tiled-GPU memory model (raster/tiled_gpu.h) of the light pass, per payload
+// layout, with its defaults (Adreno 630's 1 MiB GMEM, no MSAA).
+std::vector<std::string> gpuColumns() {
+  std::vector<std::string> c;
+  for (const char* l : payloadLayoutNames())
+    for (const char* k : {"tiled_write", "tiled", "immediate_write", "immediate", "max_square_tile"})
+      c.push_back(std::string("gpu.") + l + "." + k);
+  return c;
+}
+
+void putGpuColumns(ojson& row, const json* s) {
+  if (!s) {
+    for (const std::string& c : gpuColumns()) row[c] = nullptr;
+    return;
+  }
+  RasterStats st;
+  st.width = s->at("image").at(0).get<int>();
+  st.height = s->at("image").at(1).get<int>();
+  st.tileWidth = s->at("tile").at(0).get<int>();
+  st.tileHeight = s->at("tile").at(1).get<int>();
+  st.trianglesBinned = s->at("triangles_binned").get<std::uint64_t>();
+  st.binEntries = s->at("bin_entries").get<std::uint64_t>();
+  st.fragmentsTested = s->at("fragments_tested").get<std::uint64_t>();
+  st.fragmentsWritten = s->at("fragments_written").get<std::uint64_t>();
+  for (const char* l : payloadLayoutNames()) {
+    const PassTraffic t = passTraffic(st, payloadLayout(l));
+    const std::string p = std::string("gpu.") + l + ".";
+    row[p + "tiled_write"] = t.tiledWrite();
+    row[p + "tiled"] = t.tiled();
+    row[p + "immediate_write"] = t.immediateWrite();
+    row[p + "immediate"] = t.immediate();
+    row[p + "max_square_tile"] = t.maxSquareTile;
+  }
 }
 
 std::string selectorText(const CellSelector& s) {
@@ -153,6 +230,14 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
         if (counterSeen.insert(name).second) counterNames.push_back(name);
         row[name] = it.value();
       }
+      if (spec.settings.rasterStats) {
+        putRasterColumns(row, "view", &r.at("view_raster"));
+        const json& passes = L.at("passes");
+        putRasterColumns(row, "light", passes.empty() ? nullptr : &passes.at(0).at("raster"));
+        row["light.passes"] = passes.size();
+        row["light.ms"] = passes.empty() ? ojson(nullptr) : ojson(passes.at(0).at("ms"));
+        putGpuColumns(row, passes.empty() ? nullptr : &passes.at(0).at("raster"));
+      }
       row["threads"] = r.at("threads");
       row["repeat"] = r.at("repeat");
       row["triangles"] = r.at("triangles");
@@ -165,6 +250,13 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
     }
   }
   for (const std::string& n : counterNames) t.columns.push_back(n);
+  if (spec.settings.rasterStats) {
+    for (const char* p : {"view", "light"})
+      for (const std::string& c : rasterColumns(p)) t.columns.push_back(c);
+    t.columns.emplace_back("light.passes");
+    t.columns.emplace_back("light.ms");
+    for (const std::string& c : gpuColumns()) t.columns.push_back(c);
+  }
   for (const char* c : {"threads", "repeat", "triangles", "resolution", "git_revision", "scene_hash", "visibility_hash", "key"})
     t.columns.emplace_back(c);
   return t;

@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 
 #include "penumbra/core/error.h"
@@ -41,6 +42,14 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   r.repeat = repeat;
   std::vector<double> world, view, shade, total, frameRaster, frameMaps, frameShadow;
   std::vector<std::vector<double>> shadow, mapBuild, lightPlan, lightRaster;
+  // Per-stage raster times of every repetition: [pass][stage] (pass 0 = view, then
+  // each light's passes in order), for their medians.
+  std::vector<std::array<std::vector<double>, 5>> stageMs;
+  auto addStages = [&](std::size_t k, const RasterStats& s, double passMs) {
+    if (stageMs.size() <= k) stageMs.resize(k + 1);
+    const double v[5] = {s.msTransformSetup, s.msBinning, s.msRaster, s.msResolve, passMs};
+    for (int i = 0; i < 5; ++i) stageMs[k][i].push_back(v[i]);
+  };
   const double cpu0 = processCpuSeconds();
   const Stopwatch wall;
   for (int rep = 0; rep < repeat; ++rep) {
@@ -53,6 +62,12 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     frameMaps.push_back(f.timings.mapBuild);
     frameShadow.push_back(f.timings.shadow);
     const std::size_t nl = f.lights.size();
+    {
+      std::size_t k = 0;
+      addStages(k++, f.viewStats, f.timings.viewRaster);
+      for (const LightOutput& lo : f.lights)
+        for (const LightPassOutput& p : lo.passes) addStages(k++, p.stats, p.ms);
+    }
     shadow.resize(nl);
     mapBuild.resize(nl);
     lightPlan.resize(nl);
@@ -102,6 +117,22 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   r.lightRasterMs = timingStats(frameRaster);
   r.mapBuildMs = timingStats(frameMaps);
   r.shadowMs = timingStats(frameShadow);
+  // Stage times: medians over the repetitions (the counters are the same in every one).
+  {
+    std::size_t k = 0;
+    auto median = [&](RasterStats& s, double* passMs) {
+      if (k >= stageMs.size() || stageMs[k][0].size() != static_cast<std::size_t>(repeat)) return;
+      s.msTransformSetup = timingStats(stageMs[k][0]).median;
+      s.msBinning = timingStats(stageMs[k][1]).median;
+      s.msRaster = timingStats(stageMs[k][2]).median;
+      s.msResolve = timingStats(stageMs[k][3]).median;
+      if (passMs) *passMs = timingStats(stageMs[k][4]).median;
+      ++k;
+    };
+    median(r.viewStats, nullptr);
+    for (LightRun& L : r.lights)
+      for (LightPassOutput& p : L.passes) median(p.stats, &p.ms);
+  }
   for (std::size_t l = 0; l < r.lights.size(); ++l) {
     r.lights[l].shadowMs = timingStats(shadow[l]);
     r.lights[l].mapBuildMs = timingStats(mapBuild[l]);

@@ -1,6 +1,9 @@
 #include "penumbra/study/runner.h"
 
 #include <signal.h>
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
 #include <sys/utsname.h>
 #include <unistd.h>
 
@@ -64,7 +67,7 @@ class RendererCache {
  public:
   FrameRenderer& get(const RenderOptions& o) {
     std::ostringstream k;
-    k << o.tileSize << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
+    k << o.tileSize << 'x' << o.tileHeight << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
       << (o.resolution ? o.resolution->x : 0) << 'x' << (o.resolution ? o.resolution->y : 0) << '/'
       << (o.mapSize ? o.mapSize->x : 0) << 'x' << (o.mapSize ? o.mapSize->y : 0) << '/' << o.sizeScale << '/'
       << o.aovs << '/' << o.texelFootprint;
@@ -92,7 +95,8 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
     for (const auto& [k, v] : L.counters) counters[k] = v;
     json passes = json::array();
     for (const LightPassOutput& p : L.passes)
-      passes.push_back({{"label", p.label}, {"tile_size", p.raster.tileSize}, {"ms", p.ms},
+      passes.push_back({{"label", p.label}, {"tile_size", p.raster.tileSize},
+                        {"tile", {p.raster.tileWidth(), p.raster.tileRows()}}, {"ms", p.ms},
                         {"raster", rasterStatsJson(p.stats)}});
     // Texel footprints depend on the render alone, so they travel with it (a stored
     // render measured against another truth keeps them).
@@ -439,6 +443,40 @@ std::string resultsCsv(const ResultsTable& t) {
   return csv.str();
 }
 
+/// Caches from CPUID when sysfs has none (some VMs expose no
+/// /sys/devices/system/cpu/cpu0/cache): the deterministic cache parameters (leaf 4
+/// on Intel, 0x8000001D on AMD), else AMD's legacy leaves 0x80000005/6.
+json cpuidCaches() {
+  json caches = json::array();
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  auto sizeText = [](unsigned long long bytes) { return std::to_string(bytes >> 10) + "K"; };
+  const unsigned maxExt = __get_cpuid_max(0x80000000u, nullptr);
+  for (unsigned leaf : {4u, 0x8000001Du}) {
+    if (leaf > 0x80000000u ? leaf > maxExt : leaf > __get_cpuid_max(0, nullptr)) continue;
+    for (unsigned i = 0; i < 16; ++i) {
+      __cpuid_count(leaf, i, a, b, c, d);
+      const unsigned type = a & 31u;
+      if (type == 0) break;
+      const unsigned long long bytes = (static_cast<unsigned long long>(b >> 22) + 1) * (((b >> 12) & 1023u) + 1) *
+                                       ((b & 4095u) + 1) * (static_cast<unsigned long long>(c) + 1);
+      caches.push_back({{"level", std::to_string((a >> 5) & 7u)},
+                        {"type", type == 1 ? "Data" : type == 2 ? "Instruction" : "Unified"},
+                        {"size", sizeText(bytes)}});
+    }
+    if (!caches.empty()) return caches;
+  }
+  if (maxExt >= 0x80000006u) {
+    __cpuid(0x80000005u, a, b, c, d);
+    if (c >> 24) caches.push_back({{"level", "1"}, {"type", "Data"}, {"size", std::to_string(c >> 24) + "K"}});
+    __cpuid(0x80000006u, a, b, c, d);
+    if (c >> 16) caches.push_back({{"level", "2"}, {"type", "Unified"}, {"size", std::to_string(c >> 16) + "K"}});
+    if (d >> 18) caches.push_back({{"level", "3"}, {"type", "Unified"}, {"size", std::to_string((d >> 18) * 512) + "K"}});
+  }
+#endif
+  return caches;
+}
+
 json machineDescription() {
   json m;
   std::ifstream cpu("/proc/cpuinfo");
@@ -459,6 +497,11 @@ json machineDescription() {
     type >> ty;
     size >> sz;
     caches.push_back({{"level", lv}, {"type", ty}, {"size", sz}});
+  }
+  m["caches_source"] = "sysfs";
+  if (caches.empty()) {
+    caches = cpuidCaches();
+    m["caches_source"] = caches.empty() ? "none" : "cpuid";
   }
   m["caches"] = caches;
   std::ifstream mem("/proc/meminfo");

@@ -253,6 +253,7 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
     s.aovs = n.boolean("aovs", true);
     s.texelFootprint = n.boolean("texel_footprint", false);
     s.overlap = n.boolean("overlap", false);
+    s.rasterStats = n.boolean("raster_stats", false);
     s.overlapSamples = static_cast<int>(n.integer("overlap_samples", 1, 4096, 16));
     if (!isSupportedSampleCount(s.overlapSamples))
       n.failAt("overlap_samples", "must be 1, 16, 64, 128, 256, 1024 or 4096, got ", s.overlapSamples);
@@ -317,8 +318,11 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
         const json& x = values[k];
         const std::string vp = ptr + "/values/" + std::to_string(k);
         if (a.axis == "tile_size") {
-          if (!x.is_number_integer() || x.get<long long>() < 4 || x.get<long long>() > 256)
-            fileError(file, vp, "tile sizes must be integers in [4, 256]");
+          auto inRange = [](const json& e) {
+            return e.is_number_integer() && e.get<long long>() >= 4 && e.get<long long>() <= 256;
+          };
+          if (!(inRange(x) || (x.is_array() && x.size() == 2 && inRange(x[0]) && inRange(x[1]))))
+            fileError(file, vp, "tile sizes must be integers in [4, 256] or [width, height] pairs of them");
         } else if (a.axis == "threads") {
           if (!x.is_number_integer() || x.get<long long>() < 0) fileError(file, vp, "threads must be integers >= 0");
         } else if (a.axis == "resolution" || a.axis == "map_size") {

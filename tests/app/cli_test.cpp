@@ -40,6 +40,7 @@ TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
   EXPECT_EQ(stats["algorithm"]["name"], "hard");
   EXPECT_EQ(stats["algorithm"]["params"]["bias"], "0.7");
   EXPECT_EQ(stats["tile_size"], 16);
+  EXPECT_EQ(stats["tile"], nlohmann::json::array({16, 16}));
   EXPECT_EQ(stats["threads"], 2);
   EXPECT_EQ(stats["frame"], 0);
   EXPECT_EQ(stats["resolution"], nlohmann::json::array({640, 480}));
@@ -69,7 +70,7 @@ TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
 TEST(Cli, SameInputsGiveIdenticalVisibilityAcrossTileSizesAndThreads) {
   std::string first;
   int run = 0;
-  for (const char* opts : {"--tile-size 8 --threads 1", "--tile-size 64 --threads 2"}) {
+  for (const char* opts : {"--tile-size 8 --threads 1", "--tile-size 64 --threads 2", "--tile-size 32x8 --threads 2"}) {
     const auto out = test::freshTempDir("det" + std::to_string(run++));
     ASSERT_EQ(runCli(std::string("render two_objects -q ") + opts + " --out " + q(out)).exitCode, 0);
     std::ifstream in(out / "stats.json");
@@ -125,6 +126,8 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --bogus", "bogus");
   // Library errors are worded with the flags the user typed.
   expectBadInput("render analytic --tile-size 3", "--tile-size 3: must be in [4, 256]");
+  expectBadInput("render analytic --tile-size 32x3", "--tile-size 32x3: the tile height must be in [4, 256]");
+  expectBadInput("render analytic --tile-size 8y8", "--tile-size 8y8: expected WIDTHxHEIGHT or N");
   expectBadInput("render analytic --param bias=-1", "--param hard.bias=-1: out of range");
   expectBadInput("render analytic --algo nope", "--algo nope: unknown algorithm");
   expectBadInput("render analytic --map-size 0x5", "--map-size 0x5");

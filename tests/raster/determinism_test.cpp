@@ -2,6 +2,9 @@
 // on a real mesh (the built-in `bunny` scene: the 69k-triangle Stanford bunny).
 #include <gtest/gtest.h>
 
+#include <array>
+#include <string>
+
 #include "penumbra/core/parallel.h"
 
 #include "penumbra/raster/light_map.h"
@@ -37,20 +40,35 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
   ConfiguredAlgorithm hard = makeAlgorithm("hard", {});
   std::optional<Hashes> first;
   int covered = 0;
+  // Counters that do not depend on the tile shape: the fragments a pass tests and
+  // writes are the same pixels whatever tiles partition them.
+  std::optional<std::array<std::uint64_t, 6>> firstCounts;
   for (int threads : {1, 2, 4})
-    for (int tile : {4, 16, 32, 64, 256}) {
-      FrameRenderer renderer(RenderOptions{tile, threads, CullMode::None, 0});
+    for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {32, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}}) {
+      RenderOptions o{tile, threads, CullMode::None, 0};
+      o.tileHeight = tileHeight;
+      FrameRenderer renderer(o);
       const FrameOutput& f = renderer.render(scene, 0, *hard.algorithm);
       const Hashes h = hashFrame(f);
+      const RasterStats& ls = f.lights.at(0).passes.at(0).stats;
+      const std::array<std::uint64_t, 6> counts = {f.viewStats.fragmentsTested, f.viewStats.fragmentsWritten,
+                                                   f.viewStats.trianglesBinned, ls.fragmentsTested,
+                                                   ls.fragmentsWritten, ls.trianglesBinned};
       if (!first) {
         first = h;
+        firstCounts = counts;
         for (const auto& s : f.view.samples) covered += s.covered();
+        EXPECT_GT(counts[0], 0u);
+        EXPECT_GT(counts[3], 0u);
         continue;
       }
-      EXPECT_EQ(h.view, first->view) << "view samples differ at tile " << tile << " threads " << threads;
-      EXPECT_EQ(h.depth, first->depth) << "light depth differs at tile " << tile << " threads " << threads;
-      EXPECT_EQ(h.vis, first->vis) << "visibility differs at tile " << tile << " threads " << threads;
-      EXPECT_EQ(h.rgb, first->rgb) << "image differs at tile " << tile << " threads " << threads;
+      const std::string at = " at tile " + std::to_string(tile) + "x" + std::to_string(tileHeight ? tileHeight : tile) +
+                             " threads " + std::to_string(threads);
+      EXPECT_EQ(h.view, first->view) << "view samples differ" << at;
+      EXPECT_EQ(h.depth, first->depth) << "light depth differs" << at;
+      EXPECT_EQ(h.vis, first->vis) << "visibility differs" << at;
+      EXPECT_EQ(h.rgb, first->rgb) << "image differs" << at;
+      EXPECT_EQ(counts, *firstCounts) << "fragment counters differ" << at;
     }
   EXPECT_EQ(covered, 640 * 480);  // the room encloses the camera: every pixel has a surface
 }
@@ -64,13 +82,15 @@ TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts)
   view.width = view.height = 512;
   std::optional<std::uint64_t> first;
   for (int threads : {1, 2, 4})
-    for (int tile : {4, 16, 64, 256}) {
+    for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}}) {
       ThreadPool arena(threads);
       std::uint64_t h = 0;
       arena.execute([&] {
         TileRasterizer r;
         test::CaptureResolver cap(view.width, view.height);
-        r.draw(view, world.wsPositions, world.triangles, RasterConfig{tile, CullMode::None, true}, cap);
+        RasterConfig cfg{tile, CullMode::None, true};
+        cfg.tileHeight = tileHeight;
+        r.draw(view, world.wsPositions, world.triangles, cfg, cap);
         h = fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4));
       });
       if (!first) first = h;

@@ -279,6 +279,43 @@ TEST(StudyRun, ResultsHoldEveryCellAndLightAndTheClaimsAreEvaluated) {
   EXPECT_NE(readFile(dir / "results.csv").find("penumbra_rmse"), std::string::npos);
 }
 
+TEST(StudyRun, RasterStatsColumnsWithNonSquareTiles) {
+  const auto dir = test::freshTempDir("rasterstats");
+  StudyRunOptions opt;
+  opt.quiet = true;
+  opt.report = false;
+  (void)runStudy(studyFrom(R"({"name": "tiles_small", "scenes": ["analytic"], "algorithms": ["hard"],
+    "sweep": [{"axis": "threads", "values": [1, 2]}, {"axis": "tile_size", "values": [8, [32, 8]]}],
+    "truth": {"algorithm": "analytic"},
+    "settings": {"resolution": [96, 72], "map_size": 128, "raster_stats": true}})"),
+                 dir, opt);
+  const auto doc = nlohmann::json::parse(readFile(dir / "results.json"));
+  ASSERT_EQ(doc["rows"].size(), 4u);
+  const auto& first = doc["rows"][0];
+  for (const auto& row : doc["rows"]) {
+    const bool wide = row["tile_size"] == "32x8";
+    EXPECT_EQ(row["light.tile_w"], wide ? 32 : 8);
+    EXPECT_EQ(row["light.tile_h"], 8);
+    EXPECT_EQ(row["view.tile_w"], wide ? 32 : 8);
+    EXPECT_EQ(row["light.tile_buffer_bytes"], (wide ? 32 : 8) * 8 * 8);
+    EXPECT_EQ(row["light.passes"], 1);
+    // Tile shape and threads change neither the shadow nor the fragments.
+    EXPECT_EQ(row["visibility_hash"], first["visibility_hash"]);
+    EXPECT_EQ(row["view.fragments_tested"], first["view.fragments_tested"]);
+    EXPECT_EQ(row["light.fragments_written"], first["light.fragments_written"]);
+    EXPECT_GT(row["light.fragments_tested"].get<double>(), 0.0);
+    EXPECT_TRUE(row["light.ms_raster"].is_number());
+    // The memory model's depth map: binning writes plus one 4-byte store per texel.
+    EXPECT_DOUBLE_EQ(row["gpu.depth.tiled_write"].get<double>(),
+                     row["light.bin_entries"].get<double>() * 4 + row["light.triangles_binned"].get<double>() * 48 +
+                         128.0 * 128.0 * 4);
+  }
+  EXPECT_NE(readFile(dir / "results.csv").find("light.overlap_factor"), std::string::npos);
+  EXPECT_NE(errorOf(R"({"scenes": ["analytic"], "algorithms": ["hard"], "sweep": [{"axis": "tile_size", "values": [[32, 2]]}]})")
+                .find("/sweep/0/values/0: tile sizes must be integers in [4, 256] or [width, height] pairs"),
+            std::string::npos);
+}
+
 TEST(StudyMetrics, ArtifactsAreCountedAsConnectedRegionsOfAtLeastTheMinimumSize) {
   // 12 x 8 image, truth 0.5 everywhere; the algorithm is off by 0.3 in three
   // blobs: a 2 x 2 square, an L of 5 pixels touching only diagonally at one

@@ -71,7 +71,7 @@ struct PixelRect {
 };
 
 struct RasterConfig {
-  int tileSize = 32;              // pixels, square tiles, 4..256
+  int tileSize = 32;              // tile width in pixels, 4..256 (and its height unless tileHeight is set)
   CullMode cull = CullMode::None;
   bool conservative = false;      // every pixel the triangle touches at all
   bool secondDepth = false;       // also keep the second-nearest depth (TileView::depth2)
@@ -81,23 +81,64 @@ struct RasterConfig {
   /// pixel inside the scissor are the same as without it (tiles stay on the
   /// image's grid), so a scissored draw is the unscissored one restricted to it.
   std::optional<PixelRect> scissor;
+  /// Tile height in pixels, 4..256; 0 (the default) = tileSize, square tiles.
+  /// Non-square tiles (32x8 as in Intel's Masked Occlusion Culling, 64x16) give the
+  /// same output bits as any other tile shape.
+  int tileHeight = 0;
+
+  [[nodiscard]] int tileWidth() const { return tileSize; }
+  [[nodiscard]] int tileRows() const { return tileHeight ? tileHeight : tileSize; }
 };
 
+/// Triangles-per-tile histogram: bin 0 counts tiles with no triangle, bin k >= 1
+/// tiles with [2^(k-1), 2^k - 1] triangles; the last bin is open (>= 2^(kTileHistogramBins-2)).
+inline constexpr int kTileHistogramBins = 20;
+
+/// What one draw did. Every integer is exact and identical for any thread count
+/// (counted per tile by the tile's own task and summed in tile order after the
+/// parallel loop); only the ms* fields and threadBusyMs are timings.
+///
+/// Triangle accounting (of set-up triangles; a triangle that needed clipping is
+/// counted once in `clipped` and its pieces are counted below): without clipping,
+///   trianglesIn = culledFrustum + culledFace + degenerate + culledNoPixel + trianglesBinned.
 struct RasterStats {
   std::uint64_t trianglesIn = 0;
   std::uint64_t culledFace = 0;       // back/front-face culling
-  std::uint64_t culledFrustum = 0;    // entirely outside one clip plane
+  std::uint64_t culledFrustum = 0;    // entirely outside one clip plane (input triangles)
   std::uint64_t clipped = 0;          // needed polygon clipping (near/far/guard band)
   std::uint64_t degenerate = 0;       // zero area after snapping
+  std::uint64_t culledNoPixel = 0;    // covers no pixel centre of the image (or scissor): between pixel centres
   std::uint64_t trianglesBinned = 0;  // set-up triangles (after clipping) that reached a tile
   std::uint64_t binEntries = 0;       // (triangle, tile) pairs
+  int width = 0, height = 0;          // the image, pixels
   int tilesX = 0, tilesY = 0;
-  double meanTrisPerTile = 0.0;       // binEntries / tiles
+  int tileWidth = 0, tileHeight = 0;  // pixels
+  std::uint64_t tilesDrawn = 0;       // tiles rasterized and resolved (those meeting the scissor, else all)
+  double overlapFactor = 0.0;         // binEntries / trianglesBinned (0 with no triangle binned)
+  double meanTrisPerTile = 0.0;       // binEntries / (tilesX tilesY)
   std::uint32_t maxTrisPerTile = 0;
+  /// Over the drawn tiles: the number of tiles whose bin holds n triangles, n in the
+  /// power-of-two bins of kTileHistogramBins.
+  std::uint64_t trisPerTileHistogram[kTileHistogramBins] = {};
+  // Fragments: pixel centres covered by a binned triangle inside a drawn tile (each
+  // one depth test), and the tests it won (nearest-layer writes). written / pixels
+  // is the overdraw an immediate-mode GPU would pay in depth and colour writes.
+  std::uint64_t fragmentsTested = 0, fragmentsWritten = 0;
+  std::uint64_t maxTileFragments = 0;  // fragments tested in the busiest tile
+  /// maxTileFragments / (fragmentsTested / tilesDrawn): the largest tile's work
+  /// against the mean tile's (1 = even; 0 when nothing was tested).
+  double tileImbalance = 0.0;
+  std::uint64_t binBytes = 0;         // bytes of the bins: 8 per entry + tile offsets and counting cells
+  std::uint64_t tileBufferBytes = 0;  // bytes of one tile's local buffers (depth + prim [+ depth2])
   // Wall-clock milliseconds per stage. Rasterization and resolve run interleaved
   // inside each tile task; their wall time is split in proportion to the
   // CPU time measured for each inside the tasks.
   double msTransformSetup = 0.0, msBinning = 0.0, msRaster = 0.0, msResolve = 0.0;
+  /// Timings: per worker slot that ran tiles (in slot order), the summed time of its
+  /// tile tasks in ms, and the tile stage's wall time msTileWall (= msRaster +
+  /// msResolve of the same draw): busy / wall = 1 for a thread that never waited.
+  std::vector<double> threadBusyMs;
+  double msTileWall = 0.0;
 };
 
 /// A finished tile handed to a TileResolver (clipped to the scissor, if any).

@@ -49,6 +49,7 @@ struct RenderOptions {
   std::optional<glm::ivec2> rows;
   std::uint64_t maxMemory = 0;             // bytes the run may use (checkMemoryLimit, SceneLoadOptions); 0 = defaultMemoryLimit()
   bool texelFootprint = false;             // also compute LightOutput::texelFootprint (aliasing metrics)
+  int tileHeight = 0;                      // tile height in pixels, 4..256; 0 = tileSize (square tiles)
 };
 
 /// Rows [first, end) of shard `index` of `count` over an image `height` rows high.

@@ -37,7 +37,10 @@ struct LightRun {
 };
 
 /// What one run produced (the first repetition's output; every repetition is
-/// identical, only timings differ).
+/// identical, only timings differ). The raster stats' stage times (viewStats.ms*,
+/// each pass's stats.ms* and ms) are medians over the repetitions; their counters
+/// are exact and the same in every repetition; threadBusyMs and msTileWall are the
+/// first one's.
 struct RunResult {
   int width = 0, height = 0;
   std::vector<std::uint8_t> covered;  // 1 where the camera sees a surface

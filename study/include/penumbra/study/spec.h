@@ -74,7 +74,9 @@ struct TruthSpec {
 
 /// Settings shared by every cell unless a sweep axis overrides them.
 struct StudySettings {
-  int tileSize = 32;
+  int tileSize = 32;    // pixels, tile width (and height unless tileHeight is set)
+  int tileHeight = 0;   // pixels; 0 = tileSize. Not a study-file key (a tile_size sweep value [w, h] sets
+                        // both per cell); compare's --tile-size WxH
   int threads = 0;  // 0 = all hardware threads
   CullMode cull = CullMode::None;
   std::uint64_t seed = 0;
@@ -88,6 +90,8 @@ struct StudySettings {
   float artifactThreshold = 0.1f;        // |V - V_ref| above this is an artifact pixel
   int artifactMinPixels = 4;             // regions smaller than this are not counted
   double scale = 1.0;                    // multiplies every camera resolution and map size (quick runs)
+  bool rasterStats = false;              // add the view pass's and light passes' raster counters and stage
+                                         // times as view.* and light.* columns (docs/studies.md)
 };
 
 /// Selects cells for a claim or a table row: an algorithm label plus optional fixed
