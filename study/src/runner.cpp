@@ -453,7 +453,8 @@ json cpuidCaches() {
   auto sizeText = [](unsigned long long bytes) { return std::to_string(bytes >> 10) + "K"; };
   const unsigned maxExt = __get_cpuid_max(0x80000000u, nullptr);
   for (unsigned leaf : {4u, 0x8000001Du}) {
-    if (leaf > 0x80000000u ? leaf > maxExt : leaf > __get_cpuid_max(0, nullptr)) continue;
+    const unsigned maxLeaf = leaf > 0x80000000u ? maxExt : static_cast<unsigned>(__get_cpuid_max(0, nullptr));
+    if (leaf > maxLeaf) continue;
     for (unsigned i = 0; i < 16; ++i) {
       __cpuid_count(leaf, i, a, b, c, d);
       const unsigned type = a & 31u;

@@ -85,11 +85,11 @@ TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts)
     for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}}) {
       ThreadPool arena(threads);
       std::uint64_t h = 0;
+      RasterConfig cfg{tile, CullMode::None, true};  // (outside the lambda: clang 14 cannot capture bindings)
+      cfg.tileHeight = tileHeight;
       arena.execute([&] {
         TileRasterizer r;
         test::CaptureResolver cap(view.width, view.height);
-        RasterConfig cfg{tile, CullMode::None, true};
-        cfg.tileHeight = tileHeight;
         r.draw(view, world.wsPositions, world.triangles, cfg, cap);
         h = fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4));
       });
