@@ -31,6 +31,7 @@ void setCounters(benchmark::State& state, const RasterStats& s, int w, int h) {
   state.counters["tris/s"] = benchmark::Counter(static_cast<double>(s.trianglesIn), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["px/s"] = benchmark::Counter(static_cast<double>(w) * h, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["bins/tile"] = s.meanTrisPerTile;
+  state.counters["overlap"] = s.overlapFactor;  // bin entries per binned triangle (exact)
   // Stage split of the last iteration, in ms (see RasterStats).
   state.counters["setup_ms"] = s.msTransformSetup;
   state.counters["bin_ms"] = s.msBinning;
@@ -97,7 +98,7 @@ void BM_ViewSamples(benchmark::State& state) {
 void rasterArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "tile", "threads"});
   for (int s = 0; s < bench::kNumCases; ++s)
-    for (int tile : {8, 16, 32, 64, 128})
+    for (int tile : {8, 16, 32, 64, 128, 256})
       for (int threads : {1, 2}) b->Args({s, tile, threads});
   b->UseRealTime()->Unit(benchmark::kMillisecond);
 }
