@@ -384,6 +384,11 @@ int cmdStudy(const StudyCliArgs& a) {
                  spec.name.c_str(), s.cells, s.cellsReused, s.cellsComputed, s.truths, s.truthsReused, s.truthsComputed,
                  s.totalSeconds, s.renderSeconds, s.metricSeconds, s.plotSeconds, s.overheadSeconds(),
                  s.renderSeconds > 0 ? 100.0 * s.overheadSeconds() / s.renderSeconds : 0.0);
+    std::fprintf(stderr,
+                 "  overhead: the cache's reads and writes %.1f s, results files %.1f s, report images %.1f s, "
+                 "other %.1f s\n",
+                 s.storeSeconds, s.resultsSeconds, s.reportImageSeconds,
+                 s.overheadSeconds() - s.storeSeconds - s.resultsSeconds - s.reportImageSeconds);
     std::fprintf(stderr, "wrote %s and %s\n", s.results.string().c_str(),
                  s.report.empty() ? "(no report)" : s.report.string().c_str());
   }

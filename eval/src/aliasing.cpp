@@ -23,14 +23,6 @@ OIIO::ImageBuf image(const std::vector<float>& data, int w, int h, int channels)
   return b;
 }
 
-/// Pixels of a 0/1 image that are 1.
-std::uint64_t countOnes(const std::vector<float>& ones, int w, int h) {
-  const OIIO::ImageBuf a = image(ones, w, h, 1);
-  OIIO::ImageBuf zero(a.spec());
-  IBA::zero(zero);
-  return static_cast<std::uint64_t>(IBA::compare(a, zero, 0.5f, 0.5f, OIIO::ROI::All(), kThreads).nfail);
-}
-
 }  // namespace
 
 AliasingMetrics computeAliasing(std::span<const float> v, std::span<const float> exact,
@@ -39,17 +31,17 @@ AliasingMetrics computeAliasing(std::span<const float> v, std::span<const float>
   PENUMBRA_CHECK(v.size() == n && exact.size() == n && covered.size() == n, "buffers for ", w, "x", h);
   PENUMBRA_CHECK(footprint.empty() || footprint.size() == n, "footprint ", footprint.size());
   AliasingMetrics m;
-  std::vector<float> cov(n, 0.0f), dark(n, 0.0f), leak(n, 0.0f);
+  // Counted in the classifying pass (three OIIO compare passes over 0/1 images
+  // before: the same counts at several times the cost, for every study cell).
+  std::uint64_t d = 0, l = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!covered[i]) continue;
-    cov[i] = 1.0f;
+    ++m.covered;
     const bool lit = v[i] >= 0.5f, exactLit = exact[i] >= 0.5f;
-    dark[i] = !lit && exactLit ? 1.0f : 0.0f;
-    leak[i] = lit && !exactLit ? 1.0f : 0.0f;
+    d += !lit && exactLit;
+    l += lit && !exactLit;
   }
-  m.covered = countOnes(cov, w, h);
   if (m.covered > 0) {
-    const std::uint64_t d = countOnes(dark, w, h), l = countOnes(leak, w, h);
     m.overDarkening = static_cast<double>(d) / m.covered;
     m.leak = static_cast<double>(l) / m.covered;
     m.mismatch = static_cast<double>(d + l) / m.covered;
@@ -57,13 +49,14 @@ AliasingMetrics computeAliasing(std::span<const float> v, std::span<const float>
   if (footprint.empty()) return m;
   // Channel 0: log2 footprint, channel 1: 1 for pixels a map decides. Pixels no map
   // decides are 0 in both channels, which the histogram skips (ignore_empty).
-  std::vector<float> lf(2 * n, 0.0f), above(n, 0.0f);
+  std::vector<float> lf(2 * n, 0.0f);
+  std::uint64_t above = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!covered[i] || !(footprint[i] > 0.0f)) continue;
     const double l2 = std::isfinite(footprint[i]) ? std::log2(static_cast<double>(footprint[i])) : FootprintHistogram::kLog2Max;
     lf[2 * i] = static_cast<float>(std::clamp(l2, FootprintHistogram::kLog2Min, FootprintHistogram::kLog2Max));
     lf[2 * i + 1] = 1.0f;
-    above[i] = footprint[i] > 1.0f ? 1.0f : 0.0f;
+    above += footprint[i] > 1.0f;
   }
   const OIIO::ImageBuf L = image(lf, w, h, 2);
   const auto fine = IBA::histogram(L, 0, kFineBins, static_cast<float>(FootprintHistogram::kLog2Min),
@@ -74,7 +67,7 @@ AliasingMetrics computeAliasing(std::span<const float> v, std::span<const float>
   m.histogram.counts.assign(coarse.begin(), coarse.end());
   for (auto c : fine) m.footprintPixels += c;
   if (m.footprintPixels == 0) return m;
-  m.undersampled = static_cast<double>(countOnes(above, w, h)) / m.footprintPixels;
+  m.undersampled = static_cast<double>(above) / m.footprintPixels;
   auto percentile = [&](double q) {
     const double target = q * static_cast<double>(m.footprintPixels);
     double acc = 0.0;

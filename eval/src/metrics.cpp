@@ -16,53 +16,49 @@ namespace IBA = OIIO::ImageBufAlgo;
 namespace {
 
 constexpr int kThreads = 1;  // deterministic reductions
-constexpr int kHistogramBins = 10000;
 
-OIIO::ImageSpec floatSpec(int w, int h) { return OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT); }
+// How the statistics are computed (and why not as before). Every region's |e| is
+// packed as one channel of a single interleaved image, zero outside the region, in
+// one pass that also classifies the pixels; OpenImageIO's computePixelStats then
+// gives every region's sum, sum of squares and maximum in one pass over it. The
+// percentile is the exact order statistic (std::nth_element over the region's
+// values). The earlier form (sub, a mask image and mul per region, then compare,
+// abs and histogram on each: some thirty full-image passes through ImageBuf's
+// generic iterators and as many temporaries) cost more than most renders in the
+// studies: 30 s of metrics against 21 s of renders on a 70-cell part of `s0`.
 
-/// Wraps caller memory without copying (read-only use).
-OIIO::ImageBuf wrap(std::span<const float> data, int w, int h) {
-  PENUMBRA_CHECK(data.size() == static_cast<std::size_t>(w) * h, "buffer ", data.size(), " for ", w, "x", h);
-  return OIIO::ImageBuf(floatSpec(w, h), const_cast<float*>(data.data()));
+/// The smallest value v with at least 99% of `values` <= v (0 for none). Reorders.
+double percentile99(std::vector<float>& values) {
+  if (values.empty()) return 0.0;
+  const std::size_t n = values.size();
+  // ceil(0.99 n) values at or below it, in integers: (99 n + 99) / 100.
+  const std::size_t k = (99 * n + 99) / 100 - 1;
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
 }
 
-OIIO::ImageBuf maskImage(const std::vector<float>& m, int w, int h) {
-  OIIO::ImageBuf b(floatSpec(w, h));
-  b.set_pixels(b.roi(), OIIO::TypeDesc::FLOAT, m.data());
-  return b;
-}
-
-/// Statistics of `maskedDiff` (zero outside the region) over `n` region pixels.
-ErrorStats regionStats(const OIIO::ImageBuf& maskedDiff, const OIIO::ImageBuf& zero, std::uint64_t n) {
-  ErrorStats s;
-  s.pixels = n;
-  if (n == 0) return s;
-  const double total = static_cast<double>(maskedDiff.spec().image_pixels());
-  const auto c = IBA::compare(maskedDiff, zero, 0.0f, 0.0f, OIIO::ROI::All(), kThreads);
-  s.mae = c.meanerror * total / n;
-  s.rmse = std::sqrt(c.rms_error * c.rms_error * total / n);
-  s.maxAbs = c.maxerror;
-  const OIIO::ImageBuf a = IBA::abs(maskedDiff, {}, kThreads);
-  std::vector<OIIO::imagesize_t> hist = IBA::histogram(a, 0, kHistogramBins, 0.0f, 1.0f, false, {}, kThreads);
-  hist[0] -= static_cast<OIIO::imagesize_t>(total) - n;  // the zeros outside the region
-  const double target = 0.99 * n;
-  double acc = 0.0;
-  for (int b = 0; b < kHistogramBins; ++b) {
-    acc += static_cast<double>(hist[b]);
-    if (acc >= target) {
-      s.p99Abs = std::min(s.maxAbs, (b + 1.0) / kHistogramBins);
-      break;
-    }
+/// Error statistics of each channel of `packed` (|e| in the region, 0 outside; `nc`
+/// interleaved channels of w x h), over counts[c] region pixels, with the values of
+/// each region for its percentile.
+std::vector<ErrorStats> packedStats(const std::vector<float>& packed, int nc, int w, int h,
+                                    std::vector<std::vector<float>>& values) {
+  OIIO::ImageBuf buf(OIIO::ImageSpec(w, h, nc, OIIO::TypeDesc::FLOAT), const_cast<float*>(packed.data()));
+  const OIIO::ImageBufAlgo::PixelStats ps = IBA::computePixelStats(buf, {}, kThreads);
+  PENUMBRA_CHECK(ps.sum.size() == static_cast<std::size_t>(nc) && ps.sum2.size() == ps.sum.size(),
+                 "computePixelStats failed: ", buf.geterror());
+  std::vector<ErrorStats> out(static_cast<std::size_t>(nc));
+  for (int c = 0; c < nc; ++c) {
+    ErrorStats& s = out[static_cast<std::size_t>(c)];
+    std::vector<float>& vals = values[static_cast<std::size_t>(c)];
+    s.pixels = vals.size();
+    if (s.pixels == 0) continue;
+    const double n = static_cast<double>(s.pixels);
+    s.mae = ps.sum[static_cast<std::size_t>(c)] / n;
+    s.rmse = std::sqrt(ps.sum2[static_cast<std::size_t>(c)] / n);
+    s.maxAbs = ps.max[static_cast<std::size_t>(c)];
+    s.p99Abs = percentile99(vals);
   }
-  return s;
-}
-
-/// Fraction of region pixels where the masked value exceeds `threshold`.
-double fractionAbove(const OIIO::ImageBuf& masked, const OIIO::ImageBuf& zero, float threshold, std::uint64_t n) {
-  if (n == 0) return 0.0;
-  const OIIO::ImageBuf positive = IBA::clamp(masked, 0.0f, 1.0f, false, {}, kThreads);
-  const auto c = IBA::compare(positive, zero, threshold, threshold, OIIO::ROI::All(), kThreads);
-  return static_cast<double>(c.nfail) / n;
+  return out;
 }
 
 }  // namespace
@@ -70,39 +66,35 @@ double fractionAbove(const OIIO::ImageBuf& masked, const OIIO::ImageBuf& zero, f
 VisibilityMetrics computeMetrics(std::span<const float> v, std::span<const float> ref,
                                  std::span<const std::uint8_t> covered, int w, int h, const MetricThresholds& t) {
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  PENUMBRA_CHECK(covered.size() == n, "covered ", covered.size(), " for ", w, "x", h);
-  const OIIO::ImageBuf V = wrap(v, w, h), R = wrap(ref, w, h);
-  OIIO::ImageBuf zero(floatSpec(w, h));
-  IBA::zero(zero);
-  const OIIO::ImageBuf diff = IBA::sub(V, R, {}, kThreads);
-
-  // Region masks (1 inside, 0 outside), classified by the reference value.
-  std::vector<float> mAll(n), mUmbra(n), mLit(n), mPen(n);
-  std::uint64_t nAll = 0, nUmbra = 0, nLit = 0, nPen = 0;
+  PENUMBRA_CHECK(v.size() == n && ref.size() == n && covered.size() == n, "buffers ", v.size(), "/", ref.size(), "/",
+                 covered.size(), " for ", w, "x", h);
+  // Channels: 0 all covered pixels, 1 umbra, 2 lit, 3 penumbra (by the reference's value).
+  constexpr int kChannels = 4;
+  std::vector<float> packed(n * kChannels, 0.0f);
+  std::vector<std::vector<float>> values(kChannels);
+  std::uint64_t leak = 0, dark = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!covered[i]) continue;
-    mAll[i] = 1.0f;
-    ++nAll;
-    if (ref[i] <= t.umbra) {
-      mUmbra[i] = 1.0f;
-      ++nUmbra;
-    } else if (ref[i] >= t.lit) {
-      mLit[i] = 1.0f;
-      ++nLit;
-    } else {
-      mPen[i] = 1.0f;
-      ++nPen;
-    }
+    const float e = v[i] - ref[i], a = std::abs(e);
+    const int region = ref[i] <= t.umbra ? 1 : ref[i] >= t.lit ? 2 : 3;
+    packed[i * kChannels] = a;
+    packed[i * kChannels + region] = a;
+    values[0].push_back(a);
+    values[static_cast<std::size_t>(region)].push_back(a);
+    leak += e > t.leak;
+    dark += -e > t.overDarkening;
   }
   VisibilityMetrics m;
-  m.covered = nAll;
-  const OIIO::ImageBuf dAll = IBA::mul(diff, maskImage(mAll, w, h), {}, kThreads);
-  m.all = regionStats(dAll, zero, nAll);
-  m.umbra = regionStats(IBA::mul(diff, maskImage(mUmbra, w, h), {}, kThreads), zero, nUmbra);
-  m.lit = regionStats(IBA::mul(diff, maskImage(mLit, w, h), {}, kThreads), zero, nLit);
-  m.penumbra = regionStats(IBA::mul(diff, maskImage(mPen, w, h), {}, kThreads), zero, nPen);
-  m.lightLeak = fractionAbove(dAll, zero, t.leak, nAll);
-  m.overDarkening = fractionAbove(IBA::mul(dAll, -1.0f, {}, kThreads), zero, t.overDarkening, nAll);
+  m.covered = values[0].size();
+  const std::vector<ErrorStats> s = packedStats(packed, kChannels, w, h, values);
+  m.all = s[0];
+  m.umbra = s[1];
+  m.lit = s[2];
+  m.penumbra = s[3];
+  if (m.covered > 0) {
+    m.lightLeak = static_cast<double>(leak) / static_cast<double>(m.covered);
+    m.overDarkening = static_cast<double>(dark) / static_cast<double>(m.covered);
+  }
   return m;
 }
 
@@ -110,38 +102,32 @@ double temporalInstability(std::span<const float> v, std::span<const float> vPre
                            std::span<const float> refPrev, std::span<const std::uint8_t> covered,
                            std::span<const std::uint8_t> coveredPrev, int w, int h) {
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  std::vector<float> mask(n);
-  std::uint64_t both = 0;
+  PENUMBRA_CHECK(v.size() == n && vPrev.size() == n && ref.size() == n && refPrev.size() == n && covered.size() == n &&
+                     coveredPrev.size() == n,
+                 "buffers for ", w, "x", h);
+  std::vector<float> packed(n, 0.0f);
+  std::vector<std::vector<float>> values(1);
   for (std::size_t i = 0; i < n; ++i)
     if (covered[i] && coveredPrev[i]) {
-      mask[i] = 1.0f;
-      ++both;
+      const float dv = v[i] - vPrev[i], dr = ref[i] - refPrev[i];
+      packed[i] = std::abs(dv - dr);
+      values[0].push_back(packed[i]);
     }
-  if (both == 0) return 0.0;
-  const OIIO::ImageBuf dv = IBA::sub(wrap(v, w, h), wrap(vPrev, w, h), {}, kThreads);
-  const OIIO::ImageBuf dr = IBA::sub(wrap(ref, w, h), wrap(refPrev, w, h), {}, kThreads);
-  const OIIO::ImageBuf d = IBA::mul(IBA::sub(dv, dr, {}, kThreads), maskImage(mask, w, h), {}, kThreads);
-  OIIO::ImageBuf zero(floatSpec(w, h));
-  IBA::zero(zero);
-  const auto c = IBA::compare(d, zero, 0.0f, 0.0f, OIIO::ROI::All(), kThreads);
-  return c.meanerror * static_cast<double>(n) / both;
+  return packedStats(packed, 1, w, h, values)[0].mae;
 }
 
 ErrorStats regionErrorStats(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> region,
                             int w, int h) {
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  PENUMBRA_CHECK(region.size() == n, "region ", region.size(), " for ", w, "x", h);
-  std::vector<float> mask(n);
-  std::uint64_t count = 0;
+  PENUMBRA_CHECK(region.size() == n && v.size() == n && ref.size() == n, "region ", region.size(), " for ", w, "x", h);
+  std::vector<float> packed(n, 0.0f);
+  std::vector<std::vector<float>> values(1);
   for (std::size_t i = 0; i < n; ++i)
     if (region[i]) {
-      mask[i] = 1.0f;
-      ++count;
+      packed[i] = std::abs(v[i] - ref[i]);
+      values[0].push_back(packed[i]);
     }
-  OIIO::ImageBuf zero(floatSpec(w, h));
-  IBA::zero(zero);
-  const OIIO::ImageBuf diff = IBA::sub(wrap(v, w, h), wrap(ref, w, h), {}, kThreads);
-  return regionStats(IBA::mul(diff, maskImage(mask, w, h), {}, kThreads), zero, count);
+  return packedStats(packed, 1, w, h, values)[0];
 }
 
 ArtifactCount countArtifacts(std::span<const float> v, std::span<const float> ref, std::span<const std::uint8_t> covered,

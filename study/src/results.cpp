@@ -1,5 +1,7 @@
 #include "penumbra/study/results.h"
 
+#include "penumbra/core/timer.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -18,31 +20,32 @@ namespace {
 using nlohmann::json;
 using ojson = nlohmann::ordered_json;
 
-/// Loads truths and renders for temporal instability, keeping the last few.
+/// Loads truths and renders for temporal instability. The cells are visited frame
+/// by frame (every series at frame f, then f + 1), so each buffer is read once: as the
+/// current frame's, then kept for the next frame's previous.
 class BufferCache {
  public:
   explicit BufferCache(StudyStore& s) : store_(s) {}
-  /// Drops everything when the cache holds more than a few frames; references
-  /// returned before the call are invalid after it.
-  void trim() {
-    if (truths_.size() > 8) truths_.clear();
-    if (renders_.size() > 8) renders_.clear();
+  /// Drops what frames before `frame` loaded; references returned before are invalid.
+  void dropBefore(int frame) {
+    std::erase_if(truths_, [&](const auto& e) { return e.second.first < frame; });
+    std::erase_if(renders_, [&](const auto& e) { return e.second.first < frame; });
   }
-  const TruthData& truth(const std::string& key) {
+  const TruthData& truth(const std::string& key, int frame) {
     auto it = truths_.find(key);
-    if (it == truths_.end()) it = truths_.emplace(key, store_.loadTruth(key, false)).first;
-    return it->second;
+    if (it == truths_.end()) it = truths_.emplace(key, std::pair(frame, store_.loadTruth(key, false))).first;
+    return it->second.second;
   }
-  const std::vector<std::vector<float>>& render(const std::string& key) {
+  const std::vector<std::vector<float>>& render(const std::string& key, int frame) {
     auto it = renders_.find(key);
-    if (it == renders_.end()) it = renders_.emplace(key, store_.loadRender(key).visibility).first;
-    return it->second;
+    if (it == renders_.end()) it = renders_.emplace(key, std::pair(frame, store_.loadRender(key).visibility)).first;
+    return it->second.second;
   }
 
  private:
   StudyStore& store_;
-  std::map<std::string, TruthData> truths_;
-  std::map<std::string, std::vector<std::vector<float>>> renders_;
+  std::map<std::string, std::pair<int, TruthData>> truths_;
+  std::map<std::string, std::pair<int, std::vector<std::vector<float>>>> renders_;
 };
 
 bool matches(const ojson& row, const CellSelector& s, const std::string& scene) {
@@ -143,7 +146,7 @@ std::string selectorText(const CellSelector& s) {
 
 }  // namespace
 
-ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
+ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store, double* metricSeconds) {
   const StudySpec& spec = *plan.spec;
   ResultsTable t;
   t.columns = {"study", "scene", "frame", "algorithm", "algo", "params"};
@@ -153,12 +156,13 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
   std::vector<std::string> counterNames;
   std::set<std::string> counterSeen;
 
-  // Temporal instability: the previous cell of each series, by frame order.
+  // Temporal instability: the previous cell of each series, by frame order (every
+  // series at a frame before the next frame, so that each buffer is read once).
   std::map<std::string, const PlannedCell*> previous;
   std::vector<const PlannedCell*> order;
   for (const PlannedCell& c : plan.cells) order.push_back(&c);
   std::stable_sort(order.begin(), order.end(), [](const PlannedCell* a, const PlannedCell* b) {
-    return a->seriesKey != b->seriesKey ? a->seriesKey < b->seriesKey : a->frame < b->frame;
+    return a->frame != b->frame ? a->frame < b->frame : a->seriesKey < b->seriesKey;
   });
   std::map<const PlannedCell*, std::vector<double>> temporal;
   BufferCache cache(store);
@@ -166,16 +170,18 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store) {
     auto it = previous.find(c->seriesKey);
     if (it != previous.end()) {
       const PlannedCell* p = it->second;
-      cache.trim();
-      const TruthData& tc = cache.truth(plan.truths[c->truth].key);
-      const TruthData& tp = cache.truth(plan.truths[p->truth].key);
-      const std::vector<std::vector<float>>& vc = cache.render(c->renderKey);
-      const std::vector<std::vector<float>>& vp = cache.render(p->renderKey);
+      cache.dropBefore(p->frame);
+      const TruthData& tc = cache.truth(plan.truths[c->truth].key, c->frame);
+      const TruthData& tp = cache.truth(plan.truths[p->truth].key, p->frame);
+      const std::vector<std::vector<float>>& vc = cache.render(c->renderKey, c->frame);
+      const std::vector<std::vector<float>>& vp = cache.render(p->renderKey, p->frame);
       std::vector<double> perLight;
+      const Stopwatch mw;
       if (tc.width == tp.width && tc.height == tp.height && vc.size() == vp.size())
         for (std::size_t l = 0; l < vc.size(); ++l)
           perLight.push_back(temporalInstability(vc[l], vp[l], tc.visibility[l], tp.visibility[l], tc.covered,
                                                  tp.covered, tc.width, tc.height));
+      if (metricSeconds) *metricSeconds += mw.seconds();
       temporal[c] = perLight;
     }
     previous[c->seriesKey] = c;

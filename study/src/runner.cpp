@@ -197,9 +197,47 @@ json cellJson(const StudyPlan& plan, const PlannedCell& c, const CellMetrics& m,
 
 }  // namespace
 
-ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOptions& opt, StudySummary& summary,
+/// Forwards to another store and adds the time spent in it to `seconds` (the
+/// summary's storeSeconds: how much of the runner's overhead is the cache).
+class TimedStore final : public StudyStore {
+ private:
+  template <class Fn>
+  auto timed(Fn&& fn) {
+    struct Add {  // adds on every exit, exceptions included
+      double& to;
+      Stopwatch w{};
+      ~Add() { to += w.seconds(); }
+    } add{seconds_};
+    return fn();
+  }
+
+ public:
+  TimedStore(StudyStore& inner, double& seconds) : inner_(inner), seconds_(seconds) {}
+  bool hasTruth(const std::string& key) override { return timed([&] { return inner_.hasTruth(key); }); }
+  TruthData loadTruth(const std::string& key, bool withMasks) override {
+    return timed([&] { return inner_.loadTruth(key, withMasks); });
+  }
+  void saveTruth(const std::string& key, const TruthData& truth, const json& meta) override {
+    timed([&] { inner_.saveTruth(key, truth, meta); });
+  }
+  bool hasRender(const std::string& key) override { return timed([&] { return inner_.hasRender(key); }); }
+  StoredRender loadRender(const std::string& key) override { return timed([&] { return inner_.loadRender(key); }); }
+  void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame, const json& meta) override {
+    timed([&] { inner_.saveRender(key, run, frame, meta); });
+  }
+  std::optional<json> loadCell(const std::string& key) override { return timed([&] { return inner_.loadCell(key); }); }
+  void saveCell(const std::string& key, const json& cell) override { timed([&] { inner_.saveCell(key, cell); }); }
+  [[nodiscard]] std::filesystem::path directory() const override { return inner_.directory(); }
+
+ private:
+  StudyStore& inner_;
+  double& seconds_;
+};
+
+ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const StudyRunOptions& opt, StudySummary& summary,
                      const RenderSink& sink) {
   const StudySpec& spec = *plan.spec;
+  TimedStore store(untimedStore, summary.storeSeconds);
   const MetricSettings ms{spec.settings.artifactThreshold, spec.settings.artifactMinPixels};
   int killAfter = opt.killAfterCells;
   if (const char* env = std::getenv("PENUMBRA_TEST_KILL_AFTER_CELLS"); env && *env) killAfter = std::atoi(env);
@@ -246,7 +284,11 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
     if (missing)
       inputError(missing, " of ", plan.cells.size(), " cells of study '", spec.name, "' are not in ",
                  store.directory().string(), ": run (or rerun) the shards that did not finish");
-    return aggregateResults(plan, store);
+    const Stopwatch aw;
+    const double metricsBefore = summary.metricSeconds;
+    ResultsTable t = aggregateResults(plan, untimedStore, &summary.metricSeconds);
+    summary.resultsSeconds += aw.seconds() - (summary.metricSeconds - metricsBefore);
+    return t;
   }
   std::size_t mineTotal = 0;
   for (char m : cellMine) mineTotal += m != 0;
@@ -400,7 +442,11 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
     ci = cj;
   }
   if (opt.shard.sharded() || opt.stage != StudyStage::All) return {};  // the whole run aggregates
-  return aggregateResults(plan, store);
+  const Stopwatch aw;
+  const double metricsBefore = summary.metricSeconds;
+  ResultsTable table = aggregateResults(plan, untimedStore, &summary.metricSeconds);
+  summary.resultsSeconds += aw.seconds() - (summary.metricSeconds - metricsBefore);
+  return table;
 }
 
 std::vector<int> shardAssignment(const std::vector<double>& costs, int count) {
@@ -564,14 +610,17 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
     summary.totalSeconds = total.seconds();
     return summary;  // a part of the study: the whole run (or --reuse-only) writes results and the report
   }
-  const Stopwatch reportWatch;
+  const Stopwatch resultsWatch;
   const json doc = resultsJson(plan, table);
   writeTextFile(outDir / "results.csv", resultsCsv(table));
   writeTextFile(outDir / "results.json", doc.dump(1) + "\n");
   summary.results = outDir / "results.csv";
+  summary.resultsSeconds += resultsWatch.seconds();
+  const Stopwatch reportWatch;
   if (opt.report) {
     const ReportTimes t = buildReport(plan, *store, doc, outDir / "report", opt.quiet);
     summary.plotSeconds = t.plotSeconds;
+    summary.reportImageSeconds = t.imageSeconds;
     summary.report = outDir / "report" / "index.html";
   }
   summary.reportSeconds = reportWatch.seconds();

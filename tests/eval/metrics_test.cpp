@@ -32,8 +32,30 @@ TEST(Metrics, HandComputedRegionsLeakAndDarkening) {
   // Leak: v - ref > 0.1 at pixels 0 and 3; over-darkening at pixels 2 and 5.
   EXPECT_NEAR(m.lightLeak, 2.0 / 7.0, 1e-9);
   EXPECT_NEAR(m.overDarkening, 2.0 / 7.0, 1e-9);
-  // p99 of |e| over 7 pixels is the largest value, to the 1e-4 histogram resolution.
-  EXPECT_NEAR(m.all.p99Abs, 0.2, 1e-4);
+  // p99 of |e| over 7 pixels: ceil(0.99 * 7) = 7 values at or below it, the largest.
+  EXPECT_FLOAT_EQ(m.all.p99Abs, 0.2f);
+}
+
+TEST(Metrics, P99IsTheExactOrderStatistic) {
+  // 200 covered pixels with |e| = k / 1000 for k = 1..200 in a scrambled order (and
+  // alternating sign): 99% of 200 is 198 pixels, so p99 is the 198th smallest, 0.198,
+  // and not the 199th (0.199) nor a histogram bin's edge.
+  const int w = 20, h = 10;
+  std::vector<float> ref(200, 0.5f), v(200);
+  for (int i = 0; i < 200; ++i) {
+    const int k = (i * 7) % 200 + 1;  // 7 is coprime to 200: a permutation of 1..200
+    v[static_cast<std::size_t>(i)] = 0.5f + (i % 2 ? 1.0f : -1.0f) * static_cast<float>(k) / 1000.0f;
+  }
+  const std::vector<std::uint8_t> cov(200, 1);
+  const VisibilityMetrics m = computeMetrics(v, ref, cov, w, h);
+  EXPECT_NEAR(m.penumbra.p99Abs, 0.198, 1e-6);
+  EXPECT_NEAR(m.all.p99Abs, 0.198, 1e-6);
+  EXPECT_NEAR(m.all.maxAbs, 0.200, 1e-6);
+  EXPECT_NEAR(m.all.mae, 0.1005, 1e-6);  // (1 + ... + 200) / 200 / 1000
+  // With one pixel, p99 is that pixel's |e|.
+  const std::vector<float> r1 = {0.5f}, v1 = {0.25f};
+  const std::vector<std::uint8_t> c1 = {1};
+  EXPECT_FLOAT_EQ(computeMetrics(v1, r1, c1, 1, 1).all.p99Abs, 0.25f);
 }
 
 TEST(Metrics, RegionMaskRestrictsEveryStatisticToTheRegion) {

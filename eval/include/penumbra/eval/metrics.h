@@ -8,9 +8,11 @@
 //  * over-darkening: the fraction with V_ref - V > 0.1 (shadow acne lands here);
 //  * temporal instability (animations): the mean over pixels covered in both
 //    frames of |(V_t - V_{t-1}) - (V_ref,t - V_ref,t-1)|.
-// The statistics themselves come from OpenImageIO's ImageBufAlgo (sub, mul, abs,
-// clamp, compare, histogram), run single-threaded so that results are bit-identical
-// from run to run; the percentile has a resolution of 1e-4.
+// The moments (sums of |e| and e^2, the maximum) come from OpenImageIO's
+// computePixelStats over one image that packs every region's |e| as a channel,
+// run single-threaded so that results are bit-identical from run to run; e is
+// computed in float, the sums in double. The 99th percentile is the exact order
+// statistic: the smallest |e| with at least 99% of the region's pixels at or below it.
 //
 // Regions: every statistic can be restricted to a region of the image, a named
 // pixel mask (RegionMask, e.g. "receiver": the pixels on the scene's receiver

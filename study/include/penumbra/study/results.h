@@ -15,8 +15,9 @@ namespace penumbra {
 /// resultsMetricColumns(), counter.<name> for every algorithm counter, provenance
 /// (threads, repeat, git_revision, scene_hash, visibility_hash, key). temporal_instability is
 /// computed here, between consecutive frames of a series (same scene, algorithm
-/// label and sweep values), from the stored visibility buffers.
-ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store);
+/// label and sweep values), from the stored visibility buffers; the seconds spent
+/// computing it (not reading the buffers) are added to `*metricSeconds` when given.
+ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store, double* metricSeconds = nullptr);
 
 /// The value of a metric for `selector` on `scene`: the mean over the matching
 /// rows (every frame, light and unfixed sweep value) that have it; nullopt if none.

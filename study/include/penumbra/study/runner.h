@@ -71,7 +71,7 @@ struct StudySummary {
   std::size_t cells = 0, cellsReused = 0, cellsComputed = 0;
   std::size_t truths = 0, truthsReused = 0, truthsComputed = 0;
   double renderSeconds = 0.0;   // wall time inside the run function (truth and cell renders, repetitions)
-  double metricSeconds = 0.0;   // measuring cells against their truths, overlap regions included
+  double metricSeconds = 0.0;   // measuring cells against their truths: overlap regions and temporal instability included
   double runSeconds = 0.0;      // planning, every cell and the aggregation, without the results files and report
   double totalSeconds = 0.0;    // the whole run, report included
   /// The runner's own overhead: everything but renders, metrics and plots (planning
@@ -80,6 +80,10 @@ struct StudySummary {
   [[nodiscard]] double overheadSeconds() const { return totalSeconds - renderSeconds - metricSeconds - plotSeconds; }
   double reportSeconds = 0.0;   // building the report (plots included)
   double plotSeconds = 0.0;     // of which, drawing the plots
+  // Where the overhead goes (each a part of overheadSeconds()):
+  double storeSeconds = 0.0;    // the cache's reads and writes (truths, renders, cells), image encoding included
+  double resultsSeconds = 0.0;  // aggregating the cells into results.csv/json, and writing them
+  double reportImageSeconds = 0.0;  // the report's images and data files (before the plots)
   std::filesystem::path results, report;
 };
 
