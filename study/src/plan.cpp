@@ -351,4 +351,12 @@ double estimateTruthSeconds(const StudyPlan& plan, const PlannedTruth& t) {
   return s;
 }
 
+std::vector<char> reportRows(const StudyPlan& plan) {
+  std::vector<char> rows(plan.cells.size(), 0);
+  std::set<std::pair<std::size_t, std::size_t>> seen;  // (scene, algorithm entry)
+  for (std::size_t k = 0; k < plan.cells.size(); ++k)
+    rows[k] = seen.insert({plan.cells[k].scene, plan.cells[k].algorithm}).second ? 1 : 0;
+  return rows;
+}
+
 }  // namespace penumbra

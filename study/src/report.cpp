@@ -109,14 +109,15 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
   if (ec) inputError(tmp.string(), ": cannot create the report directory: ", ec.message());
 
   json scenes = json::array();
+  const std::vector<char> isRow = reportRows(plan);
   for (std::size_t si = 0; si < plan.scenes.size(); ++si) {
     const PlannedScene& ps = plan.scenes[si];
     const std::string sl = ps.spec->label;
-    // The first cell of each configuration on this scene.
+    // The first cell of each configuration on this scene (reportRows: the runner
+    // stored images for exactly these).
     std::vector<const PlannedCell*> rows;
-    std::set<std::size_t> seen;
-    for (const PlannedCell& c : plan.cells)
-      if (c.scene == si && seen.insert(c.algorithm).second) rows.push_back(&c);
+    for (std::size_t k = 0; k < plan.cells.size(); ++k)
+      if (isRow[k] && plan.cells[k].scene == si) rows.push_back(&plan.cells[k]);
     if (rows.empty()) continue;
     const PlannedTruth& T = plan.truths[rows.front()->truth];
     const TruthData truth = store.loadTruth(T.key, false);
@@ -156,6 +157,7 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
       const StoredRender& r = renders[k];
       std::string tag = "a";  // built up: GCC 12 -Wrestrict false positive on "a" + ... (PR 105329)
       tag += std::to_string(c.algorithm);
+      PENUMBRA_CHECK(!r.image.empty(), "the report's row ", c.renderKey, " has no image.png (the runner stores one for every row)");
       const OIIO::ImageBuf image = fromPng(r.image);
       const OIIO::ImageBuf vis = visibilityImage(r.visibility[0], W, H);
       const TruthData& tr = truth;  // cells of the first row's truth group

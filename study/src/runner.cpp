@@ -197,6 +197,8 @@ json cellJson(const StudyPlan& plan, const PlannedCell& c, const CellMetrics& m,
 
 }  // namespace
 
+namespace {
+
 /// Forwards to another store and adds the time spent in it to `seconds` (the
 /// summary's storeSeconds: how much of the runner's overhead is the cache).
 class TimedStore final : public StudyStore {
@@ -214,16 +216,21 @@ class TimedStore final : public StudyStore {
  public:
   TimedStore(StudyStore& inner, double& seconds) : inner_(inner), seconds_(seconds) {}
   bool hasTruth(const std::string& key) override { return timed([&] { return inner_.hasTruth(key); }); }
+  bool hasTruthMasks(const std::string& key) override { return timed([&] { return inner_.hasTruthMasks(key); }); }
   TruthData loadTruth(const std::string& key, bool withMasks) override {
     return timed([&] { return inner_.loadTruth(key, withMasks); });
   }
-  void saveTruth(const std::string& key, const TruthData& truth, const json& meta) override {
-    timed([&] { inner_.saveTruth(key, truth, meta); });
+  void saveTruth(const std::string& key, const TruthData& truth, const json& meta, bool withMasks) override {
+    timed([&] { inner_.saveTruth(key, truth, meta, withMasks); });
   }
   bool hasRender(const std::string& key) override { return timed([&] { return inner_.hasRender(key); }); }
+  bool hasRenderImages(const std::string& key) override {
+    return timed([&] { return inner_.hasRenderImages(key); });
+  }
   StoredRender loadRender(const std::string& key) override { return timed([&] { return inner_.loadRender(key); }); }
-  void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame, const json& meta) override {
-    timed([&] { inner_.saveRender(key, run, frame, meta); });
+  void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame, const json& meta,
+                  bool withImages) override {
+    timed([&] { inner_.saveRender(key, run, frame, meta, withImages); });
   }
   std::optional<json> loadCell(const std::string& key) override { return timed([&] { return inner_.loadCell(key); }); }
   void saveCell(const std::string& key, const json& cell) override { timed([&] { inner_.saveCell(key, cell); }); }
@@ -233,6 +240,15 @@ class TimedStore final : public StudyStore {
   StudyStore& inner_;
   double& seconds_;
 };
+
+/// A cell whose masks are compared with the truth's (sample agreement): renders do
+/// not store masks, so such a cell is rendered again rather than read back.
+bool comparesSamples(const PlannedCell& c) {
+  return std::any_of(c.params.begin(), c.params.end(),
+                     [](const auto& kv) { return kv.first == "dump_masks" && kv.second == "true"; });
+}
+
+}  // namespace
 
 ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const StudyRunOptions& opt, StudySummary& summary,
                      const RenderSink& sink) {
@@ -278,12 +294,23 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       for (std::size_t k = 0; k < plan.cells.size(); ++k) cellMine[k] = truthMine[plan.cells[k].truth];
     }
   }
+  // The report's rows: their renders keep images (image.png, aovs.exr); the other
+  // cells' renders keep the visibility only.
+  const std::vector<char> isRow = reportRows(plan);
+  auto needsImages = [&](std::size_t k) { return isRow[k] && !store.hasRenderImages(plan.cells[k].renderKey); };
   if (opt.reuseOnly) {
-    std::size_t missing = 0;
-    for (const PlannedCell& c : plan.cells) missing += !store.loadCell(c.cellKey).has_value();
+    std::size_t missing = 0, noImages = 0;
+    for (std::size_t k = 0; k < plan.cells.size(); ++k) {
+      if (!store.loadCell(plan.cells[k].cellKey).has_value()) ++missing;
+      else if (opt.report && needsImages(k)) ++noImages;
+    }
     if (missing)
       inputError(missing, " of ", plan.cells.size(), " cells of study '", spec.name, "' are not in ",
                  store.directory().string(), ": run (or rerun) the shards that did not finish");
+    if (noImages)
+      inputError(noImages, " of the report's rows of study '", spec.name, "' have no stored images in ",
+                 store.directory().string(), " (their renders were stored by another study): run the study without "
+                 "reusing only, which renders them again");
     const Stopwatch aw;
     const double metricsBefore = summary.metricSeconds;
     ResultsTable t = aggregateResults(plan, untimedStore, &summary.metricSeconds);
@@ -312,15 +339,28 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         continue;
       }
       cached[k - ci] = store.loadCell(plan.cells[k].cellKey);
+      if (cached[k - ci] && opt.report && needsImages(k)) cached[k - ci].reset();  // render again for the images
       allCached = allCached && cached[k - ci].has_value();
     }
     if (truthMine[ti]) allCached = false;  // this run owns the truth: make sure it exists
     // Renders produced by the truth's own run (sameRender), kept for evaluation.
-    std::map<std::size_t, RunResult> fromTruth;
+    // (Indices into the truth's run, not copies: a copy of a 256-sample run's masks
+    // per cell was a tenth of the runner's overhead.)
+    std::optional<RunResult> truthRun;
+    std::set<std::size_t> fromTruth;
     TruthData truth;
     bool haveTruth = false;
+    // The truth's per-sample masks: needed in memory by this group's pending cells that
+    // compare samples, and on disk only by such cells that another run evaluates
+    // (another shard or the cells stage).
+    bool masksNow = false, masksLater = false;
+    for (std::size_t k = ci; k < cj && T.masks; ++k)
+      if (comparesSamples(plan.cells[k])) {
+        if (!cellMine[k]) masksLater = true;
+        else if (!cached[k - ci]) masksNow = true;
+      }
     if (!allCached) {
-      if (store.hasTruth(T.key)) {
+      if (store.hasTruth(T.key) && (!(masksNow || masksLater) || store.hasTruthMasks(T.key))) {
         truth = store.loadTruth(T.key, T.masks);
         ++summary.truthsReused;
       } else {
@@ -330,7 +370,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
           std::fprintf(stderr, "study %s: truth %s frame %d (%s)  ETA %s\n", spec.name.c_str(), ps.spec->label.c_str(),
                        T.frame, paramString(a.params).c_str(), eta().c_str());
         const Stopwatch w;
-        RunResult run = runRender(r, ps.scene, T.frame, *a.algorithm, 1, opt.quiet ? "" : "truth");
+        const RunResult& run = truthRun.emplace(runRender(r, ps.scene, T.frame, *a.algorithm, 1, opt.quiet ? "" : "truth"));
         summary.renderSeconds += w.seconds();
         truth = truthFrom(run);
         if (T.overlap) {
@@ -340,12 +380,13 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         }
         const json meta = {{"scene", ps.spec->label}, {"frame", T.frame}, {"algorithm", T.algorithm},
                            {"params", a.params.values()}, {"render", renderMeta(run, a, T.options)}};
-        store.saveTruth(T.key, truth, meta);
+        store.saveTruth(T.key, truth, meta, masksLater);
         if (sink) sink(RenderEvent{nullptr, &T, nullptr, &run, &r.last(), nullptr});
         for (std::size_t k : T.sameRender) {
-          if (store.loadCell(plan.cells[k].cellKey)) continue;
-          store.saveRender(plan.cells[k].renderKey, run, r.last(), renderMeta(run, a, plan.cells[k].options));
-          fromTruth.emplace(k, run);
+          if (store.loadCell(plan.cells[k].cellKey) && !needsImages(k)) continue;
+          store.saveRender(plan.cells[k].renderKey, run, r.last(), renderMeta(run, a, plan.cells[k].options),
+                           isRow[k] != 0);
+          fromTruth.insert(k);
           if (sink) {
             const CellMetrics m = evaluate(run, truth, ms);
             sink(RenderEvent{&plan.cells[k], &T, &truth, &run, &r.last(), &m});
@@ -381,12 +422,12 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       json meta;
       CellMetrics metrics;
       const bool isTruth = std::find(T.sameRender.begin(), T.sameRender.end(), k) != T.sameRender.end();
-      if (auto it = fromTruth.find(k); it != fromTruth.end()) {
-        meta = renderMeta(it->second, a, c.options);
+      if (fromTruth.count(k) != 0) {
+        meta = renderMeta(*truthRun, a, c.options);
         const Stopwatch mw;
-        metrics = evaluate(it->second, truth, ms);
+        metrics = evaluate(*truthRun, truth, ms);
         summary.metricSeconds += mw.seconds();
-      } else if (isTruth && store.hasRender(c.renderKey)) {
+      } else if (isTruth && store.hasRender(c.renderKey) && !needsImages(k)) {
         // The truth's own configuration, run by an earlier stage: the truth is its
         // render (masks included).
         meta = store.loadRender(c.renderKey).meta;
@@ -403,9 +444,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         const Stopwatch mw;
         metrics = evaluate(asRun, truth, ms);
         summary.metricSeconds += mw.seconds();
-      } else if (store.hasRender(c.renderKey) &&
-                 std::none_of(c.params.begin(), c.params.end(),
-                              [](const auto& kv) { return kv.first == "dump_masks" && kv.second == "true"; })) {
+      } else if (store.hasRender(c.renderKey) && !needsImages(k) && !comparesSamples(c)) {
         // Rendered before (another truth's cell): measure the stored buffers.
         StoredRender sr = store.loadRender(c.renderKey);
         meta = sr.meta;
@@ -419,7 +458,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
             runRender(r, ps.scene, c.frame, *a.algorithm, c.repeat, opt.quiet ? "" : alg.label);
         summary.renderSeconds += rw.seconds();
         meta = renderMeta(run, a, c.options);
-        store.saveRender(c.renderKey, run, r.last(), meta);
+        store.saveRender(c.renderKey, run, r.last(), meta, isRow[k] != 0);
         const Stopwatch mw;
         metrics = evaluate(run, truth, ms);
         summary.metricSeconds += mw.seconds();

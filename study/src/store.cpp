@@ -181,6 +181,10 @@ class DiskStore final : public StudyStore {
   std::filesystem::path directory() const override { return dir_; }
 
   bool hasTruth(const std::string& key) override { return exists(dir_ / "truths" / key / "truth.json"); }
+  bool hasTruthMasks(const std::string& key) override {
+    const auto p = dir_ / "truths" / key / "truth.json";
+    return exists(p) && readJson(p).value("masks_stored", false);
+  }
 
   TruthData loadTruth(const std::string& key, bool withMasks) override {
     const auto d = dir_ / "truths" / key;
@@ -218,7 +222,22 @@ class DiskStore final : public StudyStore {
     return t;
   }
 
-  void saveTruth(const std::string& key, const TruthData& t, const json& meta) override {
+  void saveTruth(const std::string& key, const TruthData& t, const json& meta, bool withMasks) override {
+    const auto entry = dir_ / "truths" / key;
+    if (withMasks && exists(entry / "truth.json") && !hasTruthMasks(key)) {
+      // Stored before without masks: add them, then mark them in truth.json (each
+      // file atomic; truth.json last, so an interrupted addition leaves it unmarked).
+      json m = readJson(entry / "truth.json");
+      bool stored = false;
+      for (std::size_t l = 0; l < t.masks.size(); ++l)
+        if (!t.masks[l].empty()) {
+          writeTextFile(entry / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
+          stored = true;
+        }
+      m["masks_stored"] = stored;
+      writeTextFile(entry / "truth.json", m.dump(2) + "\n");
+      return;
+    }
     writeEntry(dir_ / "truths" / key, "truth.json", [&](const std::filesystem::path& d) {
       const std::size_t nl = t.visibility.size();
       std::vector<std::string> names;
@@ -238,8 +257,12 @@ class DiskStore final : public StudyStore {
         planes.push_back(&t.weights[l]);
       }
       writePlanes(d / "weights.exr", t.width, t.height, names, planes);
-      for (std::size_t l = 0; l < t.masks.size(); ++l)
-        if (!t.masks[l].empty()) writeTextFile(d / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
+      bool masksStored = false;
+      for (std::size_t l = 0; l < t.masks.size() && withMasks; ++l)
+        if (!t.masks[l].empty()) {
+          writeTextFile(d / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
+          masksStored = true;
+        }
       if (!t.receiver.empty()) {
         const std::vector<float> rec(t.receiver.begin(), t.receiver.end());
         writePlanes(d / "receiver.exr", t.width, t.height, {"receiver"}, {&rec});
@@ -257,6 +280,7 @@ class DiskStore final : public StudyStore {
       }
       json m = meta;
       m["lights"] = nl;
+      m["masks_stored"] = masksStored;
       writeTextFile(d / "truth.json", m.dump(2) + "\n");  // last: marks the entry complete
     });
   }
@@ -269,15 +293,27 @@ class DiskStore final : public StudyStore {
     r.meta = readJson(d / "render.json");
     const FloatImage vis = readImage(d / "visibility.exr");
     for (std::size_t c = 0; c < vis.channels.size(); ++c) r.visibility.push_back(vis.channel(c));
-    r.image = d / "image.png";
+    if (exists(d / "image.png")) r.image = d / "image.png";
     if (exists(d / "aovs.exr")) r.aovs = d / "aovs.exr";
     return r;
   }
 
-  void saveRender(const std::string& key, const RunResult&, const FrameOutput& f, const json& meta) override {
-    writeEntry(dir_ / "renders" / key, "render.json", [&](const std::filesystem::path& d) {
+  bool hasRenderImages(const std::string& key) override {
+    const auto d = dir_ / "renders" / key;
+    return exists(d / "render.json") && exists(d / "image.png");
+  }
+
+  void saveRender(const std::string& key, const RunResult&, const FrameOutput& f, const json& meta,
+                  bool withImages) override {
+    const auto entry = dir_ / "renders" / key;
+    if (exists(entry / "render.json")) {
+      // Stored before; add the images if this save has them and the entry has not.
+      // Each file is written atomically; image.png, written last, marks them complete.
+      if (withImages && !exists(entry / "image.png")) writeImages(entry, f);
+      return;
+    }
+    writeEntry(entry, "render.json", [&](const std::filesystem::path& d) {
       const int w = f.view.width, h = f.view.height;
-      writePng(d / "image.png", w, h, toneMap(f));
       std::vector<std::string> names;
       std::vector<const std::vector<float>*> planes;
       for (std::size_t l = 0; l < f.lights.size(); ++l) {
@@ -285,7 +321,7 @@ class DiskStore final : public StudyStore {
         planes.push_back(&f.lights[l].visibility);
       }
       writePlanes(d / "visibility.exr", w, h, names, planes);
-      (void)writeAovs(d / "aovs.exr", f);
+      if (withImages) writeImages(d, f);
       writeTextFile(d / "render.json", meta.dump(2) + "\n");  // last
     });
   }
@@ -301,6 +337,10 @@ class DiskStore final : public StudyStore {
   }
 
  private:
+  static void writeImages(const std::filesystem::path& d, const FrameOutput& f) {
+    (void)writeAovs(d / "aovs.exr", f);
+    writePng(d / "image.png", f.view.width, f.view.height, toneMap(f));
+  }
   static bool exists(const std::filesystem::path& p) {
     std::error_code ec;
     return std::filesystem::exists(p, ec);
@@ -312,10 +352,12 @@ class MemoryStore final : public StudyStore {
  public:
   bool hasTruth(const std::string& key) override { return truths_.count(key) != 0; }
   TruthData loadTruth(const std::string& key, bool) override { return truths_.at(key); }
-  void saveTruth(const std::string& key, const TruthData& t, const json&) override { truths_[key] = t; }
+  bool hasTruthMasks(const std::string& key) override { return hasTruth(key); }
+  void saveTruth(const std::string& key, const TruthData& t, const json&, bool) override { truths_[key] = t; }
   bool hasRender(const std::string& key) override { return renders_.count(key) != 0; }
   StoredRender loadRender(const std::string& key) override { return renders_.at(key); }
-  void saveRender(const std::string& key, const RunResult& run, const FrameOutput&, const json& meta) override {
+  bool hasRenderImages(const std::string& key) override { return hasRender(key); }
+  void saveRender(const std::string& key, const RunResult& run, const FrameOutput&, const json& meta, bool) override {
     StoredRender r;
     r.meta = meta;
     for (const LightRun& l : run.lights) r.visibility.push_back(l.visibility);

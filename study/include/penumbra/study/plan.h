@@ -81,6 +81,10 @@ struct StudyPlan {
 /// pointer where it can) before anything is written.
 StudyPlan planStudy(const StudySpec& spec);
 
+/// The cells the report shows as image rows: on each scene, the first cell (in plan
+/// order) of each of the study's algorithm entries. Only their renders keep images.
+std::vector<char> reportRows(const StudyPlan& plan);
+
 /// Hash of the running executable (/proc/self/exe), computed once.
 std::uint64_t programHash();
 

@@ -36,15 +36,28 @@ class StudyStore {
  public:
   virtual ~StudyStore() = default;
   virtual bool hasTruth(const std::string& key) = 0;
+  /// Whether a stored truth also has its per-sample masks.
+  virtual bool hasTruthMasks(const std::string& key) = 0;
   /// `withMasks` false skips the per-sample masks (large; only sample agreement needs them).
   virtual TruthData loadTruth(const std::string& key, bool withMasks = true) = 0;
-  virtual void saveTruth(const std::string& key, const TruthData& truth, const nlohmann::json& meta) = 0;
+  /// `withMasks` stores the truth's per-sample masks too. They are 32 bytes per pixel
+  /// at 256 samples (10 MB for 640 x 480, most of a truth's size and writing time), and
+  /// needed on disk only when cells compare against them in another run (another
+  /// shard or stage): the runner evaluates a truth's own cells from memory.
+  virtual void saveTruth(const std::string& key, const TruthData& truth, const nlohmann::json& meta,
+                         bool withMasks) = 0;
 
   virtual bool hasRender(const std::string& key) = 0;
+  /// Whether a stored render also has its images (image.png, aovs.exr when the
+  /// render had AOVs), which only the report's rows need.
+  virtual bool hasRenderImages(const std::string& key) = 0;
   virtual StoredRender loadRender(const std::string& key) = 0;
-  /// `frame` is the renderer's output of this run (its images are written from it).
+  /// `frame` is the renderer's output of this run. The visibility and the metadata are
+  /// always stored; the images (tone-mapped image.png, aovs.exr) only `withImages`,
+  /// for the report's rows: encoding them for every cell cost more than most renders.
+  /// Saving with images a render stored without them adds them to the entry.
   virtual void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame,
-                          const nlohmann::json& meta) = 0;
+                          const nlohmann::json& meta, bool withImages) = 0;
 
   virtual std::optional<nlohmann::json> loadCell(const std::string& key) = 0;
   virtual void saveCell(const std::string& key, const nlohmann::json& cell) = 0;
