@@ -46,14 +46,14 @@ void prepareOutputDir(const std::filesystem::path& dir) {
 }
 
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
-              const std::vector<float>& data) {
+              const std::vector<float>& data, const char* compression) {
   PENUMBRA_CHECK(data.size() == static_cast<std::size_t>(width) * height * channels.size(), "exr data ", data.size());
   OIIO::ImageSpec spec(width, height, static_cast<int>(channels.size()), OIIO::TypeDesc::FLOAT);
   spec.channelnames = channels;
   spec.alpha_channel = -1;
   for (std::size_t c = 0; c < channels.size(); ++c)
     if (channels[c] == "A") spec.alpha_channel = static_cast<int>(c);
-  spec.attribute("compression", "zip");
+  spec.attribute("compression", compression);
   writeImageFile(path, spec, OIIO::TypeDesc::FLOAT, data.data());
 }
 

@@ -120,7 +120,7 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
       if (isRow[k] && plan.cells[k].scene == si) rows.push_back(&plan.cells[k]);
     if (rows.empty()) continue;
     const PlannedTruth& T = plan.truths[rows.front()->truth];
-    const TruthData truth = store.loadTruth(T.key, false);
+    const TruthData truth = store.loadTruthVisibility(T.key);
     const int W = truth.width, H = truth.height;
     std::vector<std::uint8_t> penumbra(truth.covered.size());
     for (std::size_t i = 0; i < penumbra.size(); ++i)

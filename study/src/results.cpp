@@ -33,7 +33,7 @@ class BufferCache {
   }
   const TruthData& truth(const std::string& key, int frame) {
     auto it = truths_.find(key);
-    if (it == truths_.end()) it = truths_.emplace(key, std::pair(frame, store_.loadTruth(key, false))).first;
+    if (it == truths_.end()) it = truths_.emplace(key, std::pair(frame, store_.loadTruthVisibility(key))).first;
     return it->second.second;
   }
   const std::vector<std::vector<float>>& render(const std::string& key, int frame) {

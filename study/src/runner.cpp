@@ -220,6 +220,9 @@ class TimedStore final : public StudyStore {
   TruthData loadTruth(const std::string& key, bool withMasks) override {
     return timed([&] { return inner_.loadTruth(key, withMasks); });
   }
+  TruthData loadTruthVisibility(const std::string& key) override {
+    return timed([&] { return inner_.loadTruthVisibility(key); });
+  }
   void saveTruth(const std::string& key, const TruthData& truth, const json& meta, bool withMasks) override {
     timed([&] { inner_.saveTruth(key, truth, meta, withMasks); });
   }

@@ -29,12 +29,12 @@ std::string channelName(const char* prefix, std::size_t index) {
 
 /// Planes (one per channel) into one interleaved EXR.
 void writePlanes(const std::filesystem::path& path, int w, int h, const std::vector<std::string>& names,
-                 const std::vector<const std::vector<float>*>& planes) {
+                 const std::vector<const std::vector<float>*>& planes, const char* compression = "zip") {
   const std::size_t n = static_cast<std::size_t>(w) * h, nc = planes.size();
   std::vector<float> data(n * nc);
   for (std::size_t c = 0; c < nc; ++c)
     for (std::size_t i = 0; i < n; ++i) data[i * nc + c] = (*planes[c])[i];
-  writeExr(path, w, h, names, data);
+  writeExr(path, w, h, names, data, compression);
 }
 
 std::string readBytes(const std::filesystem::path& p) {
@@ -186,7 +186,7 @@ class DiskStore final : public StudyStore {
     return exists(p) && readJson(p).value("masks_stored", false);
   }
 
-  TruthData loadTruth(const std::string& key, bool withMasks) override {
+  TruthData loadTruthVisibility(const std::string& key) override {
     const auto d = dir_ / "truths" / key;
     const json meta = readJson(d / "truth.json");
     const int lights = meta.at("lights").get<int>();
@@ -198,6 +198,13 @@ class DiskStore final : public StudyStore {
     const std::vector<float> cov = vis.channel(static_cast<std::size_t>(lights));
     t.covered.resize(cov.size());
     for (std::size_t i = 0; i < cov.size(); ++i) t.covered[i] = cov[i] > 0.5f ? 1 : 0;
+    return t;
+  }
+
+  TruthData loadTruth(const std::string& key, bool withMasks) override {
+    const auto d = dir_ / "truths" / key;
+    const int lights = readJson(d / "truth.json").at("lights").get<int>();
+    TruthData t = loadTruthVisibility(key);
     const FloatImage w = readImage(d / "weights.exr");
     for (int l = 0; l < lights; ++l) t.weights.push_back(w.channel(static_cast<std::size_t>(l)));
     t.masks.resize(lights);
@@ -256,7 +263,9 @@ class DiskStore final : public StudyStore {
         names.push_back(channelName("W", l));
         planes.push_back(&t.weights[l]);
       }
-      writePlanes(d / "weights.exr", t.width, t.height, names, planes);
+      // Uncompressed: unshadowed luminance is smooth but its mantissas are noise, so
+      // zip saved 14% of the size at 45 ms a truth (640 x 480), most of its writing time.
+      writePlanes(d / "weights.exr", t.width, t.height, names, planes, "none");
       bool masksStored = false;
       for (std::size_t l = 0; l < t.masks.size() && withMasks; ++l)
         if (!t.masks[l].empty()) {
@@ -352,6 +361,7 @@ class MemoryStore final : public StudyStore {
  public:
   bool hasTruth(const std::string& key) override { return truths_.count(key) != 0; }
   TruthData loadTruth(const std::string& key, bool) override { return truths_.at(key); }
+  TruthData loadTruthVisibility(const std::string& key) override { return truths_.at(key); }
   bool hasTruthMasks(const std::string& key) override { return hasTruth(key); }
   void saveTruth(const std::string& key, const TruthData& t, const json&, bool) override { truths_[key] = t; }
   bool hasRender(const std::string& key) override { return renders_.count(key) != 0; }

@@ -25,10 +25,11 @@ namespace penumbra {
 /// InputError if it cannot be created or is not a directory.
 void prepareOutputDir(const std::filesystem::path& dir);
 
-/// Writes a float image with the given channel names (EXR) atomically. Throws
+/// Writes a float image with the given channel names (EXR) atomically, with the
+/// OpenEXR `compression` ("zip", or "none" for data that does not compress). Throws
 /// InputError when the image cannot be encoded or written.
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
-              const std::vector<float>& interleaved);
+              const std::vector<float>& interleaved, const char* compression = "zip");
 /// Reads a float image (any format OpenImageIO reads): its channel names and the
 /// interleaved values. Throws InputError for a missing or unreadable file.
 struct FloatImage {

@@ -40,6 +40,9 @@ class StudyStore {
   virtual bool hasTruthMasks(const std::string& key) = 0;
   /// `withMasks` false skips the per-sample masks (large; only sample agreement needs them).
   virtual TruthData loadTruth(const std::string& key, bool withMasks = true) = 0;
+  /// Only the visibility and the coverage (width, height, covered, visibility): what
+  /// temporal instability and the report read, without the weights and regions.
+  virtual TruthData loadTruthVisibility(const std::string& key) = 0;
   /// `withMasks` stores the truth's per-sample masks too. They are 32 bytes per pixel
   /// at 256 samples (10 MB for 640 x 480, most of a truth's size and writing time), and
   /// needed on disk only when cells compare against them in another run (another
