@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -357,6 +358,23 @@ std::vector<char> reportRows(const StudyPlan& plan) {
   for (std::size_t k = 0; k < plan.cells.size(); ++k)
     rows[k] = seen.insert({plan.cells[k].scene, plan.cells[k].algorithm}).second ? 1 : 0;
   return rows;
+}
+
+std::vector<std::ptrdiff_t> seriesPredecessors(const StudyPlan& plan) {
+  std::vector<std::size_t> order(plan.cells.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const PlannedCell &ca = plan.cells[a], &cb = plan.cells[b];
+    return ca.frame != cb.frame ? ca.frame < cb.frame : ca.seriesKey < cb.seriesKey;
+  });
+  std::vector<std::ptrdiff_t> pred(plan.cells.size(), -1);
+  std::map<std::string, std::size_t> last;
+  for (std::size_t k : order) {
+    const auto it = last.find(plan.cells[k].seriesKey);
+    if (it != last.end()) pred[k] = static_cast<std::ptrdiff_t>(it->second);
+    last[plan.cells[k].seriesKey] = k;
+  }
+  return pred;
 }
 
 }  // namespace penumbra

@@ -1,17 +1,17 @@
 #include "penumbra/study/results.h"
 
-#include "penumbra/core/timer.h"
-
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/timer.h"
 #include "penumbra/core/version.h"
 #include "penumbra/eval/metrics.h"
 #include "penumbra/raster/tiled_gpu.h"
 #include "penumbra/study/columns.h"
+#include "penumbra/study/run.h"
 
 namespace penumbra {
 
@@ -156,40 +156,49 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store, double* 
   std::vector<std::string> counterNames;
   std::set<std::string> counterSeen;
 
-  // Temporal instability: the previous cell of each series, by frame order (every
-  // series at a frame before the next frame, so that each buffer is read once).
-  std::map<std::string, const PlannedCell*> previous;
-  std::vector<const PlannedCell*> order;
-  for (const PlannedCell& c : plan.cells) order.push_back(&c);
-  std::stable_sort(order.begin(), order.end(), [](const PlannedCell* a, const PlannedCell* b) {
-    return a->frame != b->frame ? a->frame < b->frame : a->seriesKey < b->seriesKey;
-  });
-  std::map<const PlannedCell*, std::vector<double>> temporal;
-  BufferCache cache(store);
-  for (const PlannedCell* c : order) {
-    auto it = previous.find(c->seriesKey);
-    if (it != previous.end()) {
-      const PlannedCell* p = it->second;
-      cache.dropBefore(p->frame);
-      const TruthData& tc = cache.truth(plan.truths[c->truth].key, c->frame);
-      const TruthData& tp = cache.truth(plan.truths[p->truth].key, p->frame);
-      const std::vector<std::vector<float>>& vc = cache.render(c->renderKey, c->frame);
-      const std::vector<std::vector<float>>& vp = cache.render(p->renderKey, p->frame);
-      std::vector<double> perLight;
-      const Stopwatch mw;
-      if (tc.width == tp.width && tc.height == tp.height && vc.size() == vp.size())
-        for (std::size_t l = 0; l < vc.size(); ++l)
-          perLight.push_back(temporalInstability(vc[l], vp[l], tc.visibility[l], tp.visibility[l], tc.covered,
-                                                 tp.covered, tc.width, tc.height));
-      if (metricSeconds) *metricSeconds += mw.seconds();
-      temporal[c] = perLight;
-    }
-    previous[c->seriesKey] = c;
+  // Every cell, loaded once.
+  std::vector<json> cells(plan.cells.size());
+  for (std::size_t k = 0; k < plan.cells.size(); ++k) {
+    std::optional<json> cell = store.loadCell(plan.cells[k].cellKey);
+    PENUMBRA_CHECK(cell.has_value(), "cell ", plan.cells[k].cellKey, " missing after the run");
+    cells[k] = std::move(*cell);
   }
 
-  for (const PlannedCell& c : plan.cells) {
-    const std::optional<json> cell = store.loadCell(c.cellKey);
-    PENUMBRA_CHECK(cell.has_value(), "cell ", c.cellKey, " missing after the run");
+  // Temporal instability between each cell and the previous cell of its series. The
+  // runner stores it in the cell when it had both in memory ("temporal", naming the
+  // previous cell's key, which must still be this plan's predecessor); the others are
+  // computed here from the stored buffers, frame by frame (every series at a frame
+  // before the next frame, so that each buffer is read once).
+  const std::vector<std::ptrdiff_t> pred = seriesPredecessors(plan);
+  std::vector<std::size_t> order(plan.cells.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return plan.cells[a].frame < plan.cells[b].frame;
+  });
+  std::map<std::size_t, std::vector<double>> temporal;
+  BufferCache cache(store);
+  for (std::size_t k : order) {
+    if (pred[k] < 0) continue;
+    const PlannedCell* c = &plan.cells[k];
+    const PlannedCell* p = &plan.cells[static_cast<std::size_t>(pred[k])];
+    if (const json& stored = cells[k].value("temporal", json()); stored.is_object() &&
+                                                                  stored.value("previous", std::string()) == p->cellKey) {
+      temporal[k] = stored.at("lights").get<std::vector<double>>();
+      continue;
+    }
+    cache.dropBefore(p->frame);
+    const TruthData& tc = cache.truth(plan.truths[c->truth].key, c->frame);
+    const TruthData& tp = cache.truth(plan.truths[p->truth].key, p->frame);
+    const std::vector<std::vector<float>>& vc = cache.render(c->renderKey, c->frame);
+    const std::vector<std::vector<float>>& vp = cache.render(p->renderKey, p->frame);
+    const Stopwatch mw;
+    temporal[k] = temporalPerLight(vc, vp, tc, tp);
+    if (metricSeconds) *metricSeconds += mw.seconds();
+  }
+
+  for (std::size_t k = 0; k < plan.cells.size(); ++k) {
+    const PlannedCell& c = plan.cells[k];
+    const json* cell = &cells[k];
     const json& r = cell->at("render");
     std::string params;
     for (auto it = cell->at("params").begin(); it != cell->at("params").end(); ++it)
@@ -215,7 +224,7 @@ ResultsTable aggregateResults(const StudyPlan& plan, StudyStore& store, double* 
         if (m.contains(col.name)) row[col.name] = m.at(col.name);
         else row[col.name] = nullptr;
       }
-      auto tm = temporal.find(&c);
+      auto tm = temporal.find(k);
       row["temporal_instability"] =
           tm != temporal.end() && l < tm->second.size() ? ojson(tm->second[l]) : ojson(nullptr);
       for (const char* stage : {"shadow", "map_build", "light_plan", "light_raster"}) {

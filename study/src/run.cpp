@@ -158,6 +158,19 @@ TruthData truthFrom(const RunResult& r) {
   return t;
 }
 
+std::vector<double> temporalPerLight(const std::vector<std::vector<float>>& v,
+                                     const std::vector<std::vector<float>>& vPrev, const TruthData& t,
+                                     const TruthData& tp) {
+  std::vector<double> perLight;
+  if (t.width != tp.width || t.height != tp.height || v.size() != vPrev.size() || v.size() > t.visibility.size() ||
+      v.size() > tp.visibility.size())
+    return perLight;
+  for (std::size_t l = 0; l < v.size(); ++l)
+    perLight.push_back(
+        temporalInstability(v[l], vPrev[l], t.visibility[l], tp.visibility[l], t.covered, tp.covered, t.width, t.height));
+  return perLight;
+}
+
 std::vector<std::vector<std::uint8_t>> overlapRegions(const FrameOutput& f, int samples, std::uint64_t seed) {
   const std::size_t nObj = f.scene.objects.size(), n = f.view.samples.size();
   std::vector<std::vector<std::uint8_t>> shadowers(f.scene.lights.size(), std::vector<std::uint8_t>(n, 0));

@@ -324,8 +324,13 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
   for (char m : cellMine) mineTotal += m != 0;
 
   RendererCache renderers;
+  // The buffers of the previous and the current truth group (cells' visibility,
+  // truths' visibility and coverage), for temporal instability without reading back.
+  const std::vector<std::ptrdiff_t> pred = seriesPredecessors(plan);
+  std::map<std::size_t, std::vector<std::vector<float>>> keptVis;  // by cell index
+  std::map<std::size_t, TruthData> keptTruths;                       // by truth index
   std::size_t done = 0, computed = 0;
-  std::size_t ci = 0;
+  std::size_t ci = 0, lastTi = plan.truths.size();
   while (ci < plan.cells.size()) {
     const std::size_t ti = plan.cells[ci].truth;
     std::size_t cj = ci;
@@ -409,6 +414,17 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       continue;
     }
 
+    // Keep only the previous group's buffers (ti is the new current group).
+    std::erase_if(keptVis, [&](const auto& e) { return plan.cells[e.first].truth != ti && plan.cells[e.first].truth != lastTi; });
+    std::erase_if(keptTruths, [&](const auto& e) { return e.first != ti && e.first != lastTi; });
+    if (haveTruth) {
+      TruthData& kt = keptTruths[ti];
+      kt.width = truth.width;
+      kt.height = truth.height;
+      kt.covered = truth.covered;
+      kt.visibility = truth.visibility;
+    }
+    lastTi = ti;
     for (std::size_t k = ci; k < cj; ++k) {
       const PlannedCell& c = plan.cells[k];
       if (!cellMine[k]) continue;
@@ -425,8 +441,10 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       json meta;
       CellMetrics metrics;
       const bool isTruth = std::find(T.sameRender.begin(), T.sameRender.end(), k) != T.sameRender.end();
+      std::vector<std::vector<float>> vis;  // this cell's visibility per light, kept for the next frame
       if (fromTruth.count(k) != 0) {
         meta = renderMeta(*truthRun, a, c.options);
+        for (const LightRun& L : truthRun->lights) vis.push_back(L.visibility);
         const Stopwatch mw;
         metrics = evaluate(*truthRun, truth, ms);
         summary.metricSeconds += mw.seconds();
@@ -447,6 +465,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         const Stopwatch mw;
         metrics = evaluate(asRun, truth, ms);
         summary.metricSeconds += mw.seconds();
+        vis = truth.visibility;
       } else if (store.hasRender(c.renderKey) && !needsImages(k) && !comparesSamples(c)) {
         // Rendered before (another truth's cell): measure the stored buffers.
         StoredRender sr = store.loadRender(c.renderKey);
@@ -454,6 +473,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         const Stopwatch mw;
         metrics = evaluate(sr.visibility, truth, ms);
         summary.metricSeconds += mw.seconds();
+        vis = std::move(sr.visibility);
       } else {
         FrameRenderer& r = renderers.get(c.options);
         const Stopwatch rw;
@@ -466,8 +486,24 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         metrics = evaluate(run, truth, ms);
         summary.metricSeconds += mw.seconds();
         if (sink) sink(RenderEvent{&c, &T, &truth, &run, &r.last(), &metrics});
+        for (const LightRun& L : run.lights) vis.push_back(L.visibility);
       }
-      store.saveCell(c.cellKey, cellJson(plan, c, metrics, meta));
+      json cell = cellJson(plan, c, metrics, meta);
+      // Temporal instability against the series' previous cell, when this run has its
+      // buffers (computed in the previous truth group); aggregateResults computes the
+      // others from the stored buffers, with the same function.
+      if (const std::ptrdiff_t p = pred[k]; p >= 0) {
+        const auto pv = keptVis.find(static_cast<std::size_t>(p));
+        const auto pt = keptTruths.find(plan.cells[static_cast<std::size_t>(p)].truth);
+        if (pv != keptVis.end() && pt != keptTruths.end()) {
+          const Stopwatch mw;
+          cell["temporal"] = {{"previous", plan.cells[static_cast<std::size_t>(p)].cellKey},
+                              {"lights", temporalPerLight(vis, pv->second, truth, pt->second)}};
+          summary.metricSeconds += mw.seconds();
+        }
+      }
+      keptVis[k] = std::move(vis);
+      store.saveCell(c.cellKey, cell);
       const double s = w.seconds();
       measured += s;
       estimatedMeasured += estimate[k];

@@ -85,6 +85,10 @@ StudyPlan planStudy(const StudySpec& spec);
 /// order) of each of the study's algorithm entries. Only their renders keep images.
 std::vector<char> reportRows(const StudyPlan& plan);
 
+/// For each cell, the index of the previous cell of its series (PlannedCell::seriesKey)
+/// by frame order, or -1: the pair temporal instability compares.
+std::vector<std::ptrdiff_t> seriesPredecessors(const StudyPlan& plan);
+
 /// Hash of the running executable (/proc/self/exe), computed once.
 std::uint64_t programHash();
 

@@ -78,6 +78,13 @@ struct TruthData {
 };
 TruthData truthFrom(const RunResult& r);
 
+/// Temporal instability (eval/metrics.h) of each light between a cell's visibility `v`
+/// and the previous frame's `vPrev` of its series, against their truths; empty when
+/// the two frames differ in size or light count.
+std::vector<double> temporalPerLight(const std::vector<std::vector<float>>& v,
+                                     const std::vector<std::vector<float>>& vPrev, const TruthData& truth,
+                                     const TruthData& truthPrev);
+
 /// For each light, the pixels in the shadow of at least two distinct objects other
 /// than the receiver's own: object k shadows pixel p when a segment from p (ray
 /// origin offset as in rt/shadow_rays.h) to some sample of an `samples`-sample set
