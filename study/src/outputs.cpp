@@ -83,7 +83,10 @@ FloatImage readImage(const std::filesystem::path& path) {
 void writePng(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
   PENUMBRA_CHECK(rgb.size() == static_cast<std::size_t>(width) * height * 3, "png data ", rgb.size());
   OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-  spec.attribute("png:compressionLevel", 2);  // fast; the images are small and the content is unchanged
+  // Fast: zlib level 1 and the Sub filter alone (libpng otherwise tries every filter on
+  // every row); the images are small and the content is unchanged.
+  spec.attribute("png:compressionLevel", 1);
+  spec.attribute("png:filter", 0x10);  // PNG_FILTER_SUB
   writeImageFile(path, spec, OIIO::TypeDesc::UINT8, rgb.data());
 }
 

@@ -47,9 +47,12 @@ OIIO::ImageBuf aovImage(const std::vector<float>& v, int w, int h, double& lo, d
   lo = 0.0;
   hi = 1.0;
   if (!finite.empty()) {
-    std::sort(finite.begin(), finite.end());
-    lo = finite[finite.size() / 100];
-    hi = finite[finite.size() - 1 - finite.size() / 100];
+    const auto lower = finite.begin() + static_cast<std::ptrdiff_t>(finite.size() / 100);
+    const auto upper = finite.end() - 1 - static_cast<std::ptrdiff_t>(finite.size() / 100);
+    std::nth_element(finite.begin(), lower, finite.end());
+    lo = *lower;
+    std::nth_element(lower, upper, finite.end());  // everything before `lower` is <= it
+    hi = *upper;
     if (!(hi > lo)) hi = lo + 1.0;
   }
   std::vector<float> t(v.size());
@@ -144,6 +147,13 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
       writePngImage(tmp / (prefix + name), img);
       return prefix + name;
     };
+    // A stored PNG shown as it is: copied, not decoded and encoded again.
+    auto copyPng = [&](const std::filesystem::path& from, const std::string& name) {
+      std::error_code cec;
+      std::filesystem::copy_file(from, tmp / (prefix + name), std::filesystem::copy_options::overwrite_existing, cec);
+      if (cec) inputError(from.string(), ": cannot copy into the report: ", cec.message());
+      return prefix + name;
+    };
     const OIIO::ImageBuf truthVis = visibilityImage(truth.visibility[0], W, H);
     json truthRow = {{"label", "truth: " + spec.truth.algorithm +
                                   (spec.truth.algorithm == "reference" ? " N=" + std::to_string(spec.truth.samples) : "")},
@@ -167,7 +177,7 @@ ReportTimes buildReport(const StudyPlan& plan, StudyStore& store, const json& re
                   {"algorithm", spec.algorithms[c.algorithm].name},
                   {"sweep", nlohmann::json(c.sweepJson)},
                   {"frame", c.frame},
-                  {"image", save(image, tag + "_image.png")},
+                  {"image", copyPng(r.image, tag + "_image.png")},
                   {"visibility", save(vis, tag + "_vis.png")},
                   {"error", comparable ? json(save(err, tag + "_err.png")) : json(nullptr)},
                   {"image_crop", save(crop(image, win, cropOut), tag + "_image_crop.png")},

@@ -355,7 +355,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
     // (Indices into the truth's run, not copies: a copy of a 256-sample run's masks
     // per cell was a tenth of the runner's overhead.)
     std::optional<RunResult> truthRun;
-    std::set<std::size_t> fromTruth;
+    std::map<std::size_t, json> fromTruth;  // cell index -> its render's metadata
     TruthData truth;
     bool haveTruth = false;
     // The truth's per-sample masks: needed in memory by this group's pending cells that
@@ -392,9 +392,8 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         if (sink) sink(RenderEvent{nullptr, &T, nullptr, &run, &r.last(), nullptr});
         for (std::size_t k : T.sameRender) {
           if (store.loadCell(plan.cells[k].cellKey) && !needsImages(k)) continue;
-          store.saveRender(plan.cells[k].renderKey, run, r.last(), renderMeta(run, a, plan.cells[k].options),
-                           isRow[k] != 0);
-          fromTruth.insert(k);
+          const json& cellMeta = fromTruth[k] = renderMeta(run, a, plan.cells[k].options);
+          store.saveRender(plan.cells[k].renderKey, run, r.last(), cellMeta, isRow[k] != 0);
           if (sink) {
             const CellMetrics m = evaluate(run, truth, ms);
             sink(RenderEvent{&plan.cells[k], &T, &truth, &run, &r.last(), &m});
@@ -442,8 +441,8 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       CellMetrics metrics;
       const bool isTruth = std::find(T.sameRender.begin(), T.sameRender.end(), k) != T.sameRender.end();
       std::vector<std::vector<float>> vis;  // this cell's visibility per light, kept for the next frame
-      if (fromTruth.count(k) != 0) {
-        meta = renderMeta(*truthRun, a, c.options);
+      if (const auto ft = fromTruth.find(k); ft != fromTruth.end()) {
+        meta = ft->second;
         for (const LightRun& L : truthRun->lights) vis.push_back(L.visibility);
         const Stopwatch mw;
         metrics = evaluate(*truthRun, truth, ms);

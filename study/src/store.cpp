@@ -29,7 +29,7 @@ std::string channelName(const char* prefix, std::size_t index) {
 
 /// Planes (one per channel) into one interleaved EXR.
 void writePlanes(const std::filesystem::path& path, int w, int h, const std::vector<std::string>& names,
-                 const std::vector<const std::vector<float>*>& planes, const char* compression = "zip") {
+                 const std::vector<const std::vector<float>*>& planes, const char* compression = "zip:1") {
   const std::size_t n = static_cast<std::size_t>(w) * h, nc = planes.size();
   std::vector<float> data(n * nc);
   for (std::size_t c = 0; c < nc; ++c)
@@ -264,7 +264,7 @@ class DiskStore final : public StudyStore {
         planes.push_back(&t.weights[l]);
       }
       // Uncompressed: unshadowed luminance is smooth but its mantissas are noise, so
-      // zip saved 14% of the size at 45 ms a truth (640 x 480), most of its writing time.
+      // zip saved 10% of the size at 28 ms a truth (640 x 480; 7 ms uncompressed).
       writePlanes(d / "weights.exr", t.width, t.height, names, planes, "none");
       bool masksStored = false;
       for (std::size_t l = 0; l < t.masks.size() && withMasks; ++l)

@@ -26,10 +26,12 @@ namespace penumbra {
 void prepareOutputDir(const std::filesystem::path& dir);
 
 /// Writes a float image with the given channel names (EXR) atomically, with the
-/// OpenEXR `compression` ("zip", or "none" for data that does not compress). Throws
-/// InputError when the image cannot be encoded or written.
+/// OpenEXR `compression`: by default zip at zlib level 1 ("zip:1": on a 640 x 480
+/// penumbra buffer 4 ms against zip's default level's 16 ms, for 13% more bytes), or
+/// "none" for data that does not compress. Throws InputError when the image cannot
+/// be encoded or written.
 void writeExr(const std::filesystem::path& path, int width, int height, const std::vector<std::string>& channels,
-              const std::vector<float>& interleaved, const char* compression = "zip");
+              const std::vector<float>& interleaved, const char* compression = "zip:1");
 /// Reads a float image (any format OpenImageIO reads): its channel names and the
 /// interleaved values. Throws InputError for a missing or unreadable file.
 struct FloatImage {
