@@ -29,12 +29,12 @@ std::string channelName(const char* prefix, std::size_t index) {
 
 /// Planes (one per channel) into one interleaved EXR.
 void writePlanes(const std::filesystem::path& path, int w, int h, const std::vector<std::string>& names,
-                 const std::vector<const std::vector<float>*>& planes, const char* compression = "zip:1") {
+                 const std::vector<const std::vector<float>*>& planes) {
   const std::size_t n = static_cast<std::size_t>(w) * h, nc = planes.size();
   std::vector<float> data(n * nc);
   for (std::size_t c = 0; c < nc; ++c)
     for (std::size_t i = 0; i < n; ++i) data[i * nc + c] = (*planes[c])[i];
-  writeExr(path, w, h, names, data, compression);
+  writeExr(path, w, h, names, data);
 }
 
 std::string readBytes(const std::filesystem::path& p) {
@@ -167,6 +167,36 @@ SampleMasks masksFrom(const std::string& bytes, const std::filesystem::path& p) 
   return m;
 }
 
+/// Float planes as raw bytes after a header ("PNMBFLTS", width, height, planes):
+/// cache data no viewer reads, written at memory speed (an uncompressed EXR took
+/// 10 ms for one 640 x 480 plane, zip three times that for 10% less).
+std::string planesBytes(int w, int h, const std::vector<const std::vector<float>*>& planes) {
+  std::string out = "PNMBFLTS";
+  auto put = [&](std::uint64_t v) { out.append(reinterpret_cast<const char*>(&v), 8); };
+  put(static_cast<std::uint64_t>(w));
+  put(static_cast<std::uint64_t>(h));
+  put(planes.size());
+  for (const std::vector<float>* p : planes) {
+    PENUMBRA_CHECK(p->size() == static_cast<std::size_t>(w) * h, "plane ", p->size(), " for ", w, "x", h);
+    out.append(reinterpret_cast<const char*>(p->data()), p->size() * sizeof(float));
+  }
+  return out;
+}
+
+std::vector<std::vector<float>> planesFrom(const std::string& bytes, const std::filesystem::path& p, int w, int h) {
+  if (bytes.size() < 32 || bytes.compare(0, 8, "PNMBFLTS") != 0) fileError(p.string(), "", "corrupt planes file");
+  std::uint64_t v[3];
+  std::memcpy(v, bytes.data() + 8, 24);
+  const std::uint64_t n = static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h);
+  if (v[0] != static_cast<std::uint64_t>(w) || v[1] != static_cast<std::uint64_t>(h) || v[2] > 4096 ||
+      bytes.size() != 32 + v[2] * n * sizeof(float))
+    fileError(p.string(), "", "corrupt planes file (size)");
+  std::vector<std::vector<float>> planes(v[2], std::vector<float>(n));
+  for (std::uint64_t k = 0; k < v[2]; ++k)
+    std::memcpy(planes[k].data(), bytes.data() + 32 + k * n * sizeof(float), n * sizeof(float));
+  return planes;
+}
+
 class DiskStore final : public StudyStore {
  public:
   explicit DiskStore(std::filesystem::path dir) : dir_(std::move(dir)) {
@@ -205,8 +235,9 @@ class DiskStore final : public StudyStore {
     const auto d = dir_ / "truths" / key;
     const int lights = readJson(d / "truth.json").at("lights").get<int>();
     TruthData t = loadTruthVisibility(key);
-    const FloatImage w = readImage(d / "weights.exr");
-    for (int l = 0; l < lights; ++l) t.weights.push_back(w.channel(static_cast<std::size_t>(l)));
+    const auto wp = d / "weights.bin";
+    t.weights = planesFrom(readBytes(wp), wp, t.width, t.height);
+    if (t.weights.size() != static_cast<std::size_t>(lights)) fileError(wp.string(), "", "corrupt planes file (lights)");
     t.masks.resize(lights);
     for (int l = 0; l < lights && withMasks; ++l) {
       const auto mp = d / (channelName("masks_L", l) + ".bin");
@@ -257,15 +288,9 @@ class DiskStore final : public StudyStore {
       names.push_back("covered");
       planes.push_back(&cov);
       writePlanes(d / "visibility.exr", t.width, t.height, names, planes);
-      names.clear();
       planes.clear();
-      for (std::size_t l = 0; l < nl; ++l) {
-        names.push_back(channelName("W", l));
-        planes.push_back(&t.weights[l]);
-      }
-      // Uncompressed: unshadowed luminance is smooth but its mantissas are noise, so
-      // zip saved 10% of the size at 28 ms a truth (640 x 480; 7 ms uncompressed).
-      writePlanes(d / "weights.exr", t.width, t.height, names, planes, "none");
+      for (std::size_t l = 0; l < nl; ++l) planes.push_back(&t.weights[l]);
+      writeTextFile(d / "weights.bin", planesBytes(t.width, t.height, planes));
       bool masksStored = false;
       for (std::size_t l = 0; l < t.masks.size() && withMasks; ++l)
         if (!t.masks[l].empty()) {

@@ -1,7 +1,9 @@
 // Where a study keeps its finished work, keyed by content (study/plan.h):
 //
-//   DIR/truths/<truth key>/   truth.json, visibility.exr (+ masks.bin, overlap.exr, weights.exr)
-//   DIR/renders/<render key>/ render.json, visibility.exr, image.png (+ aovs.exr)
+//   DIR/truths/<truth key>/   truth.json, visibility.exr (V0.. and covered), weights.bin (raw float
+//                             planes), receiver.exr, overlap.exr when computed, masks_L<l>.bin
+//                             when stored (truth.json "masks_stored")
+//   DIR/renders/<render key>/ render.json, visibility.exr (+ image.png, aovs.exr for the report's rows)
 //   DIR/cells/<cell key>.json metrics of one render against one truth
 //
 // Every entry is written whole into a temporary sibling (`.tmp-<pid>-<key>`) and
