@@ -146,16 +146,32 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
 
 TruthData truthFrom(const RunResult& r) {
   TruthData t;
+  truthFrom(r, t);
+  return t;
+}
+
+void truthFrom(const RunResult& r, TruthData& t) {
   t.width = r.width;
   t.height = r.height;
-  t.covered = r.covered;
-  t.receiver = r.receiver;
-  for (const LightRun& l : r.lights) {
-    t.visibility.push_back(l.visibility);
-    t.masks.push_back(l.masks);
-    t.weights.push_back(l.unshadowed);
+  t.covered.assign(r.covered.begin(), r.covered.end());
+  t.receiver.assign(r.receiver.begin(), r.receiver.end());
+  const std::size_t nl = r.lights.size();
+  t.visibility.resize(nl);
+  t.masks.resize(nl);
+  t.weights.resize(nl);
+  for (std::size_t l = 0; l < nl; ++l) {
+    const LightRun& L = r.lights[l];
+    t.visibility[l].assign(L.visibility.begin(), L.visibility.end());
+    t.weights[l].assign(L.unshadowed.begin(), L.unshadowed.end());
+    SampleMasks& m = t.masks[l];
+    m.width = L.masks.width;
+    m.height = L.masks.height;
+    m.samples = L.masks.samples;
+    m.wordsPerPixel = L.masks.wordsPerPixel;
+    m.sampleSet = L.masks.sampleSet;
+    m.bits.assign(L.masks.bits.begin(), L.masks.bits.end());
   }
-  return t;
+  t.overlap.clear();
 }
 
 std::vector<double> temporalPerLight(const std::vector<std::vector<float>>& v,

@@ -330,6 +330,10 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
   std::map<std::size_t, std::vector<std::vector<float>>> keptVis;  // by cell index
   std::map<std::size_t, TruthData> keptTruths;                       // by truth index
   std::size_t done = 0, computed = 0;
+  // The current group's truth. Filled in place (truthFrom into existing capacity), not
+  // allocated per group: fresh 10 MB mask buffers cost a page fault per 4 KiB, which
+  // was a tenth of the runner's overhead on s0.
+  TruthData truthBuffers;
   std::size_t ci = 0, lastTi = plan.truths.size();
   while (ci < plan.cells.size()) {
     const std::size_t ti = plan.cells[ci].truth;
@@ -356,7 +360,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
     // per cell was a tenth of the runner's overhead.)
     std::optional<RunResult> truthRun;
     std::map<std::size_t, json> fromTruth;  // cell index -> its render's metadata
-    TruthData truth;
+    TruthData& truth = truthBuffers;  // reused across groups: its buffers keep their capacity
     bool haveTruth = false;
     // The truth's per-sample masks: needed in memory by this group's pending cells that
     // compare samples, and on disk only by such cells that another run evaluates
@@ -380,7 +384,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         const Stopwatch w;
         const RunResult& run = truthRun.emplace(runRender(r, ps.scene, T.frame, *a.algorithm, 1, opt.quiet ? "" : "truth"));
         summary.renderSeconds += w.seconds();
-        truth = truthFrom(run);
+        truthFrom(run, truth);
         if (T.overlap) {
           const Stopwatch ow;
           truth.overlap = overlapRegions(r.last(), spec.settings.overlapSamples, spec.settings.seed);
@@ -476,7 +480,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
       } else {
         FrameRenderer& r = renderers.get(c.options);
         const Stopwatch rw;
-        const RunResult run =
+        RunResult run =
             runRender(r, ps.scene, c.frame, *a.algorithm, c.repeat, opt.quiet ? "" : alg.label);
         summary.renderSeconds += rw.seconds();
         meta = renderMeta(run, a, c.options);
@@ -485,7 +489,7 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         metrics = evaluate(run, truth, ms);
         summary.metricSeconds += mw.seconds();
         if (sink) sink(RenderEvent{&c, &T, &truth, &run, &r.last(), &metrics});
-        for (const LightRun& L : run.lights) vis.push_back(L.visibility);
+        for (LightRun& L : run.lights) vis.push_back(std::move(L.visibility));  // run is done with
       }
       json cell = cellJson(plan, c, metrics, meta);
       // Temporal instability against the series' previous cell, when this run has its

@@ -77,6 +77,8 @@ struct TruthData {
   std::vector<std::uint8_t> receiver;           // 1 on receiver-plane pixels; empty if the scene has none
 };
 TruthData truthFrom(const RunResult& r);
+/// The same into `t`, reusing its buffers' capacity.
+void truthFrom(const RunResult& r, TruthData& t);
 
 /// Temporal instability (eval/metrics.h) of each light between a cell's visibility `v`
 /// and the previous frame's `vPrev` of its series, against their truths; empty when
