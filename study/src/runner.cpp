@@ -312,8 +312,8 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
                  store.directory().string(), ": run (or rerun) the shards that did not finish");
     if (noImages)
       inputError(noImages, " of the report's rows of study '", spec.name, "' have no stored images in ",
-                 store.directory().string(), " (their renders were stored by another study): run the study without "
-                 "reusing only, which renders them again");
+                 store.directory().string(), " (their renders were stored by another study): a normal run of the "
+                 "study renders them again");
     const Stopwatch aw;
     const double metricsBefore = summary.metricSeconds;
     ResultsTable t = aggregateResults(plan, untimedStore, &summary.metricSeconds);
@@ -331,8 +331,8 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
   std::map<std::size_t, TruthData> keptTruths;                       // by truth index
   std::size_t done = 0, computed = 0;
   // The current group's truth. Filled in place (truthFrom into existing capacity), not
-  // allocated per group: fresh 10 MB mask buffers cost a page fault per 4 KiB, which
-  // was a tenth of the runner's overhead on s0.
+  // allocated per group: fresh 10 MB mask buffers cost a page fault per 4 KiB (about
+  // 5% of the runner's overhead on a 70-cell part of s0, by perf).
   TruthData truthBuffers;
   std::size_t ci = 0, lastTi = plan.truths.size();
   while (ci < plan.cells.size()) {

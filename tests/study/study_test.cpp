@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -246,6 +247,85 @@ TEST(StudyRun, ChangingOneParameterRecomputesExactlyTheAffectedCells) {
   const StudySummary grown = runStudy(c, dir / "out", opt);
   EXPECT_EQ(grown.cellsComputed, 2u);
   EXPECT_EQ(grown.cellsReused, 8u);
+}
+
+TEST(StudyRun, OnlyTheReportsRowsKeepImagesAndASingleRunKeepsTruthMasksInMemory) {
+  const auto dir = test::freshTempDir("entries");
+  StudyRunOptions opt;
+  opt.quiet = true;
+  opt.report = false;
+  const StudySpec spec = studyFrom(smallStudy());
+  (void)runStudy(spec, dir, opt);
+  // Rows: on each of the 2 scenes, the first cell of each of the 3 algorithm entries;
+  // pcf's second sweep value on each scene is not a row: 8 renders, 6 with images.
+  const StudyPlan plan = planStudy(spec);
+  const std::vector<char> rows = reportRows(plan);
+  EXPECT_EQ(std::count(rows.begin(), rows.end(), 1), 6);
+  std::size_t renders = 0, withImage = 0;
+  for (std::size_t k = 0; k < plan.cells.size(); ++k) {
+    const auto d = dir / "renders" / plan.cells[k].renderKey;
+    ASSERT_TRUE(std::filesystem::exists(d / "visibility.exr")) << d;
+    ++renders;
+    const bool image = std::filesystem::exists(d / "image.png");
+    withImage += image;
+    EXPECT_EQ(image, rows[k] != 0) << d;
+  }
+  EXPECT_EQ(renders, 8u);
+  EXPECT_EQ(withImage, 6u);
+  // afsm compares samples with the truth, but in the same run: no masks on disk.
+  for (const PlannedTruth& t : plan.truths) {
+    EXPECT_TRUE(t.masks);
+    const auto j = nlohmann::json::parse(readFile(dir / "truths" / t.key / "truth.json"));
+    EXPECT_EQ(j.at("masks_stored"), false);
+    EXPECT_FALSE(std::filesystem::exists(dir / "truths" / t.key / "masks_L0.bin"));
+  }
+  // The report reuses every cell: the rows already have their images.
+  opt.report = true;
+  const StudySummary again = runStudy(spec, dir, opt);
+  EXPECT_EQ(again.cellsComputed, 0u);
+  EXPECT_EQ(again.truthsComputed, 0u);
+  EXPECT_TRUE(std::filesystem::exists(dir / "report" / "index.html"));
+}
+
+TEST(StudyRun, TemporalInstabilityFromTheRunEqualsTheOneFromStoredBuffers) {
+  // Three frames of an animated scene. The runner computes temporal instability
+  // while the previous frame is in memory and stores it in the cell; aggregation
+  // computes it from the stored buffers for cells without it (a resumed run).
+  const auto dir = test::freshTempDir("temporal");
+  StudyRunOptions opt;
+  opt.quiet = true;
+  opt.report = false;
+  const StudySpec spec = studyFrom(R"({"name": "anim", "scenes": ["orbit_light"], "algorithms": ["hard", "pcss"],
+    "frames": [0, 1, 2], "truth": {"algorithm": "reference", "samples": 16},
+    "settings": {"resolution": [96, 72], "map_size": 128, "threads": 2}})");
+  (void)runStudy(spec, dir, opt);
+  const auto fromRun = nlohmann::json::parse(readFile(dir / "results.json"));
+  std::size_t stored = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "cells")) {
+    auto cell = nlohmann::json::parse(readFile(e.path()));
+    if (cell.erase("temporal") == 0) continue;
+    ++stored;
+    test::writeFile(e.path(), cell.dump(2));
+  }
+  EXPECT_EQ(stored, 4u);  // frames 1 and 2 of both series
+  opt.reuseOnly = true;
+  (void)runStudy(spec, dir, opt);
+  const auto fromDisk = nlohmann::json::parse(readFile(dir / "results.json"));
+  ASSERT_EQ(fromRun["rows"].size(), 6u);
+  ASSERT_EQ(fromDisk["rows"].size(), 6u);
+  std::size_t compared = 0;
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto& a = fromRun["rows"][i]["temporal_instability"];
+    const auto& b = fromDisk["rows"][i]["temporal_instability"];
+    EXPECT_EQ(a, b) << i;
+    if (fromRun["rows"][i]["frame"] == 0) {
+      EXPECT_TRUE(a.is_null()) << i;
+    } else {
+      EXPECT_TRUE(a.is_number()) << i;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 4u);
 }
 
 TEST(StudyRun, ResultsHoldEveryCellAndLightAndTheClaimsAreEvaluated) {
