@@ -122,19 +122,11 @@ class Adaptive final : public ShadowAlgorithm {
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const LightCentre light = in.light.centre();
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            const int m = s.covered() ? finestPage(glm::dvec3(s.wsPos)) : -1;
-            row[x] = m < 0 ? 1.0f
-                           : static_cast<float>(mapFilterVisibility(s, light, in.maps[m], &pyramids_[m], p_.filter,
-                                                                    in.seed, p, in.lightIndex));
-          }
-        },
-        in.progress);
+    forEachCoveredSample(in, vis, [&](const ViewSample& s, std::size_t p) {
+      const int m = finestPage(glm::dvec3(s.wsPos));
+      return m < 0 ? 1.0
+                   : mapFilterVisibility(s, light, in.maps[m], &pyramids_[m], p_.filter, in.seed, p, in.lightIndex);
+    });
   }
 
   void mapOfPixels(const ShadowInputs& in, std::span<std::int32_t> mapIndex) const override {

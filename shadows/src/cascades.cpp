@@ -117,29 +117,18 @@ class Cascades final : public ShadowAlgorithm {
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const LightCentre light = in.light.centre();
     const Plan& plan = plan_;
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            if (!s.covered() || plan.splits.empty()) {
-              row[x] = 1.0f;
-              continue;
-            }
-            auto test = [&](int c) {
-              const int m = plan.passOf[c];
-              return m < 0 ? 1.0
-                           : mapFilterVisibility(s, light, in.maps[m], &pyramids_[m], f(), in.seed, p, in.lightIndex);
-            };
-            const int c = cascadeOf(plan.splits, s.viewDepth);
-            double v = test(c);
-            const double t = cascadeBlendWeight(plan.splits, c, s.viewDepth, p_.blend);
-            if (t > 0.0) v = (1.0 - t) * v + t * test(c + 1);
-            row[x] = static_cast<float>(v);
-          }
-        },
-        in.progress);
+    forEachCoveredSample(in, vis, [&](const ViewSample& s, std::size_t p) {
+      if (plan.splits.empty()) return 1.0;
+      auto test = [&](int c) {
+        const int m = plan.passOf[c];
+        return m < 0 ? 1.0 : mapFilterVisibility(s, light, in.maps[m], &pyramids_[m], f(), in.seed, p, in.lightIndex);
+      };
+      const int c = cascadeOf(plan.splits, s.viewDepth);
+      double v = test(c);
+      const double t = cascadeBlendWeight(plan.splits, c, s.viewDepth, p_.blend);
+      if (t > 0.0) v = (1.0 - t) * v + t * test(c + 1);
+      return v;
+    });
   }
 
   void mapOfPixels(const ShadowInputs& in, std::span<std::int32_t> mapIndex) const override {

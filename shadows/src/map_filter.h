@@ -94,18 +94,9 @@ class OneMapFilterAlgorithm : public ShadowAlgorithm {
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const LightCentre light = in.light.centre();
     const LightDepthMap& map = testedMap(in);
-    forEachRow(
-        in.view, vis,
-        [&](int y, std::span<float> row) {
-          for (int x = 0; x < in.view.width; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
-            const ViewSample& s = in.view.samples[p];
-            row[x] = s.covered() ? static_cast<float>(mapFilterVisibility(s, light, map, &pyramid_, f_, in.seed, p,
-                                                                          in.lightIndex))
-                                 : 1.0f;
-          }
-        },
-        in.progress);
+    forEachCoveredSample(in, vis, [&](const ViewSample& s, std::size_t p) {
+      return mapFilterVisibility(s, light, map, &pyramid_, f_, in.seed, p, in.lightIndex);
+    });
   }
 
  protected:

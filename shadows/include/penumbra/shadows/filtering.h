@@ -256,27 +256,34 @@ void ExactSummedAreaTable::build(const MapImage& img, Fn&& fn) {
   prefixSums();
 }
 
+/// The per-pixel visibility loop over the view samples: background -> 1, otherwise
+/// fn(sample, pixel index) (a double, stored as float). forEachReceiver below and the
+/// methods that pick a map per pixel (one filtered map, cascades, adaptive pages) run on it.
+template <typename Fn>
+void forEachCoveredSample(const ShadowInputs& in, std::span<float> vis, Fn&& fn) {
+  forEachRow(
+      in.view, vis,
+      [&](int y, std::span<float> row) {
+        for (int x = 0; x < in.view.width; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y) * in.view.width + x;
+          const ViewSample& s = in.view.samples[p];
+          row[x] = s.covered() ? static_cast<float>(fn(s, p)) : 1.0f;
+        }
+      },
+      in.progress);
+}
+
 /// Per-pixel visibility loop shared by the filtered algorithms: background -> 1,
 /// back-facing -> 0, outside the map -> 1, otherwise fn(lookup, pixel index).
 template <typename Fn>
 void forEachReceiver(const ShadowInputs& in, std::span<float> vis, const DepthBias& bias, bool receiverPlane, Fn&& fn) {
   const LightCentre light = in.light.centre();
-  forEachRow(
-      in.view, vis,
-      [&](int y, std::span<float> row) {
-        for (int x = 0; x < in.view.width; ++x) {
-          const ViewSample& s = in.view.at(x, y);
-          if (!s.covered()) {
-            row[x] = 1.0f;
-            continue;
-          }
-          const ReceiverLookup r = lookupReceiver(s, light, in.map().view, bias, receiverPlane);
-          if (r.kind == ReceiverLookup::Kind::BackFacing) row[x] = 0.0f;
-          else if (r.kind == ReceiverLookup::Kind::Outside) row[x] = 1.0f;
-          else row[x] = static_cast<float>(fn(r, static_cast<std::size_t>(y) * in.view.width + x));
-        }
-      },
-      in.progress);
+  forEachCoveredSample(in, vis, [&](const ViewSample& s, std::size_t p) -> double {
+    const ReceiverLookup r = lookupReceiver(s, light, in.map().view, bias, receiverPlane);
+    if (r.kind == ReceiverLookup::Kind::BackFacing) return 0.0;
+    if (r.kind == ReceiverLookup::Kind::Outside) return 1.0;
+    return static_cast<double>(fn(r, p));
+  });
 }
 
 }  // namespace penumbra
