@@ -144,12 +144,6 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
   return r;
 }
 
-TruthData truthFrom(const RunResult& r) {
-  TruthData t;
-  truthFrom(r, t);
-  return t;
-}
-
 void truthFrom(const RunResult& r, TruthData& t) {
   t.width = r.width;
   t.height = r.height;

@@ -76,8 +76,8 @@ struct TruthData {
   std::vector<std::vector<float>> weights;      // per light: unshadowed luminance (combined metric)
   std::vector<std::uint8_t> receiver;           // 1 on receiver-plane pixels; empty if the scene has none
 };
-TruthData truthFrom(const RunResult& r);
-/// The same into `t`, reusing its buffers' capacity.
+/// The truth of run `r` (its visibility, coverage, masks, weights, receiver pixels)
+/// into `t`, reusing `t`'s buffers' capacity.
 void truthFrom(const RunResult& r, TruthData& t);
 
 /// Temporal instability (eval/metrics.h) of each light between a cell's visibility `v`
