@@ -8,7 +8,7 @@ PKGS=(
   build-essential cmake pkg-config git python3
   libembree-dev libglm-dev libopenimageio-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libcli11-dev libassimp-dev libboost-dev
+  nlohmann-json3-dev libcli11-dev libassimp-dev libboost-dev zlib1g-dev
   fonts-dejavu-core
   python3-matplotlib   # study reports: plots, run with /usr/bin/python3
   chromium             # the report's test in a real (headless) browser

@@ -30,7 +30,7 @@ penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp 
 target_link_libraries(test_shadows PRIVATE penumbra_eval)
 penumbra_test(test_eval eval/metrics_test.cpp)
 target_link_libraries(test_eval PRIVATE penumbra_eval)
-penumbra_test(test_study study/study_test.cpp)
+penumbra_test(test_study study/study_test.cpp study/store_test.cpp)
 add_dependencies(test_study penumbra)
 penumbra_test(test_fuzz fuzz/replay_test.cpp)
 target_link_libraries(test_fuzz PRIVATE penumbra_fuzz_harness)

@@ -17,6 +17,8 @@
 #include <set>
 #include <sstream>
 
+#include <OpenImageIO/hash.h>
+
 #include "penumbra/core/error.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/core/parallel.h"
@@ -112,9 +114,12 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
     for (const Aov& av : L.aovs) aovs.push_back({{"name", av.name}, {"unit", av.unit}, {"description", av.description}});
     lights.push_back({{"light", l},
                       {"light_name", L.name},
-                      // This light's visibility buffer, bit for bit (FNV-1a over the floats): what
-                      // "identical results" means across thread counts, tile sizes and machines.
-                      {"visibility_hash", hex64(fnv1a64(L.visibility.data(), L.visibility.size() * sizeof(float)))},
+                      // This light's visibility buffer, bit for bit: what "identical results"
+                      // means across thread counts, tile sizes and machines. XXH64 (xxHash's
+                      // fixed specification, through OpenImageIO), not the FNV-1a of `render`'s
+                      // stats.json: byte-serial FNV took 1.5 ms a 640 x 480 light, XXH64 0.07 ms.
+                      {"visibility_hash",
+                       "xxh64:" + hex64(OIIO::xxhash::XXH64(L.visibility.data(), L.visibility.size() * sizeof(float), 0))},
                       {"shadow_ms", timing(L.shadowMs)},
                       {"map_build_ms", timing(L.mapBuildMs)},
                       {"light_plan_ms", timing(L.lightPlanMs)},
@@ -397,7 +402,9 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& untimedStore, const Stud
         for (std::size_t k : T.sameRender) {
           if (store.loadCell(plan.cells[k].cellKey) && !needsImages(k)) continue;
           const json& cellMeta = fromTruth[k] = renderMeta(run, a, plan.cells[k].options);
-          store.saveRender(plan.cells[k].renderKey, run, r.last(), cellMeta, isRow[k] != 0);
+          json stored = cellMeta;
+          stored["visibility_in_truth"] = T.key;  // not written twice (store.h)
+          store.saveRender(plan.cells[k].renderKey, run, r.last(), stored, isRow[k] != 0);
           if (sink) {
             const CellMetrics m = evaluate(run, truth, ms);
             sink(RenderEvent{&plan.cells[k], &T, &truth, &run, &r.last(), &m});

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <zlib.h>
+
 #include "penumbra/core/error.h"
 #include "penumbra/study/outputs.h"
 
@@ -25,16 +27,6 @@ std::string channelName(const char* prefix, std::size_t index) {
   std::string s = prefix;
   s += std::to_string(index);
   return s;
-}
-
-/// Planes (one per channel) into one interleaved EXR.
-void writePlanes(const std::filesystem::path& path, int w, int h, const std::vector<std::string>& names,
-                 const std::vector<const std::vector<float>*>& planes) {
-  const std::size_t n = static_cast<std::size_t>(w) * h, nc = planes.size();
-  std::vector<float> data(n * nc);
-  for (std::size_t c = 0; c < nc; ++c)
-    for (std::size_t i = 0; i < n; ++i) data[i * nc + c] = (*planes[c])[i];
-  writeExr(path, w, h, names, data);
 }
 
 std::string readBytes(const std::filesystem::path& p) {
@@ -197,6 +189,59 @@ std::vector<std::vector<float>> planesFrom(const std::string& bytes, const std::
   return planes;
 }
 
+/// Planes of one element type, deflated: header "PNMBZPLN", width, height, plane
+/// count, element size, deflated size; then one zlib stream of the planes one after
+/// another. The cache's visibility and region planes: an OpenEXR file of one 640 x 480
+/// plane took 10-20 ms to write through OpenImageIO, zlib at level 1 takes about 4 ms
+/// for about the same size (visibility is mostly runs of 0 and 1), and a reader
+/// checks every size before it trusts one.
+template <typename T>
+std::string deflatePlanes(int w, int h, const std::vector<const std::vector<T>*>& planes) {
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  std::string raw;
+  raw.reserve(n * planes.size() * sizeof(T));
+  for (const std::vector<T>* p : planes) {
+    PENUMBRA_CHECK(p->size() == n, "plane ", p->size(), " for ", w, "x", h);
+    raw.append(reinterpret_cast<const char*>(p->data()), n * sizeof(T));
+  }
+  uLongf packed = compressBound(static_cast<uLong>(raw.size()));
+  std::string out(48 + packed, '\0');
+  const int rc = compress2(reinterpret_cast<Bytef*>(out.data() + 48), &packed,
+                           reinterpret_cast<const Bytef*>(raw.data()), static_cast<uLong>(raw.size()), 1);
+  PENUMBRA_CHECK(rc == Z_OK, "zlib compress2 returned ", rc, " for ", raw.size(), " bytes");
+  out.resize(48 + packed);
+  const std::uint64_t head[5] = {static_cast<std::uint64_t>(w), static_cast<std::uint64_t>(h), planes.size(),
+                                 sizeof(T), static_cast<std::uint64_t>(packed)};
+  std::memcpy(out.data(), "PNMBZPLN", 8);
+  std::memcpy(out.data() + 8, head, sizeof head);
+  return out;
+}
+
+/// The planes of `p`, with their size in `w` x `h`.
+template <typename T>
+std::vector<std::vector<T>> inflatePlanes(const std::filesystem::path& p, int& w, int& h) {
+  const std::string bytes = readBytes(p);
+  std::uint64_t head[5] = {};
+  if (bytes.size() < 48 || bytes.compare(0, 8, "PNMBZPLN") != 0) fileError(p.string(), "", "corrupt planes file");
+  std::memcpy(head, bytes.data() + 8, sizeof head);
+  const std::uint64_t n = head[0] * head[1];
+  if (head[0] == 0 || head[1] == 0 || head[0] > 65536 || head[1] > 65536 || head[2] > 4096 || head[3] != sizeof(T) ||
+      bytes.size() != 48 + head[4])
+    fileError(p.string(), "", "corrupt planes file (header)");
+  std::vector<T> raw(n * head[2]);
+  uLongf size = static_cast<uLongf>(raw.size() * sizeof(T));
+  if (uncompress(reinterpret_cast<Bytef*>(raw.data()), &size, reinterpret_cast<const Bytef*>(bytes.data() + 48),
+                 static_cast<uLong>(head[4])) != Z_OK ||
+      size != raw.size() * sizeof(T))
+    fileError(p.string(), "", "corrupt planes file (data)");
+  w = static_cast<int>(head[0]);
+  h = static_cast<int>(head[1]);
+  std::vector<std::vector<T>> planes(head[2]);
+  for (std::uint64_t k = 0; k < head[2]; ++k)
+    planes[k].assign(raw.begin() + static_cast<std::ptrdiff_t>(k * n), raw.begin() + static_cast<std::ptrdiff_t>((k + 1) * n));
+  return planes;
+}
+
 class DiskStore final : public StudyStore {
  public:
   explicit DiskStore(std::filesystem::path dir) : dir_(std::move(dir)) {
@@ -218,16 +263,17 @@ class DiskStore final : public StudyStore {
 
   TruthData loadTruthVisibility(const std::string& key) override {
     const auto d = dir_ / "truths" / key;
-    const json meta = readJson(d / "truth.json");
-    const int lights = meta.at("lights").get<int>();
+    const int lights = readJson(d / "truth.json").at("lights").get<int>();
     TruthData t;
-    const FloatImage vis = readImage(d / "visibility.exr");
-    t.width = vis.width;
-    t.height = vis.height;
-    for (int l = 0; l < lights; ++l) t.visibility.push_back(vis.channel(static_cast<std::size_t>(l)));
-    const std::vector<float> cov = vis.channel(static_cast<std::size_t>(lights));
-    t.covered.resize(cov.size());
-    for (std::size_t i = 0; i < cov.size(); ++i) t.covered[i] = cov[i] > 0.5f ? 1 : 0;
+    std::vector<std::vector<float>> planes = inflatePlanes<float>(d / "visibility.bin", t.width, t.height);
+    if (planes.size() != static_cast<std::size_t>(lights))
+      fileError((d / "visibility.bin").string(), "", "corrupt planes file (", planes.size(), " planes for ", lights,
+                " lights)");
+    t.visibility = std::move(planes);
+    int w = 0, h = 0;
+    std::vector<std::vector<std::uint8_t>> cov = inflatePlanes<std::uint8_t>(d / "covered.bin", w, h);
+    if (cov.size() != 1 || w != t.width || h != t.height) fileError((d / "covered.bin").string(), "", "corrupt planes file (size)");
+    t.covered = std::move(cov[0]);
     return t;
   }
 
@@ -243,19 +289,15 @@ class DiskStore final : public StudyStore {
       const auto mp = d / (channelName("masks_L", l) + ".bin");
       if (exists(mp)) t.masks[l] = masksFrom(readBytes(mp), mp);
     }
-    if (exists(d / "receiver.exr")) {
-      const std::vector<float> plane = readImage(d / "receiver.exr").channel(0);
-      t.receiver.resize(plane.size());
-      for (std::size_t i = 0; i < plane.size(); ++i) t.receiver[i] = plane[i] > 0.5f ? 1 : 0;
+    int w = 0, h = 0;
+    if (exists(d / "receiver.bin")) {
+      std::vector<std::vector<std::uint8_t>> r = inflatePlanes<std::uint8_t>(d / "receiver.bin", w, h);
+      if (r.size() != 1 || w != t.width || h != t.height) fileError((d / "receiver.bin").string(), "", "corrupt planes file (size)");
+      t.receiver = std::move(r[0]);
     }
-    if (exists(d / "overlap.exr")) {
-      const FloatImage o = readImage(d / "overlap.exr");
-      for (int l = 0; l < lights; ++l) {
-        const std::vector<float> plane = o.channel(static_cast<std::size_t>(l));
-        std::vector<std::uint8_t> m(plane.size());
-        for (std::size_t i = 0; i < plane.size(); ++i) m[i] = plane[i] > 0.5f ? 1 : 0;
-        t.overlap.push_back(std::move(m));
-      }
+    if (exists(d / "overlap.bin")) {
+      t.overlap = inflatePlanes<std::uint8_t>(d / "overlap.bin", w, h);
+      if (w != t.width || h != t.height) fileError((d / "overlap.bin").string(), "", "corrupt planes file (size)");
     }
     return t;
   }
@@ -278,16 +320,10 @@ class DiskStore final : public StudyStore {
     }
     writeEntry(dir_ / "truths" / key, "truth.json", [&](const std::filesystem::path& d) {
       const std::size_t nl = t.visibility.size();
-      std::vector<std::string> names;
       std::vector<const std::vector<float>*> planes;
-      for (std::size_t l = 0; l < nl; ++l) {
-        names.push_back(channelName("V", l));
-        planes.push_back(&t.visibility[l]);
-      }
-      std::vector<float> cov(t.covered.begin(), t.covered.end());
-      names.push_back("covered");
-      planes.push_back(&cov);
-      writePlanes(d / "visibility.exr", t.width, t.height, names, planes);
+      for (std::size_t l = 0; l < nl; ++l) planes.push_back(&t.visibility[l]);
+      writeTextFile(d / "visibility.bin", deflatePlanes(t.width, t.height, planes));
+      writeTextFile(d / "covered.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {&t.covered}));
       planes.clear();
       for (std::size_t l = 0; l < nl; ++l) planes.push_back(&t.weights[l]);
       writeTextFile(d / "weights.bin", planesBytes(t.width, t.height, planes));
@@ -297,20 +333,12 @@ class DiskStore final : public StudyStore {
           writeTextFile(d / (channelName("masks_L", l) + ".bin"), masksBytes(t.masks[l]));
           masksStored = true;
         }
-      if (!t.receiver.empty()) {
-        const std::vector<float> rec(t.receiver.begin(), t.receiver.end());
-        writePlanes(d / "receiver.exr", t.width, t.height, {"receiver"}, {&rec});
-      }
+      if (!t.receiver.empty())
+        writeTextFile(d / "receiver.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {&t.receiver}));
       if (!t.overlap.empty()) {
-        std::vector<std::vector<float>> o;
-        names.clear();
-        planes.clear();
-        for (std::size_t l = 0; l < t.overlap.size(); ++l) o.emplace_back(t.overlap[l].begin(), t.overlap[l].end());
-        for (std::size_t l = 0; l < o.size(); ++l) {
-          names.push_back(channelName("O", l));
-          planes.push_back(&o[l]);
-        }
-        writePlanes(d / "overlap.exr", t.width, t.height, names, planes);
+        std::vector<const std::vector<std::uint8_t>*> o;
+        for (const auto& m : t.overlap) o.push_back(&m);
+        writeTextFile(d / "overlap.bin", deflatePlanes(t.width, t.height, o));
       }
       json m = meta;
       m["lights"] = nl;
@@ -325,8 +353,12 @@ class DiskStore final : public StudyStore {
     const auto d = dir_ / "renders" / key;
     StoredRender r;
     r.meta = readJson(d / "render.json");
-    const FloatImage vis = readImage(d / "visibility.exr");
-    for (std::size_t c = 0; c < vis.channels.size(); ++c) r.visibility.push_back(vis.channel(c));
+    int w = 0, h = 0;
+    if (const auto t = r.meta.find("visibility_in_truth"); t != r.meta.end()) {
+      r.visibility = inflatePlanes<float>(dir_ / "truths" / t->get<std::string>() / "visibility.bin", w, h);
+      r.meta.erase(t);  // where it is stored, not what it is
+    } else
+      r.visibility = inflatePlanes<float>(d / "visibility.bin", w, h);
     if (exists(d / "image.png")) r.image = d / "image.png";
     if (exists(d / "aovs.exr")) r.aovs = d / "aovs.exr";
     return r;
@@ -347,14 +379,11 @@ class DiskStore final : public StudyStore {
       return;
     }
     writeEntry(entry, "render.json", [&](const std::filesystem::path& d) {
-      const int w = f.view.width, h = f.view.height;
-      std::vector<std::string> names;
-      std::vector<const std::vector<float>*> planes;
-      for (std::size_t l = 0; l < f.lights.size(); ++l) {
-        names.push_back(channelName("V", l));
-        planes.push_back(&f.lights[l].visibility);
+      if (!meta.contains("visibility_in_truth")) {
+        std::vector<const std::vector<float>*> planes;
+        for (const auto& L : f.lights) planes.push_back(&L.visibility);
+        writeTextFile(d / "visibility.bin", deflatePlanes(f.view.width, f.view.height, planes));
       }
-      writePlanes(d / "visibility.exr", w, h, names, planes);
       if (withImages) writeImages(d, f);
       writeTextFile(d / "render.json", meta.dump(2) + "\n");  // last
     });

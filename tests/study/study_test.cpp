@@ -264,7 +264,7 @@ TEST(StudyRun, OnlyTheReportsRowsKeepImagesAndASingleRunKeepsTruthMasksInMemory)
   std::size_t renders = 0, withImage = 0;
   for (std::size_t k = 0; k < plan.cells.size(); ++k) {
     const auto d = dir / "renders" / plan.cells[k].renderKey;
-    ASSERT_TRUE(std::filesystem::exists(d / "visibility.exr")) << d;
+    ASSERT_TRUE(std::filesystem::exists(d / "render.json")) << d;
     ++renders;
     const bool image = std::filesystem::exists(d / "image.png");
     withImage += image;

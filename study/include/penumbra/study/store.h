@@ -1,9 +1,15 @@
 // Where a study keeps its finished work, keyed by content (study/plan.h):
 //
-//   DIR/truths/<truth key>/   truth.json, visibility.exr (V0.. and covered), weights.bin (raw float
-//                             planes), receiver.exr, overlap.exr when computed, masks_L<l>.bin
-//                             when stored (truth.json "masks_stored")
-//   DIR/renders/<render key>/ render.json, visibility.exr (+ image.png, aovs.exr for the report's rows)
+//   DIR/truths/<truth key>/   truth.json, visibility.bin (a plane per light), covered.bin,
+//                             weights.bin (raw float planes), receiver.bin, overlap.bin when
+//                             computed, masks_L<l>.bin when stored (truth.json "masks_stored")
+//   DIR/renders/<render key>/ render.json, visibility.bin (+ image.png, aovs.exr for the report's rows)
+//
+// The .bin planes are the runner's cache, not images for a viewer (`penumbra render`
+// writes those): a 48-byte header ("PNMBZPLN", then width, height, plane count,
+// element size and deflated size as little-endian u64) and one zlib stream of the
+// planes, row-major, top row first; visibility as float32, masks as one byte a pixel.
+// weights.bin and masks_L<l>.bin are raw ("PNMBFLTS" / "PNMBMASK" headers).
 //   DIR/cells/<cell key>.json metrics of one render against one truth
 //
 // Every entry is written whole into a temporary sibling (`.tmp-<pid>-<key>`) and
@@ -61,6 +67,9 @@ class StudyStore {
   /// always stored; the images (tone-mapped image.png, aovs.exr) only `withImages`,
   /// for the report's rows: encoding them for every cell cost more than most renders.
   /// Saving with images a render stored without them adds them to the entry.
+  /// A `meta` with "visibility_in_truth": <truth key> is the render of that truth's
+  /// own configuration: its visibility is the truth's, read from the truth's entry
+  /// rather than stored twice.
   virtual void saveRender(const std::string& key, const RunResult& run, const FrameOutput& frame,
                           const nlohmann::json& meta, bool withImages) = 0;
 
