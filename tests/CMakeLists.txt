@@ -17,7 +17,8 @@ function(penumbra_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp core/files_test.cpp)
+penumbra_test(test_core core/sampling_test.cpp core/parallel_test.cpp core/error_test.cpp core/files_test.cpp
+              core/large_buffer_test.cpp)
 penumbra_test(test_scenes scenes/loader_test.cpp scenes/scene_format_test.cpp scenes/scene_math_test.cpp)
 penumbra_test(test_raster raster/coverage_test.cpp raster/conservative_test.cpp raster/depth_test.cpp
               raster/determinism_test.cpp raster/views_test.cpp raster/stats_test.cpp

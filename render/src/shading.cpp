@@ -26,7 +26,7 @@ float emitterTerm(const Light& l, const glm::vec3& fromLight) {
 }  // namespace
 
 void shadeFrame(const Scene& scene, const ViewSampleBuffer& view, std::span<const std::span<const float>> visibility,
-                std::vector<glm::vec3>& rgb) {
+                LargeVector<glm::vec3>& rgb) {
   PENUMBRA_CHECK(visibility.size() == scene.lights.size(), "visibility buffers ", visibility.size(), " lights ",
                  scene.lights.size());
   const std::size_t n = static_cast<std::size_t>(view.width) * view.height;

@@ -84,7 +84,6 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     r.height = f.view.height;
     r.covered.resize(f.view.samples.size());
     for (std::size_t i = 0; i < r.covered.size(); ++i) r.covered[i] = f.view.samples[i].covered() ? 1 : 0;
-    r.linearRgb = f.linearRgb;
     if (const std::vector<ReceiverPlane> planes = receiverPlanes(f.scene); !planes.empty()) {
       const std::vector<std::int32_t> tri = receiverTriangles(f.scene, f.world, planes);
       r.receiver.resize(f.view.samples.size());
@@ -99,7 +98,7 @@ RunResult runRender(FrameRenderer& renderer, const Scene& scene, int frame, Shad
     for (std::size_t l = 0; l < nl; ++l) {
       LightRun& L = r.lights[l];
       L.name = f.scene.lights[l].name;
-      L.visibility = f.lights[l].visibility;
+      L.visibility.assign(f.lights[l].visibility.begin(), f.lights[l].visibility.end());
       L.masks = f.lights[l].masks;
       L.aovs = f.lights[l].aovs;
       L.counters = f.lights[l].counters;

@@ -9,6 +9,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <span>
 #include <sstream>
 
 #include <zlib.h>
@@ -196,13 +197,13 @@ std::vector<std::vector<float>> planesFrom(const std::string& bytes, const std::
 /// for about the same size (visibility is mostly runs of 0 and 1), and a reader
 /// checks every size before it trusts one.
 template <typename T>
-std::string deflatePlanes(int w, int h, const std::vector<const std::vector<T>*>& planes) {
+std::string deflatePlanes(int w, int h, const std::vector<std::span<const T>>& planes) {
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   std::string raw;
   raw.reserve(n * planes.size() * sizeof(T));
-  for (const std::vector<T>* p : planes) {
-    PENUMBRA_CHECK(p->size() == n, "plane ", p->size(), " for ", w, "x", h);
-    raw.append(reinterpret_cast<const char*>(p->data()), n * sizeof(T));
+  for (const std::span<const T> p : planes) {
+    PENUMBRA_CHECK(p.size() == n, "plane ", p.size(), " for ", w, "x", h);
+    raw.append(reinterpret_cast<const char*>(p.data()), n * sizeof(T));
   }
   uLongf packed = compressBound(static_cast<uLong>(raw.size()));
   std::string out(48 + packed, '\0');
@@ -320,11 +321,10 @@ class DiskStore final : public StudyStore {
     }
     writeEntry(dir_ / "truths" / key, "truth.json", [&](const std::filesystem::path& d) {
       const std::size_t nl = t.visibility.size();
+      std::vector<std::span<const float>> vis(t.visibility.begin(), t.visibility.end());
+      writeTextFile(d / "visibility.bin", deflatePlanes(t.width, t.height, vis));
+      writeTextFile(d / "covered.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {t.covered}));
       std::vector<const std::vector<float>*> planes;
-      for (std::size_t l = 0; l < nl; ++l) planes.push_back(&t.visibility[l]);
-      writeTextFile(d / "visibility.bin", deflatePlanes(t.width, t.height, planes));
-      writeTextFile(d / "covered.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {&t.covered}));
-      planes.clear();
       for (std::size_t l = 0; l < nl; ++l) planes.push_back(&t.weights[l]);
       writeTextFile(d / "weights.bin", planesBytes(t.width, t.height, planes));
       bool masksStored = false;
@@ -334,10 +334,9 @@ class DiskStore final : public StudyStore {
           masksStored = true;
         }
       if (!t.receiver.empty())
-        writeTextFile(d / "receiver.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {&t.receiver}));
+        writeTextFile(d / "receiver.bin", deflatePlanes<std::uint8_t>(t.width, t.height, {t.receiver}));
       if (!t.overlap.empty()) {
-        std::vector<const std::vector<std::uint8_t>*> o;
-        for (const auto& m : t.overlap) o.push_back(&m);
+        const std::vector<std::span<const std::uint8_t>> o(t.overlap.begin(), t.overlap.end());
         writeTextFile(d / "overlap.bin", deflatePlanes(t.width, t.height, o));
       }
       json m = meta;
@@ -380,8 +379,8 @@ class DiskStore final : public StudyStore {
     }
     writeEntry(entry, "render.json", [&](const std::filesystem::path& d) {
       if (!meta.contains("visibility_in_truth")) {
-        std::vector<const std::vector<float>*> planes;
-        for (const auto& L : f.lights) planes.push_back(&L.visibility);
+        std::vector<std::span<const float>> planes;
+        for (const auto& L : f.lights) planes.emplace_back(L.visibility);
         writeTextFile(d / "visibility.bin", deflatePlanes(f.view.width, f.view.height, planes));
       }
       if (withImages) writeImages(d, f);

@@ -20,8 +20,8 @@ struct Hashes {
   bool operator==(const Hashes&) const = default;
 };
 
-template <typename T>
-std::uint64_t hashVec(const std::vector<T>& v) {
+template <typename T, typename A>
+std::uint64_t hashVec(const std::vector<T, A>& v) {
   return fnv1a64(v.data(), v.size() * sizeof(T));
 }
 

@@ -92,7 +92,7 @@ Rendered render(const std::string& algo, const Scene& scene, int tile = 32, int 
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   Rendered out;
   for (std::size_t l = 0; l < f.lights.size(); ++l) {
-    out.visibility.push_back(f.lights[l].visibility);
+    out.visibility.emplace_back(f.lights[l].visibility.begin(), f.lights[l].visibility.end());
     out.hash = fnv1a64(f.lights[l].visibility.data(), f.lights[l].visibility.size() * sizeof(float), out.hash);
     out.plans.push_back(a.algorithm->planLightPasses(
         LightPassContext{f.scene.lights[l], l, f.camera, f.view, f.world, r.rasterConfig()}));

@@ -31,9 +31,9 @@ std::string sunScene(double angularDeg, int resolution = 160) {
 }
 
 struct Rendered {
-  std::vector<float> vis;
+  LargeVector<float> vis;
   SampleMasks masks;
-  std::vector<ViewSample> samples;
+  LargeVector<ViewSample> samples;
 };
 
 Rendered run(const Scene& scene, const std::string& algo, Params p, int threads = 0, int tile = 32) {

@@ -20,8 +20,8 @@ namespace {
 using Params = std::vector<std::pair<std::string, std::string>>;
 
 struct Frame {
-  std::vector<float> vis;
-  std::vector<ViewSample> samples;
+  LargeVector<float> vis;
+  LargeVector<ViewSample> samples;
   std::vector<std::uint8_t> covered;
 };
 

@@ -66,7 +66,7 @@ struct Tally {
 
 Tally compare(const FrameOutput& f) {
   Tally t;
-  const std::vector<float>& vis = f.lights[0].visibility;
+  const auto& vis = f.lights[0].visibility;
   for (std::size_t i = 0; i < f.view.samples.size(); ++i) {
     const ViewSample& s = f.view.samples[i];
     if (!s.covered() || s.objectId != 0) continue;  // ground only

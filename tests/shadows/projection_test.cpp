@@ -324,8 +324,8 @@ TEST(ProjectionScheduler, PriorityIsTheWeightedSumOfTheTerms) {
 // ---- The algorithms ---------------------------------------------------------------------
 
 struct Frame {
-  std::vector<float> vis;
-  std::vector<ViewSample> samples;
+  LargeVector<float> vis;
+  LargeVector<ViewSample> samples;
   RasterView camera;
   nlohmann::json report;
   int width = 0, height = 0;
@@ -465,7 +465,7 @@ TEST(ProjectionShadows, DetailedWithTheSharedSampleSetEqualsTheReferenceWithTheS
 
 TEST(ProjectionShadows, ScissoringAndThreadsAndTilesNeverChangeTheResult) {
   const Scene scene = parseScene(boxSceneJson(kRectLight), "rect.json");
-  const std::vector<float> clipped = renderFrame(scene, "detailed", {}).vis;
+  const LargeVector<float> clipped = renderFrame(scene, "detailed", {}).vis;
   EXPECT_EQ(renderFrame(scene, "detailed", {{"clip", "false"}}).vis, clipped);
   for (int tile : {4, 256})
     for (int threads : {1, 3}) EXPECT_EQ(renderFrame(scene, "detailed", {}, 0, tile, threads).vis, clipped);

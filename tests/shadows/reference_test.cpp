@@ -48,7 +48,7 @@ Rendered render(Scene scene, const std::string& algo, std::vector<std::pair<std:
   ConfiguredAlgorithm a = makeAlgorithm(algo, params);
   FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
-  Rendered out{f.lights[0].visibility, {}};
+  Rendered out{{f.lights[0].visibility.begin(), f.lights[0].visibility.end()}, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
   return out;
 }

@@ -16,7 +16,7 @@ namespace {
 using Params = std::vector<std::pair<std::string, std::string>>;
 
 struct Rendered {
-  std::vector<float> vis;
+  LargeVector<float> vis;
   SampleMasks masks;
   std::vector<std::uint8_t> covered;
 };

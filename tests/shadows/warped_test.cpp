@@ -118,9 +118,10 @@ TEST(Lispsm, AnInfiniteWarpIsTheUniformMap) {
 
 /// Renders `scene` with `algo` at the camera and map sizes given, with footprints.
 struct Rendered {
-  std::vector<float> vis, footprint;
+  LargeVector<float> vis;
+  std::vector<float> footprint;
   std::vector<std::uint8_t> covered;
-  std::vector<ViewSample> samples;
+  LargeVector<ViewSample> samples;
   std::vector<LightDepthMap> maps;
   std::vector<std::string> labels;
   Counters counters;

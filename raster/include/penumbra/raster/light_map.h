@@ -29,6 +29,7 @@
 #include <span>
 #include <vector>
 
+#include "penumbra/core/large_buffer.h"
 #include "penumbra/raster/rasterizer.h"
 #include "penumbra/raster/view.h"
 
@@ -37,9 +38,9 @@ namespace penumbra {
 struct LightDepthMap {
   RasterView view;
   PixelRect window;                    // the stored texels: the whole image, or the pass's scissor within it
-  std::vector<float> lsDepth;          // window.width() * window.height(), row-major (the whole image: width * height)
-  std::vector<std::uint32_t> triId;    // nearest triangle per texel (kNoPrim if none); empty unless requested
-  std::vector<float> lsDepth2;         // second-nearest surface per texel (+inf if none); empty unless requested
+  LargeVector<float> lsDepth;          // window.width() * window.height(), row-major (the whole image: width * height)
+  LargeVector<std::uint32_t> triId;    // nearest triangle per texel (kNoPrim if none); empty unless requested
+  LargeVector<float> lsDepth2;         // second-nearest surface per texel (+inf if none); empty unless requested
 
   [[nodiscard]] int width() const { return view.width; }
   [[nodiscard]] int height() const { return view.height; }

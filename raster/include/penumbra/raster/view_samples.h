@@ -14,6 +14,8 @@
 
 #include <glm/glm.hpp>
 
+#include "penumbra/core/large_buffer.h"
+
 #include "penumbra/raster/rasterizer.h"
 #include "penumbra/scenes/scene.h"
 
@@ -38,7 +40,7 @@ struct ViewSample {
 /// Row-major, row 0 at the top, width * height samples.
 struct ViewSampleBuffer {
   int width = 0, height = 0;
-  std::vector<ViewSample> samples;
+  LargeVector<ViewSample> samples;  // huge pages (core/large_buffer.h): 48 B a pixel
 
   [[nodiscard]] const ViewSample& at(int x, int y) const { return samples[static_cast<std::size_t>(y) * width + x]; }
   void resize(int w, int h) {

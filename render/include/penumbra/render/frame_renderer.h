@@ -114,7 +114,7 @@ struct LightPassOutput {
 struct LightOutput {
   std::vector<LightDepthMap> maps;       // one per planned pass, in plan order (empty if none planned)
   std::vector<LightPassOutput> passes;   // the same passes' statistics
-  std::vector<float> visibility;         // V per pixel
+  LargeVector<float> visibility;         // V per pixel (huge pages: core/large_buffer.h)
   Counters counters;                     // the algorithm's counters
   SampleMasks masks;                     // when the algorithm produced them (else empty)
   std::vector<Aov> aovs;                 // when RenderOptions::aovs is set and the algorithm has any
@@ -134,7 +134,7 @@ struct FrameOutput {
   ViewSampleBuffer view;
   RasterStats viewStats;
   std::vector<LightOutput> lights;  // one per scene light
-  std::vector<glm::vec3> linearRgb;
+  LargeVector<glm::vec3> linearRgb;  // huge pages (core/large_buffer.h)
   FrameTimings timings;
   nlohmann::json algorithmReport;  // ShadowAlgorithm::frameReport() of this frame (null if none)
 };

@@ -25,7 +25,7 @@ namespace penumbra {
 
 /// Linear RGB per pixel. `visibility[i]` is light i's visibility buffer.
 void shadeFrame(const Scene& frameScene, const ViewSampleBuffer& view, std::span<const std::span<const float>> visibility,
-                std::vector<glm::vec3>& linearRgb);
+                LargeVector<glm::vec3>& linearRgb);
 
 /// Light `light`'s unshadowed direct contribution per pixel, as a luminance:
 ///   Y(intensity) * max(0, n . l) * E(p)   (Rec. 709 weights; no albedo, no V),

@@ -45,7 +45,6 @@ struct RunResult {
   int width = 0, height = 0;
   std::vector<std::uint8_t> covered;  // 1 where the camera sees a surface
   std::vector<std::uint8_t> receiver; // 1 where it sees a receiver plane (scenes.md); empty if the scene has none
-  std::vector<glm::vec3> linearRgb;
   std::vector<LightRun> lights;
   RasterStats viewStats;
   TimingStats worldBuildMs, viewRasterMs, shadeMs, totalMs;

@@ -1,0 +1,77 @@
+// Large buffers: huge-page mappings from 2 MiB up (core/large_buffer.h), ordinary
+// memory below, and the same contents as std::vector either way.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "penumbra/core/large_buffer.h"
+
+namespace penumbra {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAsan = true;
+#else
+constexpr bool kAsan = false;
+#endif
+#else
+constexpr bool kAsan = false;
+#endif
+
+/// The VmFlags line of the mapping in /proc/self/smaps that contains `p`.
+std::string vmFlagsOf(const void* p) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto addr = reinterpret_cast<std::uintptr_t>(p);
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    unsigned long lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream head(line);
+    if (head >> std::hex >> lo >> dash >> hi && dash == '-') {
+      inside = addr >= lo && addr < hi;
+      continue;
+    }
+    if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+  }
+  return "";
+}
+
+TEST(LargeBuffer, LargeAllocationsAreAlignedHugePageMappingsWithTheAdvice) {
+  if (kAsan) GTEST_SKIP() << "AddressSanitizer builds use operator new for every buffer (red zones)";
+  LargeVector<float> v(3u << 20);  // 12 MiB
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % (std::size_t{1} << 21), 0u);
+  const std::string flags = vmFlagsOf(v.data());
+  ASSERT_FALSE(flags.empty()) << "no mapping in /proc/self/smaps holds the buffer";
+  EXPECT_NE(flags.find(" hg"), std::string::npos) << flags;  // "hg": MADV_HUGEPAGE
+}
+
+TEST(LargeBuffer, ContentsAndGrowthAreThoseOfAStdVector) {
+  // Across the 2 MiB threshold and back: values survive every reallocation.
+  LargeVector<std::uint32_t> big;
+  std::vector<std::uint32_t> ref;
+  for (std::uint32_t i = 0; i < (1u << 20); ++i) {  // 4 MiB at the end
+    big.push_back(i * 2654435761u);
+    ref.push_back(i * 2654435761u);
+  }
+  EXPECT_TRUE(std::equal(big.begin(), big.end(), ref.begin(), ref.end()));
+  big.resize(10);
+  big.shrink_to_fit();
+  EXPECT_TRUE(std::equal(big.begin(), big.end(), ref.begin()));
+  const LargeVector<float> zeros(1u << 20);  // value-initialised, like std::vector
+  EXPECT_EQ(std::accumulate(zeros.begin(), zeros.end(), 0.0f), 0.0f);
+  LargeVector<float> copy = zeros;
+  copy[5] = 1.0f;
+  EXPECT_EQ(zeros[5], 0.0f);
+}
+
+}  // namespace
+}  // namespace penumbra
