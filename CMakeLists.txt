@@ -55,16 +55,9 @@ find_package(PkgConfig REQUIRED)
 # so OpenImageIO comes from pkg-config.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
+# The git revision in stats.json and study documents: core/CMakeLists.txt regenerates
+# it at every build (cmake/git_revision.cmake), not only at configure time.
 find_package(Git QUIET)
-set(PENUMBRA_GIT_REVISION "unknown")
-if(GIT_FOUND AND EXISTS "${CMAKE_SOURCE_DIR}/.git")
-  execute_process(COMMAND "${GIT_EXECUTABLE}" describe --always --dirty --abbrev=12
-                  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}" OUTPUT_VARIABLE PENUMBRA_GIT_REVISION
-                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-  if(NOT PENUMBRA_GIT_REVISION)
-    set(PENUMBRA_GIT_REVISION "unknown")
-  endif()
-endif()
 
 # ---------------------------------------------------------------------------
 # Libraries, in dependency order (docs/architecture.md):

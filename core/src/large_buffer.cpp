@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include "penumbra/core/version.h"
+
 namespace penumbra {
 
 namespace {
@@ -12,17 +14,7 @@ constexpr std::size_t roundUp(std::size_t v, std::size_t to) { return (v + to - 
 
 // Under AddressSanitizer every buffer comes from operator new, which ASan surrounds
 // with red zones: catching an overrun matters more there than page faults.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kMapLarge = false;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kMapLarge = false;
-#else
-constexpr bool kMapLarge = true;
-#endif
-#else
-constexpr bool kMapLarge = true;
-#endif
+constexpr bool kMapLarge = !kAddressSanitizer;
 
 }  // namespace
 

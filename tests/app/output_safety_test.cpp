@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "penumbra/core/version.h"
 #include "test_support.h"
 
 extern char** environ;
@@ -223,17 +224,7 @@ TEST(OutputSafety, NegativeSeedsAreRejected) {
 namespace penumbra {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kAsan = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kAsan = true;
-#else
-constexpr bool kAsan = false;
-#endif
-#else
-constexpr bool kAsan = false;
-#endif
+constexpr bool kAsan = kAddressSanitizer;
 
 TEST(ResourceLimits, TheLargestResolutionIsRefusedWithItsEstimate) {
   // 16384^2 needs about 29 GB (view samples alone: 48 B x 2^28 = 12 GiB) and ended in

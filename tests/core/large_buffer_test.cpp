@@ -10,21 +10,11 @@
 #include <vector>
 
 #include "penumbra/core/large_buffer.h"
+#include "penumbra/core/version.h"
 
 namespace penumbra {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kAsan = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kAsan = true;
-#else
-constexpr bool kAsan = false;
-#endif
-#else
-constexpr bool kAsan = false;
-#endif
 
 /// The VmFlags line of the mapping in /proc/self/smaps that contains `p`.
 std::string vmFlagsOf(const void* p) {
@@ -46,7 +36,7 @@ std::string vmFlagsOf(const void* p) {
 }
 
 TEST(LargeBuffer, LargeAllocationsAreAlignedHugePageMappingsWithTheAdvice) {
-  if (kAsan) GTEST_SKIP() << "AddressSanitizer builds use operator new for every buffer (red zones)";
+  if (kAddressSanitizer) GTEST_SKIP() << "AddressSanitizer builds use operator new for every buffer (red zones)";
   LargeVector<float> v(3u << 20);  // 12 MiB
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % (std::size_t{1} << 21), 0u);
   const std::string flags = vmFlagsOf(v.data());

@@ -161,8 +161,9 @@ TEST(SceneFormat, ReceiverPlanesAndTheirTriangles) {
     if (tri[t] == 0) ++floorTris;
     else if (tri[t] == 1) ++roomTris;
     else ++others;
-    if (tri[t] == 1)
+    if (tri[t] == 1) {
       for (int k = 0; k < 3; ++k) EXPECT_NEAR(w.wsPositions[w.triangles[t][k]].y, 0.0f, 1e-6f);
+    }
   }
   EXPECT_EQ(floorTris, 2);   // the plane's two triangles
   EXPECT_EQ(roomTris, 2);    // the room's floor face, not its walls or ceiling

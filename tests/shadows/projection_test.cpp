@@ -410,8 +410,9 @@ TEST(ProjectionShadows, CorrectWithAPointLightMatchesHardAndTheOneRayReferenceOn
       (c ? shadowed : lit)++;
       // Against the independent ray test: equal except within the rasterizer's
       // snapping of an edge (well inside one pixel).
-      if (c != analyticShadow(correct.camera, x + 0.5, y + 0.5, light))
+      if (c != analyticShadow(correct.camera, x + 0.5, y + 0.5, light)) {
         EXPECT_TRUE(edgePixel(correct.camera, x, y, light, 0.05)) << "correct vs analytic at " << x << "," << y;
+      }
       if (c != (ref.vis[p] < 0.5f)) {
         ++refEdge;
         EXPECT_TRUE(edgePixel(correct.camera, x, y, light, 0.05)) << "correct vs reference at " << x << "," << y;
