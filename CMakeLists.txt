@@ -48,6 +48,7 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
+find_package(ZLIB REQUIRED)  # the study cache's planes (study/src/store.cpp)
 # Boost.Geometry (header-only, Debian's libboost-dev): convex hulls of projection shadows.
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)

@@ -1,7 +1,6 @@
 # The experiment layer: study files, grid expansion and cell keys, the one run
 # function, the cell store, the study runner, results, the report, and the output
 # writers `render` and `compare` use.
-find_package(ZLIB REQUIRED)  # the cache's planes (store.cpp)
 file(GLOB _study_sources CONFIGURE_DEPENDS src/*.cpp)
 add_library(penumbra_study STATIC ${_study_sources})
 target_include_directories(penumbra_study PUBLIC include)

@@ -68,6 +68,7 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.hy = light.shape == EmitterShape::Rect ? 0.5 * light.size.y : light.shape == EmitterShape::Disk ? light.size.x : 1.0;
   if (!(S.hx > 0.0)) S.hx = 1.0;
   if (!(S.hy > 0.0)) S.hy = 1.0;
+  S.simd = selectSimdPath();
   S.lutAngles = lutAngles;
   S.lutOffsets = lutOffsets;
   S.lut.clear();
@@ -89,16 +90,90 @@ bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y
   return c0 <= c1 && r0 <= r1;
 }
 
+namespace {
+
+/// The lines in single precision, as every path tests them.
+struct LinesF {
+  float A[8], B[8], C[8];
+  int n;
+};
+
+/// Samples [i0, i1] (one row, i0 a multiple of 4), one at a time.
+void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::span<std::uint64_t> mask) {
+  for (int i = i0; i <= i1; ++i) {
+    bool in = true;
+    for (int l = 0; l < L.n && in; ++l) in = (L.A[l] * S.x[i] + L.B[l] * S.y[i]) + L.C[l] >= 0.0f;
+    if (in) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
+  }
+}
+
+#if defined(__SSE2__)
+/// Samples [i0, i1], four at a time (i0 a multiple of 4, i1 + 1 - i0 too): a group
+/// of four never straddles a 64-bit word.
+void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1, std::span<std::uint64_t> mask) {
+  const __m128 zero = _mm_setzero_ps();
+  for (int i = i0; i + 3 <= i1; i += 4) {
+    const __m128 sx = _mm_loadu_ps(&S.x[i]), sy = _mm_loadu_ps(&S.y[i]);
+    __m128 in = _mm_cmpge_ps(
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(L.A[0]), sx), _mm_mul_ps(_mm_set1_ps(L.B[0]), sy)), _mm_set1_ps(L.C[0])),
+        zero);
+    for (int l = 1; l < L.n; ++l)
+      in = _mm_and_ps(in, _mm_cmpge_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(L.A[l]), sx),
+                                                             _mm_mul_ps(_mm_set1_ps(L.B[l]), sy)),
+                                                  _mm_set1_ps(L.C[l])),
+                                       zero));
+    mask[static_cast<std::size_t>(i) >> 6] |= static_cast<std::uint64_t>(_mm_movemask_ps(in)) << (i & 63);
+  }
+}
+#endif
+
+#if defined(__x86_64__) || defined(__i386__)
+/// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
+/// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
+/// target attribute enables AVX2 only, not FMA, so nothing is fused.
+__attribute__((target("avx2"))) void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
+                                                std::span<std::uint64_t> mask) {
+  const __m256 zero = _mm256_setzero_ps();
+  int i = i0;
+  for (; i + 7 <= i1; i += 8) {
+    const __m256 sx = _mm256_loadu_ps(&S.x[i]), sy = _mm256_loadu_ps(&S.y[i]);
+    __m256 in = _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(L.A[0]), sx),
+                                                          _mm256_mul_ps(_mm256_set1_ps(L.B[0]), sy)),
+                                            _mm256_set1_ps(L.C[0])),
+                              zero, _CMP_GE_OQ);
+    for (int l = 1; l < L.n; ++l)
+      in = _mm256_and_ps(in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(L.A[l]), sx),
+                                                                       _mm256_mul_ps(_mm256_set1_ps(L.B[l]), sy)),
+                                                         _mm256_set1_ps(L.C[l])),
+                                           zero, _CMP_GE_OQ));
+    const auto bits = static_cast<std::uint64_t>(_mm256_movemask_ps(in));
+    // i is a multiple of 4, so eight lanes could cross into the next word; with the
+    // square power-of-two grids of the supported N they never do (a row ends first),
+    // but other grids would.
+    const int shift = i & 63;
+    mask[static_cast<std::size_t>(i) >> 6] |= bits << shift;
+    if (shift > 56) mask[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
+  }
+  if (i <= i1) insideSse2(S, L, i, i1, mask);
+}
+#endif
+
+}  // namespace
+
 void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1, int r0, int r1,
                  std::span<std::uint64_t> mask) {
-  float A[8], B[8], C[8];
+  LinesF L;
+  L.n = nl;
   for (int l = 0; l < nl; ++l) {
-    A[l] = static_cast<float>(lines[l].A);
-    B[l] = static_cast<float>(lines[l].B);
-    C[l] = static_cast<float>(lines[l].C);
+    L.A[l] = static_cast<float>(lines[l].A);
+    L.B[l] = static_cast<float>(lines[l].B);
+    L.C[l] = static_cast<float>(lines[l].C);
   }
-  // Rows of the sample grid hold a multiple of four samples for every N > 1 (and
-  // groups of four never straddle a 64-bit word); otherwise test whole rows.
+  // Rows of the sample grid hold a multiple of four samples for every N > 1; the
+  // samples tested are the strata columns widened to whole groups of four (extra
+  // samples are tested exactly too, so they add only samples that are inside), the
+  // same set on every path, which keeps the paths' masks identical. Otherwise whole
+  // rows are tested.
   const bool groups = S.cols % 4 == 0;
   if (!groups) {
     c0 = 0;
@@ -106,30 +181,19 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
   }
   for (int r = r0; r <= r1; ++r) {
     const int base = r * S.cols;
-    int i = groups ? base + (c0 / 4) * 4 : base + c0;
-#if defined(__SSE2__)
-    if (groups) {
-      const __m128 zero = _mm_setzero_ps();
-      const int gEnd = base + (c1 / 4) * 4;
-      for (; i <= gEnd; i += 4) {
-        const __m128 sx = _mm_loadu_ps(&S.x[i]), sy = _mm_loadu_ps(&S.y[i]);
-        __m128 in = _mm_cmpge_ps(
-            _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(A[0]), sx), _mm_mul_ps(_mm_set1_ps(B[0]), sy)), _mm_set1_ps(C[0])),
-            zero);
-        for (int l = 1; l < nl; ++l)
-          in = _mm_and_ps(in, _mm_cmpge_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(A[l]), sx),
-                                                                 _mm_mul_ps(_mm_set1_ps(B[l]), sy)),
-                                                      _mm_set1_ps(C[l])),
-                                           zero));
-        mask[static_cast<std::size_t>(i) >> 6] |= static_cast<std::uint64_t>(_mm_movemask_ps(in)) << (i & 63);
-      }
+    if (!groups) {
+      insideScalar(S, L, base + c0, base + c1, mask);
       continue;
     }
+    const int i0 = base + (c0 / 4) * 4, i1 = base + (c1 / 4) * 4 + 3;
+    switch (S.simd) {
+#if defined(__x86_64__) || defined(__i386__)
+      case SimdPath::Avx2: insideAvx2(S, L, i0, i1, mask); break;
 #endif
-    for (; i <= base + c1; ++i) {
-      bool in = true;
-      for (int l = 0; l < nl && in; ++l) in = (A[l] * S.x[i] + B[l] * S.y[i]) + C[l] >= 0.0f;
-      if (in) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
+#if defined(__SSE2__)
+      case SimdPath::Sse2: insideSse2(S, L, i0, i1, mask); break;
+#endif
+      default: insideScalar(S, L, i0, i1, mask); break;
     }
   }
 }

@@ -2,7 +2,9 @@
 // shared by afsm and bitmask (not a public header).
 #pragma once
 
-#if defined(__SSE2__)
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#elif defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
@@ -16,6 +18,7 @@
 #include <glm/glm.hpp>
 
 #include "penumbra/core/sampling.h"
+#include "penumbra/core/simd.h"
 
 namespace penumbra::detail {
 
@@ -30,6 +33,7 @@ struct SampleTable {
   // LUT: lutAngles x lutOffsets masks of `words` words.
   int lutAngles = 0, lutOffsets = 0;
   std::vector<std::uint64_t> lut;
+  SimdPath simd = SimdPath::Scalar;  // blockInside's path (core/simd.h): any gives the same masks
 };
 
 /// Whether every one of the table's n samples is set in `mask` (a fully blocked
@@ -79,8 +83,8 @@ void buildLut(SampleTable& S);
 void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lutAngles, int lutOffsets, SampleTable& table);
 
 /// Sets, in `mask`, the samples inside all `nl` half-planes (closed), testing the
-/// strata columns [c0, c1] x rows [r0, r1] in groups of four (extra samples of a
-/// group are tested too, which is still exact).
+/// strata columns [c0, c1] x rows [r0, r1] widened to groups of four (extra samples
+/// of a group are tested too, which is still exact), with S.simd's instructions.
 void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1, int r0, int r1,
                  std::span<std::uint64_t> mask);
 

@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
@@ -218,17 +219,25 @@ std::string deflatePlanes(int w, int h, const std::vector<std::span<const T>>& p
   return out;
 }
 
-/// The planes of `p`, with their size in `w` x `h`.
+/// The planes of `p`. `w`, `h` and `count` are what the caller expects (0: any; then
+/// they receive the file's). Every size is checked before anything is allocated: a
+/// damaged header cannot ask for more than zlib's largest expansion (1032:1) of the
+/// bytes actually present.
 template <typename T>
-std::vector<std::vector<T>> inflatePlanes(const std::filesystem::path& p, int& w, int& h) {
+std::vector<std::vector<T>> inflatePlanes(const std::filesystem::path& p, int& w, int& h, std::size_t count) {
   const std::string bytes = readBytes(p);
   std::uint64_t head[5] = {};
   if (bytes.size() < 48 || bytes.compare(0, 8, "PNMBZPLN") != 0) fileError(p.string(), "", "corrupt planes file");
   std::memcpy(head, bytes.data() + 8, sizeof head);
   const std::uint64_t n = head[0] * head[1];
   if (head[0] == 0 || head[1] == 0 || head[0] > 65536 || head[1] > 65536 || head[2] > 4096 || head[3] != sizeof(T) ||
-      bytes.size() != 48 + head[4])
+      bytes.size() != 48 + head[4] || n * head[2] * sizeof(T) > head[4] * 1032 + 64)
     fileError(p.string(), "", "corrupt planes file (header)");
+  if ((w > 0 && head[0] != static_cast<std::uint64_t>(w)) || (h > 0 && head[1] != static_cast<std::uint64_t>(h)) ||
+      (count > 0 && head[2] != count))
+    fileError(p.string(), "", "corrupt planes file: ", head[2], " planes of ", head[0], " x ", head[1], " where ",
+              count > 0 ? std::to_string(count) : std::string("some"), " of ", w > 0 ? std::to_string(w) : std::string("?"),
+              " x ", h > 0 ? std::to_string(h) : std::string("?"), " belong");
   std::vector<T> raw(n * head[2]);
   uLongf size = static_cast<uLongf>(raw.size() * sizeof(T));
   if (uncompress(reinterpret_cast<Bytef*>(raw.data()), &size, reinterpret_cast<const Bytef*>(bytes.data() + 48),
@@ -241,6 +250,11 @@ std::vector<std::vector<T>> inflatePlanes(const std::filesystem::path& p, int& w
   for (std::uint64_t k = 0; k < head[2]; ++k)
     planes[k].assign(raw.begin() + static_cast<std::ptrdiff_t>(k * n), raw.begin() + static_cast<std::ptrdiff_t>((k + 1) * n));
   return planes;
+}
+
+/// The one plane of `p`, which must be `w` x `h`.
+std::vector<std::uint8_t> inflateMask(const std::filesystem::path& p, int w, int h) {
+  return std::move(inflatePlanes<std::uint8_t>(p, w, h, 1)[0]);
 }
 
 class DiskStore final : public StudyStore {
@@ -266,40 +280,25 @@ class DiskStore final : public StudyStore {
     const auto d = dir_ / "truths" / key;
     const int lights = readJson(d / "truth.json").at("lights").get<int>();
     TruthData t;
-    std::vector<std::vector<float>> planes = inflatePlanes<float>(d / "visibility.bin", t.width, t.height);
-    if (planes.size() != static_cast<std::size_t>(lights))
-      fileError((d / "visibility.bin").string(), "", "corrupt planes file (", planes.size(), " planes for ", lights,
-                " lights)");
-    t.visibility = std::move(planes);
-    int w = 0, h = 0;
-    std::vector<std::vector<std::uint8_t>> cov = inflatePlanes<std::uint8_t>(d / "covered.bin", w, h);
-    if (cov.size() != 1 || w != t.width || h != t.height) fileError((d / "covered.bin").string(), "", "corrupt planes file (size)");
-    t.covered = std::move(cov[0]);
+    t.visibility = inflatePlanes<float>(d / "visibility.bin", t.width, t.height, static_cast<std::size_t>(lights));
+    t.covered = inflateMask(d / "covered.bin", t.width, t.height);
     return t;
   }
 
   TruthData loadTruth(const std::string& key, bool withMasks) override {
     const auto d = dir_ / "truths" / key;
-    const int lights = readJson(d / "truth.json").at("lights").get<int>();
     TruthData t = loadTruthVisibility(key);
+    const std::size_t lights = t.visibility.size();
     const auto wp = d / "weights.bin";
     t.weights = planesFrom(readBytes(wp), wp, t.width, t.height);
-    if (t.weights.size() != static_cast<std::size_t>(lights)) fileError(wp.string(), "", "corrupt planes file (lights)");
+    if (t.weights.size() != lights) fileError(wp.string(), "", "corrupt planes file (lights)");
     t.masks.resize(lights);
-    for (int l = 0; l < lights && withMasks; ++l) {
+    for (std::size_t l = 0; l < lights && withMasks; ++l) {
       const auto mp = d / (channelName("masks_L", l) + ".bin");
       if (exists(mp)) t.masks[l] = masksFrom(readBytes(mp), mp);
     }
-    int w = 0, h = 0;
-    if (exists(d / "receiver.bin")) {
-      std::vector<std::vector<std::uint8_t>> r = inflatePlanes<std::uint8_t>(d / "receiver.bin", w, h);
-      if (r.size() != 1 || w != t.width || h != t.height) fileError((d / "receiver.bin").string(), "", "corrupt planes file (size)");
-      t.receiver = std::move(r[0]);
-    }
-    if (exists(d / "overlap.bin")) {
-      t.overlap = inflatePlanes<std::uint8_t>(d / "overlap.bin", w, h);
-      if (w != t.width || h != t.height) fileError((d / "overlap.bin").string(), "", "corrupt planes file (size)");
-    }
+    if (exists(d / "receiver.bin")) t.receiver = inflateMask(d / "receiver.bin", t.width, t.height);
+    if (exists(d / "overlap.bin")) t.overlap = inflatePlanes<std::uint8_t>(d / "overlap.bin", t.width, t.height, lights);
     return t;
   }
 
@@ -346,18 +345,32 @@ class DiskStore final : public StudyStore {
     });
   }
 
-  bool hasRender(const std::string& key) override { return exists(dir_ / "renders" / key / "render.json"); }
+  /// A render whose visibility is its truth's (saveRender) counts only while that
+  /// truth is stored: otherwise it is rendered again.
+  bool hasRender(const std::string& key) override {
+    const auto d = dir_ / "renders" / key;
+    if (!exists(d / "render.json")) return false;
+    if (exists(d / "visibility.bin")) return true;
+    const std::string truth = truthOfRender(d);
+    return !truth.empty() && hasTruth(truth);
+  }
 
   StoredRender loadRender(const std::string& key) override {
     const auto d = dir_ / "renders" / key;
     StoredRender r;
     r.meta = readJson(d / "render.json");
-    int w = 0, h = 0;
-    if (const auto t = r.meta.find("visibility_in_truth"); t != r.meta.end()) {
-      r.visibility = inflatePlanes<float>(dir_ / "truths" / t->get<std::string>() / "visibility.bin", w, h);
-      r.meta.erase(t);  // where it is stored, not what it is
-    } else
-      r.visibility = inflatePlanes<float>(d / "visibility.bin", w, h);
+    int w = r.meta.value("width", 0), h = r.meta.value("height", 0);
+    const std::size_t lights = r.meta.contains("lights") && r.meta["lights"].is_array() ? r.meta["lights"].size() : 0;
+    if (exists(d / "visibility.bin")) {
+      r.visibility = inflatePlanes<float>(d / "visibility.bin", w, h, lights);
+    } else {
+      const std::string truth = truthOfRender(d);
+      if (truth.empty() || !hasTruth(truth))
+        fileError((d / "render.json").string(), "/visibility_in_truth",
+                  truth.empty() ? "no visibility.bin beside it and no truth key" : "its truth entry is missing: " + truth);
+      r.visibility = inflatePlanes<float>(dir_ / "truths" / truth / "visibility.bin", w, h, lights);
+    }
+    r.meta.erase("visibility_in_truth");  // where the planes are, not what the render is
     if (exists(d / "image.png")) r.image = d / "image.png";
     if (exists(d / "aovs.exr")) r.aovs = d / "aovs.exr";
     return r;
@@ -399,6 +412,17 @@ class DiskStore final : public StudyStore {
   }
 
  private:
+  /// render.json's "visibility_in_truth" when it is a truth key (hex digits), else "".
+  static std::string truthOfRender(const std::filesystem::path& d) {
+    const json m = readJson(d / "render.json");
+    const auto t = m.find("visibility_in_truth");
+    if (t == m.end() || !t->is_string()) return "";
+    const std::string k = t->get<std::string>();
+    const bool hex = !k.empty() && std::all_of(k.begin(), k.end(), [](char c) {
+      return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+    });
+    return hex ? k : "";
+  }
   static void writeImages(const std::filesystem::path& d, const FrameOutput& f) {
     (void)writeAovs(d / "aovs.exr", f);
     writePng(d / "image.png", f.view.width, f.view.height, toneMap(f));
@@ -423,6 +447,7 @@ class MemoryStore final : public StudyStore {
   void saveRender(const std::string& key, const RunResult& run, const FrameOutput&, const json& meta, bool) override {
     StoredRender r;
     r.meta = meta;
+    r.meta.erase("visibility_in_truth");  // kept here with the render's own planes
     for (const LightRun& l : run.lights) r.visibility.push_back(l.visibility);
     renders_[key] = std::move(r);
   }

@@ -2,7 +2,9 @@
 // memory below, and the same contents as std::vector either way.
 #include <gtest/gtest.h>
 
+#include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <numeric>
 #include <sstream>
@@ -14,7 +16,6 @@
 
 namespace penumbra {
 namespace {
-
 
 /// The VmFlags line of the mapping in /proc/self/smaps that contains `p`.
 std::string vmFlagsOf(const void* p) {
@@ -37,11 +38,27 @@ std::string vmFlagsOf(const void* p) {
 
 TEST(LargeBuffer, LargeAllocationsAreAlignedHugePageMappingsWithTheAdvice) {
   if (kAddressSanitizer) GTEST_SKIP() << "AddressSanitizer builds use operator new for every buffer (red zones)";
+  if (!std::filesystem::exists("/sys/kernel/mm/transparent_hugepage"))
+    GTEST_SKIP() << "this kernel has no transparent huge pages (the advice is refused, the buffer still works)";
   LargeVector<float> v(3u << 20);  // 12 MiB
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % (std::size_t{1} << 21), 0u);
   const std::string flags = vmFlagsOf(v.data());
   ASSERT_FALSE(flags.empty()) << "no mapping in /proc/self/smaps holds the buffer";
   EXPECT_NE(flags.find(" hg"), std::string::npos) << flags;  // "hg": MADV_HUGEPAGE
+}
+
+TEST(LargeBuffer, EveryEdgeSizeAllocatesWritesAndFrees) {
+  // Below, at and just past the threshold, a size that is not a whole huge page, and
+  // zero: every byte writable, and the pointer suitably aligned.
+  for (const std::size_t bytes : {std::size_t{0}, std::size_t{1}, kLargeBufferBytes - 1, kLargeBufferBytes,
+                                  kLargeBufferBytes + 1, 3 * kLargeBufferBytes + 4097}) {
+    auto* p = static_cast<unsigned char*>(allocateLargeBuffer(bytes));
+    ASSERT_NE(p, nullptr) << bytes;
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % alignof(std::max_align_t), 0u) << bytes;
+    for (std::size_t i = 0; i < bytes; i += 4096) p[i] = static_cast<unsigned char>(i);
+    if (bytes > 0) p[bytes - 1] = 7;
+    freeLargeBuffer(p, bytes);
+  }
 }
 
 TEST(LargeBuffer, ContentsAndGrowthAreThoseOfAStdVector) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <string>
 
@@ -64,13 +65,13 @@ TEST(StudyStore, ATruthsOwnRenderIsReadFromTheTruthsEntry) {
   const auto dir = test::freshTempDir("store-own");
   const TruthData t = handMadeTruth();
   auto store = openDiskStore(dir);
-  store->saveTruth("truthkey", t, {{"scene", "hand"}}, false);
+  store->saveTruth("7a0e5d1c3b2a1f00", t, {{"scene", "hand"}}, false);
   FrameOutput f;
   f.view.width = t.width;
   f.view.height = t.height;
   f.lights.resize(2);
   for (int l = 0; l < 2; ++l) f.lights[l].visibility.assign(35, 0.5f);  // must not be what is read back
-  store->saveRender("own", RunResult{}, f, {{"algorithm", "reference"}, {"visibility_in_truth", "truthkey"}}, false);
+  store->saveRender("own", RunResult{}, f, {{"algorithm", "reference"}, {"visibility_in_truth", "7a0e5d1c3b2a1f00"}}, false);
   store->saveRender("other", RunResult{}, f, {{"algorithm", "hard"}}, false);
   EXPECT_FALSE(std::filesystem::exists(dir / "renders" / "own" / "visibility.bin"));
   EXPECT_TRUE(std::filesystem::exists(dir / "renders" / "other" / "visibility.bin"));
@@ -81,6 +82,19 @@ TEST(StudyStore, ATruthsOwnRenderIsReadFromTheTruthsEntry) {
   const StoredRender other = store->loadRender("other");
   ASSERT_EQ(other.visibility.size(), 2u);
   EXPECT_EQ(other.visibility[1], std::vector<float>(35, 0.5f));
+  // Without its truth the render does not count as stored (it is rendered again), and
+  // reading it anyway is an error naming the render's entry and the missing truth.
+  EXPECT_TRUE(store->hasRender("own"));
+  std::filesystem::remove_all(dir / "truths" / "7a0e5d1c3b2a1f00");
+  EXPECT_FALSE(store->hasRender("own"));
+  EXPECT_TRUE(store->hasRender("other"));
+  try {
+    (void)store->loadRender("own");
+    ADD_FAILURE() << "no error without the truth";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("own/render.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("7a0e5d1c3b2a1f00"), std::string::npos) << e.what();
+  }
 }
 
 TEST(StudyStore, ADamagedPlanesFileIsAnErrorNamingIt) {
@@ -99,6 +113,21 @@ TEST(StudyStore, ADamagedPlanesFileIsAnErrorNamingIt) {
       EXPECT_NE(std::string(e.what()).find("corrupt planes file"), std::string::npos) << e.what();
     }
   }
+  // A header that claims more than its bytes could hold (65536 x 65536 floats in a
+  // few bytes) is refused before anything is allocated.
+  {
+    std::string bytes(48 + 12, '\0');
+    const std::uint64_t head[5] = {65536, 65536, 1, 4, 12};
+    std::memcpy(bytes.data(), "PNMBZPLN", 8);
+    std::memcpy(bytes.data() + 8, head, sizeof head);
+    std::ofstream(file, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    try {
+      (void)store->loadTruthVisibility("k");
+      ADD_FAILURE() << "no error for an impossible header";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("corrupt planes file (header)"), std::string::npos) << e.what();
+    }
+  }
   // The right length with the data damaged: zlib's checksum catches it.
   store->saveTruth("k2", handMadeTruth(), {{"scene", "hand"}}, false);
   const auto file2 = dir / "truths" / "k2" / "visibility.bin";
@@ -107,7 +136,20 @@ TEST(StudyStore, ADamagedPlanesFileIsAnErrorNamingIt) {
   io.put('\x5a');
   io.put('\xa5');
   io.close();
-  EXPECT_THROW((void)store->loadTruthVisibility("k2"), InputError);
+  try {
+    (void)store->loadTruthVisibility("k2");
+    ADD_FAILURE() << "no error for damaged data";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt planes file (data)"), std::string::npos) << e.what();
+  }
+  // A plane count other than the truth's lights.
+  std::filesystem::copy_file(dir / "truths" / "k2" / "covered.bin", file2, std::filesystem::copy_options::overwrite_existing);
+  try {
+    (void)store->loadTruthVisibility("k2");
+    ADD_FAILURE() << "no error for a wrong plane count";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt planes file"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

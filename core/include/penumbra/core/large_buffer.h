@@ -2,8 +2,9 @@
 // per-texel arrays (view samples, light maps, visibility).
 //
 // Why: a buffer's first touch of each 4 KiB page is a page fault, about 10 us on the
-// VMs Penumbra runs on, so a cold 1080 x 2220 frame paid ~0.5 s for ~48k faults before
-// any pixel was computed. With 2 MiB pages the same memory takes 1/512 of the faults.
+// VMs Penumbra runs on. A cold 1280 x 720 frame's view samples, 2048^2 map, visibility
+// and image (76 MiB) were ~19.5k faults, most of the 262 ms such a frame took against
+// 38 ms warm (bench/README.md). With 2 MiB pages the same memory takes 1/512 of the faults.
 // Transparent huge pages are often `madvise`-only (/sys/kernel/mm/transparent_hugepage/
 // enabled), so a buffer must ask for them: allocations of at least kLargeBufferBytes are
 // mapped 2 MiB-aligned with mmap and advised MADV_HUGEPAGE before they are touched;
@@ -30,6 +31,7 @@ void freeLargeBuffer(void* p, std::size_t bytes) noexcept;
 
 template <typename T>
 struct LargeBufferAllocator {
+  static_assert(alignof(T) <= alignof(std::max_align_t), "over-aligned types need an aligned operator new");
   using value_type = T;
   LargeBufferAllocator() = default;
   template <typename U>

@@ -1,22 +1,24 @@
-// Build identity: the project version and `git describe --always --dirty` at
-// configure time ("unknown" outside a git checkout). Recorded in stats.json and
-// part of every study cell's key, so a rebuilt program never reuses stale cells.
+// Build identity: the project version and `git describe --always --dirty` when the
+// binary was built (cmake/git_revision.cmake; "unknown" outside a git checkout).
+// Recorded in stats.json and study results.
 // Also whether this translation unit is built with AddressSanitizer (GCC defines
-// __SANITIZE_ADDRESS__, clang answers __has_feature).
+// __SANITIZE_ADDRESS__, clang answers __has_feature); a namespace-scope constexpr,
+// so each translation unit has its own (internal linkage, no ODR clash when
+// instrumented and plain code are linked together).
 #pragma once
 
 namespace penumbra {
 
 #if defined(__SANITIZE_ADDRESS__)
-inline constexpr bool kAddressSanitizer = true;
+constexpr bool kAddressSanitizer = true;
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer)
-inline constexpr bool kAddressSanitizer = true;
+constexpr bool kAddressSanitizer = true;
 #else
-inline constexpr bool kAddressSanitizer = false;
+constexpr bool kAddressSanitizer = false;
 #endif
 #else
-inline constexpr bool kAddressSanitizer = false;
+constexpr bool kAddressSanitizer = false;
 #endif
 
 const char* penumbraVersion();

@@ -3,14 +3,18 @@
 //   DIR/truths/<truth key>/   truth.json, visibility.bin (a plane per light), covered.bin,
 //                             weights.bin (raw float planes), receiver.bin, overlap.bin when
 //                             computed, masks_L<l>.bin when stored (truth.json "masks_stored")
-//   DIR/renders/<render key>/ render.json, visibility.bin (+ image.png, aovs.exr for the report's rows)
-//
-// The .bin planes are the runner's cache, not images for a viewer (`penumbra render`
-// writes those): a 48-byte header ("PNMBZPLN", then width, height, plane count,
-// element size and deflated size as little-endian u64) and one zlib stream of the
-// planes, row-major, top row first; visibility as float32, masks as one byte a pixel.
-// weights.bin and masks_L<l>.bin are raw ("PNMBFLTS" / "PNMBMASK" headers).
+//   DIR/renders/<render key>/ render.json, visibility.bin (+ image.png, aovs.exr for the report's
+//                             rows); a truth's own render has no visibility.bin: its render.json
+//                             names the truth ("visibility_in_truth") whose planes are its own
 //   DIR/cells/<cell key>.json metrics of one render against one truth
+//
+// visibility.bin, covered.bin, receiver.bin and overlap.bin are the runner's cache, not
+// images for a viewer (`penumbra render` writes those): a 48-byte header ("PNMBZPLN",
+// then width, height, plane count, element size and deflated size as u64 in the host's
+// byte order, little-endian on x86-64) and one zlib stream of the planes, row-major, top
+// row first: visibility as float32, the coverage, receiver and overlap regions as one
+// byte a pixel (0 or 1). weights.bin and the per-sample masks_L<l>.bin are raw
+// ("PNMBFLTS" / "PNMBMASK" headers).
 //
 // Every entry is written whole into a temporary sibling (`.tmp-<pid>-<key>`) and
 // renamed into place, so an entry either exists completely or not at all: a
@@ -63,8 +67,8 @@ class StudyStore {
   /// render had AOVs), which only the report's rows need.
   virtual bool hasRenderImages(const std::string& key) = 0;
   virtual StoredRender loadRender(const std::string& key) = 0;
-  /// `frame` is the renderer's output of this run. The visibility and the metadata are
-  /// always stored; the images (tone-mapped image.png, aovs.exr) only `withImages`,
+  /// `frame` is the renderer's output of this run. The visibility (unless it is the
+  /// truth's, below) and the metadata are always stored; the images (tone-mapped image.png, aovs.exr) only `withImages`,
   /// for the report's rows: encoding them for every cell cost more than most renders.
   /// Saving with images a render stored without them adds them to the entry.
   /// A `meta` with "visibility_in_truth": <truth key> is the render of that truth's

@@ -1,0 +1,24 @@
+// Which vector instruction set the SIMD kernels use: the best the CPU has, or the one
+// named by the PENUMBRA_SIMD environment variable (scalar, sse2, avx2 or auto), for
+// comparing the paths. Every path gives bit-identical results: the kernels do the same
+// IEEE single-precision multiplies, adds and compares per lane, in the same order
+// (no fused multiply-add, as the build's -ffp-contract=off policy requires), so the
+// choice changes only speed.
+//
+// selectSimdPath() reads the variable and the CPU on every call (cheap; no cached
+// state), so a caller can compare paths in one process.
+#pragma once
+
+namespace penumbra {
+
+enum class SimdPath { Scalar, Sse2, Avx2 };
+
+/// The path for this process now. Throws InputError when PENUMBRA_SIMD names an
+/// unknown path or one this CPU cannot run.
+SimdPath selectSimdPath();
+/// The best path this CPU (and build) supports.
+SimdPath bestSimdPath();
+/// "scalar", "sse2", "avx2".
+const char* simdPathName(SimdPath path);
+
+}  // namespace penumbra
