@@ -148,7 +148,7 @@ std::string cliMessage(const InputError& e, const std::string& algoFlag) {
     case InputError::Kind::Option: {
       std::string flag = e.name() == "algorithm" ? algoFlag : "--" + e.name();
       std::replace(flag.begin(), flag.end(), '_', '-');
-      return flag + " " + e.value() + ": " + e.problem();
+      return flag + (e.value().empty() ? "" : " " + e.value()) + ": " + e.problem();
     }
     case InputError::Kind::Parameter:
       return "--param " + e.name() + (e.value().empty() ? "" : "=" + e.value()) + ": " + e.problem();

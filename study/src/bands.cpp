@@ -70,7 +70,7 @@ void mergeRenderBands(const std::vector<std::filesystem::path>& dirs, const std:
       b.y0 = sh.at("rows").at(0).get<int>();
       b.y1 = sh.at("rows").at(1).get<int>();
     } catch (const json::exception&) {
-      fileError(sp.string(), "/shard", "not a band of a sharded render (render --shard I/N)");
+      fileError(sp.string(), "/shard", "not a band of a render split into shards of rows");
     }
     bands.push_back(std::move(b));
   }

@@ -49,15 +49,15 @@ std::pair<int, int> parseFrames(const std::string& spec, int frameCount, const s
       if (used != t.size()) throw std::invalid_argument(t);
       return v;
     } catch (const std::exception&) {
-      inputError("--frames ", spec, ": expected A:B or F with integer frames");
+      optionError("frames", spec, "expected A:B or F with integer frames");
     }
   };
   const auto colon = spec.find(':');
   const int a = toInt(spec.substr(0, colon));
   const int b = colon == std::string::npos ? a : toInt(spec.substr(colon + 1));
   if (a < 0 || b < a || b >= frameCount)
-    inputError("--frames ", spec, ": out of range; ", scene, " has ", frameCount, " frame(s), 0..", frameCount - 1,
-               ", and A <= B");
+    optionError("frames", spec, "out of range; ", scene, " has ", frameCount, " frame(s), 0..", frameCount - 1,
+                ", and A <= B");
   return {a, b};
 }
 
@@ -74,18 +74,18 @@ std::vector<std::pair<std::string, std::string>> splitParams(const std::string& 
   std::vector<std::pair<std::string, std::string>> out;
   for (const auto& p : raw) {
     const auto eq = p.find('=');
-    if (eq == std::string::npos || eq == 0) inputError("--param ", p, ": expected key=value");
+    if (eq == std::string::npos || eq == 0) optionError("param", p, "expected key=value");
     std::string key = p.substr(0, eq);
     const std::string value = p.substr(eq + 1);
     const auto dot = key.find('.');
     if (dot == std::string::npos) {
-      if (!allowBare) inputError("--param ", p, ": expected algo.key=value (which algorithm does it belong to?)");
+      if (!allowBare) optionError("param", p, "expected algo.key=value (which algorithm does it belong to?)");
       out.emplace_back(key, value);
       continue;
     }
     const std::string target = key.substr(0, dot);
     if (allowBare && target != id)
-      inputError("--param ", p, ": names algorithm '", target, "' but --algo is '", id, "'");
+      optionError("param", p, "names algorithm '", target, "' but the algorithm run is '", id, "'");
     if (target == id) out.emplace_back(key.substr(dot + 1), value);
   }
   return out;
@@ -96,7 +96,7 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   s.request = req;
   // Algorithms and their parameters.
   const std::vector<std::string> ids = splitList(req.algos, ',');
-  if (ids.empty()) inputError("--algos: give at least one algorithm, e.g. --algos hard,reference");
+  if (ids.empty()) optionError("algorithm", req.algos, "give at least one algorithm, e.g. hard,reference");
   std::set<std::string> seen;
   for (const std::string& id : ids) {
     // An id names an output folder: a name, optionally @tag, from a safe alphabet.
@@ -106,28 +106,28 @@ CompareSetup prepareCompare(const CompareRequest& req) {
              c == '+' || c == '@';
     });
     if (!safe || at == 0 || (at != std::string::npos && (id.find('@', at + 1) != std::string::npos || at + 1 == id.size())))
-      inputError("--algos ", id, ": expected name or name@tag, with letters, digits, '_', '-' and '+' only");
-    if (id == "truth") inputError("--algos truth: 'truth' is reserved for the ground truth's output folder");
-    if (!seen.insert(id).second) inputError("--algos: '", id, "' is listed twice (use name@tag for variants)");
+      optionError("algorithm", id, "expected name or name@tag, with letters, digits, '_', '-' and '+' only");
+    if (id == "truth") optionError("algorithm", id, "'truth' is reserved for the ground truth's output folder");
+    if (!seen.insert(id).second) optionError("algorithm", id, "listed twice (use name@tag for variants)");
   }
   for (const std::string& p : req.params) {
     const auto dot = p.find('.');
     const auto eq = p.find('=');
     if (dot == std::string::npos || (eq != std::string::npos && dot > eq))
-      inputError("--param ", p, ": expected algo.key=value or truth.key=value");
+      optionError("param", p, "expected algo.key=value or truth.key=value");
     const std::string target = p.substr(0, dot);
     if (target != "truth" && !seen.count(target)) {
       std::string list;
       for (const auto& id : ids) list += (list.empty() ? "" : ", ") + id;
-      inputError("--param ", p, ": '", target, "' is not in --algos (", list, ") and is not 'truth'");
+      optionError("param", p, "'", target, "' is not one of the compared algorithms (", list, ") nor 'truth'");
     }
   }
   if (req.reference != "reference" && req.reference != "analytic" && req.reference != "afsm")
-    inputError("--reference ", req.reference, ": expected reference, afsm or analytic");
+    optionError("reference", req.reference, "expected reference, afsm or analytic");
   auto truthParams = splitParams("truth", req.params, false);
   if (req.reference != "analytic") {
     if (!isSupportedSampleCount(req.referenceSamples))
-      inputError("--reference-samples ", req.referenceSamples, ": must be 1, 16, 64, 128, 256, 1024 or 4096");
+      optionError("reference_samples", req.referenceSamples, "must be 1, 16, 64, 128, 256, 1024 or 4096");
     bool has = false;
     for (const auto& kv : truthParams) has |= kv.first == "samples";
     if (!has) truthParams.emplace_back("samples", std::to_string(req.referenceSamples));

@@ -279,13 +279,15 @@ TEST(Cli, CompareVariantsAndFrameRangesWithTemporalInstability) {
 }
 
 TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
-  expectBadInput("compare analytic --algos ,", "at least one algorithm");
-  expectBadInput("compare analytic --algos hard,hard", "listed twice");
-  expectBadInput("compare analytic --algos hard --param pcss.x=1", "not in --algos");
-  expectBadInput("compare analytic --algos hard --param bias=1", "expected algo.key=value");
-  expectBadInput("compare analytic --algos hard --frames 0:3", "out of range");
-  expectBadInput("compare analytic --algos hard --reference-samples 100", "1, 16, 64, 128, 256, 1024 or 4096");
-  expectBadInput("compare analytic --algos hard --reference bogus", "reference");
+  expectBadInput("compare analytic --algos ,", "--algos ,: give at least one algorithm");
+  expectBadInput("compare analytic --algos hard,hard", "--algos hard: listed twice");
+  expectBadInput("compare analytic --algos hard --param pcss.x=1",
+                 "--param pcss.x=1: 'pcss' is not one of the compared algorithms (hard) nor 'truth'");
+  expectBadInput("compare analytic --algos hard --param bias=1", "--param bias=1: expected algo.key=value");
+  expectBadInput("compare analytic --algos hard --frames 0:3", "--frames 0:3: out of range");
+  expectBadInput("compare analytic --algos hard --reference-samples 100",
+                 "--reference-samples 100: must be 1, 16, 64, 128, 256, 1024 or 4096");
+  expectBadInput("compare analytic --algos hard --reference bogus", "--reference: bogus not in");
   PENUMBRA_REQUIRE_MESHES();
   expectBadInput("compare cube --algos hard --reference analytic", "analytic");
 }

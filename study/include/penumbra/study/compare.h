@@ -3,7 +3,7 @@
 // contact sheet (docs/cli.md lists the files).
 //
 // A compare is a one-scene study: the request becomes a StudySpec (one scene, one
-// configuration per --algos entry, the frames, the truth), runs through the same
+// configuration per algorithm entry, the frames, the truth), runs through the same
 // plan, run function and metrics as `penumbra study`, with an in-memory store
 // (nothing is cached), and writes its own layout from the renders as they finish.
 #pragma once
@@ -22,7 +22,7 @@
 
 namespace penumbra {
 
-/// "--param" strings addressed to `id` ("id.key=value"); with allowBare also plain
+/// Parameter strings addressed to `id` ("id.key=value"); with allowBare also plain
 /// "key=value". Strings addressed to other ids are ignored here.
 std::vector<std::pair<std::string, std::string>> splitParams(const std::string& id, const std::vector<std::string>& raw,
                                                              bool allowBare);
