@@ -7,6 +7,7 @@
 #include <cctype>
 #include <optional>
 #include <stdexcept>
+#include <set>
 #include <string>
 #include <string_view>
 #include <cmath>
@@ -153,6 +154,7 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
     h.format = MeshHeader::Format::Ply;
     std::size_t pos = 0;
     bool ended = false, sawFormat = false;
+    std::set<std::string> elementNames;
     std::uint64_t minBytes = 0;  // per element of the element being declared
     std::string element;
     std::uint64_t count = 0;
@@ -185,6 +187,9 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         if (t.size() != 3) fileError(name, where, "malformed PLY header: expected 'element <name> <count>'");
         const auto c = parseCount(t[2]);
         if (!c) fileError(name, where, "malformed PLY header: element count '", t[2], "' is not a non-negative integer");
+        // A second element of the same name corrupted assimp's heap (fuzz/regressions/mesh).
+        if (!elementNames.insert(t[1]).second)
+          fileError(name, where, "malformed PLY header: element '", t[1], "' declared twice");
         element = t[1];
         count = *c;
         minBytes = 0;
@@ -204,8 +209,11 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         ended = true;
         h.headerBytes = pos;
         break;
+      } else {
+        // The PLY header has no other keywords; assimp skipped unknown lines, which let
+        // a damaged header reach its element reader.
+        fileError(name, where, "malformed PLY header: unknown keyword '", t[0], "'");
       }
-      // Other keywords are left to assimp, which rejects what it cannot read.
     }
     if (!ended)
       fileError(name, "", "malformed PLY header: no end_header in the first ",

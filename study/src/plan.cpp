@@ -277,10 +277,14 @@ StudyPlan planStudy(const StudySpec& spec) {
   }
   // Group by truth (first-appearance order), keeping the grid order inside a group.
   std::stable_sort(cells.begin(), cells.end(), [](const PlannedCell& a, const PlannedCell& b) { return a.truth < b.truth; });
-  // Cells are distinct: the label and the sweep values are part of every key.
+  // Cells are distinct: the label and the sweep values are part of every key, and the
+  // study file's checks refuse repeated labels and sweep values. Values that differ as
+  // JSON but mean the same (a size as [w, h] and as "WxH") still meet here: bad input.
   std::set<std::string> seen;
   for (PlannedCell& c : cells) {
-    PENUMBRA_CHECK(seen.insert(c.cellKey).second, "duplicate cell key ", c.cellKey);
+    if (!seen.insert(c.cellKey).second)
+      fileError(file, "/sweep", "two cells are the same configuration (", spec.algorithms[c.algorithm].label,
+                ", frame ", c.frame, "): a sweep axis lists one value twice in different forms");
     plan.cells.push_back(std::move(c));
   }
   // Cells that are the truth's own configuration (same algorithm, effective

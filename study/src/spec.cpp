@@ -377,6 +377,8 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
                     "' (tile_size, threads, resolution, map_size, truth_samples, light_samples, <label>.<parameter> or "
                     "*.<parameter>)");
         }
+        if (std::find(a.values.begin(), a.values.end(), x) != a.values.end())
+          fileError(file, vp, "repeats the value ", x.dump(), " (each value of an axis is one set of cells)");
         a.values.push_back(x);
       }
       spec.sweep.push_back(std::move(a));

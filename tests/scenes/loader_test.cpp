@@ -224,6 +224,13 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   expectMeshError(dir / "badprop.ply", "badprop.ply:4:1: malformed PLY header");
   test::writeFile(dir / "noend.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
   expectMeshError(dir / "noend.ply", "no end_header");
+  // Two elements of one name, and keywords PLY does not have (both reached assimp,
+  // and the first corrupted its heap: fuzz/regressions/mesh/ply-two-vertex-elements).
+  test::writeFile(dir / "twice.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement vertex 3\n"
+                                     "property float x\nend_header\n0\n0\n0\n0\n");
+  expectMeshError(dir / "twice.ply", "twice.ply:5:1: malformed PLY header: element 'vertex' declared twice");
+  test::writeFile(dir / "keyword.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nv 1 2 3\nend_header\n");
+  expectMeshError(dir / "keyword.ply", "keyword.ply:5:1: malformed PLY header: unknown keyword 'v'");
 }
 
 TEST(MeshLoader, TheHeaderGivesCountsAndTheLeastDataSize) {
@@ -286,17 +293,21 @@ TEST(MeshLoader, TheEstimateCoversTheMeasuredPeakOfRealMeshes) {
 namespace penumbra {
 namespace {
 
-TEST(MeshLoader, AssimpInternalChecksBecomeInputErrors) {
+TEST(MeshLoader, TheInputThatFailedAnAssimpInternalCheckIsAnInputError) {
   // Found by fuzzing (fuzz/regressions/mesh/assimp-triangulate-assert.ply.bin, whose
-  // first byte is the mesh harness's extension choice): a binary PLY whose faces make
-  // assimp's TriangulateProcess fail an ai_assert, which aborted the process.
+  // first byte is the mesh harness's extension choice): a binary PLY whose faces made
+  // assimp's TriangulateProcess fail an ai_assert, which aborted the process. The
+  // interposed ai_assert (scenes/src/mesh.cpp) made it an input error naming the
+  // check; since the header check refuses keywords PLY does not have, its damaged
+  // "p#operty" line stops it first. The interposition stays, for inputs that pass the
+  // header and still fail one of assimp's checks; no committed input reaches it now.
   std::ifstream f(std::filesystem::path(PENUMBRA_SOURCE_DIR) / "fuzz/regressions/mesh/assimp-triangulate-assert.ply.bin",
                   std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   ASSERT_GT(bytes.size(), 100u);
   const auto dir = test::freshTempDir("assert");
   test::writeFile(dir / "faces.ply", bytes.substr(1));
-  expectMeshError(dir / "faces.ply", "assimp's internal check failed: numOut != pMesh->mNumFaces");
+  expectMeshError(dir / "faces.ply", "faces.ply:6:1: malformed PLY header: unknown keyword 'p#operty'");
 }
 
 }  // namespace

@@ -86,6 +86,8 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
       {R"({"scenes": ["cube"], "algorithms": [{"algorithm": "hard", "params": {"bais": 1}}]})",
        "/algorithms/0/params/bais: unknown parameter"},
       {R"({"scenes": ["cube"], "algorithms": ["hard", "hard"]})", "/algorithms/1: label 'hard' is used twice"},
+      {R"({"scenes": ["cube"], "algorithms": ["pcf"], "sweep": [{"axis": "pcf.taps", "values": [3, 5, 3.0]}]})",
+       "/sweep/0/values/2: repeats the value 3"},  // planned twice, it aborted (fuzz/regressions/study)
       {R"({"scenes": ["cube"], "algorithms": [{"label": "../x", "algorithm": "hard"}]})", "/algorithms/0: label"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "sweep": [{"axis": "hard.taps", "values": [1]}]})",
        "/sweep/0/axis: 'hard' (label hard) has no parameter 'taps'"},
