@@ -148,11 +148,34 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
   // case, and whatever follows: assimp's PLY reader accepts "Ply"/"PLY" too, so a
   // stricter test would let such files reach it unchecked (fuzzing found a 422-byte
   // "Ply" file with a garbled binary header that crashed assimp with SIGSEGV).
+  //
+  // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them, so that both see
+  // the same header: a line ends at any of \r \n \0 \f, and a line that starts at one
+  // of those first skips through the next \n. A file whose first byte is a NUL (or an
+  // empty first line) therefore has its magic on the next line for assimp; fuzzing found
+  // "\0ply\nply\nformat binary..." that skipped this check and hung assimp's reader.
   const auto lower = [](char c) { return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
-  const bool ply = head.size() >= 3 && lower(head[0]) == 'p' && lower(head[1]) == 'l' && lower(head[2]) == 'y';
+  const auto isLineEnd = [](char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; };
+  // One assimp line from `pos`: [begin, end); `pos` moves to its line-end character.
+  // False when the head has no complete line left.
+  const auto nextLine = [&](std::size_t& pos, std::size_t& begin, std::size_t& end) {
+    if (pos < head.size() && isLineEnd(head[pos])) {
+      const std::size_t nl = head.find('\n', pos);
+      if (nl == std::string_view::npos) return false;
+      pos = nl + 1;
+    }
+    begin = pos;
+    while (pos < head.size() && !isLineEnd(head[pos])) ++pos;
+    end = pos;
+    return pos < head.size();
+  };
+  std::size_t magicPos = 0, magicBegin = 0, magicEnd = 0;
+  (void)nextLine(magicPos, magicBegin, magicEnd);  // an unterminated first line still counts
+  const bool ply = magicEnd - magicBegin >= 3 && lower(head[magicBegin]) == 'p' &&
+                   lower(head[magicBegin + 1]) == 'l' && lower(head[magicBegin + 2]) == 'y';
   if (ply) {
     h.format = MeshHeader::Format::Ply;
-    std::size_t pos = 0;
+    std::size_t pos = magicPos;
     bool ended = false, sawFormat = false;
     std::set<std::string> elementNames;
     std::uint64_t minBytes = 0;  // per element of the element being declared
@@ -169,13 +192,12 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       if (element == "face") h.faces = count;
       element.clear();
     };
-    for (int line = 1; pos < head.size(); ++line) {
-      const std::size_t eol = head.find('\n', pos);
-      if (eol == std::string_view::npos) break;
-      const std::vector<std::string> t = tokens(head.substr(pos, eol - pos));
-      pos = eol + 1;
+    for (;;) {
+      std::size_t begin = 0, end = 0;
+      if (!nextLine(pos, begin, end)) break;
+      const std::vector<std::string> t = tokens(head.substr(begin, end - begin));
+      const auto line = 1 + std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(begin), '\n');
       const std::string where = std::to_string(line) + ":1";
-      if (line == 1) continue;  // "ply"
       if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
       if (t[0] == "format") {
         if (t.size() < 2 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
@@ -207,7 +229,7 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       } else if (t[0] == "end_header") {
         closeElement();
         ended = true;
-        h.headerBytes = pos;
+        h.headerBytes = pos + 1;  // past its line end
         break;
       } else {
         // The PLY header has no other keywords; assimp skipped unknown lines, which let

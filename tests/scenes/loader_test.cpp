@@ -199,6 +199,7 @@ namespace {
 // PLY content under another name went past it, and a 250-byte file then made
 // assimp reserve 1.7-5.6 GB and spin for minutes.
 TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
+  using namespace std::string_literals;
   const auto dir = test::freshTempDir("header");
   std::string comments;
   for (int i = 0; i < 300; ++i) comments += "comment padding line " + std::to_string(i) + "\n";
@@ -212,6 +213,14 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
       {"renamed.dat", "ply\nformat binary_little_endian 1.0\nelement vertex 300000000\n" + tail},
       {"renamed.obj", "ply\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
       {"empty_elements.ply", "ply\nformat ascii 1.0\nelement nothing 900000000000\nend_header\n"},
+      // assimp skips a first line that starts with a line end (\0 \r \n \f) through the next
+      // \n, so its magic is on line 2 (fuzzing found a NUL-led file that hung assimp).
+      {"nul_first.ply", "\0ply\nply\nformat ascii 1.0\nelement vertex 300000000\n"s + tail},
+      {"blank_first.dat", "\nply\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
+      {"cr_first.ply", "\r junk\nPLY\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
+      // A NUL or \r ends a line for assimp, which then skips through the next \n: here the
+      // count it reads is on the line after the comment.
+      {"nul_in_comment.ply", "ply\nformat ascii 1.0\ncomment a\0b\nelement vertex 300000000\n"s + tail},
       {"off_one_line.txt", "OFF 200000000 1 0\n0 0 0\n"},
       {"off_comments.off", "# a comment\n\nOFF\n# another\n100000000 100000000 0\n0 0 0\n"},
   };
@@ -222,6 +231,8 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   // A malformed header is named with its line.
   test::writeFile(dir / "badprop.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\nend_header\n");
   expectMeshError(dir / "badprop.ply", "badprop.ply:4:1: malformed PLY header");
+  test::writeFile(dir / "nul_line2.ply", "\0\nply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\n"s);
+  expectMeshError(dir / "nul_line2.ply", "nul_line2.ply:5:1: malformed PLY header");  // lines as a text editor counts them
   test::writeFile(dir / "noend.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
   expectMeshError(dir / "noend.ply", "no end_header");
   // Two elements of one name, and keywords PLY does not have (both reached assimp,
