@@ -85,17 +85,41 @@ namespace {
 
 constexpr std::size_t kMaxHeaderBytes = 1 << 20;  // PLY headers are a few hundred bytes
 
-/// Whitespace-separated tokens of one line.
-std::vector<std::string> tokens(std::string_view line) {
+/// Tokens of one line, separated by runs of the characters `isSeparator` accepts
+/// (by default any whitespace).
+template <typename IsSeparator>
+std::vector<std::string> tokens(std::string_view line, IsSeparator isSeparator) {
   std::vector<std::string> t;
   std::size_t i = 0;
   while (i < line.size()) {
-    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    while (i < line.size() && isSeparator(line[i])) ++i;
     const std::size_t b = i;
-    while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    while (i < line.size() && !isSeparator(line[i])) ++i;
     if (i > b) t.emplace_back(line.substr(b, i - b));
   }
   return t;
+}
+
+/// A token as a message shows it: control and non-ASCII bytes as \xNN, so that the
+/// message stays one readable line.
+std::string printable(const std::string& token) {
+  static const char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (const char c : token) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out += c;
+    } else {
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> tokens(std::string_view line) {
+  return tokens(line, [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; });
 }
 
 /// A count: digits only; values above 2^62 are as absurd as 2^62 and are capped.
@@ -195,7 +219,11 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
     for (;;) {
       std::size_t begin = 0, end = 0;
       if (!nextLine(pos, begin, end)) break;
-      const std::vector<std::string> t = tokens(head.substr(begin, end - begin));
+      // Separated by spaces and tabs only, as assimp's PLY parser (IsSpace) reads them:
+      // "end_header\v0 0 0" is not the end of the header for assimp, which then read
+      // past its data looking for one and hung (fuzz finding).
+      const std::vector<std::string> t =
+          tokens(head.substr(begin, end - begin), [](char c) { return c == ' ' || c == '\t'; });
       const auto line = 1 + std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(begin), '\n');
       const std::string where = std::to_string(line) + ":1";
       if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
@@ -208,10 +236,10 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         closeElement();
         if (t.size() != 3) fileError(name, where, "malformed PLY header: expected 'element <name> <count>'");
         const auto c = parseCount(t[2]);
-        if (!c) fileError(name, where, "malformed PLY header: element count '", t[2], "' is not a non-negative integer");
+        if (!c) fileError(name, where, "malformed PLY header: element count '", printable(t[2]), "' is not a non-negative integer");
         // A second element of the same name corrupted assimp's heap (fuzz/regressions/mesh).
         if (!elementNames.insert(t[1]).second)
-          fileError(name, where, "malformed PLY header: element '", t[1], "' declared twice");
+          fileError(name, where, "malformed PLY header: element '", printable(t[1]), "' declared twice");
         element = t[1];
         count = *c;
         minBytes = 0;
@@ -234,7 +262,7 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       } else {
         // The PLY header has no other keywords; assimp skipped unknown lines, which let
         // a damaged header reach its element reader.
-        fileError(name, where, "malformed PLY header: unknown keyword '", t[0], "'");
+        fileError(name, where, "malformed PLY header: unknown keyword '", printable(t[0]), "'");
       }
     }
     if (!ended)

@@ -233,6 +233,11 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   expectMeshError(dir / "badprop.ply", "badprop.ply:4:1: malformed PLY header");
   test::writeFile(dir / "nul_line2.ply", "\0\nply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\n"s);
   expectMeshError(dir / "nul_line2.ply", "nul_line2.ply:5:1: malformed PLY header");  // lines as a text editor counts them
+  // Tokens are separated by spaces and tabs only, as assimp reads them: for assimp this
+  // header has no end (it then hung reading past the data; a fuzz finding).
+  test::writeFile(dir / "vtab.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                    "property float z\nend_header\v0 0 0\n1 0 0\n0 1 0\n");
+  expectMeshError(dir / "vtab.ply", "vtab.ply:7:1: malformed PLY header: unknown keyword 'end_header\\x0b0'");
   test::writeFile(dir / "noend.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
   expectMeshError(dir / "noend.ply", "no end_header");
   // Two elements of one name, and keywords PLY does not have (both reached assimp,
