@@ -161,8 +161,9 @@ class Afsm final : public MaplessShadowAlgorithm {
     } else {
       aovs_.clear();
     }
-    runPass(in, frame, front, 1.0);
-    runPass(in, frame, back, -1.0);
+    const std::size_t numFront = front.size(), numBack = back.size();
+    runPass(in, frame, std::move(front), 1.0);
+    runPass(in, frame, std::move(back), -1.0);
 
     const Stopwatch resolveWatch;
     forEachRow(
@@ -183,8 +184,8 @@ class Afsm final : public MaplessShadowAlgorithm {
         in.progress);
     const double timeResolve = resolveWatch.ms();
     counters_ = {{"samples", S_.n},
-                 {"receivers_front", static_cast<double>(front.size())},
-                 {"receivers_behind_light", static_cast<double>(back.size())},
+                 {"receivers_front", static_cast<double>(numFront)},
+                 {"receivers_behind_light", static_cast<double>(numBack)},
                  {"triangles_skipped_backface", static_cast<double>(counts_.backface)},
                  {"bin_entries", static_cast<double>(counts_.binEntries)},
                  {"pair_tests", static_cast<double>(counts_.pairs.tests)},
@@ -223,7 +224,11 @@ class Afsm final : public MaplessShadowAlgorithm {
   };
 
   /// Steps 1-3 for the receivers of one half-space (sign = +1: in front of the light).
-  void runPass(const ShadowInputs& in, LightFrame frame, const std::vector<std::uint32_t>& pixels, double sign) {
+  /// memory_mb counts what afsm holds at its two peaks, in bytes of the buffers
+  /// themselves (not allocator overhead): the masks throughout; in step 1 this
+  /// pass's pixel list and the grid while it sorts (ReceiverGrid::peakBytes); in
+  /// step 2 the grid, the triangles and the bins.
+  void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign) {
     if (pixels.empty()) return;
     frame.sign = sign;
     const double maskBytes = static_cast<double>(masks_.bits.size() * 8);
@@ -231,7 +236,9 @@ class Afsm final : public MaplessShadowAlgorithm {
     Stopwatch watch;
     ReceiverGrid grid;
     buildReceiverGrid(in.view, frame, pixels, p_.gridQuantile, grid);
-    counts_.memoryBytes = std::max(counts_.memoryBytes, grid.peakBytes + maskBytes);
+    counts_.memoryBytes = std::max(counts_.memoryBytes,
+                                   grid.peakBytes + static_cast<double>(pixels.size() * sizeof(std::uint32_t)) + maskBytes);
+    std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     counts_.listMs += watch.ms();
 
     // ---- 2. Triangles in light space, influence regions binned into tiles.
@@ -243,12 +250,14 @@ class Afsm final : public MaplessShadowAlgorithm {
     OrderedBins<std::uint32_t> bins;
     binInfluenceRegions(setup.tris, grid, S_, wx, wy, bins);
     counts_.binEntries += bins.size();
-    // Phase 2: receivers in cell order, triangles, (tile, triangle) pairs and bins.
-    counts_.memoryBytes = std::max(counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() *
-                                                                                sizeof(TileBounds) +
-                                                                            setup.tris.size() * sizeof(TriLS) +
-                                                                            bins.size() * (4 + 8) + bins.bytes()) +
-                                                            maskBytes);
+    // Step 2's peak: receivers in cell order, triangles and the bins (with their
+    // counting cells, released below).
+    counts_.memoryBytes =
+        std::max(counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
+                                                          setup.tris.capacity() * sizeof(TriLS) +
+                                                          bins.bytes()) +
+                                          maskBytes);
+    bins.releaseCounters();
     timeRegion_ += watch.ms();
 
     // ---- 3. Tests, one task per tile (each receiver belongs to one tile).

@@ -35,20 +35,15 @@ void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& gri
         fn(t);
       }
   };
-  // The (tile, triangle) pairs of each chunk of triangles, found once in parallel
-  // (the deep-triangle culls are not cheap), then binned in chunk order: every bin
-  // lists its triangles in submission order.
+  // Binned in chunk order, so every bin lists its triangles in submission order.
+  // OrderedBins calls emit twice per chunk (count, then fill), so the culls run twice:
+  // keeping the (tile, triangle) pairs between the two passes instead cost 8 bytes a
+  // pair at afsm's memory peak, for a few milliseconds saved.
   constexpr std::size_t kChunk = 1024;
   const std::size_t nChunks = (tris.size() + kChunk - 1) / kChunk;
-  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> chunkPairs(nChunks);
-  parallelFor(0, nChunks, 1, [&](std::size_t c) {
-    for (std::size_t i = c * kChunk; i < std::min(tris.size(), (c + 1) * kChunk); ++i)
-      forTiles(tris[i], [&](std::size_t t) {
-        chunkPairs[c].emplace_back(static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(i));
-      });
-  });
   bins.build(grid.tiles.size(), nChunks, [&](std::size_t c, auto&& sink) {
-    for (const auto& [t, i] : chunkPairs[c]) sink(t, i);
+    for (std::size_t i = c * kChunk; i < std::min(tris.size(), (c + 1) * kChunk); ++i)
+      forTiles(tris[i], [&](std::size_t t) { sink(t, static_cast<std::uint32_t>(i)); });
   });
 }
 

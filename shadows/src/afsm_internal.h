@@ -71,18 +71,22 @@ struct LightFrame {
 };
 
 /// A triangle in light space (of the current half-space pass).
+/// 136 bytes (one per triangle that can block a receiver, all held through step 3).
 struct TriLS {
   glm::dvec3 v[3];
+  // Unit normal n, offset d (n . p = d on the plane), and the side the whole light
+  // rectangle is on: +1 / -1 beyond +tol() / -tol(), 0 if cut.
+  glm::dvec3 n{0.0};
+  double d = 0.0, scale = 0.0;  // scale: largest |coordinate| (of T and the light)
   float zmin;
   float a0, a1, b0, b1;  // image-plane bounding box of its part in front of the light plane
-  std::uint32_t id;
-  // Unit normal n, offset d (n . p = d on the plane), a tolerance for side tests, and
-  // the side the whole light rectangle is on: +1 / -1 beyond +tol / -tol, 0 if cut.
-  glm::dvec3 n{0.0};
-  double d = 0.0, scale = 0.0, tol = 0.0;  // scale: largest |coordinate|; tol = 1e-7 scale
-  int lightSide = 0;
+  std::int8_t lightSide = 0;
   bool deep = false;  // depth range > 5% of its nearest depth (see afsm.cpp, step 2)
+
+  /// The tolerance of side tests against T's plane.
+  [[nodiscard]] double tol() const { return 1e-7 * scale; }
 };
+static_assert(sizeof(TriLS) == 136);
 
 /// The receivers of one tile: the bounds of o.x / o.z, o.y / o.z and o.z. They lie in
 /// the frustum piece spanned by these bounds, whose 8 corners are returned.
@@ -110,13 +114,15 @@ struct TileBounds {
   }
 };
 
+/// 40 bytes: the grid holds one per covered pixel, as many as the masks (32 bytes each
+/// at N = 256), so its size decides whether afsm's memory stays within 2x the masks.
 struct Receiver {
-  std::uint32_t pixel;
-  glm::dvec3 o;       // ray origin (offset, as the reference), light space
-  double oScale;      // max |o_i| (tolerance of the pyramid test)
-  float a, b;         // image-plane position of o
-  float invZ;         // 1 / o.z
+  glm::dvec3 o;         // ray origin (offset, as the reference), light space
+  float a, b;           // image-plane position of o: o.x / o.z, o.y / o.z
+  float invZ;           // 1 / o.z
+  std::uint32_t pixel;  // view-sample index
 };
+static_assert(sizeof(Receiver) == 40);
 
 /// Step 1's product: the receivers of one half-space in a G x G grid over their
 /// image-plane positions, stored in cell order, grouped into tiles of
@@ -128,7 +134,7 @@ struct ReceiverGrid {
   OrderedBins<Receiver> cells;           // cell cy * G + cx: its receivers, in pixel order
   std::vector<TileBounds> tiles;
   float globalZmax = 0.0f;   // deepest receiver of any tile
-  double peakBytes = 0.0;    // while sorting: receivers held twice, plus the grid
+  double peakBytes = 0.0;    // while sorting: the image positions, the cells and their counters
 
   [[nodiscard]] int cellX(double a) const { return clampedIndex(a, a0, cell, G); }
   [[nodiscard]] int cellY(double b) const { return clampedIndex(b, b0, cell, G); }

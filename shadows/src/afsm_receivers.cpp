@@ -7,19 +7,34 @@
 
 namespace penumbra::afsm {
 
+namespace {
+
+Receiver makeReceiver(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel) {
+  const ViewSample& s = view.samples[pixel];
+  Receiver r;
+  r.pixel = pixel;
+  r.o = frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
+  const double z = std::max(r.o.z, 1e-30);
+  r.a = static_cast<float>(r.o.x / z);
+  r.b = static_cast<float>(r.o.y / z);
+  r.invZ = static_cast<float>(1.0 / z);
+  return r;
+}
+
+}  // namespace
+
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
                        double gridQuantile, ReceiverGrid& grid) {
-  std::vector<Receiver> recv(pixels.size());
+  // The receivers are made twice, once for their image positions (the grid's bounds
+  // and each one's cell) and once as the grid stores them, rather than kept in a list
+  // beside the grid: a second copy of 40 bytes per covered pixel was the largest part
+  // of afsm's peak memory after the masks. makeReceiver is a pure function of the
+  // pixel, so both passes see the same positions.
+  std::vector<float> as(pixels.size()), bs(pixels.size());
   parallelFor(0, pixels.size(), 256, [&](std::size_t i) {
-    const ViewSample& s = view.samples[pixels[i]];
-    Receiver& r = recv[i];
-    r.pixel = pixels[i];
-    r.o = frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
-    r.oScale = std::max({std::abs(r.o.x), std::abs(r.o.y), std::abs(r.o.z)});
-    const double z = std::max(r.o.z, 1e-30);
-    r.a = static_cast<float>(r.o.x / z);
-    r.b = static_cast<float>(r.o.y / z);
-    r.invZ = static_cast<float>(1.0 / z);
+    const Receiver r = makeReceiver(view, frame, pixels[i]);
+    as[i] = r.a;
+    bs[i] = r.b;
   });
   // Grid bounds: the q and 1 - q quantiles (q = grid_quantile, 0.5%) of the
   // receivers' image positions (receivers next to the light's plane have |x/z|
@@ -27,53 +42,60 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // Receivers outside fall into the border cells, and influence regions are clamped
   // the same way, so nothing is missed.
   {
-    std::vector<float> as(recv.size()), bs(recv.size());
-    for (std::size_t i = 0; i < recv.size(); ++i) {
-      as[i] = recv[i].a;
-      bs[i] = recv[i].b;
-    }
-    auto quantile = [](std::vector<float>& v, double q) {
-      const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
-      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-      return v[k];
+    std::vector<float> v;
+    auto quantiles = [&](const std::vector<float>& src, double q, float& lo, float& hi) {
+      v = src;
+      const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
+      const std::size_t kHi = std::min(v.size() - 1, static_cast<std::size_t>((1.0 - q) * (v.size() - 1)));
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(kLo), v.end());
+      lo = v[kLo];
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(kHi), v.end());
+      hi = v[kHi];
     };
-    grid.a0 = quantile(as, gridQuantile);
-    grid.a1 = quantile(as, 1.0 - gridQuantile);
-    grid.b0 = quantile(bs, gridQuantile);
-    grid.b1 = quantile(bs, 1.0 - gridQuantile);
+    quantiles(as, gridQuantile, grid.a0, grid.a1);
+    quantiles(bs, gridQuantile, grid.b0, grid.b1);
     const float pa = 0.05f * (grid.a1 - grid.a0) + 1e-6f, pb = 0.05f * (grid.b1 - grid.b0) + 1e-6f;
     grid.a0 -= pa;
     grid.a1 += pa;
     grid.b0 -= pb;
     grid.b1 += pb;
   }
-  const int G = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(recv.size()))), 16, 2048);
+  const std::size_t n = pixels.size();
+  const int G = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(n))), 16, 2048);
   grid.G = G;
   const double extent =
       std::max({static_cast<double>(grid.a1 - grid.a0), static_cast<double>(grid.b1 - grid.b0), 1e-12});
   grid.cell = extent * (1.0 + 1e-6) / G;
   // Count, exclusive prefix sum, compact array, as in the slides: receivers are
   // stored in cell order (themselves, not indices), so that the test loop reads each
-  // cell's receivers sequentially.
+  // cell's receivers sequentially. Four counting groups are enough for two threads
+  // and keep the counters (4 bytes per cell and group) small beside the receivers.
   constexpr std::size_t kChunk = 16384;
-  const std::size_t nChunks = (recv.size() + kChunk - 1) / kChunk;
-  grid.cells.build(static_cast<std::size_t>(G) * G, nChunks, [&](std::size_t c, auto&& sink) {
-    for (std::size_t i = c * kChunk; i < std::min(recv.size(), (c + 1) * kChunk); ++i)
-      sink(static_cast<std::size_t>(grid.cellY(recv[i].b)) * G + grid.cellX(recv[i].a), recv[i]);
-  });
+  const std::size_t nChunks = (n + kChunk - 1) / kChunk;
+  const std::size_t numCells = static_cast<std::size_t>(G) * G;
+  grid.cells.build(
+      numCells, nChunks,
+      [&](std::size_t c, auto&& sink) {
+        for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
+          sink(static_cast<std::size_t>(grid.cellY(bs[i])) * G + grid.cellX(as[i]), makeReceiver(view, frame, pixels[i]));
+      },
+      4 * numCells);
+  // Peak while sorting: the image positions, the cells and their counters.
+  grid.peakBytes = static_cast<double>(n * 2 * sizeof(float) + grid.cells.bytes());
+  grid.cells.releaseCounters();
+  std::vector<float>().swap(as);
+  std::vector<float>().swap(bs);
   // Tiles and the deepest receiver of each.
   grid.tilesX = grid.tilesY = (G + kTileCells - 1) / kTileCells;
   grid.tiles.assign(static_cast<std::size_t>(grid.tilesX) * grid.tilesY, TileBounds{});
-  for (const Receiver& r : recv) {
-    const int cx = grid.cellX(r.a), cy = grid.cellY(r.b);
-    grid.tiles[static_cast<std::size_t>(cy / kTileCells) * grid.tilesX + cx / kTileCells].add(r.a, r.b, r.o.z);
-  }
+  for (int cy = 0; cy < G; ++cy)
+    for (int cx = 0; cx < G; ++cx) {
+      TileBounds& t = grid.tiles[static_cast<std::size_t>(cy / kTileCells) * grid.tilesX + cx / kTileCells];
+      for (const Receiver& r : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) t.add(r.a, r.b, r.o.z);
+    }
   grid.globalZmax = 0.0f;
   for (const TileBounds& b : grid.tiles) grid.globalZmax = std::max(grid.globalZmax, b.zmax());
-  // Peak while sorting: the receivers twice (list and cells) plus the grid.
-  grid.peakBytes = static_cast<double>(recv.size() * 2 * sizeof(Receiver) + grid.cells.bytes() -
-                                       grid.cells.size() * sizeof(Receiver) +
-                                       grid.tiles.size() * sizeof(TileBounds));
+  grid.peakBytes += static_cast<double>(grid.tiles.size() * sizeof(TileBounds));
 }
 
 }  // namespace penumbra::afsm

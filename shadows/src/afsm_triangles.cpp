@@ -16,7 +16,6 @@ void setPlane(TriLS& T, const SampleTable& S) {
   double scale = S.maxX + S.maxY;
   for (const glm::dvec3& v : T.v) scale = std::max({scale, std::abs(v.x), std::abs(v.y), std::abs(v.z)});
   T.scale = scale;
-  T.tol = 1e-7 * scale;
   if (!(len > 0.0)) return;  // degenerate: lightSide stays 0 (never culled)
   T.n = c / len;
   T.d = glm::dot(T.n, T.v[0]);
@@ -27,7 +26,7 @@ void setPlane(TriLS& T, const SampleTable& S) {
       lo = std::min(lo, e);
       hi = std::max(hi, e);
     }
-  T.lightSide = lo > T.tol ? 1 : hi < -T.tol ? -1 : 0;
+  T.lightSide = static_cast<std::int8_t>(lo > T.tol() ? 1 : hi < -T.tol() ? -1 : 0);
 }
 
 }  // namespace
@@ -35,72 +34,81 @@ void setPlane(TriLS& T, const SampleTable& S) {
 void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
                     const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TriangleSetup& out) {
   const std::size_t nt = world.triangles.size();
-  struct Local {
-    std::vector<TriLS> tris;
-    std::uint64_t backface = 0;
+  enum class Verdict { Keep, Skip, Backface };
+  // T for triangle t, or why it cannot block any receiver.
+  auto make = [&](std::size_t t, TriLS& T) {
+    const glm::uvec3 idx = world.triangles[t];
+    for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
+    const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
+    if (zmin >= globalZmax) return Verdict::Skip;                               // behind every receiver
+    if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) return Verdict::Skip;  // behind the light plane
+    if (backfaceSkip && closed[world.triObject[t]]) {
+      // Entire light behind the triangle's (outward) plane: never the first hit.
+      const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+      bool allBehind = true;
+      for (int sx = -1; sx <= 1 && allBehind; sx += 2)
+        for (int sy = -1; sy <= 1 && allBehind; sy += 2)
+          // (times frame.sign: the mirrored frame reverses every cross product)
+          allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S.maxX, sy * S.maxY, 0.0) - T.v[0]) < 0.0;
+      if (allBehind) return Verdict::Backface;
+    }
+    // Image bounding box of the part in front of the light plane (clip z at a
+    // small epsilon: the part behind cannot block front receivers).
+    const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
+    double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
+    auto addPoint = [&](const glm::dvec3& q) {
+      const double z = std::max(q.z, eps);
+      ia0 = std::min(ia0, q.x / z);
+      ia1 = std::max(ia1, q.x / z);
+      ib0 = std::min(ib0, q.y / z);
+      ib1 = std::max(ib1, q.y / z);
+    };
+    for (int k = 0; k < 3; ++k) {
+      const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
+      if (p.z > eps) addPoint(p);
+      if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
+    }
+    T.zmin = static_cast<float>(std::max(zmin, eps));
+    // The box test widens by the nearest depth for the whole triangle: tight for
+    // small triangles, loose for deep ones (floors, walls, anything crossing the
+    // light's plane), which get the per-receiver plane and pyramid tests too.
+    T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
+    T.a0 = static_cast<float>(ia0);
+    T.a1 = static_cast<float>(ia1);
+    T.b0 = static_cast<float>(ib0);
+    T.b1 = static_cast<float>(ib1);
+    setPlane(T, S);
+    return Verdict::Keep;
   };
+  // Counted first, then made again straight into place, so that the triangles are
+  // never held twice (per-chunk lists and their concatenation were afsm's second
+  // largest transient after the masks). Chunks in order: the list is in triangle
+  // order for any thread count.
   constexpr std::size_t kChunk = 4096;
   const std::size_t nChunks = (nt + kChunk - 1) / kChunk;
-  std::vector<Local> locals(nChunks);
+  std::vector<std::size_t> kept(nChunks + 1, 0), backface(nChunks, 0);
   parallelFor(0, nChunks, 1, [&](std::size_t c) {
-    Local& L = locals[c];
     for (std::size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
-      const glm::uvec3 idx = world.triangles[t];
-      TriLS T;
-      for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
-      const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
-      if (zmin >= globalZmax) continue;                               // behind every receiver
-      if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) continue;  // behind the light plane
-      if (backfaceSkip && closed[world.triObject[t]]) {
-        // Entire light behind the triangle's (outward) plane: never the first hit.
-        const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
-        bool allBehind = true;
-        for (int sx = -1; sx <= 1 && allBehind; sx += 2)
-          for (int sy = -1; sy <= 1 && allBehind; sy += 2)
-            // (times frame.sign: the mirrored frame reverses every cross product)
-            allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S.maxX, sy * S.maxY, 0.0) - T.v[0]) < 0.0;
-        if (allBehind) {
-          ++L.backface;
-          continue;
-        }
-      }
-      // Image bounding box of the part in front of the light plane (clip z at a
-      // small epsilon: the part behind cannot block front receivers).
-      const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
-      double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
-      auto addPoint = [&](const glm::dvec3& q) {
-        const double z = std::max(q.z, eps);
-        ia0 = std::min(ia0, q.x / z);
-        ia1 = std::max(ia1, q.x / z);
-        ib0 = std::min(ib0, q.y / z);
-        ib1 = std::max(ib1, q.y / z);
-      };
-      for (int k = 0; k < 3; ++k) {
-        const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
-        if (p.z > eps) addPoint(p);
-        if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
-      }
-      T.zmin = static_cast<float>(std::max(zmin, eps));
-      // The box test widens by the nearest depth for the whole triangle: tight for
-      // small triangles, loose for deep ones (floors, walls, anything crossing the
-      // light's plane), which get the per-receiver plane and pyramid tests too.
-      T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
-      T.a0 = static_cast<float>(ia0);
-      T.a1 = static_cast<float>(ia1);
-      T.b0 = static_cast<float>(ib0);
-      T.b1 = static_cast<float>(ib1);
-      T.id = static_cast<std::uint32_t>(t);
-      setPlane(T, S);
-      L.tris.push_back(T);
+      TriLS T;  // fresh: make() leaves a degenerate triangle's plane at its defaults
+      const Verdict v = make(t, T);
+      kept[c + 1] += v == Verdict::Keep;
+      backface[c] += v == Verdict::Backface;
     }
   });
-  out.tris.clear();
-  out.tris.reserve(nt / 4);
   out.backface = 0;
-  for (auto& L : locals) {
-    out.tris.insert(out.tris.end(), L.tris.begin(), L.tris.end());
-    out.backface += L.backface;
+  for (std::size_t c = 0; c < nChunks; ++c) {
+    kept[c + 1] += kept[c];
+    out.backface += backface[c];
   }
+  out.tris.resize(kept[nChunks]);
+  out.tris.shrink_to_fit();
+  parallelFor(0, nChunks, 1, [&](std::size_t c) {
+    std::size_t at = kept[c];
+    for (std::size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
+      TriLS T;
+      if (make(t, T) == Verdict::Keep) out.tris[at++] = T;
+    }
+  });
 }
 
 /// True when the points `ps` (every receiver of a tile: the 8 corners of its frustum
@@ -114,7 +122,7 @@ bool onLightSide(const TriLS& T, const glm::dvec3* ps, int n) {
   for (int k = 0; k < n; ++k) {
     const glm::dvec3& p = ps[k];
     const double side = (glm::dot(T.n, p) - T.d) * T.lightSide;
-    if (!(side > T.tol + 1e-7 * std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}))) return false;
+    if (!(side > T.tol() + 1e-7 * std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}))) return false;
   }
   return true;
 }
@@ -151,7 +159,7 @@ bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale,
 }
 
 bool outsideLightPyramid(const TriLS& T, const Receiver& rc, const SampleTable& S) {
-  return outsidePyramids(T, &rc.o, 1, rc.oScale, S);
+  return outsidePyramids(T, &rc.o, 1, std::max({std::abs(rc.o.x), std::abs(rc.o.y), std::abs(rc.o.z)}), S);
 }
 
 /// The same for every receiver of a tile at once: each side-plane expression is

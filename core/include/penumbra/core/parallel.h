@@ -145,7 +145,7 @@ class OrderedBins {
     largest_ = 0;
     starts_.assign(numBins + 1, 0);
     for (std::size_t b = 0; b < numBins; ++b) {
-      starts_[b] = running;
+      starts_[b] = static_cast<std::uint32_t>(running);
       const std::uint64_t before = running;
       for (std::size_t g = 0; g < groups; ++g) {
         const std::uint32_t n = counts_[b * groups + g];
@@ -155,12 +155,16 @@ class OrderedBins {
       largest_ = std::max<std::uint64_t>(largest_, running - before);
     }
     PENUMBRA_CHECK(running < 0xffffffffull, "bin entries ", running);
-    starts_[numBins] = running;
+    starts_[numBins] = static_cast<std::uint32_t>(running);
     entries_.resize(running);
     parallelFor(0, groups, 1, [&](std::size_t g) {
       forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[counts_[bin * groups + g]++] = e; });
     });
   }
+
+  /// Frees the counting cells (up to maxCountCells counters), which build() keeps for
+  /// the next build: for bins that are built once and then only read.
+  void releaseCounters() { std::vector<std::uint32_t>().swap(counts_); }
 
   [[nodiscard]] std::span<const Entry> bin(std::size_t b) const {
     return {entries_.data() + starts_[b], static_cast<std::size_t>(starts_[b + 1] - starts_[b])};
@@ -171,14 +175,15 @@ class OrderedBins {
   [[nodiscard]] std::uint64_t largestBin() const { return largest_; }
   /// Bytes held by the bins (entries and offsets), for memory statistics.
   [[nodiscard]] std::size_t bytes() const {
-    return entries_.size() * sizeof(Entry) + starts_.size() * sizeof(std::uint64_t) + counts_.size() * 4;
+    return entries_.size() * sizeof(Entry) + starts_.size() * sizeof(std::uint32_t) +
+           counts_.size() * sizeof(std::uint32_t);
   }
 
  private:
   std::size_t numBins_ = 0;
   std::uint64_t largest_ = 0;
   std::vector<std::uint32_t> counts_;
-  std::vector<std::uint64_t> starts_;
+  std::vector<std::uint32_t> starts_;  // entries are fewer than 2^32 (checked)
   std::vector<Entry> entries_;
 };
 
