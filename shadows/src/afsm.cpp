@@ -73,11 +73,14 @@ using namespace afsm;
 class Afsm final : public MaplessShadowAlgorithm {
  public:
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
-    // Masks; receivers twice while they are sorted into cells (2 x sizeof(Receiver))
-    // and the pixel lists; per triangle its light-space setup and a few bin entries.
+    // Masks (one pass's, at most one per pixel; a pixel-order copy with dump_masks);
+    // while receivers are sorted into cells, each receiver, its pixel, its image
+    // position and its cell's counters (68 bytes, bounded here by
+    // 2 x sizeof(Receiver) + 8); per triangle its light-space setup and a few bin
+    // entries.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
     return {0, false, p_.dumpMasks ? words : 0,
-            8 * words * ctx.pixels() + (2 * sizeof(Receiver) + 8) * ctx.pixels() + (sizeof(TriLS) + 48) * ctx.triangles +
+            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (2 * sizeof(Receiver) + 8) * ctx.pixels() + (sizeof(TriLS) + 48) * ctx.triangles +
                 (std::uint64_t(1) << 24)};
   }
   struct Params {
@@ -120,17 +123,22 @@ class Afsm final : public MaplessShadowAlgorithm {
       tableEmitter.size.x *= frame.D;
     }
     prepareSamples(set, tableEmitter);
-    SamplePositions world;
-    world.assign(set.worldPositions(emitter), emitter.directional());
-    // Directions are points at infinity: the horizon rule's p is 0 (core/sampling.h).
-    const bool dirs = emitter.directional();
     const int W = in.view.width, H = in.view.height;
-    masks_.resize(W, H, S_.n);
-    masks_.sampleSet = set.signature();
+    // The masks live in the receiver grid's order during a pass (passMasks_), so that
+    // the test loop reads and writes them in the order it visits receivers: in pixel
+    // order, every visit was a cache miss, and waiting for those loads was the largest
+    // single cost of the tests. Pixel-order masks are kept only when asked for.
+    if (p_.dumpMasks) {
+      masks_.resize(W, H, S_.n);
+      masks_.sampleSet = set.signature();
+    } else {
+      masks_ = SampleMasks{};
+    }
+    world_.assign(set.worldPositions(emitter), emitter.directional());
+    dirs_ = emitter.directional();
 
-    // Receivers: horizon bits (the rule of core/sampling.h, as the reference) and
-    // the half-space of each ray origin. Rows are gathered in order, so the lists
-    // are the same for any thread count.
+    // Receivers: the half-space of each ray origin. Rows are gathered in order, so
+    // the lists are the same for any thread count.
     std::vector<std::uint32_t> front, back;
     counts_ = {};
     {
@@ -139,11 +147,7 @@ class Afsm final : public MaplessShadowAlgorithm {
         for (int x = 0; x < W; ++x) {
           const std::size_t p = y * W + x;
           const ViewSample& s = in.view.samples[p];
-          std::span<std::uint64_t> m = masks_.pixel(p);
-          std::fill(m.begin(), m.end(), 0ull);
           if (!s.covered()) continue;
-          horizonMask(s.wsGeomNormal, dirs ? glm::vec3(0.0f) : s.wsPos, world.x.data(), world.y.data(), world.z.data(),
-                      S_.n, m);
           const glm::dvec3 o(offsetRayOrigin(s.wsPos, s.wsGeomNormal));
           (frame.toLight(o).z > 0.0 ? rowFront[y] : rowBack[y]).push_back(static_cast<std::uint32_t>(p));
         }
@@ -154,7 +158,7 @@ class Afsm final : public MaplessShadowAlgorithm {
       }
     }
     timeBuild_ = watch.ms();
-    timeRegion_ = timeTest_ = 0.0;
+    timeRegion_ = timeTest_ = timeResolve_ = 0.0;
     if (aovsOn_) {
       aovs_ = {{"pair_tests", "", "triangles tested against the receiver (after the culls and full-mask skips)", {}}};
       aovs_[0].values.assign(static_cast<std::size_t>(W) * H, 0.0f);
@@ -162,27 +166,23 @@ class Afsm final : public MaplessShadowAlgorithm {
       aovs_.clear();
     }
     const std::size_t numFront = front.size(), numBack = back.size();
-    runPass(in, frame, std::move(front), 1.0);
-    runPass(in, frame, std::move(back), -1.0);
+    runPass(in, frame, std::move(front), 1.0, vis);
+    runPass(in, frame, std::move(back), -1.0, vis);
 
+    // Pixels without a surface are lit (the covered ones were resolved by their pass).
     const Stopwatch resolveWatch;
     forEachRow(
         in.view, vis,
         [&](int y, std::span<float> row) {
           for (int x = 0; x < W; ++x) {
             const std::size_t p = static_cast<std::size_t>(y) * W + x;
-            if (!in.view.samples[p].covered()) {
-              row[x] = 1.0f;
-              if (aovsOn_) aovs_[0].values[p] = std::numeric_limits<float>::quiet_NaN();  // no surface, as every AOV
-              continue;
-            }
-            int blocked = 0;
-            for (std::uint64_t w : masks_.pixel(p)) blocked += std::popcount(w);
-            row[x] = static_cast<float>(S_.n - blocked) / static_cast<float>(S_.n);
+            if (in.view.samples[p].covered()) continue;
+            row[x] = 1.0f;
+            if (aovsOn_) aovs_[0].values[p] = std::numeric_limits<float>::quiet_NaN();  // no surface, as every AOV
           }
         },
         in.progress);
-    const double timeResolve = resolveWatch.ms();
+    const double timeResolve = timeResolve_ + resolveWatch.ms();
     counters_ = {{"samples", S_.n},
                  {"receivers_front", static_cast<double>(numFront)},
                  {"receivers_behind_light", static_cast<double>(numBack)},
@@ -225,20 +225,36 @@ class Afsm final : public MaplessShadowAlgorithm {
 
   /// Steps 1-3 for the receivers of one half-space (sign = +1: in front of the light).
   /// memory_mb counts what afsm holds at its two peaks, in bytes of the buffers
-  /// themselves (not allocator overhead): the masks throughout; in step 1 this
-  /// pass's pixel list and the grid while it sorts (ReceiverGrid::peakBytes); in
-  /// step 2 the grid, the triangles and the bins.
-  void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign) {
+  /// themselves (not allocator overhead): the masks throughout (this pass's, and the
+  /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
+  /// while it sorts (ReceiverGrid::peakBytes); in step 2 the grid, the triangles and
+  /// the bins.
+  void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
+               std::span<float> vis) {
     if (pixels.empty()) return;
     frame.sign = sign;
-    const double maskBytes = static_cast<double>(masks_.bits.size() * 8);
+    const int words = (S_.n + 63) / 64;
+    const double pixelMaskBytes = static_cast<double>(masks_.bits.size() * 8);
+    const double maskBytes = pixelMaskBytes + static_cast<double>(pixels.size() * words * 8);
     // ---- 1. Receivers and the grid over their image-plane bounding box.
     Stopwatch watch;
     ReceiverGrid grid;
     buildReceiverGrid(in.view, frame, pixels, p_.gridQuantile, grid);
-    counts_.memoryBytes = std::max(counts_.memoryBytes,
-                                   grid.peakBytes + static_cast<double>(pixels.size() * sizeof(std::uint32_t)) + maskBytes);
+    counts_.memoryBytes = std::max(counts_.memoryBytes, grid.peakBytes + pixelMaskBytes +
+                                                            static_cast<double>(pixels.size() * sizeof(std::uint32_t)));
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
+    // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
+    // as the reference's).
+    const std::span<const Receiver> receivers = grid.cells.entries();
+    passMasks_.resize(receivers.size() * words);
+    parallelFor(0, receivers.size(), 1024, [&](std::size_t e) {
+      const ViewSample& s = in.view.samples[receivers[e].pixel];
+      const std::span<std::uint64_t> m(passMasks_.data() + e * words, static_cast<std::size_t>(words));
+      std::fill(m.begin(), m.end(), 0ull);
+      // Directions are points at infinity: the horizon rule's p is 0 (core/sampling.h).
+      horizonMask(s.wsGeomNormal, dirs_ ? glm::vec3(0.0f) : s.wsPos, world_.x.data(), world_.y.data(), world_.z.data(),
+                  S_.n, m);
+    });
     counts_.listMs += watch.ms();
 
     // ---- 2. Triangles in light space, influence regions binned into tiles.
@@ -254,17 +270,27 @@ class Afsm final : public MaplessShadowAlgorithm {
     // counting cells, released below).
     counts_.memoryBytes =
         std::max(counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
-                                                          setup.tris.capacity() * sizeof(TriLS) +
-                                                          bins.bytes()) +
+                                                          setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
                                           maskBytes);
     bins.releaseCounters();
     timeRegion_ += watch.ms();
 
     // ---- 3. Tests, one task per tile (each receiver belongs to one tile).
     watch.restart();
-    testTiles(setup.tris, grid, bins, S_, p_.test, wx, wy, masks_.bits, masks_.wordsPerPixel, counts_.pairs,
+    testTiles(setup.tris, grid, bins, S_, p_.test, wx, wy, passMasks_, words, counts_.pairs,
               aovsOn_ ? &aovs_[0].values : nullptr);
     timeTest_ += watch.ms();
+
+    // ---- 4. Resolve: V = fraction of unblocked samples, into the pixels.
+    watch.restart();
+    parallelFor(0, receivers.size(), 4096, [&](std::size_t e) {
+      const std::uint64_t* m = passMasks_.data() + e * words;
+      int blocked = 0;
+      for (int k = 0; k < words; ++k) blocked += std::popcount(m[k]);
+      vis[receivers[e].pixel] = static_cast<float>(S_.n - blocked) / static_cast<float>(S_.n);
+      if (!masks_.empty()) std::copy(m, m + words, masks_.pixel(receivers[e].pixel).begin());
+    });
+    timeResolve_ += watch.ms();
   }
 
   Params p_;
@@ -272,10 +298,13 @@ class Afsm final : public MaplessShadowAlgorithm {
   std::uint64_t signature_ = 0;
   glm::dvec2 lightSize_{-1.0};
   EmitterShape lightShape_ = EmitterShape::Point;
-  SampleMasks masks_;
+  SampleMasks masks_;                   // pixel order, only with dump_masks
+  std::vector<std::uint64_t> passMasks_;  // one pass's masks, in its grid's receiver order
+  SamplePositions world_;                 // the light samples in world space
+  bool dirs_ = false;                     // world_ holds directions (a sun)
   std::vector<bool> closed_;
   Counts counts_;
-  double timeBuild_ = 0, timeRegion_ = 0, timeTest_ = 0;
+  double timeBuild_ = 0, timeRegion_ = 0, timeTest_ = 0, timeResolve_ = 0;
   Counters counters_;
   bool aovsOn_ = false;
   std::vector<Aov> aovs_;

@@ -191,11 +191,12 @@ struct PairCounts {
 void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
               std::uint64_t* scratch);
 /// Tests every (binned triangle, receiver in its region) pair, one task per tile;
-/// the masks of the grid's receivers are ORed in place. With `testsPerPixel`, the
-/// pair tests of each receiver are counted there (by pixel; each receiver belongs
-/// to one tile, so one task writes each count).
+/// the masks of the grid's receivers (`wordsPerMask` words each, in the grid's
+/// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed
+/// in place. With `testsPerPixel`, the pair tests of each receiver are counted there
+/// (by pixel; each receiver belongs to one tile, so one task writes each count).
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
-               const SampleTable& S, TestKind kind, double wx, double wy, std::vector<std::uint64_t>& maskBits,
-               int wordsPerPixel, PairCounts& counts, std::vector<float>* testsPerPixel = nullptr);
+               const SampleTable& S, TestKind kind, double wx, double wy, std::span<std::uint64_t> masks,
+               int wordsPerMask, PairCounts& counts, std::vector<float>* testsPerPixel = nullptr);
 
 }  // namespace penumbra::afsm

@@ -85,8 +85,9 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 }
 
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
-               const SampleTable& S, TestKind kind, double wx, double wy, std::vector<std::uint64_t>& maskBits,
-               int wordsPerPixel, PairCounts& counts, std::vector<float>* testsPerPixel) {
+               const SampleTable& S, TestKind kind, double wx, double wy, std::span<std::uint64_t> masks,
+               int wordsPerMask, PairCounts& counts, std::vector<float>* testsPerPixel) {
+  const std::span<const Receiver> receivers = grid.cells.entries();
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
   PerThread<PairCounts> tally;
@@ -94,9 +95,8 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       [&] { return std::vector<std::uint64_t>(static_cast<std::size_t>(S.words) * 4); });
   tally.prepare();
   scratchOf.prepare();
-  auto maskOf = [&](std::uint32_t pixel) {
-    return std::span<std::uint64_t>(maskBits.data() + static_cast<std::size_t>(pixel) * wordsPerPixel,
-                                    static_cast<std::size_t>(wordsPerPixel));
+  auto maskOf = [&](std::size_t entry) {
+    return std::span<std::uint64_t>(masks.data() + entry * wordsPerMask, static_cast<std::size_t>(wordsPerMask));
   };
   // One task per tile: each receiver belongs to one tile, so each mask is written
   // by one task.
@@ -116,7 +116,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       const int y0 = std::max(cy0, grid.cellY(tb0)), y1 = std::min(cy1 - 1, grid.cellY(tb1));
       for (int cy = y0; cy <= y1; ++cy)
         for (int cx = x0; cx <= x1; ++cx)
-          for (const Receiver& rc : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) {
+          for (std::size_t e = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx),
+                           e1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx + 1);
+               e < e1; ++e) {
+            const Receiver& rc = receivers[e];
             if (rc.o.z <= T.zmin) continue;  // in front of the whole triangle
             // The influence region for this receiver's own depth (the tile used its
             // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
@@ -136,7 +139,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
                 continue;
               }
             }
-            const std::span<std::uint64_t> mask = maskOf(rc.pixel);
+            const std::span<std::uint64_t> mask = maskOf(e);
             if (allSamplesSet(S, mask)) {
               ++k.fullSkips;
               continue;

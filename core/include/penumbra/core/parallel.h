@@ -78,7 +78,10 @@ void parallelFor(std::size_t begin, std::size_t end, std::size_t grain, Body&& b
 /// One T per worker slot. Call prepare() (on the owning thread, outside parallel
 /// code) before each parallel stage; local() then returns the calling worker's
 /// value, created from the factory on first use. Values persist across stages, so
-/// scratch buffers are allocated once.
+/// scratch buffers are allocated once. Each slot has cache lines of its own: with
+/// adjacent slots, two workers incrementing their own counters kept taking one line
+/// from each other (false sharing), which made that increment the costliest
+/// instruction of afsm's test loop.
 template <typename T>
 class PerThread {
  public:
@@ -92,24 +95,27 @@ class PerThread {
   T& local() {
     const auto s = static_cast<std::size_t>(currentThreadSlot());
     PENUMBRA_CHECK(s < slots_.size(), "thread slot ", s, " of ", slots_.size(), ": PerThread::prepare() not called");
-    if (!slots_[s]) slots_[s].emplace(make_());
-    return *slots_[s];
+    if (!slots_[s].value) slots_[s].value.emplace(make_());
+    return *slots_[s].value;
   }
   /// Visits every value created so far, in slot order.
   template <typename Fn>
   void forEach(Fn&& fn) {
     for (auto& v : slots_)
-      if (v) fn(*v);
+      if (v.value) fn(*v.value);
   }
   template <typename Fn>
   void forEach(Fn&& fn) const {
     for (const auto& v : slots_)
-      if (v) fn(*v);
+      if (v.value) fn(*v.value);
   }
 
  private:
+  struct alignas(64) Slot {
+    std::optional<T> value;
+  };
   std::function<T()> make_;
-  std::vector<std::optional<T>> slots_;
+  std::vector<Slot> slots_;
 };
 
 /// Distributes entries into `numBins` bins keeping submission order: every bin lists
@@ -169,6 +175,9 @@ class OrderedBins {
   [[nodiscard]] std::span<const Entry> bin(std::size_t b) const {
     return {entries_.data() + starts_[b], static_cast<std::size_t>(starts_[b + 1] - starts_[b])};
   }
+  /// Every entry, bin after bin: bin(b) is entries()[binStart(b), binStart(b + 1)).
+  [[nodiscard]] std::span<const Entry> entries() const { return entries_; }
+  [[nodiscard]] std::size_t binStart(std::size_t b) const { return starts_[b]; }
   [[nodiscard]] std::size_t numBins() const { return numBins_; }
   /// Entries over all bins.
   [[nodiscard]] std::size_t size() const { return entries_.size(); }
