@@ -245,15 +245,30 @@ class Afsm final : public MaplessShadowAlgorithm {
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
     // as the reference's).
+    // Most receivers face the whole light, so the per-sample rule is skipped when the
+    // box of the light's samples lies above the receiver's tangent plane by more than
+    // the rule's float rounding could reach (a relative 1e-5 of its terms, against
+    // about 3e-7 for the rule's five roundings): then every sample passes the rule.
     const std::span<const Receiver> receivers = grid.cells.entries();
     passMasks_.resize(receivers.size() * words);
+    glm::dvec3 sLo(1e300), sHi(-1e300);
+    for (int i = 0; i < S_.n; ++i) {
+      const glm::dvec3 q(world_.x[i], world_.y[i], world_.z[i]);
+      sLo = glm::min(sLo, q);
+      sHi = glm::max(sHi, q);
+    }
+    const glm::dvec3 sMid = 0.5 * (sLo + sHi), sHalf = 0.5 * (sHi - sLo), sMag = glm::max(glm::abs(sLo), glm::abs(sHi));
     parallelFor(0, receivers.size(), 1024, [&](std::size_t e) {
       const ViewSample& s = in.view.samples[receivers[e].pixel];
       const std::span<std::uint64_t> m(passMasks_.data() + e * words, static_cast<std::size_t>(words));
       std::fill(m.begin(), m.end(), 0ull);
       // Directions are points at infinity: the horizon rule's p is 0 (core/sampling.h).
-      horizonMask(s.wsGeomNormal, dirs_ ? glm::vec3(0.0f) : s.wsPos, world_.x.data(), world_.y.data(), world_.z.data(),
-                  S_.n, m);
+      const glm::vec3 p = dirs_ ? glm::vec3(0.0f) : s.wsPos;
+      const glm::dvec3 n(s.wsGeomNormal), dp(p);
+      const glm::dvec3 an = glm::abs(n);
+      const double lowest = glm::dot(n, sMid - dp) - glm::dot(an, sHalf);
+      if (lowest > 1e-5 * glm::dot(an, sMag + glm::abs(dp))) return;  // every sample above the horizon
+      horizonMask(s.wsGeomNormal, p, world_.x.data(), world_.y.data(), world_.z.data(), S_.n, m);
     });
     counts_.listMs += watch.ms();
 
