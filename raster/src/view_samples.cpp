@@ -13,6 +13,7 @@ struct TriTerms {
   std::uint32_t objectId = kNoObject;
   glm::dvec3 p0, e1, e2, ng;
   double ngLen = 0.0;
+  bool degenerate = false;  // no area in world space: ng is undefined
   glm::dvec3 n0, n1, n2;
   bool haveVertexNormals = false;
 
@@ -25,7 +26,12 @@ struct TriTerms {
     e2 = glm::dvec3(world.wsPositions[idx.z]) - p0;
     ng = glm::cross(e1, e2);
     ngLen = glm::length(ng);
-    ng /= ngLen;
+    // A triangle with no area in world space (collinear vertices) can still cover
+    // pixels: its projection is snapped to the pixel grid after rounding (a fuzz
+    // finding: its NaN normal reached the ray-origin offset). It has no plane;
+    // sampleFromTerms places its samples at the rasterized depth, facing the eye.
+    degenerate = !(ngLen > 0.0) || !std::isfinite(ngLen);
+    ng = degenerate ? glm::dvec3(0.0) : ng / ngLen;
     n0 = glm::dvec3(world.wsNormals[idx.x]);
     n1 = glm::dvec3(world.wsNormals[idx.y]);
     n2 = glm::dvec3(world.wsNormals[idx.z]);
@@ -39,6 +45,17 @@ ViewSample sampleFromTerms(const RasterView& camera, const TriTerms& T, int px, 
   ViewSample s;
   s.triId = T.tri;
   s.objectId = T.objectId;
+  if (T.degenerate) {
+    const double depth = camera.viewDepthAt(px + 0.5, py + 0.5, reversedDepth);
+    const glm::dvec3 wsPos = ray.origin + ray.dir * (depth / glm::dot(ray.dir, camera.basis.forward));
+    s.wsPos = glm::vec3(wsPos);
+    s.viewDepth = static_cast<float>(camera.viewDepth(wsPos));
+    const glm::dvec3 toEye =
+        camera.kind == ProjectionKind::Perspective ? camera.wsEye - wsPos : -camera.basis.forward;
+    const double len = glm::length(toEye);
+    s.wsGeomNormal = s.wsNormal = len > 0.0 ? glm::vec3(toEye / len) : glm::vec3(-camera.basis.forward);
+    return s;
+  }
   // Ray-plane intersection, barycentrics from the plane point (Moller-Trumbore form).
   const glm::dvec3 pv = glm::cross(ray.dir, T.e2);
   const double det = glm::dot(T.e1, pv);

@@ -234,6 +234,36 @@ TEST(DirectionalView, HoldsEveryFocusPointAndEveryCasterTowardsTheLight) {
   }
 }
 
+// Found by fuzzing: a triangle with collinear vertices has no plane, yet after the
+// projection's rounding it can cover pixels; its normal was 0/0 and the NaN reached
+// the ray-origin offset (undefined float-to-int conversion). Its samples lie on the
+// pixel's ray at the rasterized depth and face the eye.
+TEST(ViewSamples, ATriangleWithoutAreaGivesAFiniteSampleFacingTheEye) {
+  const RasterView cam = perspectiveView(64);
+  WorldGeometry w;
+  // Exactly collinear in float (every coordinate and sum is exact), in view.
+  const glm::vec3 p0(0.75f, -0.75f, 5.0f), d(0.125f, 0.0625f, 0.0f);
+  w.wsPositions = {p0, p0 + d, p0 + 2.0f * d};
+  w.triangles.push_back({0, 1, 2});
+  w.triObject.push_back(0);
+  w.wsNormals.assign(3, glm::vec3(0.0f));
+  const glm::dvec3 ss = cam.project(glm::dvec3(p0 + d));
+  ASSERT_TRUE(ss.x > 0 && ss.x < 64 && ss.y > 0 && ss.y < 64 && ss.z > 0) << ss.x << " " << ss.y << " " << ss.z;
+  const double depth = ss.z;
+  const ViewSample s = computeViewSample(cam, w, 0, static_cast<int>(ss.x), static_cast<int>(ss.y),
+                                         static_cast<float>(cam.nearPlane / depth));
+  for (int a = 0; a < 3; ++a) {
+    ASSERT_TRUE(std::isfinite(s.wsPos[a])) << a;
+    ASSERT_TRUE(std::isfinite(s.wsGeomNormal[a])) << a;
+    ASSERT_TRUE(std::isfinite(s.wsNormal[a])) << a;
+  }
+  EXPECT_NEAR(s.viewDepth, depth, 1e-5 * depth);
+  EXPECT_NEAR(glm::length(s.wsGeomNormal), 1.0f, 1e-6f);
+  const glm::dvec3 toEye = cam.wsEye - glm::dvec3(s.wsPos);
+  EXPECT_NEAR(glm::dot(glm::dvec3(s.wsGeomNormal), toEye / glm::length(toEye)), 1.0, 1e-6);
+  EXPECT_EQ(s.wsNormal, s.wsGeomNormal);
+}
+
 TEST(TexelFootprint, IsTheTexelOverThePixelSizeOnAFacingPlane) {
   // Camera straight above a floor at height 4, map straight down (orthographic): at
   // the image centre a pixel covers 2 h tan(fov/2) / W of floor, a texel 2 hw / Wm.
