@@ -6,7 +6,9 @@
 //   ./build/bench/bench_raster --benchmark_filter=LightDepth/bunny --benchmark_repetitions=5
 //
 // BM_LightDepthTwoLayers is the same light pass with the second depth layer
-// (RasterConfig::secondDepth) that mid-point shadow maps read.
+// (RasterConfig::secondDepth) that mid-point shadow maps read. BM_LightDepthTorus
+// is the light pass over one torus tessellated into 100k to 1M triangles, for the
+// growth of its cost in triangles at a fixed fill.
 //
 // Counters: tris/s (triangles submitted per second) and px/s (image pixels per
 // second). Buffers are reused across iterations exactly as across frames, so the
@@ -15,6 +17,7 @@
 
 #include "penumbra/core/parallel.h"
 
+#include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
@@ -95,6 +98,63 @@ void BM_ViewSamples(benchmark::State& state) {
   state.SetLabel(L.label + " 1280x720");
 }
 
+/// A torus (major radius 1, minor 0.35, centred at the origin in the y = 0 plane)
+/// of `segments` x `segments` quads, two triangles each: the same shape, and so the
+/// same fill, at every density.
+WorldGeometry tessellatedTorus(int segments) {
+  WorldGeometry w;
+  constexpr double kMajor = 1.0, kMinor = 0.35, kTwoPi = 6.283185307179586;
+  const int n = segments;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double u = kTwoPi * i / n, v = kTwoPi * j / n;
+      const double ring = kMajor + kMinor * std::cos(v);
+      w.wsPositions.emplace_back(ring * std::cos(u), kMinor * std::sin(v), ring * std::sin(u));
+    }
+  auto at = [n](int i, int j) { return static_cast<std::uint32_t>((i % n) * n + (j % n)); };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      w.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      w.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  w.wsNormals.assign(w.wsPositions.size(), glm::vec3(0.0f));
+  w.triObject.assign(w.triangles.size(), 0u);
+  w.boundsMin = glm::vec3(-1.35f, -0.35f, -1.35f);
+  w.boundsMax = glm::vec3(1.35f, 0.35f, 1.35f);
+  return w;
+}
+
+/// The light pass over tessellated tori of about 100k to 1M triangles (issue 10:
+/// "the cost grows linearly in triangles"): a 2048^2 perspective map from above and
+/// to the side, the torus filling about 40% of it at every density.
+void BM_LightDepthTorus(benchmark::State& state) {
+  const int segments = static_cast<int>(state.range(0)), tile = static_cast<int>(state.range(1));
+  const int threads = static_cast<int>(state.range(2));
+  const WorldGeometry world = tessellatedTorus(segments);
+  RasterView light;
+  light.wsEye = {0.8, 3.0, 1.2};
+  light.basis = makeBasis(glm::dvec3(0.0) - light.wsEye, {0, 1, 0});
+  light.width = light.height = 2048;
+  light.tanHalfX = light.tanHalfY = std::tan(glm::radians(30.0));
+  light.nearPlane = 0.5;
+  ThreadPool arena(threads);
+  TileRasterizer r;
+  LightDepthMap map;
+  const RasterConfig cfg{tile, CullMode::None, false};
+  arena.execute([&] { renderLightMap(r, light, world, cfg, map); });
+  for (auto _ : state) {
+    arena.execute([&] { renderLightMap(r, light, world, cfg, map); });
+    benchmark::DoNotOptimize(map.lsDepth.data());
+    benchmark::ClobberMemory();
+  }
+  setCounters(state, r.stats(), light.width, light.height);
+  std::size_t covered = 0;
+  for (float d : map.lsDepth) covered += d < std::numeric_limits<float>::infinity();
+  state.counters["covered"] = static_cast<double>(covered) / map.lsDepth.size();
+  state.counters["triangles"] = static_cast<double>(world.triangles.size());
+  state.SetLabel("torus " + std::to_string(world.triangles.size()) + " triangles 2048^2");
+}
+
 void rasterArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "tile", "threads"});
   for (int s = 0; s < bench::kNumCases; ++s)
@@ -106,6 +166,12 @@ void rasterArgs(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_LightDepth)->Apply(rasterArgs);
 BENCHMARK(BM_LightDepthTwoLayers)->Apply(rasterArgs);
 BENCHMARK(BM_ViewSamples)->Apply(rasterArgs);
+// 224, 316, 447, 548 and 707 segments: 100k, 200k, 400k, 600k and 1M triangles.
+BENCHMARK(BM_LightDepthTorus)
+    ->ArgNames({"segments", "tile", "threads"})
+    ->ArgsProduct({{224, 316, 447, 548, 707}, {32, 256}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace penumbra
