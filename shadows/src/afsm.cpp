@@ -80,8 +80,8 @@ class Afsm final : public MaplessShadowAlgorithm {
     // entries.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
     return {0, false, p_.dumpMasks ? words : 0,
-            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (2 * sizeof(Receiver) + 8) * ctx.pixels() + (sizeof(TriLS) + 48) * ctx.triangles +
-                (std::uint64_t(1) << 24)};
+            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (2 * sizeof(Receiver) + 8) * ctx.pixels() +
+                (sizeof(TriLS) + 48) * ctx.triangles + (std::uint64_t(1) << 24)};
   }
   struct Params {
     LightSampleSettings samples;
@@ -244,11 +244,11 @@ class Afsm final : public MaplessShadowAlgorithm {
                                                             static_cast<double>(pixels.size() * sizeof(std::uint32_t)));
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
-    // as the reference's).
-    // Most receivers face the whole light, so the per-sample rule is skipped when the
-    // box of the light's samples lies above the receiver's tangent plane by more than
-    // the rule's float rounding could reach (a relative 1e-5 of its terms, against
-    // about 3e-7 for the rule's five roundings): then every sample passes the rule.
+    // as the reference's). Most receivers face the whole light, so the per-sample
+    // rule is skipped when the box of the light's samples lies above the receiver's
+    // tangent plane by more than the rule's float rounding could reach (a relative
+    // 1e-5 of its terms, against about 3e-7 for the rule's five roundings): then every
+    // sample passes the rule.
     const std::span<const Receiver> receivers = grid.cells.entries();
     passMasks_.resize(receivers.size() * words);
     glm::dvec3 sLo(1e300), sHi(-1e300);

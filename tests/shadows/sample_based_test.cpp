@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -77,6 +78,38 @@ TEST(SampleBased, AfsmAgreesWithTheReferenceSampleBySample) {
     EXPECT_GE(exact.fraction, 0.999);
     EXPECT_GE(lut.fraction, 0.99);
   }
+}
+
+// A light standing on the floor, partly below its plane, and nothing else: every
+// mask, whose bits are the samples below the receiver's horizon, must be the
+// reference's bit for bit. (afsm skips the per-sample horizon rule for receivers whose
+// tangent plane has the box of all light samples above it beyond a rounding margin.
+// This test does not isolate that shortcut: for a receiver on the floor, a sample
+// below the floor's plane is also blocked by the floor itself in afsm's triangle
+// tests, so a shortcut that dropped horizon bits here would be hidden. Its exactness
+// rests on the margin argument in afsm.cpp.)
+TEST(SampleBased, MasksAreTheReferencesBitForBitWhenTheLightStraddlesTheFloorsPlane) {
+  const Scene scene = parseScene(R"({
+    "camera": {"position": [0, 3, 6], "look_at": [0, 0, 0], "fov_y_deg": 50, "resolution": [160, 120]},
+    "objects": [
+      {"name": "floor", "primitive": "plane", "size": [8, 8], "receiver": true}
+    ],
+    "lights": [{"name": "low", "type": "rect", "position": [0.3, 0.2, -1.5], "look_at": [0.3, 0.0, 3.0],
+                "size": [2.0, 1.2], "intensity": 1.0, "map": {"resolution": 512, "fov_deg": 150}}]
+  })", "straddle.json");
+  const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
+  const Rendered a = run(scene, "afsm", {{"samples", "256"}}, 160);
+  std::size_t partial = 0;
+  for (std::size_t p = 0; p < ref.covered.size(); ++p) {
+    if (!ref.covered[p]) continue;
+    int below = 0;
+    for (int w = 0; w < ref.masks.wordsPerPixel; ++w) {
+      ASSERT_EQ(a.masks.pixel(p)[w], ref.masks.pixel(p)[w]) << "pixel " << p << " word " << w;
+      below += std::popcount(ref.masks.pixel(p)[w]);
+    }
+    partial += below > 0 && below < 256;
+  }
+  EXPECT_GT(partial, 1000u);  // the light does straddle the floor's plane
 }
 
 TEST(SampleBased, HardAfsmIsTheOneRayReference) {
