@@ -80,8 +80,8 @@ GLuint compile(GLenum type, const char* src) {
   return s;
 }
 
-/// Column-major GL matrix: our light view, with GL's eye space (-z forward) and a
-/// finite far plane enclosing the scene.
+/// Column-major GL matrix of a perspective view (the light's, or the camera's), with
+/// GL's eye space (-z forward) and a finite far plane enclosing the scene.
 std::vector<float> lightMatrix(const penumbra::RasterView& v, double farPlane) {
   const double n = v.nearPlane, f = farPlane;
   const glm::dvec3 r = v.basis.right, u = v.basis.up, b = -v.basis.forward, e = v.wsEye;
@@ -174,6 +174,161 @@ void BM_LlvmpipeLightDepth(benchmark::State& state) {
 }
 
 BENCHMARK(BM_LlvmpipeLightDepth)->ArgName("scene")->DenseRange(0, penumbra::bench::kNumCases - 1)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+GLuint link(const char* vs, const char* fs) {
+  const GLuint prog = glCreateProgram();
+  glAttachShader(prog, compile(GL_VERTEX_SHADER, vs));
+  glAttachShader(prog, compile(GL_FRAGMENT_SHADER, fs));
+  glLinkProgram(prog);
+  GLint ok = 0;
+  glGetProgramiv(prog, GL_LINK_STATUS, &ok);
+  return ok ? prog : 0;
+}
+
+/// A whole PCF frame, for issue 13's "a PCSS frame is faster than llvmpipe's PCF 5x5
+/// frame": the same 2048^2 depth pass as BM_LlvmpipeLightDepth, then the camera pass
+/// at the scene's 1280 x 720 with a fragment shader that takes 5 x 5 taps of the map
+/// through a sampler2DShadow with linear filtering (each tap a bilinear 2 x 2 compare,
+/// as Penumbra's `pcf` taps are) and shades Lambert from the light with the face
+/// normal (from derivatives), into an RGBA8 target; glFinish ends the iteration.
+/// Counter `shadowed`: the fraction of covered pixels with visibility below 0.5, a
+/// sanity check that the map was sampled where the shadows are.
+void BM_LlvmpipePcfFrame(benchmark::State& state) {
+  GlContext& c = gl();
+  if (!c.error.empty()) {
+    state.SkipWithError(c.error.c_str());
+    return;
+  }
+  const auto& s = benchScene(static_cast<int>(state.range(0)));
+  const int size = s.light.width, cw = s.camera.width, ch = s.camera.height;
+
+  GLuint vao, vbo, ibo, tex, lightFbo, camFbo, rb[2];
+  glGenVertexArrays(1, &vao);
+  glBindVertexArray(vao);
+  glGenBuffers(1, &vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, vbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.wsPositions.size() * sizeof(glm::vec3)),
+               s.world.wsPositions.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &ibo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.triangles.size() * sizeof(glm::uvec3)),
+               s.world.triangles.data(), GL_STATIC_DRAW);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
+
+  glGenTextures(1, &tex);
+  glBindTexture(GL_TEXTURE_2D, tex);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+  glGenFramebuffers(1, &lightFbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, lightFbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, tex, 0);
+  glDrawBuffer(GL_NONE);
+  glReadBuffer(GL_NONE);
+  const bool lightOk = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  glGenFramebuffers(1, &camFbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, camFbo);
+  glGenRenderbuffers(2, rb);
+  glBindRenderbuffer(GL_RENDERBUFFER, rb[0]);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, cw, ch);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb[0]);
+  glBindRenderbuffer(GL_RENDERBUFFER, rb[1]);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, cw, ch);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb[1]);
+  if (!lightOk || glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    state.SkipWithError("incomplete framebuffer");
+    return;
+  }
+  const GLuint depthProg = link("#version 330 core\nlayout(location=0) in vec3 p;\n"
+                                "uniform mat4 m;\nvoid main(){gl_Position=m*vec4(p,1.0);}\n",
+                                "#version 330 core\nvoid main(){}\n");
+  const GLuint pcfProg = link(
+      "#version 330 core\nlayout(location=0) in vec3 p;\nuniform mat4 m;\nout vec3 wsPos;\n"
+      "void main(){wsPos=p;gl_Position=m*vec4(p,1.0);}\n",
+      "#version 330 core\nin vec3 wsPos;\nuniform mat4 lightM;\nuniform sampler2DShadow map;\n"
+      "uniform vec3 lightPos;\nuniform float texel;\nuniform float bias;\nout vec4 color;\n"
+      "void main(){\n"
+      "  vec3 n=normalize(cross(dFdx(wsPos),dFdy(wsPos)));\n"
+      "  vec4 lc=lightM*vec4(wsPos,1.0);\n"
+      "  vec3 q=lc.xyz/lc.w*0.5+0.5;\n"
+      "  float v=0.0;\n"
+      "  for(int j=-2;j<=2;++j) for(int i=-2;i<=2;++i) v+=texture(map,vec3(q.xy+vec2(i,j)*texel,q.z-bias));\n"
+      "  v/=25.0;\n"
+      "  float ndl=abs(dot(n,normalize(lightPos-wsPos)));\n"
+      "  color=vec4(vec3(0.08+0.92*ndl*v),v);\n"
+      "}\n");
+  if (!depthProg || !pcfProg) {
+    state.SkipWithError("shader program does not link");
+    return;
+  }
+  const double lightFar = 4.0 * s.world.diameter() + glm::length(s.light.wsEye);
+  const double camFar = 4.0 * s.world.diameter() + glm::length(s.camera.wsEye);
+  const std::vector<float> lightM = lightMatrix(s.light, lightFar), camM = lightMatrix(s.camera, camFar);
+  glUseProgram(depthProg);
+  glUniformMatrix4fv(glGetUniformLocation(depthProg, "m"), 1, GL_FALSE, lightM.data());
+  glUseProgram(pcfProg);
+  glUniformMatrix4fv(glGetUniformLocation(pcfProg, "m"), 1, GL_FALSE, camM.data());
+  glUniformMatrix4fv(glGetUniformLocation(pcfProg, "lightM"), 1, GL_FALSE, lightM.data());
+  glUniform1i(glGetUniformLocation(pcfProg, "map"), 0);
+  glUniform3f(glGetUniformLocation(pcfProg, "lightPos"), static_cast<float>(s.light.wsEye.x),
+              static_cast<float>(s.light.wsEye.y), static_cast<float>(s.light.wsEye.z));
+  glUniform1f(glGetUniformLocation(pcfProg, "texel"), 1.0f / static_cast<float>(size));
+  // A constant window-space depth bias: 5e-6 gives 4.8% of the covered pixels V < 0.5,
+  // against 5.0% for Penumbra's pcf 5x5 (2e-4 under-shadowed, 2.4%; 0 is acne, 50%).
+  glUniform1f(glGetUniformLocation(pcfProg, "bias"), 5e-6f);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  const GLsizei count = static_cast<GLsizei>(s.world.triangles.size() * 3);
+  auto frame = [&] {
+    glBindFramebuffer(GL_FRAMEBUFFER, lightFbo);
+    glViewport(0, 0, size, size);
+    glUseProgram(depthProg);
+    glBindTexture(GL_TEXTURE_2D, 0);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
+    glBindFramebuffer(GL_FRAMEBUFFER, camFbo);
+    glViewport(0, 0, cw, ch);
+    glUseProgram(pcfProg);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, tex);
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
+    glFinish();
+  };
+  frame();  // warm-up: shader compilation and first-touch allocation
+  for (auto _ : state) frame();
+
+  std::vector<std::uint8_t> rgba(static_cast<std::size_t>(cw) * ch * 4);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, camFbo);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, cw, ch, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+  std::size_t covered = 0, shadowed = 0;
+  for (std::size_t i = 0; i < rgba.size(); i += 4) {
+    if (rgba[i] == 0) continue;  // cleared: no surface (every surface is at least 0.08)
+    ++covered;
+    shadowed += rgba[i + 3] < 128;
+  }
+  state.counters["covered"] = static_cast<double>(covered) / (static_cast<double>(cw) * ch);
+  state.counters["shadowed"] = covered ? static_cast<double>(shadowed) / static_cast<double>(covered) : 0.0;
+  state.SetLabel(s.label + " PCF 5x5 frame " + std::to_string(cw) + "x" + std::to_string(ch) + ", 2048^2 " + c.renderer);
+  glDeleteFramebuffers(1, &lightFbo);
+  glDeleteFramebuffers(1, &camFbo);
+  glDeleteRenderbuffers(2, rb);
+  glDeleteTextures(1, &tex);
+  glDeleteBuffers(1, &vbo);
+  glDeleteBuffers(1, &ibo);
+  glDeleteVertexArrays(1, &vao);
+  glDeleteProgram(depthProg);
+  glDeleteProgram(pcfProg);
+}
+
+BENCHMARK(BM_LlvmpipePcfFrame)->ArgName("scene")->Arg(0)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

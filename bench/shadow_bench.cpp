@@ -19,6 +19,9 @@
 //
 //   ./build/bench/bench_shadows --benchmark_filter=WarpedFrame --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true   (one line)
+//
+// BM_BunnyFrame: whole frames of mobile_bunny with pcss and with pcf 5x5, against
+// bench_llvmpipe's BM_LlvmpipePcfFrame.
 #include <benchmark/benchmark.h>
 
 #include "penumbra/core/parallel.h"
@@ -138,6 +141,41 @@ void warpedArgs(benchmark::internal::Benchmark* b) {
   b->UseRealTime()->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_WarpedFrame)->Apply(warpedArgs);
+
+/// Whole frames of the mobile bunny (1280 x 720 camera, 2048^2 map, 2 threads, tile
+/// 32, warm): world build, view pass, light pass, the algorithm and shading, as
+/// FrameRenderer runs them; the benchmark time is the frame's total. For issue 13's
+/// "a whole PCSS frame is faster than llvmpipe's PCF 5x5 frame of the same scene"
+/// (bench_llvmpipe's BM_LlvmpipePcfFrame), with Penumbra's own PCF 5x5 frame beside it.
+/// Counter `shadowed`: the fraction of covered pixels with V < 0.5 (compare with the
+/// llvmpipe frame's).
+void BM_BunnyFrame(benchmark::State& state) {
+  static const Case kFrames[] = {{"pcss 7x7 search, 5x5 pcf", "pcss", {}}, {"pcf 5x5", "pcf", {{"taps", "5"}}}};
+  const Case& c = kFrames[state.range(0)];
+  const Scene& scene = bench::benchFileScene(0);
+  ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
+  FrameRenderer r(bench::benchOptions(2));
+  (void)r.render(scene, 0, *a.algorithm);  // warm-up
+  const FrameOutput* f = nullptr;
+  for (auto _ : state) {
+    f = &r.render(scene, 0, *a.algorithm);
+    benchmark::DoNotOptimize(f->lights[0].visibility.data());
+  }
+  state.counters["view_ms"] = f->timings.viewRaster;
+  state.counters["raster_ms"] = f->timings.lightRaster;
+  state.counters["build_ms"] = f->timings.mapBuild;
+  state.counters["shadow_ms"] = f->timings.shadow;
+  state.counters["shade_ms"] = f->timings.shade;
+  std::size_t covered = 0, shadowed = 0;
+  for (std::size_t p = 0; p < f->view.samples.size(); ++p) {
+    if (!f->view.samples[p].covered()) continue;
+    ++covered;
+    shadowed += f->lights[0].visibility[p] < 0.5f;
+  }
+  state.counters["shadowed"] = covered ? static_cast<double>(shadowed) / static_cast<double>(covered) : 0.0;
+  state.SetLabel(std::string("mobile_bunny frame ") + c.label);
+}
+BENCHMARK(BM_BunnyFrame)->ArgName("case")->DenseRange(0, 1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace penumbra
