@@ -279,7 +279,21 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       std::string_view line = head.substr(pos, eol - pos);
       pos = eol + 1;
       if (const auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+      const bool first = t.empty();
       for (auto& tok : tokens(line)) t.push_back(std::move(tok));
+      // A count glued to the magic ("OFF444...") is read as the first count by
+      // assimp, which then reserved memory for it (a fuzz finding: 4 GB and a
+      // timeout from a 255-byte file), so it is split off and checked here too.
+      if (first && !t.empty() && !isOffMagic(t[0])) {
+        std::string upper = t[0];
+        for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+        const std::size_t off = upper.find("OFF");
+        if (off != std::string::npos && off <= 6 && isOffMagic(upper.substr(0, off + 3))) {
+          std::string rest = t[0].substr(off + 3);
+          t[0].resize(off + 3);
+          t.insert(t.begin() + 1, std::move(rest));
+        }
+      }
       if (!t.empty() && !isOffMagic(t[0])) break;
     }
     if (!t.empty() && isOffMagic(t[0])) {

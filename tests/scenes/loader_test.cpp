@@ -222,6 +222,9 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
       // count it reads is on the line after the comment.
       {"nul_in_comment.ply", "ply\nformat ascii 1.0\ncomment a\0b\nelement vertex 300000000\n"s + tail},
       {"off_one_line.txt", "OFF 200000000 1 0\n0 0 0\n"},
+      // A count glued to the magic is a count for assimp (a fuzz finding: 4 GB reserved).
+      {"off_glued.off", "OFF4444444444444444\n# cube\n8 6 12\n0 0 0\n"},
+      {"coff_glued.off", "COFF300000000 1 0\n0 0 0\n"},
       {"off_comments.off", "# a comment\n\nOFF\n# another\n100000000 100000000 0\n0 0 0\n"},
   };
   for (const auto& [name, content] : files) {
