@@ -12,6 +12,7 @@
 #include <string_view>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <memory>
 
@@ -20,6 +21,7 @@
 #include "penumbra/core/error.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/core/memory.h"
+#include "ply_data.h"
 
 // Debian's assimp is built with ASSIMP_BUILD_DEBUG: its ai_assert checks abort the
 // process on inputs its importers do not expect (fuzzing found a 345-byte binary PLY
@@ -133,14 +135,6 @@ std::optional<std::uint64_t> parseCount(const std::string& s) {
   return v;
 }
 
-/// Bytes of one PLY scalar type, 0 if unknown.
-int plyTypeBytes(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
 
 bool isOffMagic(const std::string& t) {
   // [ST][C][N][4]OFF, as Geomview's OFF format (and assimp's loader) spell it.
@@ -231,6 +225,7 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         if (t.size() < 2 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
           fileError(name, where, "malformed PLY header: unknown format line");
         h.binary = t[1] != "ascii";
+        h.bigEndian = t[1] == "binary_big_endian";
         sawFormat = true;
       } else if (t[0] == "element") {
         closeElement();
@@ -240,24 +235,41 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         // A second element of the same name corrupted assimp's heap (fuzz/regressions/mesh).
         if (!elementNames.insert(t[1]).second)
           fileError(name, where, "malformed PLY header: element '", printable(t[1]), "' declared twice");
+        // assimp reads the count as a 32-bit unsigned integer (wrapping above it), and
+        // takes the word after "element TextureFile" as a file name, not a count: either
+        // would give it another layout than the one checked here.
+        if (*c > 0xffffffffu)
+          fileError(name, where, "malformed PLY header: element count ", *c, " is above 2^32 - 1");
+        if (t[1] == "TextureFile")
+          fileError(name, where, "unsupported PLY header: an element named 'TextureFile'");
         element = t[1];
         count = *c;
         minBytes = 0;
+        h.plyElements.push_back({element, count, {}});
       } else if (t[0] == "property") {
         if (element.empty()) fileError(name, where, "malformed PLY header: property before any element");
         if (t.size() >= 2 && t[1] == "list") {
-          if (t.size() != 5 || plyTypeBytes(t[2]) == 0 || plyTypeBytes(t[3]) == 0)
+          if (t.size() != 5 || ply::typeBytes(t[2]) == 0 || ply::typeBytes(t[3]) == 0)
             fileError(name, where, "malformed PLY header: expected 'property list <count type> <item type> <name>'");
-          minBytes += h.binary ? static_cast<std::uint64_t>(plyTypeBytes(t[2])) : 2;  // the count; items may be 0
+          // The PLY format counts lists with an integer type. assimp would also take a
+          // float count and convert it: a binary float count of 5e8 made it reserve 4 GB
+          // for one list (fuzz finding, fuzz/regressions/mesh).
+          if (t[2].find("float") != std::string::npos || t[2] == "double")
+            fileError(name, where, "malformed PLY header: list count type '", t[2], "' is not an integer type");
+          minBytes += h.binary ? static_cast<std::uint64_t>(ply::typeBytes(t[2])) : 2;  // the count; items may be 0
+          h.plyElements.back().properties.push_back({t[2], t[3], t[4]});
         } else {
-          if (t.size() != 3 || plyTypeBytes(t[1]) == 0)
+          if (t.size() != 3 || ply::typeBytes(t[1]) == 0)
             fileError(name, where, "malformed PLY header: expected 'property <type> <name>'");
-          minBytes += h.binary ? static_cast<std::uint64_t>(plyTypeBytes(t[1])) : 2;  // "0 "
+          minBytes += h.binary ? static_cast<std::uint64_t>(ply::typeBytes(t[1])) : 2;  // "0 "
+          h.plyElements.back().properties.push_back({"", t[1], t[2]});
         }
       } else if (t[0] == "end_header") {
         closeElement();
         ended = true;
         h.headerBytes = pos + 1;  // past its line end
+        h.headerLines = static_cast<std::uint64_t>(
+            std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(std::min(h.headerBytes, head.size())), '\n'));
         break;
       } else {
         // The PLY header has no other keywords; assimp skipped unknown lines, which let
@@ -374,6 +386,32 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
               header.format == MeshHeader::Format::Other ? "size" : "header", "), above the memory limit max_memory=",
               formatBytes(limit));
 
+  // The file's bytes: hashed for studies (they key their cells on it) and, for a PLY,
+  // checked and given to assimp from memory.
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    if (in.bad()) fileError(p, "", "mesh file could not be read");
+  }
+  const std::uint64_t contentHash = fnv1a64(bytes.data(), bytes.size(), kFnvOffset);
+  std::string canonicalPly;
+  if (header.format == MeshHeader::Format::Ply) {
+    // assimp reads the canonical header (ply_data.h) followed by the file's data, and
+    // the check walks exactly those bytes. An ASCII file's last line gets the line
+    // end assimp needs to see where its last value stops (without one, assimp's line
+    // buffer carries stale bytes of the line before).
+    canonicalPly = ply::canonicalHeader(header);
+    const std::size_t dataBegin = canonicalPly.size();
+    canonicalPly.append(bytes, std::min<std::size_t>(header.headerBytes, bytes.size()));
+    if (!header.binary && canonicalPly.size() > dataBegin) {
+      const char last = canonicalPly.back();
+      if (last != '\n' && last != '\r' && last != '\0' && last != '\f') canonicalPly += '\n';
+    }
+    ply::checkData(std::string_view(canonicalPly).substr(dataBegin), header, p);
+  }
+  bytes = std::string();
+
   Assimp::Importer importer;
   // Points and lines are removed so only triangles (and polygons, triangulated)
   // remain. Normals are never generated: a mesh without them uses face normals.
@@ -383,10 +421,13 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
                          aiProcess_ValidateDataStructure;
   const aiScene* scene = nullptr;
   try {
-    scene = importer.ReadFile(p, flags);
+    scene = header.format == MeshHeader::Format::Ply
+                ? importer.ReadFileFromMemory(canonicalPly.data(), canonicalPly.size(), flags, "ply")
+                : importer.ReadFile(p, flags);
   } catch (const std::exception& e) {
     fileError(p, "", "malformed mesh: ", e.what());
   }
+  canonicalPly = std::string();  // assimp keeps its own copy of what it read
   if (!scene) {
     std::string why = importer.GetErrorString();
     std::replace(why.begin(), why.end(), '\n', ' ');
@@ -399,17 +440,7 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
   MeshInfo& info = out.info;
   info.path = p;
   info.submeshes = scene->mNumMeshes;
-  {
-    // The bytes assimp read, hashed in 1 MiB blocks (studies key their cells on it).
-    std::ifstream bytes(path, std::ios::binary);
-    std::vector<char> block(1 << 20);
-    std::uint64_t h = kFnvOffset;
-    while (bytes) {
-      bytes.read(block.data(), static_cast<std::streamsize>(block.size()));
-      h = fnv1a64(block.data(), static_cast<std::size_t>(bytes.gcount()), h);
-    }
-    info.contentHash = h;
-  }
+  info.contentHash = contentHash;  // of the file's bytes, not of the rewritten PLY
 
   std::size_t totalVerts = 0;
   bool anyNormals = false;

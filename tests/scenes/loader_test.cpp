@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/hash.h"
 #include "penumbra/scenes/mesh.h"
 #include "test_support.h"
 
@@ -212,7 +215,7 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
       {"crlf.ply", "ply\r\nformat ascii 1.0\r\nelement vertex 300000000\r\n" + tail},
       {"renamed.dat", "ply\nformat binary_little_endian 1.0\nelement vertex 300000000\n" + tail},
       {"renamed.obj", "ply\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
-      {"empty_elements.ply", "ply\nformat ascii 1.0\nelement nothing 900000000000\nend_header\n"},
+      {"empty_elements.ply", "ply\nformat ascii 1.0\nelement nothing 4000000000\nend_header\n"},
       // assimp skips a first line that starts with a line end (\0 \r \n \f) through the next
       // \n, so its magic is on line 2 (fuzzing found a NUL-led file that hung assimp).
       {"nul_first.ply", "\0ply\nply\nformat ascii 1.0\nelement vertex 300000000\n"s + tail},
@@ -270,6 +273,90 @@ TEST(MeshLoader, TheHeaderGivesCountsAndTheLeastDataSize) {
   EXPECT_EQ(off.format, MeshHeader::Format::Off);
   EXPECT_EQ(off.vertices, 8u);
   EXPECT_EQ(off.faces, 6u);
+}
+
+// assimp sizes each PLY list from the count it reads before it reads the items, so
+// the data is walked first (scenes/src/ply_data.cpp). Fuzzing found a binary PLY whose
+// float list count made assimp reserve 4 GB (fuzz/regressions/mesh/ply-float-list-count-oom).
+std::string le32(std::uint32_t v) { return {char(v), char(v >> 8), char(v >> 16), char(v >> 24)}; }
+std::string be32(std::uint32_t v) { return {char(v >> 24), char(v >> 16), char(v >> 8), char(v)}; }
+std::string f32(float f, bool big) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, 4);
+  return big ? be32(u) : le32(u);
+}
+
+TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem) {
+  using namespace std::string_literals;
+  const auto dir = test::freshTempDir("plydata");
+  const std::string binHead = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                              "property float y\nproperty float z\nelement face 1\n";
+  std::string verts;
+  for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) verts += f32(v, false);
+  // A list count of 2^31 - 1 ints, in a file of 80 data bytes.
+  test::writeFile(dir / "huge.ply", binHead + "property list int int vertex_indices\nend_header\n" + verts +
+                                        le32(0x7fffffffu) + le32(0) + le32(1) + le32(2));
+  expectMeshError(dir / "huge.ply", "record 1 of element 'face' (byte 207) declares a list 'vertex_indices' of 2147483647 items, more than the 12 bytes left");
+  // A negative signed count is 4294967295 for assimp.
+  test::writeFile(dir / "negative.ply", binHead + "property list int int vertex_indices\nend_header\n" + verts +
+                                            le32(0xffffffffu) + le32(0) + le32(1) + le32(2));
+  expectMeshError(dir / "negative.ply", "of 4294967295 items");
+  test::writeFile(dir / "floatcount.ply", binHead + "property list float int vertex_indices\nend_header\n" + verts +
+                                              f32(3.f, false) + le32(0) + le32(1) + le32(2));
+  expectMeshError(dir / "floatcount.ply", "floatcount.ply:8:1: malformed PLY header: list count type 'float' is not an integer type");
+  // Data that ends inside a record (the least-size check passes: 1 count byte per face).
+  test::writeFile(dir / "short.ply", binHead + "property list uchar int vertex_indices\nend_header\n" + verts + "\x03"s +
+                                         le32(0) + le32(1));
+  expectMeshError(dir / "short.ply", "declares a list 'vertex_indices' of 3 items, more than the 8 bytes left");
+  // Two faces declared, one present: the least size (a count byte per face) fits.
+  std::string twoFaces = binHead;
+  twoFaces.replace(twoFaces.find("face 1"), 6, "face 2");
+  test::writeFile(dir / "cut.ply", twoFaces + "property list uchar int vertex_indices\nend_header\n" + verts + "\x03"s +
+                                       le32(0) + le32(1) + le32(2));
+  expectMeshError(dir / "cut.ply", "the file ends inside record 2 of element 'face' (byte 218)");
+
+  const std::string asciiHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  test::writeFile(dir / "asciihuge.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n4000000000 0 1 2\n");
+  expectMeshError(dir / "asciihuge.ply", "asciihuge.ply:13: malformed PLY data: record 1 of element 'face' declares a list 'vertex_indices' of 4000000000 items, but its line has 6 characters left");
+  test::writeFile(dir / "fewvalues.ply", asciiHead + "0 0 0\n1 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "fewvalues.ply", "fewvalues.ply:11: malformed PLY data: record 2 of element 'vertex' has no value for property 'z'");
+  test::writeFile(dir / "fewitems.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n");
+  expectMeshError(dir / "fewitems.ply", "record 1 of element 'face' has no value for property 'vertex_indices'");
+  test::writeFile(dir / "ends.ply", asciiHead + "0.0 0.0 0.0\n1.0 0.0 0.0\n0.0 1.0 0.0\n");  // longer than the least size
+  expectMeshError(dir / "ends.ply", "the file ends before record 1 of 1 of element 'face'");
+  test::writeFile(dir / "texfile.ply", "ply\nformat ascii 1.0\nelement TextureFile 1\nend_header\nx\n");
+  expectMeshError(dir / "texfile.ply", "texfile.ply:3:1: unsupported PLY header: an element named 'TextureFile'");
+  test::writeFile(dir / "count32.ply", "ply\nformat ascii 1.0\nelement vertex 4294967296\nend_header\n");
+  expectMeshError(dir / "count32.ply", "element count 4294967296 is above 2^32 - 1");
+
+  // Well-formed files load with their exact positions, whatever their header spacing and
+  // comments (assimp is given the canonical header: it ended an element at a comment line
+  // between its properties and dropped the rest), line ends, or final newline.
+  const auto expectTriangle = [](const std::filesystem::path& p) {
+    SCOPED_TRACE(p.filename().string());
+    const LoadedMesh m = loadMesh(p);
+    ASSERT_EQ(m.mesh.triangles.size(), 1u);
+    ASSERT_EQ(m.mesh.positions.size(), 3u);
+    const glm::vec3 want[3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][i]], want[i]);
+    std::ifstream in(p, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(m.info.contentHash, fnv1a64(bytes));  // of the file, not of what assimp was given
+  };
+  test::writeFile(dir / "ok.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2");  // no final newline
+  expectTriangle(dir / "ok.ply");
+  test::writeFile(dir / "comments.ply", "ply\r\nformat ascii 1.0\r\ncomment made by hand\r\nelement vertex 3\r\n"
+                                        "property float x\r\ncomment between properties\r\nproperty  float\ty\r\n"
+                                        "obj_info also between\r\nproperty float z\r\nelement face 1\r\n"
+                                        "property list uchar int vertex_indices\r\nend_header\r\n"
+                                        "0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 2\r\n");
+  expectTriangle(dir / "comments.ply");
+  std::string big = "ply\nformat binary_big_endian 1.0\ncomment big-endian\nelement vertex 3\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n";
+  for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) big += f32(v, true);
+  test::writeFile(dir / "big.ply", big + "\x03"s + be32(0) + be32(1) + be32(2));
+  expectTriangle(dir / "big.ply");
 }
 
 TEST(MeshLoader, MeshesAreCappedByTheMemoryLimitBeforeAssimpAllocates) {

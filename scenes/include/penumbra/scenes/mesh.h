@@ -63,21 +63,43 @@ struct MeshLoadOptions {
 /// Loads OBJ, PLY (ASCII and binary), glTF and every other format assimp reads.
 /// Throws InputError "<path>: <problem>" for a missing, unreadable, malformed or
 /// non-finite mesh, or one that has no triangles; and, before assimp allocates
-/// anything, for a PLY or OFF header whose counts the file cannot hold, or a load
-/// whose estimated memory (estimateMeshLoadBytes) exceeds options.maxBytes.
+/// anything, for a PLY or OFF header whose counts the file cannot hold, a PLY whose
+/// data does not follow its header (a list longer than the file or its line can
+/// hold, a record with too few values, data that ends early), or a load whose
+/// estimated memory (estimateMeshLoadBytes) exceeds options.maxBytes. A PLY reaches
+/// assimp with its header rewritten to a canonical form (no comments, one space
+/// between tokens), so that assimp reads exactly the layout that was checked.
 LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& options = {});
 
 /// What a mesh file's header declares. The format is sniffed from the content, not
 /// the extension (assimp picks its reader by content when the extension is
 /// unknown, so PLY content named "x.dat" is read as PLY).
 struct MeshHeader {
+  /// One PLY property as declared: `property <type> <name>`, or `property list
+  /// <countType> <type> <name>` (countType is empty for a scalar). Types are the
+  /// header's own names (float, uchar, int32, ...).
+  struct PlyProperty {
+    std::string countType;
+    std::string type;
+    std::string name;
+  };
+  /// One PLY element (`element <name> <count>`) and its properties, in file order.
+  struct PlyElement {
+    std::string name;
+    std::uint64_t count = 0;
+    std::vector<PlyProperty> properties;
+  };
+
   enum class Format { Other, Ply, Off } format = Format::Other;
   bool binary = false;             // PLY binary_little_endian / binary_big_endian
+  bool bigEndian = false;          // PLY binary_big_endian
+  std::vector<PlyElement> plyElements;  // PLY only: the layout the data must follow
   std::uint64_t vertices = 0;      // "element vertex N" / OFF's first count
   std::uint64_t faces = 0;         // "element face N" / OFF's second count
   std::uint64_t elements = 0;      // every declared element (PLY: all elements' counts)
   std::uint64_t minDataBytes = 0;  // the least the declared data can take in the file
   std::uint64_t headerBytes = 0;
+  std::uint64_t headerLines = 0;   // PLY: '\n' characters in the header's bytes
 };
 /// Tokenises a PLY header (every line up to end_header, as tokens rather than line
 /// prefixes, so spacing, comment lines and their number do not matter) or the start
