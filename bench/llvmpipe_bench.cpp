@@ -100,81 +100,6 @@ std::vector<float> lightMatrix(const penumbra::RasterView& v, double farPlane) {
   return out;
 }
 
-void BM_LlvmpipeLightDepth(benchmark::State& state) {
-  GlContext& c = gl();
-  if (!c.error.empty()) {
-    state.SkipWithError(c.error.c_str());
-    return;
-  }
-  const auto& s = benchScene(static_cast<int>(state.range(0)));
-  const int size = s.light.width;
-
-  GLuint vao, vbo, ibo, tex, fbo;
-  glGenVertexArrays(1, &vao);
-  glBindVertexArray(vao);
-  glGenBuffers(1, &vbo);
-  glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.wsPositions.size() * sizeof(glm::vec3)),
-               s.world.wsPositions.data(), GL_STATIC_DRAW);
-  glGenBuffers(1, &ibo);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.triangles.size() * sizeof(glm::uvec3)),
-               s.world.triangles.data(), GL_STATIC_DRAW);
-  glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
-
-  glGenTextures(1, &tex);
-  glBindTexture(GL_TEXTURE_2D, tex);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
-  glGenFramebuffers(1, &fbo);
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, tex, 0);
-  glDrawBuffer(GL_NONE);
-  glReadBuffer(GL_NONE);
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-    state.SkipWithError("incomplete framebuffer");
-    return;
-  }
-  const GLuint prog = glCreateProgram();
-  glAttachShader(prog, compile(GL_VERTEX_SHADER, "#version 330 core\nlayout(location=0) in vec3 p;\n"
-                                                  "uniform mat4 m;\nvoid main(){gl_Position=m*vec4(p,1.0);}\n"));
-  glAttachShader(prog, compile(GL_FRAGMENT_SHADER, "#version 330 core\nvoid main(){}\n"));
-  glLinkProgram(prog);
-  glUseProgram(prog);
-  const double farPlane = 4.0 * s.world.diameter() + glm::length(s.light.wsEye);
-  glUniformMatrix4fv(glGetUniformLocation(prog, "m"), 1, GL_FALSE, lightMatrix(s.light, farPlane).data());
-  glViewport(0, 0, size, size);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  const GLsizei count = static_cast<GLsizei>(s.world.triangles.size() * 3);
-  auto pass = [&] {
-    glClear(GL_DEPTH_BUFFER_BIT);
-    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
-    glFinish();
-  };
-  pass();  // warm-up: shader compilation and first-touch allocation
-  for (auto _ : state) pass();
-
-  // Sanity check that llvmpipe drew what we drew: the covered fraction of the map.
-  std::vector<float> depth(static_cast<std::size_t>(size) * size);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
-  glReadPixels(0, 0, size, size, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
-  std::size_t covered = 0;
-  for (float d : depth) covered += d < 1.0f;
-  state.counters["covered"] = static_cast<double>(covered) / depth.size();
-  state.counters["tris/s"] =
-      benchmark::Counter(static_cast<double>(s.world.triangles.size()), benchmark::Counter::kIsIterationInvariantRate);
-  state.SetLabel(s.label + " 2048^2 " + c.renderer);
-  glDeleteFramebuffers(1, &fbo);
-  glDeleteTextures(1, &tex);
-  glDeleteBuffers(1, &vbo);
-  glDeleteBuffers(1, &ibo);
-  glDeleteVertexArrays(1, &vao);
-  glDeleteProgram(prog);
-}
-
-BENCHMARK(BM_LlvmpipeLightDepth)->ArgName("scene")->DenseRange(0, penumbra::bench::kNumCases - 1)->UseRealTime()->Unit(benchmark::kMillisecond);
-
 GLuint link(const char* vs, const char* fs) {
   const GLuint prog = glCreateProgram();
   glAttachShader(prog, compile(GL_VERTEX_SHADER, vs));
@@ -184,6 +109,117 @@ GLuint link(const char* vs, const char* fs) {
   glGetProgramiv(prog, GL_LINK_STATUS, &ok);
   return ok ? prog : 0;
 }
+
+/// The depth-only program of both benchmarks' light pass: positions through `m`, no
+/// fragment output.
+GLuint depthProgram() {
+  return link("#version 330 core\nlayout(location=0) in vec3 p;\nuniform mat4 m;\n"
+              "void main(){gl_Position=m*vec4(p,1.0);}\n",
+              "#version 330 core\nvoid main(){}\n");
+}
+
+/// The scene's world-space triangles in GL buffers (attribute 0: position), bound.
+struct Geometry {
+  GLuint vao = 0, vbo = 0, ibo = 0;
+  GLsizei indices = 0;
+  explicit Geometry(const penumbra::WorldGeometry& world) {
+    glGenVertexArrays(1, &vao);
+    glBindVertexArray(vao);
+    glGenBuffers(1, &vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(world.wsPositions.size() * sizeof(glm::vec3)),
+                 world.wsPositions.data(), GL_STATIC_DRAW);
+    glGenBuffers(1, &ibo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(world.triangles.size() * sizeof(glm::uvec3)),
+                 world.triangles.data(), GL_STATIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
+    indices = static_cast<GLsizei>(world.triangles.size() * 3);
+  }
+  ~Geometry() {
+    glDeleteBuffers(1, &vbo);
+    glDeleteBuffers(1, &ibo);
+    glDeleteVertexArrays(1, &vao);
+  }
+  Geometry(const Geometry&) = delete;
+  Geometry& operator=(const Geometry&) = delete;
+};
+
+/// A size x size 32-bit float depth texture attached to a new framebuffer with no
+/// colour buffer; `fbo` is 0 if the framebuffer is incomplete.
+struct DepthTarget {
+  GLuint tex = 0, fbo = 0;
+  explicit DepthTarget(int size) {
+    glGenTextures(1, &tex);
+    glBindTexture(GL_TEXTURE_2D, tex);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, tex, 0);
+    glDrawBuffer(GL_NONE);
+    glReadBuffer(GL_NONE);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      glDeleteFramebuffers(1, &fbo);
+      fbo = 0;
+    }
+  }
+  ~DepthTarget() {
+    if (fbo) glDeleteFramebuffers(1, &fbo);
+    glDeleteTextures(1, &tex);
+  }
+  DepthTarget(const DepthTarget&) = delete;
+  DepthTarget& operator=(const DepthTarget&) = delete;
+};
+
+void BM_LlvmpipeLightDepth(benchmark::State& state) {
+  GlContext& c = gl();
+  if (!c.error.empty()) {
+    state.SkipWithError(c.error.c_str());
+    return;
+  }
+  const auto& s = benchScene(static_cast<int>(state.range(0)));
+  const int size = s.light.width;
+
+  const Geometry geometry(s.world);
+  const DepthTarget target(size);
+  if (!target.fbo) {
+    state.SkipWithError("incomplete framebuffer");
+    return;
+  }
+  const GLuint prog = depthProgram();
+  if (!prog) {
+    state.SkipWithError("shader program does not link");
+    return;
+  }
+  glUseProgram(prog);
+  const double farPlane = 4.0 * s.world.diameter() + glm::length(s.light.wsEye);
+  glUniformMatrix4fv(glGetUniformLocation(prog, "m"), 1, GL_FALSE, lightMatrix(s.light, farPlane).data());
+  glViewport(0, 0, size, size);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  auto pass = [&] {
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glDrawElements(GL_TRIANGLES, geometry.indices, GL_UNSIGNED_INT, nullptr);
+    glFinish();
+  };
+  pass();  // warm-up: shader compilation and first-touch allocation
+  for (auto _ : state) pass();
+
+  // Sanity check that llvmpipe drew what we drew: the covered fraction of the map.
+  std::vector<float> depth(static_cast<std::size_t>(size) * size);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, target.fbo);
+  glReadPixels(0, 0, size, size, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
+  std::size_t covered = 0;
+  for (float d : depth) covered += d < 1.0f;
+  state.counters["covered"] = static_cast<double>(covered) / depth.size();
+  state.counters["tris/s"] =
+      benchmark::Counter(static_cast<double>(s.world.triangles.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.SetLabel(s.label + " 2048^2 " + c.renderer);
+  glDeleteProgram(prog);
+}
+
+BENCHMARK(BM_LlvmpipeLightDepth)->ArgName("scene")->DenseRange(0, penumbra::bench::kNumCases - 1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 /// A whole PCF frame, for issue 13's "a PCSS frame is faster than llvmpipe's PCF 5x5
 /// frame": the same 2048^2 depth pass as BM_LlvmpipeLightDepth, then the camera pass
@@ -202,35 +238,18 @@ void BM_LlvmpipePcfFrame(benchmark::State& state) {
   const auto& s = benchScene(static_cast<int>(state.range(0)));
   const int size = s.light.width, cw = s.camera.width, ch = s.camera.height;
 
-  GLuint vao, vbo, ibo, tex, lightFbo, camFbo, rb[2];
-  glGenVertexArrays(1, &vao);
-  glBindVertexArray(vao);
-  glGenBuffers(1, &vbo);
-  glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.wsPositions.size() * sizeof(glm::vec3)),
-               s.world.wsPositions.data(), GL_STATIC_DRAW);
-  glGenBuffers(1, &ibo);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(s.world.triangles.size() * sizeof(glm::uvec3)),
-               s.world.triangles.data(), GL_STATIC_DRAW);
-  glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
-
-  glGenTextures(1, &tex);
+  const Geometry geometry(s.world);
+  const DepthTarget light(size);
+  const GLuint tex = light.tex, lightFbo = light.fbo;
   glBindTexture(GL_TEXTURE_2D, tex);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
-  glGenFramebuffers(1, &lightFbo);
-  glBindFramebuffer(GL_FRAMEBUFFER, lightFbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, tex, 0);
-  glDrawBuffer(GL_NONE);
-  glReadBuffer(GL_NONE);
-  const bool lightOk = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  const bool lightOk = lightFbo != 0;
+  GLuint camFbo, rb[2];
   glGenFramebuffers(1, &camFbo);
   glBindFramebuffer(GL_FRAMEBUFFER, camFbo);
   glGenRenderbuffers(2, rb);
@@ -244,9 +263,7 @@ void BM_LlvmpipePcfFrame(benchmark::State& state) {
     state.SkipWithError("incomplete framebuffer");
     return;
   }
-  const GLuint depthProg = link("#version 330 core\nlayout(location=0) in vec3 p;\n"
-                                "uniform mat4 m;\nvoid main(){gl_Position=m*vec4(p,1.0);}\n",
-                                "#version 330 core\nvoid main(){}\n");
+  const GLuint depthProg = depthProgram();
   const GLuint pcfProg = link(
       "#version 330 core\nlayout(location=0) in vec3 p;\nuniform mat4 m;\nout vec3 wsPos;\n"
       "void main(){wsPos=p;gl_Position=m*vec4(p,1.0);}\n",
@@ -283,7 +300,7 @@ void BM_LlvmpipePcfFrame(benchmark::State& state) {
   glUniform1f(glGetUniformLocation(pcfProg, "bias"), 5e-6f);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
-  const GLsizei count = static_cast<GLsizei>(s.world.triangles.size() * 3);
+  const GLsizei count = geometry.indices;
   auto frame = [&] {
     glBindFramebuffer(GL_FRAMEBUFFER, lightFbo);
     glViewport(0, 0, size, size);
@@ -317,13 +334,8 @@ void BM_LlvmpipePcfFrame(benchmark::State& state) {
   state.counters["covered"] = static_cast<double>(covered) / (static_cast<double>(cw) * ch);
   state.counters["shadowed"] = covered ? static_cast<double>(shadowed) / static_cast<double>(covered) : 0.0;
   state.SetLabel(s.label + " PCF 5x5 frame " + std::to_string(cw) + "x" + std::to_string(ch) + ", 2048^2 " + c.renderer);
-  glDeleteFramebuffers(1, &lightFbo);
   glDeleteFramebuffers(1, &camFbo);
   glDeleteRenderbuffers(2, rb);
-  glDeleteTextures(1, &tex);
-  glDeleteBuffers(1, &vbo);
-  glDeleteBuffers(1, &ibo);
-  glDeleteVertexArrays(1, &vao);
   glDeleteProgram(depthProg);
   glDeleteProgram(pcfProg);
 }

@@ -110,6 +110,18 @@ const std::vector<WarpedCase>& warpedCases() {
   return c;
 }
 
+/// Renders warm frames of `scene` with `algo` for the benchmark loop (one warm-up
+/// frame first) and returns the last frame, for its timings and images.
+const FrameOutput& timeFrames(benchmark::State& state, FrameRenderer& r, const Scene& scene, ShadowAlgorithm& algo) {
+  (void)r.render(scene, 0, algo);  // warm-up
+  const FrameOutput* f = nullptr;
+  for (auto _ : state) {
+    f = &r.render(scene, 0, algo);
+    benchmark::DoNotOptimize(f->lights[0].visibility.data());
+  }
+  return *f;
+}
+
 void BM_WarpedFrame(benchmark::State& state) {
   static const char* kScenes[] = {"sun_ground", "sun_sponza"};
   const char* name = kScenes[state.range(0)];
@@ -121,12 +133,7 @@ void BM_WarpedFrame(benchmark::State& state) {
   RenderOptions o{32, 2, CullMode::None, 0};
   o.mapSize = glm::ivec2(2048, 2048);
   FrameRenderer r(o);
-  (void)r.render(scene, 0, *a.algorithm);  // warm-up
-  const FrameOutput* f = nullptr;
-  for (auto _ : state) {
-    f = &r.render(scene, 0, *a.algorithm);
-    benchmark::DoNotOptimize(f->lights[0].visibility.data());
-  }
+  const FrameOutput* f = &timeFrames(state, r, scene, *a.algorithm);
   state.counters["plan_ms"] = f->timings.lightPlan;
   state.counters["raster_ms"] = f->timings.lightRaster;
   state.counters["build_ms"] = f->timings.mapBuild;
@@ -155,12 +162,7 @@ void BM_BunnyFrame(benchmark::State& state) {
   const Scene& scene = bench::benchFileScene(0);
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
   FrameRenderer r(bench::benchOptions(2));
-  (void)r.render(scene, 0, *a.algorithm);  // warm-up
-  const FrameOutput* f = nullptr;
-  for (auto _ : state) {
-    f = &r.render(scene, 0, *a.algorithm);
-    benchmark::DoNotOptimize(f->lights[0].visibility.data());
-  }
+  const FrameOutput* f = &timeFrames(state, r, scene, *a.algorithm);
   state.counters["view_ms"] = f->timings.viewRaster;
   state.counters["raster_ms"] = f->timings.lightRaster;
   state.counters["build_ms"] = f->timings.mapBuild;
