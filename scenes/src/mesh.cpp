@@ -167,15 +167,18 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
   // stricter test would let such files reach it unchecked (fuzzing found a 422-byte
   // "Ply" file with a garbled binary header that crashed assimp with SIGSEGV).
   //
-  // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them, so that both see
-  // the same header: a line ends at any of \r \n \0 \f, and a line that starts at one
-  // of those first skips through the next \n. A file whose first byte is a NUL (or an
-  // empty first line) therefore has its magic on the next line for assimp; fuzzing found
-  // "\0ply\nply\nformat binary..." that skipped this check and hung assimp's reader.
+  // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them, so that the
+  // header read here is the one assimp would read: a line ends at any of \r \n \0 \f,
+  // and a line that starts at one of those first skips through the next \n. A file
+  // whose first byte is a NUL (or an empty first line) therefore has its magic on the
+  // next line for assimp; fuzzing found "\0ply\nply\nformat binary..." that skipped
+  // this check and hung assimp's reader. (assimp itself is now given a canonical
+  // header, ply_data.h, so the two readings cannot drift apart.)
   const auto lower = [](char c) { return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
   const auto isLineEnd = [](char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; };
-  // One assimp line from `pos`: [begin, end); `pos` moves to its line-end character.
-  // False when the head has no complete line left.
+  // One assimp line from `pos` (just past the previous line's end character):
+  // [begin, end); `pos` moves past its end character. False when the head has no
+  // complete line left.
   const auto nextLine = [&](std::size_t& pos, std::size_t& begin, std::size_t& end) {
     if (pos < head.size() && isLineEnd(head[pos])) {
       const std::size_t nl = head.find('\n', pos);
@@ -185,7 +188,9 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
     begin = pos;
     while (pos < head.size() && !isLineEnd(head[pos])) ++pos;
     end = pos;
-    return pos < head.size();
+    if (pos >= head.size()) return false;
+    ++pos;
+    return true;
   };
   std::size_t magicPos = 0, magicBegin = 0, magicEnd = 0;
   (void)nextLine(magicPos, magicBegin, magicEnd);  // an unterminated first line still counts
@@ -242,6 +247,10 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
           fileError(name, where, "malformed PLY header: element count ", *c, " is above 2^32 - 1");
         if (t[1] == "TextureFile")
           fileError(name, where, "unsupported PLY header: an element named 'TextureFile'");
+        // assimp 5.2 keeps one triangle per strip, and with a face element as well it
+        // writes the strips' triangles past the end of the faces' array.
+        if (t[1] == "tristrips")
+          fileError(name, where, "unsupported PLY header: triangle strips (element 'tristrips')");
         element = t[1];
         count = *c;
         minBytes = 0;
@@ -267,7 +276,9 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       } else if (t[0] == "end_header") {
         closeElement();
         ended = true;
-        h.headerBytes = pos + 1;  // past its line end
+        // Past its line end; a \r\n end counts whole (assimp drops a \n that starts
+        // binary data, for such files).
+        h.headerBytes = pos + (head[pos - 1] == '\r' && pos < head.size() && head[pos] == '\n' ? 1 : 0);
         h.headerLines = static_cast<std::uint64_t>(
             std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(std::min(h.headerBytes, head.size())), '\n'));
         break;
@@ -335,9 +346,20 @@ std::uint64_t estimateMeshLoadBytes(const MeshHeader& h, std::uint64_t fileSize)
   // declared: 275 B per element), 41 MB for the binary 100k-face dragon PLY (270 B),
   // and 17.5 to 18 times the file size for OBJ files (bunny, buddha). The factors
   // below carry a margin of about 1.4.
-  const long double bytes = h.format == MeshHeader::Format::Other
-                                ? 25.0L * static_cast<long double>(fileSize)
-                                : 400.0L * static_cast<long double>(h.elements) + 4.0L * static_cast<long double>(fileSize);
+  long double bytes = h.format == MeshHeader::Format::Other
+                          ? 25.0L * static_cast<long double>(fileSize)
+                          : 400.0L * static_cast<long double>(h.elements) + 4.0L * static_cast<long double>(fileSize);
+  // A binary PLY's other elements (assimp is given them under unused names, see
+  // ply_data.h) are read and kept until the load ends: about 32 bytes per record and
+  // 64 per property (a vector and its allocation), and 8 per list item, which the
+  // file's size bounds.
+  if (h.binary)
+    for (const auto& e : h.plyElements) {
+      if (e.name == "vertex" || e.name == "face") continue;
+      bytes += static_cast<long double>(e.count) * (32.0L + 64.0L * static_cast<long double>(e.properties.size()));
+      if (std::any_of(e.properties.begin(), e.properties.end(), [](const auto& p) { return !p.countType.empty(); }))
+        bytes += 8.0L * static_cast<long double>(fileSize);
+    }
   return saturate(bytes);
 }
 
@@ -401,7 +423,7 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
     // the check walks exactly those bytes. An ASCII file's last line gets the line
     // end assimp needs to see where its last value stops (without one, assimp's line
     // buffer carries stale bytes of the line before).
-    canonicalPly = ply::canonicalHeader(header);
+    canonicalPly = ply::canonicalHeader(header, p);
     const std::size_t dataBegin = canonicalPly.size();
     canonicalPly.append(bytes, std::min<std::size_t>(header.headerBytes, bytes.size()));
     if (!header.binary && canonicalPly.size() > dataBegin) {

@@ -94,8 +94,12 @@ const char* parseValue(const char* p, Type t, std::uint64_t* asCount) {
       return p;
     }
     case Type::Int: case Type::Short: case Type::Char: {
-      const int v = Assimp::strtol10(p, &p);
-      if (asCount) *asCount = static_cast<unsigned>(v);
+      // Assimp::strtol10, with its negation done in unsigned arithmetic: the same bits,
+      // without its signed overflow for "-2147483648".
+      const bool negative = *p == '-';
+      if (negative || *p == '+') ++p;
+      const unsigned v = Assimp::strtoul10(p, &p);
+      if (asCount) *asCount = negative ? 0u - v : v;
       return p;
     }
     case Type::Float: {
@@ -143,12 +147,13 @@ std::uint64_t checkBinary(std::string_view data, const MeshHeader& h, const std:
         }
         if (data.size() - pos < bytesOf(p.countType)) endsEarly(e, r);
         const std::uint64_t count = binaryCount(data.data() + pos, p.countType, h.bigEndian);
+        const std::size_t countAt = pos;
         pos += bytesOf(p.countType);
         const std::size_t left = data.size() - pos;
         if (count > left / bytesOf(p.type))
-          fileError(name, "", "malformed PLY data: record ", r + 1, " of element '", e.name, "' (byte ", offset + pos,
-                    ") declares a list '", *p.name, "' of ", count, " items, more than the ", left,
-                    " bytes left in the file hold");
+          fileError(name, "", "malformed PLY data: record ", r + 1, " of element '", e.name, "' declares a list '",
+                    *p.name, "' of ", count, " items (its count at byte ", offset + countAt, "), more than the ",
+                    left, " bytes left in the file hold");
         pos += static_cast<std::size_t>(count) * bytesOf(p.type);
         items += count;
       }
@@ -158,35 +163,47 @@ std::uint64_t checkBinary(std::string_view data, const MeshHeader& h, const std:
 }
 
 std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::string& name, std::uint64_t firstLine) {
-  // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them (see
-  // inspectMeshHeader): one record per line, a line that starts at a line end first
-  // skips through the next \n.
+  // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them: `pos` is where
+  // its cache position is, just past the previous line's end character. A line ends
+  // at any of \r \n \0 \f; a call that starts at one of them first skips through
+  // the next \n (so a \r\n end is one end, and a blank line after a \n is skipped).
   std::size_t pos = 0;
-  std::uint64_t lineNo = firstLine;  // the file's line number of the current line
-  std::size_t lineBegin = 0;
+  std::uint64_t lineNo = firstLine;  // the file's line number at `counted`
+  std::size_t counted = 0;
+  const auto lineAt = [&](std::size_t at) {
+    lineNo += static_cast<std::uint64_t>(std::count(data.begin() + static_cast<std::ptrdiff_t>(counted),
+                                                    data.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+    counted = at;
+    return lineNo;
+  };
+  // That skip scans for the \n without a bound: past the end of assimp's 1 MiB block
+  // when the \n is in the next one. Starting at a \n (the second half of a \r\n, or
+  // a blank line) is safe; any other line end there is refused.
+  const auto startIsSafe = [&] {
+    if (pos < data.size() && isLineEnd(data[pos]) && data[pos] != '\n')
+      fileError(name, std::to_string(lineAt(pos)),
+                "malformed PLY data: a line starts with a carriage return, form feed or NUL character");
+  };
   const auto nextLine = [&](std::string& line) {
-    if (pos < data.size() && isLineEnd(data[pos])) {
-      const std::size_t nl = data.find('\n', pos);
-      if (nl == std::string_view::npos) return false;
-      pos = nl + 1;
-    }
-    lineNo += static_cast<std::uint64_t>(std::count(data.begin() + static_cast<std::ptrdiff_t>(lineBegin),
-                                                    data.begin() + static_cast<std::ptrdiff_t>(pos), '\n'));
-    lineBegin = pos;
+    startIsSafe();
+    if (pos < data.size() && data[pos] == '\n') ++pos;
+    if (pos >= data.size()) return false;
+    lineAt(pos);
     const std::size_t begin = pos;
     while (pos < data.size() && !isLineEnd(data[pos])) ++pos;
     if (pos >= data.size()) return false;  // unterminated: loadMesh ends the data with a line end
     line.assign(data.substr(begin, pos - begin));
     line += '\n';  // as getNextLine leaves it; c_str() adds the NUL that stops every parser
+    ++pos;         // past its end character
     return true;
   };
   std::uint64_t items = 0;
   std::string line;
-  // The element semantics assimp's PLY::Element::ParseSemantic knows; it skips the
-  // records of any other element, and of an element without properties, unread.
+  // assimp reads the records of vertex and face (the only element names the canonical
+  // header keeps) and skips the others' records, and those of an element without
+  // properties, unread.
   const auto parsed = [](const MeshHeader::PlyElement& e) {
-    return !e.properties.empty() &&
-           (e.name == "vertex" || e.name == "face" || e.name == "tristrips" || e.name == "edge" || e.name == "material");
+    return !e.properties.empty() && (e.name == "vertex" || e.name == "face");
   };
   for (const auto& e : h.plyElements) {
     const std::vector<Property> props = propertiesOf(e);
@@ -211,8 +228,8 @@ std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::
           if (prop.list) {
             std::uint64_t count = 0;
             p = parseValue(p, prop.countType, &count);
-            // assimp sizes the list to `count` before reading it; each item takes at
-            // least one character of this line.
+            // assimp sizes the list to `count` before reading it. A list of `count`
+            // items needs `count` values on this line, at least a character each.
             const auto left = static_cast<std::uint64_t>(end - p);
             if (count > left)
               fileError(name, std::to_string(lineNo), "malformed PLY data: record ", r + 1, " of element '", e.name,
@@ -229,10 +246,13 @@ std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::
           Assimp::SkipSpacesAndLineEnd(&p);
         }
       } catch (const NotANumber&) {
-        return items;  // assimp stops reading the file here and reports it
+        fileError(name, std::to_string(lineNo), "malformed PLY data: record ", r + 1, " of element '", e.name,
+                  "' has a value that is not a number");
       }
     }
   }
+  // assimp reads one line past the last record.
+  startIsSafe();
   return items;
 }
 
@@ -240,17 +260,40 @@ std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::
 
 int typeBytes(std::string_view type) { return static_cast<int>(bytesOf(parseType(type))); }
 
-std::string canonicalHeader(const MeshHeader& h) {
+std::string canonicalHeader(const MeshHeader& h, const std::string& name) {
   std::string out = "ply\nformat ";
   out += !h.binary ? "ascii" : h.bigEndian ? "binary_big_endian" : "binary_little_endian";
   out += " 1.0\n";
+  int unused = 0;
   for (const auto& e : h.plyElements) {
-    out += "element " + e.name + " " + std::to_string(e.count) + "\n";
-    for (const auto& p : e.properties)
-      out += p.countType.empty() ? "property " + p.type + " " + p.name + "\n"
-                                 : "property list " + p.countType + " " + p.type + " " + p.name + "\n";
+    const bool vertex = e.name == "vertex", face = e.name == "face";
+    // assimp's ParseElement reads an unknown element's count from the start of its
+    // *name* ("element junk 5" has 0 records for it), so the name given starts with
+    // the count. Names other than vertex and face are not given: assimp would make
+    // materials (5 KB each) or keep edges from them, which Penumbra does not use.
+    const std::string count = std::to_string(e.count);
+    out += "element " + (vertex || face ? e.name : count + "unused" + std::to_string(unused++)) + " " + count + "\n";
+    for (std::size_t k = 0; k < e.properties.size(); ++k) {
+      const auto& p = e.properties[k];
+      // Only the properties Penumbra reads keep their names: assimp's other semantics
+      // (texture coordinates, colours, material indices) have crashed it (a texcoord
+      // list without vertex indices reads through a null pointer).
+      const bool used = (vertex && (p.name == "x" || p.name == "y" || p.name == "z" || p.name == "nx" ||
+                                    p.name == "ny" || p.name == "nz")) ||
+                        (face && (p.name == "vertex_indices" || p.name == "vertex_index"));
+      const std::string pname = used ? p.name : "unused" + std::to_string(k);
+      out += p.countType.empty() ? "property " + p.type + " " + pname + "\n"
+                                 : "property list " + p.countType + " " + p.type + " " + pname + "\n";
+    }
   }
-  out += "end_header\n";
+  // Binary: assimp drops a \n that starts the data (meant for \r\n headers); this one
+  // is the one it drops, so that it reads the data from its first byte.
+  out += h.binary ? "end_header\n\n" : "end_header\n";
+  // The header must end well inside assimp's first 1 MiB block (with a header of
+  // exactly one block its binary reader dereferenced an empty buffer).
+  constexpr std::size_t kMaxCanonicalHeader = 256 * 1024;
+  if (out.size() > kMaxCanonicalHeader)
+    fileError(name, "", "unsupported PLY header: more than ", kMaxCanonicalHeader / 1024, " KiB of elements and properties");
   return out;
 }
 

@@ -221,9 +221,8 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
       {"nul_first.ply", "\0ply\nply\nformat ascii 1.0\nelement vertex 300000000\n"s + tail},
       {"blank_first.dat", "\nply\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
       {"cr_first.ply", "\r junk\nPLY\nformat ascii 1.0\nelement vertex 300000000\n" + tail},
-      // A NUL or \r ends a line for assimp, which then skips through the next \n: here the
-      // count it reads is on the line after the comment.
-      {"nul_in_comment.ply", "ply\nformat ascii 1.0\ncomment a\0b\nelement vertex 300000000\n"s + tail},
+      // A NUL ends a line for assimp: here the element is declared after the comment's NUL.
+      {"nul_in_comment.ply", "ply\nformat ascii 1.0\ncomment a\0element vertex 300000000\n"s + tail},
       {"off_one_line.txt", "OFF 200000000 1 0\n0 0 0\n"},
       // A count glued to the magic is a count for assimp (a fuzz finding: 4 GB reserved).
       {"off_glued.off", "OFF4444444444444444\n# cube\n8 6 12\n0 0 0\n"},
@@ -296,7 +295,7 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   // A list count of 2^31 - 1 ints, in a file of 80 data bytes.
   test::writeFile(dir / "huge.ply", binHead + "property list int int vertex_indices\nend_header\n" + verts +
                                         le32(0x7fffffffu) + le32(0) + le32(1) + le32(2));
-  expectMeshError(dir / "huge.ply", "record 1 of element 'face' (byte 207) declares a list 'vertex_indices' of 2147483647 items, more than the 12 bytes left");
+  expectMeshError(dir / "huge.ply", "record 1 of element 'face' declares a list 'vertex_indices' of 2147483647 items (its count at byte 203), more than the 12 bytes left");
   // A negative signed count is 4294967295 for assimp.
   test::writeFile(dir / "negative.ply", binHead + "property list int int vertex_indices\nend_header\n" + verts +
                                             le32(0xffffffffu) + le32(0) + le32(1) + le32(2));
@@ -307,7 +306,7 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   // Data that ends inside a record (the least-size check passes: 1 count byte per face).
   test::writeFile(dir / "short.ply", binHead + "property list uchar int vertex_indices\nend_header\n" + verts + "\x03"s +
                                          le32(0) + le32(1));
-  expectMeshError(dir / "short.ply", "declares a list 'vertex_indices' of 3 items, more than the 8 bytes left");
+  expectMeshError(dir / "short.ply", "declares a list 'vertex_indices' of 3 items (its count at byte 205), more than the 8 bytes left");
   // Two faces declared, one present: the least size (a count byte per face) fits.
   std::string twoFaces = binHead;
   twoFaces.replace(twoFaces.find("face 1"), 6, "face 2");
@@ -325,6 +324,28 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   expectMeshError(dir / "fewitems.ply", "record 1 of element 'face' has no value for property 'vertex_indices'");
   test::writeFile(dir / "ends.ply", asciiHead + "0.0 0.0 0.0\n1.0 0.0 0.0\n0.0 1.0 0.0\n");  // longer than the least size
   expectMeshError(dir / "ends.ply", "the file ends before record 1 of 1 of element 'face'");
+  std::string intHead = asciiHead;
+  intHead.replace(intHead.find("list uchar"), 10, "list int");
+  test::writeFile(dir / "int_min.ply", intHead + "0 0 0\n1 0 0\n0 1 0\n-2147483648 0 1 2\n");
+  expectMeshError(dir / "int_min.ply", "of 2147483648 items");  // (unsigned) INT_MIN, as assimp converts it
+  test::writeFile(dir / "notanumber.ply", asciiHead + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "notanumber.ply", "notanumber.ply:11: malformed PLY data: record 2 of element 'vertex' has a value that is not a number");
+  // A line that starts with \r makes assimp scan for the next \n without bound (past its
+  // 1 MiB block); \r\n line ends are fine (see comments.ply below).
+  test::writeFile(dir / "cr_line.ply", asciiHead + "0 0 0\n\r1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "cr_line.ply", "cr_line.ply:11: malformed PLY data: a line starts with a carriage return");
+  test::writeFile(dir / "cr_after.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n\rjunk");
+  expectMeshError(dir / "cr_after.ply", "a line starts with a carriage return");
+  test::writeFile(dir / "strips.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                      "property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
+                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "strips.ply", "strips.ply:7:1: unsupported PLY header: triangle strips");
+  // A texcoord list without vertex indices made assimp read through a null pointer; it
+  // is given assimp under an unused name, so the face has no indices.
+  test::writeFile(dir / "texcoord.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                        "property float z\nelement face 1\nproperty list uchar float texcoord\n"
+                                        "end_header\n0 0 0\n1 0 0\n0 1 0\n6 0 0 1 0 0 1\n");
+  expectMeshError(dir / "texcoord.ply", "malformed or unsupported mesh: Validation failed: Mesh  contains no faces");
   test::writeFile(dir / "texfile.ply", "ply\nformat ascii 1.0\nelement TextureFile 1\nend_header\nx\n");
   expectMeshError(dir / "texfile.ply", "texfile.ply:3:1: unsupported PLY header: an element named 'TextureFile'");
   test::writeFile(dir / "count32.ply", "ply\nformat ascii 1.0\nelement vertex 4294967296\nend_header\n");
@@ -357,6 +378,20 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) big += f32(v, true);
   test::writeFile(dir / "big.ply", big + "\x03"s + be32(0) + be32(1) + be32(2));
   expectTriangle(dir / "big.ply");
+  // Big-endian 16-bit signed counts, and an element of another name first: assimp read
+  // such an element's count from its name (0 records for "junk"), and dropped a data
+  // byte 0x0a at the start (here junk's `a` = 10).
+  std::string junk = "ply\nformat binary_big_endian 1.0\nelement junk 1\nproperty uchar a\nproperty list short short b\n"
+                     "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+                     "property list short int vertex_indices\nend_header\n";
+  junk += "\x0a\x00\x02\x00\x07\x00\x08"s;  // a = 10, b = {7, 8}
+  for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) junk += f32(v, true);
+  test::writeFile(dir / "junk.ply", junk + "\x00\x03"s + be32(0) + be32(1) + be32(2));
+  expectTriangle(dir / "junk.ply");
+  // A signed char count of -1 is 4294967295 items for assimp.
+  std::string neg8 = binHead + "property list char int vertex_indices\nend_header\n" + verts + "\xff"s + le32(0) + le32(1);
+  test::writeFile(dir / "neg8.ply", neg8);
+  expectMeshError(dir / "neg8.ply", "of 4294967295 items");
 }
 
 TEST(MeshLoader, MeshesAreCappedByTheMemoryLimitBeforeAssimpAllocates) {
