@@ -17,6 +17,8 @@
 #include <memory>
 
 #include <assimp/Importer.hpp>
+#include <assimp/ParsingUtils.h>
+#include <assimp/fast_atof.h>
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/hash.h"
@@ -120,9 +122,6 @@ std::string printable(const std::string& token) {
   return out;
 }
 
-std::vector<std::string> tokens(std::string_view line) {
-  return tokens(line, [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; });
-}
 
 /// A count: digits only; values above 2^62 are as absurd as 2^62 and are capped.
 std::optional<std::uint64_t> parseCount(const std::string& s) {
@@ -136,13 +135,34 @@ std::optional<std::uint64_t> parseCount(const std::string& s) {
 }
 
 
-bool isOffMagic(const std::string& t) {
-  // [ST][C][N][4]OFF, as Geomview's OFF format (and assimp's loader) spell it.
-  std::string u = t;
-  for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return u.size() >= 3 && u.size() <= 9 && u.compare(u.size() - 3, 3, "OFF") == 0 &&
-         std::all_of(u.begin(), u.end() - 3,
-                     [](char c) { return c == 'S' || c == 'T' || c == 'C' || c == 'N' || c == '4'; });
+/// Whether assimp may read this file with its OFF importer: named .off (any case), or
+/// with an extension no importer claims and "off" (any case, NULs removed) in its first
+/// 200 bytes, as BaseImporter::SearchFileHeaderForToken looks for it.
+bool offCandidate(std::string_view head, const std::string& name) {
+  std::string ext = std::filesystem::path(name).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".off") return true;
+  static const std::set<std::string> known = [] {
+    std::string list;  // "*.3ds;*.obj;..."
+    Assimp::Importer().GetExtensionList(list);
+    std::set<std::string> out;
+    std::size_t pos = 0;
+    while (pos < list.size()) {
+      std::size_t semi = list.find(';', pos);
+      if (semi == std::string::npos) semi = list.size();
+      std::string e = list.substr(pos, semi - pos);
+      if (e.rfind("*", 0) == 0) e.erase(0, 1);
+      for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      out.insert(e);
+      pos = semi + 1;
+    }
+    return out;
+  }();
+  if (!ext.empty() && known.count(ext)) return false;
+  std::string first;
+  for (const char c : head.substr(0, 200))
+    if (c) first += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return first.find("off") != std::string::npos;
 }
 
 std::string readHead(const std::filesystem::path& path, std::size_t n) {
@@ -293,44 +313,53 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
                 std::min<std::uint64_t>(fileSize, kMaxHeaderBytes), " bytes");
     if (!sawFormat) fileError(name, "", "malformed PLY header: no format line");
   } else {
-    // OFF: the first token outside '#' comments is the magic, then the counts.
-    std::vector<std::string> t;
-    std::size_t pos = 0;
-    while (pos < head.size() && t.size() < 3) {
-      std::size_t eol = head.find('\n', pos);
-      if (eol == std::string_view::npos) eol = head.size();
-      std::string_view line = head.substr(pos, eol - pos);
-      pos = eol + 1;
-      if (const auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
-      const bool first = t.empty();
-      for (auto& tok : tokens(line)) t.push_back(std::move(tok));
-      // A count glued to the magic ("OFF444...") is read as the first count by
-      // assimp, which then reserved memory for it (a fuzz finding: 4 GB and a
-      // timeout from a 255-byte file), so it is split off and checked here too.
-      if (first && !t.empty() && !isOffMagic(t[0])) {
-        std::string upper = t[0];
-        for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-        const std::size_t off = upper.find("OFF");
-        if (off != std::string::npos && off <= 6 && isOffMagic(upper.substr(0, off + 3))) {
-          std::string rest = t[0].substr(off + 3);
-          t[0].resize(off + 3);
-          t.insert(t.begin() + 1, std::move(rest));
+    // OFF, read as assimp's OFFImporter reads it, with its own parsing functions:
+    // comment and blank lines skipped, an optional [ST][C][N][4][n] prefix, the magic
+    // "OFF" (optional: the format allows a file without it), then the vertex and face
+    // counts (strtoul10: digits, wrapping at 2^32). assimp allocates both arrays from
+    // them before reading a line, so they must fit the file. assimp reads a file as
+    // OFF when it is named .off (fuzzing found a 25-byte headerless ".off" file with a
+    // vertex count of 111111111111111 that made it allocate gigabytes), and when no
+    // importer knows its extension and "off" is in its first 200 bytes (signature
+    // detection); either way the counts are checked here.
+    if (offCandidate(head, name)) {
+      const std::string text(head);  // NUL-terminated, as assimp's TextFileToBuffer leaves it
+      const char* car = text.c_str();
+      const char* const end = car + text.size();
+      const auto nextToken = [&] {
+        Assimp::SkipSpacesAndLineEnd(&car);
+        while (car < end && (*car == '#' || *car == '\n' || *car == '\r')) {
+          Assimp::SkipLine(&car);
+          Assimp::SkipSpacesAndLineEnd(&car);
         }
+      };
+      nextToken();
+      if (car < end - 2 && car[0] == 'S' && car[1] == 'T') car += 2;
+      if (car < end - 1 && car[0] == 'C') ++car;
+      if (car < end - 1 && car[0] == 'N') ++car;
+      if (car < end - 1 && car[0] == '4') ++car;
+      const bool dimension = car < end - 1 && car[0] == 'n';
+      if (dimension) ++car;
+      if (car < end - 3 && car[0] == 'O' && car[1] == 'F' && car[2] == 'F') car += 3;
+      nextToken();
+      // Anything else but a digit here is an error for assimp, before it allocates.
+      if (car < end - 1 && *car >= '0' && *car <= '9') {
+        if (dimension) {
+          (void)Assimp::strtoul10(car, &car);
+          nextToken();
+        }
+        nextToken();
+        const unsigned nv = Assimp::strtoul10(car, &car);
+        nextToken();
+        const unsigned nf = Assimp::strtoul10(car, &car);
+        h.format = MeshHeader::Format::Off;
+        h.vertices = nv;
+        h.faces = nf;
+        h.elements = static_cast<std::uint64_t>(nv) + nf;
+        // "0 0 0\n" per vertex and "0\n" per face at the least.
+        h.minDataBytes = 6u * static_cast<std::uint64_t>(nv) + 2u * static_cast<std::uint64_t>(nf);
+        h.headerBytes = static_cast<std::uint64_t>(car - text.c_str());
       }
-      if (!t.empty() && !isOffMagic(t[0])) break;
-    }
-    if (!t.empty() && isOffMagic(t[0])) {
-      h.format = MeshHeader::Format::Off;
-      const auto nv = t.size() > 1 ? parseCount(t[1]) : std::nullopt;
-      const auto nf = t.size() > 2 ? parseCount(t[2]) : std::nullopt;
-      if (!nv || !nf)
-        fileError(name, "", "malformed OFF header: expected the vertex and face counts after '", t[0], "'");
-      h.vertices = *nv;
-      h.faces = *nf;
-      h.elements = saturate(static_cast<long double>(*nv) + static_cast<long double>(*nf));
-      // "0 0 0\n" per vertex and "0\n" per face at the least.
-      h.minDataBytes = saturate(6.0L * static_cast<long double>(*nv) + 2.0L * static_cast<long double>(*nf));
-      h.headerBytes = std::min<std::uint64_t>(pos, head.size());
     }
   }
   if (h.format != MeshHeader::Format::Other &&
@@ -346,20 +375,9 @@ std::uint64_t estimateMeshLoadBytes(const MeshHeader& h, std::uint64_t fileSize)
   // declared: 275 B per element), 41 MB for the binary 100k-face dragon PLY (270 B),
   // and 17.5 to 18 times the file size for OBJ files (bunny, buddha). The factors
   // below carry a margin of about 1.4.
-  long double bytes = h.format == MeshHeader::Format::Other
+  const long double bytes = h.format == MeshHeader::Format::Other
                           ? 25.0L * static_cast<long double>(fileSize)
                           : 400.0L * static_cast<long double>(h.elements) + 4.0L * static_cast<long double>(fileSize);
-  // A binary PLY's other elements (assimp is given them under unused names, see
-  // ply_data.h) are read and kept until the load ends: about 32 bytes per record and
-  // 64 per property (a vector and its allocation), and 8 per list item, which the
-  // file's size bounds.
-  if (h.binary)
-    for (const auto& e : h.plyElements) {
-      if (e.name == "vertex" || e.name == "face") continue;
-      bytes += static_cast<long double>(e.count) * (32.0L + 64.0L * static_cast<long double>(e.properties.size()));
-      if (std::any_of(e.properties.begin(), e.properties.end(), [](const auto& p) { return !p.countType.empty(); }))
-        bytes += 8.0L * static_cast<long double>(fileSize);
-    }
   return saturate(bytes);
 }
 
@@ -417,20 +435,16 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
     if (in.bad()) fileError(p, "", "mesh file could not be read");
   }
   const std::uint64_t contentHash = fnv1a64(bytes.data(), bytes.size(), kFnvOffset);
-  std::string canonicalPly;
+  // A PLY is checked record by record and assimp reads the rewritten file
+  // (ply_data.h): only the vertex and face data Penumbra uses, in a layout the check
+  // verified. Its face corners count towards the memory limit.
+  ply::Rewritten ply;
   if (header.format == MeshHeader::Format::Ply) {
-    // assimp reads the canonical header (ply_data.h) followed by the file's data, and
-    // the check walks exactly those bytes. An ASCII file's last line gets the line
-    // end assimp needs to see where its last value stops (without one, assimp's line
-    // buffer carries stale bytes of the line before).
-    canonicalPly = ply::canonicalHeader(header, p);
-    const std::size_t dataBegin = canonicalPly.size();
-    canonicalPly.append(bytes, std::min<std::size_t>(header.headerBytes, bytes.size()));
-    if (!header.binary && canonicalPly.size() > dataBegin) {
-      const char last = canonicalPly.back();
-      if (last != '\n' && last != '\r' && last != '\0' && last != '\f') canonicalPly += '\n';
-    }
-    ply::checkData(std::string_view(canonicalPly).substr(dataBegin), header, p);
+    ply = ply::rewrite(std::string_view(bytes).substr(std::min<std::size_t>(header.headerBytes, bytes.size())), header, p);
+    const std::uint64_t need = estimateMeshLoadBytes(header, fileSize) + 64 * ply.listItems;
+    if (need > limit)
+      fileError(p, "", "loading this mesh needs about ", formatBytes(need), " (estimated from its data), above the memory limit max_memory=",
+                formatBytes(limit));
   }
   bytes = std::string();
 
@@ -444,12 +458,12 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
   const aiScene* scene = nullptr;
   try {
     scene = header.format == MeshHeader::Format::Ply
-                ? importer.ReadFileFromMemory(canonicalPly.data(), canonicalPly.size(), flags, "ply")
+                ? importer.ReadFileFromMemory(ply.bytes.data(), ply.bytes.size(), flags, "ply")
                 : importer.ReadFile(p, flags);
   } catch (const std::exception& e) {
     fileError(p, "", "malformed mesh: ", e.what());
   }
-  canonicalPly = std::string();  // assimp keeps its own copy of what it read
+  ply.bytes = std::string();  // assimp keeps its own copy of what it read
   if (!scene) {
     std::string why = importer.GetErrorString();
     std::replace(why.begin(), why.end(), '\n', ' ');

@@ -117,58 +117,105 @@ const char* parseValue(const char* p, Type t, std::uint64_t* asCount) {
 
 bool isLineEnd(char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; }
 
-std::uint64_t checkBinary(std::string_view data, const MeshHeader& h, const std::string& name, std::uint64_t offset) {
+bool keptProperty(const std::string& element, const MeshHeader::PlyProperty& p) {
+  if (element == "vertex")
+    return p.countType.empty() && (p.name == "x" || p.name == "y" || p.name == "z" || p.name == "nx" || p.name == "ny" ||
+                                   p.name == "nz");
+  if (element == "face") return !p.countType.empty() && (p.name == "vertex_indices" || p.name == "vertex_index");
+  return false;
+}
+
+/// vertex and face, when they have a property that is kept: an element without one is
+/// left out (its records would be empty lines, which assimp's reader skips in pairs).
+bool keptElement(const MeshHeader::PlyElement& e) {
+  return (e.name == "vertex" || e.name == "face") &&
+         std::any_of(e.properties.begin(), e.properties.end(), [&](const auto& p) { return keptProperty(e.name, p); });
+}
+
+std::string rewrittenHeader(const MeshHeader& h) {
+  std::string out = "ply\nformat ";
+  out += !h.binary ? "ascii" : h.bigEndian ? "binary_big_endian" : "binary_little_endian";
+  out += " 1.0\n";
+  for (const auto& e : h.plyElements) {
+    if (!keptElement(e)) continue;
+    out += "element " + e.name + " " + std::to_string(e.count) + "\n";
+    for (const auto& p : e.properties)
+      if (keptProperty(e.name, p))
+        out += p.countType.empty() ? "property " + p.type + " " + p.name + "\n"
+                                   : "property list " + p.countType + " " + p.type + " " + p.name + "\n";
+  }
+  // Binary: assimp drops a \n that starts the data (meant for \r\n headers); this one
+  // is the one it drops.
+  out += h.binary ? "end_header\n\n" : "end_header\n";
+  return out;
+}
+
+void checkCorners(const std::string& name, const std::string& where, const MeshHeader::PlyElement& e, std::uint64_t r,
+                  std::uint64_t count) {
+  if (count > kMaxFaceCorners)
+    fileError(name, where, "unsupported PLY data: record ", r + 1, " of element '", e.name, "' is a face of ", count,
+              " corners, more than ", kMaxFaceCorners, " (assimp's triangulation of a polygon is quadratic in its corners)");
+}
+
+void rewriteBinary(std::string_view data, const MeshHeader& h, const std::string& name, Rewritten& out) {
+  const std::uint64_t offset = h.headerBytes;
   std::size_t pos = 0;
-  std::uint64_t items = 0;
   const auto endsEarly = [&](const MeshHeader::PlyElement& e, std::uint64_t r) {
     fileError(name, "", "malformed PLY data: the file ends inside record ", r + 1, " of element '", e.name, "' (byte ",
               offset + pos, ")");
   };
   for (const auto& e : h.plyElements) {
     const std::vector<Property> props = propertiesOf(e);
-    const bool fixed = std::none_of(props.begin(), props.end(), [](const Property& p) { return p.list; });
-    if (fixed) {
-      std::size_t recordBytes = 0;
-      for (const auto& p : props) recordBytes += bytesOf(p.type);
-      if (recordBytes > 0 && e.count > (data.size() - pos) / recordBytes) {
-        const std::uint64_t r = (data.size() - pos) / recordBytes;
-        pos += static_cast<std::size_t>(r) * recordBytes;
-        endsEarly(e, r);
-      }
-      pos += static_cast<std::size_t>(e.count) * recordBytes;
-      continue;
-    }
+    std::vector<char> keep;
+    for (const auto& p : e.properties) keep.push_back(keptElement(e) && keptProperty(e.name, p));
     for (std::uint64_t r = 0; r < e.count; ++r) {
-      for (const auto& p : props) {
+      for (std::size_t k = 0; k < props.size(); ++k) {
+        const Property& p = props[k];
+        const std::size_t begin = pos;
         if (!p.list) {
           if (data.size() - pos < bytesOf(p.type)) endsEarly(e, r);
           pos += bytesOf(p.type);
-          continue;
+        } else {
+          if (data.size() - pos < bytesOf(p.countType)) endsEarly(e, r);
+          const std::uint64_t count = binaryCount(data.data() + pos, p.countType, h.bigEndian);
+          pos += bytesOf(p.countType);
+          const std::size_t left = data.size() - pos;
+          if (count > left / bytesOf(p.type))
+            fileError(name, "", "malformed PLY data: record ", r + 1, " of element '", e.name, "' declares a list '",
+                      *p.name, "' of ", count, " items (its count at byte ", offset + begin, "), more than the ", left,
+                      " bytes left in the file hold");
+          pos += static_cast<std::size_t>(count) * bytesOf(p.type);
+          if (keep[k]) {
+            checkCorners(name, "", e, r, count);
+            out.listItems += count;
+          }
         }
-        if (data.size() - pos < bytesOf(p.countType)) endsEarly(e, r);
-        const std::uint64_t count = binaryCount(data.data() + pos, p.countType, h.bigEndian);
-        const std::size_t countAt = pos;
-        pos += bytesOf(p.countType);
-        const std::size_t left = data.size() - pos;
-        if (count > left / bytesOf(p.type))
-          fileError(name, "", "malformed PLY data: record ", r + 1, " of element '", e.name, "' declares a list '",
-                    *p.name, "' of ", count, " items (its count at byte ", offset + countAt, "), more than the ",
-                    left, " bytes left in the file hold");
-        pos += static_cast<std::size_t>(count) * bytesOf(p.type);
-        items += count;
+        if (keep[k]) out.bytes.append(data.substr(begin, pos - begin));
       }
     }
   }
-  return items;
 }
 
-std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::string& name, std::uint64_t firstLine) {
+/// The text of one value for the rewritten line: an integer as the number assimp read
+/// (its parser may have consumed nothing, which reads 0), a real number as its text.
+void appendValue(std::string& line, Type t, const char* from, const char* to, std::uint64_t asInt) {
+  if (!line.empty()) line += ' ';
+  if (t == Type::Float || t == Type::Double) {
+    line.append(from, to);
+  } else if (isSigned(t)) {
+    line += std::to_string(static_cast<std::int32_t>(static_cast<std::uint32_t>(asInt)));
+  } else {
+    line += std::to_string(static_cast<std::uint32_t>(asInt));
+  }
+}
+
+void rewriteAscii(std::string_view data, const MeshHeader& h, const std::string& name, Rewritten& out) {
   // Lines are cut as assimp's IOStreamBuffer::getNextLine cuts them: `pos` is where
   // its cache position is, just past the previous line's end character. A line ends
   // at any of \r \n \0 \f; a call that starts at one of them first skips through
   // the next \n (so a \r\n end is one end, and a blank line after a \n is skipped).
   std::size_t pos = 0;
-  std::uint64_t lineNo = firstLine;  // the file's line number at `counted`
+  std::uint64_t lineNo = h.headerLines + 1;  // the file's line number at `counted`
   std::size_t counted = 0;
   const auto lineAt = [&](std::size_t at) {
     lineNo += static_cast<std::uint64_t>(std::count(data.begin() + static_cast<std::ptrdiff_t>(counted),
@@ -176,130 +223,106 @@ std::uint64_t checkAscii(std::string_view data, const MeshHeader& h, const std::
     counted = at;
     return lineNo;
   };
-  // That skip scans for the \n without a bound: past the end of assimp's 1 MiB block
-  // when the \n is in the next one. Starting at a \n (the second half of a \r\n, or
-  // a blank line) is safe; any other line end there is refused.
-  const auto startIsSafe = [&] {
-    if (pos < data.size() && isLineEnd(data[pos]) && data[pos] != '\n')
-      fileError(name, std::to_string(lineAt(pos)),
-                "malformed PLY data: a line starts with a carriage return, form feed or NUL character");
-  };
-  const auto nextLine = [&](std::string& line) {
-    startIsSafe();
-    if (pos < data.size() && data[pos] == '\n') ++pos;
+  std::string line;
+  const auto nextLine = [&] {
+    if (pos < data.size() && isLineEnd(data[pos])) {
+      const std::size_t nl = data.find('\n', pos);
+      if (nl == std::string_view::npos) return false;
+      pos = nl + 1;
+    }
     if (pos >= data.size()) return false;
     lineAt(pos);
     const std::size_t begin = pos;
     while (pos < data.size() && !isLineEnd(data[pos])) ++pos;
-    if (pos >= data.size()) return false;  // unterminated: loadMesh ends the data with a line end
+    // The last line may have no end; assimp's buffer then held stale bytes after it,
+    // here it ends there.
     line.assign(data.substr(begin, pos - begin));
     line += '\n';  // as getNextLine leaves it; c_str() adds the NUL that stops every parser
-    ++pos;         // past its end character
+    if (pos < data.size()) ++pos;  // past its end character
     return true;
   };
-  std::uint64_t items = 0;
-  std::string line;
-  // assimp reads the records of vertex and face (the only element names the canonical
-  // header keeps) and skips the others' records, and those of an element without
-  // properties, unread.
-  const auto parsed = [](const MeshHeader::PlyElement& e) {
-    return !e.properties.empty() && (e.name == "vertex" || e.name == "face");
-  };
+  std::string record;
   for (const auto& e : h.plyElements) {
     const std::vector<Property> props = propertiesOf(e);
-    const bool read = parsed(e);
+    // assimp reads the records of the elements it knows and skips the others unread;
+    // only vertex and face records are read here, and given to assimp.
+    const bool read = keptElement(e);
     for (std::uint64_t r = 0; r < e.count; ++r) {
-      if (!nextLine(line))
+      if (!nextLine())
         fileError(name, std::to_string(lineNo), "malformed PLY data: the file ends before record ", r + 1, " of ",
                   e.count, " of element '", e.name, "'");
       if (!read) continue;
+      const std::string where = std::to_string(lineNo);
       const char* p = line.c_str();
       const char* const end = p + line.size() - 1;  // the '\n'
       const auto missing = [&](const Property& prop) {
-        fileError(name, std::to_string(lineNo), "malformed PLY data: record ", r + 1, " of element '", e.name,
+        fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name,
                   "' has no value for property '", *prop.name, "'");
       };
+      record.clear();
       try {
         for (std::size_t k = 0; k < props.size(); ++k) {
           const Property& prop = props[k];
-          // assimp's SkipSpacesAndLineEnd after a value steps over the line's end;
-          // a further value would then be read from stale bytes of its line buffer.
+          const bool kept = keptProperty(e.name, e.properties[k]);
+          // After a value, assimp's SkipSpacesAndLineEnd steps over the line's end; a
+          // further value would then be read from stale bytes of its line buffer.
           if (p > end || !Assimp::SkipSpaces(&p)) missing(prop);
           if (prop.list) {
             std::uint64_t count = 0;
+            const char* from = p;
             p = parseValue(p, prop.countType, &count);
-            // assimp sizes the list to `count` before reading it. A list of `count`
-            // items needs `count` values on this line, at least a character each.
+            // assimp sizes the list to `count` before it reads the items; each item
+            // takes at least a character of this line.
             const auto left = static_cast<std::uint64_t>(end - p);
             if (count > left)
-              fileError(name, std::to_string(lineNo), "malformed PLY data: record ", r + 1, " of element '", e.name,
+              fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name,
                         "' declares a list '", *prop.name, "' of ", count, " items, but its line has ", left,
                         " characters left");
+            if (kept) {
+              checkCorners(name, where, e, r, count);
+              out.listItems += count;
+              appendValue(record, prop.countType, from, p, count);
+            }
             for (std::uint64_t i = 0; i < count; ++i) {
               if (!Assimp::SkipSpaces(&p)) missing(prop);
-              p = parseValue(p, prop.type, nullptr);
+              std::uint64_t v = 0;
+              from = p;
+              p = parseValue(p, prop.type, &v);
+              if (kept) appendValue(record, prop.type, from, p, v);
             }
-            items += count;
           } else {
-            p = parseValue(p, prop.type, nullptr);
+            std::uint64_t v = 0;
+            const char* from = p;
+            p = parseValue(p, prop.type, &v);
+            if (kept) appendValue(record, prop.type, from, p, v);
           }
           Assimp::SkipSpacesAndLineEnd(&p);
         }
       } catch (const NotANumber&) {
-        fileError(name, std::to_string(lineNo), "malformed PLY data: record ", r + 1, " of element '", e.name,
+        fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name,
                   "' has a value that is not a number");
       }
+      out.bytes += record;
+      out.bytes += '\n';
     }
   }
-  // assimp reads one line past the last record.
-  startIsSafe();
-  return items;
 }
 
 }  // namespace
 
 int typeBytes(std::string_view type) { return static_cast<int>(bytesOf(parseType(type))); }
 
-std::string canonicalHeader(const MeshHeader& h, const std::string& name) {
-  std::string out = "ply\nformat ";
-  out += !h.binary ? "ascii" : h.bigEndian ? "binary_big_endian" : "binary_little_endian";
-  out += " 1.0\n";
-  int unused = 0;
-  for (const auto& e : h.plyElements) {
-    const bool vertex = e.name == "vertex", face = e.name == "face";
-    // assimp's ParseElement reads an unknown element's count from the start of its
-    // *name* ("element junk 5" has 0 records for it), so the name given starts with
-    // the count. Names other than vertex and face are not given: assimp would make
-    // materials (5 KB each) or keep edges from them, which Penumbra does not use.
-    const std::string count = std::to_string(e.count);
-    out += "element " + (vertex || face ? e.name : count + "unused" + std::to_string(unused++)) + " " + count + "\n";
-    for (std::size_t k = 0; k < e.properties.size(); ++k) {
-      const auto& p = e.properties[k];
-      // Only the properties Penumbra reads keep their names: assimp's other semantics
-      // (texture coordinates, colours, material indices) have crashed it (a texcoord
-      // list without vertex indices reads through a null pointer).
-      const bool used = (vertex && (p.name == "x" || p.name == "y" || p.name == "z" || p.name == "nx" ||
-                                    p.name == "ny" || p.name == "nz")) ||
-                        (face && (p.name == "vertex_indices" || p.name == "vertex_index"));
-      const std::string pname = used ? p.name : "unused" + std::to_string(k);
-      out += p.countType.empty() ? "property " + p.type + " " + pname + "\n"
-                                 : "property list " + p.countType + " " + p.type + " " + pname + "\n";
-    }
-  }
-  // Binary: assimp drops a \n that starts the data (meant for \r\n headers); this one
-  // is the one it drops, so that it reads the data from its first byte.
-  out += h.binary ? "end_header\n\n" : "end_header\n";
-  // The header must end well inside assimp's first 1 MiB block (with a header of
-  // exactly one block its binary reader dereferenced an empty buffer).
-  constexpr std::size_t kMaxCanonicalHeader = 256 * 1024;
-  if (out.size() > kMaxCanonicalHeader)
-    fileError(name, "", "unsupported PLY header: more than ", kMaxCanonicalHeader / 1024, " KiB of elements and properties");
+Rewritten rewrite(std::string_view data, const MeshHeader& header, const std::string& name) {
+  for (const auto& e : header.plyElements)
+    for (const auto& p : e.properties)
+      if (keptElement(e) && keptProperty(e.name, p) && e.name == "face" &&
+          (parseType(p.type) == Type::Float || parseType(p.type) == Type::Double))
+        fileError(name, "", "malformed PLY header: face corner indices '", p.name, "' of the real type '", p.type, "'");
+  Rewritten out;
+  out.bytes = rewrittenHeader(header);
+  if (header.binary) rewriteBinary(data, header, name, out);
+  else rewriteAscii(data, header, name, out);
   return out;
-}
-
-std::uint64_t checkData(std::string_view data, const MeshHeader& header, const std::string& name) {
-  return header.binary ? checkBinary(data, header, name, header.headerBytes)
-                       : checkAscii(data, header, name, header.headerLines + 1);
 }
 
 }  // namespace penumbra::ply

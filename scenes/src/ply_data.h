@@ -1,5 +1,5 @@
-// Internal to penumbra_scenes: the PLY data check and the canonical header that
-// loadMesh gives assimp (mesh.cpp). Not installed.
+// Internal to penumbra_scenes: the PLY check and rewrite that loadMesh runs before
+// assimp reads a PLY (mesh.cpp). Not installed.
 #pragma once
 
 #include <cstdint>
@@ -14,27 +14,34 @@ namespace penumbra::ply {
 /// the name is not one both Penumbra and assimp know.
 int typeBytes(std::string_view type);
 
-/// The header as assimp is given it: "ply", the format line, then each element and
-/// its properties, one space between tokens, "\n" line ends, no comments; elements
-/// other than vertex and face, and properties other than x y z nx ny nz (vertex) and
-/// vertex_indices / vertex_index (face), under unused names; a binary header ends with
-/// an extra \n, which assimp drops. assimp's header reader misreads comments between
-/// properties (it ends the element there), reads an unknown element's count from its
-/// name, and crashes on some semantics Penumbra does not use; with this header it reads
-/// exactly the layout checkData verified. Throws InputError naming `name` for a header
-/// of more than 256 KiB.
-std::string canonicalHeader(const MeshHeader& header, const std::string& name);
+/// Faces with more corners are refused: assimp triangulates a polygon by ear clipping,
+/// in time quadratic in its corners (a 32767-corner face took about a second).
+inline constexpr std::uint64_t kMaxFaceCorners = 64;
 
-/// Walks `data` (the file's bytes after its header) as assimp's PLY reader will, and
-/// throws InputError naming `name` where it does not follow `header`:
+/// What assimp is given for a PLY, and what the walk counted.
+struct Rewritten {
+  std::string bytes;           // a complete PLY file
+  std::uint64_t listItems = 0;  // face corners kept
+};
+
+/// Walks `data` (the file's bytes after its header) record by record and builds the
+/// PLY file assimp reads instead of the original: the same format, a header of the
+/// vertex and face elements only, with only the properties Penumbra uses (vertex
+/// x y z nx ny nz, face vertex_indices / vertex_index lists), and their values
+/// (binary: the same bytes; ASCII: the same number text, one record per line).
+/// assimp trusts a PLY: it sizes each list from the count it reads before reading
+/// it, reads an unknown element's count from its name, skips unknown records at a
+/// cost of a 1 MiB copy each, and crashed on semantics Penumbra does not use; it is
+/// given only what was checked here. Throws InputError naming `name` where the data
+/// does not follow `header`:
 ///  * binary: a record runs past the end of the file, or a list's count needs more
-///    bytes than are left (assimp sizes the list before it reads it);
-///  * ASCII: a record's line lacks a value or has one that is not a number, a list's
-///    count exceeds the characters left on its line, a line starts with \r, \f or
-///    \0, or the file ends before the last record.
-/// ASCII values are consumed with assimp's own number parsers (assimp/fast_atof.h),
-/// so that the walk and assimp agree on where each value ends. Returns the number of
-/// list items in the file.
-std::uint64_t checkData(std::string_view data, const MeshHeader& header, const std::string& name);
+///    bytes than are left;
+///  * ASCII: a record's line lacks a value or has a real value that is not a number, a
+///    list's count exceeds the characters left on its line, or the file ends before
+///    the last record;
+///  * a face with more than kMaxFaceCorners corners, or float corner indices.
+/// ASCII lines are cut, and values read, as assimp's reader does (IOStreamBuffer::
+/// getNextLine, assimp/fast_atof.h), so that a file means what it meant to assimp.
+Rewritten rewrite(std::string_view data, const MeshHeader& header, const std::string& name);
 
 }  // namespace penumbra::ply

@@ -152,7 +152,8 @@ TEST(MeshLoader, AssimpInvalidCorpusCasesFailCleanly) {
   }
   test::writeFile(dir / "OutOfMemory.off", "OFF\n353535235358 6 0\n-0.5 -0.5 0.5\n0.5 -0.5 0.5\n-0.5 0.5 0.5\n"
                                            "0.5 0.5 0.5\n4 0 1 3 2\n");
-  expectMeshError(dir / "OutOfMemory.off", "header declares 353535235358 vertices");
+  // assimp's strtoul10 reads 353535235358 modulo 2^32, and the check reads it the same way.
+  expectMeshError(dir / "OutOfMemory.off", "header declares 1347917086 vertices");
   test::writeFile(dir / "huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
                                     "property float y\nproperty float z\nend_header\n");
   expectMeshError(dir / "huge.ply", "header declares 4000000000 vertices");
@@ -233,6 +234,16 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
     test::writeFile(dir / name, content);
     expectMeshError(dir / name, "header declares");
   }
+  // OFF without its magic, which the format allows: assimp reads the counts of a file
+  // named .off, or of one whose extension no importer claims when "off" is in its first
+  // 200 bytes. Fuzzing found the first (fuzz/regressions/mesh/off-headerless-count-oom):
+  // 111111111111111 is 307163591 modulo 2^32, a few GB for assimp.
+  test::writeFile(dir / "headerless.off", "111111111111111 308C\0 00\xaa?"s);
+  expectMeshError(dir / "headerless.off", "header declares 307163591 vertices and 308 faces");
+  test::writeFile(dir / "headerless.dat", "# cut off\n200000000 1 0\n0 0 0\n"s);
+  expectMeshError(dir / "headerless.dat", "header declares 200000000 vertices and 1 faces");
+  test::writeFile(dir / "fits.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(loadMesh(dir / "fits.off").info.triangles, 1u);
   // A malformed header is named with its line.
   test::writeFile(dir / "badprop.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\nend_header\n");
   expectMeshError(dir / "badprop.ply", "badprop.ply:4:1: malformed PLY header");
@@ -308,8 +319,8 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
                                          le32(0) + le32(1));
   expectMeshError(dir / "short.ply", "declares a list 'vertex_indices' of 3 items (its count at byte 205), more than the 8 bytes left");
   // Two faces declared, one present: the least size (a count byte per face) fits.
-  std::string twoFaces = binHead;
-  twoFaces.replace(twoFaces.find("face 1"), 6, "face 2");
+  const std::string twoFaces = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                               "property float y\nproperty float z\nelement face 2\n";
   test::writeFile(dir / "cut.ply", twoFaces + "property list uchar int vertex_indices\nend_header\n" + verts + "\x03"s +
                                        le32(0) + le32(1) + le32(2));
   expectMeshError(dir / "cut.ply", "the file ends inside record 2 of element 'face' (byte 218)");
@@ -324,18 +335,16 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   expectMeshError(dir / "fewitems.ply", "record 1 of element 'face' has no value for property 'vertex_indices'");
   test::writeFile(dir / "ends.ply", asciiHead + "0.0 0.0 0.0\n1.0 0.0 0.0\n0.0 1.0 0.0\n");  // longer than the least size
   expectMeshError(dir / "ends.ply", "the file ends before record 1 of 1 of element 'face'");
-  std::string intHead = asciiHead;
-  intHead.replace(intHead.find("list uchar"), 10, "list int");
+  const std::string intHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                              "property float z\nelement face 1\nproperty list int int vertex_indices\nend_header\n";
   test::writeFile(dir / "int_min.ply", intHead + "0 0 0\n1 0 0\n0 1 0\n-2147483648 0 1 2\n");
   expectMeshError(dir / "int_min.ply", "of 2147483648 items");  // (unsigned) INT_MIN, as assimp converts it
   test::writeFile(dir / "notanumber.ply", asciiHead + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n");
   expectMeshError(dir / "notanumber.ply", "notanumber.ply:11: malformed PLY data: record 2 of element 'vertex' has a value that is not a number");
-  // A line that starts with \r makes assimp scan for the next \n without bound (past its
-  // 1 MiB block); \r\n line ends are fine (see comments.ply below).
+  // Lines are cut as assimp cuts them: a line that starts with \r (after a \n) is skipped
+  // through the next \n, so this file has one vertex line fewer than it declares.
   test::writeFile(dir / "cr_line.ply", asciiHead + "0 0 0\n\r1 0 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "cr_line.ply", "cr_line.ply:11: malformed PLY data: a line starts with a carriage return");
-  test::writeFile(dir / "cr_after.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n\rjunk");
-  expectMeshError(dir / "cr_after.ply", "a line starts with a carriage return");
+  expectMeshError(dir / "cr_line.ply", "cr_line.ply:13: malformed PLY data: the file ends before record 1 of 1 of element 'face'");
   test::writeFile(dir / "strips.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                       "property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
                                       "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
@@ -346,6 +355,14 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
                                         "property float z\nelement face 1\nproperty list uchar float texcoord\n"
                                         "end_header\n0 0 0\n1 0 0\n0 1 0\n6 0 0 1 0 0 1\n");
   expectMeshError(dir / "texcoord.ply", "malformed or unsupported mesh: Validation failed: Mesh  contains no faces");
+  std::string corners = asciiHead + "0 0 0\n1 0 0\n0 1 0\n65";
+  for (int i = 0; i < 65; ++i) corners += (i % 3 == 0 ? " 0" : i % 3 == 1 ? " 1" : " 2");
+  test::writeFile(dir / "corners.ply", corners + "\n");
+  expectMeshError(dir / "corners.ply", "corners.ply:13: unsupported PLY data: record 1 of element 'face' is a face of 65 corners, more than 64");
+  const std::string realIdx = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                              "property float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n";
+  test::writeFile(dir / "realidx.ply", realIdx + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "realidx.ply", "face corner indices 'vertex_indices' of the real type 'float'");
   test::writeFile(dir / "texfile.ply", "ply\nformat ascii 1.0\nelement TextureFile 1\nend_header\nx\n");
   expectMeshError(dir / "texfile.ply", "texfile.ply:3:1: unsupported PLY header: an element named 'TextureFile'");
   test::writeFile(dir / "count32.ply", "ply\nformat ascii 1.0\nelement vertex 4294967296\nend_header\n");
@@ -373,6 +390,14 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
                                         "property list uchar int vertex_indices\r\nend_header\r\n"
                                         "0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 2\r\n");
   expectTriangle(dir / "comments.ply");
+  // Other elements are skipped, never given to assimp (it skipped each unknown record
+  // with a copy of its whole 1 MiB line buffer); so are the vertex's other properties.
+  test::writeFile(dir / "edges.ply", "ply\nformat ascii 1.0\nelement edge 2\nproperty int a\nproperty int b\n"
+                                     "element vertex 3\nproperty uchar red\nproperty float x\nproperty float y\n"
+                                     "property float z\nproperty list uchar float uv\nelement face 1\n"
+                                     "property list uchar int vertex_indices\nproperty float quality\nend_header\n"
+                                     "0 1\n1 2\n255 0 0 0 2 0.5 0.5\n9 1 0 0 0\n7 0 1 0 1 1\n3 0 1 2 0.25\n");
+  expectTriangle(dir / "edges.ply");
   std::string big = "ply\nformat binary_big_endian 1.0\ncomment big-endian\nelement vertex 3\nproperty float x\n"
                     "property float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n";
   for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) big += f32(v, true);
@@ -411,7 +436,15 @@ TEST(MeshLoader, MeshesAreCappedByTheMemoryLimitBeforeAssimpAllocates) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("above the memory limit max_memory="), std::string::npos) << e.what();
   }
-  EXPECT_EQ(loadMesh(dir / "m.ply", MeshLoadOptions{need}).info.triangles, 1000u);
+  // After the data walk, each face corner adds 64 bytes: 3000 corners.
+  const std::uint64_t needData = need + 64u * 3000u;
+  try {
+    (void)loadMesh(dir / "m.ply", MeshLoadOptions{needData - 1});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("(estimated from its data), above the memory limit"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(loadMesh(dir / "m.ply", MeshLoadOptions{needData}).info.triangles, 1000u);
 }
 
 TEST(MeshLoader, TheEstimateCoversTheMeasuredPeakOfRealMeshes) {

@@ -65,10 +65,12 @@ struct MeshLoadOptions {
 /// non-finite mesh, or one that has no triangles; and, before assimp allocates
 /// anything, for a PLY or OFF header whose counts the file cannot hold, a PLY whose
 /// data does not follow its header (a list longer than the file or its line can
-/// hold, a record with too few values, data that ends early), or a load whose
-/// estimated memory (estimateMeshLoadBytes) exceeds options.maxBytes. A PLY reaches
-/// assimp with its header rewritten to a canonical form (no comments, one space
-/// between tokens), so that assimp reads exactly the layout that was checked.
+/// hold, a record with too few values, data that ends early, a face of more than 64
+/// corners), or a load whose
+/// estimated memory (estimateMeshLoadBytes, and for a PLY 64 bytes per face corner)
+/// exceeds options.maxBytes. A PLY reaches assimp rewritten to the vertex and face
+/// data Penumbra uses (scenes/src/ply_data.h), so that assimp reads only what was
+/// checked.
 LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& options = {});
 
 /// What a mesh file's header declares. The format is sniffed from the content, not
