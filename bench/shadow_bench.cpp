@@ -26,8 +26,12 @@
 
 #include "penumbra/core/parallel.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <map>
+#include <thread>
+#include <vector>
 
 #include "bench_scenes.h"
 #include "penumbra/raster/light_map.h"
@@ -89,6 +93,72 @@ void args(benchmark::internal::Benchmark* b) {
   b->UseManualTime()->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_Shadow)->Apply(args);
+
+/// Map builds of the filterable payloads against memory bandwidth, for issue 13's
+/// "the map build at >= 50% of memory bandwidth, measured with a copy loop in the same
+/// run". The benchmark time is buildMaps (the frame's map_build stage) on the case's
+/// scene, 2048^2 map, 2 threads. Counters:
+///  * essential_MB: the bytes any build must move: the depth map read once (4 B per
+///    texel) and the payload written once (vsm 8 B per texel, vsm sat's table 16 B,
+///    esm 4 B, convolution M = 8 64 B);
+///  * build_GBps: essential_MB over the build's time;
+///  * copy_GBps: a copy of 256 MiB (read + write counted) by 2 threads, measured right
+///    after the build's iterations, the median of 5;
+///  * of_copy: build_GBps / copy_GBps, the target's ratio.
+struct BandwidthCase {
+  const char* label;
+  const char* algo;
+  std::vector<std::pair<std::string, std::string>> params;
+  int payloadBytes;  // per texel
+};
+
+double copyGBps() {
+  constexpr std::size_t kBytes = std::size_t(256) << 20;
+  static std::vector<char> src(kBytes, 1), dst(kBytes, 0);  // touched once, outside the timing
+  std::vector<double> runs;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::thread other([&] { std::memcpy(dst.data() + kBytes / 2, src.data() + kBytes / 2, kBytes / 2); });
+    std::memcpy(dst.data(), src.data(), kBytes / 2);
+    other.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    runs.push_back(2.0 * kBytes / s * 1e-9);
+    benchmark::DoNotOptimize(dst.data());
+  }
+  std::sort(runs.begin(), runs.end());
+  return runs[runs.size() / 2];
+}
+
+void BM_MapBuildBandwidth(benchmark::State& state) {
+  static const BandwidthCase kCases[] = {{"vsm 5x5", "vsm", {}, 8},
+                                         {"vsm sat", "vsm", {{"sat", "true"}}, 16},
+                                         {"esm 5x5", "esm", {}, 4},
+                                         {"convolution M=8 5x5", "convolution", {}, 64}};
+  const BandwidthCase& c = kCases[state.range(1)];
+  const int sceneIndex = static_cast<int>(state.range(0));
+  const Scene& scene = bench::benchFileScene(sceneIndex);
+  ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
+  FrameRenderer renderer(bench::benchOptions());
+  (void)runRender(renderer, scene, 0, *a.algorithm, 1);  // warm-up: first-touch allocation of every buffer
+  double mapMs = 0.0;
+  for (auto _ : state) {
+    mapMs = runRender(renderer, scene, 0, *a.algorithm, 1).mapBuildMs.median;
+    state.SetIterationTime(mapMs * 1e-3);
+  }
+  const double texels = 2048.0 * 2048.0;
+  const double essentialBytes = texels * (4.0 + c.payloadBytes);
+  const double build = essentialBytes / (mapMs * 1e-3) * 1e-9, copy = copyGBps();
+  state.counters["essential_MB"] = essentialBytes / (1 << 20);
+  state.counters["build_GBps"] = build;
+  state.counters["copy_GBps"] = copy;
+  state.counters["of_copy"] = build / copy;
+  state.SetLabel(std::string(bench::kCases[sceneIndex]) + " " + c.label);
+}
+BENCHMARK(BM_MapBuildBandwidth)
+    ->ArgNames({"scene", "case"})
+    ->ArgsProduct({{2}, {0, 1, 2, 3}})
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
 
 struct WarpedCase {
   const char* label;
