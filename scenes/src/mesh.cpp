@@ -135,30 +135,16 @@ std::optional<std::uint64_t> parseCount(const std::string& s) {
 }
 
 
-/// Whether assimp may read this file with its OFF importer: named .off (any case), or
-/// with an extension no importer claims and "off" (any case, NULs removed) in its first
-/// 200 bytes, as BaseImporter::SearchFileHeaderForToken looks for it.
+/// Whether assimp may read this file with its OFF importer: when it is named .off (any
+/// case), and when "off" (any case, NULs removed) is in its first 200 bytes, as
+/// BaseImporter::SearchFileHeaderForToken looks for it: assimp falls back to signature
+/// detection over all its importers whenever the importers of the file's extension
+/// decline it (fuzzing found OFF content named .glb, which the glTF importers declined
+/// and the OFF importer then read, with a vertex count of 4444...4).
 bool offCandidate(std::string_view head, const std::string& name) {
   std::string ext = std::filesystem::path(name).extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (ext == ".off") return true;
-  static const std::set<std::string> known = [] {
-    std::string list;  // "*.3ds;*.obj;..."
-    Assimp::Importer().GetExtensionList(list);
-    std::set<std::string> out;
-    std::size_t pos = 0;
-    while (pos < list.size()) {
-      std::size_t semi = list.find(';', pos);
-      if (semi == std::string::npos) semi = list.size();
-      std::string e = list.substr(pos, semi - pos);
-      if (e.rfind("*", 0) == 0) e.erase(0, 1);
-      for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      out.insert(e);
-      pos = semi + 1;
-    }
-    return out;
-  }();
-  if (!ext.empty() && known.count(ext)) return false;
   std::string first;
   for (const char c : head.substr(0, 200))
     if (c) first += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -319,9 +305,8 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
     // counts (strtoul10: digits, wrapping at 2^32). assimp allocates both arrays from
     // them before reading a line, so they must fit the file. assimp reads a file as
     // OFF when it is named .off (fuzzing found a 25-byte headerless ".off" file with a
-    // vertex count of 111111111111111 that made it allocate gigabytes), and when no
-    // importer knows its extension and "off" is in its first 200 bytes (signature
-    // detection); either way the counts are checked here.
+    // vertex count of 111111111111111 that made it allocate gigabytes), and by
+    // signature (offCandidate); either way the counts are checked here.
     if (offCandidate(head, name)) {
       const std::string text(head);  // NUL-terminated, as assimp's TextFileToBuffer leaves it
       const char* car = text.c_str();

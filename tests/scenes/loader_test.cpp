@@ -242,6 +242,10 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   expectMeshError(dir / "headerless.off", "header declares 307163591 vertices and 308 faces");
   test::writeFile(dir / "headerless.dat", "# cut off\n200000000 1 0\n0 0 0\n"s);
   expectMeshError(dir / "headerless.dat", "header declares 200000000 vertices and 1 faces");
+  // Under another format's name: assimp reads it as OFF once that format's importers
+  // decline it (fuzz/regressions/mesh/off-named-glb-oom).
+  test::writeFile(dir / "off.glb", "OFF\n4444444444\n# cube\n6 6 12\n0 0 0\n");
+  expectMeshError(dir / "off.glb", "header declares 149477148 vertices and 6 faces");
   test::writeFile(dir / "fits.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_EQ(loadMesh(dir / "fits.off").info.triangles, 1u);
   // A malformed header is named with its line.
