@@ -142,9 +142,11 @@ std::optional<std::uint64_t> parseCount(const std::string& s) {
 /// decline it (fuzzing found OFF content named .glb, which the glTF importers declined
 /// and the OFF importer then read, with a vertex count of 4444...4).
 bool offCandidate(std::string_view head, const std::string& name) {
-  std::string ext = std::filesystem::path(name).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (ext == ".off") return true;
+  // The end of the name, as Importer::ReadFile matches extensions (a file called
+  // ".off" has no extension for std::filesystem, but is OFF for assimp).
+  std::string lower = name;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".off") == 0) return true;
   std::string first;
   for (const char c : head.substr(0, 200))
     if (c) first += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -163,6 +165,49 @@ std::string readHead(const std::filesystem::path& path, std::size_t n) {
 }
 
 std::uint64_t saturate(long double v) { return static_cast<std::uint64_t>(std::min<long double>(v, 1.8e19L)); }
+
+}  // namespace
+
+namespace {
+
+/// The lines assimp's OFFImporter reads after the counts, walked with its own
+/// GetNextLine rules (a line ends at \r \n \0 \f, and every line end after it is
+/// skipped). assimp copies each line into a 4096-byte buffer and writes its NUL one
+/// byte past the end when the line fills it; and a face line of 0 or more than 9
+/// corners makes it decrement its face count, which then wraps below 0 and sends its
+/// validation past the faces' array. Both are refused here.
+void checkOffData(std::string_view bytes, const MeshHeader& h, const std::string& name) {
+  std::size_t pos = std::min<std::size_t>(h.headerBytes, bytes.size());
+  const auto isEnd = [](char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; };
+  std::string line;
+  std::uint64_t lineNo = 1 + static_cast<std::uint64_t>(std::count(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(pos), '\n'));
+  std::size_t counted = pos;
+  const auto nextLine = [&] {
+    if (pos >= bytes.size() || bytes[pos] == '\0') return false;
+    lineNo += static_cast<std::uint64_t>(std::count(bytes.begin() + static_cast<std::ptrdiff_t>(counted),
+                                                    bytes.begin() + static_cast<std::ptrdiff_t>(pos), '\n'));
+    counted = pos;
+    const std::size_t begin = pos;
+    while (pos < bytes.size() && !isEnd(bytes[pos])) ++pos;
+    if (pos - begin >= 4096)
+      fileError(name, std::to_string(lineNo), "unsupported OFF data: a line of ", pos - begin,
+                " characters (assimp reads at most 4095)");
+    line.assign(bytes.substr(begin, pos - begin));
+    while (pos < bytes.size() && isEnd(bytes[pos]) && bytes[pos] != '\0') ++pos;
+    return true;
+  };
+  for (std::uint64_t i = 0; i < h.vertices; ++i)
+    if (!nextLine()) return;
+  for (std::uint64_t i = 0; i < h.faces; ++i) {
+    if (!nextLine()) return;
+    const char* sz = line.c_str();
+    Assimp::SkipSpaces(&sz);
+    const unsigned corners = Assimp::strtoul10(sz, &sz);
+    if (corners == 0 || corners > 9)
+      fileError(name, std::to_string(lineNo), "unsupported OFF data: face ", i + 1, " has ", corners,
+                " corners (assimp reads faces of 1 to 9)");
+  }
+}
 
 }  // namespace
 
@@ -282,9 +327,10 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       } else if (t[0] == "end_header") {
         closeElement();
         ended = true;
-        // Past its line end; a \r\n end counts whole (assimp drops a \n that starts
-        // binary data, for such files).
-        h.headerBytes = pos + (head[pos - 1] == '\r' && pos < head.size() && head[pos] == '\n' ? 1 : 0);
+        // Past its line end. Binary data after a \r\n end starts after the \n (assimp
+        // drops a \n that starts binary data); ASCII data starts where assimp's reader
+        // stands, on that \n, which its next line skips.
+        h.headerBytes = pos + (h.binary && head[pos - 1] == '\r' && pos < head.size() && head[pos] == '\n' ? 1 : 0);
         h.headerLines = static_cast<std::uint64_t>(
             std::count(head.begin(), head.begin() + static_cast<std::ptrdiff_t>(std::min(h.headerBytes, head.size())), '\n'));
         break;
@@ -308,7 +354,15 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
     // vertex count of 111111111111111 that made it allocate gigabytes), and by
     // signature (offCandidate); either way the counts are checked here.
     if (offCandidate(head, name)) {
-      const std::string text(head);  // NUL-terminated, as assimp's TextFileToBuffer leaves it
+      // assimp's TextFileToBuffer converts the text to UTF-8 first (ConvertToUTF8): a
+      // UTF-8 byte-order mark is dropped, UTF-16 and UTF-32 text is converted.
+      const auto u = [&](std::size_t i) { return i < head.size() ? static_cast<unsigned char>(head[i]) : 0u; };
+      std::size_t bom = 0;
+      if (u(0) == 0xEF && u(1) == 0xBB && u(2) == 0xBF) bom = 3;
+      else if ((u(0) == 0xFF && u(1) == 0xFE) || (u(0) == 0xFE && u(1) == 0xFF) ||
+               (u(0) == 0 && u(1) == 0 && u(2) == 0xFE && u(3) == 0xFF))
+        fileError(name, "", "unsupported mesh: UTF-16 or UTF-32 text that assimp may read as OFF");
+      const std::string text(head.substr(std::min(bom, head.size())));  // NUL-terminated, as TextFileToBuffer leaves it
       const char* car = text.c_str();
       const char* const end = car + text.size();
       const auto nextToken = [&] {
@@ -318,17 +372,26 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
           Assimp::SkipSpacesAndLineEnd(&car);
         }
       };
+      const auto left = [&] { return end - car; };
       nextToken();
-      if (car < end - 2 && car[0] == 'S' && car[1] == 'T') car += 2;
-      if (car < end - 1 && car[0] == 'C') ++car;
-      if (car < end - 1 && car[0] == 'N') ++car;
-      if (car < end - 1 && car[0] == '4') ++car;
-      const bool dimension = car < end - 1 && car[0] == 'n';
+      if (left() > 2 && car[0] == 'S' && car[1] == 'T') car += 2;
+      if (left() > 1 && car[0] == 'C') ++car;
+      if (left() > 1 && car[0] == 'N') ++car;
+      if (left() > 1 && car[0] == '4') ++car;
+      const bool dimension = left() > 1 && car[0] == 'n';
       if (dimension) ++car;
-      if (car < end - 3 && car[0] == 'O' && car[1] == 'F' && car[2] == 'F') car += 3;
+      if (left() > 3 && car[0] == 'O' && car[1] == 'F' && car[2] == 'F') car += 3;
       nextToken();
+      // Comments or spaces that run past the inspected head (the first
+      // kMaxHeaderBytes of a larger file) hide the counts from this check but not
+      // from assimp.
+      const auto beyondHead = [&] {
+        if (left() <= 1 && head.size() >= kMaxHeaderBytes && fileSize > head.size())
+          fileError(name, "", "unsupported OFF header: longer than ", head.size(), " bytes");
+      };
+      beyondHead();
       // Anything else but a digit here is an error for assimp, before it allocates.
-      if (car < end - 1 && *car >= '0' && *car <= '9') {
+      if (left() > 1 && *car >= '0' && *car <= '9') {
         if (dimension) {
           (void)Assimp::strtoul10(car, &car);
           nextToken();
@@ -337,13 +400,17 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         const unsigned nv = Assimp::strtoul10(car, &car);
         nextToken();
         const unsigned nf = Assimp::strtoul10(car, &car);
+        nextToken();
+        (void)Assimp::strtoul10(car, &car);  // the edge count
+        nextToken();
+        beyondHead();
         h.format = MeshHeader::Format::Off;
         h.vertices = nv;
         h.faces = nf;
         h.elements = static_cast<std::uint64_t>(nv) + nf;
         // "0 0 0\n" per vertex and "0\n" per face at the least.
         h.minDataBytes = 6u * static_cast<std::uint64_t>(nv) + 2u * static_cast<std::uint64_t>(nf);
-        h.headerBytes = static_cast<std::uint64_t>(car - text.c_str());
+        h.headerBytes = bom + static_cast<std::uint64_t>(car - text.c_str());  // where assimp's vertex lines start
       }
     }
   }
@@ -431,6 +498,7 @@ LoadedMesh loadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
       fileError(p, "", "loading this mesh needs about ", formatBytes(need), " (estimated from its data), above the memory limit max_memory=",
                 formatBytes(limit));
   }
+  if (header.format == MeshHeader::Format::Off) checkOffData(bytes, header, p);
   bytes = std::string();
 
   Assimp::Importer importer;

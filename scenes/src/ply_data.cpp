@@ -152,6 +152,9 @@ std::string rewrittenHeader(const MeshHeader& h) {
 
 void checkCorners(const std::string& name, const std::string& where, const MeshHeader::PlyElement& e, std::uint64_t r,
                   std::uint64_t count) {
+  // A face of no corners fails an internal check of assimp's triangulation.
+  if (count == 0)
+    fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name, "' is a face of no corners");
   if (count > kMaxFaceCorners)
     fileError(name, where, "unsupported PLY data: record ", r + 1, " of element '", e.name, "' is a face of ", count,
               " corners, more than ", kMaxFaceCorners, " (assimp's triangulation of a polygon is quadratic in its corners)");
@@ -196,17 +199,37 @@ void rewriteBinary(std::string_view data, const MeshHeader& h, const std::string
   }
 }
 
-/// The text of one value for the rewritten line: an integer as the number assimp read
-/// (its parser may have consumed nothing, which reads 0), a real number as its text.
-void appendValue(std::string& line, Type t, const char* from, const char* to, std::uint64_t asInt) {
+/// The text of one value for the rewritten line: an integer as the 32 bits assimp read
+/// (unsigned: its strtol10 reads them back as the same int, without negating INT_MIN;
+/// its parser may have consumed nothing, which reads 0), a real number as its text,
+/// which must read back to the same value and length: fast_atoreal_move consumes
+/// nothing of a mantissa that overflows ("99999999999999999999"), and such a span would
+/// lose the value. False for a real number that does not read back.
+bool appendValue(std::string& line, Type t, const char* from, const char* to, std::uint64_t asInt) {
   if (!line.empty()) line += ' ';
   if (t == Type::Float || t == Type::Double) {
-    line.append(from, to);
-  } else if (isSigned(t)) {
-    line += std::to_string(static_cast<std::int32_t>(static_cast<std::uint32_t>(asInt)));
+    const std::string text(from, to);
+    if (text.empty()) return false;
+    const std::string probe = text + ' ';
+    const char* end = nullptr;
+    bool same = false;
+    if (t == Type::Float) {
+      ai_real a = 0, b = 0;
+      end = Assimp::fast_atoreal_move<ai_real, NotANumber>(probe.c_str(), a);
+      (void)Assimp::fast_atoreal_move<ai_real, NotANumber>(from, b);
+      same = std::memcmp(&a, &b, sizeof a) == 0;
+    } else {
+      double a = 0, b = 0;
+      end = Assimp::fast_atoreal_move<double, NotANumber>(probe.c_str(), a);
+      (void)Assimp::fast_atoreal_move<double, NotANumber>(from, b);
+      same = std::memcmp(&a, &b, sizeof a) == 0;
+    }
+    if (end != probe.c_str() + text.size() || !same) return false;
+    line += text;
   } else {
     line += std::to_string(static_cast<std::uint32_t>(asInt));
   }
+  return true;
 }
 
 void rewriteAscii(std::string_view data, const MeshHeader& h, const std::string& name, Rewritten& out) {
@@ -259,6 +282,10 @@ void rewriteAscii(std::string_view data, const MeshHeader& h, const std::string&
         fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name,
                   "' has no value for property '", *prop.name, "'");
       };
+      const auto unreadable = [&](const Property& prop) {
+        fileError(name, where, "malformed PLY data: record ", r + 1, " of element '", e.name, "': a value of property '",
+                  *prop.name, "' is a number assimp does not read whole (too many digits?)");
+      };
       record.clear();
       try {
         for (std::size_t k = 0; k < props.size(); ++k) {
@@ -281,20 +308,20 @@ void rewriteAscii(std::string_view data, const MeshHeader& h, const std::string&
             if (kept) {
               checkCorners(name, where, e, r, count);
               out.listItems += count;
-              appendValue(record, prop.countType, from, p, count);
+              (void)appendValue(record, prop.countType, from, p, count);
             }
             for (std::uint64_t i = 0; i < count; ++i) {
               if (!Assimp::SkipSpaces(&p)) missing(prop);
               std::uint64_t v = 0;
               from = p;
               p = parseValue(p, prop.type, &v);
-              if (kept) appendValue(record, prop.type, from, p, v);
+              if (kept && !appendValue(record, prop.type, from, p, v)) unreadable(prop);
             }
           } else {
             std::uint64_t v = 0;
             const char* from = p;
             p = parseValue(p, prop.type, &v);
-            if (kept) appendValue(record, prop.type, from, p, v);
+            if (kept && !appendValue(record, prop.type, from, p, v)) unreadable(prop);
           }
           Assimp::SkipSpacesAndLineEnd(&p);
         }

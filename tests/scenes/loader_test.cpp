@@ -246,6 +246,25 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   // decline it (fuzz/regressions/mesh/off-named-glb-oom).
   test::writeFile(dir / "off.glb", "OFF\n4444444444\n# cube\n6 6 12\n0 0 0\n");
   expectMeshError(dir / "off.glb", "header declares 149477148 vertices and 6 faces");
+  // A file called ".off" is OFF for assimp (it matches the end of the name); a UTF-8
+  // byte-order mark is dropped before assimp parses; comments past the first MiB hide
+  // the counts from the check.
+  test::writeFile(dir / ".off", "100000000 1 0\n0 0 0\n1 1 1\n");
+  expectMeshError(dir / ".off", "header declares 100000000 vertices and 1 faces");
+  test::writeFile(dir / "bom.off", "\xef\xbb\xbf" "100000000 1 0\n0 0 0\n"s);
+  expectMeshError(dir / "bom.off", "header declares 100000000 vertices and 1 faces");
+  test::writeFile(dir / "utf16.off", "\xff\xfeO\0F\0F\0"s);
+  expectMeshError(dir / "utf16.off", "unsupported mesh: UTF-16 or UTF-32 text");
+  std::string longPrefix;
+  for (int i = 0; i < 600000; ++i) longPrefix += "#\n";
+  test::writeFile(dir / "long.off", longPrefix + "100000000 1 0\n");
+  expectMeshError(dir / "long.off", "unsupported OFF header: longer than 1048576 bytes");
+  // Its data: a face of 0 (or more than 9) corners made assimp decrement its face
+  // count, which wrapped; a line of 4096 characters or more overflows its line buffer.
+  test::writeFile(dir / "zero.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n0\n3 0 1 2\n");
+  expectMeshError(dir / "zero.off", "zero.off:6: unsupported OFF data: face 1 has 0 corners");
+  test::writeFile(dir / "wide.off", "OFF\n3 1 0\n0 0 0" + std::string(5000, ' ') + "\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "wide.off", "wide.off:3: unsupported OFF data: a line of 5005 characters");
   test::writeFile(dir / "fits.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_EQ(loadMesh(dir / "fits.off").info.triangles, 1u);
   // A malformed header is named with its line.
@@ -367,6 +386,15 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
                               "property float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n";
   test::writeFile(dir / "realidx.ply", realIdx + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   expectMeshError(dir / "realidx.ply", "face corner indices 'vertex_indices' of the real type 'float'");
+  test::writeFile(dir / "overflow.ply", asciiHead + "99999999999999999999 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "overflow.ply", "overflow.ply:10: malformed PLY data: record 1 of element 'vertex': a value of property 'x' is a number assimp does not read whole");
+  test::writeFile(dir / "nocorners.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n0\n");
+  expectMeshError(dir / "nocorners.ply", "nocorners.ply:13: malformed PLY data: record 1 of element 'face' is a face of no corners");
+  // After "end_header\r\n", assimp stands on the \n: a blank line there is an empty record.
+  std::string crlfHead = asciiHead;
+  crlfHead.pop_back();
+  test::writeFile(dir / "crlfblank.ply", crlfHead + "\r\n\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expectMeshError(dir / "crlfblank.ply", "record 1 of element 'vertex' has no value for property 'x'");
   test::writeFile(dir / "texfile.ply", "ply\nformat ascii 1.0\nelement TextureFile 1\nend_header\nx\n");
   expectMeshError(dir / "texfile.ply", "texfile.ply:3:1: unsupported PLY header: an element named 'TextureFile'");
   test::writeFile(dir / "count32.ply", "ply\nformat ascii 1.0\nelement vertex 4294967296\nend_header\n");
@@ -417,6 +445,34 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) junk += f32(v, true);
   test::writeFile(dir / "junk.ply", junk + "\x00\x03"s + be32(0) + be32(1) + be32(2));
   expectTriangle(dir / "junk.ply");
+  // Binary data whose first byte is 0x0a (x of the first vertex has the bits 0x3f80000a):
+  // assimp drops a \n that starts the data, which the rewritten header supplies.
+  std::string lf = binHead + "property list uchar int vertex_indices\nend_header\n";
+  const float fx = [] { float f; const std::uint32_t u = 0x3f80000au; std::memcpy(&f, &u, 4); return f; }();
+  for (float v : {fx, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f}) lf += f32(v, false);
+  test::writeFile(dir / "lf.ply", lf + "\x03"s + le32(0) + le32(1) + le32(2));
+  {
+    const LoadedMesh m = loadMesh(dir / "lf.ply");
+    ASSERT_EQ(m.mesh.triangles.size(), 1u);
+    EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][0]], glm::vec3(fx, 0, 0));
+    EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][2]], glm::vec3(0, 0, 1));
+  }
+  // Normals, the vertex_index alias, and number spellings assimp reads (".5", "1,5",
+  // "+2e0"), read back exactly.
+  test::writeFile(dir / "spellings.ply",
+                  "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                  "property float nx\nproperty float ny\nproperty float nz\nelement face 1\n"
+                  "property list uchar uint vertex_index\nend_header\n"
+                  ".5 0 0 0 0 1\n1,5 0 0 0 0 1\n0 +2e0 0 0 0 1\n3 0 1 2\n");
+  {
+    const LoadedMesh m = loadMesh(dir / "spellings.ply");
+    ASSERT_EQ(m.mesh.triangles.size(), 1u);
+    ASSERT_TRUE(m.mesh.hasNormals());
+    EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][0]], glm::vec3(0.5f, 0, 0));
+    EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][1]], glm::vec3(1.5f, 0, 0));
+    EXPECT_EQ(m.mesh.positions[m.mesh.triangles[0][2]], glm::vec3(0, 2, 0));
+    EXPECT_EQ(m.mesh.normals[m.mesh.triangles[0][0]], glm::vec3(0, 0, 1));
+  }
   // A signed char count of -1 is 4294967295 items for assimp.
   std::string neg8 = binHead + "property list char int vertex_indices\nend_header\n" + verts + "\xff"s + le32(0) + le32(1);
   test::writeFile(dir / "neg8.ply", neg8);
