@@ -538,7 +538,10 @@ TEST(StudyShards, AnyShardCountGivesTheResultsOfAWholeRun) {
   const std::size_t cells = planStudy(spec).cells.size();
   for (int n : {1, 2, 3, static_cast<int>(cells)}) {
     for (StudyStage stage : {StudyStage::All, StudyStage::Cells}) {
-      const auto out = dir / ("n" + std::to_string(n) + (stage == StudyStage::All ? "all" : "staged"));
+      std::string leaf = "n";  // built in steps: GCC 12's -Wrestrict misreads "n" + to_string(n) + ...
+      leaf += std::to_string(n);
+      leaf += stage == StudyStage::All ? "all" : "staged";
+      const auto out = dir / leaf;
       std::size_t computed = 0;
       if (stage == StudyStage::Cells)
         for (int i = 0; i < n; ++i) {  // first the truths, as a cluster's first array does
