@@ -373,7 +373,17 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
         }
       };
       const auto left = [&] { return end - car; };
+      // Comments or spaces that run to the end of the inspected head (the first
+      // kMaxHeaderBytes of a larger file) hide the magic or the counts from this check
+      // but not from assimp: refused when a token starts within 16 bytes of that end
+      // (the longest magic, "STCN4nOFF", is 9 characters; a review found "OFF"
+      // in the last bytes of the head, which then went unchecked).
+      const bool cut = head.size() >= kMaxHeaderBytes && fileSize > head.size();
+      const auto beyondHead = [&] {
+        if (cut && left() <= 16) fileError(name, "", "unsupported OFF header: longer than ", head.size(), " bytes");
+      };
       nextToken();
+      beyondHead();
       if (left() > 2 && car[0] == 'S' && car[1] == 'T') car += 2;
       if (left() > 1 && car[0] == 'C') ++car;
       if (left() > 1 && car[0] == 'N') ++car;
@@ -382,13 +392,6 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
       if (dimension) ++car;
       if (left() > 3 && car[0] == 'O' && car[1] == 'F' && car[2] == 'F') car += 3;
       nextToken();
-      // Comments or spaces that run past the inspected head (the first
-      // kMaxHeaderBytes of a larger file) hide the counts from this check but not
-      // from assimp.
-      const auto beyondHead = [&] {
-        if (left() <= 1 && head.size() >= kMaxHeaderBytes && fileSize > head.size())
-          fileError(name, "", "unsupported OFF header: longer than ", head.size(), " bytes");
-      };
       beyondHead();
       // Anything else but a digit here is an error for assimp, before it allocates.
       if (left() > 1 && *car >= '0' && *car <= '9') {

@@ -259,6 +259,9 @@ TEST(MeshLoader, HeaderCountsAreTokenizedAndSniffedFromTheContent) {
   for (int i = 0; i < 600000; ++i) longPrefix += "#\n";
   test::writeFile(dir / "long.off", longPrefix + "100000000 1 0\n");
   expectMeshError(dir / "long.off", "unsupported OFF header: longer than 1048576 bytes");
+  // The magic cut by the end of the first MiB ("O" its last byte) is refused too.
+  test::writeFile(dir / "cutmagic.off", "#" + std::string(1048571, 'x') + "\nOFF\n400000000 1 0\n0 0 0\n");
+  expectMeshError(dir / "cutmagic.off", "unsupported OFF header: longer than 1048576 bytes");
   // Its data: a face of 0 (or more than 9) corners made assimp decrement its face
   // count, which wrapped; a line of 4096 characters or more overflows its line buffer.
   test::writeFile(dir / "zero.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n0\n3 0 1 2\n");
