@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <tuple>
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/hash.h"
@@ -353,46 +354,52 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
 
   const std::string asciiHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
-  test::writeFile(dir / "asciihuge.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n4000000000 0 1 2\n");
-  expectMeshError(dir / "asciihuge.ply", "asciihuge.ply:13: malformed PLY data: record 1 of element 'face' declares a list 'vertex_indices' of 4000000000 items, but its line has 6 characters left");
-  test::writeFile(dir / "fewvalues.ply", asciiHead + "0 0 0\n1 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "fewvalues.ply", "fewvalues.ply:11: malformed PLY data: record 2 of element 'vertex' has no value for property 'z'");
-  test::writeFile(dir / "fewitems.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n");
-  expectMeshError(dir / "fewitems.ply", "record 1 of element 'face' has no value for property 'vertex_indices'");
   test::writeFile(dir / "ends.ply", asciiHead + "0.0 0.0 0.0\n1.0 0.0 0.0\n0.0 1.0 0.0\n");  // longer than the least size
   expectMeshError(dir / "ends.ply", "the file ends before record 1 of 1 of element 'face'");
   const std::string intHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                               "property float z\nelement face 1\nproperty list int int vertex_indices\nend_header\n";
-  test::writeFile(dir / "int_min.ply", intHead + "0 0 0\n1 0 0\n0 1 0\n-2147483648 0 1 2\n");
-  expectMeshError(dir / "int_min.ply", "of 2147483648 items");  // (unsigned) INT_MIN, as assimp converts it
-  test::writeFile(dir / "notanumber.ply", asciiHead + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "notanumber.ply", "notanumber.ply:11: malformed PLY data: record 2 of element 'vertex' has a value that is not a number");
-  // Lines are cut as assimp cuts them: a line that starts with \r (after a \n) is skipped
-  // through the next \n, so this file has one vertex line fewer than it declares.
-  test::writeFile(dir / "cr_line.ply", asciiHead + "0 0 0\n\r1 0 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "cr_line.ply", "cr_line.ply:13: malformed PLY data: the file ends before record 1 of 1 of element 'face'");
-  test::writeFile(dir / "strips.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                                      "property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
-                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "strips.ply", "strips.ply:7:1: unsupported PLY header: triangle strips");
-  // A texcoord list without vertex indices made assimp read through a null pointer; it
-  // is given assimp under an unused name, so the face has no indices.
-  test::writeFile(dir / "texcoord.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                                        "property float z\nelement face 1\nproperty list uchar float texcoord\n"
-                                        "end_header\n0 0 0\n1 0 0\n0 1 0\n6 0 0 1 0 0 1\n");
-  expectMeshError(dir / "texcoord.ply", "malformed or unsupported mesh: Validation failed: Mesh  contains no faces");
   std::string corners = asciiHead + "0 0 0\n1 0 0\n0 1 0\n65";
   for (int i = 0; i < 65; ++i) corners += (i % 3 == 0 ? " 0" : i % 3 == 1 ? " 1" : " 2");
-  test::writeFile(dir / "corners.ply", corners + "\n");
-  expectMeshError(dir / "corners.ply", "corners.ply:13: unsupported PLY data: record 1 of element 'face' is a face of 65 corners, more than 64");
   const std::string realIdx = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                               "property float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n";
-  test::writeFile(dir / "realidx.ply", realIdx + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "realidx.ply", "face corner indices 'vertex_indices' of the real type 'float'");
-  test::writeFile(dir / "overflow.ply", asciiHead + "99999999999999999999 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  expectMeshError(dir / "overflow.ply", "overflow.ply:10: malformed PLY data: record 1 of element 'vertex': a value of property 'x' is a number assimp does not read whole");
-  test::writeFile(dir / "nocorners.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n0\n");
-  expectMeshError(dir / "nocorners.ply", "nocorners.ply:13: malformed PLY data: record 1 of element 'face' is a face of no corners");
+  const std::vector<std::tuple<std::string, std::string, std::string>> refused = {
+      {"asciihuge.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n4000000000 0 1 2\n",
+       "asciihuge.ply:13: malformed PLY data: record 1 of element 'face' declares a list 'vertex_indices' of 4000000000 items, but its line has 6 characters left"},
+      {"fewvalues.ply", asciiHead + "0 0 0\n1 0\n0 1 0\n3 0 1 2\n",
+       "fewvalues.ply:11: malformed PLY data: record 2 of element 'vertex' has no value for property 'z'"},
+      {"fewitems.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n",
+       "record 1 of element 'face' has no value for property 'vertex_indices'"},
+      {"int_min.ply", intHead + "0 0 0\n1 0 0\n0 1 0\n-2147483648 0 1 2\n",
+       "of 2147483648 items"},  // (unsigned) INT_MIN, as assimp converts it
+      {"notanumber.ply", asciiHead + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n",
+       "notanumber.ply:11: malformed PLY data: record 2 of element 'vertex' has a value that is not a number"},
+      // Lines are cut as assimp cuts them: a line that starts with \r (after a \n) is skipped
+      // through the next \n, so this file has one vertex line fewer than it declares.
+      {"cr_line.ply", asciiHead + "0 0 0\n\r1 0 0\n0 1 0\n3 0 1 2\n",
+       "cr_line.ply:13: malformed PLY data: the file ends before record 1 of 1 of element 'face'"},
+      {"strips.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+          "property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
+          "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+       "strips.ply:7:1: unsupported PLY header: triangle strips"},
+      // A texcoord list without vertex indices made assimp read through a null pointer; it
+      // is left out of what assimp reads, and so is the face element, left without properties.
+      {"texcoord.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+          "property float z\nelement face 1\nproperty list uchar float texcoord\n"
+          "end_header\n0 0 0\n1 0 0\n0 1 0\n6 0 0 1 0 0 1\n",
+       "malformed or unsupported mesh: Validation failed: Mesh  contains no faces"},
+      {"corners.ply", corners + "\n",
+       "corners.ply:13: unsupported PLY data: record 1 of element 'face' is a face of 65 corners, more than 64"},
+      {"realidx.ply", realIdx + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+       "face corner indices 'vertex_indices' of the real type 'float'"},
+      {"overflow.ply", asciiHead + "99999999999999999999 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+       "overflow.ply:10: malformed PLY data: record 1 of element 'vertex': a value of property 'x' is a number assimp does not read whole"},
+      {"nocorners.ply", asciiHead + "0 0 0\n1 0 0\n0 1 0\n0\n",
+       "nocorners.ply:13: malformed PLY data: record 1 of element 'face' is a face of no corners"},
+  };
+  for (const auto& [file, content, needle] : refused) {
+    test::writeFile(dir / file, content);
+    expectMeshError(dir / file, needle);
+  }
   // After "end_header\r\n", assimp stands on the \n: a blank line there is an empty record.
   std::string crlfHead = asciiHead;
   crlfHead.pop_back();
@@ -404,8 +411,8 @@ TEST(MeshLoader, PlyListsAndRecordsAreCheckedAgainstTheDataBeforeAssimpReadsThem
   expectMeshError(dir / "count32.ply", "element count 4294967296 is above 2^32 - 1");
 
   // Well-formed files load with their exact positions, whatever their header spacing and
-  // comments (assimp is given the canonical header: it ended an element at a comment line
-  // between its properties and dropped the rest), line ends, or final newline.
+  // comments (assimp reads the rewritten file: given the original, it ended an element at
+  // a comment line between its properties and dropped the rest), line ends, or final newline.
   const auto expectTriangle = [](const std::filesystem::path& p) {
     SCOPED_TRACE(p.filename().string());
     const LoadedMesh m = loadMesh(p);
