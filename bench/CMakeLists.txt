@@ -19,6 +19,10 @@ add_executable(bench_reference reference_bench.cpp)
 target_link_libraries(bench_reference PRIVATE penumbra_study benchmark::benchmark embree)
 target_compile_definitions(bench_reference PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
 
+add_executable(bench_mesh mesh_bench.cpp)
+target_link_libraries(bench_mesh PRIVATE penumbra_scenes assimp::assimp benchmark::benchmark)
+target_compile_definitions(bench_mesh PRIVATE PENUMBRA_BENCH_MESH_DIR="${PENUMBRA_MESH_DIR}")
+
 add_executable(bench_shadows shadow_bench.cpp)
 target_link_libraries(bench_shadows PRIVATE penumbra_study benchmark::benchmark)
 target_compile_definitions(bench_shadows PRIVATE PENUMBRA_BENCH_SCENE_DIR="${CMAKE_SOURCE_DIR}/scenes/data")
