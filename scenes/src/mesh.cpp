@@ -223,8 +223,8 @@ MeshHeader inspectMeshHeader(std::string_view head, std::uint64_t fileSize, cons
   // and a line that starts at one of those first skips through the next \n. A file
   // whose first byte is a NUL (or an empty first line) therefore has its magic on the
   // next line for assimp; fuzzing found "\0ply\nply\nformat binary..." that skipped
-  // this check and hung assimp's reader. (assimp itself is now given a canonical
-  // header, ply_data.h, so the two readings cannot drift apart.)
+  // this check and hung assimp's reader. (assimp itself is now given a rewritten file,
+  // ply_data.h, so the two readings cannot drift apart.)
   const auto lower = [](char c) { return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
   const auto isLineEnd = [](char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; };
   // One assimp line from `pos` (just past the previous line's end character):

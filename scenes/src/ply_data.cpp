@@ -1,4 +1,4 @@
-// The PLY data walk and canonical header (ply_data.h). Why this exists: assimp's PLY
+// The PLY record walk and the rewritten file assimp reads (ply_data.h). Why this exists: assimp's PLY
 // reader trusts the data. It sizes every list from the count it reads before reading
 // the items, so one bad count makes it allocate up to 2^32 items (fuzzing found a
 // binary list whose float count made it reserve 4 GB). The header check in mesh.cpp
