@@ -23,8 +23,7 @@ class Convolution final : public MomentAlgorithm {
   }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
-    buildConvolutionImage(in.map(), range_, b_, image_);
-    prefilter(image_, kernel_, filter_, scratch_);
+    prefilterRows(ConvolutionRows(in.map(), range_, b_), kernel_, filter_, image_, scratch_);
   }
 
  protected:

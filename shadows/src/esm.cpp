@@ -20,8 +20,8 @@ class Esm final : public MomentAlgorithm {
   }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
-    buildExpLogImage(in.map(), range_, c_, image_);
     if (sat_) {
+      buildExpLogImage(in.map(), range_, c_, image_);
       // exp(c (z - 1)) lies in (0, 1] but spans e^-c..1: a double table's box sums
       // cancel to rounding residue in front of lit surfaces (V = 0 there), so the
       // table holds the values exactly (ExactSummedAreaTable).
@@ -29,10 +29,11 @@ class Esm final : public MomentAlgorithm {
     } else if (linear()) {
       // exp(c (z - 1)) in (0, 1] stays a normal float for c <= kLinearMaxExponent, so
       // it can be filtered linearly (cheaper than log space, same result up to rounding).
-      for (float& v : image_.data) v = std::exp(v);
-      prefilter(image_, kernel_, filter_, scratch_, /*runningSum=*/false);  // values span 1e-35..1
+      prefilterRows(ExpRows(in.map(), range_, c_, true), kernel_, filter_, image_, scratch_,
+                    /*runningSum=*/false);  // values span 1e-35..1
     } else {
-      prefilterLogSpace(image_, kernel_, filter_, scratch_);
+      buildExpLogImage(in.map(), range_, c_, image_);
+      prefilterLogSpace(image_, kernel_, filter_, scratch_.image);
     }
   }
 

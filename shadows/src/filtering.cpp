@@ -7,7 +7,9 @@
 #include <limits>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/simd.h"
 #include "penumbra/shadows/hard.h"
+#include "row_kernels.h"
 
 namespace penumbra {
 
@@ -71,12 +73,21 @@ ReceiverLookup lookupReceiver(const ViewSample& s, const LightCentre& light, con
 }
 
 DepthRange depthRange(const LightDepthMap& map) {
+  // Bands of 64 K texels, reduced in band order (min/max are exact: any order gives
+  // the same range).
+  constexpr std::size_t kBand = std::size_t{1} << 16;
+  const std::size_t n = map.lsDepth.size(), bands = (n + kBand - 1) / kBand;
+  std::vector<float> bandLo(bands), bandHi(bands);
+  const detail::RowKernels& k = detail::rowKernels(selectSimdPath());
+  parallelFor(0, bands, 4, [&](std::size_t b) {
+    const std::size_t i0 = b * kBand;
+    k.finiteMinMax(map.lsDepth.data() + i0, std::min(kBand, n - i0), bandLo[b], bandHi[b]);
+  });
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (float d : map.lsDepth)
-    if (std::isfinite(d)) {
-      lo = std::min(lo, static_cast<double>(d));
-      hi = std::max(hi, static_cast<double>(d));
-    }
+  for (std::size_t b = 0; b < bands; ++b) {
+    lo = std::min(lo, static_cast<double>(bandLo[b]));
+    hi = std::max(hi, static_cast<double>(bandHi[b]));
+  }
   if (!std::isfinite(lo)) return {map.view.nearPlane, map.view.nearPlane * 2.0};
   // A map holding (nearly) one depth, e.g. a lone floor facing the light, would
   // otherwise normalise by a range of a few float ulps, and the receivers' own
@@ -104,48 +115,33 @@ std::vector<float> kernelWeights(int taps, PrefilterKind kind) {
   return w;
 }
 
-}  // namespace
-
-void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp, bool runningSum) {
-  if (taps <= 1) return;
-  const std::vector<float> w = kernelWeights(taps, kind);
+/// The box filter as running sums in double (O(1) per texel), in place on `img`
+/// with `tmp` for the horizontal pass. Each column's sum runs from the top of the
+/// image, so the result does not depend on how the columns are split.
+void prefilterRunning(MapImage& img, int taps, MapImage& tmp) {
   const int r = taps / 2, W = img.width, H = img.height, C = img.channels;
   PENUMBRA_CHECK(C <= 64, "channels ", C);
   tmp.resize(W, H, C);
-  // One 1-D pass over `count` samples with stride `step` (in floats) from `src` to
-  // `dst`, edges clamped. Box with runningSum: a running sum in double (add the
-  // entering sample, remove the leaving one), O(1) per output; otherwise direct
-  // convolution with the kernel's weights.
-  const bool running = kind == PrefilterKind::Box && runningSum;
   auto pass1d = [&](const float* src, float* dst, int count, std::size_t step) {
-    if (running) {
-      double sum[64];
-      auto at = [&](int i, int c) {
-        return static_cast<double>(src[static_cast<std::size_t>(std::clamp(i, 0, count - 1)) * step + c]);
-      };
-      for (int c = 0; c < C; ++c) {
-        sum[c] = 0.0;
-        for (int i = -r; i <= r; ++i) sum[c] += at(i, c);
-      }
-      for (int i = 0; i < count; ++i) {
-        float* out = dst + static_cast<std::size_t>(i) * step;
-        for (int c = 0; c < C; ++c) {
-          out[c] = static_cast<float>(sum[c] / taps);
-          sum[c] += at(i + r + 1, c) - at(i - r, c);
-        }
-      }
-      return;
+    double sum[64];
+    auto at = [&](int i, int c) {
+      return static_cast<double>(src[static_cast<std::size_t>(std::clamp(i, 0, count - 1)) * step + c]);
+    };
+    for (int c = 0; c < C; ++c) {
+      sum[c] = 0.0;
+      for (int i = -r; i <= r; ++i) sum[c] += at(i, c);
     }
-    for (int i = 0; i < count; ++i)
+    for (int i = 0; i < count; ++i) {
+      float* out = dst + static_cast<std::size_t>(i) * step;
       for (int c = 0; c < C; ++c) {
-        float acc = 0.0f;
-        for (int k = -r; k <= r; ++k)
-          acc += w[k + r] * src[static_cast<std::size_t>(std::clamp(i + k, 0, count - 1)) * step + c];
-        dst[static_cast<std::size_t>(i) * step + c] = acc;
+        out[c] = static_cast<float>(sum[c] / taps);
+        sum[c] += at(i + r + 1, c) - at(i - r, c);
       }
+    }
   };
   parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) pass1d(img.at(0, y), tmp.at(0, y), W, static_cast<std::size_t>(C));
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
+      pass1d(img.at(0, y), tmp.at(0, y), W, static_cast<std::size_t>(C));
   });
   // Vertical pass over blocks of columns, walking rows in order so that memory is
   // read row by row (a column-at-a-time walk would miss the cache on every texel).
@@ -155,33 +151,106 @@ void prefilter(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp, bool 
     for (int b = static_cast<int>(bLo); b != static_cast<int>(bHi); ++b) {
       const int x0 = b * kBlock, x1 = std::min(W, x0 + kBlock), n = (x1 - x0) * C;
       auto row = [&](int y) { return tmp.at(x0, std::clamp(y, 0, H - 1)); };
-      if (running) {
-        std::fill(sum.begin(), sum.begin() + n, 0.0);
-        for (int i = -r; i <= r; ++i) {
-          const float* src = row(i);
-          for (int k = 0; k < n; ++k) sum[k] += src[k];
-        }
-        for (int y = 0; y < H; ++y) {
-          float* out = img.at(x0, y);
-          const float* add = row(y + r + 1);
-          const float* sub = row(y - r);
-          for (int k = 0; k < n; ++k) {
-            out[k] = static_cast<float>(sum[k] / taps);
-            sum[k] += static_cast<double>(add[k]) - static_cast<double>(sub[k]);
-          }
-        }
-      } else {
-        for (int y = 0; y < H; ++y) {
-          float* out = img.at(x0, y);
-          for (int k = 0; k < n; ++k) out[k] = 0.0f;
-          for (int i = -r; i <= r; ++i) {
-            const float* src = row(y + i);
-            for (int k = 0; k < n; ++k) out[k] += w[i + r] * src[k];
-          }
+      std::fill(sum.begin(), sum.begin() + n, 0.0);
+      for (int i = -r; i <= r; ++i) {
+        const float* src = row(i);
+        for (int k = 0; k < n; ++k) sum[k] += src[k];
+      }
+      for (int y = 0; y < H; ++y) {
+        float* out = img.at(x0, y);
+        const float* add = row(y + r + 1);
+        const float* sub = row(y - r);
+        for (int k = 0; k < n; ++k) {
+          out[k] = static_cast<float>(sum[k] / taps);
+          sum[k] += static_cast<double>(add[k]) - static_cast<double>(sub[k]);
         }
       }
     }
   });
+}
+
+/// An image's own rows as a PayloadRows (the input of an in-place prefilter).
+class ImageRows final : public PayloadRows {
+ public:
+  explicit ImageRows(const MapImage& img) : img_(img) {}
+  [[nodiscard]] int width() const override { return img_.width; }
+  [[nodiscard]] int height() const override { return img_.height; }
+  [[nodiscard]] int channels() const override { return img_.channels; }
+  void row(int y, float* out, std::span<float>) const override {
+    std::copy_n(img_.at(0, y), static_cast<std::size_t>(img_.width) * img_.channels, out);
+  }
+
+ private:
+  const MapImage& img_;
+};
+
+}  // namespace
+
+void prefilterRows(const PayloadRows& src, int taps, PrefilterKind kind, MapImage& out, PrefilterScratch& scratch,
+                   bool runningSum) {
+  const int W = src.width(), H = src.height(), C = src.channels();
+  PENUMBRA_CHECK(W > 0 && H > 0 && C > 0 && taps >= 1 && taps % 2 == 1, "size ", W, " x ", H, " x ", C, ", taps ", taps);
+  PENUMBRA_CHECK(&out != &scratch.image, "prefilterRows: out is the scratch image");
+  out.resize(W, H, C);
+  const std::size_t rowFloats = static_cast<std::size_t>(W) * C;
+  scratch.rows.prepare();
+  if (taps <= 1 || (kind == PrefilterKind::Box && runningSum && taps > kPrefilterDirectMaxTaps)) {
+    parallelForRange(0, H, 4, [&](std::size_t lo, std::size_t hi) {
+      std::vector<float>& work = scratch.rows.local();
+      work.assign(src.scratchFloats(), 0.0f);
+      for (int y = static_cast<int>(lo); y != static_cast<int>(hi); ++y) src.row(y, out.at(0, y), work);
+    });
+    if (taps > 1) prefilterRunning(out, taps, scratch.image);
+    return;
+  }
+  const std::vector<float> w = kernelWeights(taps, kind);
+  const int r = taps / 2;
+  const auto rows = detail::rowKernels(selectSimdPath()).weightedRows;
+  // Bands of output rows; each needs its source rows and r more on either side
+  // (edges clamped), filtered horizontally into a ring of `taps` rows, from which
+  // every output row of the band is one vertical sum. Rows at band edges are made
+  // twice; the band height only trades that against parallel slack.
+  constexpr int kBand = 32;
+  const std::size_t padded = static_cast<std::size_t>(W + 2 * r) * C;
+  parallelForRange(0, static_cast<std::size_t>((H + kBand - 1) / kBand), 1, [&](std::size_t bLo, std::size_t bHi) {
+    std::vector<float>& work = scratch.rows.local();
+    work.resize(padded + static_cast<std::size_t>(taps) * rowFloats + src.scratchFloats());
+    float* pad = work.data();
+    float* ring = pad + padded;
+    const std::span<float> rowScratch(ring + static_cast<std::size_t>(taps) * rowFloats, src.scratchFloats());
+    std::vector<const float*> tapRows(static_cast<std::size_t>(taps));
+    for (int b = static_cast<int>(bLo); b != static_cast<int>(bHi); ++b) {
+      const int y0 = b * kBand, y1 = std::min(H, y0 + kBand);
+      std::fill(rowScratch.begin(), rowScratch.end(), 0.0f);
+      for (int s = y0 - r; s < y1 + r; ++s) {
+        // Source row s (clamped) into the middle of the padded row, its first and
+        // last texel repeated r times on either side, then filtered into the ring.
+        float* mid = pad + static_cast<std::size_t>(r) * C;
+        src.row(std::clamp(s, 0, H - 1), mid, rowScratch);
+        for (int i = 0; i < r; ++i) {
+          std::copy_n(mid, C, pad + static_cast<std::size_t>(i) * C);
+          std::copy_n(mid + rowFloats - C, C, mid + rowFloats + static_cast<std::size_t>(i) * C);
+        }
+        for (int k = 0; k < taps; ++k) tapRows[k] = pad + static_cast<std::size_t>(k) * C;
+        rows(tapRows.data(), w.data(), taps, ring + static_cast<std::size_t>((s - y0 + r) % taps) * rowFloats, rowFloats);
+        const int y = s - r;  // the output row whose window this source row completes
+        if (y < y0) continue;
+        for (int k = 0; k < taps; ++k) tapRows[k] = ring + static_cast<std::size_t>((y - y0 + k) % taps) * rowFloats;
+        rows(tapRows.data(), w.data(), taps, out.at(0, y), rowFloats);
+      }
+    }
+  });
+}
+
+void prefilter(MapImage& img, int taps, PrefilterKind kind, PrefilterScratch& scratch, bool runningSum) {
+  if (taps <= 1) return;
+  if (kind == PrefilterKind::Box && runningSum && taps > kPrefilterDirectMaxTaps) {
+    prefilterRunning(img, taps, scratch.image);
+    return;
+  }
+  std::swap(img.data, scratch.image.data);
+  scratch.image.resize(img.width, img.height, img.channels);
+  prefilterRows(ImageRows(scratch.image), taps, kind, img, scratch, runningSum);
 }
 
 void prefilterLogSpace(MapImage& img, int taps, PrefilterKind kind, MapImage& tmp) {

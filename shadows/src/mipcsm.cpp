@@ -47,8 +47,7 @@ class MipCsm final : public ShadowAlgorithm {
     range_ = depthRange(map);
     pyramid_.build(map);
     levels_.resize(1);
-    buildConvolutionImage(map, range_, p_.basis, levels_[0]);
-    prefilter(levels_[0], p_.kernel, PrefilterKind::Box, scratch_);
+    prefilterRows(ConvolutionRows(map, range_, p_.basis), p_.kernel, PrefilterKind::Box, levels_[0], scratch_);
     if (p_.sat) {
       sat_.build(levels_[0]);
       return;
@@ -116,7 +115,7 @@ class MipCsm final : public ShadowAlgorithm {
   DepthRange range_;
   MinMaxPyramid pyramid_;
   std::vector<MapImage> levels_;  // level 0: the blurred basis
-  MapImage scratch_;
+  PrefilterScratch scratch_;
   SummedAreaTable sat_;
 };
 

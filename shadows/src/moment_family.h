@@ -17,11 +17,6 @@
 
 namespace penumbra::detail {
 
-inline float normalizedDepth(const LightDepthMap& map, const DepthRange& range, int x, int y) {
-  const float d = map.depthAt(x, y);
-  return std::isfinite(d) ? static_cast<float>(std::clamp(range.normalize(d), 0.0, 1.0)) : 1.0f;
-}
-
 inline PrefilterKind prefilterFrom(const ParamSet& ps) {
   return ps.getChoice("filter") == "gaussian" ? PrefilterKind::Gaussian : PrefilterKind::Box;
 }
@@ -81,7 +76,8 @@ class MomentAlgorithm : public ShadowAlgorithm {
   PrefilterKind filter_;
   bool sat_;
   DepthRange range_;
-  MapImage image_, scratch_;  // kept across frames: rebuilding does not allocate
+  MapImage image_;             // kept across frames: rebuilding does not allocate
+  PrefilterScratch scratch_;
   SummedAreaTable sat_table_;
 };
 

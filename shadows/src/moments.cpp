@@ -1,51 +1,109 @@
 #include "penumbra/shadows/moments.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 #include "moment_family.h"
+#include "row_kernels.h"
 
 namespace penumbra {
 
-using detail::normalizedDepth;
+using detail::RowKernels;
+using detail::rowKernels;
+
+namespace {
+
+/// z_n of the texels of row y (RowKernels::normalizeDepth over the map's range).
+void normalizedDepthRow(const RowKernels& k, const LightDepthMap& map, const DepthRange& range, int y, float* out) {
+  PENUMBRA_CHECK(map.window.x0 == 0 && map.window.y0 == 0 && map.window.width() == map.width() &&
+                     map.window.height() == map.height(),
+                 "a moment payload needs the whole map, got window ", map.window.x0, ",", map.window.y0, " ",
+                 map.window.width(), "x", map.window.height(), " of ", map.width(), "x", map.height());
+  k.normalizeDepth(map.lsDepth.data() + static_cast<std::size_t>(y) * map.width(), map.width(),
+                   static_cast<float>(range.minDepth), static_cast<float>(1.0 / (range.maxDepth - range.minDepth)),
+                   out);
+}
+
+}  // namespace
+
+MomentRows::MomentRows(const LightDepthMap& map, const DepthRange& range, bool derivativeBias)
+    : map_(map), range_(range), derivativeBias_(derivativeBias), k_(&rowKernels(selectSimdPath())) {}
+
+void MomentRows::row(int y, float* out, std::span<float> scratch) const {
+  const int W = width(), H = height();
+  PENUMBRA_CHECK(scratch.size() >= scratchFloats(), "scratch ", scratch.size(), " < ", scratchFloats());
+  // z_n of rows y - 1, y, y + 1 (clamped), each padded with its edge texel so that
+  // the one-sided differences at the border are 0, as with clamped neighbours. Row
+  // r lives in slot r mod 3, tagged r + 1 in the scratch's last 3 floats (0: empty;
+  // the scratch is zeroed per band), so consecutive rows normalise each row once.
+  const std::size_t stride = static_cast<std::size_t>(W) + 2;
+  float* tags = scratch.data() + 3 * stride;
+  const float* rows[3];
+  for (int k = 0; k < 3; ++k) {
+    const int ry = std::clamp(y - 1 + k, 0, H - 1), slot = ry % 3;
+    float* r = scratch.data() + static_cast<std::size_t>(slot) * stride;
+    if (tags[slot] != static_cast<float>(ry + 1)) {
+      normalizedDepthRow(*k_, map_, range_, ry, r + 1);
+      r[0] = r[1];
+      r[W + 1] = r[W];
+      tags[slot] = static_cast<float>(ry + 1);
+    }
+    rows[k] = r + 1;
+  }
+  k_->momentRow(rows[0], rows[1], rows[2], W, derivativeBias_, out);
+}
+
+ExpRows::ExpRows(const LightDepthMap& map, const DepthRange& range, double exponent, bool linear)
+    : map_(map), range_(range), c_(exponent), linear_(linear) {}
+
+void ExpRows::row(int y, float* out, std::span<float>) const {
+  normalizedDepthRow(rowKernels(SimdPath::Scalar), map_, range_, y, out);
+  const int W = width();
+  for (int x = 0; x < W; ++x) out[x] = static_cast<float>(c_ * (static_cast<double>(out[x]) - 1.0));
+  if (linear_)
+    for (int x = 0; x < W; ++x) out[x] = std::exp(out[x]);
+}
+
+ConvolutionRows::ConvolutionRows(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& basis)
+    : map_(map), range_(range), basis_(basis) {}
+
+void ConvolutionRows::row(int y, float* out, std::span<float> scratch) const {
+  const int W = width(), M = basis_.terms, C = channels();
+  PENUMBRA_CHECK(scratch.size() >= scratchFloats(), "scratch ", scratch.size(), " < ", scratchFloats());
+  normalizedDepthRow(rowKernels(SimdPath::Scalar), map_, range_, y, scratch.data());
+  for (int x = 0; x < W; ++x) {
+    const double d = basis_.toCsmDepth(scratch[x]);
+    float* o = out + static_cast<std::size_t>(x) * C;
+    // cos and sin of (2k - 1) pi d by angle addition: one sincos per texel, then a
+    // rotation by 2 pi d per term (in double; the error after 16 terms is ~1e-15).
+    const double c1 = std::cos(std::numbers::pi * d), s1 = std::sin(std::numbers::pi * d);
+    const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
+    double ck = c1, sk = s1;
+    for (int k = 1; k <= M; ++k) {
+      o[2 * (k - 1)] = static_cast<float>(ck);
+      o[2 * (k - 1) + 1] = static_cast<float>(sk);
+      const double nc = ck * c2 - sk * s2, ns = sk * c2 + ck * s2;
+      ck = nc;
+      sk = ns;
+    }
+  }
+}
+
+void buildPayloadImage(const PayloadRows& source, MapImage& out) {
+  PrefilterScratch scratch;
+  prefilterRows(source, 1, PrefilterKind::Box, out, scratch);
+}
 
 void buildMomentImage(const LightDepthMap& map, const DepthRange& range, bool derivativeBias, MapImage& out) {
-  const int W = map.width(), H = map.height();
-  out.resize(W, H, 2);
-  // First moments everywhere, then second moments (which may need neighbours).
-  parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-      for (int x = 0; x < W; ++x) out.at(x, y)[0] = normalizedDepth(map, range, x, y);
-  });
-  parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-      for (int x = 0; x < W; ++x) {
-        float* o = out.at(x, y);
-        const float z = o[0];
-        float m2 = z * z;
-        if (derivativeBias) {
-          auto oneSided = [&](int dx, int dy) {
-            const float a = z - out.at(std::clamp(x - dx, 0, W - 1), std::clamp(y - dy, 0, H - 1))[0];
-            const float b = out.at(std::clamp(x + dx, 0, W - 1), std::clamp(y + dy, 0, H - 1))[0] - z;
-            return std::abs(a) < std::abs(b) ? a : b;
-          };
-          const float ddx = oneSided(1, 0), ddy = oneSided(0, 1);
-          m2 += 0.25f * (ddx * ddx + ddy * ddy);
-        }
-        o[1] = m2;
-      }
-  });
+  buildPayloadImage(MomentRows(map, range, derivativeBias), out);
 }
 
 void buildExpLogImage(const LightDepthMap& map, const DepthRange& range, double c, MapImage& out) {
-  const int W = map.width(), H = map.height();
-  out.resize(W, H, 1);
-  parallelForRange(0, H, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-      for (int x = 0; x < W; ++x) *out.at(x, y) = static_cast<float>(c * (normalizedDepth(map, range, x, y) - 1.0));
-  });
+  buildPayloadImage(ExpRows(map, range, c, false), out);
 }
 
 double chebyshevVisibility(double z, double m1, double m2, double minVariance, double bleed) {
@@ -65,27 +123,7 @@ double esmVisibility(double z, double logMean, double c, bool studyClamp) {
 }
 
 void buildConvolutionImage(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& b, MapImage& out) {
-  const int W = map.width(), H = map.height(), M = b.terms;
-  out.resize(W, H, 2 * M);
-  parallelFor(0, static_cast<std::size_t>(H), 1, [&](std::size_t yy) {
-    const int y = static_cast<int>(yy);
-    for (int x = 0; x < W; ++x) {
-      const double d = b.toCsmDepth(normalizedDepth(map, range, x, y));
-      float* o = out.at(x, y);
-      // cos and sin of (2k - 1) pi d by angle addition: one sincos per texel, then a
-      // rotation by 2 pi d per term (in double; the error after 16 terms is ~1e-15).
-      const double c1 = std::cos(std::numbers::pi * d), s1 = std::sin(std::numbers::pi * d);
-      const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
-      double ck = c1, sk = s1;
-      for (int k = 1; k <= M; ++k) {
-        o[2 * (k - 1)] = static_cast<float>(ck);
-        o[2 * (k - 1) + 1] = static_cast<float>(sk);
-        const double nc = ck * c2 - sk * s2, ns = sk * c2 + ck * s2;
-        ck = nc;
-        sk = ns;
-      }
-    }
-  });
+  buildPayloadImage(ConvolutionRows(map, range, b), out);
 }
 
 double convolutionVisibility(double z, const float* basis, const ConvolutionBasis& b) {

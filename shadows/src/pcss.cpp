@@ -132,14 +132,14 @@ class Pcss final : public ShadowAlgorithm {
     pyramid_.build(in.map());
     if (p_.filter == PcssFilter::Vsm) buildMomentImage(in.map(), range_, p_.derivativeBias, payload_);
     if (p_.filter == PcssFilter::Esm) {
-      buildExpLogImage(in.map(), range_, p_.exponent, payload_);
       if (p_.sat) {
+        buildExpLogImage(in.map(), range_, p_.exponent, payload_);
         // Exact table: a double one cancels for values spanning e^-80..1 (see
         // ExactSummedAreaTable), which blackened lit receivers with blockers nearby.
         exactSat_.build(payload_, [](double l) { return std::exp(l); });
         return;
       }
-      for (float& v : payload_.data) v = std::exp(v);  // in (0, 1]: averaged linearly below
+      buildPayloadImage(ExpRows(in.map(), range_, p_.exponent, true), payload_);  // in (0, 1]: averaged linearly below
     }
     if (p_.filter == PcssFilter::Vsm && p_.sat) sat_.build(payload_);
   }

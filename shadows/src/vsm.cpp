@@ -22,9 +22,13 @@ class Vsm final : public MomentAlgorithm {
   }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
-    buildMomentImage(in.map(), range_, deriv_, image_);
-    if (sat_) sat_table_.build(image_);
-    else prefilter(image_, kernel_, filter_, scratch_);
+    const MomentRows moments(in.map(), range_, deriv_);
+    if (sat_) {
+      buildPayloadImage(moments, image_);
+      sat_table_.build(image_);
+    } else {
+      prefilterRows(moments, kernel_, filter_, image_, scratch_);
+    }
   }
 
  protected:

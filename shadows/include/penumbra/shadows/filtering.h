@@ -18,6 +18,7 @@
 
 #include <glm/glm.hpp>
 
+#include "penumbra/core/parallel.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/shadows/algorithm.h"
@@ -107,18 +108,54 @@ struct MapImage {
 };
 
 enum class PrefilterKind { Box, Gaussian };
+
+/// A payload produced row by row (moments, exponentials, Fourier terms of a depth
+/// map), so that prefilterRows can filter each band of rows while it is in cache
+/// instead of writing the unfiltered image out and reading it back.
+class PayloadRows {
+ public:
+  virtual ~PayloadRows() = default;
+  [[nodiscard]] virtual int width() const = 0;
+  [[nodiscard]] virtual int height() const = 0;
+  [[nodiscard]] virtual int channels() const = 0;
+  /// Floats of scratch that row() may use, owned by the caller: zeroed before a
+  /// worker's first row of each band of rows, then kept between that band's calls
+  /// (which ask for rows in increasing order), so a source may cache in it.
+  [[nodiscard]] virtual std::size_t scratchFloats() const { return 0; }
+  /// Writes row y (width() * channels() floats, channels interleaved). Its values
+  /// are a pure function of y: it may be called more than once per row, from any
+  /// thread.
+  virtual void row(int y, float* out, std::span<float> scratch) const = 0;
+};
+
+/// Buffers the prefilter keeps across frames, so per-frame rebuilds neither allocate
+/// nor page-fault: the input copy of an in-place filter (or the running sum's
+/// intermediate pass) and each worker's band rows.
+struct PrefilterScratch {
+  MapImage image;
+  PerThread<std::vector<float>> rows;
+};
+
 /// Separable prefilter of every channel with a kernel `taps` texels wide (odd,
-/// >= 1), edges clamped. Box: equal weights. Gaussian: weights exp(-i^2 / (2 s^2)),
-/// s = taps / 4, normalised; the same support as the box. `scratch` holds the
-/// intermediate pass; keep it alive across frames to avoid reallocating it.
-/// The box filter keeps a running sum (add the entering value, subtract the leaving
-/// one: O(1) per texel) unless `runningSum` is false. A running sum cancels
-/// catastrophically when the values span many orders of magnitude: after a 1 has
-/// passed through a window of 1e-35s the sum holds rounding residue, not their
-/// total. ESM's exp(c (z - 1)) maps are such values, so ESM sums each window
-/// directly (O(taps) per texel); moments and Fourier coefficients in [-1, 1] keep the
-/// running sum, whose error there is ~1e-16.
-void prefilter(MapImage& image, int taps, PrefilterKind kind, MapImage& scratch, bool runningSum = true);
+/// >= 1), edges clamped. Box: equal weights 1/taps. Gaussian: weights
+/// exp(-i^2 / (2 s^2)), s = taps / 4, normalised; the same support as the box.
+///
+/// Each output is a direct weighted sum in float, w_0 x_0 + w_1 x_1 + ... left to
+/// right with every product and sum rounded (no contraction), first along rows, then
+/// along columns: it depends only on its own window, so neither the thread count nor
+/// the band split nor the SIMD path (core/simd.h) changes a bit. Box kernels wider
+/// than kPrefilterDirectMaxTaps keep a running sum in double instead (O(1) per texel)
+/// when `runningSum` is true. A running sum cancels catastrophically when the values
+/// span many orders of magnitude: after a 1 has passed through a window of 1e-35s the
+/// sum holds rounding residue, not their total. ESM's exp(c (z - 1)) maps are such
+/// values, so ESM passes runningSum = false; moments and Fourier coefficients in
+/// [-1, 1] may keep it.
+inline constexpr int kPrefilterDirectMaxTaps = 15;
+void prefilter(MapImage& image, int taps, PrefilterKind kind, PrefilterScratch& scratch, bool runningSum = true);
+/// The same filter over the rows `source` produces, written to `out` (resized to the
+/// source's size). Works on bands of rows held in the workers' scratch rows.
+void prefilterRows(const PayloadRows& source, int taps, PrefilterKind kind, MapImage& out, PrefilterScratch& scratch,
+                   bool runningSum = true);
 
 /// The same filter applied to values stored as logarithms: each output is
 /// log(sum_i w_i exp(L_i)), evaluated as m + log(sum_i w_i exp(L_i - m)) with m the

@@ -39,15 +39,54 @@
 //   goes below 0.
 #pragma once
 
+namespace penumbra::detail {
+struct RowKernels;
+}
+
 #include "penumbra/shadows/algorithm.h"
 #include "penumbra/shadows/filtering.h"
 
 namespace penumbra {
 
+/// The moments (z_n, z_n^2 [+ derivative term]) row by row.
+class MomentRows final : public PayloadRows {
+ public:
+  MomentRows(const LightDepthMap& map, const DepthRange& range, bool derivativeBias);
+  [[nodiscard]] int width() const override { return map_.width(); }
+  [[nodiscard]] int height() const override { return map_.height(); }
+  [[nodiscard]] int channels() const override { return 2; }
+  [[nodiscard]] std::size_t scratchFloats() const override { return 3 * (static_cast<std::size_t>(width()) + 2) + 3; }
+  void row(int y, float* out, std::span<float> scratch) const override;
+
+ private:
+  const LightDepthMap& map_;
+  DepthRange range_;
+  bool derivativeBias_;
+  const detail::RowKernels* k_;
+};
+
+/// ESM's payload row by row: exp(c (z_n - 1)) (`linear`), or its logarithm c (z_n - 1).
+class ExpRows final : public PayloadRows {
+ public:
+  ExpRows(const LightDepthMap& map, const DepthRange& range, double exponent, bool linear);
+  [[nodiscard]] int width() const override { return map_.width(); }
+  [[nodiscard]] int height() const override { return map_.height(); }
+  [[nodiscard]] int channels() const override { return 1; }
+  void row(int y, float* out, std::span<float> scratch) const override;
+
+ private:
+  const LightDepthMap& map_;
+  DepthRange range_;
+  double c_;
+  bool linear_;
+};
+
 /// Moments (z_n, z_n^2 [+ derivative term]) of every texel.
 void buildMomentImage(const LightDepthMap& map, const DepthRange& range, bool derivativeBias, MapImage& out);
 /// log of exp(c (z_n - 1)) per texel.
 void buildExpLogImage(const LightDepthMap& map, const DepthRange& range, double exponent, MapImage& out);
+/// Every row of `source`, unfiltered.
+void buildPayloadImage(const PayloadRows& source, MapImage& out);
 
 /// Chebyshev upper bound for normalised receiver depth z and moments (m1, m2).
 double chebyshevVisibility(double z, double m1, double m2, double minVariance, double bleedThreshold);
@@ -62,6 +101,21 @@ struct ConvolutionBasis {
   double scale = 2.0;    // sharpening
   /// Normalised depth mapped into [offset, 1 - offset].
   [[nodiscard]] double toCsmDepth(double zn) const { return offset + (1.0 - 2.0 * offset) * zn; }
+};
+/// CSM's basis row by row: cos and sin of (2k - 1) pi d (2M channels, interleaved per term).
+class ConvolutionRows final : public PayloadRows {
+ public:
+  ConvolutionRows(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& basis);
+  [[nodiscard]] int width() const override { return map_.width(); }
+  [[nodiscard]] int height() const override { return map_.height(); }
+  [[nodiscard]] int channels() const override { return 2 * basis_.terms; }
+  [[nodiscard]] std::size_t scratchFloats() const override { return static_cast<std::size_t>(width()); }
+  void row(int y, float* out, std::span<float> scratch) const override;
+
+ private:
+  const LightDepthMap& map_;
+  DepthRange range_;
+  ConvolutionBasis basis_;
 };
 /// cos and sin of (2k - 1) pi d of every texel (2M channels, interleaved per term).
 void buildConvolutionImage(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& b, MapImage& out);
