@@ -210,7 +210,7 @@ void prefilterRows(const PayloadRows& src, int taps, PrefilterKind kind, MapImag
   // (edges clamped), filtered horizontally into a ring of `taps` rows, from which
   // every output row of the band is one vertical sum. Rows at band edges are made
   // twice; the band height only trades that against parallel slack.
-  constexpr int kBand = 32;
+  constexpr int kBand = 64;
   const std::size_t padded = static_cast<std::size_t>(W + 2 * r) * C;
   parallelForRange(0, static_cast<std::size_t>((H + kBand - 1) / kBand), 1, [&](std::size_t bLo, std::size_t bHi) {
     std::vector<float>& work = scratch.rows.local();

@@ -4,6 +4,12 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace penumbra::detail {
 
 namespace {
@@ -14,25 +20,10 @@ constexpr float kMaxFinite = std::numeric_limits<float>::max();
 // The bodies. always_inline, so that each wrapper below compiles them for its own
 // target (a default-target body may be inlined into an AVX2 function, not back).
 
-[[gnu::always_inline]] inline void finiteMinMaxBody(const float* d, std::size_t n, float& lo, float& hi) {
-  // Eight independent lanes of compares, which vectorise to min/max instructions; a
-  // min or max is exact, so the lane split does not change the result.
-  float l[8], h[8];
-  for (int j = 0; j < 8; ++j) l[j] = kInf, h[j] = -kInf;
-  std::size_t i = 0;
-  for (; i + 8 <= n; i += 8)
-    for (int j = 0; j < 8; ++j) {
-      const float v = d[i + j];
-      const bool finite = std::abs(v) <= kMaxFinite;  // false for +-inf and NaN
-      const float vl = finite ? v : kInf, vh = finite ? v : -kInf;
-      l[j] = vl < l[j] ? vl : l[j];
-      h[j] = vh > h[j] ? vh : h[j];
-    }
+/// The scalar tail of the min/max (and the whole of it without SSE2).
+[[gnu::always_inline]] inline void finiteMinMaxTail(const float* d, std::size_t i, std::size_t n, float& lo, float& hi) {
   for (; i < n; ++i)
-    if (std::abs(d[i]) <= kMaxFinite) l[0] = std::min(l[0], d[i]), h[0] = std::max(h[0], d[i]);
-  lo = kInf;
-  hi = -kInf;
-  for (int j = 0; j < 8; ++j) lo = std::min(lo, l[j]), hi = std::max(hi, h[j]);
+    if (std::abs(d[i]) <= kMaxFinite) lo = std::min(lo, d[i]), hi = std::max(hi, d[i]);
 }
 
 [[gnu::always_inline]] inline void normalizeDepthBody(const float* d, int n, float lo, float inv,
@@ -95,7 +86,29 @@ template <int T>
   }
 }
 
-void finiteMinMaxBase(const float* d, std::size_t n, float& lo, float& hi) { finiteMinMaxBody(d, n, lo, hi); }
+// The min/max with intrinsics (the compiler does not vectorise a float min
+// reduction without -ffast-math). A min or max is exact, so the lane split does not
+// change the result: both paths give the same bits. x - x is 0 for a finite x and
+// NaN for +-inf or NaN, so (x - x == 0) picks the finite texels.
+void finiteMinMaxBase(const float* d, std::size_t n, float& lo, float& hi) {
+  lo = kInf;
+  hi = -kInf;
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  __m128 l = _mm_set1_ps(kInf), h = _mm_set1_ps(-kInf);
+  const __m128 inf = l, ninf = h, zero = _mm_setzero_ps();
+  for (; i + 4 <= n; i += 4) {
+    const __m128 v = _mm_loadu_ps(d + i), finite = _mm_cmpeq_ps(_mm_sub_ps(v, v), zero);
+    l = _mm_min_ps(l, _mm_or_ps(_mm_and_ps(finite, v), _mm_andnot_ps(finite, inf)));
+    h = _mm_max_ps(h, _mm_or_ps(_mm_and_ps(finite, v), _mm_andnot_ps(finite, ninf)));
+  }
+  float ls[4], hs[4];
+  _mm_storeu_ps(ls, l);
+  _mm_storeu_ps(hs, h);
+  for (int j = 0; j < 4; ++j) lo = std::min(lo, ls[j]), hi = std::max(hi, hs[j]);
+#endif
+  finiteMinMaxTail(d, i, n, lo, hi);
+}
 void normalizeDepthBase(const float* d, int n, float lo, float inv, float* out) {
   normalizeDepthBody(d, n, lo, inv, out);
 }
@@ -109,7 +122,21 @@ void weightedRowsBase(const float* const* x, const float* w, int taps, float* o,
 #if defined(__x86_64__) || defined(__i386__)
 #define PENUMBRA_AVX2 __attribute__((target("avx2")))
 PENUMBRA_AVX2 void finiteMinMaxAvx2(const float* d, std::size_t n, float& lo, float& hi) {
-  finiteMinMaxBody(d, n, lo, hi);
+  __m256 l = _mm256_set1_ps(kInf), h = _mm256_set1_ps(-kInf);
+  const __m256 inf = l, ninf = h, zero = _mm256_setzero_ps();
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256 v = _mm256_loadu_ps(d + i), finite = _mm256_cmp_ps(_mm256_sub_ps(v, v), zero, _CMP_EQ_OQ);
+    l = _mm256_min_ps(l, _mm256_blendv_ps(inf, v, finite));
+    h = _mm256_max_ps(h, _mm256_blendv_ps(ninf, v, finite));
+  }
+  float ls[8], hs[8];
+  _mm256_storeu_ps(ls, l);
+  _mm256_storeu_ps(hs, h);
+  lo = kInf;
+  hi = -kInf;
+  for (int j = 0; j < 8; ++j) lo = std::min(lo, ls[j]), hi = std::max(hi, hs[j]);
+  finiteMinMaxTail(d, i, n, lo, hi);
 }
 PENUMBRA_AVX2 void normalizeDepthAvx2(const float* d, int n, float lo, float inv, float* out) {
   normalizeDepthBody(d, n, lo, inv, out);

@@ -240,37 +240,21 @@ TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
 namespace penumbra {
 namespace {
 
-/// Runs `fn` with PENUMBRA_SIMD set to `value` (core/simd.h), restoring it after.
-template <typename Fn>
-auto withSimd(const char* value, Fn&& fn) {
-  const char* old = std::getenv("PENUMBRA_SIMD");
-  const std::string saved = old ? old : "";
-  ::setenv("PENUMBRA_SIMD", value, 1);
-  struct Restore {
-    bool had;
-    std::string v;
-    ~Restore() { had ? (void)::setenv("PENUMBRA_SIMD", v.c_str(), 1) : (void)::unsetenv("PENUMBRA_SIMD"); }
-  } restore{old != nullptr, saved};
-  return fn();
-}
-
 TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   // The half-plane tests of afsm and bitmask (shadows/src/sample_tests.cpp) forced onto
   // each instruction set this CPU has, at N = 64 (rows of 8 strata: one AVX2 group a
   // row, or SSE2's groups of four where the candidate strata start mid-row) and
   // N = 256 (rows of 16): masks and visibility equal bit for bit to the scalar path's.
-  std::vector<const char*> paths = {"scalar"};
-  if (static_cast<int>(bestSimdPath()) >= static_cast<int>(SimdPath::Sse2)) paths.push_back("sse2");
-  if (bestSimdPath() == SimdPath::Avx2) paths.push_back("avx2");
+  const std::vector<const char*> paths = test::supportedSimdPaths();
   const Scene scene = loadScene(test::builtinScene("cube"));
   for (const char* algo : {"afsm", "bitmask"})
     for (const char* n : {"64", "256"}) {
-      const Rendered scalar = withSimd("scalar", [&] { return run(scene, algo, {{"samples", n}}, 96); });
+      const Rendered scalar = test::withSimd("scalar", [&] { return run(scene, algo, {{"samples", n}}, 96); });
       std::size_t penumbra = 0;
       for (float v : scalar.vis) penumbra += v > 0.0f && v < 1.0f;
       EXPECT_GT(penumbra, 50u) << algo << " N=" << n << ": too few penumbra pixels to compare paths on";
       for (const char* path : paths) {
-        const Rendered r = withSimd(path, [&] { return run(scene, algo, {{"samples", n}}, 96); });
+        const Rendered r = test::withSimd(path, [&] { return run(scene, algo, {{"samples", n}}, 96); });
         EXPECT_TRUE(r.vis == scalar.vis) << algo << " N=" << n << " " << path;
         EXPECT_TRUE(r.masks.bits == scalar.masks.bits) << algo << " N=" << n << " " << path;
       }
@@ -281,13 +265,13 @@ TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
 TEST(SampleBased, AnUnknownOrUnsupportedSimdPathIsAnInputError) {
   const Scene scene = loadScene(test::builtinScene("cube"));
   try {
-    withSimd("avx9", [&] { return run(scene, "afsm", {{"samples", "16"}}, 32); });
+    test::withSimd("avx9", [&] { return run(scene, "afsm", {{"samples", "16"}}, 32); });
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("PENUMBRA_SIMD=avx9"), std::string::npos) << e.what();
   }
   if (bestSimdPath() != SimdPath::Avx2) {
-    EXPECT_THROW(withSimd("avx2", [&] { return run(scene, "afsm", {{"samples", "16"}}, 32); }), InputError);
+    EXPECT_THROW(test::withSimd("avx2", [&] { return run(scene, "afsm", {{"samples", "16"}}, 32); }), InputError);
   }
 }
 

@@ -1,5 +1,7 @@
 #include "test_support.h"
 
+#include "penumbra/core/simd.h"
+
 #include <cstdlib>
 #include <fstream>
 #include <random>
@@ -14,6 +16,13 @@ std::filesystem::path meshDirIfPresent() {
   if (const char* env = std::getenv("PENUMBRA_MESHES"); env && *env) p = env;
   std::error_code ec;
   return std::filesystem::is_directory(p, ec) ? p : std::filesystem::path();
+}
+
+std::vector<const char*> supportedSimdPaths() {
+  std::vector<const char*> paths = {"scalar"};
+  if (static_cast<int>(bestSimdPath()) >= static_cast<int>(SimdPath::Sse2)) paths.push_back("sse2");
+  if (bestSimdPath() == SimdPath::Avx2) paths.push_back("avx2");
+  return paths;
 }
 
 std::filesystem::path builtinScene(const std::string& name) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -13,6 +14,23 @@
 #include "penumbra/scenes/scene.h"
 
 namespace penumbra::test {
+
+/// Runs `fn` with PENUMBRA_SIMD set to `value` (core/simd.h), restoring it after.
+template <typename Fn>
+auto withSimd(const char* value, Fn&& fn) {
+  const char* old = std::getenv("PENUMBRA_SIMD");
+  const std::string saved = old ? old : "";
+  ::setenv("PENUMBRA_SIMD", value, 1);
+  struct Restore {
+    bool had;
+    std::string v;
+    ~Restore() { had ? (void)::setenv("PENUMBRA_SIMD", v.c_str(), 1) : (void)::unsetenv("PENUMBRA_SIMD"); }
+  } restore{old != nullptr, saved};
+  return fn();
+}
+
+/// The PENUMBRA_SIMD values this CPU can run: scalar, and sse2 and avx2 where present.
+std::vector<const char*> supportedSimdPaths();
 
 /// The shared mesh directory, or "" if it does not exist on this machine.
 std::filesystem::path meshDirIfPresent();

@@ -1,8 +1,8 @@
 // Shared machinery of the filtered shadow-map family (pcf, pcss, vsm, esm, csm):
 // receiver lookup with receiver-plane depth, the light's depth range, separable
 // prefilters, summed-area tables and bilinear sampling. All functions are pure;
-// the map builders parallelise over rows or columns only, with each output value
-// computed sequentially, so results do not depend on the thread count.
+// the map builders parallelise over rows, bands of rows or columns only, with each
+// output value computed sequentially, so results do not depend on the thread count.
 //
 // Conventions (see raster/light_map.h): texel (i, j) has its centre at
 // (i + 0.5, j + 0.5) in texel space; lsDepth is linear depth along the light's
