@@ -16,7 +16,11 @@ class Esm final : public MomentAlgorithm {
  public:
   Esm(int kernel, PrefilterKind f, bool sat, double c, bool study) : MomentAlgorithm(kernel, f, sat), c_(c), study_(study) {}
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
-    return payloadMemory(ctx, 1, 24);  // ExactSummedAreaTable: 24 bytes per entry
+    // ExactSummedAreaTable: 24 bytes per entry; log space (c > 80) filters in place
+    // through a second image.
+    AlgorithmMemory a = payloadMemory(ctx, 1, 24);
+    if (!sat_ && !linear()) a.bytes += 4 * ctx.largestMap();
+    return a;
   }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());

@@ -89,6 +89,11 @@ DepthRange depthRange(const LightDepthMap& map) {
     hi = std::max(hi, static_cast<double>(bandHi[b]));
   }
   if (!std::isfinite(lo)) return {map.view.nearPlane, map.view.nearPlane * 2.0};
+  // The SIMD min/max keep a different one of two equal zeros (+0, -0) than the
+  // scalar ones: adding +0 makes either +0, so the range's bits are the same on
+  // every path.
+  lo += 0.0;
+  hi += 0.0;
   // A map holding (nearly) one depth, e.g. a lone floor facing the light, would
   // otherwise normalise by a range of a few float ulps, and the receivers' own
   // rounding (1e-7 relative) would become shadows. Depth differences below 0.1% of
@@ -208,9 +213,9 @@ void prefilterRows(const PayloadRows& src, int taps, PrefilterKind kind, MapImag
   const auto rows = detail::rowKernels(selectSimdPath()).weightedRows;
   // Bands of output rows; each needs its source rows and r more on either side
   // (edges clamped), filtered horizontally into a ring of `taps` rows, from which
-  // every output row of the band is one vertical sum. Rows at band edges are made
-  // twice; the band height only trades that against parallel slack.
-  constexpr int kBand = 64;
+  // every output row of the band is one vertical sum. The r rows beyond each band
+  // edge are made twice; the band height only trades that against parallel slack.
+  const int kBand = std::max(64, 4 * taps);  // at most a quarter more rows made
   const std::size_t padded = static_cast<std::size_t>(W + 2 * r) * C;
   parallelForRange(0, static_cast<std::size_t>((H + kBand - 1) / kBand), 1, [&](std::size_t bLo, std::size_t bHi) {
     std::vector<float>& work = scratch.rows.local();
@@ -355,19 +360,34 @@ void SummedAreaTable::build(const MapImage& img) {
   build(img, [](double v) { return v; });
 }
 
-void SummedAreaTable::prefixSums() {
-  const int W = width_, H = height_, C = channels_;
-  // Row prefix sums, then column prefix sums; each value is one sequential sum.
-  parallelForRange(1, H + 1, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-      for (int c = 0; c < C; ++c) {
+void SummedAreaTable::build(const PayloadRows& src) {
+  width_ = src.width();
+  height_ = src.height();
+  channels_ = src.channels();
+  table_.resize(static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_);
+  std::fill_n(table_.begin(), static_cast<std::size_t>(width_ + 1) * channels_, 0.0);
+  const std::size_t rowFloats = static_cast<std::size_t>(width_) * channels_;
+  // The row sums of build(image, fn) in the same order, rows in parallel; a source's
+  // scratch is zeroed per chunk of rows, which is a band as PayloadRows defines it.
+  parallelForRange(0, static_cast<std::size_t>(height_), 16, [&](std::size_t rowsLo, std::size_t rowsHi) {
+    std::vector<float> row(rowFloats), scratch(src.scratchFloats(), 0.0f);
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) {
+      src.row(y, row.data(), scratch);
+      for (int c = 0; c < channels_; ++c) {
+        cell(0, y + 1, c) = 0.0;
         double acc = 0.0;
-        for (int x = 1; x <= W; ++x) {
-          acc += cell(x, y, c);
-          cell(x, y, c) = acc;
+        for (int x = 0; x < width_; ++x) {
+          acc += static_cast<double>(row[static_cast<std::size_t>(x) * channels_ + c]);
+          cell(x + 1, y + 1, c) = acc;
         }
       }
+    }
   });
+  columnSums();
+}
+
+void SummedAreaTable::columnSums() {
+  const int W = width_, H = height_, C = channels_;
   // Column sums row by row (cache-friendly), over blocks of columns.
   parallelForRange(1, W + 1, 64, [&](std::size_t colsLo, std::size_t colsHi) {
     for (int y = 2; y <= H; ++y) {

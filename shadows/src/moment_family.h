@@ -40,12 +40,17 @@ class MomentAlgorithm : public ShadowAlgorithm {
  public:
   MomentAlgorithm(int kernel, PrefilterKind filter, bool sat) : kernel_(kernel), filter_(filter), sat_(sat) {}
 
-  /// The payload of `channels` floats per texel, its prefilter scratch, and with
-  /// sat=true a table of `satBytes` per texel instead of the scratch.
+  /// The payload of `channels` floats per texel and, with sat=true, a table of
+  /// `satBytes` per texel; otherwise the prefilter's rows (prefilterRows: per worker,
+  /// a padded row and a ring of `kernel` rows; counted for every hardware thread).
   [[nodiscard]] AlgorithmMemory payloadMemory(const MemoryEstimateContext& ctx, int channels, int satBytes) const {
     const std::uint64_t m = ctx.largestMap();
-    return {ctx.allMaps(), false, 0,
-            4 * channels * m + (sat_ ? static_cast<std::uint64_t>(satBytes) : 4u * channels) * m};
+    std::uint64_t width = 0;
+    for (const glm::ivec2& s : ctx.lightMaps) width = std::max<std::uint64_t>(width, static_cast<std::uint64_t>(s.x));
+    const std::uint64_t rows = static_cast<std::uint64_t>(ThreadPool::hardwareThreads()) *
+                               (static_cast<std::uint64_t>(kernel_) + 2) * (width + static_cast<std::uint64_t>(kernel_)) *
+                               4u * static_cast<std::uint64_t>(channels);
+    return {ctx.allMaps(), false, 0, 4 * channels * m + (sat_ ? static_cast<std::uint64_t>(satBytes) * m : rows)};
   }
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {

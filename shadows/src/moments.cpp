@@ -17,12 +17,20 @@ using detail::rowKernels;
 
 namespace {
 
-/// z_n of the texels of row y (RowKernels::normalizeDepth over the map's range).
-void normalizedDepthRow(const RowKernels& k, const LightDepthMap& map, const DepthRange& range, int y, float* out) {
+/// The payload sources' preconditions, checked once on the caller's thread: the
+/// map stores its whole image (no scissor window), and the range is non-empty, as
+/// depthRange() makes it.
+void checkPayloadInputs(const LightDepthMap& map, const DepthRange& range) {
   PENUMBRA_CHECK(map.window.x0 == 0 && map.window.y0 == 0 && map.window.width() == map.width() &&
                      map.window.height() == map.height(),
                  "a moment payload needs the whole map, got window ", map.window.x0, ",", map.window.y0, " ",
                  map.window.width(), "x", map.window.height(), " of ", map.width(), "x", map.height());
+  PENUMBRA_CHECK(range.maxDepth - range.minDepth >= 1e-30 && std::isfinite(range.maxDepth - range.minDepth),
+                 "depth range [", range.minDepth, ", ", range.maxDepth, "] is empty or not finite");
+}
+
+/// z_n of the texels of row y (RowKernels::normalizeDepth over the map's range).
+void normalizedDepthRow(const RowKernels& k, const LightDepthMap& map, const DepthRange& range, int y, float* out) {
   k.normalizeDepth(map.lsDepth.data() + static_cast<std::size_t>(y) * map.width(), map.width(),
                    static_cast<float>(range.minDepth), static_cast<float>(1.0 / (range.maxDepth - range.minDepth)),
                    out);
@@ -31,7 +39,9 @@ void normalizedDepthRow(const RowKernels& k, const LightDepthMap& map, const Dep
 }  // namespace
 
 MomentRows::MomentRows(const LightDepthMap& map, const DepthRange& range, bool derivativeBias)
-    : map_(map), range_(range), derivativeBias_(derivativeBias), k_(&rowKernels(selectSimdPath())) {}
+    : map_(map), range_(range), derivativeBias_(derivativeBias), k_(&rowKernels(selectSimdPath())) {
+  checkPayloadInputs(map, range);
+}
 
 void MomentRows::row(int y, float* out, std::span<float> scratch) const {
   const int W = width(), H = height();
@@ -58,7 +68,9 @@ void MomentRows::row(int y, float* out, std::span<float> scratch) const {
 }
 
 ExpRows::ExpRows(const LightDepthMap& map, const DepthRange& range, double exponent, bool linear)
-    : map_(map), range_(range), c_(exponent), linear_(linear) {}
+    : map_(map), range_(range), c_(exponent), linear_(linear) {
+  checkPayloadInputs(map, range);
+}
 
 void ExpRows::row(int y, float* out, std::span<float>) const {
   normalizedDepthRow(rowKernels(SimdPath::Scalar), map_, range_, y, out);
@@ -69,7 +81,9 @@ void ExpRows::row(int y, float* out, std::span<float>) const {
 }
 
 ConvolutionRows::ConvolutionRows(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& basis)
-    : map_(map), range_(range), basis_(basis) {}
+    : map_(map), range_(range), basis_(basis) {
+  checkPayloadInputs(map, range);
+}
 
 void ConvolutionRows::row(int y, float* out, std::span<float> scratch) const {
   const int W = width(), M = basis_.terms, C = channels();

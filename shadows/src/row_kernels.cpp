@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#if defined(__x86_64__) || defined(__i386__)
+#if defined(__x86_64__)
 #include <immintrin.h>
 #elif defined(__SSE2__)
 #include <emmintrin.h>
@@ -88,8 +88,9 @@ template <int T>
 
 // The min/max with intrinsics (the compiler does not vectorise a float min
 // reduction without -ffast-math). A min or max is exact, so the lane split does not
-// change the result: both paths give the same bits. x - x is 0 for a finite x and
-// NaN for +-inf or NaN, so (x - x == 0) picks the finite texels.
+// change the value; of two equal zeros of opposite sign the paths may keep either,
+// which depthRange canonicalises. x - x is 0 for a finite x and NaN for +-inf or
+// NaN, so (x - x == 0) picks the finite texels.
 void finiteMinMaxBase(const float* d, std::size_t n, float& lo, float& hi) {
   lo = kInf;
   hi = -kInf;
@@ -119,7 +120,7 @@ void weightedRowsBase(const float* const* x, const float* w, int taps, float* o,
   weightedRowsBody(x, w, taps, o, n);
 }
 
-#if defined(__x86_64__) || defined(__i386__)
+#if defined(__x86_64__)
 #define PENUMBRA_AVX2 __attribute__((target("avx2")))
 PENUMBRA_AVX2 void finiteMinMaxAvx2(const float* d, std::size_t n, float& lo, float& hi) {
   __m256 l = _mm256_set1_ps(kInf), h = _mm256_set1_ps(-kInf);
@@ -154,7 +155,7 @@ PENUMBRA_AVX2 void weightedRowsAvx2(const float* const* x, const float* w, int t
 
 const RowKernels& rowKernels(SimdPath path) {
   static constexpr RowKernels kBase{finiteMinMaxBase, normalizeDepthBase, momentRowBase, weightedRowsBase};
-#if defined(__x86_64__) || defined(__i386__)
+#if defined(__x86_64__)  // (i386's baseline is x87, whose bits would differ from AVX2's)
   static constexpr RowKernels kAvx2{finiteMinMaxAvx2, normalizeDepthAvx2, momentRowAvx2, weightedRowsAvx2};
   if (path == SimdPath::Avx2) return kAvx2;
 #endif

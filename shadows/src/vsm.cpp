@@ -18,14 +18,16 @@ class Vsm final : public MomentAlgorithm {
   Vsm(int kernel, PrefilterKind f, bool sat, double minVar, double bleed, bool deriv)
       : MomentAlgorithm(kernel, f, sat), minVar_(minVar), bleed_(bleed), deriv_(deriv) {}
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
-    return payloadMemory(ctx, 2, 16);  // moments; SummedAreaTable: 2 doubles per entry
+    // sat: the SummedAreaTable alone (2 doubles per entry; it sums the moment rows as
+    // they are made); otherwise the moments and the prefilter's rows.
+    if (sat_) return {ctx.allMaps(), false, 0, 16 * ctx.largestMap()};
+    return payloadMemory(ctx, 2, 16);
   }
   void buildMaps(const ShadowInputs& in) override {
     range_ = depthRange(in.map());
     const MomentRows moments(in.map(), range_, deriv_);
     if (sat_) {
-      buildPayloadImage(moments, image_);
-      sat_table_.build(image_);
+      sat_table_.build(moments);  // the moments themselves are not kept: lookups read the table
     } else {
       prefilterRows(moments, kernel_, filter_, image_, scratch_);
     }

@@ -70,11 +70,13 @@ std::vector<double> referenceFilter(const MapImage& img, int taps, PrefilterKind
 
 TEST(MapBuild, PrefilterIsTheSeparableFilterWithClampedEdges) {
   // Odd sizes (rows that are no multiple of a vector), more channels than VSM's two,
-  // every unrolled width (3, 5, 7), the generic loop (9, 15 and the Gaussian's 17,
-  // 31) and the box's running sums beyond 15 taps. Values in [-1, 1] and weights
-  // summing to 1: each float pass of `taps` products and sums is within
-  // taps * 2^-24 of the exact one, so two passes within (2 taps + 4) 2^-24.
-  const MapImage img = randomImage(37, 23, 3, 7);
+  // 150 rows (three bands of 64 rows, or of 4 taps rows for wide kernels: the rows
+  // either side of a band edge are made twice), every unrolled width (3, 5, 7), the
+  // generic loop (9, 15 and the Gaussian's 17, 31) and the box's running sums beyond
+  // 15 taps. Values in [-1, 1] and weights summing to 1: each float pass of `taps`
+  // products and sums is within taps * 2^-24 of the exact one, so two passes within
+  // (2 taps + 4) 2^-24.
+  const MapImage img = randomImage(37, 150, 3, 7);
   for (PrefilterKind kind : {PrefilterKind::Box, PrefilterKind::Gaussian})
     for (int taps : {1, 3, 5, 7, 9, 15, 17, 31}) {
       MapImage got = img;
@@ -122,11 +124,12 @@ TEST(MapBuild, DepthRangeAndMomentsFollowTheirDefinitions) {
     for (int x = 0; x < W; ++x) ASSERT_NEAR(*logs.at(x, y), 80.0 * (zn(x, y) - 1.0), 80.0 * 3 * std::ldexp(1.0, -24));
 }
 
-TEST(MapBuild, EverySimdPathThreadCountAndBandSplitGivesTheSameBits) {
+TEST(MapBuild, EverySimdPathAndThreadCountGivesTheSameBits) {
   // 301 columns: AVX2's 8-wide and SSE2's 4-wide loops both end in a scalar tail;
-  // 150 rows: the 64-row bands end in a short one. Each path and pool size must give
-  // the bits of the scalar path on one thread.
-  const LightDepthMap map = randomMap(301, 150, 11);
+  // 250 rows: the 64-row bands end in a short one, and the depth range reduces two
+  // bands of 64 K texels. Each path and pool size must give the bits of the scalar
+  // path on one thread.
+  const LightDepthMap map = randomMap(301, 250, 11);
   struct Built {
     DepthRange range;
     MapImage box, gauss, moments, esm;
@@ -139,9 +142,9 @@ TEST(MapBuild, EverySimdPathThreadCountAndBandSplitGivesTheSameBits) {
       PrefilterScratch scratch;
       prefilterRows(MomentRows(map, b.range, true), 5, PrefilterKind::Box, b.moments, scratch);
       prefilterRows(ExpRows(map, b.range, 80.0, true), 7, PrefilterKind::Box, b.esm, scratch, false);
-      b.box = randomImage(301, 150, 3, 5);
+      b.box = randomImage(301, 250, 3, 5);
       prefilter(b.box, 3, PrefilterKind::Box, scratch);
-      b.gauss = randomImage(301, 150, 2, 6);
+      b.gauss = randomImage(301, 250, 2, 6);
       prefilter(b.gauss, 11, PrefilterKind::Gaussian, scratch);
     });
     return b;
@@ -153,8 +156,7 @@ TEST(MapBuild, EverySimdPathThreadCountAndBandSplitGivesTheSameBits) {
   for (const char* path : test::supportedSimdPaths())
     for (int threads : {1, 2, 3}) {
       const Built got = test::withSimd(path, [&] { return build(threads); });
-      EXPECT_EQ(got.range.minDepth, want.range.minDepth) << path << " " << threads;
-      EXPECT_EQ(got.range.maxDepth, want.range.maxDepth) << path << " " << threads;
+      EXPECT_EQ(std::memcmp(&got.range, &want.range, sizeof(DepthRange)), 0) << "range " << path << " " << threads;
       EXPECT_TRUE(same(got.moments, want.moments)) << "moments " << path << " " << threads;
       EXPECT_TRUE(same(got.esm, want.esm)) << "esm " << path << " " << threads;
       EXPECT_TRUE(same(got.box, want.box)) << "box " << path << " " << threads;

@@ -149,11 +149,17 @@ struct PrefilterScratch {
 /// span many orders of magnitude: after a 1 has passed through a window of 1e-35s the
 /// sum holds rounding residue, not their total. ESM's exp(c (z - 1)) maps are such
 /// values, so ESM passes runningSum = false; moments and Fourier coefficients in
-/// [-1, 1] may keep it.
+/// [-1, 1] may keep it. The float sums do not preserve a constant exactly (an
+/// 11-tap box of 1s gives 1.00000024: the float weight 1/11 is rounded), an error of
+/// a few 1e-7 against float payloads' own 6e-8 — below VSM's min_variance default of
+/// 1e-5, not below min_variance = 0.
+/// prefilter() filters in place through scratch.image, whose buffer it swaps with
+/// image.data: pointers into image.data do not survive the call.
 inline constexpr int kPrefilterDirectMaxTaps = 15;
 void prefilter(MapImage& image, int taps, PrefilterKind kind, PrefilterScratch& scratch, bool runningSum = true);
 /// The same filter over the rows `source` produces, written to `out` (resized to the
-/// source's size). Works on bands of rows held in the workers' scratch rows.
+/// source's size). Works on bands of rows held in the workers' scratch rows. The
+/// source must not read `out` (bands are written while others are still made).
 void prefilterRows(const PayloadRows& source, int taps, PrefilterKind kind, MapImage& out, PrefilterScratch& scratch,
                    bool runningSum = true);
 
@@ -210,6 +216,10 @@ class SummedAreaTable {
   /// Same, with every value transformed by fn(value) in double first (e.g. exp).
   template <typename Fn>
   void build(const MapImage& image, Fn&& fn);
+  /// The table of the image `source` produces, without storing the image (each row
+  /// is made in a worker's scratch and summed at once); the same values as build()
+  /// of that image.
+  void build(const PayloadRows& source);
   /// Mean of every channel over the axis-aligned box [x0, x1] x [y0, y1] in texel
   /// space (continuous coordinates, edges at texel borders), clamped to the map.
   /// Fractional edges use bilinear interpolation of the table, so the box grows
@@ -225,7 +235,8 @@ class SummedAreaTable {
   }
   /// Sum over [0, x) x [0, y) for continuous x, y (bilinear in the table).
   void integral(double x, double y, double* out) const;
-  void prefixSums();
+  /// Adds each row of the table to the next (row sums done): the column prefix sums.
+  void columnSums();
   double& cell(int x, int y, int c) { return table_[(static_cast<std::size_t>(y) * (width_ + 1) + x) * channels_ + c]; }
 };
 
@@ -237,12 +248,20 @@ void SummedAreaTable::build(const MapImage& img, Fn&& fn) {
   table_.resize(static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_);
   for (int x = 0; x <= width_; ++x)
     for (int c = 0; c < channels_; ++c) cell(x, 0, c) = 0.0;
-  for (int y = 0; y < height_; ++y) {
-    for (int c = 0; c < channels_; ++c) cell(0, y + 1, c) = 0.0;
-    for (int x = 0; x < width_; ++x)
-      for (int c = 0; c < channels_; ++c) cell(x + 1, y + 1, c) = fn(static_cast<double>(img.at(x, y)[c]));
-  }
-  prefixSums();
+  // Each row's values through fn, summed along the row: one sequential sum per row
+  // and channel, rows in parallel.
+  parallelForRange(0, static_cast<std::size_t>(height_), 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
+    for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
+      for (int c = 0; c < channels_; ++c) {
+        cell(0, y + 1, c) = 0.0;
+        double acc = 0.0;
+        for (int x = 0; x < width_; ++x) {
+          acc += fn(static_cast<double>(img.at(x, y)[c]));
+          cell(x + 1, y + 1, c) = acc;
+        }
+      }
+  });
+  columnSums();
 }
 
 /// Summed-area table of one channel of values in [0, 1], held exactly: every value

@@ -2,6 +2,8 @@
 //
 // All three work on depth normalised to [0, 1] over the map's finite depth range
 // (DepthRange: nearest to farthest non-empty texel); empty texels count as depth 1.
+// z_n = (d - min) * (1 / (max - min)) is evaluated in float (within 2 ulps; the
+// farthest texel may be 0.99999994 rather than 1), the receivers' in double.
 // Their payload is a post-process of the light's depth map, built in buildMaps (timed
 // as map_build), then prefiltered with a separable box or Gaussian kernel, or turned
 // into a summed-area table for box filters of any size.
