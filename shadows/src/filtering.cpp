@@ -3,6 +3,7 @@
 #include "penumbra/core/parallel.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -343,7 +344,12 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
 }
 
 void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) const {
-  std::size_t L = 0;
+  // The finest level at which the rectangle spans at most 2 x 2 blocks. A span of n
+  // texels needs 2^L >= n (then it touches at most 2 blocks) and at most one level
+  // less, so the search starts one below bit_width(n - 1), not at 0.
+  const auto span = static_cast<unsigned>(std::max(x1 - x0, y1 - y0));
+  std::size_t L = span > 1 ? static_cast<std::size_t>(std::bit_width(span) - 1) : 0;
+  L = std::min(L, levels_.size() - 1);
   while (L + 1 < levels_.size() && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
   const Level& l = levels_[L];
   lo = std::numeric_limits<float>::infinity();

@@ -83,11 +83,11 @@ class MipCsm final : public ShadowAlgorithm {
     const bool sun = l.directional();
     const double sunTan = sun ? std::tan(glm::radians(0.5 * static_cast<double>(l.angularDiameterDeg))) : 0.0;
     const int C = 2 * p_.basis.terms;
+    const BlockerSearch search(in.map(), p_.searchTaps, &pyramid_, p_.coneTest, sun);
     forEachReceiver(in, vis, DepthBias{0.0, 0.0, 10.0}, false, [&](const ReceiverLookup& r, std::size_t) -> double {
       double wLr[2] = {wL[0], wL[1]};
       if (sun) wLr[0] = wLr[1] = 2.0 * sunTan * r.z;  // see pcssEstimate
-      const PcssEstimate e = pcssEstimate(in.map(), r, wLr, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_,
-                                          p_.coneTest, sun);
+      const PcssEstimate e = search.estimate(r, wLr, range_.minDepth, p_.minFilter);
       if (!e.blockers && (wLr[0] > 0.0 || wLr[1] > 0.0)) return 1.0;
       const double fx = e.blockers ? e.filterTexels[0] : p_.minFilter, fy = e.blockers ? e.filterTexels[1] : p_.minFilter;
       float basis[32];

@@ -1,7 +1,9 @@
 #include "penumbra/shadows/pcss.h"
 #include "penumbra/shadows/registry.h"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 
@@ -10,14 +12,125 @@
 
 namespace penumbra {
 
-PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2], double zMin,
-                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid, bool coneTest,
-                          bool directional) {
-  PcssEstimate e;
+namespace {
+
+/// Pyramid level whose block minima cull blocker-search taps (blocks of 2^level
+/// texels on a side); 2 to 6 measured the same in Sponza (bench/README.md).
+constexpr int kSearchCullLevel = 4;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+BlockerSearch::BlockerSearch(const LightDepthMap& map, int searchTaps, const MinMaxPyramid* pyramid, bool coneTest,
+                             bool directional)
+    : map_(&map), pyramid_(pyramid && !pyramid->empty() ? pyramid : nullptr), coneTest_(coneTest),
+      directional_(directional) {
   const RasterView& v = map.view;
-  const bool persp = v.kind == ProjectionKind::Perspective;
-  // Texels per unit of the map's image-plane coordinate, per axis.
-  const double texelsPerTan[2] = {v.width / (2.0 * v.tanHalfX), v.height / (2.0 * v.tanHalfY)};
+  persp_ = v.kind == ProjectionKind::Perspective;
+  texelsPerTan_[0] = v.width / (2.0 * v.tanHalfX);
+  texelsPerTan_[1] = v.height / (2.0 * v.tanHalfY);
+  m_ = std::min(std::max(searchTaps, 1), kMaxTaps);
+  for (int i = 0; i < m_; ++i) frac_[i] = ((i + 0.5) / m_ - 0.5) * 2.0;
+  cullLevel_ = pyramid_ ? std::min(kSearchCullLevel, pyramid_->levelCount() - 1) : 0;
+}
+
+namespace {
+
+/// One receiver's taps and the constants of its tests.
+struct SearchTaps {
+  int m = 0;
+  int tx[BlockerSearch::kMaxTaps];
+  double gxTx[BlockerSearch::kMaxTaps];  // r.gx tx[i]
+  double offX[BlockerSearch::kMaxTaps];  // |tx[i] + 0.5 - r.sx|
+  const float* rows[BlockerSearch::kMaxTaps];  // map row of tap row j (nullptr: outside the map)
+  const float* coarseRows[BlockerSearch::kMaxTaps];  // its pyramid min row (nullptr: no cull)
+  double rowCompare[BlockerSearch::kMaxTaps];  // r.base + r.gy ty[j]
+  double offY[BlockerSearch::kMaxTaps];        // |ty[j] + 0.5 - r.sy|
+  // The cone's reach at depth z along axis a, in texels:
+  //   perspective:  k[a] (1 / z - 1 / z0) s[a];   orthographic: k[a] (z0 - z) / z0 / s[a].
+  bool perspective = true, coneTest = true, coneCull = false;
+  double k[2] = {0, 0}, s[2] = {1, 1}, z0 = 0;
+
+  [[nodiscard]] double reach(double z, int a) const {
+    return perspective ? k[a] * (1.0 / z - 1.0 / z0) * s[a] : k[a] * (z0 - z) / z0 / s[a];
+  }
+  /// Fernando's test with the cone test (pcss.h), as pcssEstimate has always made it.
+  [[nodiscard]] bool counts(int i, int j, float d) const {
+    if (!(d < rowCompare[j] + gxTx[i])) return false;
+    return !(coneTest && (offX[i] > reach(d, 0) + 0.5 || offY[j] > reach(d, 1) + 0.5));
+  }
+  /// An upper bound on the depths at which a tap `off` texels from the receiver along
+  /// axis a can be inside the cone: reach(z) >= off - 1/2 solved for z, widened by a
+  /// relative 1e-6 so that no rounding of either side can exclude a depth that
+  /// counts() includes; +inf where there is no finite bound or the cone is not culled.
+  [[nodiscard]] double coneDepthLimit(double off, int a) const {
+    const double e = off - 0.5;
+    if (!coneCull || !(e > 0.0)) return kInf;
+    if (perspective) {  // k (1/z - 1/z0) s >= e  <=>  1/z >= e / (k s) + 1/z0
+      const double ks = k[a] * s[a];
+      if (!(ks > 0.0)) return kInf;
+      const double q = e / ks + 1.0 / z0;
+      if (!(q > 0.0) || !std::isfinite(q)) return kInf;
+      return 1.0 / q + 1e-6 / q;
+    }
+    // k (z0 - z) / z0 / s >= e  <=>  z <= z0 - e z0 s / k   (z0 > 0)
+    if (!(k[a] > 0.0) || !(s[a] > 0.0)) return kInf;
+    const double step = e * z0 * s[a] / k[a];
+    if (!std::isfinite(step)) return kInf;
+    return z0 - step + 1e-6 * (z0 + step);
+  }
+};
+
+/// Sum and count of the depths of the taps that count, added in tap order (row j,
+/// then column i). With coarse rows, a tap is read only if its block's minimum b (the
+/// tap's depth d is NaN or >= b) passes both tests' bounds: b < the compare depth and
+/// b within the cone's depth limits. Both tests are monotone in the depth, so a tap
+/// whose b fails cannot count, and the result is the plain loop's bit for bit.
+void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int& count) {
+  const int m = t.m;
+  std::uint64_t valid = 0;
+  int coarseX[BlockerSearch::kMaxTaps];
+  double coneX[BlockerSearch::kMaxTaps];
+  for (int i = 0; i < m; ++i) {
+    const bool in = t.tx[i] >= 0 && t.tx[i] < width;
+    valid |= static_cast<std::uint64_t>(in) << i;
+    coarseX[i] = in ? t.tx[i] >> cullLevel : 0;
+    coneX[i] = cullLevel > 0 ? t.coneDepthLimit(t.offX[i], 0) : kInf;
+  }
+  for (int j = 0; j < m; ++j) {
+    const float* row = t.rows[j];
+    if (!row) continue;
+    std::uint64_t candidates = valid;
+    if (const float* coarse = t.coarseRows[j]) {
+      // Branch-free over the coarse minima (a small, cache-resident level); most taps
+      // of wide regions stop here without touching the full-resolution map.
+      const double coneY = t.coneDepthLimit(t.offY[j], 1);
+      std::uint64_t pass = 0;
+      for (int i = 0; i < m; ++i) {
+        const double limit = std::min(t.rowCompare[j] + t.gxTx[i], std::min(coneX[i], coneY));
+        pass |= static_cast<std::uint64_t>(coarse[coarseX[i]] < limit) << i;
+      }
+      candidates &= pass;
+    }
+    for (; candidates; candidates &= candidates - 1) {
+      const int i = std::countr_zero(candidates);
+      const float d = row[t.tx[i]];
+      if (!t.counts(i, j, d)) continue;
+      sum += d;
+      ++count;
+    }
+  }
+}
+
+}  // namespace
+
+PcssEstimate BlockerSearch::estimate(const ReceiverLookup& r, const double (&wL)[2], double zMin,
+                                     double minFilter) const {
+  PcssEstimate e;
+  const LightDepthMap& map = *map_;
+  const RasterView& v = map.view;
+  const bool persp = persp_;
+  const double(&texelsPerTan)[2] = texelsPerTan_;
   const double texelWorld[2] = {persp ? 2.0 * v.tanHalfX * r.z / v.width : 2.0 * v.halfWidth / v.width,
                                 persp ? 2.0 * v.tanHalfY * r.z / v.height : 2.0 * v.halfHeight / v.height};
   const int W = map.width(), H = map.height();
@@ -29,74 +142,73 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
   };
   double half[2];
   halfWidths(zMin, half);
-  if (pyramid) {
+  if (pyramid_) {
     // Tighten the region once: any blocker inside it is at least as far as the nearest
     // depth in it, so the region for that depth still contains every blocker. (More
     // passes shrink it further but cost more than they save: bench_shadows.)
-    for (int iter = 0; iter < 1; ++iter) {
-      const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
-      const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
-      if (x0 > x1 || y0 > y1) break;
+    const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
+    const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
+    if (x0 <= x1 && y0 <= y1) {
       float lo, hi;
-      pyramid->query(x0, y0, x1, y1, lo, hi);
-      if (!(lo > zMin) || !std::isfinite(lo)) break;
-      zMin = lo;
-      halfWidths(zMin, half);
+      pyramid_->query(x0, y0, x1, y1, lo, hi);
+      if (lo > zMin && std::isfinite(lo)) {
+        zMin = lo;
+        halfWidths(zMin, half);
+      }
     }
   }
-  const int n = std::max(searchTaps, 1);
-  double sum = 0.0;
-  int count = 0;
   e.searchHalf[0] = half[0];
   e.searchHalf[1] = half[1];
-  if (pyramid) {
+  if (pyramid_) {
     // No texel of the search region in front of the receiver plane: no tap can find a blocker.
     const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
     const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
     if (x0 > x1 || y0 > y1) return e;
     float lo, hi;
-    pyramid->query(x0, y0, x1, y1, lo, hi);
+    pyramid_->query(x0, y0, x1, y1, lo, hi);
     if (lo >= r.maxCompare(x0, y0, x1, y1)) return e;
   }
-  int tx[64], ty[64];
-  const int m = std::min(n, 64);
-  for (int i = 0; i < m; ++i) {
-    tx[i] = fastFloor(r.sx + ((i + 0.5) / m - 0.5) * 2.0 * half[0]);
-    ty[i] = fastFloor(r.sy + ((i + 0.5) / m - 0.5) * 2.0 * half[1]);
+  SearchTaps t;
+  const int m = m_;
+  t.m = m;
+  t.perspective = persp;
+  t.coneTest = coneTest_;
+  t.coneCull = coneTest_ && (persp || r.z > 0.0);
+  for (int a = 0; a < 2; ++a) {
+    t.k[a] = 0.5 * wL[a];
+    t.s[a] = persp ? texelsPerTan[a] : texelWorld[a];
   }
+  t.z0 = r.z;
   const float* depth = map.lsDepth.data();
-  for (int j = 0; j < m; ++j) {
-    if (ty[j] < 0 || ty[j] >= H) continue;
-    const float* row = depth + static_cast<std::size_t>(ty[j]) * W;
-    const double rowCompare = r.base + r.gy * ty[j];
-    for (int i = 0; i < m; ++i) {
-      if (tx[i] < 0 || tx[i] >= W) continue;
-      const float d = row[tx[i]];
-      if (!(d < rowCompare + r.gx * tx[i])) continue;
-      if (coneTest) {
-        // Only texels inside the cone from the receiver to the light *at their own
-        // depth* can block any of it (half a texel of slack for the texel's extent).
-        const double zd = d;
-        for (int a = 0; a < 2; ++a) {
-          const double reach = persp ? 0.5 * wL[a] * (1.0 / zd - 1.0 / r.z) * texelsPerTan[a]
-                                     : 0.5 * wL[a] * (r.z - zd) / r.z / texelWorld[a];
-          const double off = a == 0 ? tx[i] + 0.5 - r.sx : ty[j] + 0.5 - r.sy;
-          if (std::abs(off) > reach + 0.5) goto outside;
-        }
-      }
-      sum += d;
-      ++count;
-    outside:;
-    }
+  for (int i = 0; i < m; ++i) {
+    t.tx[i] = fastFloor(r.sx + frac_[i] * half[0]);
+    const int ty = fastFloor(r.sy + frac_[i] * half[1]);
+    t.gxTx[i] = r.gx * t.tx[i];
+    t.offX[i] = std::abs(t.tx[i] + 0.5 - r.sx);
+    const bool rowIn = ty >= 0 && ty < H;
+    t.rows[i] = rowIn ? depth + static_cast<std::size_t>(ty) * W : nullptr;
+    t.coarseRows[i] = rowIn && cullLevel_ > 0 ? pyramid_->minRow(cullLevel_, ty >> cullLevel_) : nullptr;
+    t.rowCompare[i] = r.base + r.gy * ty;
+    t.offY[i] = std::abs(ty + 0.5 - r.sy);
   }
+  double sum = 0.0;
+  int count = 0;
+  sumBlockers(t, W, cullLevel_, sum, count);
   if (count == 0) return e;
   e.blockers = true;
   e.zBlocker = sum / count;
   for (int a = 0; a < 2; ++a) {
-    e.penumbraWorld[a] = directional ? (r.z - e.zBlocker) / r.z * wL[a] : (r.z - e.zBlocker) / e.zBlocker * wL[a];
+    e.penumbraWorld[a] =
+        directional_ ? (r.z - e.zBlocker) / r.z * wL[a] : (r.z - e.zBlocker) / e.zBlocker * wL[a];
     e.filterTexels[a] = std::max(minFilter, e.penumbraWorld[a] / texelWorld[a]);
   }
   return e;
+}
+
+PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2], double zMin,
+                          int searchTaps, double minFilter, const MinMaxPyramid* pyramid, bool coneTest,
+                          bool directional) {
+  return BlockerSearch(map, searchTaps, pyramid, coneTest, directional).estimate(r, wL, zMin, minFilter);
 }
 
 namespace {
@@ -167,6 +279,7 @@ class Pcss final : public ShadowAlgorithm {
     }
     const bool sun = l.directional();
     const double sunTan = sun ? std::tan(glm::radians(0.5 * static_cast<double>(l.angularDiameterDeg))) : 0.0;
+    const BlockerSearch search(in.map(), p_.searchTaps, &pyramid_, p_.coneTest, sun);
     forEachReceiver(in, vis, p_.bias, p_.receiverPlane, [&](const ReceiverLookup& r, std::size_t pixel) -> double {
       double wLr[2] = {wL[0], wL[1]};
       if (sun) wLr[0] = wLr[1] = 2.0 * sunTan * r.z;  // see pcssEstimate
@@ -179,8 +292,7 @@ class Pcss final : public ShadowAlgorithm {
           return 0.0;
         }
       }
-      const PcssEstimate e =
-          pcssEstimate(in.map(), r, wLr, range_.minDepth, p_.searchTaps, p_.minFilter, &pyramid_, p_.coneTest, sun);
+      const PcssEstimate e = search.estimate(r, wLr, range_.minDepth, p_.minFilter);
       if (aovsOn_) {
         aovs_[3].values[pixel] = 0.0f;
         aovs_[1].values[pixel] = static_cast<float>(2.0 * std::max(e.searchHalf[0], e.searchHalf[1]));

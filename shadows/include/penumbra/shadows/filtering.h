@@ -196,6 +196,16 @@ class MinMaxPyramid {
   /// min/max over blocks covering texels [x0, x1] x [y0, y1] (inclusive, inside the map).
   void query(int x0, int y0, int x1, int y1, float& minDepth, float& maxDepth) const;
   [[nodiscard]] bool empty() const { return levels_.empty(); }
+  /// Number of levels (0 when not built); level 0 is the map.
+  [[nodiscard]] int levelCount() const { return static_cast<int>(levels_.size()); }
+  /// Row `y` of level `level`'s minima: texel x of it is the min over texels
+  /// [x 2^level, (x + 1) 2^level) x [y 2^level, (y + 1) 2^level) of the map (clamped
+  /// to the map). For level >= 1 it is never NaN (min ignores NaN texels: NaN compares
+  /// false), so a texel's depth is either NaN or at least its block's minimum.
+  [[nodiscard]] const float* minRow(int level, int y) const {
+    const Level& l = levels_[static_cast<std::size_t>(level)];
+    return l.lo + static_cast<std::size_t>(y) * l.width;
+  }
 
  private:
   struct Level {

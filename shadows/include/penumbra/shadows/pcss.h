@@ -60,5 +60,28 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
                           double zMin, int searchTaps, double minFilter, const MinMaxPyramid* pyramid = nullptr,
                           bool coneTest = true, bool directional = false);
 
+/// pcssEstimate for the receivers of one map, with the map's constants computed once
+/// (a view of the map and pyramid, which must outlive it; pure, no threads). The same
+/// result as pcssEstimate bit for bit. With a pyramid, the taps are culled exactly by
+/// their 16 x 16-texel block minima first: a tap is read only if its block's nearest
+/// depth is in front of the tap's compare depth and inside the cone's depth bounds,
+/// since a tap whose block fails those cannot count.
+class BlockerSearch {
+ public:
+  static constexpr int kMaxTaps = 64;  // taps per side; more are clamped to this
+  BlockerSearch(const LightDepthMap& map, int searchTaps, const MinMaxPyramid* pyramid = nullptr,
+                bool coneTest = true, bool directional = false);
+  [[nodiscard]] PcssEstimate estimate(const ReceiverLookup& r, const double (&lightSize)[2], double zMin,
+                                      double minFilter) const;
+
+ private:
+  const LightDepthMap* map_;
+  const MinMaxPyramid* pyramid_;  // nullptr: none (or not built)
+  bool persp_ = true, coneTest_ = true, directional_ = false;
+  int m_ = 1, cullLevel_ = 0;
+  double texelsPerTan_[2] = {0, 0};
+  double frac_[kMaxTaps] = {};  // tap i's offset from the receiver, in search half-widths
+};
+
 
 }  // namespace penumbra

@@ -1,0 +1,176 @@
+// PCSS's blocker search (pcss.h) against the plain tap loop of its definition, and the
+// min-max pyramid's query against the blocks it is defined to cover. The search culls
+// taps by pyramid block minima before reading them; that cull must change no bit.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "penumbra/core/random.h"
+#include "penumbra/shadows/filtering.h"
+#include "penumbra/shadows/pcss.h"
+
+namespace penumbra {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+/// A w x h map with the depth structure of a room seen from a ceiling light: a far
+/// background in [8, 12] with holes (+inf) and a few NaN texels, and rectangular
+/// plates at depths in [1, 6] (many depth layers, as in Sponza).
+LightDepthMap layeredMap(int w, int h, ProjectionKind kind, std::uint64_t seed) {
+  LightDepthMap m;
+  m.view.kind = kind;
+  m.view.width = w;
+  m.view.height = h;
+  m.view.tanHalfX = 1.0;
+  m.view.tanHalfY = 0.75;
+  m.view.halfWidth = 1.5;
+  m.view.halfHeight = 1.125;
+  m.window = {0, 0, w, h};
+  m.lsDepth.resize(static_cast<std::size_t>(w) * h);
+  for (std::size_t i = 0; i < m.lsDepth.size(); ++i) {
+    const std::uint64_t k = hashCombine(seed, i);
+    m.lsDepth[i] = k % 23 == 0   ? kInf
+                   : k % 997 == 0 ? std::numeric_limits<float>::quiet_NaN()
+                                  : 8.0f + 4.0f * uniformFloat(hashCombine(seed + 1, i));
+  }
+  for (int p = 0; p < 12; ++p) {
+    const auto u = [&](int d) { return uniformFloat(hashCombine(seed + 2, 16 * p + d)); };
+    const int x0 = static_cast<int>(u(0) * w), y0 = static_cast<int>(u(1) * h);
+    const int x1 = std::min(w, x0 + 4 + static_cast<int>(u(2) * w / 4)), y1 = std::min(h, y0 + 4 + static_cast<int>(u(3) * h / 4));
+    const float z = 1.0f + 5.0f * u(4), slope = 0.01f * (u(5) - 0.5f);
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) m.lsDepth[static_cast<std::size_t>(y) * w + x] = z + slope * static_cast<float>(x - x0);
+  }
+  return m;
+}
+
+/// Steps 1's taps as pcss.h defines them, over the region the estimate reports:
+/// `m` x `m` taps at (i + 1/2) / m across it, each the nearest texel; a tap counts when
+/// its depth is in front of the receiver's plane at the texel ((base + g_y y) + g_x x)
+/// and, with the cone test, inside the cone at its own depth on both axes.
+struct PlainSearch {
+  double sum = 0.0;
+  int count = 0;
+};
+PlainSearch plainSearch(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2], const double (&half)[2],
+                        int m, bool coneTest) {
+  const RasterView& v = map.view;
+  const bool persp = v.kind == ProjectionKind::Perspective;
+  const double tpt[2] = {v.width / (2.0 * v.tanHalfX), v.height / (2.0 * v.tanHalfY)};
+  const double tw[2] = {persp ? 2.0 * v.tanHalfX * r.z / v.width : 2.0 * v.halfWidth / v.width,
+                        persp ? 2.0 * v.tanHalfY * r.z / v.height : 2.0 * v.halfHeight / v.height};
+  auto reach = [&](double z, int a) {
+    return persp ? 0.5 * wL[a] * (1.0 / z - 1.0 / r.z) * tpt[a] : 0.5 * wL[a] * (r.z - z) / r.z / tw[a];
+  };
+  PlainSearch out;
+  for (int j = 0; j < m; ++j) {
+    const int ty = static_cast<int>(std::floor(r.sy + ((j + 0.5) / m - 0.5) * 2.0 * half[1]));
+    if (ty < 0 || ty >= map.height()) continue;
+    for (int i = 0; i < m; ++i) {
+      const int tx = static_cast<int>(std::floor(r.sx + ((i + 0.5) / m - 0.5) * 2.0 * half[0]));
+      if (tx < 0 || tx >= map.width()) continue;
+      const float d = map.depthAt(tx, ty);
+      if (!(d < r.base + r.gy * ty + r.gx * tx)) continue;
+      if (coneTest && (std::abs(tx + 0.5 - r.sx) > reach(d, 0) + 0.5 || std::abs(ty + 0.5 - r.sy) > reach(d, 1) + 0.5))
+        continue;
+      out.sum += d;
+      ++out.count;
+    }
+  }
+  return out;
+}
+
+TEST(BlockerSearch, CulledSearchIsThePlainTapLoop) {
+  for (const ProjectionKind kind : {ProjectionKind::Perspective, ProjectionKind::Orthographic}) {
+    const LightDepthMap map = layeredMap(509, 381, kind, kind == ProjectionKind::Perspective ? 11 : 12);
+    MinMaxPyramid pyramid;
+    pyramid.build(map);
+    const double zMin = depthRange(map).minDepth;
+    int withBlockers = 0, wide = 0, cases = 0;
+    for (const int m : {1, 4, 7, 12}) {
+      for (const bool cone : {true, false}) {
+        const BlockerSearch search(map, m, &pyramid, cone, false);
+        for (std::uint64_t c = 0; c < 1500; ++c) {
+          const auto u = [&](int d) { return uniformFloat(hashCombine(1000 * m + 7 * cone + c, d)); };
+          ReceiverLookup r;
+          r.kind = ReceiverLookup::Kind::Inside;
+          r.sx = -20.0 + (map.width() + 40.0) * u(0);
+          r.sy = -20.0 + (map.height() + 40.0) * u(1);
+          r.z = 3.0 + 9.0 * u(2);
+          r.gx = 0.04 * (u(3) - 0.5);
+          r.gy = 0.04 * (u(4) - 0.5);
+          r.bias = 0.01;
+          r.base = r.z - r.bias + r.gx * (0.5 - r.sx) + r.gy * (0.5 - r.sy);
+          const double wL[2] = {0.2 + 3.0 * u(5), c % 10 == 0 ? 0.0 : 0.2 + 3.0 * u(6)};
+          const PcssEstimate e = search.estimate(r, wL, zMin, 1.0);
+          const PlainSearch p = plainSearch(map, r, wL, e.searchHalf, m, cone);
+          ASSERT_EQ(e.blockers, p.count > 0) << "m " << m << " receiver " << c << " (" << r.sx << ", " << r.sy << ", "
+                                             << r.z << "), " << p.count << " taps count";
+          if (p.count > 0) {
+            ASSERT_EQ(e.zBlocker, p.sum / p.count) << "m " << m << " receiver " << c;
+            ++withBlockers;
+          }
+          wide += std::max(e.searchHalf[0], e.searchHalf[1]) > 64.0;
+          ++cases;
+        }
+      }
+    }
+    // The cases exercise the cull: wide regions over many depth layers, and blockers found.
+    EXPECT_GT(withBlockers, cases / 5) << (kind == ProjectionKind::Perspective ? "perspective" : "orthographic");
+    EXPECT_GT(wide, cases / 4) << (kind == ProjectionKind::Perspective ? "perspective" : "orthographic");
+  }
+}
+
+TEST(BlockerSearch, PcssEstimateIsTheSearchObject) {
+  const LightDepthMap map = layeredMap(200, 150, ProjectionKind::Perspective, 5);
+  MinMaxPyramid pyramid;
+  pyramid.build(map);
+  const BlockerSearch search(map, 7, &pyramid, true, false);
+  for (std::uint64_t c = 0; c < 200; ++c) {
+    ReceiverLookup r;
+    r.kind = ReceiverLookup::Kind::Inside;
+    r.sx = 200.0 * uniformFloat(hashCombine(c, 0));
+    r.sy = 150.0 * uniformFloat(hashCombine(c, 1));
+    r.z = 9.0;
+    r.base = r.z - 0.01;
+    const double wL[2] = {1.0, 1.0};
+    const PcssEstimate a = search.estimate(r, wL, 1.0, 1.0), b = pcssEstimate(map, r, wL, 1.0, 7, 1.0, &pyramid);
+    ASSERT_EQ(a.blockers, b.blockers);
+    ASSERT_EQ(a.zBlocker, b.zBlocker);
+    ASSERT_EQ(a.filterTexels[0], b.filterTexels[0]);
+  }
+}
+
+TEST(MinMaxPyramid, QueryCoversTheRectangleWithAtMostTwoByTwoBlocks) {
+  // The level a query reads is the finest at which the rectangle touches at most 2
+  // blocks per axis; its result is the min and max over the texels of those blocks.
+  const LightDepthMap map = layeredMap(301, 203, ProjectionKind::Perspective, 3);
+  MinMaxPyramid pyramid;
+  pyramid.build(map);
+  for (std::uint64_t c = 0; c < 3000; ++c) {
+    const auto u = [&](int d) { return uniformFloat(hashCombine(c, d)); };
+    const int x0 = static_cast<int>(u(0) * 301), y0 = static_cast<int>(u(1) * 203);
+    const double scale = std::exp2(9.0 * u(4));  // rectangles of 1 to 512 texels
+    const int x1 = std::min(300, x0 + static_cast<int>(u(2) * scale)), y1 = std::min(202, y0 + static_cast<int>(u(3) * scale));
+    int L = 0;
+    while (L + 1 < pyramid.levelCount() && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
+    float lo = kInf, hi = -kInf;
+    for (int y = (y0 >> L) << L; y < std::min(203, ((y1 >> L) + 1) << L); ++y)
+      for (int x = (x0 >> L) << L; x < std::min(301, ((x1 >> L) + 1) << L); ++x) {
+        const float d = map.depthAt(x, y);
+        if (d < lo) lo = d;
+        if (d > hi) hi = d;
+      }
+    float qlo, qhi;
+    pyramid.query(x0, y0, x1, y1, qlo, qhi);
+    ASSERT_EQ(qlo, lo) << "[" << x0 << ", " << x1 << "] x [" << y0 << ", " << y1 << "] at level " << L;
+    ASSERT_EQ(qhi, hi) << "[" << x0 << ", " << x1 << "] x [" << y0 << ", " << y1 << "] at level " << L;
+  }
+}
+
+}  // namespace
+}  // namespace penumbra
