@@ -343,23 +343,29 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
   }
 }
 
-void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) const {
+MinMaxPyramid::Blocks MinMaxPyramid::blocks(int x0, int y0, int x1, int y1) const {
   // The finest level at which the rectangle spans at most 2 x 2 blocks. A span of n
-  // texels needs 2^L >= n (then it touches at most 2 blocks) and at most one level
-  // less, so the search starts one below bit_width(n - 1), not at 0.
+  // texels needs 2^(L + 1) > n, so the search starts at bit_width(n) - 1, not at 0.
   const auto span = static_cast<unsigned>(std::max(x1 - x0, y1 - y0));
-  std::size_t L = span > 1 ? static_cast<std::size_t>(std::bit_width(span) - 1) : 0;
-  L = std::min(L, levels_.size() - 1);
-  while (L + 1 < levels_.size() && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
-  const Level& l = levels_[L];
+  int L = std::min(span > 1 ? static_cast<int>(std::bit_width(span)) - 1 : 0, static_cast<int>(levels_.size()) - 1);
+  while (L + 1 < static_cast<int>(levels_.size()) && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
+  return {L, x0 >> L, y0 >> L, x1 >> L, y1 >> L};
+}
+
+void MinMaxPyramid::query(const Blocks& b, float& lo, float& hi) const {
+  const Level& l = levels_[static_cast<std::size_t>(b.level)];
   lo = std::numeric_limits<float>::infinity();
   hi = -lo;
-  for (int y = y0 >> L; y <= (y1 >> L); ++y)
-    for (int x = x0 >> L; x <= (x1 >> L); ++x) {
+  for (int y = b.y0; y <= b.y1; ++y)
+    for (int x = b.x0; x <= b.x1; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * l.width + x;
       lo = std::min(lo, l.lo[i]);
       hi = std::max(hi, l.hi[i]);
     }
+}
+
+void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) const {
+  query(blocks(x0, y0, x1, y1), lo, hi);
 }
 
 void SummedAreaTable::build(const MapImage& img) {

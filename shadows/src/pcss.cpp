@@ -61,24 +61,31 @@ struct SearchTaps {
   }
   /// An upper bound on the depths at which a tap `off` texels from the receiver along
   /// axis a can be inside the cone: reach(z) >= off - 1/2 solved for z, widened by a
-  /// relative 1e-6 so that no rounding of either side can exclude a depth that
-  /// counts() includes; +inf where there is no finite bound or the cone is not culled.
+  /// relative 1e-6 so that no rounding of either side (a few ulps) can exclude a depth
+  /// that counts() includes; +inf where there is no finite bound or the cone is not
+  /// culled. limitScale and limitOffset are set by prepareLimits().
   [[nodiscard]] double coneDepthLimit(double off, int a) const {
     const double e = off - 0.5;
-    if (!coneCull || !(e > 0.0)) return kInf;
+    if (!coneCull || !(e > 0.0) || !(limitScale[a] > 0.0)) return kInf;
     if (perspective) {  // k (1/z - 1/z0) s >= e  <=>  1/z >= e / (k s) + 1/z0
-      const double ks = k[a] * s[a];
-      if (!(ks > 0.0)) return kInf;
-      const double q = e / ks + 1.0 / z0;
-      if (!(q > 0.0) || !std::isfinite(q)) return kInf;
-      return 1.0 / q + 1e-6 / q;
+      const double q = e * limitScale[a] + limitOffset;
+      return q > 0.0 && q < kInf ? (1.0 + 1e-6) / q : kInf;
     }
     // k (z0 - z) / z0 / s >= e  <=>  z <= z0 - e z0 s / k   (z0 > 0)
-    if (!(k[a] > 0.0) || !(s[a] > 0.0)) return kInf;
-    const double step = e * z0 * s[a] / k[a];
-    if (!std::isfinite(step)) return kInf;
-    return z0 - step + 1e-6 * (z0 + step);
+    const double step = e * limitScale[a];
+    return step < kInf ? z0 - step + 1e-6 * (z0 + step) : kInf;
   }
+  /// The per-receiver terms of coneDepthLimit: 1 / (k s) and 1 / z0 (perspective) or
+  /// z0 s / k (orthographic); 0 where the axis has no cone (k or s not positive).
+  void prepareLimits() {
+    for (int a = 0; a < 2; ++a) {
+      const bool axis = k[a] > 0.0 && s[a] > 0.0 && z0 > 0.0;
+      limitScale[a] = !axis ? 0.0 : perspective ? 1.0 / (k[a] * s[a]) : z0 * s[a] / k[a];
+      if (!(limitScale[a] < kInf)) limitScale[a] = 0.0;
+    }
+    limitOffset = perspective ? 1.0 / z0 : 0.0;
+  }
+  double limitScale[2] = {0, 0}, limitOffset = 0;
 };
 
 /// Sum and count of the depths of the taps that count, added in tap order (row j,
@@ -142,30 +149,34 @@ PcssEstimate BlockerSearch::estimate(const ReceiverLookup& r, const double (&wL)
   };
   double half[2];
   halfWidths(zMin, half);
-  if (pyramid_) {
+  // The search region's texels, clamped to the map.
+  auto region = [&](int& x0, int& y0, int& x1, int& y1) {
+    x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
+    y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
+    return x0 <= x1 && y0 <= y1;
+  };
+  MinMaxPyramid::Blocks blocks{-1};
+  float lo = 0.0f, hi = 0.0f;
+  int x0, y0, x1, y1;
+  if (pyramid_ && region(x0, y0, x1, y1)) {
     // Tighten the region once: any blocker inside it is at least as far as the nearest
     // depth in it, so the region for that depth still contains every blocker. (More
     // passes shrink it further but cost more than they save: bench_shadows.)
-    const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
-    const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
-    if (x0 <= x1 && y0 <= y1) {
-      float lo, hi;
-      pyramid_->query(x0, y0, x1, y1, lo, hi);
-      if (lo > zMin && std::isfinite(lo)) {
-        zMin = lo;
-        halfWidths(zMin, half);
-      }
+    blocks = pyramid_->blocks(x0, y0, x1, y1);
+    pyramid_->query(blocks, lo, hi);
+    if (lo > zMin && std::isfinite(lo)) {
+      zMin = lo;
+      halfWidths(zMin, half);
     }
   }
   e.searchHalf[0] = half[0];
   e.searchHalf[1] = half[1];
   if (pyramid_) {
-    // No texel of the search region in front of the receiver plane: no tap can find a blocker.
-    const int x0 = std::max(fastFloor(r.sx - half[0]), 0), x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
-    const int y0 = std::max(fastFloor(r.sy - half[1]), 0), y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
-    if (x0 > x1 || y0 > y1) return e;
-    float lo, hi;
-    pyramid_->query(x0, y0, x1, y1, lo, hi);
+    // No texel of the search region in front of the receiver plane: no tap can find a
+    // blocker. (A region that still reads the same blocks has the same min and max.)
+    if (!region(x0, y0, x1, y1)) return e;
+    const MinMaxPyramid::Blocks tightened = pyramid_->blocks(x0, y0, x1, y1);
+    if (!(tightened == blocks)) pyramid_->query(tightened, lo, hi);
     if (lo >= r.maxCompare(x0, y0, x1, y1)) return e;
   }
   SearchTaps t;
@@ -179,6 +190,7 @@ PcssEstimate BlockerSearch::estimate(const ReceiverLookup& r, const double (&wL)
     t.s[a] = persp ? texelsPerTan[a] : texelWorld[a];
   }
   t.z0 = r.z;
+  t.prepareLimits();
   const float* depth = map.lsDepth.data();
   for (int i = 0; i < m; ++i) {
     t.tx[i] = fastFloor(r.sx + frac_[i] * half[0]);

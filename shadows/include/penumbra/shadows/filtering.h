@@ -195,6 +195,15 @@ class MinMaxPyramid {
   void build(const LightDepthMap& map);
   /// min/max over blocks covering texels [x0, x1] x [y0, y1] (inclusive, inside the map).
   void query(int x0, int y0, int x1, int y1, float& minDepth, float& maxDepth) const;
+  /// The blocks a query of a rectangle reads: blocks [x0, x1] x [y0, y1] of `level`,
+  /// the finest level at which the rectangle touches at most 2 x 2 of them. Two
+  /// rectangles with equal Blocks have equal query results.
+  struct Blocks {
+    int level = 0, x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    bool operator==(const Blocks&) const = default;
+  };
+  [[nodiscard]] Blocks blocks(int x0, int y0, int x1, int y1) const;
+  void query(const Blocks& b, float& minDepth, float& maxDepth) const;
   [[nodiscard]] bool empty() const { return levels_.empty(); }
   /// Number of levels (0 when not built); level 0 is the map.
   [[nodiscard]] int levelCount() const { return static_cast<int>(levels_.size()); }
