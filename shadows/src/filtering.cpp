@@ -344,8 +344,9 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
 }
 
 MinMaxPyramid::Blocks MinMaxPyramid::blocks(int x0, int y0, int x1, int y1) const {
-  // The finest level at which the rectangle spans at most 2 x 2 blocks. A span of n
-  // texels needs 2^(L + 1) > n, so the search starts at bit_width(n) - 1, not at 0.
+  // The finest level at which the rectangle touches at most 2 x 2 blocks. With n =
+  // x1 - x0 (the rectangle is n + 1 texels wide), two blocks at level L need
+  // 2^(L + 1) > n, so the search starts at bit_width(n) - 1, not at 0.
   const auto span = static_cast<unsigned>(std::max(x1 - x0, y1 - y0));
   int L = std::min(span > 1 ? static_cast<int>(std::bit_width(span)) - 1 : 0, static_cast<int>(levels_.size()) - 1);
   while (L + 1 < static_cast<int>(levels_.size()) && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;

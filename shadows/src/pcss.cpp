@@ -15,8 +15,14 @@ namespace penumbra {
 namespace {
 
 /// Pyramid level whose block minima cull blocker-search taps (blocks of 2^level
-/// texels on a side); 2 to 6 measured the same in Sponza (bench/README.md).
+/// texels on a side; maps with fewer levels use their coarsest). Levels 2 to 6 gave
+/// the same PCSS time in Sponza, within 3% (bench_shadows).
 constexpr int kSearchCullLevel = 4;
+/// Smallest tap spacing (texels) at which taps are culled: the cull reads one block
+/// minimum per tap, which pays when taps lie in different blocks and cache lines. (On
+/// the bunny, spacings of 4, 16 and 64 and no cull at all gave the same time within
+/// noise; in Sponza, where taps are about 180 texels apart, the cull saves 18%.)
+constexpr double kCullMinSpacing = 16;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
@@ -60,12 +66,16 @@ struct SearchTaps {
     return !(coneTest && (offX[i] > reach(d, 0) + 0.5 || offY[j] > reach(d, 1) + 0.5));
   }
   /// An upper bound on the depths at which a tap `off` texels from the receiver along
-  /// axis a can be inside the cone: reach(z) >= off - 1/2 solved for z, widened by a
-  /// relative 1e-6 so that no rounding of either side (a few ulps) can exclude a depth
-  /// that counts() includes; +inf where there is no finite bound or the cone is not
-  /// culled. limitScale and limitOffset are set by prepareLimits().
+  /// axis a can be inside the cone: reach(z) >= off - 1/2 solved for z, made safe
+  /// against the rounding of counts()'s test on both sides. That test rounds reach +
+  /// 0.5 to within half an ulp of off, an absolute error of up to 2^-53 off, which
+  /// can admit a reach that small below off - 1/2 (it matters for lights of 1e-12
+  /// units), so e is lowered by 2^-50 off; the rounding of reach itself (a few ulps,
+  /// relative) is covered by widening the limit by a relative 1e-6. +inf where there
+  /// is no finite bound or the cone is not culled. limitScale and limitOffset are set
+  /// by prepareLimits().
   [[nodiscard]] double coneDepthLimit(double off, int a) const {
-    const double e = off - 0.5;
+    const double e = off - 0.5 - 0x1p-50 * off;
     if (!coneCull || !(e > 0.0) || !(limitScale[a] > 0.0)) return kInf;
     if (perspective) {  // k (1/z - 1/z0) s >= e  <=>  1/z >= e / (k s) + 1/z0
       const double q = e * limitScale[a] + limitOffset;
@@ -191,6 +201,9 @@ PcssEstimate BlockerSearch::estimate(const ReceiverLookup& r, const double (&wL)
   }
   t.z0 = r.z;
   t.prepareLimits();
+  // Cull only where taps are far apart; closer taps share cache lines and blocks, and
+  // the plain loop is cheaper (bench_shadows, the bunny).
+  const int cullLevel = 2.0 * std::max(half[0], half[1]) >= kCullMinSpacing * m ? cullLevel_ : 0;
   const float* depth = map.lsDepth.data();
   for (int i = 0; i < m; ++i) {
     t.tx[i] = fastFloor(r.sx + frac_[i] * half[0]);
@@ -199,13 +212,13 @@ PcssEstimate BlockerSearch::estimate(const ReceiverLookup& r, const double (&wL)
     t.offX[i] = std::abs(t.tx[i] + 0.5 - r.sx);
     const bool rowIn = ty >= 0 && ty < H;
     t.rows[i] = rowIn ? depth + static_cast<std::size_t>(ty) * W : nullptr;
-    t.coarseRows[i] = rowIn && cullLevel_ > 0 ? pyramid_->minRow(cullLevel_, ty >> cullLevel_) : nullptr;
+    t.coarseRows[i] = rowIn && cullLevel > 0 ? pyramid_->minRow(cullLevel, ty >> cullLevel) : nullptr;
     t.rowCompare[i] = r.base + r.gy * ty;
     t.offY[i] = std::abs(ty + 0.5 - r.sy);
   }
   double sum = 0.0;
   int count = 0;
-  sumBlockers(t, W, cullLevel_, sum, count);
+  sumBlockers(t, W, cullLevel, sum, count);
   if (count == 0) return e;
   e.blockers = true;
   e.zBlocker = sum / count;

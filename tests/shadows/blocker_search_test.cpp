@@ -91,21 +91,23 @@ TEST(BlockerSearch, CulledSearchIsThePlainTapLoop) {
     pyramid.build(map);
     const double zMin = depthRange(map).minDepth;
     int withBlockers = 0, wide = 0, cases = 0;
-    for (const int m : {1, 4, 7, 12}) {
+    for (const int m : {1, 4, 7, 12, 64}) {
       for (const bool cone : {true, false}) {
-        const BlockerSearch search(map, m, &pyramid, cone, false);
-        for (std::uint64_t c = 0; c < 1500; ++c) {
+        const BlockerSearch search(map, m, &pyramid, cone, kind == ProjectionKind::Orthographic);
+        for (std::uint64_t c = 0; c < 1200; ++c) {
           const auto u = [&](int d) { return uniformFloat(hashCombine(1000 * m + 7 * cone + c, d)); };
           ReceiverLookup r;
           r.kind = ReceiverLookup::Kind::Inside;
           r.sx = -20.0 + (map.width() + 40.0) * u(0);
           r.sy = -20.0 + (map.height() + 40.0) * u(1);
+          if (c % 7 == 0) r.sx = std::floor(r.sx);  // on a texel edge
+          if (c % 11 == 0) r.sy = std::floor(r.sy) + 0.5;  // on a texel centre
           r.z = 3.0 + 9.0 * u(2);
           r.gx = 0.04 * (u(3) - 0.5);
           r.gy = 0.04 * (u(4) - 0.5);
           r.bias = 0.01;
           r.base = r.z - r.bias + r.gx * (0.5 - r.sx) + r.gy * (0.5 - r.sy);
-          const double wL[2] = {0.2 + 3.0 * u(5), c % 10 == 0 ? 0.0 : 0.2 + 3.0 * u(6)};
+          const double wL[2] = {c % 13 == 0 ? 0.0 : 0.2 + 3.0 * u(5), c % 10 == 0 ? 0.0 : 0.2 + 3.0 * u(6)};
           const PcssEstimate e = search.estimate(r, wL, zMin, 1.0);
           const PlainSearch p = plainSearch(map, r, wL, e.searchHalf, m, cone);
           ASSERT_EQ(e.blockers, p.count > 0) << "m " << m << " receiver " << c << " (" << r.sx << ", " << r.sy << ", "
@@ -125,24 +127,74 @@ TEST(BlockerSearch, CulledSearchIsThePlainTapLoop) {
   }
 }
 
-TEST(BlockerSearch, PcssEstimateIsTheSearchObject) {
-  const LightDepthMap map = layeredMap(200, 150, ProjectionKind::Perspective, 5);
-  MinMaxPyramid pyramid;
-  pyramid.build(map);
-  const BlockerSearch search(map, 7, &pyramid, true, false);
-  for (std::uint64_t c = 0; c < 200; ++c) {
-    ReceiverLookup r;
-    r.kind = ReceiverLookup::Kind::Inside;
-    r.sx = 200.0 * uniformFloat(hashCombine(c, 0));
-    r.sy = 150.0 * uniformFloat(hashCombine(c, 1));
-    r.z = 9.0;
-    r.base = r.z - 0.01;
-    const double wL[2] = {1.0, 1.0};
-    const PcssEstimate a = search.estimate(r, wL, 1.0, 1.0), b = pcssEstimate(map, r, wL, 1.0, 7, 1.0, &pyramid);
-    ASSERT_EQ(a.blockers, b.blockers);
-    ASSERT_EQ(a.zBlocker, b.zBlocker);
-    ASSERT_EQ(a.filterTexels[0], b.filterTexels[0]);
+TEST(BlockerSearch, TapsAtTheConeBoundaryStillCount) {
+  // The cull bounds the depths at which the cone can reach a tap. A 16 x 16 block at the
+  // largest float depth that the exact test still counts for a tap in it (found by
+  // bisection on the test's own definition), and at the floats around it, must give
+  // the plain loop's result: the bound may be loose, never tight.
+  const int W = 128, H = 128;
+  int atBoundary = 0;
+  for (const ProjectionKind kind : {ProjectionKind::Perspective, ProjectionKind::Orthographic}) {
+    const bool sun = kind == ProjectionKind::Orthographic;
+    for (const int m : {2, 3}) {
+      for (const double size : {1.5, 2.0, 3.0}) {
+        for (const double eps : {0x1p-40, 0.37}) {
+          LightDepthMap map = layeredMap(W, H, kind, 1);
+          map.view.tanHalfY = map.view.tanHalfX;  // square texels: the region fits on both axes
+          map.view.halfHeight = map.view.halfWidth;
+          ReceiverLookup r;
+          r.kind = ReceiverLookup::Kind::Inside;
+          r.sx = 64.0 + eps;
+          r.sy = 64.3;
+          r.z = 10.0;
+          r.bias = 0.01;
+          r.base = r.z - r.bias;
+          const double wL[2] = {size, size};
+          // A texel at depth 1 (= zMin) at the receiver fixes the region: the tightening
+          // finds nothing nearer, and every other texel is at least as deep.
+          auto fill = [&](int bx, int by, float v) {
+            map.lsDepth.assign(static_cast<std::size_t>(W) * H, 20.0f);
+            for (int y = by; y < by + 16; ++y)
+              for (int x = bx; x < bx + 16; ++x) map.lsDepth[static_cast<std::size_t>(y) * W + x] = v;
+            map.lsDepth[static_cast<std::size_t>(64) * W + 64] = 1.0f;
+          };
+          fill(0, 0, 20.0f);
+          MinMaxPyramid pyramid;
+          pyramid.build(map);
+          const PcssEstimate e0 = BlockerSearch(map, m, &pyramid, true, sun).estimate(r, wL, 1.0, 1.0);
+          ASSERT_GE(2.0 * e0.searchHalf[0] / m, 16.0) << "taps this far apart are culled";
+          // The block of tap (0, 0).
+          const int tx = static_cast<int>(std::floor(r.sx + (0.5 / m - 0.5) * 2.0 * e0.searchHalf[0]));
+          const int ty = static_cast<int>(std::floor(r.sy + (0.5 / m - 0.5) * 2.0 * e0.searchHalf[1]));
+          ASSERT_TRUE(tx >= 0 && tx < 64 && ty >= 0 && ty < 64) << tx << ", " << ty;
+          const int bx = tx / 16 * 16, by = ty / 16 * 16;
+          const int base = plainSearch(map, r, wL, e0.searchHalf, m, true).count;
+          float lo = 1.0f, hi = 19.0f;  // the block's taps count at lo, not at hi
+          fill(bx, by, lo);
+          ASSERT_GT(plainSearch(map, r, wL, e0.searchHalf, m, true).count, base);
+          while (std::nextafter(lo, hi) < hi) {
+            const float mid = static_cast<float>(0.5 * (static_cast<double>(lo) + hi));
+            fill(bx, by, mid);
+            (plainSearch(map, r, wL, e0.searchHalf, m, true).count > base ? lo : hi) = mid;
+          }
+          for (int step = -2; step <= 2; ++step) {
+            float v = lo;
+            for (int q = 0; q < std::abs(step); ++q) v = std::nextafter(v, step < 0 ? 0.0f : 20.0f);
+            fill(bx, by, v);
+            pyramid.build(map);
+            const PcssEstimate e = BlockerSearch(map, m, &pyramid, true, sun).estimate(r, wL, 1.0, 1.0);
+            const PlainSearch p = plainSearch(map, r, wL, e.searchHalf, m, true);
+            ASSERT_EQ(e.blockers, p.count > 0);
+            ASSERT_EQ(e.zBlocker, p.count ? p.sum / p.count : 0.0)
+                << (sun ? "orthographic" : "perspective") << ", m " << m << ", light " << size << ", depth " << v
+                << " (" << step << " floats from the boundary), " << p.count << " taps count";
+            atBoundary += step <= 0 && p.count > base;
+          }
+        }
+      }
+    }
   }
+  EXPECT_EQ(atBoundary, 2 * 2 * 3 * 2 * 3);  // the block counted at and below its boundary every time
 }
 
 TEST(MinMaxPyramid, QueryCoversTheRectangleWithAtMostTwoByTwoBlocks) {

@@ -189,7 +189,7 @@ inline BilinearTaps bilinearTaps(double sx, double sy) {
 /// 2007 use one to accelerate PCSS): level 0 is the map, level l + 1 holds the min and
 /// max of 2 x 2 blocks of level l. Empty texels are +inf in both. A query returns the
 /// min and max over a superset of the rectangle (the at most 2 x 2 blocks of the
-/// coarsest level that still resolves it), which is what exact early-outs need.
+/// finest level at which it touches no more), which is what exact early-outs need.
 class MinMaxPyramid {
  public:
   void build(const LightDepthMap& map);

@@ -61,11 +61,12 @@ PcssEstimate pcssEstimate(const LightDepthMap& map, const ReceiverLookup& r, con
                           bool coneTest = true, bool directional = false);
 
 /// pcssEstimate for the receivers of one map, with the map's constants computed once
-/// (a view of the map and pyramid, which must outlive it; pure, no threads). The same
-/// result as pcssEstimate bit for bit. With a pyramid, the taps are culled exactly by
-/// their 16 x 16-texel block minima first: a tap is read only if its block's nearest
-/// depth is in front of the tap's compare depth and inside the cone's depth bounds,
-/// since a tap whose block fails those cannot count.
+/// (a view of the map and the built pyramid, which must outlive it and not be rebuilt
+/// while it is used; pure, no threads). The same result as pcssEstimate bit for bit.
+/// With a pyramid, taps at least 16 texels apart are culled by their 16 x 16-texel
+/// block minima first (the coarsest level, on maps too small for that): a tap is read
+/// only if its block's nearest depth is in front of the tap's compare depth and within
+/// the depth bounds of the cone, since a tap whose block fails those cannot count.
 class BlockerSearch {
  public:
   static constexpr int kMaxTaps = 64;  // taps per side; more are clamped to this
