@@ -343,32 +343,6 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
   }
 }
 
-MinMaxPyramid::Blocks MinMaxPyramid::blocks(int x0, int y0, int x1, int y1) const {
-  // The finest level at which the rectangle touches at most 2 x 2 blocks. With n =
-  // x1 - x0 (the rectangle is n + 1 texels wide), two blocks at level L need
-  // 2^(L + 1) > n, so the search starts at bit_width(n) - 1, not at 0.
-  const auto span = static_cast<unsigned>(std::max(x1 - x0, y1 - y0));
-  int L = std::min(span > 1 ? static_cast<int>(std::bit_width(span)) - 1 : 0, static_cast<int>(levels_.size()) - 1);
-  while (L + 1 < static_cast<int>(levels_.size()) && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
-  return {L, x0 >> L, y0 >> L, x1 >> L, y1 >> L};
-}
-
-void MinMaxPyramid::query(const Blocks& b, float& lo, float& hi) const {
-  const Level& l = levels_[static_cast<std::size_t>(b.level)];
-  lo = std::numeric_limits<float>::infinity();
-  hi = -lo;
-  for (int y = b.y0; y <= b.y1; ++y)
-    for (int x = b.x0; x <= b.x1; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * l.width + x;
-      lo = std::min(lo, l.lo[i]);
-      hi = std::max(hi, l.hi[i]);
-    }
-}
-
-void MinMaxPyramid::query(int x0, int y0, int x1, int y1, float& lo, float& hi) const {
-  query(blocks(x0, y0, x1, y1), lo, hi);
-}
-
 void SummedAreaTable::build(const MapImage& img) {
   build(img, [](double v) { return v; });
 }

@@ -10,9 +10,10 @@
 #pragma once
 
 #include <algorithm>
-
+#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -194,7 +195,9 @@ class MinMaxPyramid {
  public:
   void build(const LightDepthMap& map);
   /// min/max over blocks covering texels [x0, x1] x [y0, y1] (inclusive, inside the map).
-  void query(int x0, int y0, int x1, int y1, float& minDepth, float& maxDepth) const;
+  void query(int x0, int y0, int x1, int y1, float& minDepth, float& maxDepth) const {
+    query(blocks(x0, y0, x1, y1), minDepth, maxDepth);
+  }
   /// The blocks a query of a rectangle reads: blocks [x0, x1] x [y0, y1] of `level`,
   /// the finest level at which the rectangle touches at most 2 x 2 of them. Two
   /// rectangles with equal Blocks have equal query results.
@@ -202,8 +205,28 @@ class MinMaxPyramid {
     int level = 0, x0 = 0, y0 = 0, x1 = 0, y1 = 0;
     bool operator==(const Blocks&) const = default;
   };
-  [[nodiscard]] Blocks blocks(int x0, int y0, int x1, int y1) const;
-  void query(const Blocks& b, float& minDepth, float& maxDepth) const;
+  [[nodiscard]] Blocks blocks(int x0, int y0, int x1, int y1) const {
+    // The finest level at which the rectangle touches at most 2 x 2 blocks. With
+    // n = x1 - x0 (the rectangle is n + 1 texels wide), two blocks at level L need
+    // 2^(L + 1) > n, so the search starts at bit_width(n) - 1, not at 0.
+    const int top = static_cast<int>(levels_.size()) - 1;
+    const auto span = static_cast<unsigned>(std::max(x1 - x0, y1 - y0));
+    int L = std::min(span > 1 ? static_cast<int>(std::bit_width(span)) - 1 : 0, top);
+    while (L < top && (((x1 >> L) - (x0 >> L)) > 1 || ((y1 >> L) - (y0 >> L)) > 1)) ++L;
+    return {L, x0 >> L, y0 >> L, x1 >> L, y1 >> L};
+  }
+  void query(const Blocks& b, float& minDepth, float& maxDepth) const {
+    const Level& l = levels_[static_cast<std::size_t>(b.level)];
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    for (int y = b.y0; y <= b.y1; ++y)
+      for (int x = b.x0; x <= b.x1; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * l.width + x;
+        lo = std::min(lo, l.lo[i]);
+        hi = std::max(hi, l.hi[i]);
+      }
+    minDepth = lo;
+    maxDepth = hi;
+  }
   [[nodiscard]] bool empty() const { return levels_.empty(); }
   /// Number of levels (0 when not built); level 0 is the map.
   [[nodiscard]] int levelCount() const { return static_cast<int>(levels_.size()); }
