@@ -142,19 +142,25 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
   const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
   const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
   const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
+  // Writes counted per lane (a winning lane's mask is -1) and summed once per span:
+  // baseline x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.
+  __m128i wins = _mm_setzero_si128();
   for (; x + 3 <= hi; x += 4) {
     const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
     __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
     d = _mm_min_ps(_mm_max_ps(d, vMin), vMax);
     const __m128 old = _mm_loadu_ps(drow + (x - base));
     const __m128 win = _mm_cmpgt_ps(d, old);
-    fc.written += static_cast<std::uint64_t>(__builtin_popcount(static_cast<unsigned>(_mm_movemask_ps(win))));
+    wins = _mm_sub_epi32(wins, _mm_castps_si128(win));
     _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
     const __m128i m = _mm_castps_si128(win);
     const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + (x - base)),
                      _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
   }
+  alignas(16) std::uint32_t laneWins[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(laneWins), wins);
+  fc.written += static_cast<std::uint64_t>(laneWins[0]) + laneWins[1] + laneWins[2] + laneWins[3];
   }
 #endif
   for (; x <= hi; ++x) {
