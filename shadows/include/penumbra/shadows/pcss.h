@@ -28,8 +28,8 @@
 // exact up to sampling). A min-max depth pyramid decides lit regions (no texel of the
 // search region in front of the receiver) and, for the PCF filter, umbrae (every
 // texel any kernel can read in front of it) without reading taps, and culls taps
-// (BlockerSearch); every shortcut returns exactly what the taps would. Kernels are square for pcf (the mean of the two axes) and
-// rectangular for SAT filters. Point lights (w_L = 0) reduce to PCF of `min_filter`.
+// (BlockerSearch); every shortcut returns exactly what the taps would. Kernels are
+// square for pcf (the mean of the two axes) and rectangular for SAT filters. Point lights (w_L = 0) reduce to PCF of `min_filter`.
 // Directional lights (suns of angular diameter theta, orthographic maps): the
 // blocker cone at depth z_b is 2 tan(theta / 2) (z - z_b) wide, and the penumbra
 // w = (z - z_blocker) 2 tan(theta / 2).
@@ -83,6 +83,5 @@ class BlockerSearch {
   double texelsPerTan_[2] = {0, 0};
   double frac_[kMaxTaps] = {};  // tap i's offset from the receiver, in search half-widths
 };
-
 
 }  // namespace penumbra
