@@ -324,20 +324,38 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
     slot += 2;
     lo.resize(static_cast<std::size_t>(w) * h);
     hi.resize(lo.size());
+    // Each texel is min/max over its 2 x 2 block, edges clamped, taken in the order
+    // (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1) as std::min(l, v) (which keeps l
+    // on ties and ignores a NaN v): the order fixes which of +0 and -0 survives. The
+    // columns whose block lies inside the row are one branch-free loop the compiler
+    // vectorises; an odd row's last texel takes the clamped path.
     parallelForRange(0, h, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
-      for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-        for (int x = 0; x < w; ++x) {
+      const int pw = prev.width, full = pw / 2;
+      for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) {
+        const std::size_t r0 = static_cast<std::size_t>(2 * y) * pw,
+                          r1 = static_cast<std::size_t>(std::min(2 * y + 1, prev.height - 1)) * pw;
+        const float *lo0 = prev.lo + r0, *lo1 = prev.lo + r1, *hi0 = prev.hi + r0, *hi1 = prev.hi + r1;
+        float* __restrict outLo = lo.data() + static_cast<std::size_t>(y) * w;
+        float* __restrict outHi = hi.data() + static_cast<std::size_t>(y) * w;
+        auto mn = [](float l, float v) { return v < l ? v : l; };
+        auto mx = [](float u, float v) { return u < v ? v : u; };
+        for (int x = 0; x < full; ++x) {
+          const float inf = std::numeric_limits<float>::infinity();
+          outLo[x] = mn(mn(mn(mn(inf, lo0[2 * x]), lo0[2 * x + 1]), lo1[2 * x]), lo1[2 * x + 1]);
+          outHi[x] = mx(mx(mx(mx(-inf, hi0[2 * x]), hi0[2 * x + 1]), hi1[2 * x]), hi1[2 * x + 1]);
+        }
+        for (int x = full; x < w; ++x) {
           float l = std::numeric_limits<float>::infinity(), u = -l;
           for (int dy = 0; dy < 2; ++dy)
             for (int dx = 0; dx < 2; ++dx) {
-              const int px = std::min(2 * x + dx, prev.width - 1), py = std::min(2 * y + dy, prev.height - 1);
-              const std::size_t i = static_cast<std::size_t>(py) * prev.width + px;
-              l = std::min(l, prev.lo[i]);
-              u = std::max(u, prev.hi[i]);
+              const int px = std::min(2 * x + dx, pw - 1);
+              l = std::min(l, (dy ? lo1 : lo0)[px]);
+              u = std::max(u, (dy ? hi1 : hi0)[px]);
             }
-          lo[static_cast<std::size_t>(y) * w + x] = l;
-          hi[static_cast<std::size_t>(y) * w + x] = u;
+          outLo[x] = l;
+          outHi[x] = u;
         }
+      }
     });
     levels_.push_back({w, h, lo.data(), hi.data()});
   }

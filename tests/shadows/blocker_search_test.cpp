@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "penumbra/core/random.h"
@@ -221,6 +223,52 @@ TEST(MinMaxPyramid, QueryCoversTheRectangleWithAtMostTwoByTwoBlocks) {
     pyramid.query(x0, y0, x1, y1, qlo, qhi);
     ASSERT_EQ(qlo, lo) << "[" << x0 << ", " << x1 << "] x [" << y0 << ", " << y1 << "] at level " << L;
     ASSERT_EQ(qhi, hi) << "[" << x0 << ", " << x1 << "] x [" << y0 << ", " << y1 << "] at level " << L;
+  }
+}
+
+TEST(MinMaxPyramid, EachLevelIsTheClampedTwoByTwoMinMaxOfTheOneBelow) {
+  // Level l + 1's texel (x, y) is std::min / std::max over level l's texels (2x, 2y),
+  // (2x + 1, 2y), (2x, 2y + 1), (2x + 1, 2y + 1), clamped to the level, in that order
+  // (which decides between +0 and -0, and ignores NaN). Bits compared, on odd sizes
+  // and degenerate ones, with zeros of both signs, NaN and infinities in the map.
+  for (const auto& [w, h] : {std::pair{301, 203}, std::pair{1, 7}, std::pair{5, 1}, std::pair{64, 64}}) {
+    LightDepthMap map = layeredMap(w, h, ProjectionKind::Perspective, 7);
+    for (std::size_t i = 0; i < map.lsDepth.size(); ++i) {
+      const std::uint64_t k = hashCombine(99, i) % 11;
+      if (k == 0) map.lsDepth[i] = 0.0f;
+      if (k == 1) map.lsDepth[i] = -0.0f;
+      if (k == 2) map.lsDepth[i] = -kInf;
+    }
+    MinMaxPyramid pyramid;
+    pyramid.build(map);
+    int lw = w, lh = h;
+    for (int L = 1; L < pyramid.levelCount(); ++L) {
+      const int cw = lw, ch = lh;
+      lw = (lw + 1) / 2;
+      lh = (lh + 1) / 2;
+      for (int y = 0; y < lh; ++y)
+        for (int x = 0; x < lw; ++x) {
+          float lo = kInf, hi = -kInf;
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+              float clo, chi;
+              pyramid.query({L - 1, std::min(2 * x + dx, cw - 1), std::min(2 * y + dy, ch - 1),
+                             std::min(2 * x + dx, cw - 1), std::min(2 * y + dy, ch - 1)},
+                            clo, chi);
+              lo = std::min(lo, clo);
+              hi = std::max(hi, chi);
+            }
+          float qlo, qhi;
+          pyramid.query({L, x, y, x, y}, qlo, qhi);
+          ASSERT_EQ(std::memcmp(&qlo, &lo, sizeof lo), 0) << w << "x" << h << " level " << L << " (" << x << ", " << y
+                                                          << "): " << qlo << " vs " << lo;
+          ASSERT_EQ(std::memcmp(&qhi, &hi, sizeof hi), 0) << w << "x" << h << " level " << L << " (" << x << ", " << y
+                                                          << "): " << qhi << " vs " << hi;
+          ASSERT_EQ(pyramid.minRow(L, y)[x], qlo);
+        }
+    }
+    EXPECT_EQ(lw, 1);
+    EXPECT_EQ(lh, 1);
   }
 }
 
