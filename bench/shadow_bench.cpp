@@ -101,7 +101,7 @@ BENCHMARK(BM_Shadow)->Apply(args);
 ///  * essential_MB: the bytes any build must move: the depth map read once (4 B per
 ///    texel) and the payload written once (vsm 8 B per texel, vsm sat's table 16 B,
 ///    esm 4 B, convolution M = 8 64 B);
-///  * build_GBps: essential_MB over the build's time;
+///  * build_GBps: essential_MB over the build's mean time in the repetition;
 ///  * copy_GBps: a copy of 256 MiB (read + write counted) by 2 threads, measured right
 ///    after the build's iterations, the median of 5;
 ///  * of_copy: build_GBps / copy_GBps, the target's ratio.
@@ -140,14 +140,19 @@ void BM_MapBuildBandwidth(benchmark::State& state) {
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
   FrameRenderer renderer(bench::benchOptions());
   (void)runRender(renderer, scene, 0, *a.algorithm, 1);  // warm-up: first-touch allocation of every buffer
-  double mapMs = 0.0;
+  double totalMs = 0.0;
   for (auto _ : state) {
-    mapMs = runRender(renderer, scene, 0, *a.algorithm, 1).mapBuildMs.median;
+    const double mapMs = runRender(renderer, scene, 0, *a.algorithm, 1).mapBuildMs.median;
+    totalMs += mapMs;
     state.SetIterationTime(mapMs * 1e-3);
   }
+  // Over the repetition's mean build time, the time the benchmark reports (not the last
+  // iteration's); with --benchmark_repetitions its median aggregate is then the
+  // median over repetitions, as the time's is.
+  const double meanMs = totalMs / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
   const double texels = 2048.0 * 2048.0;
   const double essentialBytes = texels * (4.0 + c.payloadBytes);
-  const double build = essentialBytes / (mapMs * 1e-3) * 1e-9, copy = copyGBps();
+  const double build = essentialBytes / (meanMs * 1e-3) * 1e-9, copy = copyGBps();
   state.counters["essential_MB"] = essentialBytes / (1 << 20);
   state.counters["build_GBps"] = build;
   state.counters["copy_GBps"] = copy;
