@@ -39,7 +39,7 @@ void normalizedDepthRow(const RowKernels& k, const LightDepthMap& map, const Dep
 }  // namespace
 
 MomentRows::MomentRows(const LightDepthMap& map, const DepthRange& range, bool derivativeBias)
-    : map_(map), range_(range), derivativeBias_(derivativeBias), k_(&rowKernels(selectSimdPath())) {
+    : map_(map), range_(range), derivativeBias_(derivativeBias), simd_(selectSimdPath()) {
   checkPayloadInputs(map, range);
 }
 
@@ -50,6 +50,7 @@ void MomentRows::row(int y, float* out, std::span<float> scratch) const {
   // the one-sided differences at the border are 0, as with clamped neighbours. Row
   // r lives in slot r mod 3, tagged r + 1 in the scratch's last 3 floats (0: empty;
   // the scratch is zeroed per band), so consecutive rows normalise each row once.
+  const RowKernels& kernels = rowKernels(simd_);
   const std::size_t stride = static_cast<std::size_t>(W) + 2;
   float* tags = scratch.data() + 3 * stride;
   const float* rows[3];
@@ -57,23 +58,23 @@ void MomentRows::row(int y, float* out, std::span<float> scratch) const {
     const int ry = std::clamp(y - 1 + k, 0, H - 1), slot = ry % 3;
     float* r = scratch.data() + static_cast<std::size_t>(slot) * stride;
     if (tags[slot] != static_cast<float>(ry + 1)) {
-      normalizedDepthRow(*k_, map_, range_, ry, r + 1);
+      normalizedDepthRow(kernels, map_, range_, ry, r + 1);
       r[0] = r[1];
       r[W + 1] = r[W];
       tags[slot] = static_cast<float>(ry + 1);
     }
     rows[k] = r + 1;
   }
-  k_->momentRow(rows[0], rows[1], rows[2], W, derivativeBias_, out);
+  kernels.momentRow(rows[0], rows[1], rows[2], W, derivativeBias_, out);
 }
 
 ExpRows::ExpRows(const LightDepthMap& map, const DepthRange& range, double exponent, bool linear)
-    : map_(map), range_(range), c_(exponent), linear_(linear) {
+    : map_(map), range_(range), c_(exponent), linear_(linear), simd_(selectSimdPath()) {
   checkPayloadInputs(map, range);
 }
 
 void ExpRows::row(int y, float* out, std::span<float>) const {
-  normalizedDepthRow(rowKernels(SimdPath::Scalar), map_, range_, y, out);
+  normalizedDepthRow(rowKernels(simd_), map_, range_, y, out);
   const int W = width();
   for (int x = 0; x < W; ++x) out[x] = static_cast<float>(c_ * (static_cast<double>(out[x]) - 1.0));
   if (linear_)
@@ -81,14 +82,14 @@ void ExpRows::row(int y, float* out, std::span<float>) const {
 }
 
 ConvolutionRows::ConvolutionRows(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& basis)
-    : map_(map), range_(range), basis_(basis) {
+    : map_(map), range_(range), basis_(basis), simd_(selectSimdPath()) {
   checkPayloadInputs(map, range);
 }
 
 void ConvolutionRows::row(int y, float* out, std::span<float> scratch) const {
   const int W = width(), M = basis_.terms, C = channels();
   PENUMBRA_CHECK(scratch.size() >= scratchFloats(), "scratch ", scratch.size(), " < ", scratchFloats());
-  normalizedDepthRow(rowKernels(SimdPath::Scalar), map_, range_, y, scratch.data());
+  normalizedDepthRow(rowKernels(simd_), map_, range_, y, scratch.data());
   for (int x = 0; x < W; ++x) {
     const double d = basis_.toCsmDepth(scratch[x]);
     float* o = out + static_cast<std::size_t>(x) * C;

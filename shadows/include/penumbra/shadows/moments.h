@@ -41,10 +41,7 @@
 //   goes below 0.
 #pragma once
 
-namespace penumbra::detail {
-struct RowKernels;
-}
-
+#include "penumbra/core/simd.h"
 #include "penumbra/shadows/algorithm.h"
 #include "penumbra/shadows/filtering.h"
 
@@ -64,7 +61,7 @@ class MomentRows final : public PayloadRows {
   const LightDepthMap& map_;
   DepthRange range_;
   bool derivativeBias_;
-  const detail::RowKernels* k_;
+  SimdPath simd_;  // of the row kernels (core/simd.h; every path gives the same bits)
 };
 
 /// ESM's payload row by row: exp(c (z_n - 1)) (`linear`), or its logarithm c (z_n - 1).
@@ -81,6 +78,7 @@ class ExpRows final : public PayloadRows {
   DepthRange range_;
   double c_;
   bool linear_;
+  SimdPath simd_;
 };
 
 /// Moments (z_n, z_n^2 [+ derivative term]) of every texel.
@@ -118,6 +116,7 @@ class ConvolutionRows final : public PayloadRows {
   const LightDepthMap& map_;
   DepthRange range_;
   ConvolutionBasis basis_;
+  SimdPath simd_;
 };
 /// cos and sin of (2k - 1) pi d of every texel (2M channels, interleaved per term).
 void buildConvolutionImage(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& b, MapImage& out);
