@@ -378,14 +378,7 @@ void SummedAreaTable::build(const PayloadRows& src) {
     std::vector<float> row(rowFloats), scratch(src.scratchFloats(), 0.0f);
     for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) {
       src.row(y, row.data(), scratch);
-      for (int c = 0; c < channels_; ++c) {
-        cell(0, y + 1, c) = 0.0;
-        double acc = 0.0;
-        for (int x = 0; x < width_; ++x) {
-          acc += static_cast<double>(row[static_cast<std::size_t>(x) * channels_ + c]);
-          cell(x + 1, y + 1, c) = acc;
-        }
-      }
+      sumRow(y, [&](int x, int c) { return static_cast<double>(row[static_cast<std::size_t>(x) * channels_ + c]); });
     }
   });
   columnSums();

@@ -280,6 +280,19 @@ class SummedAreaTable {
   /// Adds each row of the table to the next (row sums done): the column prefix sums.
   void columnSums();
   double& cell(int x, int y, int c) { return table_[(static_cast<std::size_t>(y) * (width_ + 1) + x) * channels_ + c]; }
+  /// Table row y + 1 before the column sums: per channel, the sequential sums of
+  /// value(x, c) along image row y (one owner per row, so rows may run in parallel).
+  template <typename Value>
+  void sumRow(int y, Value&& value) {
+    for (int c = 0; c < channels_; ++c) {
+      cell(0, y + 1, c) = 0.0;
+      double acc = 0.0;
+      for (int x = 0; x < width_; ++x) {
+        acc += value(x, c);
+        cell(x + 1, y + 1, c) = acc;
+      }
+    }
+  }
 };
 
 template <typename Fn>
@@ -294,14 +307,7 @@ void SummedAreaTable::build(const MapImage& img, Fn&& fn) {
   // and channel, rows in parallel.
   parallelForRange(0, static_cast<std::size_t>(height_), 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
     for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y)
-      for (int c = 0; c < channels_; ++c) {
-        cell(0, y + 1, c) = 0.0;
-        double acc = 0.0;
-        for (int x = 0; x < width_; ++x) {
-          acc += fn(static_cast<double>(img.at(x, y)[c]));
-          cell(x + 1, y + 1, c) = acc;
-        }
-      }
+      sumRow(y, [&](int x, int c) { return fn(static_cast<double>(img.at(x, y)[c])); });
   });
   columnSums();
 }
