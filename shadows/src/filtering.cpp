@@ -337,12 +337,10 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
         const float *lo0 = prev.lo + r0, *lo1 = prev.lo + r1, *hi0 = prev.hi + r0, *hi1 = prev.hi + r1;
         float* __restrict outLo = lo.data() + static_cast<std::size_t>(y) * w;
         float* __restrict outHi = hi.data() + static_cast<std::size_t>(y) * w;
-        auto mn = [](float l, float v) { return v < l ? v : l; };
-        auto mx = [](float u, float v) { return u < v ? v : u; };
+        constexpr float inf = std::numeric_limits<float>::infinity();
         for (int x = 0; x < full; ++x) {
-          const float inf = std::numeric_limits<float>::infinity();
-          outLo[x] = mn(mn(mn(mn(inf, lo0[2 * x]), lo0[2 * x + 1]), lo1[2 * x]), lo1[2 * x + 1]);
-          outHi[x] = mx(mx(mx(mx(-inf, hi0[2 * x]), hi0[2 * x + 1]), hi1[2 * x]), hi1[2 * x + 1]);
+          outLo[x] = std::min(std::min(std::min(std::min(inf, lo0[2 * x]), lo0[2 * x + 1]), lo1[2 * x]), lo1[2 * x + 1]);
+          outHi[x] = std::max(std::max(std::max(std::max(-inf, hi0[2 * x]), hi0[2 * x + 1]), hi1[2 * x]), hi1[2 * x + 1]);
         }
         for (int x = full; x < w; ++x) {
           float l = std::numeric_limits<float>::infinity(), u = -l;
