@@ -328,7 +328,7 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
     // (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1) as std::min(l, v) (which keeps l
     // on ties and ignores a NaN v): the order fixes which of +0 and -0 survives. The
     // columns whose block lies inside the row are one branch-free loop the compiler
-    // vectorises; an odd row's last texel takes the clamped path.
+    // vectorises; an odd row's last texel repeats its last column.
     parallelForRange(0, h, 1, [&](std::size_t rowsLo, std::size_t rowsHi) {
       const int pw = prev.width, full = pw / 2;
       for (int y = static_cast<int>(rowsLo); y != static_cast<int>(rowsHi); ++y) {
@@ -337,22 +337,14 @@ void MinMaxPyramid::build(const LightDepthMap& map) {
         const float *lo0 = prev.lo + r0, *lo1 = prev.lo + r1, *hi0 = prev.hi + r0, *hi1 = prev.hi + r1;
         float* __restrict outLo = lo.data() + static_cast<std::size_t>(y) * w;
         float* __restrict outHi = hi.data() + static_cast<std::size_t>(y) * w;
-        constexpr float inf = std::numeric_limits<float>::infinity();
-        for (int x = 0; x < full; ++x) {
-          outLo[x] = std::min(std::min(std::min(std::min(inf, lo0[2 * x]), lo0[2 * x + 1]), lo1[2 * x]), lo1[2 * x + 1]);
-          outHi[x] = std::max(std::max(std::max(std::max(-inf, hi0[2 * x]), hi0[2 * x + 1]), hi1[2 * x]), hi1[2 * x + 1]);
-        }
-        for (int x = full; x < w; ++x) {
-          float l = std::numeric_limits<float>::infinity(), u = -l;
-          for (int dy = 0; dy < 2; ++dy)
-            for (int dx = 0; dx < 2; ++dx) {
-              const int px = std::min(2 * x + dx, pw - 1);
-              l = std::min(l, (dy ? lo1 : lo0)[px]);
-              u = std::max(u, (dy ? hi1 : hi0)[px]);
-            }
-          outLo[x] = l;
-          outHi[x] = u;
-        }
+        // Texel x from columns a and b (b = a + 1, or a at the clamped edge).
+        auto reduce = [&](int x, int a, int b) {
+          constexpr float inf = std::numeric_limits<float>::infinity();
+          outLo[x] = std::min(std::min(std::min(std::min(inf, lo0[a]), lo0[b]), lo1[a]), lo1[b]);
+          outHi[x] = std::max(std::max(std::max(std::max(-inf, hi0[a]), hi0[b]), hi1[a]), hi1[b]);
+        };
+        for (int x = 0; x < full; ++x) reduce(x, 2 * x, 2 * x + 1);
+        for (int x = full; x < w; ++x) reduce(x, 2 * x, std::min(2 * x + 1, pw - 1));
       }
     });
     levels_.push_back({w, h, lo.data(), hi.data()});
