@@ -114,7 +114,7 @@ struct CommonArgs {
   std::string scene = kDefaultScene;
   std::vector<std::string> params;
   std::string out = "out";
-  std::string tileSize = "32";
+  std::string tileSize, lightTileSize;  // empty: RenderOptions' per-pass defaults
   int threads = 0;
   std::string cull = "none";
   std::string seed = "0";
@@ -123,9 +123,11 @@ struct CommonArgs {
 
   [[nodiscard]] RenderOptions options() const {
     RenderOptions o;
-    const glm::ivec2 tile = *parseSize("tile_size", tileSize.empty() ? "32" : tileSize);
-    o.tileSize = tile.x;
-    o.tileHeight = tile.y == tile.x ? 0 : tile.y;
+    if (const auto tile = parseSize("tile_size", tileSize)) o.setAllTiles(tile->x, tile->y);
+    if (const auto tile = parseSize("light_tile_size", lightTileSize)) {
+      o.lightTileSize = tile->x;
+      o.lightTileHeight = tile->y == tile->x ? 0 : tile->y;
+    }
     o.threads = threads;
     o.seed = parseSeed(seed);
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
@@ -162,8 +164,12 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("scene", a.scene, "scene file, or the name of a built-in scene (see `penumbra scenes`)")
       ->capture_default_str();
   cmd->add_option("--out", a.out, "output directory")->capture_default_str();
-  cmd->add_option("--tile-size", a.tileSize, "rasterizer tile N (N x N) or WIDTHxHEIGHT in pixels, 4..256 each")
-      ->capture_default_str();
+  cmd->add_option("--tile-size", a.tileSize,
+                  "rasterizer tile of every pass, N (N x N) or WIDTHxHEIGHT in pixels, 4..256 each [default: " +
+                      std::to_string(kDefaultViewTile) + " for the camera pass, " + std::to_string(kDefaultLightTile) +
+                      " for light passes]");
+  cmd->add_option("--light-tile-size", a.lightTileSize,
+                  "rasterizer tile of the light passes only, N or WIDTHxHEIGHT (overrides --tile-size for them)");
   cmd->add_option("--threads", a.threads, "worker threads, 0 = all cores")->capture_default_str();
   cmd->add_option("--cull", a.cull, "face culling in every pass")
       ->check(CLI::IsMember({"none", "back", "front"}))
@@ -225,10 +231,12 @@ int cmdRender(const RenderArgs& a) {
   if (!a.quiet) {
     const auto& t = f.timings;
     std::fprintf(stderr,
-                 "rendered %dx%d frame %d with %s, %d thread(s), tile %dx%d: view %.1f ms, lights %.1f ms, maps %.1f ms, "
-                 "shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
+                 "rendered %dx%d frame %d with %s, %d thread(s), tile %dx%d (lights %dx%d): view %.1f ms, lights %.1f ms, "
+                 "maps %.1f ms, shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
                  f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(), opt.tileSize,
-                 opt.tileHeight ? opt.tileHeight : opt.tileSize, t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total);
+                 opt.tileHeight ? opt.tileHeight : opt.tileSize, opt.lightTileSize,
+                 opt.lightTileHeight ? opt.lightTileHeight : opt.lightTileSize, t.viewRaster, t.lightRaster, t.mapBuild,
+                 t.shadow, t.shade, t.total);
     std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
                  a.out.c_str(), opt.aovs ? " aovs.exr," : "");
   }

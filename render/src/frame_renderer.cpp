@@ -29,6 +29,11 @@ void validateRenderOptions(const RenderOptions& o) {
   if (o.tileSize < 4 || o.tileSize > 256) optionError("tile_size", o.tileSize, "must be in [4, 256]");
   if (o.tileHeight != 0 && (o.tileHeight < 4 || o.tileHeight > 256))
     optionError("tile_size", detail::concat(o.tileSize, "x", o.tileHeight), "the tile height must be in [4, 256]");
+  if (o.lightTileSize < 4 || o.lightTileSize > 256)
+    optionError("light_tile_size", o.lightTileSize, "must be in [4, 256]");
+  if (o.lightTileHeight != 0 && (o.lightTileHeight < 4 || o.lightTileHeight > 256))
+    optionError("light_tile_size", detail::concat(o.lightTileSize, "x", o.lightTileHeight),
+                "the tile height must be in [4, 256]");
   if (o.threads < 0 || o.threads > kMaxThreads)
     optionError("threads", o.threads, "must be in [0, ", kMaxThreads, "] (0 = all hardware threads)");
   if (o.resolution) checkSize("resolution", *o.resolution);
@@ -163,6 +168,11 @@ RasterConfig FrameRenderer::rasterConfig() const {
   c.tileHeight = impl_->options.tileHeight;
   return c;
 }
+RasterConfig FrameRenderer::lightRasterConfig() const {
+  RasterConfig c{impl_->options.lightTileSize, impl_->options.cull, false};
+  c.tileHeight = impl_->options.lightTileHeight;
+  return c;
+}
 
 const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                                          const std::string& progressLabel) {
@@ -172,7 +182,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
   o.frame = frame;
   o.scene = sceneForRun(scene, frame, im.options);
   o.timings = FrameTimings{};
-  const RasterConfig cfg = rasterConfig();
+  const RasterConfig cfg = rasterConfig(), lightCfg = lightRasterConfig();
   im.pool.execute([&] {
     const Stopwatch total;
     double footprintMs = 0.0;
@@ -214,7 +224,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
 
       // The algorithm's plan, executed here: the pipeline owns the rasterizer. Then
       // refinement rounds (adaptive maps) until the algorithm asks for no more.
-      LightPassContext ctx{light, li, o.camera, o.view, o.world, cfg};
+      LightPassContext ctx{light, li, o.camera, o.view, o.world, lightCfg};
       t.restart();
       std::vector<LightPass> plan = algorithm.planLightPasses(ctx);
       L.lightPlanMs += t.ms();

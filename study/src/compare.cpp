@@ -174,6 +174,8 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   StudySettings& set = spec->settings;
   set.tileSize = req.options.tileSize;
   set.tileHeight = req.options.tileHeight;
+  set.lightTileSize = req.options.lightTileSize;
+  set.lightTileHeight = req.options.lightTileHeight;
   set.threads = req.options.threads;
   set.cull = req.options.cull;
   set.seed = req.options.seed;

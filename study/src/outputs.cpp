@@ -296,6 +296,9 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
   RasterConfig rc{opt.tileSize, opt.cull, false};
   rc.tileHeight = opt.tileHeight;
   nlohmann::json stats = frameStatsJson(f, rc, threads);
+  // The light passes' own tiles are in raster.lights[].passes[].tile; this is the
+  // run's setting (an algorithm's pass may not draw at all).
+  stats["light_tile"] = {opt.lightTileSize, opt.lightTileHeight ? opt.lightTileHeight : opt.lightTileSize};
   std::ostringstream hash;
   hash << std::hex << scene.contentHash;
   nlohmann::json meshes = nlohmann::json::array();

@@ -149,6 +149,8 @@ StudyPlan planStudy(const StudySpec& spec) {
           RenderOptions& o = c.options;
           o.tileSize = set.tileSize;
           o.tileHeight = set.tileHeight;
+          o.lightTileSize = set.lightTileSize;
+          o.lightTileHeight = set.lightTileHeight;
           o.threads = set.threads;
           o.cull = set.cull;
           o.seed = set.seed;
@@ -165,8 +167,7 @@ StudyPlan planStudy(const StudySpec& spec) {
             c.sweepJson[ax.axis] = v;
             if (ax.axis == "tile_size") {
               const glm::ivec2 t = sizeOf(v);
-              o.tileSize = t.x;
-              o.tileHeight = t.y == t.x ? 0 : t.y;
+              o.setAllTiles(t.x, t.y);  // every pass: the tiles study times both passes per tile
             }
             else if (ax.axis == "threads") o.threads = v.get<int>();
             else if (ax.axis == "resolution") o.resolution = sizeOf(v);
@@ -201,6 +202,8 @@ StudyPlan planStudy(const StudySpec& spec) {
           t.options = RenderOptions{};
           t.options.tileSize = set.tileSize;
           t.options.tileHeight = set.tileHeight;
+          t.options.lightTileSize = set.lightTileSize;
+          t.options.lightTileHeight = set.lightTileHeight;
           t.options.threads = set.threads;
           t.options.cull = o.cull;
           t.options.seed = o.seed;
@@ -237,6 +240,7 @@ StudyPlan planStudy(const StudySpec& spec) {
                                   {"params", effectiveParams(alg.name, c.params)},
                                   {"tile_size", o.tileSize},
                                   {"tile_height", o.tileHeight},
+                                  {"light_tile", {o.lightTileSize, o.lightTileHeight}},
                                   {"threads", o.threads},
                                   {"cull", static_cast<int>(o.cull)},
                                   {"seed", o.seed},
@@ -295,6 +299,7 @@ StudyPlan planStudy(const StudySpec& spec) {
     PlannedTruth& t = plan.truths[c.truth];
     const RenderOptions &a = c.options, &b = t.options;
     if (spec.algorithms[c.algorithm].name == t.algorithm && c.repeat == 1 && a.tileSize == b.tileSize && a.tileHeight == b.tileHeight &&
+        a.lightTileSize == b.lightTileSize && a.lightTileHeight == b.lightTileHeight &&
         a.threads == b.threads && a.cull == b.cull && a.seed == b.seed && a.resolution == b.resolution &&
         a.sizeScale == b.sizeScale &&
         effectiveParams(t.algorithm, c.params) == effectiveParams(t.algorithm, t.params))

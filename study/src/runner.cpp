@@ -69,7 +69,7 @@ class RendererCache {
  public:
   FrameRenderer& get(const RenderOptions& o) {
     std::ostringstream k;
-    k << o.tileSize << 'x' << o.tileHeight << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
+    k << o.tileSize << 'x' << o.tileHeight << '/' << o.lightTileSize << 'x' << o.lightTileHeight << '/' << o.threads << '/' << static_cast<int>(o.cull) << '/' << o.seed << '/'
       << (o.resolution ? o.resolution->x : 0) << 'x' << (o.resolution ? o.resolution->y : 0) << '/'
       << (o.mapSize ? o.mapSize->x : 0) << 'x' << (o.mapSize ? o.mapSize->y : 0) << '/' << o.sizeScale << '/'
       << o.aovs << '/' << o.texelFootprint;
@@ -138,6 +138,7 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
           {"repeat", run.repeat},
           {"cpu_use", run.cpuUse},
           {"tile_size", o.tileSize},
+          {"light_tile", {o.lightTileSize, o.lightTileHeight ? o.lightTileHeight : o.lightTileSize}},
           {"resolution_override", sizeJson(o.resolution)},
           {"map_size_override", sizeJson(o.mapSize)},
           {"scale", o.sizeScale},

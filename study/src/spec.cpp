@@ -242,7 +242,10 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
   if (root.has("settings")) {
     JsonNode n = root.child("settings");
     StudySettings& s = spec.settings;
-    s.tileSize = static_cast<int>(n.integer("tile_size", 4, 256, 32));
+    // tile_size is every pass's tile (as the tile_size axis and --tile-size are);
+    // light_tile_size then sets the light passes' alone.
+    if (n.has("tile_size")) s.tileSize = s.lightTileSize = static_cast<int>(n.integer("tile_size", 4, 256));
+    if (n.has("light_tile_size")) s.lightTileSize = static_cast<int>(n.integer("light_tile_size", 4, 256));
     s.threads = static_cast<int>(n.integer("threads", 0, 4096, 0));
     const std::string cull = n.choice("cull", {"none", "back", "front"}, std::string("none"));
     s.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;

@@ -6,6 +6,8 @@
 
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -29,6 +31,26 @@ int lineCount(const std::string& s) {
   return n;
 }
 
+TEST(Cli, CameraAndLightPassesHaveTheirOwnDefaultTilesAndTheLightFlagSetsOnlyTheLights) {
+  // Defaults: 32 for the camera pass, 128 for light passes (RenderOptions); the
+  // light passes report the tile they were drawn with. --light-tile-size after
+  // --tile-size overrides it for the light passes only.
+  for (const auto& [flags, view, light] :
+       {std::tuple{std::string(""), 32, 128}, {std::string("--tile-size 16 --light-tile-size 64"), 16, 64},
+        {std::string("--light-tile-size 32x8"), 32, 0}}) {
+    const auto out = test::freshTempDir("render_tiles");
+    const auto r = runCli("render analytic --algo hard " + flags + " --out " + q(out));
+    ASSERT_EQ(r.exitCode, 0) << flags << ": " << r.err;
+    std::ifstream in(out / "stats.json");
+    const auto stats = nlohmann::json::parse(in);
+    const auto lightTile = light ? nlohmann::json::array({light, light}) : nlohmann::json::array({32, 8});
+    EXPECT_EQ(stats["tile"], nlohmann::json::array({view, view})) << flags;
+    EXPECT_EQ(stats["light_tile"], lightTile) << flags;
+    EXPECT_EQ(stats["raster"]["lights"][0]["passes"][0]["tile"], lightTile) << flags;
+    EXPECT_EQ(stats["raster"]["view"]["tile"], nlohmann::json::array({view, view})) << flags;
+  }
+}
+
 TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
   const auto out = test::freshTempDir("render");
   const auto r = runCli("render analytic --algo hard --param bias=0.7 --tile-size 16 --threads 2 --out " + q(out));
@@ -41,6 +63,8 @@ TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
   EXPECT_EQ(stats["algorithm"]["params"]["bias"], "0.7");
   EXPECT_EQ(stats["tile_size"], 16);
   EXPECT_EQ(stats["tile"], nlohmann::json::array({16, 16}));
+  EXPECT_EQ(stats["light_tile"], nlohmann::json::array({16, 16}));  // --tile-size sets every pass's tile
+  EXPECT_EQ(stats["raster"]["lights"][0]["passes"][0]["tile"], nlohmann::json::array({16, 16}));
   EXPECT_EQ(stats["threads"], 2);
   EXPECT_EQ(stats["frame"], 0);
   EXPECT_EQ(stats["resolution"], nlohmann::json::array({640, 480}));
@@ -128,6 +152,8 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --tile-size 3", "--tile-size 3: must be in [4, 256]");
   expectBadInput("render analytic --tile-size 32x3", "--tile-size 32x3: the tile height must be in [4, 256]");
   expectBadInput("render analytic --tile-size 8y8", "--tile-size 8y8: expected WIDTHxHEIGHT or N");
+  expectBadInput("render analytic --light-tile-size 2", "--light-tile-size 2: must be in [4, 256]");
+  expectBadInput("render analytic --light-tile-size 64x512", "--light-tile-size 64x512: the tile height must be in [4, 256]");
   expectBadInput("render analytic --param bias=-1", "--param hard.bias=-1: out of range");
   expectBadInput("render analytic --algo nope", "--algo nope: unknown algorithm");
   expectBadInput("render analytic --map-size 0x5", "--map-size 0x5");
@@ -150,7 +176,7 @@ TEST(Cli, ResolutionAndMapSizeOverrideTheSceneFile) {
   const auto& pass = stats["raster"]["lights"][0]["passes"][0];
   EXPECT_EQ(pass["label"], "map");
   EXPECT_EQ(pass["resolution"], nlohmann::json::array({256, 128}));
-  EXPECT_EQ(pass["raster"]["tiles"], nlohmann::json::array({8, 4}));  // 32-pixel tiles
+  EXPECT_EQ(pass["raster"]["tiles"], nlohmann::json::array({2, 1}));  // the light passes' 128-pixel tiles
   auto img = OIIO::ImageInput::open((out / "image.png").string());
   ASSERT_TRUE(img);
   EXPECT_EQ(img->spec().width, 160);

@@ -44,9 +44,12 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
   // writes are the same pixels whatever tiles partition them.
   std::optional<std::array<std::uint64_t, 6>> firstCounts;
   for (int threads : {1, 2, 4})
-    for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {32, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}}) {
-      RenderOptions o{tile, threads, CullMode::None, 0};
-      o.tileHeight = tileHeight;
+    for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {32, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}, {0, 0}}) {
+      // Every pass at the same tile, then (tile 0) the default: different camera and
+      // light tiles.
+      RenderOptions o;
+      o.threads = threads;
+      if (tile) o.setAllTiles(tile, tileHeight);
       FrameRenderer renderer(o);
       const FrameOutput& f = renderer.render(scene, 0, *hard.algorithm);
       const Hashes h = hashFrame(f);
@@ -62,7 +65,8 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
         EXPECT_GT(counts[3], 0u);
         continue;
       }
-      const std::string at = " at tile " + std::to_string(tile) + "x" + std::to_string(tileHeight ? tileHeight : tile) +
+      const std::string at = " at tile " + std::to_string(o.tileSize) + "x" + std::to_string(o.tileHeight ? o.tileHeight : o.tileSize) +
+                             " (lights " + std::to_string(o.lightTileSize) + ")" +
                              " threads " + std::to_string(threads);
       EXPECT_EQ(h.view, first->view) << "view samples differ" << at;
       EXPECT_EQ(h.depth, first->depth) << "light depth differs" << at;

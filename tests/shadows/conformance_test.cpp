@@ -88,14 +88,17 @@ struct Rendered {
 
 Rendered render(const std::string& algo, const Scene& scene, int tile = 32, int threads = 2) {
   ConfiguredAlgorithm a = makeAlgorithm(algo, fastParams(findAlgorithm(algo)));
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  RenderOptions o;
+  o.setAllTiles(tile);  // the light passes' tile too: the determinism check below varies both
+  o.threads = threads;
+  FrameRenderer r(o);
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   Rendered out;
   for (std::size_t l = 0; l < f.lights.size(); ++l) {
     out.visibility.emplace_back(f.lights[l].visibility.begin(), f.lights[l].visibility.end());
     out.hash = fnv1a64(f.lights[l].visibility.data(), f.lights[l].visibility.size() * sizeof(float), out.hash);
     out.plans.push_back(a.algorithm->planLightPasses(
-        LightPassContext{f.scene.lights[l], l, f.camera, f.view, f.world, r.rasterConfig()}));
+        LightPassContext{f.scene.lights[l], l, f.camera, f.view, f.world, r.lightRasterConfig()}));
   }
   for (const ViewSample& s : f.view.samples) {
     out.covered.push_back(s.covered() ? 1 : 0);

@@ -132,7 +132,9 @@ struct Rendered {
 Rendered run(const Scene& scene, const std::string& algo, const Params& p, int width, int map, int threads = 0,
         int tile = 32) {
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
-  RenderOptions o{tile, threads, CullMode::None, 0};
+  RenderOptions o;
+  o.setAllTiles(tile);  // camera and light passes
+  o.threads = threads;
   o.resolution = glm::ivec2(width, width * 9 / 16);
   o.mapSize = glm::ivec2(map, map);
   o.texelFootprint = true;

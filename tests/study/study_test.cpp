@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -99,6 +100,7 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
        "/sweep/0/axis: unknown axis 'colour'"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "truth": {"samples": 100}})", "/truth/samples: must be 1, 16"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"tile_size": 1000}})", "/settings/tile_size"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"light_tile_size": 2}})", "/settings/light_tile_size"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"resolution": [0, 5]}})", "/settings/resolution/0"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "frames": "some"})", "/frames: expected \"all\""},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "claims": [{"text": "x", "metric": "speed", "subject": "hard", "others": ["hard"]}]})",
@@ -114,6 +116,33 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
     EXPECT_EQ(e.find("--"), std::string::npos) << "library message names a flag: " << e;
   }
   EXPECT_EQ(errorOf(base), "");  // the small study itself is valid
+}
+
+TEST(StudyPlan, TileSettingsSetEveryPassAndLightTileSizeOnlyTheLightPasses) {
+  // {settings, camera tile, light tile}; 32 and 128 are RenderOptions' defaults.
+  for (const auto& [settings, view, light] :
+       {std::tuple{std::string(R"("threads": 2)"), 32, 128},
+        {std::string(R"("tile_size": 16)"), 16, 16},
+        {std::string(R"("tile_size": 16, "light_tile_size": 64)"), 16, 64},
+        {std::string(R"("light_tile_size": 8)"), 32, 8}}) {
+    std::string text = smallStudy();
+    text.replace(text.find(R"("threads": 2)"), 12, settings);
+    const StudyPlan plan = planStudy(studyFrom(text));
+    for (const PlannedCell& c : plan.cells) {
+      EXPECT_EQ(c.options.tileSize, view) << settings;
+      EXPECT_EQ(c.options.lightTileSize, light) << settings;
+    }
+    for (const PlannedTruth& t : plan.truths) EXPECT_EQ(t.options.lightTileSize, light) << settings;
+  }
+  // A tile_size axis value is every pass's tile, whatever light_tile_size says (the
+  // tiles study times both passes per tile).
+  std::string swept = smallStudy();
+  swept.replace(swept.find(R"("sweep": [)"), 10, R"("sweep": [{"axis": "tile_size", "values": [8, [32, 8]]}, )");
+  swept.replace(swept.find(R"("threads": 2)"), 12, R"("light_tile_size": 64)");
+  for (const PlannedCell& c : planStudy(studyFrom(swept)).cells) {
+    EXPECT_EQ(c.options.lightTileSize, c.options.tileSize);
+    EXPECT_EQ(c.options.lightTileHeight, c.options.tileHeight);
+  }
 }
 
 TEST(StudyPlan, GridExpandsOnlyTheAxesThatApplyAndSharesTruthsAcrossTiles) {

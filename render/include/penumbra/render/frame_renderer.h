@@ -33,7 +33,7 @@ namespace penumbra {
 /// Settings of a run, shared by every frame. Overrides replace the scene file's
 /// values for this run only (studies sweep them without editing scene files).
 struct RenderOptions {
-  int tileSize = 32;                       // pixels, 4..256, for the camera pass and the default light passes
+  int tileSize = kDefaultViewTile;         // camera pass tile width, pixels, 4..256
   int threads = 0;                         // worker threads; 0 = all hardware threads
   CullMode cull = CullMode::None;          // back-face culling for every pass
   std::uint64_t seed = 0;                  // base seed handed to the algorithm
@@ -49,7 +49,20 @@ struct RenderOptions {
   std::optional<glm::ivec2> rows;
   std::uint64_t maxMemory = 0;             // bytes the run may use (checkMemoryLimit, SceneLoadOptions); 0 = defaultMemoryLimit()
   bool texelFootprint = false;             // also compute LightOutput::texelFootprint (aliasing metrics)
-  int tileHeight = 0;                      // tile height in pixels, 4..256; 0 = tileSize (square tiles)
+  int tileHeight = 0;                      // camera pass tile height, pixels, 4..256; 0 = tileSize (square)
+  /// Tile of every light pass (each algorithm's maps take it from LightPassContext),
+  /// pixels, 4..256 each; height 0 = lightTileSize. The default differs from the
+  /// camera pass's: the 2048^2 light passes of the four bench scenes take 12-32% less
+  /// time at 128 than at 32 (bench/README.md, "a default tile per pass"), while the
+  /// camera pass gains nothing consistent above 32.
+  /// Output bits do not depend on either tile.
+  int lightTileSize = kDefaultLightTile;
+  int lightTileHeight = 0;
+  /// Sets the camera and the light tiles to the same size (a tile sweep, `--tile-size`).
+  void setAllTiles(int width, int height = 0) {
+    tileSize = lightTileSize = width;
+    tileHeight = lightTileHeight = height == width ? 0 : height;
+  }
 };
 
 /// Rows [first, end) of shard `index` of `count` over an image `height` rows high.
@@ -158,8 +171,11 @@ class FrameRenderer {
   [[nodiscard]] const RenderOptions& options() const;
   /// Worker threads actually used.
   [[nodiscard]] int threads() const;
-  /// The raster settings of the camera pass (and of the default light pass).
+  /// The raster settings of the camera pass.
   [[nodiscard]] RasterConfig rasterConfig() const;
+  /// The run's raster settings for light passes (LightPassContext::raster): the
+  /// light tile, the same culling.
+  [[nodiscard]] RasterConfig lightRasterConfig() const;
 
  private:
   struct Impl;

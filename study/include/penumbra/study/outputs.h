@@ -60,7 +60,8 @@ bool writeAovs(const std::filesystem::path& path, const FrameOutput& frame);
 std::uint64_t hashVisibility(const FrameOutput& frame);
 std::vector<std::uint8_t> toneMap(const FrameOutput& frame);
 
-/// stats.json content for one rendered frame.
+/// stats.json content for one rendered frame; `config` is the camera pass's raster
+/// settings (each light pass reports its own).
 nlohmann::json frameStatsJson(const FrameOutput& frame, const RasterConfig& config, int threads);
 nlohmann::json rasterStatsJson(const RasterStats& s);
 

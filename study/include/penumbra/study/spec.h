@@ -74,9 +74,11 @@ struct TruthSpec {
 
 /// Settings shared by every cell unless a sweep axis overrides them.
 struct StudySettings {
-  int tileSize = 32;    // pixels, tile width (and height unless tileHeight is set)
+  int tileSize = kDefaultViewTile;  // camera pass tile width, pixels (and height unless tileHeight is set)
   int tileHeight = 0;   // pixels; 0 = tileSize. Not a study-file key (a tile_size sweep value [w, h] sets
                         // both per cell); compare's --tile-size WxH
+  int lightTileSize = kDefaultLightTile;  // light passes' tile width, pixels (RenderOptions::lightTileSize)
+  int lightTileHeight = 0;                // 0 = lightTileSize
   int threads = 0;  // 0 = all hardware threads
   CullMode cull = CullMode::None;
   std::uint64_t seed = 0;
