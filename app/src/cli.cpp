@@ -164,12 +164,16 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("scene", a.scene, "scene file, or the name of a built-in scene (see `penumbra scenes`)")
       ->capture_default_str();
   cmd->add_option("--out", a.out, "output directory")->capture_default_str();
+  const std::string tileDefault = kDefaultViewTile == kDefaultLightTile
+                                      ? std::to_string(kDefaultViewTile) + " for every pass"
+                                      : std::to_string(kDefaultViewTile) + " for the camera pass, " +
+                                            std::to_string(kDefaultLightTile) + " for light passes";
   cmd->add_option("--tile-size", a.tileSize,
                   "rasterizer tile of every pass, N (N x N) or WIDTHxHEIGHT in pixels, 4..256 each [default: " +
-                      std::to_string(kDefaultViewTile) + " for the camera pass, " + std::to_string(kDefaultLightTile) +
-                      " for light passes]");
+                      tileDefault + "]");
   cmd->add_option("--light-tile-size", a.lightTileSize,
-                  "rasterizer tile of the light passes only, N or WIDTHxHEIGHT (overrides --tile-size for them)");
+                  "rasterizer tile of the light passes only, N or WIDTHxHEIGHT (overrides --tile-size for them) "
+                  "[default: " + std::to_string(kDefaultLightTile) + "]");
   cmd->add_option("--threads", a.threads, "worker threads, 0 = all cores")->capture_default_str();
   cmd->add_option("--cull", a.cull, "face culling in every pass")
       ->check(CLI::IsMember({"none", "back", "front"}))

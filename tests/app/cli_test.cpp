@@ -31,13 +31,12 @@ int lineCount(const std::string& s) {
   return n;
 }
 
-TEST(Cli, CameraAndLightPassesHaveTheirOwnDefaultTilesAndTheLightFlagSetsOnlyTheLights) {
-  // Defaults: 32 for the camera pass, 128 for light passes (RenderOptions); the
-  // light passes report the tile they were drawn with. --light-tile-size after
-  // --tile-size overrides it for the light passes only.
+TEST(Cli, TileFlagSetsEveryPassAndTheLightFlagOnlyTheLightPasses) {
+  // Defaults: 128 for both (RenderOptions); each pass reports the tile it was drawn
+  // with. --light-tile-size overrides --tile-size for the light passes only.
   for (const auto& [flags, view, light] :
-       {std::tuple{std::string(""), 32, 128}, {std::string("--tile-size 16 --light-tile-size 64"), 16, 64},
-        {std::string("--light-tile-size 32x8"), 32, 0}}) {
+       {std::tuple{std::string(""), 128, 128}, {std::string("--tile-size 16 --light-tile-size 64"), 16, 64},
+        {std::string("--light-tile-size 32x8"), 128, 0}}) {
     const auto out = test::freshTempDir("render_tiles");
     const auto r = runCli("render analytic --algo hard " + flags + " --out " + q(out));
     ASSERT_EQ(r.exitCode, 0) << flags << ": " << r.err;

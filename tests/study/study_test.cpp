@@ -119,12 +119,12 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
 }
 
 TEST(StudyPlan, TileSettingsSetEveryPassAndLightTileSizeOnlyTheLightPasses) {
-  // {settings, camera tile, light tile}; 32 and 128 are RenderOptions' defaults.
+  // {settings, camera tile, light tile}; 128 is RenderOptions' default for both.
   for (const auto& [settings, view, light] :
-       {std::tuple{std::string(R"("threads": 2)"), 32, 128},
+       {std::tuple{std::string(R"("threads": 2)"), 128, 128},
         {std::string(R"("tile_size": 16)"), 16, 16},
         {std::string(R"("tile_size": 16, "light_tile_size": 64)"), 16, 64},
-        {std::string(R"("light_tile_size": 8)"), 32, 8}}) {
+        {std::string(R"("light_tile_size": 8)"), 128, 8}}) {
     std::string text = smallStudy();
     text.replace(text.find(R"("threads": 2)"), 12, settings);
     const StudyPlan plan = planStudy(studyFrom(text));

@@ -70,13 +70,13 @@ struct PixelRect {
   friend bool operator==(const PixelRect&, const PixelRect&) = default;
 };
 
-/// Default tile widths (square tiles), pixels: the camera pass's, and the light
-/// passes' of a frame (render/frame_renderer.h, RenderOptions::lightTileSize, which
-/// says why they differ).
-inline constexpr int kDefaultViewTile = 32, kDefaultLightTile = 128;
+/// The frame pipeline's default tile widths (square tiles), pixels: the camera
+/// pass's and the light passes' (render/frame_renderer.h, RenderOptions, which says
+/// how they were chosen). RasterConfig's own default stays 32.
+inline constexpr int kDefaultViewTile = 128, kDefaultLightTile = 128;
 
 struct RasterConfig {
-  int tileSize = kDefaultViewTile;              // tile width in pixels, 4..256 (and its height unless tileHeight is set)
+  int tileSize = 32;                            // tile width in pixels, 4..256 (and its height unless tileHeight is set)
   CullMode cull = CullMode::None;
   bool conservative = false;      // every pixel the triangle touches at all
   bool secondDepth = false;       // also keep the second-nearest depth (TileView::depth2)

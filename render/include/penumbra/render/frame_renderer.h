@@ -51,10 +51,11 @@ struct RenderOptions {
   bool texelFootprint = false;             // also compute LightOutput::texelFootprint (aliasing metrics)
   int tileHeight = 0;                      // camera pass tile height, pixels, 4..256; 0 = tileSize (square)
   /// Tile of every light pass (each algorithm's maps take it from LightPassContext),
-  /// pixels, 4..256 each; height 0 = lightTileSize. The default differs from the
-  /// camera pass's: the 2048^2 light passes of the four bench scenes take 12-32% less
-  /// time at 128 than at 32 (bench/README.md, "a default tile per pass"), while the
-  /// camera pass gains nothing consistent above 32.
+  /// pixels, 4..256 each; height 0 = lightTileSize. Both defaults are 128 (they were
+  /// 32): on the four bench scenes, 2 threads, the 2048^2 light passes take 12-32%
+  /// less time at 128 than at 32 and the 1280 x 720 camera passes 5-9% less
+  /// (bench/README.md, "one default tile per pass"). They are separate settings
+  /// because the best tile is a property of the pass (its size and triangle density).
   /// Output bits do not depend on either tile.
   int lightTileSize = kDefaultLightTile;
   int lightTileHeight = 0;
