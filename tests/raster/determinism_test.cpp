@@ -45,11 +45,17 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
   std::optional<std::array<std::uint64_t, 6>> firstCounts;
   for (int threads : {1, 2, 4})
     for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {32, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}, {0, 0}}) {
-      // Every pass at the same tile, then (tile 0) the default: different camera and
-      // light tiles.
+      // Every pass at the same tile, then (tile 0) the camera and the light passes at
+      // different ones.
       RenderOptions o;
       o.threads = threads;
-      if (tile) o.setAllTiles(tile, tileHeight);
+      if (tile) {
+        o.setAllTiles(tile, tileHeight);
+      } else {
+        o.tileSize = 16;
+        o.lightTileSize = 64;
+        o.lightTileHeight = 16;
+      }
       FrameRenderer renderer(o);
       const FrameOutput& f = renderer.render(scene, 0, *hard.algorithm);
       const Hashes h = hashFrame(f);
@@ -66,7 +72,8 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
         continue;
       }
       const std::string at = " at tile " + std::to_string(o.tileSize) + "x" + std::to_string(o.tileHeight ? o.tileHeight : o.tileSize) +
-                             " (lights " + std::to_string(o.lightTileSize) + ")" +
+                             " (lights " + std::to_string(o.lightTileSize) + "x" +
+                             std::to_string(o.lightTileHeight ? o.lightTileHeight : o.lightTileSize) + ")" +
                              " threads " + std::to_string(threads);
       EXPECT_EQ(h.view, first->view) << "view samples differ" << at;
       EXPECT_EQ(h.depth, first->depth) << "light depth differs" << at;

@@ -111,7 +111,7 @@ struct LightPassContext {
   const RasterView& camera;
   const ViewSampleBuffer& view;  // the camera's view samples (rendered before any light pass)
   const WorldGeometry& world;
-  const RasterConfig& raster;    // the run's raster settings (tile size, culling)
+  const RasterConfig& raster;    // the run's raster settings for light passes (the light tile, culling)
   std::span<const LightDepthMap> rendered = {};  // refineLightPasses only: the passes rendered so far
 };
 
