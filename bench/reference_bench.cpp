@@ -57,7 +57,9 @@ void BM_ReferenceFrame(benchmark::State& state) {
   ConfiguredAlgorithm ref = makeAlgorithm(
       "reference", {{"samples", std::to_string(kSamples)},
                     {"query", query == RayQuery::Single ? "single" : query == RayQuery::Stream ? "stream" : "packet16"}});
-  FrameRenderer renderer(RenderOptions{32, kThreads, CullMode::None, 0});
+  RenderOptions options;
+  options.threads = kThreads;
+  FrameRenderer renderer(options);  // the reference draws no light pass; the camera pass at the default tile
   double rays = 0.0, shadowMs = 0.0;
   for (auto _ : state) {
     const FrameOutput& f = renderer.render(s.scene, 0, *ref.algorithm);

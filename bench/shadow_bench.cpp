@@ -205,7 +205,9 @@ void BM_WarpedFrame(benchmark::State& state) {
   if (!scenes.count(name)) scenes[name] = loadScene(std::string(PENUMBRA_BENCH_SCENE_DIR) + "/" + name + ".json");
   const Scene& scene = scenes[name];
   ConfiguredAlgorithm a = makeAlgorithm(c.algo, c.params);
-  RenderOptions o{32, 2, CullMode::None, 0};
+  RenderOptions o;
+  o.setAllTiles(32);  // (this benchmark's tables were measured at tile 32)
+  o.threads = 2;
   o.mapSize = glm::ivec2(2048, 2048);
   FrameRenderer r(o);
   const FrameOutput* f = &timeFrames(state, r, scene, *a.algorithm);

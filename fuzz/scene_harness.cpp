@@ -62,7 +62,7 @@ int sceneInput(const std::uint8_t* data, std::size_t size) {
   static FrameRenderer renderer([] {
     RenderOptions o;
     o.threads = 1;
-    o.tileSize = 8;
+    o.setAllTiles(8);  // several tiles in the 16 x 12 image and the 32 x 32 maps
     o.resolution = glm::ivec2(16, 12);
     o.mapSize = glm::ivec2(32, 32);
     return o;

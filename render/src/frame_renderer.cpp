@@ -225,6 +225,7 @@ const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAl
       // The algorithm's plan, executed here: the pipeline owns the rasterizer. Then
       // refinement rounds (adaptive maps) until the algorithm asks for no more.
       LightPassContext ctx{light, li, o.camera, o.view, o.world, lightCfg};
+      ctx.cameraRaster = cfg;
       t.restart();
       std::vector<LightPass> plan = algorithm.planLightPasses(ctx);
       L.lightPlanMs += t.ms();

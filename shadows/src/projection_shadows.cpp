@@ -316,7 +316,7 @@ class ProjectionShadows final : public ShadowAlgorithm {
     for (LightPass& p : passes) {
       p.view = ctx.camera;
       const std::optional<PixelRect> scissor = p.raster.scissor;
-      p.raster = ctx.raster;
+      p.raster = ctx.cameraRaster;  // drawn in the camera's image: the camera pass's tile
       p.raster.conservative = false;
       p.raster.cull = CullMode::None;
       p.raster.scissor = scissor;

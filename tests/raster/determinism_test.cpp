@@ -60,6 +60,10 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
       const FrameOutput& f = renderer.render(scene, 0, *hard.algorithm);
       const Hashes h = hashFrame(f);
       const RasterStats& ls = f.lights.at(0).passes.at(0).stats;
+      // Each pass was drawn with its own setting's tile.
+      EXPECT_EQ(f.viewStats.tileWidth, o.tileSize);
+      EXPECT_EQ(ls.tileWidth, o.lightTileSize);
+      EXPECT_EQ(ls.tileHeight, o.lightTileHeight ? o.lightTileHeight : o.lightTileSize);
       const std::array<std::uint64_t, 6> counts = {f.viewStats.fragmentsTested, f.viewStats.fragmentsWritten,
                                                    f.viewStats.trianglesBinned, ls.fragmentsTested,
                                                    ls.fragmentsWritten, ls.trianglesBinned};
@@ -113,8 +117,8 @@ TEST(Determinism, RepeatedFramesReuseBuffersAndGiveTheSameResult) {
   PENUMBRA_REQUIRE_MESHES();
   const Scene scene = loadScene(test::builtinScene("dynamic"));
   ConfiguredAlgorithm hard = makeAlgorithm("hard", {});
-  FrameRenderer a(RenderOptions{16, 2, CullMode::None, 0});
-  FrameRenderer b(RenderOptions{64, 1, CullMode::None, 0});
+  FrameRenderer a(test::tiledOptions(16, 2));
+  FrameRenderer b(test::tiledOptions(64, 1));
   // Render frames in different orders: the output of a frame depends only on the frame.
   const Hashes a10 = hashFrame(a.render(scene, 10, *hard.algorithm));
   const Hashes a30 = hashFrame(a.render(scene, 30, *hard.algorithm));

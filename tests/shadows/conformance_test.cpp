@@ -97,8 +97,9 @@ Rendered render(const std::string& algo, const Scene& scene, int tile = 32, int 
   for (std::size_t l = 0; l < f.lights.size(); ++l) {
     out.visibility.emplace_back(f.lights[l].visibility.begin(), f.lights[l].visibility.end());
     out.hash = fnv1a64(f.lights[l].visibility.data(), f.lights[l].visibility.size() * sizeof(float), out.hash);
-    out.plans.push_back(a.algorithm->planLightPasses(
-        LightPassContext{f.scene.lights[l], l, f.camera, f.view, f.world, r.lightRasterConfig()}));
+    LightPassContext ctx{f.scene.lights[l], l, f.camera, f.view, f.world, r.lightRasterConfig()};
+    ctx.cameraRaster = r.rasterConfig();
+    out.plans.push_back(a.algorithm->planLightPasses(ctx));
   }
   for (const ViewSample& s : f.view.samples) {
     out.covered.push_back(s.covered() ? 1 : 0);

@@ -41,7 +41,7 @@ Rendered run(const Scene& scene, const std::string& algo, Params p, int threads 
   if (std::any_of(info.params.begin(), info.params.end(), [](const ParamSpec& s) { return s.key == "dump_masks"; }))
     p.emplace_back("dump_masks", "true");
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   return {f.lights[0].visibility, f.lights[0].masks, f.view.samples};
 }

@@ -27,7 +27,7 @@ struct Frame {
 
 Frame renderFrame(const Scene& scene, const std::string& algo, const Params& p, int threads = 0, int tile = 32) {
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   Frame out{f.lights[0].visibility, f.view.samples, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());

@@ -334,7 +334,7 @@ struct Frame {
 Frame renderFrame(const Scene& scene, const std::string& algo, std::vector<std::pair<std::string, std::string>> params,
                   int frame = 0, int tile = 32, int threads = 2) {
   ConfiguredAlgorithm a = makeAlgorithm(algo, params);
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, frame, *a.algorithm);
   return {f.lights[0].visibility, f.view.samples, f.camera, f.algorithmReport, f.view.width, f.view.height};
 }

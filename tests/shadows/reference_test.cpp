@@ -46,7 +46,7 @@ Rendered render(Scene scene, const std::string& algo, std::vector<std::pair<std:
   scene.camera.height = scene.camera.height * width / scene.camera.width;
   scene.camera.width = width;
   ConfiguredAlgorithm a = makeAlgorithm(algo, params);
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   Rendered out{{f.lights[0].visibility.begin(), f.lights[0].visibility.end()}, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());

@@ -34,7 +34,7 @@ Rendered run(Scene scene, const std::string& algo, Params p, int width, int thre
   if (std::any_of(info.params.begin(), info.params.end(), [](const ParamSpec& s) { return s.key == "dump_masks"; }))
     p.emplace_back("dump_masks", "true");
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
-  FrameRenderer r(RenderOptions{tile, threads, CullMode::None, 0});
+  FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
   Rendered out{f.lights[0].visibility, f.lights[0].masks, {}};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());

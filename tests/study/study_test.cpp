@@ -472,7 +472,7 @@ TEST(StudyMetrics, TheOverlapRegionMatchesTheGeometryOfTwoOccluders) {
   scene.camera.width = 160;
   scene.camera.height = 120;
   auto algo = makeAlgorithm("reference", {{"samples", "16"}});
-  FrameRenderer renderer(RenderOptions{32, 2, CullMode::None, 0});
+  FrameRenderer renderer(test::tiledOptions(32, 2));
   const FrameOutput& f = renderer.render(scene, 0, *algo.algorithm);
   const auto overlap = overlapRegions(f, 16, 0);
   ASSERT_EQ(overlap.size(), 1u);

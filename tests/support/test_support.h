@@ -11,6 +11,7 @@
 
 #include "penumbra/raster/rasterizer.h"
 #include "penumbra/raster/view.h"
+#include "penumbra/render/frame_renderer.h"
 #include "penumbra/scenes/scene.h"
 
 namespace penumbra::test {
@@ -31,6 +32,15 @@ auto withSimd(const char* value, Fn&& fn) {
 
 /// The PENUMBRA_SIMD values this CPU can run: scalar, and sse2 and avx2 where present.
 std::vector<const char*> supportedSimdPaths();
+
+/// Render options with every pass (camera and light) at `tile` x `tile` and
+/// `threads` workers (0 = all); the rest at their defaults.
+inline RenderOptions tiledOptions(int tile, int threads) {
+  RenderOptions o;
+  o.setAllTiles(tile);
+  o.threads = threads;
+  return o;
+}
 
 /// The shared mesh directory, or "" if it does not exist on this machine.
 std::filesystem::path meshDirIfPresent();

@@ -52,8 +52,8 @@ struct RenderOptions {
   int tileHeight = 0;                      // camera pass tile height, pixels, 4..256; 0 = tileSize (square)
   /// Tile of every light pass (each algorithm's maps take it from LightPassContext),
   /// pixels, 4..256 each; height 0 = lightTileSize. Both defaults are 128 (they were
-  /// 32): on the four bench scenes, 2 threads, the 2048^2 light passes take 12-32%
-  /// less time at 128 than at 32 and the 1280 x 720 camera passes 5-9% less
+  /// 32): on the four bench scenes, 2 threads, the 2048^2 light passes take 13-31%
+  /// less time at 128 than at 32 and the 1280 x 720 camera passes 0-10% less
   /// (bench/README.md, "one default tile per pass"). They are separate settings
   /// because the best tile is a property of the pass (its size and triangle density).
   /// Output bits do not depend on either tile.

@@ -113,6 +113,9 @@ struct LightPassContext {
   const WorldGeometry& world;
   const RasterConfig& raster;    // the run's raster settings for light passes (the light tile, culling)
   std::span<const LightDepthMap> rendered = {};  // refineLightPasses only: the passes rendered so far
+  /// The camera pass's raster settings (its tile), for passes drawn in the camera's
+  /// image (projection shadows) rather than from the light.
+  RasterConfig cameraRaster = {};
 };
 
 /// The default plan: one pass of the light's own map (makeLightView) with the run's

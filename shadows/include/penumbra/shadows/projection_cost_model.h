@@ -14,7 +14,9 @@
 // from other users of the machine; the fit uses each stage's least disturbed
 // iteration).
 // Other machines or thread counts need their own run: the model predicts the
-// calibration machine's times, and the budget is in those milliseconds.
+// calibration machine's times, and the budget is in those milliseconds. The run was
+// made at the camera tile of 32, the default then; the passes are drawn with the
+// camera pass's tile, whose default is 128 since 2026-12-23 (not refitted since).
 #pragma once
 
 namespace penumbra {
