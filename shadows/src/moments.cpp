@@ -77,8 +77,7 @@ void ExpRows::row(int y, float* out, std::span<float>) const {
   normalizedDepthRow(rowKernels(simd_), map_, range_, y, out);
   const int W = width();
   for (int x = 0; x < W; ++x) out[x] = static_cast<float>(c_ * (static_cast<double>(out[x]) - 1.0));
-  if (linear_)
-    for (int x = 0; x < W; ++x) out[x] = std::exp(out[x]);
+  if (linear_) rowKernels(simd_).expRow(out, W, out);  // arguments in [-c, 0], c <= 80
 }
 
 ConvolutionRows::ConvolutionRows(const LightDepthMap& map, const DepthRange& range, const ConvolutionBasis& basis)

@@ -1,6 +1,7 @@
 #include "row_kernels.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -51,6 +52,33 @@ constexpr float kMaxFinite = std::numeric_limits<float>::max();
     const float ddx = std::abs(ax) < std::abs(bx) ? ax : bx, ddy = std::abs(ay) < std::abs(by) ? ay : by;
     out[2 * x] = c;
     out[2 * x + 1] = c * c + 0.25f * (ddx * ddx + ddy * ddy);
+  }
+}
+
+[[gnu::always_inline]] inline void expRowBody(const float* v, int n, float* out) {  // out may be v
+  // Branch-free so that it vectorises: selects of existing values or of integers only
+  // (with -ftrapping-math, GCC will not if-convert a select of float arithmetic, nor,
+  // here, float clamps of the argument; k is clamped as an integer instead).
+  for (int x = 0; x < n; ++x) {
+    const float a = v[x];
+    // k = round(a / ln 2) = floor(t), t = a / ln 2 + 1/2, from truncation.
+    const float t = a * 1.44269504088896341f + 0.5f;
+    int k = static_cast<int>(t);
+    k -= static_cast<int>(static_cast<float>(k) > t);
+    k = k > -126 ? k : -126;  // 2^k stays a normal float
+    k = k < 127 ? k : 127;
+    const float kf = static_cast<float>(k);
+    // r = a - k ln 2, ln 2 split in two (C1 has 9 significant bits: k C1 is exact).
+    float r = a - kf * 0.693359375f;
+    r = r - kf * -2.12194440e-4f;
+    float p = 1.9875691500e-4f;
+    p = p * r + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    const float y = p * (r * r) + r + 1.0f;
+    out[x] = y * std::bit_cast<float>((k + 127) << 23);
   }
 }
 
@@ -119,6 +147,7 @@ void momentRowBase(const float* up, const float* z, const float* down, int n, bo
 void weightedRowsBase(const float* const* x, const float* w, int taps, float* o, std::size_t n) {
   weightedRowsBody(x, w, taps, o, n);
 }
+void expRowBase(const float* v, int n, float* out) { expRowBody(v, n, out); }
 
 #if defined(__x86_64__)
 #define PENUMBRA_AVX2 __attribute__((target("avx2")))
@@ -148,15 +177,17 @@ PENUMBRA_AVX2 void momentRowAvx2(const float* up, const float* z, const float* d
 PENUMBRA_AVX2 void weightedRowsAvx2(const float* const* x, const float* w, int taps, float* o, std::size_t n) {
   weightedRowsBody(x, w, taps, o, n);
 }
+PENUMBRA_AVX2 void expRowAvx2(const float* v, int n, float* out) { expRowBody(v, n, out); }
 #undef PENUMBRA_AVX2
 #endif
 
 }  // namespace
 
 const RowKernels& rowKernels(SimdPath path) {
-  static constexpr RowKernels kBase{finiteMinMaxBase, normalizeDepthBase, momentRowBase, weightedRowsBase};
+  static constexpr RowKernels kBase{finiteMinMaxBase, normalizeDepthBase, momentRowBase, weightedRowsBase, expRowBase};
 #if defined(__x86_64__)  // (i386's baseline is x87, whose bits would differ from AVX2's)
-  static constexpr RowKernels kAvx2{finiteMinMaxAvx2, normalizeDepthAvx2, momentRowAvx2, weightedRowsAvx2};
+  static constexpr RowKernels kAvx2{finiteMinMaxAvx2, normalizeDepthAvx2, momentRowAvx2, weightedRowsAvx2,
+                                    expRowAvx2};
   if (path == SimdPath::Avx2) return kAvx2;
 #endif
   (void)path;

@@ -30,6 +30,12 @@ struct RowKernels {
   /// o[i] = w[0] x[0][i] + w[1] x[1][i] + ... + w[taps - 1] x[taps - 1][i], left to
   /// right, each product and sum rounded.
   void (*weightedRows)(const float* const* x, const float* w, int taps, float* o, std::size_t n);
+  /// out[x] = e^v[x], within 2 ulp of the exact value, for v[x] in [-87, 88] (the
+  /// caller's guarantee: outside it the result is not e^v; NaN gives garbage): Cody-Waite
+  /// reduction v = k ln 2 + r, |r| <= ln 2 / 2, Cephes' expf polynomial, and 2^k from
+  /// the exponent bits. One body on every path, vectorised (libm's expf is a call per
+  /// texel, and not the same on every system). out may be v.
+  void (*expRow)(const float* v, int n, float* out);
 };
 
 /// The kernels of a path (Avx2 needs a CPU that has it: see selectSimdPath).

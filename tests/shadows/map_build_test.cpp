@@ -124,6 +124,35 @@ TEST(MapBuild, DepthRangeAndMomentsFollowTheirDefinitions) {
     for (int x = 0; x < W; ++x) ASSERT_NEAR(*logs.at(x, y), 80.0 * (zn(x, y) - 1.0), 80.0 * 3 * std::ldexp(1.0, -24));
 }
 
+TEST(MapBuild, LinearExpRowsAreTheExponentialOfTheLogRowsWithinTwoUlp) {
+  // ExpRows(linear) takes e^a of the same float argument a = c (z - 1) that
+  // ExpRows(log) stores; its exponential (row_kernels.cpp) must agree with the exact
+  // one, std::exp in double, to 2 float ulp (2^-22 relative), for the arguments of
+  // every texel of a random map (a in [-c, 0]), on every SIMD path.
+  const LightDepthMap map = randomMap(301, 250, 11);
+  const DepthRange range = depthRange(map);
+  for (const char* path : test::supportedSimdPaths())
+    for (double c : {80.0, 30.0, 1.0}) {
+      test::withSimd(path, [&] {
+        const ExpRows logRows(map, range, c, false), expRows(map, range, c, true);
+        std::vector<float> a(map.width()), e(map.width());
+        double worst = 0.0, lowest = 0.0;
+        for (int y = 0; y < map.height(); ++y) {
+          logRows.row(y, a.data(), {});
+          expRows.row(y, e.data(), {});
+          for (int x = 0; x < map.width(); ++x) {
+            const double want = std::exp(static_cast<double>(a[x]));
+            worst = std::max(worst, std::abs(e[x] - want) / want);
+            lowest = std::min(lowest, static_cast<double>(a[x]));
+          }
+        }
+        EXPECT_LE(worst, 0x1p-22) << path << " c=" << c;
+        EXPECT_LE(lowest, -0.99 * c) << "the map's arguments should span [-c, 0]";
+        return 0;
+      });
+    }
+}
+
 TEST(MapBuild, EverySimdPathAndThreadCountGivesTheSameBits) {
   // 301 columns: AVX2's 8-wide and SSE2's 4-wide loops both end in a scalar tail;
   // 250 rows: the 64-row bands end in a short one, and the depth range reduces two
