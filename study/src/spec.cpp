@@ -245,7 +245,12 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
     // tile_size is every pass's tile (as the tile_size axis and --tile-size are);
     // light_tile_size then sets the light passes' alone.
     if (n.has("tile_size")) s.tileSize = s.lightTileSize = static_cast<int>(n.integer("tile_size", 4, 256));
-    if (n.has("light_tile_size")) s.lightTileSize = static_cast<int>(n.integer("light_tile_size", 4, 256));
+    if (const auto t = optionalSize(n, "light_tile_size")) {  // N or [width, height]
+      if (std::min(t->x, t->y) < 4 || std::max(t->x, t->y) > 256)
+        n.failAt("light_tile_size", "tile sizes must be in [4, 256], got ", t->x, "x", t->y);
+      s.lightTileSize = t->x;
+      s.lightTileHeight = t->y == t->x ? 0 : t->y;
+    }
     s.threads = static_cast<int>(n.integer("threads", 0, 4096, 0));
     const std::string cull = n.choice("cull", {"none", "back", "front"}, std::string("none"));
     s.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;

@@ -101,6 +101,8 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "truth": {"samples": 100}})", "/truth/samples: must be 1, 16"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"tile_size": 1000}})", "/settings/tile_size"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"light_tile_size": 2}})", "/settings/light_tile_size"},
+      {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"light_tile_size": [64, 300]}})",
+       "/settings/light_tile_size: tile sizes must be in [4, 256], got 64x300"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "settings": {"resolution": [0, 5]}})", "/settings/resolution/0"},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "frames": "some"})", "/frames: expected \"all\""},
       {R"({"scenes": ["cube"], "algorithms": ["hard"], "claims": [{"text": "x", "metric": "speed", "subject": "hard", "others": ["hard"]}]})",
@@ -124,7 +126,8 @@ TEST(StudyPlan, TileSettingsSetEveryPassAndLightTileSizeOnlyTheLightPasses) {
        {std::tuple{std::string(R"("threads": 2)"), 128, 128},
         {std::string(R"("tile_size": 16)"), 16, 16},
         {std::string(R"("tile_size": 16, "light_tile_size": 64)"), 16, 64},
-        {std::string(R"("light_tile_size": 8)"), 128, 8}}) {
+        {std::string(R"("light_tile_size": 8)"), 128, 8},
+        {std::string(R"("light_tile_size": [64, 16])"), 128, 64}}) {
     std::string text = smallStudy();
     text.replace(text.find(R"("threads": 2)"), 12, settings);
     const StudyPlan plan = planStudy(studyFrom(text));
@@ -133,7 +136,19 @@ TEST(StudyPlan, TileSettingsSetEveryPassAndLightTileSizeOnlyTheLightPasses) {
       EXPECT_EQ(c.options.lightTileSize, light) << settings;
     }
     for (const PlannedTruth& t : plan.truths) EXPECT_EQ(t.options.lightTileSize, light) << settings;
+    if (settings.find("[64, 16]") != std::string::npos) {
+      for (const PlannedCell& c : plan.cells) EXPECT_EQ(c.options.lightTileHeight, 16);
+    }
   }
+  // The light tile is part of a cell's render key (its timings depend on it), not of
+  // the truths' keys (their bits do not).
+  std::string lit = smallStudy();
+  lit.replace(lit.find(R"("threads": 2)"), 12, R"("threads": 2, "light_tile_size": 64)");
+  const StudyPlan a = planStudy(studyFrom(smallStudy())), b = planStudy(studyFrom(lit));
+  ASSERT_EQ(a.cells.size(), b.cells.size());
+  for (std::size_t i = 0; i < a.cells.size(); ++i) EXPECT_NE(a.cells[i].renderKey, b.cells[i].renderKey) << i;
+  ASSERT_EQ(a.truths.size(), b.truths.size());
+  for (std::size_t i = 0; i < a.truths.size(); ++i) EXPECT_EQ(a.truths[i].key, b.truths[i].key) << i;
   // A tile_size axis value is every pass's tile, whatever light_tile_size says (the
   // tiles study times both passes per tile).
   std::string swept = smallStudy();
