@@ -31,7 +31,9 @@ struct RowKernels {
   /// right, each product and sum rounded.
   void (*weightedRows)(const float* const* x, const float* w, int taps, float* o, std::size_t n);
   /// out[x] = e^v[x], within 2 ulp of the exact value, for v[x] in [-87, 88] (the
-  /// caller's guarantee: outside it the result is not e^v; NaN gives garbage): Cody-Waite
+  /// caller's guarantee: outside it the result is not e^v, and for NaN, infinities or
+  /// |v| > 1e9 the float-to-int conversion is undefined; ESM's callers pass c (z - 1)
+  /// with z in [0, 1] and c <= 80): Cody-Waite
   /// reduction v = k ln 2 + r, |r| <= ln 2 / 2, Cephes' expf polynomial, and 2^k from
   /// the exponent bits. One body on every path, vectorised (libm's expf is a call per
   /// texel, and not the same on every system). out may be v.

@@ -127,8 +127,8 @@ TEST(MapBuild, DepthRangeAndMomentsFollowTheirDefinitions) {
 TEST(MapBuild, LinearExpRowsAreTheExponentialOfTheLogRowsWithinTwoUlp) {
   // ExpRows(linear) takes e^a of the same float argument a = c (z - 1) that
   // ExpRows(log) stores; its exponential (row_kernels.cpp) must agree with the exact
-  // one, std::exp in double, to 2 float ulp (2^-22 relative), for the arguments of
-  // every texel of a random map (a in [-c, 0]), on every SIMD path.
+  // one, std::exp in double, to 2 ulp of the float nearest to it, for the arguments
+  // of every texel of a random map (a in [-c, 0]), on every SIMD path.
   const LightDepthMap map = randomMap(301, 250, 11);
   const DepthRange range = depthRange(map);
   for (const char* path : test::supportedSimdPaths())
@@ -142,11 +142,13 @@ TEST(MapBuild, LinearExpRowsAreTheExponentialOfTheLogRowsWithinTwoUlp) {
           expRows.row(y, e.data(), {});
           for (int x = 0; x < map.width(); ++x) {
             const double want = std::exp(static_cast<double>(a[x]));
-            worst = std::max(worst, std::abs(e[x] - want) / want);
+            const float nearest = static_cast<float>(want);
+            const double ulp = std::nextafter(nearest, std::numeric_limits<float>::infinity()) - nearest;
+            worst = std::max(worst, std::abs(e[x] - want) / ulp);
             lowest = std::min(lowest, static_cast<double>(a[x]));
           }
         }
-        EXPECT_LE(worst, 0x1p-22) << path << " c=" << c;
+        EXPECT_LE(worst, 2.0) << "ulp, " << path << " c=" << c;
         EXPECT_LE(lowest, -0.99 * c) << "the map's arguments should span [-c, 0]";
         return 0;
       });
