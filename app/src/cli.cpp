@@ -124,10 +124,7 @@ struct CommonArgs {
   [[nodiscard]] RenderOptions options() const {
     RenderOptions o;
     if (const auto tile = parseSize("tile_size", tileSize)) o.setAllTiles(tile->x, tile->y);
-    if (const auto tile = parseSize("light_tile_size", lightTileSize)) {
-      o.lightTileSize = tile->x;
-      o.lightTileHeight = tile->y == tile->x ? 0 : tile->y;
-    }
+    if (const auto tile = parseSize("light_tile_size", lightTileSize)) o.setLightTile(tile->x, tile->y);
     o.threads = threads;
     o.seed = parseSeed(seed);
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
@@ -237,10 +234,9 @@ int cmdRender(const RenderArgs& a) {
     std::fprintf(stderr,
                  "rendered %dx%d frame %d with %s, %d thread(s), tile %dx%d (lights %dx%d): view %.1f ms, lights %.1f ms, "
                  "maps %.1f ms, shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
-                 f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(), opt.tileSize,
-                 opt.tileHeight ? opt.tileHeight : opt.tileSize, opt.lightTileSize,
-                 opt.lightTileHeight ? opt.lightTileHeight : opt.lightTileSize, t.viewRaster, t.lightRaster, t.mapBuild,
-                 t.shadow, t.shade, t.total);
+                 f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(),
+                 opt.cameraRaster().tileWidth(), opt.cameraRaster().tileRows(), opt.lightRaster().tileWidth(),
+                 opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total);
     std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
                  a.out.c_str(), opt.aovs ? " aovs.exr," : "");
   }

@@ -19,6 +19,13 @@ namespace {
 constexpr int kMaxImage = 16384;
 constexpr int kMaxRefinementRounds = 64;
 
+/// A tile width and height (0 = the width), 4..256 pixels each.
+void checkTile(const char* name, int width, int height) {
+  if (width < 4 || width > 256) optionError(name, width, "must be in [4, 256]");
+  if (height != 0 && (height < 4 || height > 256))
+    optionError(name, detail::concat(width, "x", height), "the tile height must be in [4, 256]");
+}
+
 void checkSize(const char* name, const glm::ivec2& s) {
   if (s.x < 1 || s.y < 1 || s.x > kMaxImage || s.y > kMaxImage)
     optionError(name, detail::concat(s.x, "x", s.y), "width and height must be in [1, ", kMaxImage, "]");
@@ -26,14 +33,8 @@ void checkSize(const char* name, const glm::ivec2& s) {
 }  // namespace
 
 void validateRenderOptions(const RenderOptions& o) {
-  if (o.tileSize < 4 || o.tileSize > 256) optionError("tile_size", o.tileSize, "must be in [4, 256]");
-  if (o.tileHeight != 0 && (o.tileHeight < 4 || o.tileHeight > 256))
-    optionError("tile_size", detail::concat(o.tileSize, "x", o.tileHeight), "the tile height must be in [4, 256]");
-  if (o.lightTileSize < 4 || o.lightTileSize > 256)
-    optionError("light_tile_size", o.lightTileSize, "must be in [4, 256]");
-  if (o.lightTileHeight != 0 && (o.lightTileHeight < 4 || o.lightTileHeight > 256))
-    optionError("light_tile_size", detail::concat(o.lightTileSize, "x", o.lightTileHeight),
-                "the tile height must be in [4, 256]");
+  checkTile("tile_size", o.tileSize, o.tileHeight);
+  checkTile("light_tile_size", o.lightTileSize, o.lightTileHeight);
   if (o.threads < 0 || o.threads > kMaxThreads)
     optionError("threads", o.threads, "must be in [0, ", kMaxThreads, "] (0 = all hardware threads)");
   if (o.resolution) checkSize("resolution", *o.resolution);
@@ -163,16 +164,8 @@ FrameRenderer::~FrameRenderer() = default;
 const RenderOptions& FrameRenderer::options() const { return impl_->options; }
 const FrameOutput& FrameRenderer::last() const { return impl_->out; }
 int FrameRenderer::threads() const { return impl_->pool.threads(); }
-RasterConfig FrameRenderer::rasterConfig() const {
-  RasterConfig c{impl_->options.tileSize, impl_->options.cull, false};
-  c.tileHeight = impl_->options.tileHeight;
-  return c;
-}
-RasterConfig FrameRenderer::lightRasterConfig() const {
-  RasterConfig c{impl_->options.lightTileSize, impl_->options.cull, false};
-  c.tileHeight = impl_->options.lightTileHeight;
-  return c;
-}
+RasterConfig FrameRenderer::rasterConfig() const { return impl_->options.cameraRaster(); }
+RasterConfig FrameRenderer::lightRasterConfig() const { return impl_->options.lightRaster(); }
 
 const FrameOutput& FrameRenderer::render(const Scene& scene, int frame, ShadowAlgorithm& algorithm,
                                          const std::string& progressLabel) {

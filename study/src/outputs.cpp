@@ -293,12 +293,11 @@ std::vector<std::string> writeRenderDirectory(const std::filesystem::path& dir, 
                                               bool reproducible) {
   std::vector<std::string> files = writeFrameImages(dir, f);
   if (writeSampleMasks(dir / "occlusion_masks.bin", f)) files.push_back("occlusion_masks.bin");
-  RasterConfig rc{opt.tileSize, opt.cull, false};
-  rc.tileHeight = opt.tileHeight;
-  nlohmann::json stats = frameStatsJson(f, rc, threads);
+  nlohmann::json stats = frameStatsJson(f, opt.cameraRaster(), threads);
   // The light passes' own tiles are in raster.lights[].passes[].tile; this is the
   // run's setting (an algorithm's pass may not draw at all).
-  stats["light_tile"] = {opt.lightTileSize, opt.lightTileHeight ? opt.lightTileHeight : opt.lightTileSize};
+  const RasterConfig light = opt.lightRaster();
+  stats["light_tile"] = {light.tileWidth(), light.tileRows()};
   std::ostringstream hash;
   hash << std::hex << scene.contentHash;
   nlohmann::json meshes = nlohmann::json::array();

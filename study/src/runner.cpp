@@ -138,7 +138,7 @@ json renderMeta(const RunResult& run, const ConfiguredAlgorithm& a, const Render
           {"repeat", run.repeat},
           {"cpu_use", run.cpuUse},
           {"tile_size", o.tileSize},
-          {"light_tile", {o.lightTileSize, o.lightTileHeight ? o.lightTileHeight : o.lightTileSize}},
+          {"light_tile", {o.lightRaster().tileWidth(), o.lightRaster().tileRows()}},
           {"resolution_override", sizeJson(o.resolution)},
           {"map_size_override", sizeJson(o.mapSize)},
           {"scale", o.sizeScale},

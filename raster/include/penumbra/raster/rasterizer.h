@@ -76,7 +76,7 @@ struct PixelRect {
 inline constexpr int kDefaultViewTile = 128, kDefaultLightTile = 128;
 
 struct RasterConfig {
-  int tileSize = 32;                            // tile width in pixels, 4..256 (and its height unless tileHeight is set)
+  int tileSize = 32;              // tile width in pixels, 4..256 (and its height unless tileHeight is set)
   CullMode cull = CullMode::None;
   bool conservative = false;      // every pixel the triangle touches at all
   bool secondDepth = false;       // also keep the second-nearest depth (TileView::depth2)

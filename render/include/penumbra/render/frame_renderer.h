@@ -59,10 +59,27 @@ struct RenderOptions {
   /// Output bits do not depend on either tile.
   int lightTileSize = kDefaultLightTile;
   int lightTileHeight = 0;
+  /// Sets the light passes' tile (height 0 or = width: square).
+  void setLightTile(int width, int height = 0) {
+    lightTileSize = width;
+    lightTileHeight = height == width ? 0 : height;
+  }
   /// Sets the camera and the light tiles to the same size (a tile sweep, `--tile-size`).
   void setAllTiles(int width, int height = 0) {
-    tileSize = lightTileSize = width;
-    tileHeight = lightTileHeight = height == width ? 0 : height;
+    setLightTile(width, height);
+    tileSize = lightTileSize;
+    tileHeight = lightTileHeight;
+  }
+  /// The raster settings these options give the camera pass and the light passes
+  /// (their tile and the culling; the other fields at their defaults).
+  [[nodiscard]] RasterConfig cameraRaster() const { return tiled(tileSize, tileHeight); }
+  [[nodiscard]] RasterConfig lightRaster() const { return tiled(lightTileSize, lightTileHeight); }
+
+ private:
+  [[nodiscard]] RasterConfig tiled(int width, int height) const {
+    RasterConfig c{width, cull, false};
+    c.tileHeight = height;
+    return c;
   }
 };
 
