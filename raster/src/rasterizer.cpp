@@ -23,6 +23,7 @@ constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
 constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
+constexpr std::size_t kTilePad = 4;            // tile buffer elements past w * h that narrowSse2 may touch
 
 // Clip-plane bits. The first six are the view volume; the last four the guard band.
 enum : unsigned {
@@ -170,6 +171,86 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
   }
 }
 
+#if defined(__SSE2__)
+/// Whether every edge value of a narrow triangle's candidate rectangle, including
+/// the up to 7 columns of a row's last group of four lanes past its end, fits in
+/// int32: E(x, y) = row + stepX (x - xs) + stepY (y - ys) with x - xs <= 7 and
+/// y - ys <= rows + 1 (the row values are stepped once past the last row). True for every triangle a few pixels across (|stepX|, |stepY|
+/// are 256 times the edge's extent in sub-pixels); large triangles clipped to a
+/// thin tile column may fail it and take the int64 loop.
+inline bool narrowFitsInt32(const std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
+                            const std::int64_t (&stepY)[3], std::int64_t rows) {
+  constexpr std::int64_t kLimit = std::int64_t(1) << 31;
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(row[k]) + std::abs(stepX[k]) * (kNarrowSpan - 1) + std::abs(stepY[k]) * (rows + 1) >= kLimit) return false;
+  return true;
+}
+
+/// The narrow loop of rasterizeInTile (one depth layer) four pixels of a row at a
+/// time, without a branch per pixel: the scalar loop's coverage and depth-test
+/// branches are close to random on dense meshes, and their mispredictions were
+/// most of the cost of a triangle of a few pixels. Same integer edge values (as
+/// int32, checked by narrowFitsInt32), same depth expression: _mm_max_ps(vMin, d)
+/// and _mm_min_ps(vMax, ...) are std::max(d, dmin) and std::min(..., dmax) operand
+/// for operand, signed zeros and NaN included, so the bits equal the scalar loop's.
+/// Lanes past xe are masked out; their loads and stores may reach up to three
+/// elements past the row (the next row, or the tile buffers' padding, see
+/// kTilePad) and store back what they loaded.
+inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0, int y0, int stride,
+                       const std::int64_t (&row)[3], const std::int64_t (&stepX)[3], const std::int64_t (&stepY)[3],
+                       float* depth, std::uint32_t* prim, FragmentCounts& fc) {
+  const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
+  __m128i laneStep[3], groupStep[3];
+  std::int32_t rowE[3], dy[3];
+  for (int k = 0; k < 3; ++k) {
+    const auto s = static_cast<std::int32_t>(stepX[k]);
+    laneStep[k] = _mm_setr_epi32(0, s, 2 * s, 3 * s);
+    groupStep[k] = _mm_set1_epi32(4 * s);
+    rowE[k] = static_cast<std::int32_t>(row[k]);
+    dy[k] = static_cast<std::int32_t>(stepY[k]);
+  }
+  const __m128 vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0), vHalf = _mm_set1_ps(0.5f);
+  const __m128 vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
+  const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim)), vEnd = _mm_set1_epi32(xe + 1);
+  const __m128i allSet = _mm_set1_epi32(-1);
+  __m128i tested = _mm_setzero_si128(), written = _mm_setzero_si128();  // -1 per counted lane, negated
+  for (int y = ys; y <= ye; ++y) {
+    const __m128 vRow = _mm_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
+    __m128i e0 = _mm_add_epi32(_mm_set1_epi32(rowE[0]), laneStep[0]);
+    __m128i e1 = _mm_add_epi32(_mm_set1_epi32(rowE[1]), laneStep[1]);
+    __m128i e2 = _mm_add_epi32(_mm_set1_epi32(rowE[2]), laneStep[2]);
+    for (int x = xs; x <= xe; x += 4) {
+      const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
+      const __m128i cover = _mm_and_si128(_mm_cmpgt_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), allSet),
+                                          _mm_cmpgt_epi32(vEnd, xi));
+      const __m128 fx = _mm_cvtepi32_ps(xi);
+      __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
+      d = _mm_min_ps(vMax, _mm_max_ps(vMin, d));
+      float* dp = depth + off + (x - x0);
+      std::uint32_t* pp = prim + off + (x - x0);
+      const __m128 old = _mm_loadu_ps(dp);
+      const __m128 win = _mm_and_ps(_mm_castsi128_ps(cover), _mm_cmpgt_ps(d, old));
+      _mm_storeu_ps(dp, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
+      const __m128i winI = _mm_castps_si128(win);
+      const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pp));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(pp), _mm_or_si128(_mm_and_si128(winI, vPrim), _mm_andnot_si128(winI, oldP)));
+      tested = _mm_sub_epi32(tested, cover);
+      written = _mm_sub_epi32(written, winI);
+      e0 = _mm_add_epi32(e0, groupStep[0]);
+      e1 = _mm_add_epi32(e1, groupStep[1]);
+      e2 = _mm_add_epi32(e2, groupStep[2]);
+    }
+    for (int k = 0; k < 3; ++k) rowE[k] += dy[k];
+  }
+  alignas(16) std::uint32_t laneTested[4], laneWritten[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(laneTested), tested);
+  _mm_store_si128(reinterpret_cast<__m128i*>(laneWritten), written);
+  fc.tested += static_cast<std::uint64_t>(laneTested[0]) + laneTested[1] + laneTested[2] + laneTested[3];
+  fc.written += static_cast<std::uint64_t>(laneWritten[0]) + laneWritten[1] + laneWritten[2] + laneWritten[3];
+}
+#endif
+
 /// Rasterizes one set-up triangle into the tile-local buffers. For every row the
 /// covered pixels form one span; its ends come exactly from the integer edge
 /// functions E_k(x) = row_k + S_k (x - xs) >= 0, S_k = A_k * 256, so the span
@@ -198,6 +279,14 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
   if (width < kNarrowSpan) {
     // Narrow triangles (the common case for dense meshes): testing every pixel is
     // cheaper than finding span ends by division. Same coverage, same depth.
+#if defined(__SSE2__)
+    if constexpr (!kTwoLayers) {
+      if (narrowFitsInt32(row, stepX, stepY, ye - ys)) {
+        narrowSse2(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
+        return;
+      }
+    }
+#endif
     for (int y = ys; y <= ye; ++y) {
       std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
@@ -495,9 +584,9 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     const std::size_t tile = static_cast<std::size_t>(aty0 + static_cast<int>(areaTile / areaTilesX)) * tilesX +
                              static_cast<std::size_t>(atx0 + static_cast<int>(areaTile % areaTilesX));
     Scratch& s = im.scratch.local();
-    if (s.depth.size() < tilePixels) {
-      s.depth.resize(tilePixels);
-      s.prim.resize(tilePixels);
+    if (s.depth.size() < tilePixels + kTilePad) {
+      s.depth.resize(tilePixels + kTilePad);
+      s.prim.resize(tilePixels + kTilePad);
     }
     if (twoLayers && s.depth2.size() < tilePixels) s.depth2.resize(tilePixels);
     s.ranTiles = true;

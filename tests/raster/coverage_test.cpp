@@ -81,6 +81,12 @@ void expectCoverageMatches(P2 a, P2 b, P2 c, int w, int h, int tileSize, const c
                       << c.y << ")";
     }
   EXPECT_EQ(mismatches, 0) << what;
+  // One triangle on a cleared tile: every covered pixel is tested once and written.
+  int expectedCovered = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) expectedCovered += referenceCovers(sa, sb, sc, x + 0.5, y + 0.5);
+  EXPECT_EQ(r.stats().fragmentsTested, static_cast<std::uint64_t>(expectedCovered)) << what;
+  EXPECT_EQ(r.stats().fragmentsWritten, static_cast<std::uint64_t>(expectedCovered)) << what;
 }
 
 TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
@@ -100,6 +106,35 @@ TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
       }
     }
     expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 8 : 32, "random");
+  }
+}
+
+TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {
+  // Triangles under 8 pixels across take the rasterizer's per-pixel (narrow) loop,
+  // four pixels at a time on SSE2: place them across tile edges and the image's
+  // edges, with vertices on the half-pixel lattice a third of the time.
+  std::mt19937 rng(4321);
+  const int W = 37, H = 29;
+  std::uniform_real_distribution<double> corner(-4.0, W + 2.0), cornerY(-4.0, H + 2.0), size(0.2, 8.5);
+  std::uniform_int_distribution<int> half(0, 17);
+  for (int i = 0; i < 600; ++i) {
+    const P2 o{corner(rng), cornerY(rng)};
+    P2 v[3];
+    for (auto& p : v) p = i % 3 == 0 ? P2{std::floor(o.x) + half(rng) * 0.5, std::floor(o.y) + half(rng) * 0.5}
+                                      : P2{o.x + size(rng), o.y + size(rng)};
+    const int tile = i % 3 == 0 ? 4 : i % 3 == 1 ? 8 : 16;
+    expectCoverageMatches(v[0], v[1], v[2], W, H, tile, "small");
+    // Drawn twice: the copy at equal depth is tested on every covered pixel and
+    // wins none (the depth test is strict), so tested = 2 covered, written = covered.
+    Fixture f = singleTriangle(W, H, v[0], v[1], v[2]);
+    f.tris.push_back(f.tris[0]);
+    TileRasterizer r;
+    CaptureResolver cap(W, H);
+    r.draw(f.view, f.positions, f.tris, RasterConfig{tile, CullMode::None, false}, cap);
+    std::uint64_t covered = 0;
+    for (auto p : cap.prim) covered += p != kNoPrim;
+    EXPECT_EQ(r.stats().fragmentsTested, 2 * covered) << "small, drawn twice, #" << i;
+    EXPECT_EQ(r.stats().fragmentsWritten, covered) << "small, drawn twice, #" << i;
   }
 }
 
