@@ -51,11 +51,13 @@ struct ClipPlanes {
       default: return 0.0;
     }
   }
+  /// The planes c is outside of: the bits whose dist() is negative. Written out
+  /// plane by plane (the same expressions as dist), branch-free, for the vertex loop.
   [[nodiscard]] unsigned outcode(const glm::dvec4& c) const {
-    unsigned code = 0;
-    for (unsigned bit = 1; bit <= kGuardTop; bit <<= 1)
-      if (dist(c, bit) < 0.0) code |= bit;
-    return code;
+    return (c.w + c.x < 0.0 ? kLeft : 0u) | (c.w - c.x < 0.0 ? kRight : 0u) | (c.w + c.y < 0.0 ? kBottom : 0u) |
+           (c.w - c.y < 0.0 ? kTop : 0u) | (c.w - c.z < 0.0 ? kNear : 0u) | (c.z < 0.0 ? kFar : 0u) |
+           (gx * c.w + c.x < 0.0 ? kGuardLeft : 0u) | (gx * c.w - c.x < 0.0 ? kGuardRight : 0u) |
+           (gy * c.w + c.y < 0.0 ? kGuardBottom : 0u) | (gy * c.w - c.y < 0.0 ? kGuardTop : 0u);
   }
 };
 
@@ -65,17 +67,29 @@ struct ScreenVert {
   double d;
 };
 
+/// The nearest integer, ties to even: static_cast<int32_t>(std::nearbyint(v)) in
+/// the default rounding mode, for |v| < 2^31. SSE2's conversion rounds in the
+/// current (default, nearest-even) mode itself; nearbyint was a libm call that
+/// saves and restores the floating-point environment, twice per vertex.
+inline std::int32_t roundToInt32(double v) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_si32(_mm_set_sd(v));
+#else
+  return static_cast<std::int32_t>(std::nearbyint(v));
+#endif
+}
+
 ScreenVert snapVertex(const glm::dvec4& c, const RasterView& view) {
   const double iw = 1.0 / c.w;
   const double sx = (c.x * iw * 0.5 + 0.5) * view.width;
   const double sy = (0.5 - c.y * iw * 0.5) * view.height;
   // Clipped vertices lie inside the guard band (|s| < 2^17 pixels, 2^25 in fixed
-  // point), so the conversion is defined; a non-finite vertex can only come from a
-  // non-finite world, which checkWorldExtent rejects before rasterization.
-  PENUMBRA_CHECK(std::abs(sx) < 1e9 && std::abs(sy) < 1e9, "snapped vertex (", sx, ", ", sy, ") from clip (", c.x, ", ",
+  // point), so the conversion to int32 is defined (checked: below 2^23 pixels); a
+  // non-finite vertex can only come from a non-finite world, which
+  // checkWorldExtent rejects before rasterization.
+  PENUMBRA_CHECK(std::abs(sx) < 8.0e6 && std::abs(sy) < 8.0e6, "snapped vertex (", sx, ", ", sy, ") from clip (", c.x, ", ",
                  c.y, ", ", c.z, ", ", c.w, ")");
-  return {static_cast<std::int32_t>(std::nearbyint(sx * kSub)), static_cast<std::int32_t>(std::nearbyint(sy * kSub)),
-          c.z * iw};
+  return {roundToInt32(sx * kSub), roundToInt32(sy * kSub), c.z * iw};
 }
 
 /// A triangle ready for rasterization: snapped, oriented so its doubled area is
@@ -354,10 +368,15 @@ struct TileRasterizer::Impl {
   // `area` is the pixel rectangle drawn into: the image, or the scissor within it.
   static void setupTriangle(const ScreenVert (&v)[3], std::uint32_t prim, const PixelRect& area,
                             const RasterConfig& cfg, ChunkOut& out) {
-    std::int32_t X[3] = {v[0].X, v[1].X, v[2].X}, Y[3] = {v[0].Y, v[1].Y, v[2].Y};
-    double d[3] = {v[0].d, v[1].d, v[2].d};
-    const std::int64_t area2 = static_cast<std::int64_t>(X[1] - X[0]) * (Y[2] - Y[0]) -
-                               static_cast<std::int64_t>(Y[1] - Y[0]) * (X[2] - X[0]);
+    // Scalars rather than small arrays, written once into the output element: built
+    // on the stack and copied out, the triangle's fields were stored as 4- and 8-byte
+    // pieces and read back as 16-byte moves, and the failed store-to-load forwarding
+    // of those reads was a third of this function's time.
+    const std::int32_t X0 = v[0].X, Y0 = v[0].Y;
+    std::int32_t X1 = v[1].X, Y1 = v[1].Y, X2 = v[2].X, Y2 = v[2].Y;
+    double d0 = v[0].d, d1 = v[1].d, d2 = v[2].d;
+    const std::int64_t area2 = static_cast<std::int64_t>(X1 - X0) * (Y2 - Y0) -
+                               static_cast<std::int64_t>(Y1 - Y0) * (X2 - X0);
     if (area2 == 0) {
       ++out.stats.degenerate;
       return;
@@ -369,16 +388,12 @@ struct TileRasterizer::Impl {
       return;
     }
     if (area2 < 0) {
-      std::swap(X[1], X[2]);
-      std::swap(Y[1], Y[2]);
-      std::swap(d[1], d[2]);
+      std::swap(X1, X2);
+      std::swap(Y1, Y2);
+      std::swap(d1, d2);
     }
-    SetupTri t;
-    std::copy(X, X + 3, t.X);
-    std::copy(Y, Y + 3, t.Y);
-    t.prim = prim;
-    const std::int64_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
-    const std::int64_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
+    const std::int64_t minX = std::min({X0, X1, X2}), maxX = std::max({X0, X1, X2});
+    const std::int64_t minY = std::min({Y0, Y1, Y2}), maxY = std::max({Y0, Y1, Y2});
     std::int64_t px0, px1, py0, py1;
     if (cfg.conservative) {
       // Pixels whose closed square meets the closed bounding box.
@@ -401,31 +416,38 @@ struct TileRasterizer::Impl {
       ++out.stats.culledNoPixel;
       return;
     }
+    SetupTri& t = out.tris.emplace_back();
+    t.X[0] = X0;
+    t.X[1] = X1;
+    t.X[2] = X2;
+    t.Y[0] = Y0;
+    t.Y[1] = Y1;
+    t.Y[2] = Y2;
+    t.prim = prim;
     t.minPx = static_cast<std::int16_t>(px0);
     t.maxPx = static_cast<std::int16_t>(px1);
     t.minPy = static_cast<std::int16_t>(py0);
     t.maxPy = static_cast<std::int16_t>(py1);
-    t.topLeft = 0;
-    for (int k = 0; k < 3; ++k) {
-      const int b = (k + 1) % 3;
-      const std::int64_t dy = static_cast<std::int64_t>(Y[b]) - Y[k], dx = static_cast<std::int64_t>(X[b]) - X[k];
-      if ((dy == 0 && dx > 0) || dy < 0) t.topLeft |= 1u << k;
-    }
+    // Bit k: edge k (vertex k -> k+1) is a top or left edge.
+    const auto topOrLeft = [](std::int32_t xa, std::int32_t ya, std::int32_t xb, std::int32_t yb) {
+      const std::int64_t dy = static_cast<std::int64_t>(yb) - ya, dx = static_cast<std::int64_t>(xb) - xa;
+      return (dy == 0 && dx > 0) || dy < 0 ? 1u : 0u;
+    };
+    t.topLeft = topOrLeft(X0, Y0, X1, Y1) | topOrLeft(X1, Y1, X2, Y2) << 1 | topOrLeft(X2, Y2, X0, Y0) << 2;
 
     // Depth plane d(x, y) = d0 + dzdx (x - x0) + dzdy (y - y0) through the snapped vertices.
-    const double x0 = X[0] / double(kSub), y0 = Y[0] / double(kSub);
-    const double x1 = X[1] / double(kSub) - x0, y1 = Y[1] / double(kSub) - y0;
-    const double x2 = X[2] / double(kSub) - x0, y2 = Y[2] / double(kSub) - y0;
+    const double x0 = X0 / double(kSub), y0 = Y0 / double(kSub);
+    const double x1 = X1 / double(kSub) - x0, y1 = Y1 / double(kSub) - y0;
+    const double x2 = X2 / double(kSub) - x0, y2 = Y2 / double(kSub) - y0;
     const double den = x1 * y2 - y1 * x2;
-    const double e1 = d[1] - d[0], e2 = d[2] - d[0];
-    t.d0 = static_cast<float>(d[0]);
+    const double e1 = d1 - d0, e2 = d2 - d0;
+    t.d0 = static_cast<float>(d0);
     t.x0 = static_cast<float>(x0);
     t.y0 = static_cast<float>(y0);
     t.dzdx = static_cast<float>((e1 * y2 - e2 * y1) / den);
     t.dzdy = static_cast<float>((e2 * x1 - e1 * x2) / den);
-    t.dmin = static_cast<float>(std::min({d[0], d[1], d[2]}));
-    t.dmax = static_cast<float>(std::max({d[0], d[1], d[2]}));
-    out.tris.push_back(t);
+    t.dmin = static_cast<float>(std::min({d0, d1, d2}));
+    t.dmax = static_cast<float>(std::max({d0, d1, d2}));
   }
 
   // Sutherland-Hodgman against every plane in `planes`. Intersections are always
@@ -550,9 +572,17 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   st.tilesY = tilesY;
   st.tileWidth = TW;
   st.tileHeight = TH;
+  // Pixel to tile index by multiplication: floor(n / d) = (n * ceil(2^32 / d)) >> 32
+  // exactly for 0 <= n < 2^16 and d < 2^16 (the error n (m d - 2^32) / (d 2^32) is
+  // below 2^-16 < 1/d); pixel coordinates are below 16384 and tiles at most 256.
+  // (Four integer divisions per triangle, in each of the two binning passes, were
+  // half of the binning time.) minPx, minPy >= 0: they are clamped to the area.
+  const std::uint64_t invTW = ((std::uint64_t(1) << 32) + TW - 1) / TW, invTH = ((std::uint64_t(1) << 32) + TH - 1) / TH;
+  const auto tileX = [invTW](std::int16_t px) { return static_cast<int>((static_cast<std::uint64_t>(px) * invTW) >> 32); };
+  const auto tileY = [invTH](std::int16_t py) { return static_cast<int>((static_cast<std::uint64_t>(py) * invTH) >> 32); };
   im.bins.build(numTiles, numChunks, [&](std::size_t c, auto&& sink) {
     for (const SetupTri& t : im.chunks[c].tris) {
-      const int tx0 = t.minPx / TW, tx1 = t.maxPx / TW, ty0 = t.minPy / TH, ty1 = t.maxPy / TH;
+      const int tx0 = tileX(t.minPx), tx1 = tileX(t.maxPx), ty0 = tileY(t.minPy), ty1 = tileY(t.maxPy);
       for (int ty = ty0; ty <= ty1; ++ty)
         for (int tx = tx0; tx <= tx1; ++tx) sink(static_cast<std::size_t>(ty) * tilesX + tx, &t);
     }
@@ -604,12 +634,26 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     if (twoLayers) {
       depth2 = s.depth2.data();
       std::fill_n(depth2, static_cast<std::size_t>(w) * h, 0.0f);
-      for (const SetupTri* t : im.bins.bin(tile))
-        rasterizeInTile<true>(*t, conservative, x0, y0, x1, y1, w, depth, prim, depth2, fc);
-    } else {
-      for (const SetupTri* t : im.bins.bin(tile))
-        rasterizeInTile<false>(*t, conservative, x0, y0, x1, y1, w, depth, prim, nullptr, fc);
     }
+    // The set-up triangles a tile lists are scattered over every chunk's output
+    // (several MB for a dense mesh), and the first load of each missed the cache:
+    // fetch a few entries ahead.
+    const std::span<const SetupTri* const> bin = im.bins.bin(tile);
+    const auto drawBin = [&]<bool kTwo>() {
+      constexpr std::size_t kAhead = 8;
+      for (std::size_t i = 0; i < bin.size(); ++i) {
+        if (i + kAhead < bin.size()) {
+          const char* ahead = reinterpret_cast<const char*>(bin[i + kAhead]);
+          __builtin_prefetch(ahead);
+          __builtin_prefetch(ahead + sizeof(SetupTri) - 1);
+        }
+        rasterizeInTile<kTwo>(*bin[i], conservative, x0, y0, x1, y1, w, depth, prim, depth2, fc);
+      }
+    };
+    if (twoLayers)
+      drawBin.template operator()<true>();
+    else
+      drawBin.template operator()<false>();
     const double msRaster = tileWatch.ms();
     if (!cfg.scissor) {
       resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim, depth2});
