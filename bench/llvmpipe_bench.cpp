@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "bench_scenes.h"
+#include "machine_state.h"
 
 namespace {
 
@@ -215,6 +216,7 @@ void BM_LlvmpipeLightDepth(benchmark::State& state) {
   state.counters["covered"] = static_cast<double>(covered) / depth.size();
   state.counters["tris/s"] =
       benchmark::Counter(static_cast<double>(s.world.triangles.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["c2c_ns"] = penumbra::bench::lineTransferNs();  // the machine state (machine_state.h)
   state.SetLabel(s.label + " 2048^2 " + c.renderer);
   glDeleteProgram(prog);
 }
@@ -333,6 +335,7 @@ void BM_LlvmpipePcfFrame(benchmark::State& state) {
   }
   state.counters["covered"] = static_cast<double>(covered) / (static_cast<double>(cw) * ch);
   state.counters["shadowed"] = covered ? static_cast<double>(shadowed) / static_cast<double>(covered) : 0.0;
+  state.counters["c2c_ns"] = penumbra::bench::lineTransferNs();
   state.SetLabel(s.label + " PCF 5x5 frame " + std::to_string(cw) + "x" + std::to_string(ch) + ", 2048^2 " + c.renderer);
   glDeleteFramebuffers(1, &camFbo);
   glDeleteRenderbuffers(2, rb);

@@ -26,6 +26,7 @@
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/scenes/scene.h"
 #include "bench_scenes.h"
+#include "machine_state.h"
 
 namespace penumbra {
 namespace {
@@ -59,6 +60,7 @@ void BM_LightDepth(benchmark::State& state) {
   std::size_t covered = 0;
   for (float d : map.lsDepth) covered += d < std::numeric_limits<float>::infinity();
   state.counters["covered"] = static_cast<double>(covered) / map.lsDepth.size();
+  state.counters["c2c_ns"] = bench::lineTransferNs();  // the machine state (machine_state.h)
   state.SetLabel(L.label + " 2048^2");
 }
 
@@ -95,6 +97,7 @@ void BM_ViewSamples(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
   setCounters(state, r.stats(), L.camera.width, L.camera.height);
+  state.counters["c2c_ns"] = bench::lineTransferNs();
   state.SetLabel(L.label + " 1280x720");
 }
 

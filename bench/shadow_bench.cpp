@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "bench_scenes.h"
+#include "machine_state.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/render/frame_renderer.h"
@@ -252,6 +253,7 @@ void BM_BunnyFrame(benchmark::State& state) {
     shadowed += f->lights[0].visibility[p] < 0.5f;
   }
   state.counters["shadowed"] = covered ? static_cast<double>(shadowed) / static_cast<double>(covered) : 0.0;
+  state.counters["c2c_ns"] = bench::lineTransferNs();  // the machine state (machine_state.h)
   state.SetLabel(std::string("mobile_bunny frame ") + c.label);
 }
 BENCHMARK(BM_BunnyFrame)->ArgName("case")->DenseRange(0, 1)->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -5,12 +5,15 @@
 #include <cmath>
 #include <cstring>
 
-#if defined(__SSE2__)
+#if defined(__x86_64__)
+#include <immintrin.h>
+#elif defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
+#include "penumbra/core/simd.h"
 #include "penumbra/core/timer.h"
 
 namespace penumbra {
@@ -145,37 +148,92 @@ inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1,
   return false;
 }
 
-/// d2row (two layers only) is indexed like drow.
+#if defined(__x86_64__)
+#define PENUMBRA_AVX2 __attribute__((target("avx2")))
+/// depthSpan's one-layer loop eight pixels at a time, for spans of at least 8
+/// pixels on the AVX2 path. The same IEEE operations per lane as the SSE2 and the
+/// scalar loops (no FMA: the target is avx2, not fma), so the same bits; returns
+/// the span's nearest-layer writes.
+PENUMBRA_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
+                                          std::uint32_t* prow) {
+  const __m256 vRow = _mm256_set1_ps(rowD), vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0);
+  const __m256 vHalf = _mm256_set1_ps(0.5f), vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
+  const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i wins = _mm256_setzero_si256();
+  int x = lo;
+  for (; x + 7 <= hi; x += 8) {
+    const __m256 fx = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(x), lane));
+    __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(fx, vHalf), vX0)));
+    d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
+    float* dp = drow + (x - base);
+    std::uint32_t* pp = prow + (x - base);
+    const __m256 old = _mm256_loadu_ps(dp);
+    const __m256 win = _mm256_cmp_ps(d, old, _CMP_GT_OQ);
+    wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
+    _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
+    const __m256 oldP = _mm256_loadu_ps(reinterpret_cast<const float*>(pp));
+    _mm256_storeu_ps(reinterpret_cast<float*>(pp), _mm256_blendv_ps(oldP, vPrim, win));
+  }
+  alignas(32) std::uint32_t laneWins[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(laneWins), wins);
+  std::uint64_t written = 0;
+  for (std::uint32_t w : laneWins) written += w;
+  for (; x <= hi; ++x) {
+    float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
+    d = std::min(std::max(d, t.dmin), t.dmax);
+    written += depthTest<false>(d, t.prim, drow[x - base], prow[x - base], nullptr);
+  }
+  return written;
+}
+#endif
+
+/// The depth test of pixels [lo, hi] of one row (see the contract above). d2row
+/// (two layers only) is indexed like drow. `simd` picks the loop (core/simd.h);
+/// every loop computes each pixel's d as the scalar one does, clamping with
+/// max(dmin, d) then min(dmax, .) operand for operand as std::max(d, dmin) and
+/// std::min(., dmax) do (signed zeros and NaN included), so every path and every
+/// split of a span between vector body and scalar tail gives the same bits.
 template <bool kTwoLayers>
 inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow, std::uint32_t* prow,
-                      float* d2row, FragmentCounts& fc) {
+                      float* d2row, SimdPath simd, FragmentCounts& fc) {
   int x = lo;
   fc.tested += static_cast<std::uint64_t>(hi - lo + 1);
+#if defined(__x86_64__)
+  if constexpr (!kTwoLayers) {
+    if (simd == SimdPath::Avx2 && hi - lo >= 7) {
+      fc.written += depthSpanAvx2(t, rowD, lo, hi, base, drow, prow);
+      return;
+    }
+  }
+#endif
 #if defined(__SSE2__)
   if constexpr (!kTwoLayers) {
-  const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
-  const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
-  const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
-  const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
-  // Writes counted per lane (a winning lane's mask is -1) and summed once per span:
-  // baseline x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.
-  __m128i wins = _mm_setzero_si128();
-  for (; x + 3 <= hi; x += 4) {
-    const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
-    __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
-    d = _mm_min_ps(_mm_max_ps(d, vMin), vMax);
-    const __m128 old = _mm_loadu_ps(drow + (x - base));
-    const __m128 win = _mm_cmpgt_ps(d, old);
-    wins = _mm_sub_epi32(wins, _mm_castps_si128(win));
-    _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
-    const __m128i m = _mm_castps_si128(win);
-    const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + (x - base)),
-                     _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
-  }
-  alignas(16) std::uint32_t laneWins[4];
-  _mm_store_si128(reinterpret_cast<__m128i*>(laneWins), wins);
-  fc.written += static_cast<std::uint64_t>(laneWins[0]) + laneWins[1] + laneWins[2] + laneWins[3];
+    if (simd != SimdPath::Scalar) {
+      const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
+      const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
+      const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
+      const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
+      // Writes counted per lane (a winning lane's mask is -1) and summed once per span:
+      // baseline x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.
+      __m128i wins = _mm_setzero_si128();
+      for (; x + 3 <= hi; x += 4) {
+        const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
+        __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
+        d = _mm_min_ps(vMax, _mm_max_ps(vMin, d));
+        const __m128 old = _mm_loadu_ps(drow + (x - base));
+        const __m128 win = _mm_cmpgt_ps(d, old);
+        wins = _mm_sub_epi32(wins, _mm_castps_si128(win));
+        _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
+        const __m128i m = _mm_castps_si128(win);
+        const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + (x - base)),
+                         _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
+      }
+      alignas(16) std::uint32_t laneWins[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(laneWins), wins);
+      fc.written += static_cast<std::uint64_t>(laneWins[0]) + laneWins[1] + laneWins[2] + laneWins[3];
+    }
   }
 #endif
   for (; x <= hi; ++x) {
@@ -271,7 +329,7 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 /// method covers precisely the pixels a per-pixel edge test would.
 template <bool kTwoLayers>
 inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
-                            float* depth, std::uint32_t* prim, float* depth2, FragmentCounts& fc) {
+                            float* depth, std::uint32_t* prim, float* depth2, SimdPath simd, FragmentCounts& fc) {
   const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
   const int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
   if (xs > xe || ys > ye) return;
@@ -295,7 +353,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     // cheaper than finding span ends by division. Same coverage, same depth.
 #if defined(__SSE2__)
     if constexpr (!kTwoLayers) {
-      if (narrowFitsInt32(row, stepX, stepY, ye - ys)) {
+      if (simd != SimdPath::Scalar && narrowFitsInt32(row, stepX, stepY, ye - ys)) {
         narrowSse2(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
         return;
       }
@@ -345,7 +403,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
       depthSpan<kTwoLayers>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off, prim + off,
-                            kTwoLayers ? depth2 + off : nullptr, fc);
+                            kTwoLayers ? depth2 + off : nullptr, simd, fc);
     }
     row[0] += stepY[0];
     row[1] += stepY[1];
@@ -604,6 +662,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     s.ranTiles = false;
   });
   const bool conservative = cfg.conservative, twoLayers = cfg.secondDepth;
+  const SimdPath simd = selectSimdPath();  // the span loops' instruction set; the bits do not depend on it
   // The tiles meeting `area` (all of them without a scissor), on the image's grid.
   const int atx0 = area.x0 / TW, aty0 = area.y0 / TH;
   const int atx1 = area.empty() ? atx0 : (area.x1 + TW - 1) / TW, aty1 = area.empty() ? aty0 : (area.y1 + TH - 1) / TH;
@@ -647,7 +706,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
           __builtin_prefetch(ahead);
           __builtin_prefetch(ahead + sizeof(SetupTri) - 1);
         }
-        rasterizeInTile<kTwo>(*bin[i], conservative, x0, y0, x1, y1, w, depth, prim, depth2, fc);
+        rasterizeInTile<kTwo>(*bin[i], conservative, x0, y0, x1, y1, w, depth, prim, depth2, simd, fc);
       }
     };
     if (twoLayers)

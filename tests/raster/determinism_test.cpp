@@ -113,6 +113,46 @@ TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts)
     }
 }
 
+TEST(Determinism, EverySimdPathGivesTheSameDepthPrimitivesAndCounters) {
+  // The rasterizer's span loops run scalar, four pixels at a time (SSE2) or eight
+  // (AVX2, spans of 8 pixels or more), and narrow triangles' loop runs scalar or
+  // on SSE2 (core/simd.h). Every path must give the same depth bits, primitive
+  // ids and fragment counts: the light view (mostly small bunny triangles, many
+  // narrow) and the camera view (larger triangles, long spans), at a tile of 4
+  // (every triangle narrow within a tile) and of 128.
+  PENUMBRA_REQUIRE_MESHES();
+  const Scene scene = loadScene(test::builtinScene("bunny"));
+  WorldGeometry world;
+  buildWorldGeometry(scene.atFrame(0), world);
+  RasterView light = makeLightView(scene.lights[0], world);
+  light.width = light.height = 1024;
+  const RasterView camera = makeCameraView(scene.camera, world);
+  for (const RasterView* view : std::array<const RasterView*, 2>{&light, &camera})
+    for (int tile : {4, 128}) {
+      std::optional<std::array<std::uint64_t, 3>> first;
+      for (const char* path : test::supportedSimdPaths()) {
+        const std::array<std::uint64_t, 3> got = test::withSimd(path, [&] {
+          TileRasterizer r;
+          test::CaptureResolver cap(view->width, view->height);
+          r.draw(*view, world.wsPositions, world.triangles, RasterConfig{tile, CullMode::None, false}, cap);
+          return std::array<std::uint64_t, 3>{
+              fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4)),
+              r.stats().fragmentsTested, r.stats().fragmentsWritten};
+        });
+        const std::string at = std::string(view == &light ? "light" : "camera") + " view, tile " +
+                               std::to_string(tile) + ", PENUMBRA_SIMD=" + path;
+        EXPECT_GT(got[1], got[2]) << "some fragments must lose the depth test, " << at;
+        if (!first) {
+          first = got;
+          continue;
+        }
+        EXPECT_EQ(got[0], (*first)[0]) << "depth or primitive ids differ from the scalar path, " << at;
+        EXPECT_EQ(got[1], (*first)[1]) << "fragments tested differ, " << at;
+        EXPECT_EQ(got[2], (*first)[2]) << "fragments written differ, " << at;
+      }
+    }
+}
+
 TEST(Determinism, RepeatedFramesReuseBuffersAndGiveTheSameResult) {
   PENUMBRA_REQUIRE_MESHES();
   const Scene scene = loadScene(test::builtinScene("dynamic"));

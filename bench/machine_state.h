@@ -1,0 +1,86 @@
+// A probe of the machine's state for the two-thread benchmarks: the one-way time
+// for a cache line to move between two cores.
+//
+// Why: the benchmark VMs have two vCPUs whose placement on the host changes from
+// minute to minute. When they share a cache the line moves in about 50-80 ns; when
+// they do not it takes 170-220 ns, and every stage that hands data from one
+// thread to the other slows down: on 2026-12-23 llvmpipe's 2048^2 light pass of
+// the bunny took 11.0-11.4 ms in the first state and 17.3-17.6 ms in the second,
+// minutes apart, with nothing else running. A ratio between two renderers is only
+// meaningful when both were measured in the same state, so the benchmarks that
+// compare them report this probe (counter `c2c_ns`) next to their times.
+//
+// The probe pins two threads to the first two CPUs the process may run on and
+// passes a counter between them through one cache line. It is a measurement of
+// the machine, not a kernel: it uses its own two threads on purpose, outside the
+// library's parallel facility. Linux only; NaN when fewer than two CPUs are
+// available.
+#pragma once
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+namespace penumbra::bench {
+
+namespace detail {
+inline bool pinToCpu(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  return pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0;
+}
+}  // namespace detail
+
+/// Median over 3 runs of the one-way cache-line transfer time between two pinned
+/// threads, in ns (20,000 round trips per run, about 5-15 ms in all).
+inline double lineTransferNs() {
+  cpu_set_t allowed;
+  if (sched_getaffinity(0, sizeof(allowed), &allowed) != 0) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE && cpus.size() < 2; ++c)
+    if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+  if (cpus.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  constexpr int kTrips = 20000;
+  std::vector<double> runs;
+  for (int run = 0; run < 3; ++run) {
+    alignas(64) std::atomic<int> flag{0};
+    std::atomic<bool> ready{false};
+    std::thread partner([&] {
+      detail::pinToCpu(cpus[1]);
+      ready.store(true, std::memory_order_release);
+      for (int i = 0; i < kTrips; ++i) {
+        while (flag.load(std::memory_order_acquire) != 2 * i + 1) {
+        }
+        flag.store(2 * i + 2, std::memory_order_release);
+      }
+    });
+    // The caller is pinned only for the probe; its previous affinity is restored.
+    cpu_set_t before;
+    pthread_getaffinity_np(pthread_self(), sizeof(before), &before);
+    detail::pinToCpu(cpus[0]);
+    while (!ready.load(std::memory_order_acquire)) {
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < kTrips; ++i) {
+      flag.store(2 * i + 1, std::memory_order_release);
+      while (flag.load(std::memory_order_acquire) != 2 * i + 2) {
+      }
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    partner.join();
+    pthread_setaffinity_np(pthread_self(), sizeof(before), &before);
+    runs.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / (2.0 * kTrips));
+  }
+  std::sort(runs.begin(), runs.end());
+  return runs[1];
+}
+
+}  // namespace penumbra::bench
