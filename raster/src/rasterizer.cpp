@@ -26,7 +26,7 @@ constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
 constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
-constexpr std::size_t kTilePad = 4;            // tile buffer elements past w * h that narrowSse2 may touch
+constexpr std::size_t kTilePad = 8;            // tile buffer elements past w * h that masked vector lanes may touch
 
 // Clip-plane bits. The first six are the view volume; the last four the guard band.
 enum : unsigned {
@@ -153,23 +153,29 @@ inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1,
 /// depthSpan's one-layer loop eight pixels at a time, for spans of at least 8
 /// pixels on the AVX2 path. The same IEEE operations per lane as the SSE2 and the
 /// scalar loops (no FMA: the target is avx2, not fma), so the same bits; returns
-/// the span's nearest-layer writes.
+/// the span's nearest-layer writes. The last group's lanes past hi are masked out:
+/// their loads and stores reach up to 7 elements past the span (the rest of the
+/// row, the next row, or the tile buffers' padding, kTilePad) and store back what
+/// they loaded. (A scalar tail cost more than the vector body on the dragon's
+/// short spans.)
 PENUMBRA_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
                                           std::uint32_t* prow) {
   const __m256 vRow = _mm256_set1_ps(rowD), vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0);
   const __m256 vHalf = _mm256_set1_ps(0.5f), vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
   const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i vEnd = _mm256_set1_epi32(hi + 1);
   __m256i wins = _mm256_setzero_si256();
-  int x = lo;
-  for (; x + 7 <= hi; x += 8) {
-    const __m256 fx = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(x), lane));
+  for (int x = lo; x <= hi; x += 8) {
+    const __m256i xi = _mm256_add_epi32(_mm256_set1_epi32(x), lane);
+    const __m256 fx = _mm256_cvtepi32_ps(xi);
     __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(fx, vHalf), vX0)));
     d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
     float* dp = drow + (x - base);
     std::uint32_t* pp = prow + (x - base);
     const __m256 old = _mm256_loadu_ps(dp);
-    const __m256 win = _mm256_cmp_ps(d, old, _CMP_GT_OQ);
+    const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ),
+                                     _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)));
     wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
     _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
     const __m256 oldP = _mm256_loadu_ps(reinterpret_cast<const float*>(pp));
@@ -179,11 +185,6 @@ PENUMBRA_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo,
   _mm256_store_si256(reinterpret_cast<__m256i*>(laneWins), wins);
   std::uint64_t written = 0;
   for (std::uint32_t w : laneWins) written += w;
-  for (; x <= hi; ++x) {
-    float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
-    d = std::min(std::max(d, t.dmin), t.dmax);
-    written += depthTest<false>(d, t.prim, drow[x - base], prow[x - base], nullptr);
-  }
   return written;
 }
 #endif
@@ -216,13 +217,16 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
       const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
       // Writes counted per lane (a winning lane's mask is -1) and summed once per span:
       // baseline x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.
+      // The last group's lanes past hi are masked out, as in depthSpanAvx2.
+      const __m128i vEnd = _mm_set1_epi32(hi + 1);
       __m128i wins = _mm_setzero_si128();
-      for (; x + 3 <= hi; x += 4) {
-        const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), lane));
+      for (; x <= hi; x += 4) {
+        const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
+        const __m128 fx = _mm_cvtepi32_ps(xi);
         __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
         d = _mm_min_ps(vMax, _mm_max_ps(vMin, d));
         const __m128 old = _mm_loadu_ps(drow + (x - base));
-        const __m128 win = _mm_cmpgt_ps(d, old);
+        const __m128 win = _mm_and_ps(_mm_cmpgt_ps(d, old), _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)));
         wins = _mm_sub_epi32(wins, _mm_castps_si128(win));
         _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
         const __m128i m = _mm_castps_si128(win);
@@ -233,6 +237,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
       alignas(16) std::uint32_t laneWins[4];
       _mm_store_si128(reinterpret_cast<__m128i*>(laneWins), wins);
       fc.written += static_cast<std::uint64_t>(laneWins[0]) + laneWins[1] + laneWins[2] + laneWins[3];
+      return;
     }
   }
 #endif
