@@ -2,11 +2,12 @@
 // for a cache line to move between two cores.
 //
 // Why: the benchmark VMs have two vCPUs whose placement on the host changes from
-// minute to minute. When they share a cache the line moves in about 50-80 ns; when
-// they do not it takes 170-220 ns, and every stage that hands data from one
-// thread to the other slows down: on 2026-12-23 llvmpipe's 2048^2 light pass of
-// the bunny took 11.0-11.4 ms in the first state and 17.3-17.6 ms in the second,
-// minutes apart, with nothing else running. A ratio between two renderers is only
+// minute to minute. Three states were seen on 2026-12-23 (bench/README.md): a line
+// moves in about 35 ns (read as two hardware threads of one core: two-thread
+// speed-ups drop), in 50-80 ns (two cores sharing a cache), or in 150-220 ns, and
+// then every stage that hands data from one thread to the other slows down:
+// llvmpipe's 2048^2 light pass of the bunny took 11.0-11.4 ms at 50-80 ns and
+// 17.3-17.6 ms at 150-220 ns, minutes apart, with nothing else running. A ratio between two renderers is only
 // meaningful when both were measured in the same state, so the benchmarks that
 // compare them report this probe (counter `c2c_ns`) next to their times.
 //

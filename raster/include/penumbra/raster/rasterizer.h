@@ -36,6 +36,12 @@
 //  * Determinism: outputs are bit-identical for any thread count and tile size:
 //    clipping/setup are per-triangle pure functions, bin order is submission order,
 //    and each tile is written by exactly one task.
+//  * SIMD: the depth loops run scalar, four pixels at a time (SSE2; also triangles
+//    under 8 pixels across, whose every candidate pixel is edge-tested in int32
+//    when the edge values fit) or eight (AVX2, spans of 8 pixels or more), as
+//    core/simd.h selects (PENUMBRA_SIMD). Every path does the same integer edge
+//    tests and the same IEEE single-precision operations per pixel, so depth,
+//    primitive ids and fragment counts are bit-identical across paths.
 //
 // Memory: every buffer is owned by the TileRasterizer and reused across draws, so
 // drawing the same scene every frame does not allocate after the first frame.
