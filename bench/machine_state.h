@@ -41,43 +41,53 @@ inline bool pinToCpu(int cpu) {
 }  // namespace detail
 
 /// Median over 3 runs of the one-way cache-line transfer time between two pinned
-/// threads, in ns (20,000 round trips per run, about 5-15 ms in all).
+/// threads, in ns (20,000 round trips per run: about 10-30 ms in all). NaN when the
+/// calling thread's CPU mask has fewer than two CPUs, a thread cannot be pinned, or
+/// a run takes longer than 2 s (the two threads time-sliced on one CPU).
 inline double lineTransferNs() {
-  cpu_set_t allowed;
-  if (sched_getaffinity(0, sizeof(allowed), &allowed) != 0) return std::numeric_limits<double>::quiet_NaN();
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  cpu_set_t before;  // the calling thread's mask, restored at the end
+  if (pthread_getaffinity_np(pthread_self(), sizeof(before), &before) != 0) return kNaN;
   std::vector<int> cpus;
   for (int c = 0; c < CPU_SETSIZE && cpus.size() < 2; ++c)
-    if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
-  if (cpus.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+    if (CPU_ISSET(c, &before)) cpus.push_back(c);
+  if (cpus.size() < 2) return kNaN;
   constexpr int kTrips = 20000;
+  const auto deadline = std::chrono::seconds(2);
   std::vector<double> runs;
   for (int run = 0; run < 3; ++run) {
     alignas(64) std::atomic<int> flag{0};
-    std::atomic<bool> ready{false};
+    std::atomic<int> partnerPinned{0};  // 0 pending, 1 pinned, -1 failed
+    std::atomic<bool> abort{false};
+    // The partner starts before the caller pins itself, so it inherits the caller's
+    // original mask and then narrows its own.
     std::thread partner([&] {
-      detail::pinToCpu(cpus[1]);
-      ready.store(true, std::memory_order_release);
-      for (int i = 0; i < kTrips; ++i) {
-        while (flag.load(std::memory_order_acquire) != 2 * i + 1) {
-        }
+      partnerPinned.store(detail::pinToCpu(cpus[1]) ? 1 : -1, std::memory_order_release);
+      for (int i = 0; i < kTrips && !abort.load(std::memory_order_relaxed); ++i) {
+        while (flag.load(std::memory_order_acquire) != 2 * i + 1)
+          if (abort.load(std::memory_order_relaxed)) return;
         flag.store(2 * i + 2, std::memory_order_release);
       }
     });
-    // The caller is pinned only for the probe; its previous affinity is restored.
-    cpu_set_t before;
-    pthread_getaffinity_np(pthread_self(), sizeof(before), &before);
-    detail::pinToCpu(cpus[0]);
-    while (!ready.load(std::memory_order_acquire)) {
+    bool ok = detail::pinToCpu(cpus[0]);
+    while (ok && partnerPinned.load(std::memory_order_acquire) == 0) {
     }
+    ok = ok && partnerPinned.load(std::memory_order_acquire) == 1;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < kTrips; ++i) {
+    for (int i = 0; ok && i < kTrips; ++i) {
       flag.store(2 * i + 1, std::memory_order_release);
-      while (flag.load(std::memory_order_acquire) != 2 * i + 2) {
-      }
+      // Checking the clock every 1024 spins keeps the spin itself tight.
+      for (unsigned spins = 1; flag.load(std::memory_order_acquire) != 2 * i + 2; ++spins)
+        if (spins % 1024 == 0 && std::chrono::steady_clock::now() - t0 > deadline) {
+          ok = false;
+          break;
+        }
     }
     const auto t1 = std::chrono::steady_clock::now();
+    abort.store(true, std::memory_order_relaxed);
     partner.join();
     pthread_setaffinity_np(pthread_self(), sizeof(before), &before);
+    if (!ok) return kNaN;
     runs.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / (2.0 * kTrips));
   }
   std::sort(runs.begin(), runs.end());

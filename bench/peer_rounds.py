@@ -2,12 +2,12 @@
 """Alternating rounds of llvmpipe's and Penumbra's 2048^2 light pass (2 threads),
 each timing tagged with the machine state it ran in.
 
-The benchmark VMs switch between two states (bench/machine_state.h): with the two
-vCPUs sharing a cache a line moves between them in about 50-80 ns, otherwise in
-170-220 ns, and two-thread times differ by up to 1.6x between the states. This
-script alternates the two renderers in short runs, so that most rounds see both in
-one state, and prints each round's ratio with both runs' c2c_ns; compare ratios
-only between rows whose two c2c_ns agree.
+The benchmark VMs move between states (bench/machine_state.h, bench/README.md): a
+cache line passes between the two vCPUs in about 35 ns, 50-80 ns or 150-220 ns, and
+two-thread times differ by up to 1.6x between the states. This script alternates
+the two renderers in short runs (medians of 3 repetitions), so that most rounds see
+both in one state, and prints each round's ratio with both runs' c2c_ns; compare
+ratios only between rows whose two c2c_ns agree.
 
     bench/peer_rounds.py [--build build] [--rounds 4] [--tile 128] [--scenes 0,1,2,3]
 

@@ -87,10 +87,10 @@ ScreenVert snapVertex(const glm::dvec4& c, const RasterView& view) {
   const double sx = (c.x * iw * 0.5 + 0.5) * view.width;
   const double sy = (0.5 - c.y * iw * 0.5) * view.height;
   // Clipped vertices lie inside the guard band (|s| < 2^17 pixels, 2^25 in fixed
-  // point), so the conversion to int32 is defined (checked: below 2^23 pixels); a
-  // non-finite vertex can only come from a non-finite world, which
-  // checkWorldExtent rejects before rasterization.
-  PENUMBRA_CHECK(std::abs(sx) < 8.0e6 && std::abs(sy) < 8.0e6, "snapped vertex (", sx, ", ", sy, ") from clip (", c.x, ", ",
+  // point; checked), so the conversion to int32 is defined and so are the set-up's
+  // int32 vertex differences; a non-finite vertex can only come from a non-finite
+  // world, which checkWorldExtent rejects before rasterization.
+  PENUMBRA_CHECK(std::abs(sx) < 131072.0 && std::abs(sy) < 131072.0, "snapped vertex (", sx, ", ", sy, ") from clip (", c.x, ", ",
                  c.y, ", ", c.z, ", ", c.w, ")");
   return {roundToInt32(sx * kSub), roundToInt32(sy * kSub), c.z * iw};
 }
@@ -193,8 +193,8 @@ PENUMBRA_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo,
 /// (two layers only) is indexed like drow. `simd` picks the loop (core/simd.h);
 /// every loop computes each pixel's d as the scalar one does, clamping with
 /// max(dmin, d) then min(dmax, .) operand for operand as std::max(d, dmin) and
-/// std::min(., dmax) do (signed zeros and NaN included), so every path and every
-/// split of a span between vector body and scalar tail gives the same bits.
+/// std::min(., dmax) do (signed zeros and NaN included), so every path gives the
+/// same bits.
 template <bool kTwoLayers>
 inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow, std::uint32_t* prow,
                       float* d2row, SimdPath simd, FragmentCounts& fc) {
@@ -250,8 +250,8 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
 
 #if defined(__SSE2__)
 /// Whether every edge value of a narrow triangle's candidate rectangle, including
-/// the up to 7 columns of a row's last group of four lanes past its end, fits in
-/// int32: E(x, y) = row + stepX (x - xs) + stepY (y - ys) with x - xs <= 7 and
+/// the lanes of a row's last group of four past xe, fits in int32:
+/// E(x, y) = row + stepX (x - xs) + stepY (y - ys) with x - xs <= 7 and
 /// y - ys <= rows + 1 (the row values are stepped once past the last row). True for every triangle a few pixels across (|stepX|, |stepY|
 /// are 256 times the edge's extent in sub-pixels); large triangles clipped to a
 /// thin tile column may fail it and take the int64 loop.

@@ -2,9 +2,12 @@
 // independent double-precision pixel-centre test.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <optional>
 #include <random>
 
+#include "penumbra/core/hash.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/rasterizer.h"
 #include "test_support.h"
@@ -110,9 +113,10 @@ TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
 }
 
 TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {
-  // Triangles under 8 pixels across take the rasterizer's per-pixel (narrow) loop,
-  // four pixels at a time on SSE2: place them across tile edges and the image's
-  // edges, with vertices on the half-pixel lattice a third of the time.
+  // Triangles up to 8.5 pixels across, most of them under 8 and so taking the
+  // rasterizer's per-pixel (narrow) loop, four pixels at a time on SSE2, on every
+  // SIMD path: place them across tile edges and the image's edges, with vertices
+  // on the half-pixel lattice a third of the time.
   std::mt19937 rng(4321);
   const int W = 37, H = 29;
   std::uniform_real_distribution<double> corner(-4.0, W + 2.0), cornerY(-4.0, H + 2.0), size(0.2, 8.5);
@@ -123,7 +127,8 @@ TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {
     for (auto& p : v) p = i % 3 == 0 ? P2{std::floor(o.x) + half(rng) * 0.5, std::floor(o.y) + half(rng) * 0.5}
                                       : P2{o.x + size(rng), o.y + size(rng)};
     const int tile = i % 3 == 0 ? 4 : i % 3 == 1 ? 8 : 16;
-    expectCoverageMatches(v[0], v[1], v[2], W, H, tile, "small");
+    for (const char* path : test::supportedSimdPaths())
+      test::withSimd(path, [&] { expectCoverageMatches(v[0], v[1], v[2], W, H, tile, path); });
     // Drawn twice: the copy at equal depth is tested on every covered pixel and
     // wins none (the depth test is strict), so tested = 2 covered, written = covered.
     Fixture f = singleTriangle(W, H, v[0], v[1], v[2]);
@@ -135,6 +140,61 @@ TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {
     for (auto p : cap.prim) covered += p != kNoPrim;
     EXPECT_EQ(r.stats().fragmentsTested, 2 * covered) << "small, drawn twice, #" << i;
     EXPECT_EQ(r.stats().fragmentsWritten, covered) << "small, drawn twice, #" << i;
+  }
+}
+
+TEST(Coverage, EverySimdPathGivesTheSameBitsOnATriangleSoup) {
+  // The rasterizer's depth loops run scalar, on SSE2 or on AVX2 (core/simd.h); each
+  // must give the scalar loop's depth bits, primitive ids and fragment counts. A
+  // soup of 3000 overlapping triangles from a third of a pixel to 80 pixels across,
+  // with tilted depth planes (independent z per vertex), drawn plain, conservative,
+  // with a scissor and with non-square and partial edge tiles (203 x 157 image).
+  // Needs no mesh (the bunny determinism test covers a real one).
+  const int W = 203, H = 157;
+  const RasterView view = pixelAlignedOrthoView(W, H);
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> cx(-10.0, W + 10.0), cy(-10.0, H + 10.0), logSize(std::log(0.3), std::log(80.0));
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), z(-90.0, -2.0);
+  std::vector<glm::vec3> positions;
+  std::vector<glm::uvec3> tris;
+  for (std::uint32_t i = 0; i < 3000; ++i) {
+    const double x = cx(rng), y = cy(rng), size = std::exp(logSize(rng));
+    for (int k = 0; k < 3; ++k) {
+      const glm::vec3 p = screenToWorld(view, x + size * unit(rng), y + size * unit(rng));
+      positions.push_back({p.x, p.y, static_cast<float>(z(rng))});
+    }
+    tris.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+  }
+  struct Mode {
+    const char* what;
+    RasterConfig cfg;
+  };
+  std::vector<Mode> modes = {{"tile 8", RasterConfig{8, CullMode::None, false}},
+                             {"tile 64", RasterConfig{64, CullMode::None, false}},
+                             {"tile 16x4, conservative", RasterConfig{16, CullMode::None, true}},
+                             {"tile 32, scissor", RasterConfig{32, CullMode::None, false}}};
+  modes[2].cfg.tileHeight = 4;
+  modes[3].cfg.scissor = PixelRect{17, 9, 150, 120};
+  for (const Mode& m : modes) {
+    std::optional<std::array<std::uint64_t, 3>> first;
+    for (const char* path : test::supportedSimdPaths()) {
+      const std::array<std::uint64_t, 3> got = test::withSimd(path, [&] {
+        TileRasterizer r;
+        CaptureResolver cap(W, H);
+        r.draw(view, positions, tris, m.cfg, cap);
+        return std::array<std::uint64_t, 3>{
+            fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4)),
+            r.stats().fragmentsTested, r.stats().fragmentsWritten};
+      });
+      EXPECT_GT(got[1], got[2]) << "the soup must overdraw, " << m.what;
+      if (!first) {
+        first = got;
+        continue;
+      }
+      EXPECT_EQ(got[0], (*first)[0]) << m.what << ": depth or primitive ids differ from the scalar path on " << path;
+      EXPECT_EQ(got[1], (*first)[1]) << m.what << ": fragments tested differ on " << path;
+      EXPECT_EQ(got[2], (*first)[2]) << m.what << ": fragments written differ on " << path;
+    }
   }
 }
 
