@@ -264,9 +264,11 @@ inline bool narrowFitsInt32(const std::int64_t (&row)[3], const std::int64_t (&s
 }
 
 /// The narrow loop of rasterizeInTile (one depth layer) four pixels of a row at a
-/// time, without a branch per pixel: the scalar loop's coverage and depth-test
-/// branches are close to random on dense meshes, and their mispredictions were
-/// most of the cost of a triangle of a few pixels. Same integer edge values (as
+/// time, without a branch per pixel: the scalar loop branches per pixel on
+/// coverage and on the depth test, which on a dense mesh depend on the data, and
+/// dropping those branches took the bunny's raster stage from 4.8 to 3.1 ms (the
+/// VMs expose no branch-miss counter to confirm mispredictions as the cause).
+/// Same integer edge values (as
 /// int32, checked by narrowFitsInt32), same depth expression: _mm_max_ps(vMin, d)
 /// and _mm_min_ps(vMax, ...) are std::max(d, dmin) and std::min(..., dmax) operand
 /// for operand, signed zeros and NaN included, so the bits equal the scalar loop's.
