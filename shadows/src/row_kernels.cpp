@@ -150,8 +150,7 @@ void weightedRowsBase(const float* const* x, const float* w, int taps, float* o,
 void expRowBase(const float* v, int n, float* out) { expRowBody(v, n, out); }
 
 #if defined(__x86_64__)
-#define PENUMBRA_AVX2 __attribute__((target("avx2")))
-PENUMBRA_AVX2 void finiteMinMaxAvx2(const float* d, std::size_t n, float& lo, float& hi) {
+PENUMBRA_TARGET_AVX2 void finiteMinMaxAvx2(const float* d, std::size_t n, float& lo, float& hi) {
   __m256 l = _mm256_set1_ps(kInf), h = _mm256_set1_ps(-kInf);
   const __m256 inf = l, ninf = h, zero = _mm256_setzero_ps();
   std::size_t i = 0;
@@ -168,17 +167,16 @@ PENUMBRA_AVX2 void finiteMinMaxAvx2(const float* d, std::size_t n, float& lo, fl
   for (int j = 0; j < 8; ++j) lo = std::min(lo, ls[j]), hi = std::max(hi, hs[j]);
   finiteMinMaxTail(d, i, n, lo, hi);
 }
-PENUMBRA_AVX2 void normalizeDepthAvx2(const float* d, int n, float lo, float inv, float* out) {
+PENUMBRA_TARGET_AVX2 void normalizeDepthAvx2(const float* d, int n, float lo, float inv, float* out) {
   normalizeDepthBody(d, n, lo, inv, out);
 }
-PENUMBRA_AVX2 void momentRowAvx2(const float* up, const float* z, const float* down, int n, bool deriv, float* out) {
+PENUMBRA_TARGET_AVX2 void momentRowAvx2(const float* up, const float* z, const float* down, int n, bool deriv, float* out) {
   momentRowBody(up, z, down, n, deriv, out);
 }
-PENUMBRA_AVX2 void weightedRowsAvx2(const float* const* x, const float* w, int taps, float* o, std::size_t n) {
+PENUMBRA_TARGET_AVX2 void weightedRowsAvx2(const float* const* x, const float* w, int taps, float* o, std::size_t n) {
   weightedRowsBody(x, w, taps, o, n);
 }
-PENUMBRA_AVX2 void expRowAvx2(const float* v, int n, float* out) { expRowBody(v, n, out); }
-#undef PENUMBRA_AVX2
+PENUMBRA_TARGET_AVX2 void expRowAvx2(const float* v, int n, float* out) { expRowBody(v, n, out); }
 #endif
 
 }  // namespace

@@ -131,8 +131,8 @@ void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1, std::span
 /// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
 /// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
 /// target attribute enables AVX2 only, not FMA, so nothing is fused.
-__attribute__((target("avx2"))) void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
-                                                std::span<std::uint64_t> mask) {
+PENUMBRA_TARGET_AVX2 void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
+                                     std::span<std::uint64_t> mask) {
   const __m256 zero = _mm256_setzero_ps();
   int i = i0;
   for (; i + 7 <= i1; i += 8) {

@@ -9,6 +9,12 @@
 // state), so a caller can compare paths in one process.
 #pragma once
 
+/// Marks a function compiled for AVX2 (not FMA: nothing may be fused) inside a
+/// baseline build; call it only when selectSimdPath() returns SimdPath::Avx2.
+#if defined(__x86_64__) || defined(__i386__)
+#define PENUMBRA_TARGET_AVX2 __attribute__((target("avx2")))
+#endif
+
 namespace penumbra {
 
 enum class SimdPath { Scalar, Sse2, Avx2 };
