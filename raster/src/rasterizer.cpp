@@ -148,8 +148,45 @@ inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1,
   return false;
 }
 
+#if defined(__SSE2__)
+/// A triangle's depth plane and primitive id in four lanes.
+struct PlaneSse2 {
+  __m128 slope, x0, half, dmin, dmax;
+  __m128i prim;
+  explicit PlaneSse2(const SetupTri& t)
+      : slope(_mm_set1_ps(t.dzdx)), x0(_mm_set1_ps(t.x0)), half(_mm_set1_ps(0.5f)), dmin(_mm_set1_ps(t.dmin)),
+        dmax(_mm_set1_ps(t.dmax)), prim(_mm_set1_epi32(static_cast<int>(t.prim))) {}
+};
+
+/// The depth test of four pixels xi of a row whose plane depth is vRow at x0,
+/// for the lanes set in `live`: d as the scalar loop computes it, clamped with
+/// max(dmin, d) then min(dmax, .); where d beats the stored depth, d and the
+/// primitive are stored, and elsewhere what was loaded is stored back. Returns
+/// the winning lanes (-1) as an integer mask.
+inline __m128i depthGroupSse2(const PlaneSse2& p, __m128 vRow, __m128i xi, __m128 live, float* dp,
+                              std::uint32_t* pp) {
+  __m128 d = _mm_add_ps(vRow, _mm_mul_ps(p.slope, _mm_sub_ps(_mm_add_ps(_mm_cvtepi32_ps(xi), p.half), p.x0)));
+  d = _mm_min_ps(p.dmax, _mm_max_ps(p.dmin, d));
+  const __m128 old = _mm_loadu_ps(dp);
+  const __m128 win = _mm_and_ps(_mm_cmpgt_ps(d, old), live);
+  _mm_storeu_ps(dp, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
+  const __m128i m = _mm_castps_si128(win);
+  const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pp));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(pp), _mm_or_si128(_mm_and_si128(m, p.prim), _mm_andnot_si128(m, oldP)));
+  return m;
+}
+
+/// The total of four per-lane counters. (Counts are kept per lane, a counted
+/// lane's mask of -1 subtracted, and summed once per span or triangle: baseline
+/// x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.)
+inline std::uint64_t laneSum(__m128i counts) {
+  alignas(16) std::uint32_t lanes[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), counts);
+  return static_cast<std::uint64_t>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
+}
+#endif
+
 #if defined(__x86_64__)
-#define PENUMBRA_AVX2 __attribute__((target("avx2")))
 /// depthSpan's one-layer loop eight pixels at a time, for spans of at least 8
 /// pixels on the AVX2 path. The same IEEE operations per lane as the SSE2 and the
 /// scalar loops (no FMA: the target is avx2, not fma), so the same bits; returns
@@ -158,7 +195,7 @@ inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1,
 /// row, the next row, or the tile buffers' padding, kTilePad) and store back what
 /// they loaded. (A scalar tail cost more than the vector body on the dragon's
 /// short spans.)
-PENUMBRA_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
+PENUMBRA_TARGET_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
                                           std::uint32_t* prow) {
   const __m256 vRow = _mm256_set1_ps(rowD), vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0);
   const __m256 vHalf = _mm256_set1_ps(0.5f), vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
@@ -211,32 +248,17 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
 #if defined(__SSE2__)
   if constexpr (!kTwoLayers) {
     if (simd != SimdPath::Scalar) {
-      const __m128 vRow = _mm_set1_ps(rowD), vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0);
-      const __m128 vHalf = _mm_set1_ps(0.5f), vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
-      const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim));
-      const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
-      // Writes counted per lane (a winning lane's mask is -1) and summed once per span:
-      // baseline x86-64 has no POPCNT, and __builtin_popcount per group was a libgcc call.
-      // The last group's lanes past hi are masked out, as in depthSpanAvx2.
-      const __m128i vEnd = _mm_set1_epi32(hi + 1);
+      const PlaneSse2 plane(t);
+      const __m128 vRow = _mm_set1_ps(rowD);
+      const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), vEnd = _mm_set1_epi32(hi + 1);
       __m128i wins = _mm_setzero_si128();
+      // The last group's lanes past hi are masked out, as in depthSpanAvx2.
       for (; x <= hi; x += 4) {
         const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
-        const __m128 fx = _mm_cvtepi32_ps(xi);
-        __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
-        d = _mm_min_ps(vMax, _mm_max_ps(vMin, d));
-        const __m128 old = _mm_loadu_ps(drow + (x - base));
-        const __m128 win = _mm_and_ps(_mm_cmpgt_ps(d, old), _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)));
-        wins = _mm_sub_epi32(wins, _mm_castps_si128(win));
-        _mm_storeu_ps(drow + (x - base), _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
-        const __m128i m = _mm_castps_si128(win);
-        const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(prow + (x - base)));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(prow + (x - base)),
-                         _mm_or_si128(_mm_and_si128(m, vPrim), _mm_andnot_si128(m, oldP)));
+        wins = _mm_sub_epi32(wins, depthGroupSse2(plane, vRow, xi, _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)),
+                                                  drow + (x - base), prow + (x - base)));
       }
-      alignas(16) std::uint32_t laneWins[4];
-      _mm_store_si128(reinterpret_cast<__m128i*>(laneWins), wins);
-      fc.written += static_cast<std::uint64_t>(laneWins[0]) + laneWins[1] + laneWins[2] + laneWins[3];
+      fc.written += laneSum(wins);
       return;
     }
   }
@@ -288,11 +310,9 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
     rowE[k] = static_cast<std::int32_t>(row[k]);
     dy[k] = static_cast<std::int32_t>(stepY[k]);
   }
-  const __m128 vSlope = _mm_set1_ps(t.dzdx), vX0 = _mm_set1_ps(t.x0), vHalf = _mm_set1_ps(0.5f);
-  const __m128 vMin = _mm_set1_ps(t.dmin), vMax = _mm_set1_ps(t.dmax);
-  const __m128i vPrim = _mm_set1_epi32(static_cast<int>(t.prim)), vEnd = _mm_set1_epi32(xe + 1);
-  const __m128i allSet = _mm_set1_epi32(-1);
-  __m128i tested = _mm_setzero_si128(), written = _mm_setzero_si128();  // -1 per counted lane, negated
+  const PlaneSse2 plane(t);
+  const __m128i vEnd = _mm_set1_epi32(xe + 1), allSet = _mm_set1_epi32(-1);
+  __m128i tested = _mm_setzero_si128(), written = _mm_setzero_si128();  // per lane, see laneSum
   for (int y = ys; y <= ye; ++y) {
     const __m128 vRow = _mm_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
     const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
@@ -303,30 +323,17 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
       const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
       const __m128i cover = _mm_and_si128(_mm_cmpgt_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), allSet),
                                           _mm_cmpgt_epi32(vEnd, xi));
-      const __m128 fx = _mm_cvtepi32_ps(xi);
-      __m128 d = _mm_add_ps(vRow, _mm_mul_ps(vSlope, _mm_sub_ps(_mm_add_ps(fx, vHalf), vX0)));
-      d = _mm_min_ps(vMax, _mm_max_ps(vMin, d));
-      float* dp = depth + off + (x - x0);
-      std::uint32_t* pp = prim + off + (x - x0);
-      const __m128 old = _mm_loadu_ps(dp);
-      const __m128 win = _mm_and_ps(_mm_castsi128_ps(cover), _mm_cmpgt_ps(d, old));
-      _mm_storeu_ps(dp, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
-      const __m128i winI = _mm_castps_si128(win);
-      const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pp));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(pp), _mm_or_si128(_mm_and_si128(winI, vPrim), _mm_andnot_si128(winI, oldP)));
       tested = _mm_sub_epi32(tested, cover);
-      written = _mm_sub_epi32(written, winI);
+      written = _mm_sub_epi32(written, depthGroupSse2(plane, vRow, xi, _mm_castsi128_ps(cover),
+                                                      depth + off + (x - x0), prim + off + (x - x0)));
       e0 = _mm_add_epi32(e0, groupStep[0]);
       e1 = _mm_add_epi32(e1, groupStep[1]);
       e2 = _mm_add_epi32(e2, groupStep[2]);
     }
     for (int k = 0; k < 3; ++k) rowE[k] += dy[k];
   }
-  alignas(16) std::uint32_t laneTested[4], laneWritten[4];
-  _mm_store_si128(reinterpret_cast<__m128i*>(laneTested), tested);
-  _mm_store_si128(reinterpret_cast<__m128i*>(laneWritten), written);
-  fc.tested += static_cast<std::uint64_t>(laneTested[0]) + laneTested[1] + laneTested[2] + laneTested[3];
-  fc.written += static_cast<std::uint64_t>(laneWritten[0]) + laneWritten[1] + laneWritten[2] + laneWritten[3];
+  fc.tested += laneSum(tested);
+  fc.written += laneSum(written);
 }
 #endif
 
