@@ -2,12 +2,9 @@
 // independent double-precision pixel-centre test.
 #include <gtest/gtest.h>
 
-#include <array>
 #include <cmath>
-#include <optional>
 #include <random>
 
-#include "penumbra/core/hash.h"
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/rasterizer.h"
 #include "test_support.h"
@@ -175,27 +172,7 @@ TEST(Coverage, EverySimdPathGivesTheSameBitsOnATriangleSoup) {
                              {"tile 32, scissor", RasterConfig{32, CullMode::None, false}}};
   modes[2].cfg.tileHeight = 4;
   modes[3].cfg.scissor = PixelRect{17, 9, 150, 120};
-  for (const Mode& m : modes) {
-    std::optional<std::array<std::uint64_t, 3>> first;
-    for (const char* path : test::supportedSimdPaths()) {
-      const std::array<std::uint64_t, 3> got = test::withSimd(path, [&] {
-        TileRasterizer r;
-        CaptureResolver cap(W, H);
-        r.draw(view, positions, tris, m.cfg, cap);
-        return std::array<std::uint64_t, 3>{
-            fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4)),
-            r.stats().fragmentsTested, r.stats().fragmentsWritten};
-      });
-      EXPECT_GT(got[1], got[2]) << "the soup must overdraw, " << m.what;
-      if (!first) {
-        first = got;
-        continue;
-      }
-      EXPECT_EQ(got[0], (*first)[0]) << m.what << ": depth or primitive ids differ from the scalar path on " << path;
-      EXPECT_EQ(got[1], (*first)[1]) << m.what << ": fragments tested differ on " << path;
-      EXPECT_EQ(got[2], (*first)[2]) << m.what << ": fragments written differ on " << path;
-    }
-  }
+  for (const Mode& m : modes) test::expectSameDigestOnEverySimdPath(m.what, view, positions, tris, m.cfg);
 }
 
 TEST(Coverage, AxisAlignedEdgesThroughPixelCentres) {

@@ -88,28 +88,35 @@ TEST(Determinism, FrameIsIdenticalAcrossTileSizesAndThreadCounts) {
   EXPECT_EQ(covered, 640 * 480);  // the room encloses the camera: every pixel has a surface
 }
 
+/// The built-in bunny scene's world geometry and its first light's view at
+/// lightSize x lightSize, and its camera view.
+struct BunnyViews {
+  WorldGeometry world;
+  RasterView light, camera;
+};
+BunnyViews bunnyViews(int lightSize) {
+  const Scene scene = loadScene(test::builtinScene("bunny"));
+  BunnyViews b;
+  buildWorldGeometry(scene.atFrame(0), b.world);
+  b.light = makeLightView(scene.lights[0], b.world);
+  b.light.width = b.light.height = lightSize;
+  b.camera = makeCameraView(scene.camera, b.world);
+  return b;
+}
+
 TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts) {
   PENUMBRA_REQUIRE_MESHES();
-  const Scene scene = loadScene(test::builtinScene("bunny"));
-  WorldGeometry world;
-  buildWorldGeometry(scene.atFrame(0), world);
-  RasterView view = makeLightView(scene.lights[0], world);
-  view.width = view.height = 512;
-  std::optional<std::uint64_t> first;
+  const BunnyViews bunny = bunnyViews(512);
+  std::optional<test::DrawDigest> first;
   for (int threads : {1, 2, 4})
     for (auto [tile, tileHeight] : {std::pair{4, 0}, {16, 0}, {64, 0}, {256, 0}, {32, 8}, {64, 16}}) {
       ThreadPool arena(threads);
-      std::uint64_t h = 0;
+      test::DrawDigest h;
       RasterConfig cfg{tile, CullMode::None, true};  // (outside the lambda: clang 14 cannot capture bindings)
       cfg.tileHeight = tileHeight;
-      arena.execute([&] {
-        TileRasterizer r;
-        test::CaptureResolver cap(view.width, view.height);
-        r.draw(view, world.wsPositions, world.triangles, cfg, cap);
-        h = fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4));
-      });
+      arena.execute([&] { h = test::drawDigest(bunny.light, bunny.world.wsPositions, bunny.world.triangles, cfg); });
       if (!first) first = h;
-      EXPECT_EQ(h, *first) << "tile " << tile << " threads " << threads;
+      EXPECT_EQ(h.hash, first->hash) << "tile " << tile << " threads " << threads;
     }
 }
 
@@ -121,36 +128,12 @@ TEST(Determinism, EverySimdPathGivesTheSameDepthPrimitivesAndCounters) {
   // narrow) and the camera view (larger triangles, long spans), at a tile of 4
   // (every triangle narrow within a tile) and of 128.
   PENUMBRA_REQUIRE_MESHES();
-  const Scene scene = loadScene(test::builtinScene("bunny"));
-  WorldGeometry world;
-  buildWorldGeometry(scene.atFrame(0), world);
-  RasterView light = makeLightView(scene.lights[0], world);
-  light.width = light.height = 1024;
-  const RasterView camera = makeCameraView(scene.camera, world);
-  for (const RasterView* view : std::array<const RasterView*, 2>{&light, &camera})
-    for (int tile : {4, 128}) {
-      std::optional<std::array<std::uint64_t, 3>> first;
-      for (const char* path : test::supportedSimdPaths()) {
-        const std::array<std::uint64_t, 3> got = test::withSimd(path, [&] {
-          TileRasterizer r;
-          test::CaptureResolver cap(view->width, view->height);
-          r.draw(*view, world.wsPositions, world.triangles, RasterConfig{tile, CullMode::None, false}, cap);
-          return std::array<std::uint64_t, 3>{
-              fnv1a64(cap.prim.data(), cap.prim.size() * 4, fnv1a64(cap.depth.data(), cap.depth.size() * 4)),
-              r.stats().fragmentsTested, r.stats().fragmentsWritten};
-        });
-        const std::string at = std::string(view == &light ? "light" : "camera") + " view, tile " +
-                               std::to_string(tile) + ", PENUMBRA_SIMD=" + path;
-        EXPECT_GT(got[1], got[2]) << "some fragments must lose the depth test, " << at;
-        if (!first) {
-          first = got;
-          continue;
-        }
-        EXPECT_EQ(got[0], (*first)[0]) << "depth or primitive ids differ from the scalar path, " << at;
-        EXPECT_EQ(got[1], (*first)[1]) << "fragments tested differ, " << at;
-        EXPECT_EQ(got[2], (*first)[2]) << "fragments written differ, " << at;
-      }
-    }
+  const BunnyViews bunny = bunnyViews(1024);
+  for (const RasterView* view : std::array<const RasterView*, 2>{&bunny.light, &bunny.camera})
+    for (int tile : {4, 128})
+      test::expectSameDigestOnEverySimdPath(
+          std::string(view == &bunny.light ? "light" : "camera") + " view, tile " + std::to_string(tile), *view,
+          bunny.world.wsPositions, bunny.world.triangles, RasterConfig{tile, CullMode::None, false});
 }
 
 TEST(Determinism, RepeatedFramesReuseBuffersAndGiveTheSameResult) {

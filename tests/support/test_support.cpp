@@ -1,9 +1,11 @@
 #include "test_support.h"
 
+#include "penumbra/core/hash.h"
 #include "penumbra/core/simd.h"
 
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <sys/wait.h>
@@ -23,6 +25,33 @@ std::vector<const char*> supportedSimdPaths() {
   if (static_cast<int>(bestSimdPath()) >= static_cast<int>(SimdPath::Sse2)) paths.push_back("sse2");
   if (bestSimdPath() == SimdPath::Avx2) paths.push_back("avx2");
   return paths;
+}
+
+DrawDigest drawDigest(const RasterView& view, std::span<const glm::vec3> positions,
+                      std::span<const glm::uvec3> triangles, const RasterConfig& config) {
+  TileRasterizer r;
+  CaptureResolver cap(view.width, view.height);
+  r.draw(view, positions, triangles, config, cap);
+  return {fnv1a64(cap.prim.data(), cap.prim.size() * sizeof(std::uint32_t),
+                  fnv1a64(cap.depth.data(), cap.depth.size() * sizeof(float))),
+          r.stats().fragmentsTested, r.stats().fragmentsWritten};
+}
+
+void expectSameDigestOnEverySimdPath(const std::string& what, const RasterView& view,
+                                     std::span<const glm::vec3> positions, std::span<const glm::uvec3> triangles,
+                                     const RasterConfig& config) {
+  std::optional<DrawDigest> first;
+  for (const char* path : supportedSimdPaths()) {
+    const DrawDigest got = withSimd(path, [&] { return drawDigest(view, positions, triangles, config); });
+    EXPECT_GT(got.tested, got.written) << "the draw must overdraw, " << what << ", PENUMBRA_SIMD=" << path;
+    if (!first) {
+      first = got;
+      continue;
+    }
+    EXPECT_EQ(got.hash, first->hash) << what << ": depth or primitive ids differ from the scalar path on " << path;
+    EXPECT_EQ(got.tested, first->tested) << what << ": fragments tested differ on " << path;
+    EXPECT_EQ(got.written, first->written) << what << ": fragments written differ on " << path;
+  }
 }
 
 std::filesystem::path builtinScene(const std::string& name) {

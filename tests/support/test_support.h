@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,22 @@ class CaptureResolver final : public TileResolver {
   std::vector<std::uint32_t> prim;
   std::vector<float> depth;
 };
+
+/// One draw's outputs: a hash of its primitive ids and depth (CaptureResolver), and
+/// its fragment counters.
+struct DrawDigest {
+  std::uint64_t hash = 0, tested = 0, written = 0;
+  bool operator==(const DrawDigest&) const = default;
+};
+/// Draws the triangles with a fresh TileRasterizer (in the caller's thread pool).
+DrawDigest drawDigest(const RasterView& view, std::span<const glm::vec3> positions,
+                      std::span<const glm::uvec3> triangles, const RasterConfig& config);
+/// Draws once per supported PENUMBRA_SIMD path and expects every path's digest to
+/// equal the scalar path's, and the draw to overdraw (some fragments lose the depth
+/// test, so the depth loops really ran). `what` names the case in failures.
+void expectSameDigestOnEverySimdPath(const std::string& what, const RasterView& view,
+                                     std::span<const glm::vec3> positions, std::span<const glm::uvec3> triangles,
+                                     const RasterConfig& config);
 
 /// Runs the CLI binary with `args`; returns the exit code and captures stderr/stdout.
 struct CliResult {
