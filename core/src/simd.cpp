@@ -1,6 +1,9 @@
 #include "penumbra/core/simd.h"
 
 #include <cstdlib>
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
 #include <string>
 
 #include "penumbra/core/error.h"
@@ -25,6 +28,18 @@ const char* simdPathName(SimdPath path) {
     case SimdPath::Avx2: return "avx2";
   }
   return "?";
+}
+
+bool hasPrefetchW() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool has = [] {
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    return __get_cpuid(0x80000001u, &a, &b, &c, &d) != 0 && (c & (1u << 8)) != 0;
+  }();
+  return has;
+#else
+  return true;  // __builtin_prefetch(p, 1) is safe everywhere
+#endif
 }
 
 SimdPath selectSimdPath() {

@@ -427,7 +427,6 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
 }  // namespace
 
 struct TileRasterizer::Impl {
-  std::vector<glm::dvec4> clip;
   std::vector<unsigned> outcodes;
   std::vector<ScreenVert> screen;  // valid for vertices with no clip-plane bits
   std::vector<ChunkOut> chunks;
@@ -575,14 +574,29 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   // ---- 1+2. Transform, clip, set up -------------------------------------------------
   Stopwatch watch;
   const std::size_t nv = wsPositions.size();
-  im.clip.resize(nv);
   im.outcodes.resize(nv);
   im.screen.resize(nv);
   ClipPlanes cp{1.0 + 2.0 * kGuardPixels / view.width, 1.0 + 2.0 * kGuardPixels / view.height};
-  parallelFor(0, nv, 4096, [&](std::size_t i) {
-    im.clip[i] = view.toClip(glm::dvec3(wsPositions[i]));
-    im.outcodes[i] = cp.outcode(im.clip[i]);
-    if (!(im.outcodes[i] & kClipMask)) im.screen[i] = snapVertex(im.clip[i], view);
+  // Every buffer this stage writes was read by the other core in the previous pass
+  // (vertices by every set-up chunk, set-up triangles by every tile), so each first
+  // store to a line waited for that core's copy to be invalidated: with two threads
+  // on vCPUs that share no cache, the set-up took 1.7 ms where the same work with
+  // the lines already owned took 1.0 (bunny, 2048^2). Lines are therefore claimed
+  // for writing a few hundred bytes ahead (prefetchForWrite), and the vertices a
+  // chunk is about to read are fetched eight triangles ahead. Hints only: the bits
+  // do not depend on them.
+  const bool claimLines = hasPrefetchW();
+  constexpr std::size_t kVertexAhead = 16, kTriAhead = 8, kSetupBytesAhead = 1024;
+  parallelForRange(0, nv, 4096, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) {
+      if (claimLines && i + kVertexAhead < hi) {
+        prefetchForWrite(&im.outcodes[i + kVertexAhead]);
+        prefetchForWrite(&im.screen[i + kVertexAhead]);
+      }
+      const glm::dvec4 clip = view.toClip(glm::dvec3(wsPositions[i]));
+      im.outcodes[i] = cp.outcode(clip);
+      if (!(im.outcodes[i] & kClipMask)) im.screen[i] = snapVertex(clip, view);
+    }
   });
   const std::size_t nt = triangles.size();
   const std::size_t numChunks = (nt + kSetupChunk - 1) / kSetupChunk;
@@ -593,6 +607,20 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     out.stats = RasterStats{};
     const std::size_t end = std::min(nt, (c + 1) * kSetupChunk);
     for (std::size_t i = c * kSetupChunk; i < end; ++i) {
+      if (i + kTriAhead < end) {
+        // Indices are checked below, when the triangle is reached; a prefetch of a
+        // bad address is harmless, but its index must not read past the arrays.
+        const glm::uvec3 next = triangles[i + kTriAhead];
+        if (next.x < nv && next.y < nv && next.z < nv) {
+          for (const unsigned v : {next.x, next.y, next.z}) {
+            __builtin_prefetch(&im.outcodes[v]);
+            __builtin_prefetch(&im.screen[v]);
+          }
+        }
+      }
+      if (claimLines)
+        prefetchForWrite(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(out.tris.data() + out.tris.size()) +
+                                                       kSetupBytesAhead));
       const glm::uvec3 tri = triangles[i];
       PENUMBRA_CHECK(tri.x < nv && tri.y < nv && tri.z < nv, "triangle ", i, " indices ", tri.x, ",", tri.y, ",",
                      tri.z, " vertices ", nv);
@@ -609,7 +637,11 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
         continue;
       }
       ++out.stats.clipped;
-      glm::dvec4 poly[16] = {im.clip[tri.x], im.clip[tri.y], im.clip[tri.z]};
+      // The clip-space vertices again (the same function of the same input, so the
+      // same bits as the outcodes came from): only clipped triangles need them, and
+      // keeping 32 bytes per vertex for all of them cost a write of every vertex.
+      glm::dvec4 poly[16] = {view.toClip(glm::dvec3(wsPositions[tri.x])), view.toClip(glm::dvec3(wsPositions[tri.y])),
+                             view.toClip(glm::dvec3(wsPositions[tri.z]))};
       const int n = Impl::clipPolygon(cp, need, poly, 3);
       ScreenVert sv[16];
       for (int k = 0; k < n; ++k) sv[k] = snapVertex(poly[k], view);

@@ -124,27 +124,33 @@ class PerThread {
 /// of one chunk, in order, and must do the same each time it is called: it is
 /// called twice per chunk, once to count and once to fill. Chunks run in parallel.
 ///
-/// Counting is per (bin, chunk group), so memory stays below `maxCountCells`
+/// Counting is per (chunk group, bin), so memory stays below `maxCountCells`
 /// counters however many bins and chunks there are; chunks of a group are handled
 /// in order by one task. The result is identical for any grouping and thread count.
 template <typename Entry>
 class OrderedBins {
  public:
   static constexpr std::size_t kMaxCountCells = std::size_t(1) << 22;
+  static constexpr std::size_t kLineCounters = 64 / sizeof(std::uint32_t);
 
   template <typename Emit>
   void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells) {
     numBins_ = numBins;
+    // Counters are group-major, each group's row padded to whole cache lines: with
+    // (bin, group) interleaved, the groups running on two threads incremented
+    // counters in the same lines and kept taking them from each other.
+    const std::size_t stride = (numBins + kLineCounters - 1) / kLineCounters * kLineCounters;
     const std::size_t groups =
-        std::clamp<std::size_t>(numBins ? maxCountCells / numBins : numChunks, 1, std::max<std::size_t>(numChunks, 1));
+        std::clamp<std::size_t>(stride ? maxCountCells / stride : numChunks, 1, std::max<std::size_t>(numChunks, 1));
     const std::size_t perGroup = (numChunks + groups - 1) / groups;
-    counts_.assign(numBins * groups, 0u);
+    counts_.assign(stride * groups, 0u);
     auto forGroup = [&](std::size_t g, auto&& sink) {
       const std::size_t c0 = g * perGroup, c1 = std::min(numChunks, c0 + perGroup);
       for (std::size_t c = c0; c < c1; ++c) emit(c, sink);
     };
     parallelFor(0, groups, 1, [&](std::size_t g) {
-      forGroup(g, [&](std::size_t bin, const Entry&) { ++counts_[bin * groups + g]; });
+      std::uint32_t* row = counts_.data() + g * stride;
+      forGroup(g, [row](std::size_t bin, const Entry&) { ++row[bin]; });
     });
     // Exclusive prefix sum in (bin, group) order: counts_ become write cursors.
     std::uint64_t running = 0;
@@ -154,8 +160,9 @@ class OrderedBins {
       starts_[b] = static_cast<std::uint32_t>(running);
       const std::uint64_t before = running;
       for (std::size_t g = 0; g < groups; ++g) {
-        const std::uint32_t n = counts_[b * groups + g];
-        counts_[b * groups + g] = static_cast<std::uint32_t>(running);
+        std::uint32_t& cell = counts_[g * stride + b];
+        const std::uint32_t n = cell;
+        cell = static_cast<std::uint32_t>(running);
         running += n;
       }
       largest_ = std::max<std::uint64_t>(largest_, running - before);
@@ -164,7 +171,8 @@ class OrderedBins {
     starts_[numBins] = static_cast<std::uint32_t>(running);
     entries_.resize(running);
     parallelFor(0, groups, 1, [&](std::size_t g) {
-      forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[counts_[bin * groups + g]++] = e; });
+      std::uint32_t* cursor = counts_.data() + g * stride;
+      forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[cursor[bin]++] = e; });
     });
   }
 
