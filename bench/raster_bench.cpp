@@ -155,6 +155,7 @@ void BM_LightDepthTorus(benchmark::State& state) {
   for (float d : map.lsDepth) covered += d < std::numeric_limits<float>::infinity();
   state.counters["covered"] = static_cast<double>(covered) / map.lsDepth.size();
   state.counters["triangles"] = static_cast<double>(world.triangles.size());
+  state.counters["c2c_ns"] = bench::lineTransferNs();
   state.SetLabel("torus " + std::to_string(world.triangles.size()) + " triangles 2048^2");
 }
 
@@ -172,7 +173,7 @@ BENCHMARK(BM_ViewSamples)->Apply(rasterArgs);
 // 224, 316, 447, 548 and 707 segments: 100k, 200k, 400k, 600k and 1M triangles.
 BENCHMARK(BM_LightDepthTorus)
     ->ArgNames({"segments", "tile", "threads"})
-    ->ArgsProduct({{224, 316, 447, 548, 707}, {32, 256}, {1, 2}})
+    ->ArgsProduct({{224, 316, 447, 548, 707}, {32, 128, 256}, {1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

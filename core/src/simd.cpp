@@ -30,7 +30,7 @@ const char* simdPathName(SimdPath path) {
   return "?";
 }
 
-bool hasPrefetchW() {
+bool canPrefetchForWrite() {
 #if defined(__x86_64__) || defined(__i386__)
   static const bool has = [] {
     unsigned a = 0, b = 0, c = 0, d = 0;

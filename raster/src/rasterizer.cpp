@@ -579,19 +579,24 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   ClipPlanes cp{1.0 + 2.0 * kGuardPixels / view.width, 1.0 + 2.0 * kGuardPixels / view.height};
   // Every buffer this stage writes was read by the other core in the previous pass
   // (vertices by every set-up chunk, set-up triangles by every tile), so each first
-  // store to a line waited for that core's copy to be invalidated: with two threads
-  // on vCPUs that share no cache, the set-up took 1.7 ms where the same work with
-  // the lines already owned took 1.0 (bunny, 2048^2). Lines are therefore claimed
-  // for writing a few hundred bytes ahead (prefetchForWrite), and the vertices a
-  // chunk is about to read are fetched eight triangles ahead. Hints only: the bits
-  // do not depend on them.
-  const bool claimLines = hasPrefetchW();
-  constexpr std::size_t kVertexAhead = 16, kTriAhead = 8, kSetupBytesAhead = 1024;
+  // store to a line waited for that core's copy to be invalidated. With two threads
+  // on vCPUs that share no cache the bunny's triangle set-up (2048^2) took 1.7 ms,
+  // where the same work repeated at once, on lines already owned, took 1.0. Lines
+  // are therefore claimed for writing ahead of the stores (prefetchForWrite: one
+  // per line, 64 vertices ahead; 15 set-up triangles ahead), and each chunk fetches
+  // the vertices of the triangle eight ahead: together, 1.7 -> 1.0 ms (bench/README.md,
+  // *set-up lines claimed before they are written*). Hints only: the bits do not
+  // depend on them.
+  const bool claimLines = canPrefetchForWrite();
+  constexpr std::size_t kVertexAhead = 64, kTriAhead = 8, kSetupAhead = 15;
+  static_assert(64 % sizeof(unsigned) == 0 && 64 % sizeof(ScreenVert) == 0);
+  constexpr std::size_t kOutcodesPerLine = 64 / sizeof(unsigned), kScreenPerLine = 64 / sizeof(ScreenVert);
   parallelForRange(0, nv, 4096, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i < hi; ++i) {
       if (claimLines && i + kVertexAhead < hi) {
-        prefetchForWrite(&im.outcodes[i + kVertexAhead]);
-        prefetchForWrite(&im.screen[i + kVertexAhead]);
+        // Every kPerLine-th element, so each 64-byte line is claimed once.
+        if (i % kOutcodesPerLine == 0) prefetchForWrite(&im.outcodes[i + kVertexAhead]);
+        if (i % kScreenPerLine == 0) prefetchForWrite(&im.screen[i + kVertexAhead]);
       }
       const glm::dvec4 clip = view.toClip(glm::dvec3(wsPositions[i]));
       im.outcodes[i] = cp.outcode(clip);
@@ -618,9 +623,10 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
           }
         }
       }
-      if (claimLines)
-        prefetchForWrite(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(out.tris.data() + out.tris.size()) +
-                                                       kSetupBytesAhead));
+      // Within the chunk's capacity (kept across frames): past it the lines belong
+      // to other allocations.
+      if (claimLines && out.tris.capacity() - out.tris.size() > kSetupAhead)
+        prefetchForWrite(out.tris.data() + out.tris.size() + kSetupAhead);
       const glm::uvec3 tri = triangles[i];
       PENUMBRA_CHECK(tri.x < nv && tri.y < nv && tri.z < nv, "triangle ", i, " indices ", tri.x, ",", tri.y, ",",
                      tri.z, " vertices ", nv);

@@ -54,37 +54,44 @@ std::vector<std::vector<std::uint32_t>> serialBins(const std::vector<std::vector
 
 TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
   // 37 chunks of pseudo-random (bin, entry) pairs; entry = global submission index.
-  const std::size_t numBins = 50;
-  std::vector<std::vector<std::pair<std::size_t, std::uint32_t>>> chunks(37);
-  std::uint32_t next = 0;
-  for (std::size_t c = 0; c < chunks.size(); ++c) {
-    const int n = static_cast<int>(randomFloat(1, c, 0, 0, 0) * 40.0f);
-    for (int k = 0; k < n; ++k)
-      chunks[c].emplace_back(static_cast<std::size_t>(randomFloat(1, c, 0, k, 1) * numBins), next++);
-  }
-  const auto expected = serialBins(chunks, numBins);
-  std::uint64_t largest = 0;
-  for (const auto& b : expected) largest = std::max<std::uint64_t>(largest, b.size());
-  // Caps that give 37 groups (one chunk each), 5, 2 and 1 (serial counting).
-  for (std::size_t cap : {numBins * 100, numBins * 5, numBins * 2, std::size_t(1)})
-    for (int threads : {1, 2, 3}) {
-      ThreadPool pool(threads);
-      OrderedBins<std::uint32_t> bins;
-      pool.execute([&] {
-        bins.build(
-            numBins, chunks.size(),
-            [&](std::size_t c, auto&& sink) {
-              for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
-            },
-            cap);
-      });
-      ASSERT_EQ(bins.size(), next);
-      EXPECT_EQ(bins.largestBin(), largest);
-      for (std::size_t b = 0; b < numBins; ++b) {
-        const auto got = bins.bin(b);
-        ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b]) << "bin " << b << " cap " << cap;
-      }
+  // Bin counts below, at and between whole cache lines of counters (16 per line),
+  // and across the prefix sum's blocks of 1024 bins.
+  for (const std::size_t numBins : {std::size_t(7), std::size_t(16), std::size_t(50), std::size_t(2500)}) {
+    std::vector<std::vector<std::pair<std::size_t, std::uint32_t>>> chunks(37);
+    std::uint32_t next = 0;
+    for (std::size_t c = 0; c < chunks.size(); ++c) {
+      const int n = static_cast<int>(randomFloat(1, c, 0, 0, 0) * 40.0f);
+      for (int k = 0; k < n; ++k)
+        chunks[c].emplace_back(static_cast<std::size_t>(randomFloat(1, c, 0, k, 1) * numBins), next++);
     }
+    const auto expected = serialBins(chunks, numBins);
+    std::uint64_t largest = 0;
+    for (const auto& b : expected) largest = std::max<std::uint64_t>(largest, b.size());
+    // Caps that give 37 groups (one chunk each), 5, 2 and 1 (serial counting); each
+    // group's row of counters is the bins rounded up to whole cache lines, plus one.
+    constexpr std::size_t kLine = OrderedBins<std::uint32_t>::kLineCounters;
+    const std::size_t row = (numBins + kLine - 1) / kLine * kLine + kLine;
+    for (std::size_t cap : {row * 100, row * 5, row * 2, std::size_t(1)})
+      for (int threads : {1, 2, 3}) {
+        ThreadPool pool(threads);
+        OrderedBins<std::uint32_t> bins;
+        pool.execute([&] {
+          bins.build(
+              numBins, chunks.size(),
+              [&](std::size_t c, auto&& sink) {
+                for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
+              },
+              cap);
+        });
+        ASSERT_EQ(bins.size(), next);
+        EXPECT_EQ(bins.largestBin(), largest);
+        for (std::size_t b = 0; b < numBins; ++b) {
+          const auto got = bins.bin(b);
+          ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
+              << "bin " << b << " of " << numBins << ", cap " << cap;
+        }
+      }
+  }
 }
 
 }  // namespace

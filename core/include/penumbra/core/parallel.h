@@ -124,55 +124,80 @@ class PerThread {
 /// of one chunk, in order, and must do the same each time it is called: it is
 /// called twice per chunk, once to count and once to fill. Chunks run in parallel.
 ///
-/// Counting is per (chunk group, bin), so memory stays below `maxCountCells`
-/// counters however many bins and chunks there are; chunks of a group are handled
-/// in order by one task. The result is identical for any grouping and thread count.
+/// Counting is per (chunk group, bin), so the counters stay within `maxCountCells`
+/// (plus one cache line; at least one row: the bins rounded up to a cache line,
+/// and one more)
+/// however many bins and chunks there are; chunks of a group are handled in order
+/// by one task. The result is identical for any grouping and thread count.
 template <typename Entry>
 class OrderedBins {
  public:
   static constexpr std::size_t kMaxCountCells = std::size_t(1) << 22;
-  static constexpr std::size_t kLineCounters = 64 / sizeof(std::uint32_t);
+  static constexpr std::size_t kLineBytes = 64;  // the cache line assumed (x86-64, most Arm cores)
+  static constexpr std::size_t kLineCounters = kLineBytes / sizeof(std::uint32_t);
+  static constexpr std::size_t kPrefixBlock = 1024;  // bins per step of the prefix sum
 
   template <typename Emit>
   void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells) {
     numBins_ = numBins;
-    // Counters are group-major, each group's row padded to whole cache lines: with
+    // Counters are group-major, each group's row starting on a cache line: with
     // (bin, group) interleaved, the groups running on two threads incremented
-    // counters in the same lines and kept taking them from each other.
-    const std::size_t stride = (numBins + kLineCounters - 1) / kLineCounters * kLineCounters;
+    // counters in the same lines and kept taking them from each other. Rows have
+    // one spare line, so that for power-of-two bin counts (tiles of 8 on 2048^2:
+    // 65536 bins) the same bins of successive rows do not fall in one cache set.
+    const std::size_t stride = (numBins + kLineCounters - 1) / kLineCounters * kLineCounters + kLineCounters;
     const std::size_t groups =
         std::clamp<std::size_t>(stride ? maxCountCells / stride : numChunks, 1, std::max<std::size_t>(numChunks, 1));
     const std::size_t perGroup = (numChunks + groups - 1) / groups;
-    counts_.assign(stride * groups, 0u);
+    counts_.assign(stride * groups + kLineCounters - 1, 0u);
+    const std::size_t misalign = reinterpret_cast<std::uintptr_t>(counts_.data()) % kLineBytes;
+    std::uint32_t* const rows = counts_.data() + (misalign ? (kLineBytes - misalign) / sizeof(std::uint32_t) : 0);
     auto forGroup = [&](std::size_t g, auto&& sink) {
       const std::size_t c0 = g * perGroup, c1 = std::min(numChunks, c0 + perGroup);
       for (std::size_t c = c0; c < c1; ++c) emit(c, sink);
     };
     parallelFor(0, groups, 1, [&](std::size_t g) {
-      std::uint32_t* row = counts_.data() + g * stride;
+      std::uint32_t* row = rows + g * stride;
       forGroup(g, [row](std::size_t bin, const Entry&) { ++row[bin]; });
     });
-    // Exclusive prefix sum in (bin, group) order: counts_ become write cursors.
+    // Bin b's entries start after every earlier bin's, and group g's after the
+    // earlier groups' in bin b. Bins are taken kPrefixBlock at a time, so the rows'
+    // pieces are read in order and are still in cache for the second pass (a walk
+    // down the columns strides by the row length, often a power of two; two passes
+    // over all the rows read them from memory twice).
     std::uint64_t running = 0;
     largest_ = 0;
     starts_.assign(numBins + 1, 0);
-    for (std::size_t b = 0; b < numBins; ++b) {
-      starts_[b] = static_cast<std::uint32_t>(running);
-      const std::uint64_t before = running;
+    std::uint64_t cursor[kPrefixBlock];
+    for (std::size_t b0 = 0; b0 < numBins; b0 += kPrefixBlock) {
+      const std::size_t nb = std::min(kPrefixBlock, numBins - b0);
+      std::fill_n(cursor, nb, std::uint64_t(0));
       for (std::size_t g = 0; g < groups; ++g) {
-        std::uint32_t& cell = counts_[g * stride + b];
-        const std::uint32_t n = cell;
-        cell = static_cast<std::uint32_t>(running);
+        const std::uint32_t* row = rows + g * stride + b0;
+        for (std::size_t i = 0; i < nb; ++i) cursor[i] += row[i];
+      }
+      for (std::size_t i = 0; i < nb; ++i) {
+        const std::uint64_t n = cursor[i];
+        cursor[i] = running;
+        starts_[b0 + i] = static_cast<std::uint32_t>(running);  // exact: running < 2^32 is checked below
+        largest_ = std::max(largest_, n);
         running += n;
       }
-      largest_ = std::max<std::uint64_t>(largest_, running - before);
+      for (std::size_t g = 0; g < groups; ++g) {  // counts become write cursors
+        std::uint32_t* row = rows + g * stride + b0;
+        for (std::size_t i = 0; i < nb; ++i) {
+          const std::uint32_t n = row[i];
+          row[i] = static_cast<std::uint32_t>(cursor[i]);
+          cursor[i] += n;
+        }
+      }
     }
     PENUMBRA_CHECK(running < 0xffffffffull, "bin entries ", running);
     starts_[numBins] = static_cast<std::uint32_t>(running);
     entries_.resize(running);
     parallelFor(0, groups, 1, [&](std::size_t g) {
-      std::uint32_t* cursor = counts_.data() + g * stride;
-      forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[cursor[bin]++] = e; });
+      std::uint32_t* row = rows + g * stride;
+      forGroup(g, [&](std::size_t bin, const Entry& e) { entries_[row[bin]++] = e; });
     });
   }
 
@@ -199,7 +224,7 @@ class OrderedBins {
  private:
   std::size_t numBins_ = 0;
   std::uint64_t largest_ = 0;
-  std::vector<std::uint32_t> counts_;
+  std::vector<std::uint32_t> counts_;   // per (group, bin), rows of `stride`, then write cursors
   std::vector<std::uint32_t> starts_;  // entries are fewer than 2^32 (checked)
   std::vector<Entry> entries_;
 };

@@ -27,21 +27,23 @@ SimdPath bestSimdPath();
 /// "scalar", "sse2", "avx2".
 const char* simdPathName(SimdPath path);
 
-/// Whether the CPU has PREFETCHW (CPUID 0x8000'0001 ECX bit 8, "prfchw" or
-/// "3dnowprefetch" in /proc/cpuinfo). Read once; a hint's availability, not a
-/// choice of results.
-bool hasPrefetchW();
+/// Whether prefetchForWrite asks for an exclusive line: on x86, whether the CPU has
+/// PREFETCHW (CPUID 0x8000'0001 ECX bit 8; "3dnowprefetch" in Linux's
+/// /proc/cpuinfo); elsewhere true (__builtin_prefetch(p, 1) is always safe). Read
+/// once. A hint's availability, not a choice of results.
+bool canPrefetchForWrite();
 
 /// Asks for the cache line holding `p` in a writable (exclusive) state before the
 /// stores that follow. On a buffer rewritten every frame whose lines the other
-/// core read since (the rasterizer's set-up triangles, read by every tile's task),
-/// each first store to a line otherwise waits for the other core's copy to be
-/// invalidated; a read prefetch does not help, as it fetches the line shared.
-/// A hint only: it never faults and never changes a result. Call it only when
-/// hasPrefetchW() is true.
+/// core read since (the rasterizer's vertices, read by every set-up chunk, and its
+/// set-up triangles, read by every tile's task), each first store to a line
+/// otherwise waits for the other core's copy to be invalidated; a read prefetch
+/// does not help, as it fetches the line shared. A hint only: `p` need not point
+/// at valid memory (only its address is used), it never faults and never changes a
+/// result. Call it only when canPrefetchForWrite() is true.
 inline void prefetchForWrite(const void* p) {
 #if defined(__x86_64__) || defined(__i386__)
-  asm volatile("prefetchw %0" : : "m"(*static_cast<const char*>(p)));
+  asm volatile("prefetchw (%0)" : : "r"(p));
 #else
   __builtin_prefetch(p, 1);
 #endif
