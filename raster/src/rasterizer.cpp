@@ -584,9 +584,9 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   // where the same work repeated at once, on lines already owned, took 1.0. Lines
   // are therefore claimed for writing ahead of the stores (prefetchForWrite: one
   // per line, 64 vertices ahead; 15 set-up triangles ahead), and each chunk fetches
-  // the vertices of the triangle eight ahead: together, 1.7 -> 1.0 ms (bench/README.md,
-  // *set-up lines claimed before they are written*). Hints only: the bits do not
-  // depend on them.
+  // the vertices of the triangle eight ahead: the bunny's whole set-up stage with two
+  // threads went from 2.03 to 1.28-1.31 ms (bench/README.md, *set-up lines claimed
+  // before they are written*). Hints only: the bits do not depend on them.
   const bool claimLines = canPrefetchForWrite();
   constexpr std::size_t kVertexAhead = 64, kTriAhead = 8, kSetupAhead = 15;
   static_assert(64 % sizeof(unsigned) == 0 && 64 % sizeof(ScreenVert) == 0);
