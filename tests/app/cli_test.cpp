@@ -277,6 +277,24 @@ TEST(Cli, CompareWritesOutputsMetricsAndSheet) {
   EXPECT_TRUE(rows[0]["temporal_instability"].is_null());  // one frame only
 }
 
+TEST(Cli, CompareDrawsEveryAlgorithmWithTheTilesItWasGiven) {
+  // compare forwards --tile-size and --light-tile-size to every algorithm's frames,
+  // as render does: each algorithm's stats report the tiles its passes were drawn with.
+  const auto out = test::freshTempDir("compare_tiles");
+  const auto r = runCli("compare analytic -q --algos hard,pcf --reference analytic --tile-size 16 "
+                        "--light-tile-size 64x32 --out " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* algo : {"hard", "pcf"}) {
+    std::ifstream in(out / algo / "stats.json");
+    ASSERT_TRUE(in) << algo;
+    const auto stats = nlohmann::json::parse(in);
+    EXPECT_EQ(stats["tile"], nlohmann::json::array({16, 16})) << algo;
+    EXPECT_EQ(stats["light_tile"], nlohmann::json::array({64, 32})) << algo;
+    EXPECT_EQ(stats["raster"]["view"]["tile"], nlohmann::json::array({16, 16})) << algo;
+    EXPECT_EQ(stats["raster"]["lights"][0]["passes"][0]["tile"], nlohmann::json::array({64, 32})) << algo;
+  }
+}
+
 TEST(Cli, CompareVariantsAndFrameRangesWithTemporalInstability) {
   const auto dir = test::freshTempDir("anim");
   // The analytic scene with its occluder sliding along x over 3 frames.
