@@ -589,12 +589,13 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   // before they are written*). Hints only: the bits do not depend on them.
   const bool claimLines = canPrefetchForWrite();
   constexpr std::size_t kVertexAhead = 64, kTriAhead = 8, kSetupAhead = 15;
-  static_assert(64 % sizeof(unsigned) == 0 && 64 % sizeof(ScreenVert) == 0);
-  constexpr std::size_t kOutcodesPerLine = 64 / sizeof(unsigned), kScreenPerLine = 64 / sizeof(ScreenVert);
+  static_assert(kCacheLineBytes % sizeof(unsigned) == 0 && kCacheLineBytes % sizeof(ScreenVert) == 0);
+  constexpr std::size_t kOutcodesPerLine = kCacheLineBytes / sizeof(unsigned);
+  constexpr std::size_t kScreenPerLine = kCacheLineBytes / sizeof(ScreenVert);
   parallelForRange(0, nv, 4096, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i < hi; ++i) {
       if (claimLines && i + kVertexAhead < hi) {
-        // Every kPerLine-th element, so each 64-byte line is claimed once.
+        // Every ...PerLine-th element, so each line is claimed once.
         if (i % kOutcodesPerLine == 0) prefetchForWrite(&im.outcodes[i + kVertexAhead]);
         if (i % kScreenPerLine == 0) prefetchForWrite(&im.screen[i + kVertexAhead]);
       }

@@ -67,10 +67,9 @@ TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
     const auto expected = serialBins(chunks, numBins);
     std::uint64_t largest = 0;
     for (const auto& b : expected) largest = std::max<std::uint64_t>(largest, b.size());
-    // Caps that give 37 groups (one chunk each), 5, 2 and 1 (serial counting); each
-    // group's row of counters is the bins rounded up to whole cache lines, plus one.
-    constexpr std::size_t kLine = OrderedBins<std::uint32_t>::kLineCounters;
-    const std::size_t row = (numBins + kLine - 1) / kLine * kLine + kLine;
+    // Caps that give 37 groups (one chunk each), 5, 2 and 1 (serial counting), in
+    // rows of counters (the bins rounded up to whole cache lines, plus one).
+    const std::size_t row = OrderedBins<std::uint32_t>::counterRow(numBins);
     for (std::size_t cap : {row * 100, row * 5, row * 2, std::size_t(1)})
       for (int threads : {1, 2, 3}) {
         ThreadPool pool(threads);

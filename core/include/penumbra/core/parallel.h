@@ -75,6 +75,10 @@ void parallelFor(std::size_t begin, std::size_t end, std::size_t grain, Body&& b
   });
 }
 
+/// The cache line assumed for padding against false sharing (x86-64, most Arm
+/// cores); a wrong guess costs speed, never results.
+inline constexpr std::size_t kCacheLineBytes = 64;
+
 /// One T per worker slot. Call prepare() (on the owning thread, outside parallel
 /// code) before each parallel stage; local() then returns the calling worker's
 /// value, created from the factory on first use. Values persist across stages, so
@@ -111,7 +115,7 @@ class PerThread {
   }
 
  private:
-  struct alignas(64) Slot {
+  struct alignas(kCacheLineBytes) Slot {
     std::optional<T> value;
   };
   std::function<T()> make_;
@@ -125,17 +129,20 @@ class PerThread {
 /// called twice per chunk, once to count and once to fill. Chunks run in parallel.
 ///
 /// Counting is per (chunk group, bin), so the counters stay within `maxCountCells`
-/// (plus one cache line; at least one row: the bins rounded up to a cache line,
-/// and one more)
-/// however many bins and chunks there are; chunks of a group are handled in order
-/// by one task. The result is identical for any grouping and thread count.
+/// (plus one cache line; at least one row, counterRow(numBins)) however many bins
+/// and chunks there are; chunks of a group are handled in order by one task. The result is identical for any grouping and thread count.
 template <typename Entry>
 class OrderedBins {
  public:
   static constexpr std::size_t kMaxCountCells = std::size_t(1) << 22;
-  static constexpr std::size_t kLineBytes = 64;  // the cache line assumed (x86-64, most Arm cores)
-  static constexpr std::size_t kLineCounters = kLineBytes / sizeof(std::uint32_t);
+  static constexpr std::size_t kLineCounters = kCacheLineBytes / sizeof(std::uint32_t);
   static constexpr std::size_t kPrefixBlock = 1024;  // bins per step of the prefix sum
+
+  /// Counters per chunk group's row: the bins rounded up to whole cache lines, and
+  /// one spare line (see build).
+  static constexpr std::size_t counterRow(std::size_t numBins) {
+    return (numBins + kLineCounters - 1) / kLineCounters * kLineCounters + kLineCounters;
+  }
 
   template <typename Emit>
   void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells) {
@@ -145,13 +152,13 @@ class OrderedBins {
     // counters in the same lines and kept taking them from each other. Rows have
     // one spare line, so that for power-of-two bin counts (tiles of 8 on 2048^2:
     // 65536 bins) the same bins of successive rows do not fall in one cache set.
-    const std::size_t stride = (numBins + kLineCounters - 1) / kLineCounters * kLineCounters + kLineCounters;
+    const std::size_t stride = counterRow(numBins);
     const std::size_t groups =
         std::clamp<std::size_t>(stride ? maxCountCells / stride : numChunks, 1, std::max<std::size_t>(numChunks, 1));
     const std::size_t perGroup = (numChunks + groups - 1) / groups;
     counts_.assign(stride * groups + kLineCounters - 1, 0u);
-    const std::size_t misalign = reinterpret_cast<std::uintptr_t>(counts_.data()) % kLineBytes;
-    std::uint32_t* const rows = counts_.data() + (misalign ? (kLineBytes - misalign) / sizeof(std::uint32_t) : 0);
+    const std::size_t misalign = reinterpret_cast<std::uintptr_t>(counts_.data()) % kCacheLineBytes;
+    std::uint32_t* const rows = counts_.data() + (misalign ? (kCacheLineBytes - misalign) / sizeof(std::uint32_t) : 0);
     auto forGroup = [&](std::size_t g, auto&& sink) {
       const std::size_t c0 = g * perGroup, c1 = std::min(numChunks, c0 + perGroup);
       for (std::size_t c = c0; c < c1; ++c) emit(c, sink);
