@@ -1,6 +1,6 @@
 // Sample-based algorithms against the Embree reference with the same light
 // samples (N = 256, jittered, seed 0): 1280x720, 2 threads, the study's bunny
-// (scene 0) and Sponza (scene 2), through the experiment layer's run function
+// (scene 0), dragon (scene 1) and Sponza (scene 2), through the experiment layer's run function
 // (study/run.h). Each iteration renders the frame; the (manual) benchmark time is
 // the pipeline's map_build (beginFrame: the reference's BVH refit; bitmask's
 // pyramid) + light_raster (bitmask's map; none for afsm and the reference, which
@@ -29,6 +29,7 @@ const std::vector<std::pair<const char*, std::vector<std::pair<std::string, std:
       {"afsm", {{"samples", "256"}}},
       {"afsm", {{"samples", "256"}, {"test", "lut"}}},
       {"bitmask", {{"samples", "256"}}},
+      {"bitmask", {{"samples", "256"}, {"merge", "0"}}},
   };
   return c;
 }
@@ -54,11 +55,11 @@ void BM_SampleBased(benchmark::State& state) {
 
 void args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "case"});
-  // bitmask (case 3) only on the bunny: on Sponza one iteration takes minutes
-  // (see bench/README.md).
-  for (int scene : {0, 2})
+  // bitmask without merging (case 4) only on the bunny: on the dragon one iteration
+  // takes about 40 s, on Sponza minutes (see bench/README.md).
+  for (int scene : {0, 1, 2})
     for (int i = 0; i < static_cast<int>(cases().size()); ++i)
-      if (scene == 0 || i != 3) b->Args({scene, i});
+      if (scene == 0 || i != 4) b->Args({scene, i});
   b->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(2);
 }
 BENCHMARK(BM_SampleBased)->Apply(args);

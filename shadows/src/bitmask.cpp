@@ -16,8 +16,24 @@
 //     per sample (four at a time), limited to the strata it overlaps.
 //  4. V = 1 - popcount / N.
 //
-// Blocks of the min-max pyramid whose nearest depth is not in front of p's plane, or
-// whose texels are all outside the cone, are skipped whole; a full mask stops early.
+// The region is walked down the min-max pyramid: nodes with nothing in front of p's
+// plane, or wholly outside the cone at their nearest depth, are skipped whole; a full
+// mask stops early. With merge = 0 that walk only skips, and the mask is the paper's.
+//
+// Hierarchical merge (`merge`, in light-sample spacings; departure from the paper,
+// the route named by its follow-ups: coarse where the region is far from an edge):
+//  * a node whose texels are all blockers is one box on the light, the box of its
+//    corners projected at its nearest and farthest depth, when a corner moves by at
+//    most `merge` spacings between the two. The union of its micropatches lies in that
+//    box, less slits no wider than that move (which the paper leaks light through), so
+//    the box errs by at most `merge` spacings along its border;
+//  * a node whose footprint at the farthest depth its blockers can have projects onto
+//    at most merge / 2 spacings is finer than the light's samples resolve: it is one
+//    micropatch at the depth of its centre texel, or nothing if that texel is not in
+//    front.
+// Both keep the walk's cost near the region's edges instead of its area: on the
+// dragon and Sponza at 1280 x 720 the paper's version takes about 40 s and minutes,
+// this one less than the shadow rays (bench/README.md, bench_samples).
 //
 // Gaps (`gaps=microquads`): micropatches of a sloped occluder, each flat at its own
 // depth, leave slits between them through which light leaks. Microquads connect the
@@ -30,6 +46,7 @@
 #include <bit>
 #include <cmath>
 
+#include "penumbra/core/parallel.h"
 #include "penumbra/core/sampling.h"
 #include "penumbra/rt/shadow_rays.h"
 #include "penumbra/shadows/registry.h"
@@ -53,6 +70,7 @@ class Bitmask final : public ShadowAlgorithm {
     DepthBias bias;
     bool coneTest = true;
     bool dumpMasks = false;
+    double mergeTolerance = 2.0;  // light-sample spacings
   };
   explicit Bitmask(const Params& p) : p_(p) {}
 
@@ -86,6 +104,24 @@ class Bitmask final : public ShadowAlgorithm {
     masks_.resize(W, in.view.height, S_.n);
     masks_.sampleSet = set.signature();
     std::fill(masks_.bits.begin(), masks_.bits.end(), 0ull);
+    // The merge tolerance in light-plane units: a sample spacing is the light's extent
+    // over sqrt(N) per axis (a stratum's side with the jittered and grid patterns).
+    const double perAxis = std::sqrt(static_cast<double>(S_.n));
+    mergeTol_[0] = p_.mergeTolerance * 2.0 * S_.maxX / perAxis;
+    mergeTol_[1] = p_.mergeTolerance * 2.0 * S_.maxY / perAxis;
+    // Nodes of at most 2^leafLevel_ texels a side are walked texel by texel. Without
+    // merging, the texel loop is cheaper than the walk below 8 x 8 texels; with it,
+    // smaller nodes still merge (bench/README.md, bench_samples).
+    leafLevel_ = p_.mergeTolerance > 0.0 ? 1 : 3;
+    // Nodes finer than the light's samples take half the tolerance: their one box may
+    // be wholly right or wholly wrong. (Sponza at 320 x 180, merge 2: with the whole
+    // tolerance the light leak rose from 0.0709 to 0.0725, with half to 0.0713.)
+    coarseTol_[0] = 0.5 * mergeTol_[0];
+    coarseTol_[1] = 0.5 * mergeTol_[1];
+    invW_ = S_.rectStrata ? 1.0 / S_.w : 0.0;
+    invH_ = S_.rectStrata ? 1.0 / S_.h : 0.0;
+    PerThread<Tally> tallies;
+    tallies.prepare();
     const Basis lb = in.light.basis();
     const glm::dvec3 lc(in.light.wsPosition);
     forEachReceiver(in, vis, p_.bias, true, [&](const ReceiverLookup& r, std::size_t pixel) {
@@ -95,17 +131,36 @@ class Bitmask final : public ShadowAlgorithm {
       horizonMask(s.wsGeomNormal, s.wsPos, world.x.data(), world.y.data(), world.z.data(), S_.n, mask);
       const glm::dvec3 ow = glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)) - lc;
       const glm::dvec3 o(glm::dot(ow, lb.right), glm::dot(ow, lb.up), glm::dot(ow, lb.forward));
-      receiver(in.map(), r, o, mask);
+      receiver(in.map(), r, o, mask, tallies.local());
       int blocked = 0;
       for (std::uint64_t w : mask) blocked += std::popcount(w);
       return static_cast<double>(S_.n - blocked) / S_.n;
     });
     if (!p_.dumpMasks) masks_ = SampleMasks{};
+    Tally sum;
+    tallies.forEach([&](const Tally& t) {
+      sum.nodes += t.nodes;
+      sum.merged += t.merged;
+      sum.micropatches += t.micropatches;
+      sum.coarse += t.coarse;
+    });
+    counters_ = {{"samples", S_.n},
+                 {"pyramid_nodes_visited", static_cast<double>(sum.nodes)},
+                 {"merged_nodes", static_cast<double>(sum.merged)},
+                 {"micropatches", static_cast<double>(sum.micropatches)},
+                 {"coarse_nodes", static_cast<double>(sum.coarse)}};
   }
+
+  [[nodiscard]] Counters counters() const override { return counters_; }
 
   [[nodiscard]] const SampleMasks* sampleMasks() const override { return p_.dumpMasks ? &masks_ : nullptr; }
 
  private:
+  /// Per-worker counts of one pass (integers: the same for any thread count).
+  struct Tally {
+    std::uint64_t nodes = 0, merged = 0, micropatches = 0, coarse = 0;
+  };
+
   /// Grid pattern: mask of the samples in columns [c0, c1] (any row), and in rows [r0, r1].
   void buildRangeMasks(const LightSampleSet& set) {
     const int kx = S_.cols, ky = S_.rows, w = S_.words;
@@ -140,8 +195,19 @@ class Bitmask final : public ShadowAlgorithm {
       for (int k = 0; k < S_.words; ++k) mask[k] |= cm[k] & rm[k];
       return;
     }
-    int c0, c1, r0, r1;
-    if (!strataRange(S_, x0, x1, y0, y1, c0, c1, r0, r1)) return;
+    int c0 = 0, c1 = S_.cols - 1, r0 = 0, r1 = S_.rows - 1;
+    if (S_.rectStrata) {
+      // strataRange's strata, by multiplications instead of its divisions: widened by
+      // a relative 1e-9 of the light against their rounding, so that they include
+      // every stratum it gives. blockInside tests each sample, so extra strata change
+      // nothing, and this ran about as often as the sample tests (perf, Sponza).
+      auto cell = [](double t, int n) { return fastFloor(std::clamp(t + 0.5, -1.0, 2.0) * n); };
+      c0 = std::max(c0, cell(x0 * invW_ - 1e-9, S_.cols));
+      c1 = std::min(c1, cell(x1 * invW_ + 1e-9, S_.cols));
+      r0 = std::max(r0, cell(y0 * invH_ - 1e-9, S_.rows));
+      r1 = std::min(r1, cell(y1 * invH_ + 1e-9, S_.rows));
+      if (c0 > c1 || r0 > r1) return;
+    }
     const Line lines[4] = {{1, 0, -x0}, {-1, 0, x1}, {0, 1, -y0}, {0, -1, y1}};
     blockInside(S_, lines, 4, c0, c1, r0, r1, mask);
   }
@@ -166,7 +232,8 @@ class Bitmask final : public ShadowAlgorithm {
     blockInside(S_, lines, 3, c0, c1, r0, r1, mask);
   }
 
-  void receiver(const LightDepthMap& map, const ReceiverLookup& r, const glm::dvec3& o, std::span<std::uint64_t> mask) {
+  void receiver(const LightDepthMap& map, const ReceiverLookup& r, const glm::dvec3& o, std::span<std::uint64_t> mask,
+                Tally& tally) const {
     const RasterView& v = map.view;
     const bool persp = v.kind == ProjectionKind::Perspective;
     const int W = map.width(), H = map.height();
@@ -198,73 +265,161 @@ class Bitmask final : public ShadowAlgorithm {
       half[1] = reach(1, zNear);
       if (!rect(x0, y0, x1, y1)) return;
     }
-    // Light-space geometry of texel corners: x = a * d, y = b * d (perspective).
-    auto imageX = [&](double tx) { return persp ? (2.0 * tx / W - 1.0) * v.tanHalfX : (2.0 * tx / W - 1.0) * v.halfWidth; };
-    auto imageY = [&](double ty) { return persp ? (1.0 - 2.0 * ty / H) * v.tanHalfY : (1.0 - 2.0 * ty / H) * v.halfHeight; };
-    auto toLight = [&](double ix, double iy, double d) {
-      return persp ? glm::dvec3(ix * d, iy * d, d) : glm::dvec3(ix, iy, d);
-    };
-    auto project = [&](const glm::dvec3& q) {  // from o onto the light's plane z = 0
-      const double k = o.z / (o.z - q.z);
-      return glm::dvec2(o.x + (q.x - o.x) * k, o.y + (q.y - o.y) * k);
+    // Light-space geometry of texel corners: x = a d, y = b d (perspective), with image
+    // coordinates a, b linear in the texel coordinates.
+    const double ext[2] = {persp ? v.tanHalfX : v.halfWidth, persp ? v.tanHalfY : v.halfHeight};
+    const double perTexel[2] = {2.0 * ext[0] / W, -2.0 * ext[1] / H};
+    auto imageX = [&](double tx) { return tx * perTexel[0] - ext[0]; };
+    auto imageY = [&](double ty) { return ty * perTexel[1] + ext[1]; };
+    // From o onto the light's plane z = 0, one axis at a time: image coordinate a of a
+    // point at depth d, with k = o.z / (o.z - d).
+    auto projectAxis = [&](double a, double d, double k, double oa) { return oa + ((persp ? a * d : a) - oa) * k; };
+    auto project = [&](double ix, double iy, double d) {
+      const double k = o.z / (o.z - d);
+      return glm::dvec2(projectAxis(ix, d, k, o.x), projectAxis(iy, d, k, o.y));
     };
     const float* depth = map.lsDepth.data();
-    // 2-3. Blocks of 8 x 8 texels; skip those without anything in front of the receiver.
-    constexpr int B = 8;
-    for (int by = y0; by <= y1; by += B)
-      for (int bx = x0; bx <= x1; bx += B) {
-        const int ex = std::min(bx + B - 1, x1), ey = std::min(by + B - 1, y1);
-        pyramid_.query(bx, by, ex, ey, lo, hi);
-        if (lo >= r.maxCompare(bx, by, ex, ey)) continue;
-        if (p_.coneTest) {
-          // Even the block's nearest depth cannot reach it: skip.
-          const double rx = reach(0, lo) + 0.5, ry = reach(1, lo) + 0.5;
-          const double dx = std::max({bx + 0.0 - r.sx, r.sx - (ex + 1.0), 0.0});
-          const double dy = std::max({by + 0.0 - r.sy, r.sy - (ey + 1.0), 0.0});
-          if (dx > rx || dy > ry) continue;
+    // 2-3. A walk down the min-max pyramid from the <= 2 x 2 blocks that hold the
+    // region. A node is admitted when something in it may be in front of the
+    // receiver's plane and inside the cone at the node's nearest depth; an admitted
+    // node is one micropatch when it can be merged (below), walked texel by texel when
+    // at most 2^leafLevel_ texels a side, and otherwise split into its admitted
+    // children, nearest the receiver visited first, so that umbra receivers fill their
+    // mask, and stop, early. The order changes only where the walk stops: the mask is
+    // the OR of the same boxes in any order.
+    struct Node {
+      int level, x, y;
+      float lo, hi;
+    };
+    auto admit = [&](int level, int nx, int ny, Node& out) {
+      const int bx = std::max(nx << level, x0), ex = std::min(((nx + 1) << level) - 1, x1);
+      const int by = std::max(ny << level, y0), ey = std::min(((ny + 1) << level) - 1, y1);
+      if (bx > ex || by > ey) return false;
+      // Bounds over the whole node, which hold for its part inside the region.
+      const float nodeLo = pyramid_.minRow(level, ny)[nx];
+      if (!(nodeLo < r.maxCompare(bx, by, ex, ey))) return false;
+      if (p_.coneTest) {  // the nearest texel centre, even at the nearest depth
+        const double nearX = std::max({bx + 0.5 - r.sx, r.sx - (ex + 0.5), 0.0});
+        const double nearY = std::max({by + 0.5 - r.sy, r.sy - (ey + 0.5), 0.0});
+        if (nearX > reach(0, nodeLo) + 0.5 || nearY > reach(1, nodeLo) + 0.5) return false;
+      }
+      out = {level, nx, ny, nodeLo, pyramid_.maxRow(level, ny)[nx]};
+      return true;
+    };
+    const MinMaxPyramid::Blocks top = pyramid_.blocks(x0, y0, x1, y1);
+    Node stack[4 + 3 * 32];
+    int sp = 0;
+    for (int ny = top.y1; ny >= top.y0; --ny)
+      for (int nx = top.x1; nx >= top.x0; --nx) sp += admit(top.level, nx, ny, stack[sp]) ? 1 : 0;
+    while (sp > 0) {
+      const Node n = stack[--sp];
+      ++tally.nodes;
+      const int bx = std::max(n.x << n.level, x0), ex = std::min(((n.x + 1) << n.level) - 1, x1);
+      const int by = std::max(n.y << n.level, y0), ey = std::min(((n.y + 1) << n.level) - 1, y1);
+      lo = n.lo;
+      hi = n.hi;
+      if (!p_.microquads && hi < r.minCompare(bx, by, ex, ey) && hi < o.z) {
+        // Every texel is a blocker in front of the receiver. The node's micropatches
+        // cover, on the light, the box of its corners projected at lo and at hi (each
+        // coordinate is linear in the texel's image position and monotone in its
+        // depth), less the slits between neighbours at different depths, which are at
+        // most as wide as a corner moves between lo and hi. Where that is at most the
+        // merge tolerance (0 for a plate at one depth, where the box is exactly the
+        // union), the node is that one box. Texels outside the cone need not be taken
+        // out: their micropatches project beside the light, onto no sample.
+        const double ax[2] = {imageX(bx), imageX(ex + 1.0)}, ay[2] = {imageY(by), imageY(ey + 1.0)};
+        const double kLo = o.z / (o.z - lo), kHi = o.z / (o.z - hi);
+        double px[4], py[4];
+        for (int k = 0; k < 2; ++k) {
+          px[k] = projectAxis(ax[k], lo, kLo, o.x);
+          px[2 + k] = projectAxis(ax[k], hi, kHi, o.x);
+          py[k] = projectAxis(ay[k], lo, kLo, o.y);
+          py[2 + k] = projectAxis(ay[k], hi, kHi, o.y);
         }
-        if (lo == hi && !p_.microquads && hi < r.minCompare(bx, by, ex, ey)) {
-          // Every texel of the block is a blocker at one depth (a plate parallel to
-          // the light): the union of their micropatches is one rectangle. Exact when
-          // the whole block is inside the cone (or the cone test is off).
-          const double far[2] = {std::max(std::abs(bx + 0.5 - r.sx), std::abs(ex + 0.5 - r.sx)),
-                                 std::max(std::abs(by + 0.5 - r.sy), std::abs(ey + 0.5 - r.sy))};
-          if (!p_.coneTest || (far[0] <= reach(0, lo) + 0.5 && far[1] <= reach(1, lo) + 0.5)) {
-            const glm::dvec2 qa = project(toLight(imageX(bx), imageY(by), lo));
-            const glm::dvec2 qb = project(toLight(imageX(ex + 1.0), imageY(ey + 1.0), lo));
-            blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
-            if (allSamplesSet(S_, mask)) return;
+        const double slitX = std::max(std::abs(px[0] - px[2]), std::abs(px[1] - px[3]));
+        const double slitY = std::max(std::abs(py[0] - py[2]), std::abs(py[1] - py[3]));
+        if (lo == hi || (slitX <= mergeTol_[0] && slitY <= mergeTol_[1])) {
+          ++tally.merged;
+          blockRect(std::min({px[0], px[1], px[2], px[3]}), std::max({px[0], px[1], px[2], px[3]}),
+                    std::min({py[0], py[1], py[2], py[3]}), std::max({py[0], py[1], py[2], py[3]}), mask);
+          if (allSamplesSet(S_, mask)) return;
+          continue;
+        }
+      }
+      if (coarseTol_[0] > 0.0 && !p_.microquads) {
+        // A node whose whole footprint, at the farthest depth its blockers can have,
+        // projects onto at most coarseTol_ of the light (the footprint's image grows
+        // with depth) is one micropatch at the depth of its centre texel, or nothing if
+        // that texel is not in front: the texels finer than the light's samples are
+        // not resolved.
+        const double dFar = std::min(static_cast<double>(hi), r.maxCompare(bx, by, ex, ey));
+        if (dFar < o.z) {
+          const double kFar = o.z / (o.z - dFar);
+          const double sizeX = (ex + 1 - bx) * perTexel[0] * (persp ? dFar : 1.0) * kFar;
+          const double sizeY = (ey + 1 - by) * -perTexel[1] * (persp ? dFar : 1.0) * kFar;
+          if (sizeX <= coarseTol_[0] && sizeY <= coarseTol_[1]) {
+            ++tally.coarse;
+            const int tx = (bx + ex) / 2, ty = (by + ey) / 2;
+            const double d = depth[static_cast<std::size_t>(ty) * W + tx];
+            if (d < r.compareDepth(tx, ty)) {
+              const glm::dvec2 qa = project(imageX(bx), imageY(by), d);
+              const glm::dvec2 qb = project(imageX(ex + 1.0), imageY(ey + 1.0), d);
+              blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
+              if (allSamplesSet(S_, mask)) return;
+            }
             continue;
           }
         }
-        for (int ty = by; ty <= ey; ++ty)
-          for (int tx = bx; tx <= ex; ++tx) {
-            const double d = depth[static_cast<std::size_t>(ty) * W + tx];
-            if (!(d < r.compareDepth(tx, ty))) continue;
-            if (p_.coneTest && (std::abs(tx + 0.5 - r.sx) > reach(0, d) + 0.5 || std::abs(ty + 0.5 - r.sy) > reach(1, d) + 0.5))
-              continue;
-            // Micropatch: the texel's footprint at depth d, parallel to the light.
-            const glm::dvec2 qa = project(toLight(imageX(tx), imageY(ty), d));
-            const glm::dvec2 qb = project(toLight(imageX(tx + 1.0), imageY(ty + 1.0), d));
-            blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
-            if (p_.microquads && tx + 1 < W && ty + 1 < H) {
-              const double d10 = depth[static_cast<std::size_t>(ty) * W + tx + 1];
-              const double d01 = depth[static_cast<std::size_t>(ty + 1) * W + tx];
-              const double d11 = depth[static_cast<std::size_t>(ty + 1) * W + tx + 1];
-              const double dmin = std::min({d, d10, d01, d11}), dmax = std::max({d, d10, d01, d11});
-              const double tw = persp ? 2.0 * v.tanHalfX * dmin / W : 2.0 * v.halfWidth / W;
-              if (std::isfinite(dmax) && dmax - dmin <= p_.gapThreshold * tw && dmax < o.z) {
-                const glm::dvec2 q00 = project(toLight(imageX(tx + 0.5), imageY(ty + 0.5), d));
-                const glm::dvec2 q10 = project(toLight(imageX(tx + 1.5), imageY(ty + 0.5), d10));
-                const glm::dvec2 q01 = project(toLight(imageX(tx + 0.5), imageY(ty + 1.5), d01));
-                const glm::dvec2 q11 = project(toLight(imageX(tx + 1.5), imageY(ty + 1.5), d11));
-                blockTriangle(q00, q10, q11, mask);
-                blockTriangle(q00, q11, q01, mask);
-              }
-            }
-            if (allSamplesSet(S_, mask)) return;
-          }
       }
+      if (n.level > leafLevel_) {
+        // The admitted children, farthest from the receiver pushed first.
+        const int L = n.level - 1;
+        Node kids[4];
+        double dist[4];
+        int nk = 0;
+        for (int cy = 2 * n.y; cy <= 2 * n.y + 1; ++cy)
+          for (int cx = 2 * n.x; cx <= 2 * n.x + 1; ++cx) {
+            if (!admit(L, cx, cy, kids[nk])) continue;
+            const double mx = (cx + 0.5) * (1 << L) - r.sx, my = (cy + 0.5) * (1 << L) - r.sy;
+            dist[nk++] = mx * mx + my * my;
+          }
+        for (int i = 1; i < nk; ++i)  // at most 4: insertion sort, farthest first
+          for (int j = i; j > 0 && dist[j] > dist[j - 1]; --j) {
+            std::swap(dist[j], dist[j - 1]);
+            std::swap(kids[j], kids[j - 1]);
+          }
+        for (int k = 0; k < nk; ++k) stack[sp++] = kids[k];
+        continue;
+      }
+      for (int ty = by; ty <= ey; ++ty)
+        for (int tx = bx; tx <= ex; ++tx) {
+          const double d = depth[static_cast<std::size_t>(ty) * W + tx];
+          if (!(d < r.compareDepth(tx, ty))) continue;
+          if (p_.coneTest && (std::abs(tx + 0.5 - r.sx) > reach(0, d) + 0.5 || std::abs(ty + 0.5 - r.sy) > reach(1, d) + 0.5))
+            continue;
+          ++tally.micropatches;
+          // Micropatch: the texel's footprint at depth d, parallel to the light.
+          const glm::dvec2 qa = project(imageX(tx), imageY(ty), d);
+          const glm::dvec2 qb = project(imageX(tx + 1.0), imageY(ty + 1.0), d);
+          blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
+          if (p_.microquads && tx + 1 < W && ty + 1 < H) {
+            const double d10 = depth[static_cast<std::size_t>(ty) * W + tx + 1];
+            const double d01 = depth[static_cast<std::size_t>(ty + 1) * W + tx];
+            const double d11 = depth[static_cast<std::size_t>(ty + 1) * W + tx + 1];
+            const double dmin = std::min({d, d10, d01, d11}), dmax = std::max({d, d10, d01, d11});
+            const double tw = persp ? 2.0 * v.tanHalfX * dmin / W : 2.0 * v.halfWidth / W;
+            if (std::isfinite(dmax) && dmax - dmin <= p_.gapThreshold * tw && dmax < o.z) {
+              const glm::dvec2 q00 = project(imageX(tx + 0.5), imageY(ty + 0.5), d);
+              const glm::dvec2 q10 = project(imageX(tx + 1.5), imageY(ty + 0.5), d10);
+              const glm::dvec2 q01 = project(imageX(tx + 0.5), imageY(ty + 1.5), d01);
+              const glm::dvec2 q11 = project(imageX(tx + 1.5), imageY(ty + 1.5), d11);
+              blockTriangle(q00, q10, q11, mask);
+              blockTriangle(q00, q11, q01, mask);
+            }
+          }
+          if (allSamplesSet(S_, mask)) return;
+        }
+    }
   }
 
   Params p_;
@@ -275,6 +430,11 @@ class Bitmask final : public ShadowAlgorithm {
   std::vector<std::uint64_t> colRange_, rowRange_;
   std::vector<float> colX_, rowY_;
   SampleMasks masks_;
+  double mergeTol_[2] = {0.0, 0.0};
+  int leafLevel_ = 3;
+  double coarseTol_[2] = {0.0, 0.0};
+  double invW_ = 0.0, invH_ = 0.0;  // 1 / the rect light's strata extent
+  Counters counters_;
 };
 
 }  // namespace
@@ -294,6 +454,9 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
       {"bias", ParamType::Float, "0.5", "texels", "constant depth bias, in texel footprints at the receiver", {}, 0.0, 1e4},
       {"slope_bias", ParamType::Float, "1", "texels", "slope-scaled bias: texel footprints per unit tan(theta)", {}, 0.0, 1e4},
       {"max_slope", ParamType::Float, "10", "", "clamp on tan(theta) and on the receiver-plane slope", {}, 0.0, 1e6},
+      {"merge", ParamType::Float, "2", "sample spacings", "hierarchical merge: a min-max pyramid node wholly in front "
+       "and in the cone is one micropatch when its slits are at most this wide on the light (0: only plates at one "
+       "depth, which is exact)", {}, 0.0, 16.0},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   });
   info.lights = kAreaLights | kPointLights;
@@ -308,6 +471,7 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
     p.coneTest = ps.getBool("cone_test");
     p.bias = depthBiasFrom(ps);
     p.dumpMasks = ps.getBool("dump_masks");
+    p.mergeTolerance = ps.getFloat("merge");
     return std::make_unique<Bitmask>(p);
   };
   return info;

@@ -201,10 +201,10 @@ TEST(SampleBased, BitmaskIsExactOnAPlanarOccluderWithinLightSampling) {
   EXPECT_LT(bm, 0.002);
 }
 
-TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
-  // A plank at 50 degrees and a plate above it: neighbouring texels of the plank lie
-  // at different depths, so their flat micropatches leave slits that leak light.
-  const Scene scene = parseScene(R"({
+/// A plank at 50 degrees and a plate above it: neighbouring texels of the plank lie at
+/// different depths, so their flat micropatches leave slits that leak light.
+Scene plankScene() {
+  return parseScene(R"({
     "camera": {"position": [0, 5, 5], "look_at": [0, 0, 0], "resolution": [160, 120]},
     "objects": [{"name": "ground", "primitive": "plane", "size": [10, 10]},
                 {"name": "plank", "primitive": "plane", "size": [1.5, 1.0],
@@ -212,10 +212,15 @@ TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
                 {"name": "plate", "primitive": "plane", "size": [0.8, 0.8], "transform": {"translate": [0.6, 2.6, 0.2]}}],
     "lights": [{"type": "rect", "size": 1, "position": [0, 4, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
                 "map": {"resolution": 512, "fov_deg": 100}}]})",
-                                 "plank.json");
+                    "plank.json");
+}
+
+TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
+  // The paper's micropatches, one per texel (merge 0), against microquads.
+  const Scene scene = plankScene();
   const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
   auto leak = [&](const Rendered& r) { return computeMetrics(r.vis, ref.vis, ref.covered, 160, 120).lightLeak; };
-  const Rendered none = run(scene, "bitmask", {{"samples", "256"}}, 160);
+  const Rendered none = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}}, 160);
   const Rendered quads = run(scene, "bitmask", {{"samples", "256"}, {"gaps", "microquads"}}, 160);
   std::printf("bitmask light leak: gaps=none %.4f, microquads %.4f\n", leak(none), leak(quads));
   EXPECT_GT(leak(none), 0.005);
@@ -223,10 +228,34 @@ TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
   EXPECT_GT(agreement(quads, ref).fraction, agreement(none, ref).fraction);
 }
 
+TEST(SampleBased, MergedNodesCloseTheSlitsWithoutDarkeningTheLitSide) {
+  // A node of the min-max pyramid wholly in front of the receiver is one box on the
+  // light when a corner moves by at most `merge` sample spacings between the node's
+  // nearest and farthest depth: the slits between the plank's micropatches close, as
+  // with microquads, and the box reaches at most that far past their union, so the
+  // shadow grows by little. Against the paper's micropatches (merge 0): less light
+  // leaks, at least as many samples agree with the reference's, and the darkening
+  // where the reference is lighter stays within 0.002 of theirs.
+  const Scene scene = plankScene();
+  const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
+  auto metrics = [&](const Rendered& r) { return computeMetrics(r.vis, ref.vis, ref.covered, 160, 120); };
+  const Rendered exact = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}}, 160);
+  const Rendered merged = run(scene, "bitmask", {{"samples", "256"}}, 160);  // the default, merge 2
+  const VisibilityMetrics me = metrics(exact), mm = metrics(merged);
+  std::printf("bitmask merge 0 / 2: light leak %.4f / %.4f, over-darkening %.4f / %.4f, agreement %.5f / %.5f\n",
+              me.lightLeak, mm.lightLeak, me.overDarkening, mm.overDarkening, agreement(exact, ref).fraction,
+              agreement(merged, ref).fraction);
+  EXPECT_LT(mm.lightLeak, 0.85 * me.lightLeak);
+  EXPECT_LE(mm.overDarkening, me.overDarkening + 0.002);
+  EXPECT_GE(agreement(merged, ref).fraction, agreement(exact, ref).fraction);
+  EXPECT_LE(mm.all.rmse, me.all.rmse);
+}
+
 TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
   const Scene scene = loadScene(test::builtinScene("analytic_overlap"));
   for (const auto& [algo, p] : std::vector<std::pair<std::string, Params>>{
-           {"afsm", {}}, {"afsm", {{"test", "lut"}}}, {"bitmask", {{"samples", "64"}}}, {"bitmask", {{"pattern", "grid"}}}}) {
+           {"afsm", {}}, {"afsm", {{"test", "lut"}}}, {"bitmask", {{"samples", "64"}}}, {"bitmask", {{"pattern", "grid"}}},
+           {"bitmask", {{"merge", "0"}}}}) {
     const Rendered a = run(scene, algo, p, 96, 1, 8);
     const Rendered b = run(scene, algo, p, 96, 3, 128);
     EXPECT_EQ(a.vis, b.vis) << algo;

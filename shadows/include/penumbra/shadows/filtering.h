@@ -238,6 +238,11 @@ class MinMaxPyramid {
     const Level& l = levels_[static_cast<std::size_t>(level)];
     return l.lo + static_cast<std::size_t>(y) * l.width;
   }
+  /// Row `y` of level `level`'s maxima, as minRow (NaN texels ignored the same way).
+  [[nodiscard]] const float* maxRow(int level, int y) const {
+    const Level& l = levels_[static_cast<std::size_t>(level)];
+    return l.hi + static_cast<std::size_t>(y) * l.width;
+  }
 
  private:
   struct Level {
