@@ -10,7 +10,9 @@
 //
 // Counters are the algorithm's own breakdown (stats.json's algorithm_counters) for
 // the last iteration: for afsm ms_list_build, ms_region_raster, ms_sample_tests,
-// ms_resolve, pair_tests, memory_mb; for the reference rays_traced.
+// ms_resolve, pair_tests, memory_mb; for the reference rays_traced; for bitmask the
+// pyramid nodes its walk visited, the nodes merged into one box, the nodes finer than
+// the light's samples (coarse_nodes) and the micropatches of single texels.
 #include <benchmark/benchmark.h>
 
 #include "penumbra/core/parallel.h"

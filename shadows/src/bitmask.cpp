@@ -112,7 +112,7 @@ class Bitmask final : public ShadowAlgorithm {
     // Nodes of at most 2^leafLevel_ texels a side are walked texel by texel. Without
     // merging, the texel loop is cheaper than the walk below 8 x 8 texels; with it,
     // smaller nodes still merge (bench/README.md, bench_samples).
-    leafLevel_ = p_.mergeTolerance > 0.0 ? 1 : 3;
+    leafLevel_ = p_.mergeTolerance > 0.0 && !p_.microquads ? 1 : 3;
     // Nodes finer than the light's samples take half the tolerance: their one box may
     // be wholly right or wholly wrong. (Sponza at 320 x 180, merge 2: with the whole
     // tolerance the light leak rose from 0.0709 to 0.0725, with half to 0.0713.)
