@@ -118,8 +118,6 @@ class Bitmask final : public ShadowAlgorithm {
     // tolerance the light leak rose from 0.0709 to 0.0725, with half to 0.0713.)
     coarseTol_[0] = 0.5 * mergeTol_[0];
     coarseTol_[1] = 0.5 * mergeTol_[1];
-    invW_ = S_.rectStrata ? 1.0 / S_.w : 0.0;
-    invH_ = S_.rectStrata ? 1.0 / S_.h : 0.0;
     PerThread<Tally> tallies;
     tallies.prepare();
     const Basis lb = in.light.basis();
@@ -195,19 +193,8 @@ class Bitmask final : public ShadowAlgorithm {
       for (int k = 0; k < S_.words; ++k) mask[k] |= cm[k] & rm[k];
       return;
     }
-    int c0 = 0, c1 = S_.cols - 1, r0 = 0, r1 = S_.rows - 1;
-    if (S_.rectStrata) {
-      // strataRange's strata, by multiplications instead of its divisions: widened by
-      // a relative 1e-9 of the light against their rounding, so that they include
-      // every stratum it gives. blockInside tests each sample, so extra strata change
-      // nothing, and this ran about as often as the sample tests (perf, Sponza).
-      auto cell = [](double t, int n) { return fastFloor(std::clamp(t + 0.5, -1.0, 2.0) * n); };
-      c0 = std::max(c0, cell(x0 * invW_ - 1e-9, S_.cols));
-      c1 = std::min(c1, cell(x1 * invW_ + 1e-9, S_.cols));
-      r0 = std::max(r0, cell(y0 * invH_ - 1e-9, S_.rows));
-      r1 = std::min(r1, cell(y1 * invH_ + 1e-9, S_.rows));
-      if (c0 > c1 || r0 > r1) return;
-    }
+    int c0, c1, r0, r1;
+    if (!strataRange(S_, x0, x1, y0, y1, c0, c1, r0, r1)) return;
     const Line lines[4] = {{1, 0, -x0}, {-1, 0, x1}, {0, 1, -y0}, {0, -1, y1}};
     blockInside(S_, lines, 4, c0, c1, r0, r1, mask);
   }
@@ -433,7 +420,6 @@ class Bitmask final : public ShadowAlgorithm {
   double mergeTol_[2] = {0.0, 0.0};
   int leafLevel_ = 3;
   double coarseTol_[2] = {0.0, 0.0};
-  double invW_ = 0.0, invH_ = 0.0;  // 1 / the rect light's strata extent
   Counters counters_;
 };
 

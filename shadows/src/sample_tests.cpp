@@ -64,6 +64,8 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.rectStrata = light.shape == EmitterShape::Rect && S.n > 1;
   S.w = light.size.x;
   S.h = light.size.y;
+  S.invW = 1.0 / S.w;  // +inf for a light of no width: x * invW is then +-inf or NaN, as x / w was
+  S.invH = 1.0 / S.h;
   S.hx = light.shape == EmitterShape::Rect ? 0.5 * light.size.x : light.shape == EmitterShape::Disk ? light.size.x : 1.0;
   S.hy = light.shape == EmitterShape::Rect ? 0.5 * light.size.y : light.shape == EmitterShape::Disk ? light.size.x : 1.0;
   if (!(S.hx > 0.0)) S.hx = 1.0;
@@ -81,12 +83,21 @@ bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y
   r0 = 0;
   r1 = S.rows - 1;
   if (!S.rectStrata) return true;
-  auto col = [&](double x) { return static_cast<int>(std::floor(std::clamp(x / S.w + 0.5, -1.0, 2.0) * S.cols)); };
-  auto row = [&](double y) { return static_cast<int>(std::floor(std::clamp(y / S.h + 0.5, -1.0, 2.0) * S.rows)); };
-  c0 = std::max(c0, col(x0));
-  c1 = std::min(c1, col(x1));
-  r0 = std::max(r0, row(y0));
-  r1 = std::min(r1, row(y1));
+  // floor(clamp(t + 1/2) n) of t = x / w, by a multiplication and an inline floor
+  // (this ran once per pair test and took 11% of afsm's time on the dragon: four
+  // divisions and four calls to floor). The 1e-9 widening covers the rounding of
+  // x * (1 / w) against x / w, so the strata include every one the division gives.
+  // A NaN bound keeps the whole range on its side.
+  auto cell = [](double t, int n, int ifNaN) {
+    if (t != t) return ifNaN;
+    const double v = std::clamp(t + 0.5, -1.0, 2.0) * n;  // |v| <= 2n: the conversion is defined
+    const int i = static_cast<int>(v);
+    return i - (v < static_cast<double>(i) ? 1 : 0);
+  };
+  c0 = std::max(c0, cell(x0 * S.invW - 1e-9, S.cols, 0));
+  c1 = std::min(c1, cell(x1 * S.invW + 1e-9, S.cols, S.cols - 1));
+  r0 = std::max(r0, cell(y0 * S.invH - 1e-9, S.rows, 0));
+  r1 = std::min(r1, cell(y1 * S.invH + 1e-9, S.rows, S.rows - 1));
   return c0 <= c1 && r0 <= r1;
 }
 

@@ -28,6 +28,7 @@ struct SampleTable {
   std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
   bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
   double w = 0, h = 0;         // rect size (strata bounds)
+  double invW = 0, invH = 0;   // 1 / w, 1 / h (strataRange)
   double hx = 1, hy = 1;       // half-extent used to normalise coordinates for the LUT
   double maxX = 0, maxY = 0;   // largest |x|, |y| of any sample (influence widening)
   // LUT: lutAngles x lutOffsets masks of `words` words.
@@ -88,8 +89,9 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
 void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1, int r0, int r1,
                  std::span<std::uint64_t> mask);
 
-/// Strata of a rect light that meet the light-plane box [x0, x1] x [y0, y1]; false
-/// if none. For other lights, all strata.
+/// Strata of a rect light that meet the light-plane box [x0, x1] x [y0, y1], widened
+/// against rounding (by a relative 1e-9 of the light: extra strata only cost tests,
+/// since blockInside tests each sample); false if none. For other lights, all strata.
 bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0, int& r1);
 
 }  // namespace penumbra::detail
