@@ -75,13 +75,13 @@ class Afsm final : public MaplessShadowAlgorithm {
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
     // Masks (one pass's, at most one per pixel; a pixel-order copy with dump_masks);
     // while receivers are sorted into cells, each receiver, its pixel, its image
-    // position and its cell's counters (68 bytes, bounded here by
-    // 2 x sizeof(Receiver) + 8); per triangle its light-space setup and a few bin
-    // entries.
+    // position and its cell's counters (16 + 4 + 8 + 16 bytes); per triangle of one
+    // chunk its light-space setup and a few bin entries.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
+    const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, kTriangleChunk);
     return {0, false, p_.dumpMasks ? words : 0,
-            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (2 * sizeof(Receiver) + 8) * ctx.pixels() +
-                (sizeof(TriLS) + 48) * ctx.triangles + (std::uint64_t(1) << 24)};
+            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28) * ctx.pixels() +
+                (sizeof(TriLS) + 48) * chunk + (std::uint64_t(1) << 24)};
   }
   struct Params {
     LightSampleSettings samples;
@@ -217,6 +217,10 @@ class Afsm final : public MaplessShadowAlgorithm {
                        p_.test == TestKind::Lut ? p_.lutOffsets : 0, S);
   }
 
+  /// World triangles per chunk of steps 2-3: 4.25 MiB of set-up (TriLS), about a
+  /// seventh of Sponza's whole (237k triangles).
+  static constexpr std::size_t kTriangleChunk = 32768;
+
   struct Counts {
     std::uint64_t backface = 0, binEntries = 0;
     PairCounts pairs;
@@ -227,8 +231,8 @@ class Afsm final : public MaplessShadowAlgorithm {
   /// memory_mb counts what afsm holds at its two peaks, in bytes of the buffers
   /// themselves (not allocator overhead): the masks throughout (this pass's, and the
   /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
-  /// while it sorts (ReceiverGrid::peakBytes); in step 2 the grid, the triangles and
-  /// the bins.
+  /// while it sorts (ReceiverGrid::peakBytes); in steps 2-3 the grid, one chunk's
+  /// triangles and bins, and the workers' buffers of ray origins.
   void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
                std::span<float> vis) {
     if (pixels.empty()) return;
@@ -272,29 +276,38 @@ class Afsm final : public MaplessShadowAlgorithm {
     });
     counts_.listMs += watch.ms();
 
-    // ---- 2. Triangles in light space, influence regions binned into tiles.
-    watch.restart();
+    // ---- 2-3. Triangles in light space, their influence regions binned into tiles,
+    // then the tests, one task per tile (each receiver belongs to one tile); in
+    // chunks of kTriangleChunk world triangles, so that only one chunk's set-up and
+    // bins are held. Each tile's triangles are still tested in triangle order (the
+    // chunks are in order, and so are the bins), so every receiver meets the same
+    // triangles in the same order as without chunks: the same masks, the same
+    // full-mask skips and counts.
     const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
+    const std::size_t numTris = in.world.triangles.size();
+    const double originBytes = static_cast<double>(grid.largestTile * (sizeof(glm::dvec3) + 1)) * currentConcurrency();
     TriangleSetup setup;
-    setupTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, setup);
-    counts_.backface += setup.backface;
     OrderedBins<std::uint32_t> bins;
-    binInfluenceRegions(setup.tris, grid, S_, wx, wy, bins);
-    counts_.binEntries += bins.size();
-    // Step 2's peak: receivers in cell order, triangles and the bins (with their
-    // counting cells, released below).
-    counts_.memoryBytes =
-        std::max(counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
-                                                          setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
-                                          maskBytes);
-    bins.releaseCounters();
-    timeRegion_ += watch.ms();
-
-    // ---- 3. Tests, one task per tile (each receiver belongs to one tile).
-    watch.restart();
-    testTiles(setup.tris, grid, bins, S_, p_.test, wx, wy, passMasks_, words, counts_.pairs,
-              aovsOn_ ? &aovs_[0].values : nullptr);
-    timeTest_ += watch.ms();
+    for (std::size_t first = 0; first < numTris; first += kTriangleChunk) {
+      watch.restart();
+      setupTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, first,
+                     std::min(numTris, first + kTriangleChunk), setup);
+      counts_.backface += setup.backface;
+      binInfluenceRegions(setup.tris, grid, S_, wx, wy, bins);
+      counts_.binEntries += bins.size();
+      // Step 2-3's peak: receivers in cell order, tiles, one chunk's triangles and
+      // bins (with their counting cells, released below), the tests' ray origins.
+      counts_.memoryBytes = std::max(
+          counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
+                                                   setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
+                                   originBytes + maskBytes);
+      bins.releaseCounters();
+      timeRegion_ += watch.ms();
+      watch.restart();
+      testTiles(setup.tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks_, words, counts_.pairs,
+                aovsOn_ ? &aovs_[0].values : nullptr);
+      timeTest_ += watch.ms();
+    }
 
     // ---- 4. Resolve: V = fraction of unblocked samples, into the pixels.
     watch.restart();

@@ -114,15 +114,20 @@ struct TileBounds {
   }
 };
 
-/// 40 bytes: the grid holds one per covered pixel, as many as the masks (32 bytes each
+/// 16 bytes: the grid holds one per covered pixel, as many as the masks (32 bytes each
 /// at N = 256), so its size decides whether afsm's memory stays within 2x the masks.
+/// The ray origin itself (24 bytes in double) is not kept: receiverOrigin() makes it
+/// again, the same bits, where a tile's tests need it.
 struct Receiver {
-  glm::dvec3 o;         // ray origin (offset, as the reference), light space
-  float a, b;           // image-plane position of o: o.x / o.z, o.y / o.z
+  float a, b;           // image-plane position of the ray origin o: o.x / o.z, o.y / o.z
   float invZ;           // 1 / o.z
   std::uint32_t pixel;  // view-sample index
 };
-static_assert(sizeof(Receiver) == 40);
+static_assert(sizeof(Receiver) == 16);
+
+/// The ray origin of view sample `pixel` in light space: offset as the reference's
+/// (rt/shadow_rays.h). A pure function of its arguments.
+glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel);
 
 /// Step 1's product: the receivers of one half-space in a G x G grid over their
 /// image-plane positions, stored in cell order, grouped into tiles of
@@ -134,6 +139,7 @@ struct ReceiverGrid {
   OrderedBins<Receiver> cells;           // cell cy * G + cx: its receivers, in pixel order
   std::vector<TileBounds> tiles;
   float globalZmax = 0.0f;   // deepest receiver of any tile
+  std::size_t largestTile = 0;  // receivers of the fullest tile
   double peakBytes = 0.0;    // while sorting: the image positions, the cells and their counters
 
   [[nodiscard]] int cellX(double a) const { return clampedIndex(a, a0, cell, G); }
@@ -144,16 +150,17 @@ struct ReceiverGrid {
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
                        double gridQuantile, ReceiverGrid& grid);
 
-/// Step 2a: the world's triangles in light space that can block some receiver: in
-/// front of the deepest receiver, not entirely behind the light's plane, and not
-/// skipped as back-facing parts of closed objects (`closed` per object). `S` gives
-/// the light's extent.
+/// Step 2a: the world's triangles [first, last) in light space that can block some
+/// receiver, in triangle order: in front of the deepest receiver, not entirely behind
+/// the light's plane, and not skipped as back-facing parts of closed objects (`closed`
+/// per object). `S` gives the light's extent.
 struct TriangleSetup {
   std::vector<TriLS> tris;
   std::uint64_t backface = 0;  // triangles skipped by the back-face rule
 };
 void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
-                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TriangleSetup& out);
+                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, std::size_t first,
+                    std::size_t last, TriangleSetup& out);
 
 /// The exact culls of deep triangles (afsm.cpp, step 2). All return true only when
 /// the triangle provably blocks no light sample for the receivers concerned.
@@ -163,7 +170,7 @@ void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const S
 ///  * T strictly outside one side plane of the pyramid from every apex in `os`
 ///    (|os| <= oScale) to the light's bounding rectangle;
 [[nodiscard]] bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale, const SampleTable& S);
-[[nodiscard]] bool outsideLightPyramid(const TriLS& T, const Receiver& rc, const SampleTable& S);
+[[nodiscard]] bool outsideLightPyramid(const TriLS& T, const glm::dvec3& o, const SampleTable& S);
 [[nodiscard]] bool outsideLightPyramidOfTile(const TriLS& T, const TileBounds& b, const SampleTable& S);
 
 /// The influence region of T for receivers no deeper than `zmax`: its image box
@@ -195,8 +202,11 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 /// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed
 /// in place. With `testsPerPixel`, the pair tests of each receiver are counted there
 /// (by pixel; each receiver belongs to one tile, so one task writes each count).
+/// The receivers' ray origins are made per tile (receiverOrigin, from `view` and
+/// `frame`), into a per-worker buffer of at most grid.largestTile entries.
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
-               const SampleTable& S, TestKind kind, double wx, double wy, std::span<std::uint64_t> masks,
-               int wordsPerMask, PairCounts& counts, std::vector<float>* testsPerPixel = nullptr);
+               const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
+               double wy, std::span<std::uint64_t> masks, int wordsPerMask, PairCounts& counts,
+               std::vector<float>* testsPerPixel = nullptr);
 
 }  // namespace penumbra::afsm

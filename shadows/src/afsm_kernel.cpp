@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "afsm_internal.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra::afsm {
 
@@ -85,28 +86,59 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 }
 
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
-               const SampleTable& S, TestKind kind, double wx, double wy, std::span<std::uint64_t> masks,
-               int wordsPerMask, PairCounts& counts, std::vector<float>* testsPerPixel) {
+               const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
+               double wy, std::span<std::uint64_t> masks, int wordsPerMask, PairCounts& counts,
+               std::vector<float>* testsPerPixel) {
   const std::span<const Receiver> receivers = grid.cells.entries();
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
   PerThread<PairCounts> tally;
   PerThread<std::vector<std::uint64_t>> scratchOf(
       [&] { return std::vector<std::uint64_t>(static_cast<std::size_t>(S.words) * 4); });
+  struct Origins {
+    std::vector<glm::dvec3> o;
+    std::vector<std::uint8_t> made;
+  };
+  PerThread<Origins> originsOf([&] { return Origins{std::vector<glm::dvec3>(grid.largestTile), {}}; });
   tally.prepare();
   scratchOf.prepare();
+  originsOf.prepare();
   auto maskOf = [&](std::size_t entry) {
     return std::span<std::uint64_t>(masks.data() + entry * wordsPerMask, static_cast<std::size_t>(wordsPerMask));
   };
   // One task per tile: each receiver belongs to one tile, so each mask is written
   // by one task.
   parallelFor(0, grid.tiles.size(), 1, [&](std::size_t t) {
-    if (!grid.tiles[t].used()) return;
+    if (!grid.tiles[t].used() || bins.bin(t).empty()) return;
     PairCounts& k = tally.local();
     std::uint64_t* scratch = scratchOf.local().data();
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
     const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
     const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
+    // The tile's ray origins, made when a receiver first passes the influence box
+    // (most never do: three quarters of the dragon's are outside it) and kept for the
+    // rest of the tile. Slot of receiver e of cell row cy: e - rowShift[cy - cy0] (each
+    // row's receivers are contiguous in the grid).
+    Origins& origins = originsOf.local();
+    std::ptrdiff_t rowShift[kTileCells];
+    std::size_t filled = 0;
+    for (int cy = cy0; cy < cy1; ++cy) {
+      const std::size_t e0 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx0);
+      const std::size_t e1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx1);
+      rowShift[cy - cy0] = static_cast<std::ptrdiff_t>(e0) - static_cast<std::ptrdiff_t>(filled);
+      filled += e1 - e0;
+    }
+    PENUMBRA_CHECK(filled <= origins.o.size(), "tile ", t, " holds ", filled, " receivers, more than the ",
+                   origins.o.size(), " of the largest tile");
+    origins.made.assign(filled, 0);
+    auto originOf = [&](std::size_t e, int cy) -> const glm::dvec3& {
+      const auto slot = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0]);
+      if (!origins.made[slot]) {
+        origins.o[slot] = receiverOrigin(view, frame, receivers[e].pixel);
+        origins.made[slot] = 1;
+      }
+      return origins.o[slot];
+    };
     for (const std::uint32_t i : bins.bin(t)) {
       const TriLS& T = tris[i];
       double ta0, ta1, tb0, tb1;
@@ -120,21 +152,24 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
                            e1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx + 1);
                e < e1; ++e) {
             const Receiver& rc = receivers[e];
-            if (rc.o.z <= T.zmin) continue;  // in front of the whole triangle
             // The influence region for this receiver's own depth (the tile used its
             // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
-            // Slack of 1e-4 relative covers the float rounding of a, b and invZ.
+            // Slack of 1e-4 relative covers the float rounding of a, b and invZ. (A
+            // receiver in front of T gets a negative widening; the depth test below
+            // rejects it whether or not this does.)
             const float kw = (1.0f / T.zmin - rc.invZ) * 1.0001f;
             const float slackA = 1e-4f * (std::abs(rc.a) + 1e-6f), slackB = 1e-4f * (std::abs(rc.b) + 1e-6f);
             if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
                 rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
               continue;
+            const glm::dvec3& o = originOf(e, cy);
+            if (o.z <= T.zmin) continue;  // in front of the whole triangle
             if (T.deep) {  // the tile's culls again, for this receiver alone
-              if (onLightSide(T, &rc.o, 1)) {
+              if (onLightSide(T, &o, 1)) {
                 ++k.planeSkips;
                 continue;
               }
-              if (outsideLightPyramid(T, rc, S)) {
+              if (outsideLightPyramid(T, o, S)) {
                 ++k.pyramidSkips;
                 continue;
               }
@@ -146,7 +181,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
             }
             ++k.tests;
             if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
-            testPair(T, rc.o, S, kind, mask, scratch);
+            testPair(T, o, S, kind, mask, scratch);
           }
     }
   });

@@ -10,18 +10,22 @@ namespace penumbra::afsm {
 namespace {
 
 Receiver makeReceiver(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel) {
-  const ViewSample& s = view.samples[pixel];
+  const glm::dvec3 o = receiverOrigin(view, frame, pixel);
   Receiver r;
   r.pixel = pixel;
-  r.o = frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
-  const double z = std::max(r.o.z, 1e-30);
-  r.a = static_cast<float>(r.o.x / z);
-  r.b = static_cast<float>(r.o.y / z);
+  const double z = std::max(o.z, 1e-30);
+  r.a = static_cast<float>(o.x / z);
+  r.b = static_cast<float>(o.y / z);
   r.invZ = static_cast<float>(1.0 / z);
   return r;
 }
 
 }  // namespace
+
+glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel) {
+  const ViewSample& s = view.samples[pixel];
+  return frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
+}
 
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
                        double gridQuantile, ReceiverGrid& grid) {
@@ -85,16 +89,24 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   grid.cells.releaseCounters();
   std::vector<float>().swap(as);
   std::vector<float>().swap(bs);
-  // Tiles and the deepest receiver of each.
+  // Tiles, the deepest receiver of each and their receiver counts; one task per row
+  // of tiles (each tile's bounds are made by one task, in cell order).
   grid.tilesX = grid.tilesY = (G + kTileCells - 1) / kTileCells;
   grid.tiles.assign(static_cast<std::size_t>(grid.tilesX) * grid.tilesY, TileBounds{});
-  for (int cy = 0; cy < G; ++cy)
-    for (int cx = 0; cx < G; ++cx) {
-      TileBounds& t = grid.tiles[static_cast<std::size_t>(cy / kTileCells) * grid.tilesX + cx / kTileCells];
-      for (const Receiver& r : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) t.add(r.a, r.b, r.o.z);
-    }
+  std::vector<std::size_t> tileCount(grid.tiles.size(), 0);
+  parallelFor(0, static_cast<std::size_t>(grid.tilesY), 1, [&](std::size_t ty) {
+    for (int cy = static_cast<int>(ty) * kTileCells; cy < std::min(G, (static_cast<int>(ty) + 1) * kTileCells); ++cy)
+      for (int cx = 0; cx < G; ++cx) {
+        const std::size_t t = ty * grid.tilesX + cx / kTileCells;
+        for (const Receiver& r : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) {
+          grid.tiles[t].add(r.a, r.b, receiverOrigin(view, frame, r.pixel).z);
+          ++tileCount[t];
+        }
+      }
+  });
   grid.globalZmax = 0.0f;
   for (const TileBounds& b : grid.tiles) grid.globalZmax = std::max(grid.globalZmax, b.zmax());
+  grid.largestTile = tileCount.empty() ? 0 : *std::max_element(tileCount.begin(), tileCount.end());
   grid.peakBytes += static_cast<double>(grid.tiles.size() * sizeof(TileBounds));
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "afsm_internal.h"
+#include "penumbra/core/error.h"
 
 namespace penumbra::afsm {
 
@@ -32,8 +33,11 @@ void setPlane(TriLS& T, const SampleTable& S) {
 }  // namespace
 
 void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
-                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TriangleSetup& out) {
-  const std::size_t nt = world.triangles.size();
+                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, std::size_t first,
+                    std::size_t last, TriangleSetup& out) {
+  PENUMBRA_CHECK(first <= last && last <= world.triangles.size(), "triangles [", first, ", ", last, ") of ",
+                 world.triangles.size());
+  const std::size_t nt = last - first;
   enum class Verdict { Keep, Skip, Backface };
   // T for triangle t, or why it cannot block any receiver.
   auto make = [&](std::size_t t, TriLS& T) {
@@ -88,7 +92,7 @@ void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const S
   const std::size_t nChunks = (nt + kChunk - 1) / kChunk;
   std::vector<std::size_t> kept(nChunks + 1, 0), backface(nChunks, 0);
   parallelFor(0, nChunks, 1, [&](std::size_t c) {
-    for (std::size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
+    for (std::size_t t = first + c * kChunk; t < first + std::min(nt, (c + 1) * kChunk); ++t) {
       TriLS T;  // fresh: make() leaves a degenerate triangle's plane at its defaults
       const Verdict v = make(t, T);
       kept[c + 1] += v == Verdict::Keep;
@@ -104,7 +108,7 @@ void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const S
   out.tris.shrink_to_fit();
   parallelFor(0, nChunks, 1, [&](std::size_t c) {
     std::size_t at = kept[c];
-    for (std::size_t t = c * kChunk; t < std::min(nt, (c + 1) * kChunk); ++t) {
+    for (std::size_t t = first + c * kChunk; t < first + std::min(nt, (c + 1) * kChunk); ++t) {
       TriLS T;
       if (make(t, T) == Verdict::Keep) out.tris[at++] = T;
     }
@@ -158,8 +162,8 @@ bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale,
   return true;
 }
 
-bool outsideLightPyramid(const TriLS& T, const Receiver& rc, const SampleTable& S) {
-  return outsidePyramids(T, &rc.o, 1, std::max({std::abs(rc.o.x), std::abs(rc.o.y), std::abs(rc.o.z)}), S);
+bool outsideLightPyramid(const TriLS& T, const glm::dvec3& o, const SampleTable& S) {
+  return outsidePyramids(T, &o, 1, std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}), S);
 }
 
 /// The same for every receiver of a tile at once: each side-plane expression is
