@@ -58,7 +58,7 @@ void BM_SampleBased(benchmark::State& state) {
 void args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"scene", "case"});
   // bitmask without merging (case 4) only on the bunny: on the dragon one iteration
-  // takes about 40 s, on Sponza minutes (see bench/README.md).
+  // takes about 33 s, on Sponza minutes (see bench/README.md).
   for (int scene : {0, 1, 2})
     for (int i = 0; i < static_cast<int>(cases().size()); ++i)
       if (scene == 0 || i != 4) b->Args({scene, i});

@@ -18,7 +18,8 @@
 //
 // The region is walked down the min-max pyramid: nodes with nothing in front of p's
 // plane, or wholly outside the cone at their nearest depth, are skipped whole; a full
-// mask stops early. With merge = 0 that walk only skips, and the mask is the paper's.
+// mask stops early. With merge = 0 that walk only skips (the cone only leaves out
+// texels that project beside the light), and the mask is the paper's.
 //
 // Hierarchical merge (`merge`, in light-sample spacings; departure from the paper,
 // the route named by its follow-ups: coarse where the region is far from an edge):
@@ -27,13 +28,15 @@
 //    most `merge` spacings between the two. The union of its micropatches lies in that
 //    box, less slits no wider than that move (which the paper leaks light through), so
 //    the box errs by at most `merge` spacings along its border;
-//  * a node whose footprint at the farthest depth its blockers can have projects onto
-//    at most merge / 2 spacings is finer than the light's samples resolve: it is one
-//    micropatch at the depth of its centre texel, or nothing if that texel is not in
-//    front.
+//  * a heuristic, whose error is measured rather than bounded: a node whose footprint
+//    at the farthest depth its blockers can have projects onto at most merge / 2
+//    spacings is one micropatch at the depth of its centre texel, or nothing if that
+//    texel is not in front. Its texels' own micropatches may lie anywhere between its
+//    nearest and farthest depth's, and a box that small still covers a few samples.
 // Both keep the walk's cost near the region's edges instead of its area: on the
-// dragon and Sponza at 1280 x 720 the paper's version takes about 40 s and minutes,
-// this one less than the shadow rays (bench/README.md, bench_samples).
+// dragon and Sponza at 1280 x 720 the paper's version takes about 33 s and minutes,
+// this one less than the shadow rays; the accuracy against them, before and after,
+// is in bench/README.md (bench_samples).
 //
 // Gaps (`gaps=microquads`): micropatches of a sloped occluder, each flat at its own
 // depth, leave slits between them through which light leaks. Microquads connect the
@@ -105,19 +108,19 @@ class Bitmask final : public ShadowAlgorithm {
     masks_.sampleSet = set.signature();
     std::fill(masks_.bits.begin(), masks_.bits.end(), 0ull);
     // The merge tolerance in light-plane units: a sample spacing is the light's extent
-    // over sqrt(N) per axis (a stratum's side with the jittered and grid patterns).
-    const double perAxis = std::sqrt(static_cast<double>(S_.n));
-    mergeTol_[0] = p_.mergeTolerance * 2.0 * S_.maxX / perAxis;
-    mergeTol_[1] = p_.mergeTolerance * 2.0 * S_.maxY / perAxis;
+    // over the sample set's columns (rows) per axis, a stratum's side with the
+    // jittered and grid patterns (16 x 8 strata for N = 128).
+    lpMergeTol_[0] = p_.mergeTolerance * 2.0 * S_.maxX / S_.cols;
+    lpMergeTol_[1] = p_.mergeTolerance * 2.0 * S_.maxY / S_.rows;
     // Nodes of at most 2^leafLevel_ texels a side are walked texel by texel. Without
     // merging, the texel loop is cheaper than the walk below 8 x 8 texels; with it,
-    // smaller nodes still merge (bench/README.md, bench_samples).
+    // smaller nodes still merge (the leaf sizes tried are in bench/README.md).
     leafLevel_ = p_.mergeTolerance > 0.0 && !p_.microquads ? 1 : 3;
     // Nodes finer than the light's samples take half the tolerance: their one box may
     // be wholly right or wholly wrong. (Sponza at 320 x 180, merge 2: with the whole
     // tolerance the light leak rose from 0.0709 to 0.0725, with half to 0.0713.)
-    coarseTol_[0] = 0.5 * mergeTol_[0];
-    coarseTol_[1] = 0.5 * mergeTol_[1];
+    lpCoarseTol_[0] = 0.5 * lpMergeTol_[0];
+    lpCoarseTol_[1] = 0.5 * lpMergeTol_[1];
     PerThread<Tally> tallies;
     tallies.prepare();
     const Basis lb = in.light.basis();
@@ -231,14 +234,23 @@ class Bitmask final : public ShadowAlgorithm {
     auto reach = [&](int a, double d) {  // cone half-width at depth d, texels
       return persp ? 0.5 * wL[a] * (1.0 / d - 1.0 / r.z) * tpt[a] : 0.5 * wL[a] * (r.z - d) / r.z / texelWorld[a];
     };
-    // 1. The region: the cone at the map's nearest depth, tightened once.
+    // The cone's centre at depth d, texels. A perspective map sees the segment from
+    // the receiver to the light's centre along one texel ray, so the centre stays at
+    // the receiver's texel; in an orthographic one it moves towards the light's axis
+    // (texel W / 2, H / 2) as d / z.
+    const double sAt[2] = {r.sx, r.sy}, axis[2] = {0.5 * W, 0.5 * H};
+    auto centre = [&](int a, double d) { return persp ? sAt[a] : axis[a] + (sAt[a] - axis[a]) * (d / r.z); };
+    // 1. The region: the cones of every depth from the map's nearest to the
+    // receiver's, tightened once (centre and reach are linear in d in an orthographic
+    // map, so the ends bound it; in a perspective one the centre is fixed).
     double zNear = std::min(range_.minDepth, r.z);
     double half[2] = {reach(0, zNear), reach(1, zNear)};
     auto rect = [&](int& x0, int& y0, int& x1, int& y1) {
-      x0 = std::max(fastFloor(r.sx - half[0]), 0);
-      x1 = std::min(fastFloor(r.sx + half[0]), W - 1);
-      y0 = std::max(fastFloor(r.sy - half[1]), 0);
-      y1 = std::min(fastFloor(r.sy + half[1]), H - 1);
+      const double cx = centre(0, zNear), cy = centre(1, zNear);
+      x0 = std::max(fastFloor(std::min(r.sx, cx - half[0])), 0);
+      x1 = std::min(fastFloor(std::max(r.sx, cx + half[0])), W - 1);
+      y0 = std::max(fastFloor(std::min(r.sy, cy - half[1])), 0);
+      y1 = std::min(fastFloor(std::max(r.sy, cy + half[1])), H - 1);
       return x0 <= x1 && y0 <= y1;
     };
     int x0, y0, x1, y1;
@@ -286,8 +298,11 @@ class Bitmask final : public ShadowAlgorithm {
       const float nodeLo = pyramid_.minRow(level, ny)[nx];
       if (!(nodeLo < r.maxCompare(bx, by, ex, ey))) return false;
       if (p_.coneTest) {  // the nearest texel centre, even at the nearest depth
-        const double nearX = std::max({bx + 0.5 - r.sx, r.sx - (ex + 0.5), 0.0});
-        const double nearY = std::max({by + 0.5 - r.sy, r.sy - (ey + 0.5), 0.0});
+        // (between its depths the cone's centre lies between its centre at nodeLo and
+        // the receiver's texel, and reach is largest at nodeLo)
+        const double cx = centre(0, nodeLo), cy = centre(1, nodeLo);
+        const double nearX = std::max({bx + 0.5 - std::max(cx, r.sx), std::min(cx, r.sx) - (ex + 0.5), 0.0});
+        const double nearY = std::max({by + 0.5 - std::max(cy, r.sy), std::min(cy, r.sy) - (ey + 0.5), 0.0});
         if (nearX > reach(0, nodeLo) + 0.5 || nearY > reach(1, nodeLo) + 0.5) return false;
       }
       out = {level, nx, ny, nodeLo, pyramid_.maxRow(level, ny)[nx]};
@@ -325,7 +340,7 @@ class Bitmask final : public ShadowAlgorithm {
         }
         const double slitX = std::max(std::abs(px[0] - px[2]), std::abs(px[1] - px[3]));
         const double slitY = std::max(std::abs(py[0] - py[2]), std::abs(py[1] - py[3]));
-        if (lo == hi || (slitX <= mergeTol_[0] && slitY <= mergeTol_[1])) {
+        if (lo == hi || (slitX <= lpMergeTol_[0] && slitY <= lpMergeTol_[1])) {
           ++tally.merged;
           blockRect(std::min({px[0], px[1], px[2], px[3]}), std::max({px[0], px[1], px[2], px[3]}),
                     std::min({py[0], py[1], py[2], py[3]}), std::max({py[0], py[1], py[2], py[3]}), mask);
@@ -333,9 +348,9 @@ class Bitmask final : public ShadowAlgorithm {
           continue;
         }
       }
-      if (coarseTol_[0] > 0.0 && !p_.microquads) {
+      if (lpCoarseTol_[0] > 0.0 && !p_.microquads) {
         // A node whose whole footprint, at the farthest depth its blockers can have,
-        // projects onto at most coarseTol_ of the light (the footprint's image grows
+        // projects onto at most lpCoarseTol_ of the light (the footprint's image grows
         // with depth) is one micropatch at the depth of its centre texel, or nothing if
         // that texel is not in front: the texels finer than the light's samples are
         // not resolved.
@@ -344,7 +359,7 @@ class Bitmask final : public ShadowAlgorithm {
           const double kFar = o.z / (o.z - dFar);
           const double sizeX = (ex + 1 - bx) * perTexel[0] * (persp ? dFar : 1.0) * kFar;
           const double sizeY = (ey + 1 - by) * -perTexel[1] * (persp ? dFar : 1.0) * kFar;
-          if (sizeX <= coarseTol_[0] && sizeY <= coarseTol_[1]) {
+          if (sizeX <= lpCoarseTol_[0] && sizeY <= lpCoarseTol_[1]) {
             ++tally.coarse;
             const int tx = (bx + ex) / 2, ty = (by + ey) / 2;
             const double d = depth[static_cast<std::size_t>(ty) * W + tx];
@@ -382,7 +397,8 @@ class Bitmask final : public ShadowAlgorithm {
         for (int tx = bx; tx <= ex; ++tx) {
           const double d = depth[static_cast<std::size_t>(ty) * W + tx];
           if (!(d < r.compareDepth(tx, ty))) continue;
-          if (p_.coneTest && (std::abs(tx + 0.5 - r.sx) > reach(0, d) + 0.5 || std::abs(ty + 0.5 - r.sy) > reach(1, d) + 0.5))
+          if (p_.coneTest && (std::abs(tx + 0.5 - centre(0, d)) > reach(0, d) + 0.5 ||
+                              std::abs(ty + 0.5 - centre(1, d)) > reach(1, d) + 0.5))
             continue;
           ++tally.micropatches;
           // Micropatch: the texel's footprint at depth d, parallel to the light.
@@ -417,9 +433,9 @@ class Bitmask final : public ShadowAlgorithm {
   std::vector<std::uint64_t> colRange_, rowRange_;
   std::vector<float> colX_, rowY_;
   SampleMasks masks_;
-  double mergeTol_[2] = {0.0, 0.0};
+  double lpMergeTol_[2] = {0.0, 0.0};  // merge tolerance on the light's plane, scene units
   int leafLevel_ = 3;
-  double coarseTol_[2] = {0.0, 0.0};
+  double lpCoarseTol_[2] = {0.0, 0.0};  // coarse nodes' largest image on the light, scene units
   Counters counters_;
 };
 
@@ -440,9 +456,10 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
       {"bias", ParamType::Float, "0.5", "texels", "constant depth bias, in texel footprints at the receiver", {}, 0.0, 1e4},
       {"slope_bias", ParamType::Float, "1", "texels", "slope-scaled bias: texel footprints per unit tan(theta)", {}, 0.0, 1e4},
       {"max_slope", ParamType::Float, "10", "", "clamp on tan(theta) and on the receiver-plane slope", {}, 0.0, 1e6},
-      {"merge", ParamType::Float, "2", "sample spacings", "hierarchical merge: a min-max pyramid node wholly in front "
-       "and in the cone is one micropatch when its slits are at most this wide on the light (0: only plates at one "
-       "depth, which is exact)", {}, 0.0, 16.0},
+      {"merge", ParamType::Float, "2", "sample spacings", "hierarchical merge: a min-max pyramid node whose texels are "
+       "all blockers is one box on the light when its slits are at most this wide there, and a node imaged onto at "
+       "most half of it one micropatch at its centre texel (0: the paper's micropatches; ignored with "
+       "gaps=microquads)", {}, 0.0, 16.0},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   });
   info.lights = kAreaLights | kPointLights;

@@ -44,6 +44,7 @@ Rendered run(Scene scene, const std::string& algo, Params p, int width, int thre
 struct Agreement {
   double fraction = 1.0;
   std::uint64_t missed = 0;  // reference occluded, algorithm visible
+  std::uint64_t differ = 0;  // the bits that differ
   std::uint64_t pairs = 0;
 };
 
@@ -61,6 +62,7 @@ Agreement agreement(const Rendered& a, const Rendered& ref) {
     g.pairs += static_cast<std::uint64_t>(ref.masks.samples);
   }
   g.fraction = 1.0 - static_cast<double>(differ) / static_cast<double>(g.pairs);
+  g.differ = differ;
   return g;
 }
 
@@ -215,6 +217,43 @@ Scene plankScene() {
                     "plank.json");
 }
 
+TEST(SampleBased, BitmasksConeTestOnlySkipsMicropatchesBesideTheLight) {
+  // A texel outside the receiver-to-light cone at its own depth projects beside the
+  // light, so skipping it (and the pyramid nodes wholly outside the cone) must leave
+  // the paper's masks (merge 0) unchanged, in a perspective map and in an
+  // orthographic one, where the cone's centre moves towards the light's axis with
+  // depth. Both maps see the same occluders, so they must block about as many
+  // samples: centred on the receiver's texel at every depth, as they once were, the
+  // orthographic region and cone missed nearly every blocker here (2,180 bits set
+  // against the perspective map's 425,109). A light off to the side puts the
+  // receivers well off the map's axis.
+  std::size_t setOf[2] = {0, 0};
+  for (const char* projection : {"perspective", "orthographic"}) {
+    SCOPED_TRACE(projection);
+    const Scene scene = parseScene(std::string(R"({
+      "camera": {"position": [0, 5, 5], "look_at": [0, 0, 0], "resolution": [160, 120]},
+      "objects": [{"name": "ground", "primitive": "plane", "size": [10, 10]},
+                  {"name": "plank", "primitive": "plane", "size": [1.5, 1.0],
+                   "transform": {"rotate_deg": [0, 0, 50], "translate": [0.0, 1.4, 0]}},
+                  {"name": "plate", "primitive": "plane", "size": [0.8, 0.8], "transform": {"translate": [0.6, 2.6, 0.2]}}],
+      "lights": [{"type": "rect", "size": 1, "position": [1.5, 4, 0.5], "normal": [0, -1, 0], "up": [0, 0, -1],
+                  "map": {"resolution": 512, "fov_deg": 110, "projection": ")") + projection + R"("}}]})",
+                                   "plank_side.json");
+    const Rendered on = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}}, 160);
+    const Rendered off = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}, {"cone_test", "false"}}, 160);
+    std::size_t set = 0, differ = 0;
+    for (std::size_t i = 0; i < on.masks.bits.size(); ++i) {
+      set += static_cast<std::size_t>(std::popcount(on.masks.bits[i]));
+      differ += static_cast<std::size_t>(std::popcount(on.masks.bits[i] ^ off.masks.bits[i]));
+    }
+    std::printf("bitmask %s: %zu bits set, %zu differ with the cone test off\n", projection, set, differ);
+    EXPECT_GT(set, 10000u) << "too little shadow to compare";
+    EXPECT_EQ(differ, 0u);
+    setOf[projection[0] == 'o' ? 1 : 0] = set;
+  }
+  EXPECT_NEAR(static_cast<double>(setOf[1]), static_cast<double>(setOf[0]), 0.2 * static_cast<double>(setOf[0]));
+}
+
 TEST(SampleBased, MicroquadsCloseTheGapsOfASlopedOccluder) {
   // The paper's micropatches, one per texel (merge 0), against microquads.
   const Scene scene = plankScene();
@@ -234,21 +273,24 @@ TEST(SampleBased, MergedNodesCloseTheSlitsWithoutDarkeningTheLitSide) {
   // nearest and farthest depth: the slits between the plank's micropatches close, as
   // with microquads, and the box reaches at most that far past their union, so the
   // shadow grows by little. Against the paper's micropatches (merge 0): less light
-  // leaks, at least as many samples agree with the reference's, and the darkening
-  // where the reference is lighter stays within 0.002 of theirs.
+  // leaks, at least as many samples agree with the reference's, and the samples
+  // blocked where the reference's are lit grow by at most 1e-4 of all.
   const Scene scene = plankScene();
   const Rendered ref = run(scene, "reference", {{"samples", "256"}}, 160);
   auto metrics = [&](const Rendered& r) { return computeMetrics(r.vis, ref.vis, ref.covered, 160, 120); };
   const Rendered exact = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}}, 160);
   const Rendered merged = run(scene, "bitmask", {{"samples", "256"}}, 160);  // the default, merge 2
   const VisibilityMetrics me = metrics(exact), mm = metrics(merged);
-  std::printf("bitmask merge 0 / 2: light leak %.4f / %.4f, over-darkening %.4f / %.4f, agreement %.5f / %.5f\n",
-              me.lightLeak, mm.lightLeak, me.overDarkening, mm.overDarkening, agreement(exact, ref).fraction,
-              agreement(merged, ref).fraction);
+  const Agreement ge = agreement(exact, ref), gm = agreement(merged, ref);
+  // Samples blocked where the reference's are not: the boxes' overshoot.
+  auto falseBlocks = [](const Agreement& g) { return static_cast<double>(g.differ - g.missed); };
+  std::printf("bitmask merge 0 / 2: light leak %.4f / %.4f, agreement %.5f / %.5f, false blocks %.0f / %.0f of %llu\n",
+              me.lightLeak, mm.lightLeak, ge.fraction, gm.fraction, falseBlocks(ge), falseBlocks(gm),
+              static_cast<unsigned long long>(gm.pairs));
   EXPECT_LT(mm.lightLeak, 0.85 * me.lightLeak);
-  EXPECT_LE(mm.overDarkening, me.overDarkening + 0.002);
-  EXPECT_GE(agreement(merged, ref).fraction, agreement(exact, ref).fraction);
+  EXPECT_GE(gm.fraction, ge.fraction);
   EXPECT_LE(mm.all.rmse, me.all.rmse);
+  EXPECT_LE(falseBlocks(gm), falseBlocks(ge) + 1e-4 * static_cast<double>(gm.pairs));
 }
 
 TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
@@ -261,6 +303,11 @@ TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
     EXPECT_EQ(a.vis, b.vis) << algo;
     EXPECT_EQ(a.masks.bits, b.masks.bits) << algo;
   }
+  // bitmask's coarse nodes (finer than the light's samples): the plank has them.
+  const Rendered a = run(plankScene(), "bitmask", {}, 96, 1, 8);
+  const Rendered b = run(plankScene(), "bitmask", {}, 96, 3, 128);
+  EXPECT_EQ(a.vis, b.vis);
+  EXPECT_EQ(a.masks.bits, b.masks.bits);
 }
 
 }  // namespace
