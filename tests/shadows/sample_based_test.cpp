@@ -204,16 +204,19 @@ TEST(SampleBased, BitmaskIsExactOnAPlanarOccluderWithinLightSampling) {
 }
 
 /// A plank at 50 degrees and a plate above it: neighbouring texels of the plank lie at
-/// different depths, so their flat micropatches leave slits that leak light.
-Scene plankScene() {
+/// different depths, so their flat micropatches leave slits that leak light. The
+/// light (a unit rect facing down) at `lightPos`, its map of `fovDeg` and `projection`.
+Scene plankScene(const std::string& lightPos = "[0, 4, 0]", int fovDeg = 100,
+                 const std::string& projection = "perspective") {
   return parseScene(R"({
     "camera": {"position": [0, 5, 5], "look_at": [0, 0, 0], "resolution": [160, 120]},
     "objects": [{"name": "ground", "primitive": "plane", "size": [10, 10]},
                 {"name": "plank", "primitive": "plane", "size": [1.5, 1.0],
                  "transform": {"rotate_deg": [0, 0, 50], "translate": [0.0, 1.4, 0]}},
                 {"name": "plate", "primitive": "plane", "size": [0.8, 0.8], "transform": {"translate": [0.6, 2.6, 0.2]}}],
-    "lights": [{"type": "rect", "size": 1, "position": [0, 4, 0], "normal": [0, -1, 0], "up": [0, 0, -1],
-                "map": {"resolution": 512, "fov_deg": 100}}]})",
+    "lights": [{"type": "rect", "size": 1, "position": )" + lightPos + R"(, "normal": [0, -1, 0], "up": [0, 0, -1],
+                "map": {"resolution": 512, "fov_deg": )" + std::to_string(fovDeg) + R"(, "projection": ")" + projection +
+                        R"("}}]})",
                     "plank.json");
 }
 
@@ -230,15 +233,7 @@ TEST(SampleBased, BitmasksConeTestOnlySkipsMicropatchesBesideTheLight) {
   std::size_t setOf[2] = {0, 0};
   for (const char* projection : {"perspective", "orthographic"}) {
     SCOPED_TRACE(projection);
-    const Scene scene = parseScene(std::string(R"({
-      "camera": {"position": [0, 5, 5], "look_at": [0, 0, 0], "resolution": [160, 120]},
-      "objects": [{"name": "ground", "primitive": "plane", "size": [10, 10]},
-                  {"name": "plank", "primitive": "plane", "size": [1.5, 1.0],
-                   "transform": {"rotate_deg": [0, 0, 50], "translate": [0.0, 1.4, 0]}},
-                  {"name": "plate", "primitive": "plane", "size": [0.8, 0.8], "transform": {"translate": [0.6, 2.6, 0.2]}}],
-      "lights": [{"type": "rect", "size": 1, "position": [1.5, 4, 0.5], "normal": [0, -1, 0], "up": [0, 0, -1],
-                  "map": {"resolution": 512, "fov_deg": 110, "projection": ")") + projection + R"("}}]})",
-                                   "plank_side.json");
+    const Scene scene = plankScene("[1.5, 4, 0.5]", 110, projection);
     const Rendered on = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}}, 160);
     const Rendered off = run(scene, "bitmask", {{"samples", "256"}, {"merge", "0"}, {"cone_test", "false"}}, 160);
     std::size_t set = 0, differ = 0;
