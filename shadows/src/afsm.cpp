@@ -75,13 +75,17 @@ class Afsm final : public MaplessShadowAlgorithm {
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
     // Masks (one pass's, at most one per pixel; a pixel-order copy with dump_masks);
     // while receivers are sorted into cells, each receiver, its pixel, its image
-    // position and its cell's counters (16 + 4 + 8 + 16 bytes); per triangle of one
-    // chunk its light-space setup and a few bin entries.
+    // position and its cell's counters and start (16 + 4 + 8 + 16 bytes); a worker's
+    // ray origins (25 bytes a receiver of the fullest tile, bounded by one per pixel);
+    // per triangle of one chunk its light-space setup and a few bin entries; the lut.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
-    const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, kTriangleChunk);
+    const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, p_.triangleChunk);
+    const std::uint64_t lut = p_.test == TestKind::Lut ? 8 * words * static_cast<std::uint64_t>(p_.lutAngles) *
+                                                             static_cast<std::uint64_t>(p_.lutOffsets)
+                                                       : 0;
     return {0, false, p_.dumpMasks ? words : 0,
-            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28) * ctx.pixels() +
-                (sizeof(TriLS) + 48) * chunk + (std::uint64_t(1) << 24)};
+            8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28 + 25) * ctx.pixels() +
+                (sizeof(TriLS) + 48) * chunk + lut + (std::uint64_t(1) << 24)};
   }
   struct Params {
     LightSampleSettings samples;
@@ -90,6 +94,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     bool backfaceSkip = true;
     double regionScale = 1.0;
     double gridQuantile = 0.005;
+    std::size_t triangleChunk = 32768;  // triangles per chunk of steps 2-3 (4.25 MiB of set-up)
     bool dumpMasks = false;
   };
   explicit Afsm(const Params& p) : p_(p) {}
@@ -166,8 +171,9 @@ class Afsm final : public MaplessShadowAlgorithm {
       aovs_.clear();
     }
     const std::size_t numFront = front.size(), numBack = back.size();
-    runPass(in, frame, std::move(front), 1.0, vis);
-    runPass(in, frame, std::move(back), -1.0, vis);
+    const double backBytes = static_cast<double>(back.capacity() * sizeof(std::uint32_t));
+    runPass(in, frame, std::move(front), 1.0, backBytes, vis);
+    runPass(in, frame, std::move(back), -1.0, 0.0, vis);
 
     // Pixels without a surface are lit (the covered ones were resolved by their pass).
     const Stopwatch resolveWatch;
@@ -217,10 +223,6 @@ class Afsm final : public MaplessShadowAlgorithm {
                        p_.test == TestKind::Lut ? p_.lutOffsets : 0, S);
   }
 
-  /// World triangles per chunk of steps 2-3: 4.25 MiB of set-up (TriLS), about a
-  /// seventh of Sponza's whole (237k triangles).
-  static constexpr std::size_t kTriangleChunk = 32768;
-
   struct Counts {
     std::uint64_t backface = 0, binEntries = 0;
     PairCounts pairs;
@@ -231,21 +233,27 @@ class Afsm final : public MaplessShadowAlgorithm {
   /// memory_mb counts what afsm holds at its two peaks, in bytes of the buffers
   /// themselves (not allocator overhead): the masks throughout (this pass's, and the
   /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
-  /// while it sorts (ReceiverGrid::peakBytes); in steps 2-3 the grid, one chunk's
-  /// triangles and bins, and the workers' buffers of ray origins.
+  /// while it sorts (ReceiverGrid::peakBytes), and what the previous pass left in
+  /// passMasks_; in steps 2-3 the grid, one chunk's triangles and bins, and the
+  /// workers' buffers of ray origins; the lut table and `heldBytes` (the other
+  /// pass's pixel list) throughout.
   void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
-               std::span<float> vis) {
+               double heldBytes, std::span<float> vis) {
     if (pixels.empty()) return;
     frame.sign = sign;
     const int words = (S_.n + 63) / 64;
     const double pixelMaskBytes = static_cast<double>(masks_.bits.size() * 8);
-    const double maskBytes = pixelMaskBytes + static_cast<double>(pixels.size() * words * 8);
+    const double lutBytes = static_cast<double>(S_.lut.size() * sizeof(std::uint64_t));
     // ---- 1. Receivers and the grid over their image-plane bounding box.
     Stopwatch watch;
     ReceiverGrid grid;
     buildReceiverGrid(in.view, frame, pixels, p_.gridQuantile, grid);
-    counts_.memoryBytes = std::max(counts_.memoryBytes, grid.peakBytes + pixelMaskBytes +
-                                                            static_cast<double>(pixels.size() * sizeof(std::uint32_t)));
+    // (passMasks_ may still hold the previous pass's or frame's masks; heldBytes is
+    // the other half-space's pixel list.)
+    counts_.memoryBytes = std::max(
+        counts_.memoryBytes, grid.peakBytes + pixelMaskBytes + lutBytes + heldBytes +
+                                 static_cast<double>(passMasks_.capacity() * sizeof(std::uint64_t) +
+                                                     pixels.size() * sizeof(std::uint32_t)));
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
     // as the reference's). Most receivers face the whole light, so the per-sample
@@ -254,7 +262,10 @@ class Afsm final : public MaplessShadowAlgorithm {
     // 1e-5 of its terms, against about 3e-7 for the rule's five roundings): then every
     // sample passes the rule.
     const std::span<const Receiver> receivers = grid.cells.entries();
+    // Grown from nothing, so that the old and the new buffer are never held at once.
+    if (passMasks_.capacity() < receivers.size() * words) std::vector<std::uint64_t>().swap(passMasks_);
     passMasks_.resize(receivers.size() * words);
+    const double maskBytes = pixelMaskBytes + static_cast<double>(passMasks_.capacity() * sizeof(std::uint64_t));
     glm::dvec3 sLo(1e300), sHi(-1e300);
     for (int i = 0; i < S_.n; ++i) {
       const glm::dvec3 q(world_.x[i], world_.y[i], world_.z[i]);
@@ -278,29 +289,32 @@ class Afsm final : public MaplessShadowAlgorithm {
 
     // ---- 2-3. Triangles in light space, their influence regions binned into tiles,
     // then the tests, one task per tile (each receiver belongs to one tile); in
-    // chunks of kTriangleChunk world triangles, so that only one chunk's set-up and
-    // bins are held. Each tile's triangles are still tested in triangle order (the
-    // chunks are in order, and so are the bins), so every receiver meets the same
-    // triangles in the same order as without chunks: the same masks, the same
-    // full-mask skips and counts.
+    // chunks of triangle_chunk world triangles, so that only one chunk's set-up and
+    // bins are held (each is freed before the next is made). Each tile's triangles
+    // are still tested in triangle order (the chunks are in order, and so are the
+    // bins), so every receiver meets the same triangles in the same order as without
+    // chunks: the same masks, the same full-mask skips and counts.
     const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
     const std::size_t numTris = in.world.triangles.size();
+    // The workers' ray origins (testTiles): one buffer per thread, so this term,
+    // unlike the rest, depends on the thread count.
     const double originBytes = static_cast<double>(grid.largestTile * (sizeof(glm::dvec3) + 1)) * currentConcurrency();
-    TriangleSetup setup;
-    OrderedBins<std::uint32_t> bins;
-    for (std::size_t first = 0; first < numTris; first += kTriangleChunk) {
+    for (std::size_t first = 0; first < numTris; first += p_.triangleChunk) {
       watch.restart();
+      TriangleSetup setup;
       setupTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, first,
-                     std::min(numTris, first + kTriangleChunk), setup);
+                     std::min(numTris, first + p_.triangleChunk), setup);
       counts_.backface += setup.backface;
+      OrderedBins<std::uint32_t> bins;
       binInfluenceRegions(setup.tris, grid, S_, wx, wy, bins);
       counts_.binEntries += bins.size();
       // Step 2-3's peak: receivers in cell order, tiles, one chunk's triangles and
-      // bins (with their counting cells, released below), the tests' ray origins.
+      // bins (with their counting cells, released below), the tests' ray origins,
+      // the masks and the lut.
       counts_.memoryBytes = std::max(
           counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
                                                    setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
-                                   originBytes + maskBytes);
+                                   originBytes + maskBytes + lutBytes + heldBytes);
       bins.releaseCounters();
       timeRegion_ += watch.ms();
       watch.restart();
@@ -358,6 +372,9 @@ AlgorithmInfo afsmAlgorithmInfo() {
                                                   "(debugging only)", {}, 0.0, 10.0},
       {"grid_quantile", ParamType::Float, "0.005", "", "fraction of receivers on each side left outside the grid's "
                                                        "bounds (they share the border cells)", {}, 0.0, 0.45},
+      {"triangle_chunk", ParamType::Int, "32768", "triangles", "triangles set up, binned and tested at a time: "
+       "smaller holds less memory (136 bytes a triangle), larger costs less time; the masks are the same", {}, 1,
+       1 << 30},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   });
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {
@@ -373,6 +390,7 @@ AlgorithmInfo afsmAlgorithmInfo() {
     p.backfaceSkip = ps.getBool("backface_skip");
     p.regionScale = ps.getFloat("region_scale");
     p.dumpMasks = ps.getBool("dump_masks");
+    p.triangleChunk = static_cast<std::size_t>(ps.getInt("triangle_chunk"));
     return std::make_unique<Afsm>(p);
   };
   return info;

@@ -71,7 +71,8 @@ struct LightFrame {
 };
 
 /// A triangle in light space (of the current half-space pass).
-/// 136 bytes (one per triangle that can block a receiver, all held through step 3).
+/// 136 bytes (one per triangle of the current chunk that can block a receiver, held
+/// through that chunk's step 3).
 struct TriLS {
   glm::dvec3 v[3];
   // Unit normal n, offset d (n . p = d on the plane), and the side the whole light

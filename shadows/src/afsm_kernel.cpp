@@ -115,9 +115,9 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
     const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
     const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
-    // The tile's ray origins, made when a receiver first passes the influence box
+    // The tile's ray origins, made when a receiver first passes an influence box
     // (most never do: three quarters of the dragon's are outside it) and kept for the
-    // rest of the tile. Slot of receiver e of cell row cy: e - rowShift[cy - cy0] (each
+    // tile's other triangles of this chunk (a later chunk makes them again). Slot of receiver e of cell row cy: e - rowShift[cy - cy0] (each
     // row's receivers are contiguous in the grid).
     Origins& origins = originsOf.local();
     std::ptrdiff_t rowShift[kTileCells];

@@ -24,6 +24,7 @@ struct Rendered {
   LargeVector<float> vis;
   SampleMasks masks;
   std::vector<std::uint8_t> covered;
+  Counters counters;
 };
 
 Rendered run(Scene scene, const std::string& algo, Params p, int width, int threads = 0, int tile = 32, int map = 512) {
@@ -36,7 +37,7 @@ Rendered run(Scene scene, const std::string& algo, Params p, int width, int thre
   ConfiguredAlgorithm a = makeAlgorithm(algo, p);
   FrameRenderer r(test::tiledOptions(tile, threads));
   const FrameOutput& f = r.render(scene, 0, *a.algorithm);
-  Rendered out{f.lights[0].visibility, f.lights[0].masks, {}};
+  Rendered out{f.lights[0].visibility, f.lights[0].masks, {}, f.lights[0].counters};
   for (const auto& s : f.view.samples) out.covered.push_back(s.covered());
   return out;
 }
@@ -286,6 +287,38 @@ TEST(SampleBased, MergedNodesCloseTheSlitsWithoutDarkeningTheLitSide) {
   EXPECT_GE(gm.fraction, ge.fraction);
   EXPECT_LE(mm.all.rmse, me.all.rmse);
   EXPECT_LE(falseBlocks(gm), falseBlocks(ge) + 1e-4 * static_cast<double>(gm.pairs));
+}
+
+TEST(SampleBased, AfsmGivesTheSameMasksAndCountsForAnyTriangleChunk) {
+  // Steps 2-3 of afsm run in chunks of triangle_chunk triangles (to bound the memory
+  // of their set-up); every receiver still meets the same triangles in the same
+  // order, so the masks, the full-mask skips and every count must be those of one
+  // chunk holding them all. The cube scene has 24 triangles: chunks of 1, 5 and 7
+  // (a last chunk shorter than the others) against 1024, on 1 and 3 threads.
+  const Scene scene = loadScene(test::builtinScene("cube"));
+  for (const char* test : {"exact", "lut"}) {
+    SCOPED_TRACE(test);
+    const Rendered whole = run(scene, "afsm", {{"test", test}, {"triangle_chunk", "1024"}}, 96, 1);
+    std::size_t set = 0;
+    for (std::uint64_t w : whole.masks.bits) set += static_cast<std::size_t>(std::popcount(w));
+    ASSERT_GT(set, 1000u) << "too little shadow to compare";
+    auto count = [](const Rendered& r, const std::string& key) {
+      for (const auto& [k, v] : r.counters)
+        if (k == key) return v;
+      ADD_FAILURE() << "no counter " << key;
+      return -1.0;
+    };
+    for (const char* chunk : {"1", "5", "7"})
+      for (int threads : {1, 3}) {
+        SCOPED_TRACE(std::string("chunk ") + chunk + ", threads " + std::to_string(threads));
+        const Rendered r = run(scene, "afsm", {{"test", test}, {"triangle_chunk", chunk}}, 96, threads);
+        EXPECT_EQ(r.vis, whole.vis);
+        EXPECT_TRUE(r.masks.bits == whole.masks.bits);
+        for (const char* key : {"pair_tests", "pairs_skipped_full_mask", "pairs_skipped_plane", "pairs_skipped_pyramid",
+                                "bin_entries", "triangles_skipped_backface"})
+          EXPECT_EQ(count(r, key), count(whole, key)) << key;
+      }
+  }
 }
 
 TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
