@@ -347,7 +347,7 @@ double estimateCellSeconds(const StudyPlan& plan, const PlannedCell& c) {
   else if (name == "convolution") perPixel = 3e-7;
   else if (name == "reference") perPixel = 8e-7 * n * (1.0 + tris / 1e5);
   else if (name == "afsm") perPixel = 8e-7 * n * (1.0 + tris / 5e4);
-  else if (name == "bitmask") perPixel = 1.5e-6 * n * (1.0 + tris / 2e4);
+  else if (name == "bitmask") perPixel = 4e-7 * n * (1.0 + tris / 1e5);  // merge=2: 0.25-0.7x the reference's
   else if (name == "analytic") perPixel = 5e-7;
   return c.repeat * (geometry + 4e-9 * z.texels + perPixel * z.pixels * z.lights);
 }
