@@ -117,8 +117,9 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
     // The tile's ray origins, made when a receiver first passes an influence box
     // (most never do: three quarters of the dragon's are outside it) and kept for the
-    // tile's other triangles of this chunk (a later chunk makes them again). Slot of receiver e of cell row cy: e - rowShift[cy - cy0] (each
-    // row's receivers are contiguous in the grid).
+    // tile's other triangles of this chunk (a later chunk makes them again). Receiver
+    // e of cell row cy has slot e - rowShift[cy - cy0] (each row's receivers are
+    // contiguous in the grid).
     Origins& origins = originsOf.local();
     std::ptrdiff_t rowShift[kTileCells];
     std::size_t filled = 0;

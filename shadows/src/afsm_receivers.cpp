@@ -31,8 +31,8 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
                        double gridQuantile, ReceiverGrid& grid) {
   // The receivers are made twice, once for their image positions (the grid's bounds
   // and each one's cell) and once as the grid stores them, rather than kept in a list
-  // beside the grid: a second copy of them (40 bytes each then) per covered pixel was the largest part
-  // of afsm's peak memory after the masks. makeReceiver is a pure function of the
+  // beside the grid: a second copy of them (40 bytes each then) per covered pixel
+  // was the largest part of afsm's peak memory after the masks. makeReceiver is a pure function of the
   // pixel, so both passes see the same positions.
   std::vector<float> as(pixels.size()), bs(pixels.size());
   parallelFor(0, pixels.size(), 256, [&](std::size_t i) {

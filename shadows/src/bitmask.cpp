@@ -290,9 +290,22 @@ class Bitmask final : public ShadowAlgorithm {
       int level, x, y;
       float lo, hi;
     };
+    // Texels [bx, ex] x [by, ey] of node (level, nx, ny) inside the region (empty:
+    // bx > ex or by > ey).
+    auto nodeRect = [&](int level, int nx, int ny, int& bx, int& ex, int& by, int& ey) {
+      bx = std::max(nx << level, x0), ex = std::min(((nx + 1) << level) - 1, x1);
+      by = std::max(ny << level, y0), ey = std::min(((ny + 1) << level) - 1, y1);
+    };
+    // ORs in the samples behind texels [bx, ex1) x [by, ey1), all at depth d: their
+    // footprint parallel to the light, projected from o.
+    auto blockFootprint = [&](int bx, int ex1, int by, int ey1, double d) {
+      const glm::dvec2 qa = project(imageX(bx), imageY(by), d);
+      const glm::dvec2 qb = project(imageX(ex1), imageY(ey1), d);
+      blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
+    };
     auto admit = [&](int level, int nx, int ny, Node& out) {
-      const int bx = std::max(nx << level, x0), ex = std::min(((nx + 1) << level) - 1, x1);
-      const int by = std::max(ny << level, y0), ey = std::min(((ny + 1) << level) - 1, y1);
+      int bx, ex, by, ey;
+      nodeRect(level, nx, ny, bx, ex, by, ey);
       if (bx > ex || by > ey) return false;
       // Bounds over the whole node, which hold for its part inside the region.
       const float nodeLo = pyramid_.minRow(level, ny)[nx];
@@ -316,8 +329,8 @@ class Bitmask final : public ShadowAlgorithm {
     while (sp > 0) {
       const Node n = stack[--sp];
       ++tally.nodes;
-      const int bx = std::max(n.x << n.level, x0), ex = std::min(((n.x + 1) << n.level) - 1, x1);
-      const int by = std::max(n.y << n.level, y0), ey = std::min(((n.y + 1) << n.level) - 1, y1);
+      int bx, ex, by, ey;
+      nodeRect(n.level, n.x, n.y, bx, ex, by, ey);
       lo = n.lo;
       hi = n.hi;
       if (!p_.microquads && hi < r.minCompare(bx, by, ex, ey) && hi < o.z) {
@@ -364,9 +377,7 @@ class Bitmask final : public ShadowAlgorithm {
             const int tx = (bx + ex) / 2, ty = (by + ey) / 2;
             const double d = depth[static_cast<std::size_t>(ty) * W + tx];
             if (d < r.compareDepth(tx, ty)) {
-              const glm::dvec2 qa = project(imageX(bx), imageY(by), d);
-              const glm::dvec2 qb = project(imageX(ex + 1.0), imageY(ey + 1.0), d);
-              blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
+              blockFootprint(bx, ex + 1, by, ey + 1, d);
               if (allSamplesSet(S_, mask)) return;
             }
             continue;
@@ -401,10 +412,7 @@ class Bitmask final : public ShadowAlgorithm {
                               std::abs(ty + 0.5 - centre(1, d)) > reach(1, d) + 0.5))
             continue;
           ++tally.micropatches;
-          // Micropatch: the texel's footprint at depth d, parallel to the light.
-          const glm::dvec2 qa = project(imageX(tx), imageY(ty), d);
-          const glm::dvec2 qb = project(imageX(tx + 1.0), imageY(ty + 1.0), d);
-          blockRect(std::min(qa.x, qb.x), std::max(qa.x, qb.x), std::min(qa.y, qb.y), std::max(qa.y, qb.y), mask);
+          blockFootprint(tx, tx + 1, ty, ty + 1, d);  // the micropatch
           if (p_.microquads && tx + 1 < W && ty + 1 < H) {
             const double d10 = depth[static_cast<std::size_t>(ty) * W + tx + 1];
             const double d01 = depth[static_cast<std::size_t>(ty + 1) * W + tx];

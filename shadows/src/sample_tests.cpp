@@ -1,5 +1,7 @@
 #include "sample_tests.h"
 
+#include "penumbra/shadows/filtering.h"
+
 #include "penumbra/core/parallel.h"
 
 namespace penumbra::detail {
@@ -83,16 +85,14 @@ bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y
   r0 = 0;
   r1 = S.rows - 1;
   if (!S.rectStrata) return true;
-  // floor(clamp(t + 1/2) n) of t = x / w, by a multiplication and an inline floor
-  // (this ran once per pair test and took 11% of afsm's time on the dragon: four
-  // divisions and four calls to floor). The 1e-9 widening covers the rounding of
+  // floor(clamp(t + 1/2) n) of t = x / w, by a multiplication and fastFloor (this ran
+  // once per pair test and took 11% of afsm's time on the dragon: four divisions and
+  // four calls to floor). The 1e-9 widening covers the rounding of
   // x * (1 / w) against x / w, so the strata include every one the division gives.
   // A NaN bound keeps the whole range on its side.
   auto cell = [](double t, int n, int ifNaN) {
     if (t != t) return ifNaN;
-    const double v = std::clamp(t + 0.5, -1.0, 2.0) * n;  // |v| <= 2n: the conversion is defined
-    const int i = static_cast<int>(v);
-    return i - (v < static_cast<double>(i) ? 1 : 0);
+    return fastFloor(std::clamp(t + 0.5, -1.0, 2.0) * n);  // |v| <= 2n: exact
   };
   c0 = std::max(c0, cell(x0 * S.invW - 1e-9, S.cols, 0));
   c1 = std::min(c1, cell(x1 * S.invW + 1e-9, S.cols, S.cols - 1));

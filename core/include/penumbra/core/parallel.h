@@ -130,7 +130,8 @@ class PerThread {
 ///
 /// Counting is per (chunk group, bin), so the counters stay within `maxCountCells`
 /// (plus one cache line; at least one row, counterRow(numBins)) however many bins
-/// and chunks there are; chunks of a group are handled in order by one task. The result is identical for any grouping and thread count.
+/// and chunks there are; chunks of a group are handled in order by one task. The
+/// result is identical for any grouping and thread count.
 template <typename Entry>
 class OrderedBins {
  public:
