@@ -1,14 +1,82 @@
 // afsm step 3: the pair kernel and the per-tile loop over (triangle, receiver)
 // pairs (afsm_internal.h; the reasoning is in afsm.cpp, step 3).
 #include <algorithm>
+#include <bit>
 #include <cmath>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "afsm_internal.h"
 #include "penumbra/core/error.h"
 
 namespace penumbra::afsm {
 
+namespace {
 
+/// A triangle's influence box for the receiver scan, in the receivers' float image
+/// coordinates (see testTiles).
+struct InfluenceBox {
+  float invTz, a0, a1, b0, b1, wx, wy;
+};
+
+/// flags[i] = 1 where receiver rc[i] lies in T's influence region for its own depth,
+/// else 0: the region of the tile's deepest receiver narrowed to this receiver's
+/// depth, widened by the light's half-extent x (1/z_t - 1/z). Slack of 1e-4 relative
+/// covers the float rounding of a, b and invZ. (A receiver in front of T gets a
+/// negative widening; the caller's depth test rejects it whether or not this does.)
+/// One loop of float operations without branches, which the compiler vectorises:
+/// three quarters of the receivers scanned fail it, unpredictably, and as a branch
+/// per receiver the scan was a quarter of afsm's time on the dragon. The same
+/// operations per lane on every path, so every path flags the same receivers.
+[[gnu::always_inline]] inline void influenceFlagsBody(const Receiver* __restrict rc, std::size_t n,
+                                                      const InfluenceBox& B, std::uint8_t* __restrict flags) {
+  const InfluenceBox b = B;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float ra = rc[i].a, rb = rc[i].b;
+    const float kw = (b.invTz - rc[i].invZ) * 1.0001f;
+    const float slackA = 1e-4f * (std::abs(ra) + 1e-6f), slackB = 1e-4f * (std::abs(rb) + 1e-6f);
+    const bool out = (ra < b.a0 - b.wx * kw - slackA) | (ra > b.a1 + b.wx * kw + slackA) |
+                     (rb < b.b0 - b.wy * kw - slackB) | (rb > b.b1 + b.wy * kw + slackB);
+    flags[i] = static_cast<std::uint8_t>(!out);
+  }
+}
+void influenceFlagsBase(const Receiver* rc, std::size_t n, const InfluenceBox& b, std::uint8_t* flags) {
+  influenceFlagsBody(rc, n, b, flags);
+}
+#if defined(__x86_64__)
+PENUMBRA_TARGET_AVX2 void influenceFlagsAvx2(const Receiver* rc, std::size_t n, const InfluenceBox& b,
+                                             std::uint8_t* flags) {
+  influenceFlagsBody(rc, n, b, flags);
+}
+#endif
+
+/// Bit j of the result is flags[j] (0 or 1), for j < n <= 64.
+std::uint64_t packFlags(const std::uint8_t* flags, std::size_t n) {
+  std::uint64_t m = 0;
+  std::size_t j = 0;
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  for (; j + 16 <= n; j += 16) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + j));
+    m |= static_cast<std::uint64_t>(static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_sub_epi8(zero, v)))) << j;
+  }
+#endif
+  for (; j < n; ++j) m |= static_cast<std::uint64_t>(flags[j]) << j;
+  return m;
+}
+
+using InfluenceFlags = void (*)(const Receiver*, std::size_t, const InfluenceBox&, std::uint8_t*);
+InfluenceFlags influenceFlagsFor(SimdPath path) {
+#if defined(__x86_64__)
+  if (path == SimdPath::Avx2) return influenceFlagsAvx2;
+#endif
+  (void)path;
+  return influenceFlagsBase;
+}
+
+}  // namespace
 
 void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
               std::uint64_t* scratch) {
@@ -92,6 +160,8 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const std::span<const Receiver> receivers = grid.cells.entries();
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
+  const InfluenceFlags influenceFlags = influenceFlagsFor(selectSimdPath());
+  constexpr std::size_t kScanBlock = 256;
   PerThread<PairCounts> tally;
   PerThread<std::vector<std::uint64_t>> scratchOf(
       [&] { return std::vector<std::uint64_t>(static_cast<std::size_t>(S.words) * 4); });
@@ -112,6 +182,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     if (!grid.tiles[t].used() || bins.bin(t).empty()) return;
     PairCounts& k = tally.local();
     std::uint64_t* scratch = scratchOf.local().data();
+    std::uint8_t flags[kScanBlock];
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
     const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
     const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
@@ -147,43 +218,44 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       // Clamped to the grid first (see binInfluenceRegions), then to the tile.
       const int x0 = std::max(cx0, grid.cellX(ta0)), x1 = std::min(cx1 - 1, grid.cellX(ta1));
       const int y0 = std::max(cy0, grid.cellY(tb0)), y1 = std::min(cy1 - 1, grid.cellY(tb1));
-      for (int cy = y0; cy <= y1; ++cy)
-        for (int cx = x0; cx <= x1; ++cx)
-          for (std::size_t e = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx),
-                           e1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx + 1);
-               e < e1; ++e) {
-            const Receiver& rc = receivers[e];
-            // The influence region for this receiver's own depth (the tile used its
-            // deepest receiver): widened by the light's half-extent x (1/z_t - 1/z).
-            // Slack of 1e-4 relative covers the float rounding of a, b and invZ. (A
-            // receiver in front of T gets a negative widening; the depth test below
-            // rejects it whether or not this does.)
-            const float kw = (1.0f / T.zmin - rc.invZ) * 1.0001f;
-            const float slackA = 1e-4f * (std::abs(rc.a) + 1e-6f), slackB = 1e-4f * (std::abs(rc.b) + 1e-6f);
-            if (rc.a < T.a0 - wxf * kw - slackA || rc.a > T.a1 + wxf * kw + slackA ||
-                rc.b < T.b0 - wyf * kw - slackB || rc.b > T.b1 + wyf * kw + slackB)
-              continue;
-            const glm::dvec3& o = originOf(e, cy);
-            if (o.z <= T.zmin) continue;  // in front of the whole triangle
-            if (T.deep) {  // the tile's culls again, for this receiver alone
-              if (onLightSide(T, &o, 1)) {
-                ++k.planeSkips;
+      const InfluenceBox box{1.0f / T.zmin, T.a0, T.a1, T.b0, T.b1, wxf, wyf};
+      // A row of cells holds its receivers contiguously: one scan per row, in blocks,
+      // then the flagged receivers in order, 64 at a time as the set bits of a word.
+      for (int cy = y0; cy <= y1; ++cy) {
+        const std::size_t r0 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + x0);
+        const std::size_t r1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + x1 + 1);
+        for (std::size_t b0 = r0; b0 < r1; b0 += kScanBlock) {
+          const std::size_t nb = std::min(kScanBlock, r1 - b0);
+          influenceFlags(receivers.data() + b0, nb, box, flags);
+          for (std::size_t w0 = 0; w0 < nb; w0 += 64) {
+            for (std::uint64_t bits = packFlags(flags + w0, std::min<std::size_t>(64, nb - w0)); bits;
+                 bits &= bits - 1) {
+              const std::size_t e = b0 + w0 + static_cast<std::size_t>(std::countr_zero(bits));
+              const Receiver& rc = receivers[e];
+              const glm::dvec3& o = originOf(e, cy);
+              if (o.z <= T.zmin) continue;  // in front of the whole triangle
+              if (T.deep) {  // the tile's culls again, for this receiver alone
+                if (onLightSide(T, &o, 1)) {
+                  ++k.planeSkips;
+                  continue;
+                }
+                if (outsideLightPyramid(T, o, S)) {
+                  ++k.pyramidSkips;
+                  continue;
+                }
+              }
+              const std::span<std::uint64_t> mask = maskOf(e);
+              if (allSamplesSet(S, mask)) {
+                ++k.fullSkips;
                 continue;
               }
-              if (outsideLightPyramid(T, o, S)) {
-                ++k.pyramidSkips;
-                continue;
-              }
+              ++k.tests;
+              if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
+              testPair(T, o, S, kind, mask, scratch);
             }
-            const std::span<std::uint64_t> mask = maskOf(e);
-            if (allSamplesSet(S, mask)) {
-              ++k.fullSkips;
-              continue;
-            }
-            ++k.tests;
-            if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
-            testPair(T, o, S, kind, mask, scratch);
           }
+        }
+      }
     }
   });
   tally.forEach([&](const PairCounts& k) {

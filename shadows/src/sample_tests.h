@@ -19,6 +19,7 @@
 
 #include "penumbra/core/sampling.h"
 #include "penumbra/core/simd.h"
+#include "penumbra/shadows/filtering.h"  // fastFloor
 
 namespace penumbra::detail {
 
@@ -92,6 +93,27 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
 /// Strata of a rect light that meet the light-plane box [x0, x1] x [y0, y1], widened
 /// against rounding (by a relative 1e-9 of the light: extra strata only cost tests,
 /// since blockInside tests each sample); false if none. For other lights, all strata.
-bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0, int& r1);
+/// (Inline: it runs once per pair test, and the call cost as much as its body.)
+inline bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0, int& r1) {
+  c0 = 0;
+  c1 = S.cols - 1;
+  r0 = 0;
+  r1 = S.rows - 1;
+  if (!S.rectStrata) return true;
+  // floor(clamp(t + 1/2) n) of t = x / w, by a multiplication and fastFloor (this ran
+  // once per pair test and took 11% of afsm's time on the dragon: four divisions and
+  // four calls to floor). The 1e-9 widening covers the rounding of
+  // x * (1 / w) against x / w, so the strata include every one the division gives.
+  // A NaN bound keeps the whole range on its side.
+  auto cell = [](double t, int n, int ifNaN) {
+    if (t != t) return ifNaN;
+    return fastFloor(std::clamp(t + 0.5, -1.0, 2.0) * n);  // |v| <= 2n: exact
+  };
+  c0 = std::max(c0, cell(x0 * S.invW - 1e-9, S.cols, 0));
+  c1 = std::min(c1, cell(x1 * S.invW + 1e-9, S.cols, S.cols - 1));
+  r0 = std::max(r0, cell(y0 * S.invH - 1e-9, S.rows, 0));
+  r1 = std::min(r1, cell(y1 * S.invH + 1e-9, S.rows, S.rows - 1));
+  return c0 <= c1 && r0 <= r1;
+}
 
 }  // namespace penumbra::detail
