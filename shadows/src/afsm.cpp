@@ -90,7 +90,7 @@ class Afsm final : public MaplessShadowAlgorithm {
   struct Params {
     LightSampleSettings samples;
     TestKind test = TestKind::Exact;
-    int lutAngles = 512, lutOffsets = 512;
+    int lutAngles = 256, lutOffsets = 256;
     bool backfaceSkip = true;
     double regionScale = 1.0;
     double gridQuantile = 0.005;
@@ -365,8 +365,11 @@ AlgorithmInfo afsmAlgorithmInfo() {
   info.params.insert(info.params.end(), {
       {"test", ParamType::Choice, "exact", "", "exact: line tests per sample; lut: (angle, offset) lookup tables",
        {"exact", "lut"}},
-      {"lut_angles", ParamType::Int, "512", "bins", "lut: angle resolution of the table", {}, 8, 4096},
-      {"lut_offsets", ParamType::Int, "512", "bins", "lut: offset resolution of the table", {}, 8, 4096},
+      // 256 x 256: a 2 MiB table at N = 256 (512 x 512 was 8 MiB, four times the L2,
+      // and 5-15% slower; agreement 0.9995-0.99997 against 0.9997-0.99997:
+      // bench/README.md, afsm's receiver scan).
+      {"lut_angles", ParamType::Int, "256", "bins", "lut: angle resolution of the table", {}, 8, 4096},
+      {"lut_offsets", ParamType::Int, "256", "bins", "lut: offset resolution of the table", {}, 8, 4096},
       {"backface_skip", ParamType::Bool, "true", "", "skip triangles of closed objects that face away from the whole light", {}},
       {"region_scale", ParamType::Float, "1", "", "scale of the influence-region widening; < 1 is NOT conservative "
                                                   "(debugging only)", {}, 0.0, 10.0},
