@@ -195,9 +195,7 @@ struct PairCounts {
   std::uint64_t tests = 0, fullSkips = 0, planeSkips = 0, pyramidSkips = 0;
 };
 /// Blocks, in `mask`, the samples s for which the segment o -> s crosses T.
-/// `scratch` holds 2 * S.words words.
-void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
-              std::uint64_t* scratch);
+void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask);
 /// Tests every (binned triangle, receiver in its region) pair, one task per tile;
 /// the masks of the grid's receivers (`wordsPerMask` words each, in the grid's
 /// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed

@@ -78,8 +78,7 @@ InfluenceFlags influenceFlagsFor(SimdPath path) {
 
 }  // namespace
 
-void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask,
-              std::uint64_t* scratch) {
+void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
   // Only the part of T between the light's plane and the receiver (0 < z < o.z) can
   // meet a segment o -> s, so T is clipped to that slab first. The blocked samples
   // are then exactly those inside every edge plane through o of the clipped polygon:
@@ -137,14 +136,16 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
   }
   const int nl = n;
   if (kind == TestKind::Lut) {
-    std::uint64_t* acc = scratch;
-    std::uint64_t* t = scratch + S.words;
-    lutMask(S, lines[0], acc);
-    for (int l = 1; l < nl; ++l) {
-      lutMask(S, lines[l], t);
-      for (int k = 0; k < S.words; ++k) acc[k] &= t[k];
+    // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
+    // misses the light blocks nothing.
+    const std::uint64_t* rows[8];
+    for (int l = 0; l < nl; ++l)
+      if (!(rows[l] = lutRow(S, lines[l]))) return;
+    for (int k = 0; k < S.words; ++k) {
+      std::uint64_t acc = rows[0][k];
+      for (int l = 1; l < nl; ++l) acc &= rows[l][k];
+      mask[k] |= acc;
     }
-    for (int k = 0; k < S.words; ++k) mask[k] |= acc[k];
     return;
   }
   // Exact: candidate samples are those whose strata meet the projected bounds.
@@ -163,15 +164,12 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const InfluenceFlags influenceFlags = influenceFlagsFor(selectSimdPath());
   constexpr std::size_t kScanBlock = 256;
   PerThread<PairCounts> tally;
-  PerThread<std::vector<std::uint64_t>> scratchOf(
-      [&] { return std::vector<std::uint64_t>(static_cast<std::size_t>(S.words) * 4); });
   struct Origins {
     std::vector<glm::dvec3> o;
     std::vector<std::uint8_t> made;
   };
   PerThread<Origins> originsOf([&] { return Origins{std::vector<glm::dvec3>(grid.largestTile), {}}; });
   tally.prepare();
-  scratchOf.prepare();
   originsOf.prepare();
   auto maskOf = [&](std::size_t entry) {
     return std::span<std::uint64_t>(masks.data() + entry * wordsPerMask, static_cast<std::size_t>(wordsPerMask));
@@ -181,7 +179,6 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   parallelFor(0, grid.tiles.size(), 1, [&](std::size_t t) {
     if (!grid.tiles[t].used() || bins.bin(t).empty()) return;
     PairCounts& k = tally.local();
-    std::uint64_t* scratch = scratchOf.local().data();
     std::uint8_t flags[kScanBlock];
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
     const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
@@ -251,7 +248,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
               }
               ++k.tests;
               if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
-              testPair(T, o, S, kind, mask, scratch);
+              testPair(T, o, S, kind, mask);
             }
           }
         }

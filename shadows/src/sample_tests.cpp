@@ -10,25 +10,17 @@ namespace penumbra::detail {
 /// light's normalised coordinates (X, Y in [-1, 1]), so that a X + b Y >= d with
 /// d in [-1, 1] covers every line that crosses the light; outside that range the
 /// answer is all or nothing. Indexing uses the diamond angle: no atan2 or sqrt.
-void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out) {
+const std::uint64_t* lutRow(const SampleTable& S, const Line& l) {
   const double a = l.A * S.hx, b = l.B * S.hy;
   const double len = std::abs(a) + std::abs(b);
-  if (!(len > 0.0)) {
-    const std::uint64_t fill = l.C >= 0.0 ? ~0ull : 0ull;
-    for (int k = 0; k < S.words; ++k) out[k] = fill;
-    return;
-  }
+  if (!(len > 0.0)) return l.C >= 0.0 ? S.lutFull.data() : nullptr;
   const double d = -l.C / len;  // (a/len) X + (b/len) Y >= d
-  if (d > 1.0 || d < -1.0) {
-    const std::uint64_t fill = d < -1.0 ? ~0ull : 0ull;
-    for (int k = 0; k < S.words; ++k) out[k] = fill;
-    return;
-  }
+  if (d > 1.0) return nullptr;
+  if (d < -1.0) return S.lutFull.data();
   int ti = static_cast<int>(diamondAngle(a, b) * 0.25 * S.lutAngles);
   ti = std::clamp(ti, 0, S.lutAngles - 1);
   const int di = std::clamp(static_cast<int>((d + 1.0) * 0.5 * S.lutOffsets), 0, S.lutOffsets - 1);
-  const std::uint64_t* m = S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
-  for (int k = 0; k < S.words; ++k) out[k] = m[k];
+  return S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
 }
 
 void buildLut(SampleTable& S) {
@@ -76,6 +68,7 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.lutAngles = lutAngles;
   S.lutOffsets = lutOffsets;
   S.lut.clear();
+  S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
   if (lutAngles > 0) buildLut(S);
 }
 

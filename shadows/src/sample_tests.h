@@ -35,6 +35,7 @@ struct SampleTable {
   // LUT: lutAngles x lutOffsets masks of `words` words.
   int lutAngles = 0, lutOffsets = 0;
   std::vector<std::uint64_t> lut;
+  std::vector<std::uint64_t> lutFull;  // `words` words of ones
   SimdPath simd = SimdPath::Scalar;  // blockInside's path (core/simd.h): any gives the same masks
 };
 
@@ -75,8 +76,10 @@ inline void diamondDirection(double p, double& a, double& b) {
   }
 }
 
-/// The table's mask for half-plane l (see afsm.h: diamond angle, L1-normalised offset).
-void lutMask(const SampleTable& S, const Line& l, std::uint64_t* out);
+/// The table's mask for half-plane l (see afsm.h: diamond angle, L1-normalised offset):
+/// a row of S.words words inside S (the table, or S.lutFull for a half-plane holding
+/// the whole light), or nullptr for one that holds none of it.
+[[nodiscard]] const std::uint64_t* lutRow(const SampleTable& S, const Line& l);
 /// Builds S.lut for S.lutAngles x S.lutOffsets lines.
 void buildLut(SampleTable& S);
 
