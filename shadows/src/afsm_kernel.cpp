@@ -78,6 +78,71 @@ InfluenceFlags influenceFlagsFor(SimdPath path) {
 
 }  // namespace
 
+namespace {
+
+/// A pair's polygon projected from the receiver onto the light's plane z = 0, and
+/// its bounds.
+struct Projected {
+  double qx[8], qy[8];
+  int n = 0;
+  double bx0, bx1, by0, by1;
+};
+
+/// The rest of a pair's test once its polygon is projected: the light test, the edge
+/// lines, and the samples inside them.
+void finishPair(const Projected& P, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
+  const int n = P.n;
+  if (P.bx1 < -S.maxX || P.bx0 > S.maxX || P.by1 < -S.maxY || P.by0 > S.maxY) return;  // misses the light
+  // Each edge plane through o meets z = 0 in the line through the projected edge;
+  // orient the lines by the projected polygon's signed area (inside >= 0).
+  double area = 0.0;
+  for (int k = 0; k < n; ++k) {
+    const int k1 = k + 1 == n ? 0 : k + 1;
+    area += P.qx[k] * P.qy[k1] - P.qx[k1] * P.qy[k];
+  }
+  if (area == 0.0) return;  // seen edge-on from o
+  const double sg = area > 0.0 ? 1.0 : -1.0;
+  Line lines[8];
+  for (int k = 0; k < n; ++k) {
+    const int k1 = k + 1 == n ? 0 : k + 1;
+    const double dx = P.qx[k1] - P.qx[k], dy = P.qy[k1] - P.qy[k];
+    lines[k] = {-dy * sg, dx * sg, (dy * P.qx[k] - dx * P.qy[k]) * sg};
+  }
+  if (kind == TestKind::Lut) {
+    // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
+    // misses the light blocks nothing.
+    const std::uint64_t* rows[8];
+    for (int l = 0; l < n; ++l)
+      if (!(rows[l] = lutRow(S, lines[l]))) return;
+    for (int k = 0; k < S.words; ++k) {
+      std::uint64_t acc = rows[0][k];
+      for (int l = 1; l < n; ++l) acc &= rows[l][k];
+      mask[k] |= acc;
+    }
+    return;
+  }
+  // Exact: candidate samples are those whose strata meet the projected bounds.
+  int c0, c1, r0, r1;
+  if (!strataRange(S, P.bx0, P.bx1, P.by0, P.by1, c0, c1, r0, r1)) return;
+  blockInside(S, lines, n, c0, c1, r0, r1, mask);
+}
+
+/// Projects vertex (px, py, pz) from o onto z = 0 and grows the bounds: the one
+/// formula of every path (scalar pairs and the batches' lanes).
+[[gnu::always_inline]] inline void projectVertex(double ox, double oy, double oz, double px, double py, double pz,
+                                                 double& qx, double& qy, double& bx0, double& bx1, double& by0,
+                                                 double& by1) {
+  const double f = oz / (oz - pz);
+  qx = ox + (px - ox) * f;
+  qy = oy + (py - oy) * f;
+  bx0 = std::min(bx0, qx);
+  bx1 = std::max(bx1, qx);
+  by0 = std::min(by0, qy);
+  by1 = std::max(by1, qy);
+}
+
+}  // namespace
+
 void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
   // Only the part of T between the light's plane and the receiver (0 < z < o.z) can
   // meet a segment o -> s, so T is clipped to that slab first. The blocked samples
@@ -110,49 +175,52 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
   // lies behind the light's plane once let a floor crossing it block whole masks.)
   if (n >= 3 && std::any_of(poly, poly + n, [&](const glm::dvec3& v) { return v.z < zLo; })) clip(zLo, false);
   if (n < 3) return;
-  // The polygon projected from o onto z = 0; its bounds for the light test and
-  // the strata.
-  glm::dvec2 q[8];
-  double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300;
-  for (int k = 0; k < n; ++k) {
-    const double f = o.z / (o.z - poly[k].z);
-    q[k] = {o.x + (poly[k].x - o.x) * f, o.y + (poly[k].y - o.y) * f};
-    bx0 = std::min(bx0, q[k].x);
-    bx1 = std::max(bx1, q[k].x);
-    by0 = std::min(by0, q[k].y);
-    by1 = std::max(by1, q[k].y);
-  }
-  if (bx1 < -S.maxX || bx0 > S.maxX || by1 < -S.maxY || by0 > S.maxY) return;  // misses the light
-  // Each edge plane through o meets z = 0 in the line through the projected edge;
-  // orient the lines by the projected polygon's signed area (inside >= 0).
-  double area = 0.0;
-  for (int k = 0; k < n; ++k) area += q[k].x * q[(k + 1) % n].y - q[(k + 1) % n].x * q[k].y;
-  if (area == 0.0) return;  // seen edge-on from o
-  const double sg = area > 0.0 ? 1.0 : -1.0;
-  Line lines[8];
-  for (int k = 0; k < n; ++k) {
-    const double dx = q[(k + 1) % n].x - q[k].x, dy = q[(k + 1) % n].y - q[k].y;
-    lines[k] = {-dy * sg, dx * sg, (dy * q[k].x - dx * q[k].y) * sg};
-  }
-  const int nl = n;
-  if (kind == TestKind::Lut) {
-    // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
-    // misses the light blocks nothing.
-    const std::uint64_t* rows[8];
-    for (int l = 0; l < nl; ++l)
-      if (!(rows[l] = lutRow(S, lines[l]))) return;
-    for (int k = 0; k < S.words; ++k) {
-      std::uint64_t acc = rows[0][k];
-      for (int l = 1; l < nl; ++l) acc &= rows[l][k];
-      mask[k] |= acc;
-    }
-    return;
-  }
-  // Exact: candidate samples are those whose strata meet the projected bounds.
-  int c0, c1, r0, r1;
-  if (!strataRange(S, bx0, bx1, by0, by1, c0, c1, r0, r1)) return;
-  blockInside(S, lines, nl, c0, c1, r0, r1, mask);
+  Projected P;
+  P.n = n;
+  P.bx0 = 1e300, P.bx1 = -1e300, P.by0 = 1e300, P.by1 = -1e300;
+  for (int k = 0; k < n; ++k)
+    projectVertex(o.x, o.y, o.z, poly[k].x, poly[k].y, poly[k].z, P.qx[k], P.qy[k], P.bx0, P.bx1, P.by0, P.by1);
+  finishPair(P, S, kind, mask);
 }
+
+namespace {
+
+/// The batch's projection, lane by lane: the same operations as testPair's on every
+/// lane, vectorised by the compiler (the three divisions and the bounds' chains of
+/// one pair overlap those of the others). clip[j] is set where T must be clipped to
+/// the lane's slab; those lanes' other outputs are not used.
+struct Batch {
+  static constexpr int kSize = 16;
+  double ox[kSize], oy[kSize], oz[kSize];
+  double qx[3][kSize], qy[3][kSize], bx0[kSize], bx1[kSize], by0[kSize], by1[kSize];
+  std::int64_t clip[kSize];  // (8 bytes, as the doubles: one vector width for the whole loop)
+};
+[[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, Batch& B) {
+  const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
+               v2x = T.v[2].x, v2y = T.v[2].y, v2z = T.v[2].z;
+  const double zMax = std::max({v0z, v1z, v2z}), zMin = std::min({v0z, v1z, v2z});
+  // Every lane, used or not (a fixed count vectorises at full width; unused lanes
+  // hold an earlier batch's receivers, or zeros, and their results are ignored).
+  for (int j = 0; j < Batch::kSize; ++j) {
+    const double ox = B.ox[j], oy = B.oy[j], oz = B.oz[j];
+    const double zLo = 1e-9 * oz, zHi = oz * (1.0 - 1e-7);
+    B.clip[j] = static_cast<std::int64_t>((zMax > zHi) | (zMin < zLo));
+    double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300, qx, qy;
+    projectVertex(ox, oy, oz, v0x, v0y, v0z, qx, qy, bx0, bx1, by0, by1);
+    B.qx[0][j] = qx, B.qy[0][j] = qy;
+    projectVertex(ox, oy, oz, v1x, v1y, v1z, qx, qy, bx0, bx1, by0, by1);
+    B.qx[1][j] = qx, B.qy[1][j] = qy;
+    projectVertex(ox, oy, oz, v2x, v2y, v2z, qx, qy, bx0, bx1, by0, by1);
+    B.qx[2][j] = qx, B.qy[2][j] = qy;
+    B.bx0[j] = bx0, B.bx1[j] = bx1, B.by0[j] = by0, B.by1[j] = by1;
+  }
+}
+void projectBatchBase(const TriLS& T, Batch& B) { projectBatchBody(T, B); }
+#if defined(__x86_64__)
+PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, Batch& B) { projectBatchBody(T, B); }
+#endif
+
+}  // namespace
 
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
                const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
@@ -161,7 +229,13 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const std::span<const Receiver> receivers = grid.cells.entries();
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
-  const InfluenceFlags influenceFlags = influenceFlagsFor(selectSimdPath());
+  const SimdPath simd = selectSimdPath();
+  const InfluenceFlags influenceFlags = influenceFlagsFor(simd);
+#if defined(__x86_64__)
+  const auto projectBatch = simd == SimdPath::Avx2 ? projectBatchAvx2 : projectBatchBase;
+#else
+  const auto projectBatch = projectBatchBase;
+#endif
   constexpr std::size_t kScanBlock = 256;
   PerThread<PairCounts> tally;
   struct Origins {
@@ -208,6 +282,28 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       }
       return origins.o[slot];
     };
+    // The pairs of a triangle go through testPair's steps in batches of receivers:
+    // the projections lane by lane (projectBatch), then each pair's rest on its own.
+    Batch B{};
+    std::size_t batchEntry[Batch::kSize];
+    int batched = 0;
+    auto flush = [&](const TriLS& T) {
+      if (batched == 0) return;
+      projectBatch(T, B);
+      for (int j = 0; j < batched; ++j) {
+        const std::span<std::uint64_t> mask = maskOf(batchEntry[j]);
+        if (B.clip[j]) {
+          testPair(T, glm::dvec3(B.ox[j], B.oy[j], B.oz[j]), S, kind, mask);
+          continue;
+        }
+        Projected P;
+        P.n = 3;
+        for (int v = 0; v < 3; ++v) P.qx[v] = B.qx[v][j], P.qy[v] = B.qy[v][j];
+        P.bx0 = B.bx0[j], P.bx1 = B.bx1[j], P.by0 = B.by0[j], P.by1 = B.by1[j];
+        finishPair(P, S, kind, mask);
+      }
+      batched = 0;
+    };
     for (const std::uint32_t i : bins.bin(t)) {
       const TriLS& T = tris[i];
       double ta0, ta1, tb0, tb1;
@@ -248,11 +344,14 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
               }
               ++k.tests;
               if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
-              testPair(T, o, S, kind, mask);
+              B.ox[batched] = o.x, B.oy[batched] = o.y, B.oz[batched] = o.z;
+              batchEntry[batched] = e;
+              if (++batched == Batch::kSize) flush(T);
             }
           }
         }
       }
+      flush(T);  // before the next triangle's full-mask checks read these masks
     }
   });
   tally.forEach([&](const PairCounts& k) {
