@@ -88,6 +88,29 @@ struct Projected {
   double bx0, bx1, by0, by1;
 };
 
+/// A pair's samples blocked by the polygon with edge lines `lines` (inside >= 0) and
+/// light-plane bounds bx0..by1.
+void blockPair(const Line* lines, int n, double bx0, double bx1, double by0, double by1, const SampleTable& S,
+               TestKind kind, std::span<std::uint64_t> mask) {
+  if (kind == TestKind::Lut) {
+    // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
+    // misses the light blocks nothing.
+    const std::uint64_t* rows[8];
+    for (int l = 0; l < n; ++l)
+      if (!(rows[l] = lutRow(S, lines[l]))) return;
+    for (int k = 0; k < S.words; ++k) {
+      std::uint64_t acc = rows[0][k];
+      for (int l = 1; l < n; ++l) acc &= rows[l][k];
+      mask[k] |= acc;
+    }
+    return;
+  }
+  // Exact: candidate samples are those whose strata meet the projected bounds.
+  int c0, c1, r0, r1;
+  if (!strataRange(S, bx0, bx1, by0, by1, c0, c1, r0, r1)) return;
+  blockInside(S, lines, n, c0, c1, r0, r1, mask);
+}
+
 /// The rest of a pair's test once its polygon is projected: the light test, the edge
 /// lines, and the samples inside them.
 void finishPair(const Projected& P, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
@@ -108,23 +131,7 @@ void finishPair(const Projected& P, const SampleTable& S, TestKind kind, std::sp
     const double dx = P.qx[k1] - P.qx[k], dy = P.qy[k1] - P.qy[k];
     lines[k] = {-dy * sg, dx * sg, (dy * P.qx[k] - dx * P.qy[k]) * sg};
   }
-  if (kind == TestKind::Lut) {
-    // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
-    // misses the light blocks nothing.
-    const std::uint64_t* rows[8];
-    for (int l = 0; l < n; ++l)
-      if (!(rows[l] = lutRow(S, lines[l]))) return;
-    for (int k = 0; k < S.words; ++k) {
-      std::uint64_t acc = rows[0][k];
-      for (int l = 1; l < n; ++l) acc &= rows[l][k];
-      mask[k] |= acc;
-    }
-    return;
-  }
-  // Exact: candidate samples are those whose strata meet the projected bounds.
-  int c0, c1, r0, r1;
-  if (!strataRange(S, P.bx0, P.bx1, P.by0, P.by1, c0, c1, r0, r1)) return;
-  blockInside(S, lines, n, c0, c1, r0, r1, mask);
+  blockPair(lines, n, P.bx0, P.bx1, P.by0, P.by1, S, kind, mask);
 }
 
 /// Projects vertex (px, py, pz) from o onto z = 0 and grows the bounds: the one
@@ -193,9 +200,12 @@ struct Batch {
   static constexpr int kSize = 16;
   double ox[kSize], oy[kSize], oz[kSize];
   double qx[3][kSize], qy[3][kSize], bx0[kSize], bx1[kSize], by0[kSize], by1[kSize];
-  std::int64_t clip[kSize];  // (8 bytes, as the doubles: one vector width for the whole loop)
+  double lA[3][kSize], lB[3][kSize], lC[3][kSize];  // finishPair's lines
+  // (8 bytes, as the doubles: one vector width for the whole loop.) skip: the
+  // triangle misses the light or is seen edge-on, as in finishPair.
+  std::int64_t clip[kSize], skip[kSize];
 };
-[[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, Batch& B) {
+[[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
                v2x = T.v[2].x, v2y = T.v[2].y, v2z = T.v[2].z;
   const double zMax = std::max({v0z, v1z, v2z}), zMin = std::min({v0z, v1z, v2z});
@@ -213,11 +223,28 @@ struct Batch {
     projectVertex(ox, oy, oz, v2x, v2y, v2z, qx, qy, bx0, bx1, by0, by1);
     B.qx[2][j] = qx, B.qy[2][j] = qy;
     B.bx0[j] = bx0, B.bx1[j] = bx1, B.by0[j] = by0, B.by1[j] = by1;
+    // finishPair's steps for a triangle, in its order.
+    const bool miss = (bx1 < -maxX) | (bx0 > maxX) | (by1 < -maxY) | (by0 > maxY);
+    double area = 0.0;
+    area += B.qx[0][j] * B.qy[1][j] - B.qx[1][j] * B.qy[0][j];
+    area += B.qx[1][j] * B.qy[2][j] - B.qx[2][j] * B.qy[1][j];
+    area += B.qx[2][j] * B.qy[0][j] - B.qx[0][j] * B.qy[2][j];
+    B.skip[j] = static_cast<std::int64_t>(miss | (area == 0.0));
+    const double sg = area > 0.0 ? 1.0 : -1.0;
+    for (int k = 0; k < 3; ++k) {
+      const int k1 = k == 2 ? 0 : k + 1;
+      const double dx = B.qx[k1][j] - B.qx[k][j], dy = B.qy[k1][j] - B.qy[k][j];
+      B.lA[k][j] = -dy * sg;
+      B.lB[k][j] = dx * sg;
+      B.lC[k][j] = (dy * B.qx[k][j] - dx * B.qy[k][j]) * sg;
+    }
   }
 }
-void projectBatchBase(const TriLS& T, Batch& B) { projectBatchBody(T, B); }
+void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { projectBatchBody(T, maxX, maxY, B); }
 #if defined(__x86_64__)
-PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, Batch& B) { projectBatchBody(T, B); }
+PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double maxY, Batch& B) {
+  projectBatchBody(T, maxX, maxY, B);
+}
 #endif
 
 }  // namespace
@@ -289,18 +316,18 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     int batched = 0;
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
-      projectBatch(T, B);
+      projectBatch(T, S.maxX, S.maxY, B);
       for (int j = 0; j < batched; ++j) {
         const std::span<std::uint64_t> mask = maskOf(batchEntry[j]);
         if (B.clip[j]) {
           testPair(T, glm::dvec3(B.ox[j], B.oy[j], B.oz[j]), S, kind, mask);
           continue;
         }
-        Projected P;
-        P.n = 3;
-        for (int v = 0; v < 3; ++v) P.qx[v] = B.qx[v][j], P.qy[v] = B.qy[v][j];
-        P.bx0 = B.bx0[j], P.bx1 = B.bx1[j], P.by0 = B.by0[j], P.by1 = B.by1[j];
-        finishPair(P, S, kind, mask);
+        if (B.skip[j]) continue;
+        const Line lines[3] = {{B.lA[0][j], B.lB[0][j], B.lC[0][j]},
+                               {B.lA[1][j], B.lB[1][j], B.lC[1][j]},
+                               {B.lA[2][j], B.lB[2][j], B.lC[2][j]}};
+        blockPair(lines, 3, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], S, kind, mask);
       }
       batched = 0;
     };

@@ -113,7 +113,7 @@ void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1, std::span
 /// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
 /// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
 /// target attribute enables AVX2 only, not FMA, so nothing is fused.
-PENUMBRA_TARGET_AVX2 void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
+PENUMBRA_TARGET_AVX2 [[gnu::always_inline]] inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
                                      std::span<std::uint64_t> mask) {
   const __m256 zero = _mm256_setzero_ps();
   int i = i0;
@@ -137,6 +137,21 @@ PENUMBRA_TARGET_AVX2 void insideAvx2(const SampleTable& S, const LinesF& L, int 
     if (shift > 56) mask[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
   }
   if (i <= i1) insideSse2(S, L, i, i1, mask);
+}
+#endif
+
+/// Rows r0..r1 of the sample grid, samples [c0, c1] of each row (offsets within the
+/// row; multiples of four for the vector paths), by one path. One call per pair, so
+/// that the lines are broadcast once rather than once per row.
+template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<std::uint64_t>)>
+[[gnu::always_inline]] inline void insideRows(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
+                                              std::span<std::uint64_t> mask) {
+  for (int r = r0; r <= r1; ++r) Inside(S, L, r * S.cols + c0, r * S.cols + c1, mask);
+}
+#if defined(__x86_64__) || defined(__i386__)
+PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
+                                         std::span<std::uint64_t> mask) {
+  for (int r = r0; r <= r1; ++r) insideAvx2(S, L, r * S.cols + c0, r * S.cols + c1, mask);
 }
 #endif
 
@@ -180,22 +195,19 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     }
     if (allSet) return;
   }
-  for (int r = r0; r <= r1; ++r) {
-    const int base = r * S.cols;
-    if (!groups) {
-      insideScalar(S, L, base + c0, base + c1, mask);
-      continue;
-    }
-    const int i0 = base + (c0 / 4) * 4, i1 = base + (c1 / 4) * 4 + 3;
-    switch (S.simd) {
+  if (!groups) {
+    insideRows<insideScalar>(S, L, r0, r1, c0, c1, mask);
+    return;
+  }
+  const int i0 = (c0 / 4) * 4, i1 = (c1 / 4) * 4 + 3;
+  switch (S.simd) {
 #if defined(__x86_64__) || defined(__i386__)
-      case SimdPath::Avx2: insideAvx2(S, L, i0, i1, mask); break;
+    case SimdPath::Avx2: insideRowsAvx2(S, L, r0, r1, i0, i1, mask); break;
 #endif
 #if defined(__SSE2__)
-      case SimdPath::Sse2: insideSse2(S, L, i0, i1, mask); break;
+    case SimdPath::Sse2: insideRows<insideSse2>(S, L, r0, r1, i0, i1, mask); break;
 #endif
-      default: insideScalar(S, L, i0, i1, mask); break;
-    }
+    default: insideRows<insideScalar>(S, L, r0, r1, i0, i1, mask); break;
   }
 }
 
