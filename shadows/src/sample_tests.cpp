@@ -92,7 +92,8 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
 #if defined(__SSE2__)
 /// Samples [i0, i1], four at a time (i0 a multiple of 4, i1 + 1 - i0 too): a group
 /// of four never straddles a 64-bit word.
-void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1, std::span<std::uint64_t> mask) {
+[[gnu::always_inline]] inline void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1,
+                                              std::span<std::uint64_t> mask) {
   const __m128 zero = _mm_setzero_ps();
   for (int i = i0; i + 3 <= i1; i += 4) {
     const __m128 sx = _mm_loadu_ps(&S.x[i]), sy = _mm_loadu_ps(&S.y[i]);
