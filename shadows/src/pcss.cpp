@@ -308,7 +308,7 @@ class Pcss final : public ShadowAlgorithm {
     forEachReceiver(in, vis, p_.bias, p_.receiverPlane, [&](const ReceiverLookup& r, std::size_t pixel) -> double {
       double wLr[2] = {wL[0], wL[1]};
       if (sun) wLr[0] = wLr[1] = 2.0 * sunTan * r.z;  // see pcssEstimate
-      if (p_.filter == PcssFilter::Pcf && (wLr[0] > 0.0 || wLr[1] > 0.0)) {
+      if (p_.filter == PcssFilter::Pcf && (wLr[0] > 0.0 || wLr[1] > 0.0) && centreInFront(in.map(), r)) {
         // Umbra: if every texel the search or any filter kernel (at most as wide as the
         // search region, or min_filter) can read is in front of the receiver, PCF gives 0.
         const double w = std::max(2.0 * searchHalfMax(in.map(), r, wLr), p_.minFilter);
@@ -358,6 +358,19 @@ class Pcss final : public ShadowAlgorithm {
   }
 
  private:
+  /// Whether the receiver's own texel is in the map and in front of the receiver's
+  /// plane. The umbra test needs it: it returns 0 only when its window lies in the
+  /// map and the window's largest depth is below its smallest compare depth, and the
+  /// window holds this texel, whose depth is at most that largest depth and whose
+  /// compare depth at least that smallest one (rounded products and sums are
+  /// monotone). So skipping the test where this is false changes no result, and
+  /// spares the pyramid query of lit receivers (in Sponza the test never succeeds).
+  [[nodiscard]] static bool centreInFront(const LightDepthMap& map, const ReceiverLookup& r) {
+    const int cx = fastFloor(r.sx), cy = fastFloor(r.sy);
+    if (cx < 0 || cy < 0 || cx >= map.width() || cy >= map.height()) return false;
+    if (!map.window.contains(cx, cy)) return true;  // a scissored map may not store it: test
+    return static_cast<double>(map.depthAt(cx, cy)) < r.compareDepth(cx, cy);
+  }
   /// The larger half-width (texels) of the blocker-search region.
   [[nodiscard]] double searchHalfMax(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2]) const {
     const RasterView& v = map.view;
