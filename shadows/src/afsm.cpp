@@ -366,7 +366,7 @@ AlgorithmInfo afsmAlgorithmInfo() {
       {"test", ParamType::Choice, "exact", "", "exact: line tests per sample; lut: (angle, offset) lookup tables",
        {"exact", "lut"}},
       // 256 x 256: a 2 MiB table at N = 256 (512 x 512 was 8 MiB, four times the L2,
-      // and 5-15% slower; agreement 0.9995-0.99997 against 0.9997-0.99997:
+      // and 5-15% slower; agreement 0.99949-0.99994 against 0.99975-0.99997:
       // bench/README.md, afsm's receiver scan).
       {"lut_angles", ParamType::Int, "256", "bins", "lut: angle resolution of the table", {}, 8, 4096},
       {"lut_offsets", ParamType::Int, "256", "bins", "lut: offset resolution of the table", {}, 8, 4096},

@@ -208,13 +208,16 @@ struct Batch {
 [[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
                v2x = T.v[2].x, v2y = T.v[2].y, v2z = T.v[2].z;
-  const double zMax = std::max({v0z, v1z, v2z}), zMin = std::min({v0z, v1z, v2z});
+  const double zMax = std::max({v0z, v1z, v2z});
   // Every lane, used or not (a fixed count vectorises at full width; unused lanes
   // hold an earlier batch's receivers, or zeros, and their results are ignored).
   for (int j = 0; j < Batch::kSize; ++j) {
     const double ox = B.ox[j], oy = B.oy[j], oz = B.oz[j];
     const double zLo = 1e-9 * oz, zHi = oz * (1.0 - 1e-7);
-    B.clip[j] = static_cast<std::int64_t>((zMax > zHi) | (zMin < zLo));
+    // testPair's two clip conditions: the largest depth beyond zHi, any vertex in
+    // front of zLo (each vertex, as testPair's any_of: a minimum would hide the others
+    // behind a NaN first vertex).
+    B.clip[j] = static_cast<std::int64_t>((zMax > zHi) | (v0z < zLo) | (v1z < zLo) | (v2z < zLo));
     double bx0 = 1e300, bx1 = -1e300, by0 = 1e300, by1 = -1e300, qx, qy;
     projectVertex(ox, oy, oz, v0x, v0y, v0z, qx, qy, bx0, bx1, by0, by1);
     B.qx[0][j] = qx, B.qy[0][j] = qy;

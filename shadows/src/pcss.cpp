@@ -368,8 +368,12 @@ class Pcss final : public ShadowAlgorithm {
   [[nodiscard]] static bool centreInFront(const LightDepthMap& map, const ReceiverLookup& r) {
     const int cx = fastFloor(r.sx), cy = fastFloor(r.sy);
     if (cx < 0 || cy < 0 || cx >= map.width() || cy >= map.height()) return false;
-    if (!map.window.contains(cx, cy)) return true;  // a scissored map may not store it: test
-    return static_cast<double>(map.depthAt(cx, cy)) < r.compareDepth(cx, cy);
+    // Indexed as the pyramid and the taps index the map (PCSS reads whole maps). A NaN
+    // depth counts as in front: the pyramid skips NaN texels, so its maximum does not
+    // bound one.
+    const float d = map.lsDepth[static_cast<std::size_t>(cy) * static_cast<std::size_t>(map.width()) +
+                                static_cast<std::size_t>(cx)];
+    return !(static_cast<double>(d) >= r.compareDepth(cx, cy));
   }
   /// The larger half-width (texels) of the blocker-search region.
   [[nodiscard]] double searchHalfMax(const LightDepthMap& map, const ReceiverLookup& r, const double (&wL)[2]) const {

@@ -114,7 +114,7 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
 /// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
 /// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
 /// target attribute enables AVX2 only, not FMA, so nothing is fused.
-PENUMBRA_TARGET_AVX2 [[gnu::always_inline]] inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
+[[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
                                      std::span<std::uint64_t> mask) {
   const __m256 zero = _mm256_setzero_ps();
   int i = i0;

@@ -349,18 +349,23 @@ TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   // each instruction set this CPU has, at N = 64 (rows of 8 strata: one AVX2 group a
   // row, or SSE2's groups of four where the candidate strata start mid-row) and
   // N = 256 (rows of 16): masks and visibility equal bit for bit to the scalar path's.
+  // afsm's lut test shares the batched projection (afsm_kernel.cpp) with the exact
+  // one, and its receiver scan.
   const std::vector<const char*> paths = test::supportedSimdPaths();
   const Scene scene = loadScene(test::builtinScene("cube"));
-  for (const char* algo : {"afsm", "bitmask"})
+  for (const char* variant : {"afsm", "afsm lut", "bitmask"})
     for (const char* n : {"64", "256"}) {
-      const Rendered scalar = test::withSimd("scalar", [&] { return run(scene, algo, {{"samples", n}}, 96); });
+      const std::string algo = std::string(variant).substr(0, std::string(variant).find(' '));
+      Params p = {{"samples", n}};
+      if (std::string(variant) == "afsm lut") p.emplace_back("test", "lut");
+      const Rendered scalar = test::withSimd("scalar", [&] { return run(scene, algo, p, 96); });
       std::size_t penumbra = 0;
       for (float v : scalar.vis) penumbra += v > 0.0f && v < 1.0f;
-      EXPECT_GT(penumbra, 50u) << algo << " N=" << n << ": too few penumbra pixels to compare paths on";
+      EXPECT_GT(penumbra, 50u) << variant << " N=" << n << ": too few penumbra pixels to compare paths on";
       for (const char* path : paths) {
-        const Rendered r = test::withSimd(path, [&] { return run(scene, algo, {{"samples", n}}, 96); });
-        EXPECT_TRUE(r.vis == scalar.vis) << algo << " N=" << n << " " << path;
-        EXPECT_TRUE(r.masks.bits == scalar.masks.bits) << algo << " N=" << n << " " << path;
+        const Rendered r = test::withSimd(path, [&] { return run(scene, algo, p, 96); });
+        EXPECT_TRUE(r.vis == scalar.vis) << variant << " N=" << n << " " << path;
+        EXPECT_TRUE(r.masks.bits == scalar.masks.bits) << variant << " N=" << n << " " << path;
       }
     }
   SUCCEED() << paths.size() << " paths compared";
