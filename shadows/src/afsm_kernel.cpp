@@ -111,27 +111,43 @@ void blockPair(const Line* lines, int n, double bx0, double bx1, double by0, dou
   blockInside(S, lines, n, c0, c1, r0, r1, mask);
 }
 
-/// The rest of a pair's test once its polygon is projected: the light test, the edge
-/// lines, and the samples inside them.
-void finishPair(const Projected& P, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
-  const int n = P.n;
-  if (P.bx1 < -S.maxX || P.bx0 > S.maxX || P.by1 < -S.maxY || P.by0 > S.maxY) return;  // misses the light
-  // Each edge plane through o meets z = 0 in the line through the projected edge;
-  // orient the lines by the projected polygon's signed area (inside >= 0).
+/// Whether the projected bounds miss the light's samples.
+[[gnu::always_inline]] inline bool missesLight(double bx0, double bx1, double by0, double by1, double maxX,
+                                               double maxY) {
+  return (bx1 < -maxX) | (bx0 > maxX) | (by1 < -maxY) | (by0 > maxY);
+}
+
+/// The edge lines of the projected polygon q[0..n) (inside >= 0): each edge plane
+/// through o meets z = 0 in the line through the projected edge, oriented by the
+/// polygon's signed area, which is returned (0: seen edge-on from o). The one formula
+/// of the single pairs and the batches' lanes.
+[[gnu::always_inline]] inline double edgeLines(int n, const double* qx, const double* qy, double* A, double* B,
+                                               double* C) {
   double area = 0.0;
   for (int k = 0; k < n; ++k) {
     const int k1 = k + 1 == n ? 0 : k + 1;
-    area += P.qx[k] * P.qy[k1] - P.qx[k1] * P.qy[k];
+    area += qx[k] * qy[k1] - qx[k1] * qy[k];
   }
-  if (area == 0.0) return;  // seen edge-on from o
   const double sg = area > 0.0 ? 1.0 : -1.0;
-  Line lines[8];
   for (int k = 0; k < n; ++k) {
     const int k1 = k + 1 == n ? 0 : k + 1;
-    const double dx = P.qx[k1] - P.qx[k], dy = P.qy[k1] - P.qy[k];
-    lines[k] = {-dy * sg, dx * sg, (dy * P.qx[k] - dx * P.qy[k]) * sg};
+    const double dx = qx[k1] - qx[k], dy = qy[k1] - qy[k];
+    A[k] = -dy * sg;
+    B[k] = dx * sg;
+    C[k] = (dy * qx[k] - dx * qy[k]) * sg;
   }
-  blockPair(lines, n, P.bx0, P.bx1, P.by0, P.by1, S, kind, mask);
+  return area;
+}
+
+/// The rest of a pair's test once its polygon is projected: the light test, the edge
+/// lines, and the samples inside them.
+void finishPair(const Projected& P, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask) {
+  if (missesLight(P.bx0, P.bx1, P.by0, P.by1, S.maxX, S.maxY)) return;
+  double A[8], B[8], C[8];
+  if (edgeLines(P.n, P.qx, P.qy, A, B, C) == 0.0) return;
+  Line lines[8];
+  for (int k = 0; k < P.n; ++k) lines[k] = {A[k], B[k], C[k]};
+  blockPair(lines, P.n, P.bx0, P.bx1, P.by0, P.by1, S, kind, mask);
 }
 
 /// Projects vertex (px, py, pz) from o onto z = 0 and grows the bounds: the one
@@ -226,21 +242,12 @@ struct Batch {
     projectVertex(ox, oy, oz, v2x, v2y, v2z, qx, qy, bx0, bx1, by0, by1);
     B.qx[2][j] = qx, B.qy[2][j] = qy;
     B.bx0[j] = bx0, B.bx1[j] = bx1, B.by0[j] = by0, B.by1[j] = by1;
-    // finishPair's steps for a triangle, in its order.
-    const bool miss = (bx1 < -maxX) | (bx0 > maxX) | (by1 < -maxY) | (by0 > maxY);
-    double area = 0.0;
-    area += B.qx[0][j] * B.qy[1][j] - B.qx[1][j] * B.qy[0][j];
-    area += B.qx[1][j] * B.qy[2][j] - B.qx[2][j] * B.qy[1][j];
-    area += B.qx[2][j] * B.qy[0][j] - B.qx[0][j] * B.qy[2][j];
-    B.skip[j] = static_cast<std::int64_t>(miss | (area == 0.0));
-    const double sg = area > 0.0 ? 1.0 : -1.0;
-    for (int k = 0; k < 3; ++k) {
-      const int k1 = k == 2 ? 0 : k + 1;
-      const double dx = B.qx[k1][j] - B.qx[k][j], dy = B.qy[k1][j] - B.qy[k][j];
-      B.lA[k][j] = -dy * sg;
-      B.lB[k][j] = dx * sg;
-      B.lC[k][j] = (dy * B.qx[k][j] - dx * B.qy[k][j]) * sg;
-    }
+    // finishPair's steps, by the same functions.
+    const double q[2][3] = {{B.qx[0][j], B.qx[1][j], B.qx[2][j]}, {B.qy[0][j], B.qy[1][j], B.qy[2][j]}};
+    double A[3], Bl[3], C[3];
+    const double area = edgeLines(3, q[0], q[1], A, Bl, C);
+    B.skip[j] = static_cast<std::int64_t>(missesLight(bx0, bx1, by0, by1, maxX, maxY) | (area == 0.0));
+    for (int k = 0; k < 3; ++k) B.lA[k][j] = A[k], B.lB[k][j] = Bl[k], B.lC[k][j] = C[k];
   }
 }
 void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { projectBatchBody(T, maxX, maxY, B); }
