@@ -1,7 +1,5 @@
 #include "sample_tests.h"
 
-#include "penumbra/shadows/filtering.h"
-
 #include "penumbra/core/parallel.h"
 
 namespace penumbra::detail {
@@ -114,8 +112,8 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
 /// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
 /// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
 /// target attribute enables AVX2 only, not FMA, so nothing is fused.
-[[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0, int i1,
-                                     std::span<std::uint64_t> mask) {
+[[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0,
+                                                                   int i1, std::span<std::uint64_t> mask) {
   const __m256 zero = _mm256_setzero_ps();
   int i = i0;
   for (; i + 7 <= i1; i += 8) {
@@ -150,6 +148,8 @@ template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<
   for (int r = r0; r <= r1; ++r) Inside(S, L, r * S.cols + c0, r * S.cols + c1, mask);
 }
 #if defined(__x86_64__) || defined(__i386__)
+// insideRows' loop written out: a default-target template instantiated inside an AVX2
+// function still calls insideAvx2 from the default target, which cannot inline it.
 PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
                                          std::span<std::uint64_t> mask) {
   for (int r = r0; r <= r1; ++r) insideAvx2(S, L, r * S.cols + c0, r * S.cols + c1, mask);

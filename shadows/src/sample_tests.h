@@ -97,7 +97,8 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
 /// against rounding (by a relative 1e-9 of the light: extra strata only cost tests,
 /// since blockInside tests each sample); false if none. For other lights, all strata.
 /// (Inline: it runs once per pair test, and the call cost as much as its body.)
-inline bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0, int& r1) {
+inline bool strataRange(const SampleTable& S, double x0, double x1, double y0, double y1, int& c0, int& c1, int& r0,
+                        int& r1) {
   c0 = 0;
   c1 = S.cols - 1;
   r0 = 0;
