@@ -353,11 +353,17 @@ TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   // one, and its receiver scan.
   const std::vector<const char*> paths = test::supportedSimdPaths();
   const Scene scene = loadScene(test::builtinScene("cube"));
-  for (const char* variant : {"afsm", "afsm lut", "bitmask"})
+  struct Variant {
+    const char *label, *algo;
+    Params params;
+  };
+  const Variant variants[] = {{"afsm", "afsm", {}}, {"afsm lut", "afsm", {{"test", "lut"}}}, {"bitmask", "bitmask", {}}};
+  for (const Variant& variantSpec : variants)
     for (const char* n : {"64", "256"}) {
-      const std::string algo = std::string(variant).substr(0, std::string(variant).find(' '));
-      Params p = {{"samples", n}};
-      if (std::string(variant) == "afsm lut") p.emplace_back("test", "lut");
+      const char* variant = variantSpec.label;
+      const std::string algo = variantSpec.algo;
+      Params p = variantSpec.params;
+      p.emplace_back("samples", n);
       const Rendered scalar = test::withSimd("scalar", [&] { return run(scene, algo, p, 96); });
       std::size_t penumbra = 0;
       for (float v : scalar.vis) penumbra += v > 0.0f && v < 1.0f;
