@@ -129,7 +129,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     }
     prepareSamples(set, tableEmitter);
     const int W = in.view.width, H = in.view.height;
-    // The masks live in the receiver grid's order during a pass (passMasks_), so that
+    // The masks live in the receiver grid's order during a pass (runPass), so that
     // the test loop reads and writes them in the order it visits receivers: in pixel
     // order, every visit was a cache miss, and waiting for those loads was the largest
     // single cost of the tests. Pixel-order masks are kept only when asked for.
@@ -171,6 +171,11 @@ class Afsm final : public MaplessShadowAlgorithm {
       aovs_.clear();
     }
     const std::size_t numFront = front.size(), numBack = back.size();
+    // The masks' storage is kept for the next frame, but not when it is much larger
+    // than this frame's larger pass needs (an earlier, larger frame's): memory_mb
+    // then stays within reach of the masks it holds.
+    const std::size_t frameMaskBytes = std::max(numFront, numBack) * static_cast<std::size_t>((S_.n + 63) / 64) * 8;
+    if (maskStorage_.capacity() > frameMaskBytes + frameMaskBytes / 4) maskStorage_.release();
     const double backBytes = static_cast<double>(back.capacity() * sizeof(std::uint32_t));
     runPass(in, frame, std::move(front), 1.0, backBytes, vis);
     runPass(in, frame, std::move(back), -1.0, 0.0, vis);
@@ -231,10 +236,11 @@ class Afsm final : public MaplessShadowAlgorithm {
 
   /// Steps 1-3 for the receivers of one half-space (sign = +1: in front of the light).
   /// memory_mb counts what afsm holds at its two peaks, in bytes of the buffers
-  /// themselves (not allocator overhead): the masks throughout (this pass's, and the
+  /// themselves (not allocator overhead): the masks' storage throughout (which holds
+  /// step 1's sort scratch, or the previous pass's masks, before this pass's; and the
   /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
-  /// while it sorts (ReceiverGrid::peakBytes), and what the previous pass left in
-  /// passMasks_; in steps 2-3 the grid, one chunk's triangles and bins, and the
+  /// while it sorts (ReceiverGrid::peakBytes: the cells, and any scratch the masks'
+  /// storage could not hold); in steps 2-3 the grid, one chunk's triangles and bins, and the
   /// workers' buffers of ray origins; the lut table and `heldBytes` (the other
   /// pass's pixel list) throughout.
   void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
@@ -244,16 +250,21 @@ class Afsm final : public MaplessShadowAlgorithm {
     const int words = (S_.n + 63) / 64;
     const double pixelMaskBytes = static_cast<double>(masks_.bits.size() * 8);
     const double lutBytes = static_cast<double>(S_.lut.size() * sizeof(std::uint64_t));
-    // ---- 1. Receivers and the grid over their image-plane bounding box.
+    // ---- 1. Receivers and the grid over their image-plane bounding box. The masks'
+    // storage is made first, and the sort's scratch lives in it: it is free until the
+    // masks are written, and a pass's masks take more room than the scratch for N > 128
+    // (24 bytes a receiver or more, against about 20). One receiver per pixel, so the masks'
+    // size is known already. (The storage may still hold the previous pass's or
+    // frame's masks, and is reused; heldBytes is the other half-space's pixel list.)
     Stopwatch watch;
+    const std::size_t maskWords = pixels.size() * static_cast<std::size_t>(words);
     ReceiverGrid grid;
-    buildReceiverGrid(in.view, frame, pixels, p_.gridQuantile, grid);
-    // (passMasks_ may still hold the previous pass's or frame's masks; heldBytes is
-    // the other half-space's pixel list.)
-    counts_.memoryBytes = std::max(
-        counts_.memoryBytes, grid.peakBytes + pixelMaskBytes + lutBytes + heldBytes +
-                                 static_cast<double>(passMasks_.capacity() * sizeof(std::uint64_t) +
-                                                     pixels.size() * sizeof(std::uint32_t)));
+    buildReceiverGrid(in.view, frame, pixels, p_.gridQuantile, maskStorage_.reserve(maskWords * sizeof(std::uint64_t)),
+                      grid);
+    const double maskBytes = pixelMaskBytes + static_cast<double>(maskStorage_.capacity());
+    counts_.memoryBytes =
+        std::max(counts_.memoryBytes, grid.peakBytes + maskBytes + lutBytes + heldBytes +
+                                          static_cast<double>(pixels.size() * sizeof(std::uint32_t)));
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
     // as the reference's). Most receivers face the whole light, so the per-sample
@@ -262,10 +273,10 @@ class Afsm final : public MaplessShadowAlgorithm {
     // 1e-5 of its terms, against about 3e-7 for the rule's five roundings): then every
     // sample passes the rule.
     const std::span<const Receiver> receivers = grid.cells.entries();
-    // Grown from nothing, so that the old and the new buffer are never held at once.
-    if (passMasks_.capacity() < receivers.size() * words) std::vector<std::uint64_t>().swap(passMasks_);
-    passMasks_.resize(receivers.size() * words);
-    const double maskBytes = pixelMaskBytes + static_cast<double>(passMasks_.capacity() * sizeof(std::uint64_t));
+    PENUMBRA_CHECK(receivers.size() * words == maskWords, "afsm grid holds ", receivers.size(), " receivers for ",
+                   maskWords / words, " pixels");
+    std::span<std::byte> maskSpace = maskStorage_.reserve(maskWords * sizeof(std::uint64_t));
+    const std::span<std::uint64_t> passMasks = carveArray<std::uint64_t>(maskSpace, maskWords);
     glm::dvec3 sLo(1e300), sHi(-1e300);
     for (int i = 0; i < S_.n; ++i) {
       const glm::dvec3 q(world_.x[i], world_.y[i], world_.z[i]);
@@ -275,7 +286,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     const glm::dvec3 sMid = 0.5 * (sLo + sHi), sHalf = 0.5 * (sHi - sLo), sMag = glm::max(glm::abs(sLo), glm::abs(sHi));
     parallelFor(0, receivers.size(), 1024, [&](std::size_t e) {
       const ViewSample& s = in.view.samples[receivers[e].pixel];
-      const std::span<std::uint64_t> m(passMasks_.data() + e * words, static_cast<std::size_t>(words));
+      const std::span<std::uint64_t> m(passMasks.data() + e * words, static_cast<std::size_t>(words));
       std::fill(m.begin(), m.end(), 0ull);
       // Directions are points at infinity: the horizon rule's p is 0 (core/sampling.h).
       const glm::vec3 p = dirs_ ? glm::vec3(0.0f) : s.wsPos;
@@ -318,7 +329,7 @@ class Afsm final : public MaplessShadowAlgorithm {
       bins.releaseCounters();
       timeRegion_ += watch.ms();
       watch.restart();
-      testTiles(setup.tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks_, words, counts_.pairs,
+      testTiles(setup.tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks, words, counts_.pairs,
                 aovsOn_ ? &aovs_[0].values : nullptr);
       timeTest_ += watch.ms();
     }
@@ -326,7 +337,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     // ---- 4. Resolve: V = fraction of unblocked samples, into the pixels.
     watch.restart();
     parallelFor(0, receivers.size(), 4096, [&](std::size_t e) {
-      const std::uint64_t* m = passMasks_.data() + e * words;
+      const std::uint64_t* m = passMasks.data() + e * words;
       int blocked = 0;
       for (int k = 0; k < words; ++k) blocked += std::popcount(m[k]);
       vis[receivers[e].pixel] = static_cast<float>(S_.n - blocked) / static_cast<float>(S_.n);
@@ -341,7 +352,9 @@ class Afsm final : public MaplessShadowAlgorithm {
   glm::dvec2 lightSize_{-1.0};
   EmitterShape lightShape_ = EmitterShape::Point;
   SampleMasks masks_;                   // pixel order, only with dump_masks
-  std::vector<std::uint64_t> passMasks_;  // one pass's masks, in its grid's receiver order
+  // One pass's masks, in its grid's receiver order, and before them the pass's sort
+  // scratch (runPass); kept across passes and frames.
+  ScratchStorage maskStorage_;
   SamplePositions world_;                 // the light samples in world space
   bool dirs_ = false;                     // world_ holds directions (a sun)
   std::vector<bool> closed_;

@@ -13,12 +13,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
 
 #include <glm/glm.hpp>
 
+#include "penumbra/core/large_buffer.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/scenes/scene.h"
@@ -141,15 +143,19 @@ struct ReceiverGrid {
   std::vector<TileBounds> tiles;
   float globalZmax = 0.0f;   // deepest receiver of any tile
   std::size_t largestTile = 0;  // receivers of the fullest tile
-  double peakBytes = 0.0;    // while sorting: the image positions, the cells and their counters
+  double peakBytes = 0.0;    // while sorting: the cells, and what of their scratch `scratch` could not hold
 
   [[nodiscard]] int cellX(double a) const { return clampedIndex(a, a0, cell, G); }
   [[nodiscard]] int cellY(double b) const { return clampedIndex(b, b0, cell, G); }
 };
 
-/// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`.
+/// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`. The
+/// sort's scratch (the receivers' image positions, 8 bytes each, and the cells'
+/// counters, 16 bytes per cell) goes in `scratch` when it fits, in the order of that
+/// list (what does not fit is allocated); `scratch` is memory the caller uses for
+/// something else afterwards (the masks), and its contents are overwritten.
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
-                       double gridQuantile, ReceiverGrid& grid);
+                       double gridQuantile, std::span<std::byte> scratch, ReceiverGrid& grid);
 
 /// Step 2a: the world's triangles [first, last) in light space that can block some
 /// receiver, in triangle order: in front of the deepest receiver, not entirely behind

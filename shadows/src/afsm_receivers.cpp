@@ -28,13 +28,21 @@ glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame,
 }
 
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
-                       double gridQuantile, ReceiverGrid& grid) {
+                       double gridQuantile, std::span<std::byte> scratch, ReceiverGrid& grid) {
   // The receivers are made twice, once for their image positions (the grid's bounds
   // and each one's cell) and once as the grid stores them, rather than kept in a list
   // beside the grid: a second copy of them (40 bytes each then) per covered pixel
   // was the largest part of afsm's peak memory after the masks. makeReceiver is a pure function of the
   // pixel, so both passes see the same positions.
-  std::vector<float> as(pixels.size()), bs(pixels.size());
+  const std::size_t n = pixels.size();
+  std::vector<float> ownA, ownB;
+  auto place = [&](std::vector<float>& own) {
+    std::span<float> v = carveArray<float>(scratch, n);
+    if (v.size() == n) return v;
+    own.resize(n);
+    return std::span<float>(own);
+  };
+  const std::span<float> as = place(ownA), bs = place(ownB);
   parallelFor(0, pixels.size(), 256, [&](std::size_t i) {
     const Receiver r = makeReceiver(view, frame, pixels[i]);
     as[i] = r.a;
@@ -46,9 +54,17 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // Receivers outside fall into the border cells, and influence regions are clamped
   // the same way, so nothing is missed.
   {
-    std::vector<float> v;
-    auto quantiles = [&](const std::vector<float>& src, double q, float& lo, float& hi) {
-      v = src;
+    // The selection's copy of the positions goes where the counters will (it is
+    // gone before they are made).
+    std::span<std::byte> rest = scratch;
+    std::vector<float> ownV;
+    std::span<float> v = carveArray<float>(rest, n);
+    if (v.size() != n) {
+      ownV.resize(n);
+      v = ownV;
+    }
+    auto quantiles = [&](std::span<const float> src, double q, float& lo, float& hi) {
+      std::copy(src.begin(), src.end(), v.begin());
       const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
       const std::size_t kHi = std::min(v.size() - 1, static_cast<std::size_t>((1.0 - q) * (v.size() - 1)));
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(kLo), v.end());
@@ -64,7 +80,6 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
     grid.b0 -= pb;
     grid.b1 += pb;
   }
-  const std::size_t n = pixels.size();
   const int G = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(n))), 16, 2048);
   grid.G = G;
   const double extent =
@@ -72,23 +87,29 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   grid.cell = extent * (1.0 + 1e-6) / G;
   // Count, exclusive prefix sum, compact array, as in the slides: receivers are
   // stored in cell order (themselves, not indices), so that the test loop reads each
-  // cell's receivers sequentially. Four counting groups are enough for two threads
-  // and keep the counters (4 bytes per cell and group) small beside the receivers.
+  // cell's receivers sequentially. The counters are capped at four a cell, which
+  // makes three counting groups (each group's row has a spare cache line, so four
+  // rows do not fit): enough for two threads, and 12 bytes a cell beside the
+  // receivers' 16.
   constexpr std::size_t kChunk = 16384;
   const std::size_t nChunks = (n + kChunk - 1) / kChunk;
   const std::size_t numCells = static_cast<std::size_t>(G) * G;
+  const std::size_t countCells = 4 * numCells;
+  const std::span<std::uint32_t> counters =
+      carveArray<std::uint32_t>(scratch, OrderedBins<Receiver>::counterCells(numCells, nChunks, countCells));
   grid.cells.build(
       numCells, nChunks,
       [&](std::size_t c, auto&& sink) {
         for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
           sink(static_cast<std::size_t>(grid.cellY(bs[i])) * G + grid.cellX(as[i]), makeReceiver(view, frame, pixels[i]));
       },
-      4 * numCells);
-  // Peak while sorting: the image positions, the cells and their counters.
-  grid.peakBytes = static_cast<double>(n * 2 * sizeof(float) + grid.cells.bytes());
+      countCells, counters);
+  // Peak while sorting: the cells (with their own counters, when `scratch` had no
+  // room for them) and the image positions `scratch` had no room for.
+  grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity()) * sizeof(float) + grid.cells.bytes());
   grid.cells.releaseCounters();
-  std::vector<float>().swap(as);
-  std::vector<float>().swap(bs);
+  std::vector<float>().swap(ownA);
+  std::vector<float>().swap(ownB);
   // Tiles, the deepest receiver of each and their receiver counts; one task per row
   // of tiles (each tile's bounds are made by one task, in cell order).
   grid.tilesX = grid.tilesY = (G + kTileCells - 1) / kTileCells;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -78,6 +79,49 @@ TEST(LargeBuffer, ContentsAndGrowthAreThoseOfAStdVector) {
   LargeVector<float> copy = zeros;
   copy[5] = 1.0f;
   EXPECT_EQ(zeros[5], 0.0f);
+}
+
+TEST(ScratchStorage, KeepsItsMemoryWhileLargeEnoughAndGrowsWithoutCopying) {
+  ScratchStorage s;
+  EXPECT_EQ(s.capacity(), 0u);
+  const std::span<std::byte> a = s.reserve(3 * kLargeBufferBytes + 5);  // a huge-page mapping
+  ASSERT_EQ(a.size(), 3 * kLargeBufferBytes + 5);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(a.data()) % alignof(std::max_align_t), 0u);
+  a[a.size() - 1] = std::byte{7};
+  const std::span<std::byte> b = s.reserve(100);  // smaller: the same memory, all of it
+  EXPECT_EQ(b.data(), a.data());
+  EXPECT_EQ(b.size(), a.size());
+  EXPECT_EQ(b[b.size() - 1], std::byte{7});
+  const std::span<std::byte> c = s.reserve(4 * kLargeBufferBytes);
+  EXPECT_EQ(c.size(), 4 * kLargeBufferBytes);
+  c[c.size() - 1] = std::byte{1};  // writable to its end
+  s.release();
+  EXPECT_EQ(s.capacity(), 0u);
+  EXPECT_EQ(s.reserve(16).size(), 16u);  // small: operator new
+}
+
+TEST(ScratchStorage, CarvedArraysAreAlignedConsecutiveAndRefusedWhenTheyDoNotFit) {
+  alignas(16) std::byte raw[64];
+  std::span<std::byte> space(raw + 1, 63);  // misaligned for anything wider than a byte
+  const std::span<std::uint32_t> u = carveArray<std::uint32_t>(space, 5);
+  ASSERT_EQ(u.size(), 5u);
+  EXPECT_EQ(reinterpret_cast<std::byte*>(u.data()), raw + 4);  // 3 bytes of padding
+  EXPECT_EQ(space.data(), raw + 24);
+  EXPECT_EQ(space.size(), 40u);
+  const std::span<std::uint64_t> w = carveArray<std::uint64_t>(space, 5);  // 40 bytes exactly
+  ASSERT_EQ(w.size(), 5u);
+  EXPECT_EQ(reinterpret_cast<std::byte*>(w.data()), raw + 24);
+  EXPECT_TRUE(space.empty());
+  std::span<std::byte> rest(raw, 15);
+  EXPECT_TRUE(carveArray<std::uint64_t>(rest, 2).empty());  // 16 bytes into 15
+  EXPECT_EQ(rest.size(), 15u);                              // untouched
+  EXPECT_EQ(rest.data(), raw);
+  std::span<std::byte> none;
+  EXPECT_TRUE(carveArray<float>(none, 1).empty());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = ~std::uint64_t{0} - i;  // usable as uint64s
+  for (std::size_t i = 0; i < u.size(); ++i) u[i] = static_cast<std::uint32_t>(i);
+  EXPECT_EQ(w[4], ~std::uint64_t{0} - 4);
+  EXPECT_EQ(u[4], 4u);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "penumbra/core/parallel.h"
@@ -88,6 +89,32 @@ TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
           const auto got = bins.bin(b);
           ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
               << "bin " << b << " of " << numBins << ", cap " << cap;
+        }
+        // The same bins with the counters in the caller's memory (exactly the size
+        // counterCells asks for, dirty and misaligned): the bins hold none of their own.
+        // One element less, and the bins count in their own buffer again.
+        const std::size_t cells = OrderedBins<std::uint32_t>::counterCells(numBins, chunks.size(), cap);
+        std::vector<std::uint32_t> storage(cells + 1, 0xdeadbeefu);
+        for (const std::size_t size : {cells, cells - 1}) {
+          OrderedBins<std::uint32_t> outside;
+          pool.execute([&] {
+            outside.build(
+                numBins, chunks.size(),
+                [&](std::size_t c, auto&& sink) {
+                  for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
+                },
+                cap, std::span<std::uint32_t>(storage.data() + 1, size));
+          });
+          const std::size_t own = outside.size() * sizeof(std::uint32_t) + (numBins + 1) * sizeof(std::uint32_t);
+          if (size == cells)
+            EXPECT_EQ(outside.bytes(), own) << "counters in the caller's storage";
+          else
+            EXPECT_EQ(outside.bytes(), own + cells * sizeof(std::uint32_t)) << "counters in the bins' own buffer";
+          for (std::size_t b = 0; b < numBins; ++b) {
+            const auto got = outside.bin(b);
+            ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
+                << "bin " << b << " of " << numBins << ", cap " << cap << ", storage " << size << " of " << cells;
+          }
         }
       }
   }

@@ -321,6 +321,46 @@ TEST(SampleBased, AfsmGivesTheSameMasksAndCountsForAnyTriangleChunk) {
   }
 }
 
+TEST(SampleBased, AfsmReusesItsStorageAcrossFramesWithinTwiceItsMasks) {
+  // afsm keeps its masks' storage across passes and frames, and its step 1 sorts the
+  // receivers in that storage before the masks are written there (afsm.cpp, runPass).
+  // Two properties: a frame rendered after others (whose masks, and a larger scene's,
+  // still fill the storage) is bit for bit a fresh instance's; and memory_mb stays
+  // within twice the masks' bytes (receivers x 32 at N = 256) on the cold frame and the
+  // warm ones. The floor covers every pixel, so that the masks dominate, as at
+  // 1280 x 720. Sorting beside the masks would be 80 bytes a receiver, 2.5x.
+  auto scene = [](int width) {
+    Scene s = loadScene(test::builtinScene("cube"));
+    s.camera.height = s.camera.height * width / s.camera.width;
+    s.camera.width = width;
+    for (Light& l : s.lights) l.map.width = l.map.height = 512;
+    return s;
+  };
+  auto count = [](const Counters& c, const std::string& key) {
+    for (const auto& [k, v] : c)
+      if (k == key) return v;
+    ADD_FAILURE() << "no counter " << key;
+    return -1.0;
+  };
+  const Scene small = scene(96), large = scene(256);
+  ConfiguredAlgorithm a = makeAlgorithm("afsm", {});
+  FrameRenderer r(test::tiledOptions(32, 2));
+  std::vector<LargeVector<float>> vis;
+  for (const Scene* s : {&large, &small, &large}) {
+    const FrameOutput& f = r.render(*s, 0, *a.algorithm);
+    vis.push_back(f.lights[0].visibility);
+    const Counters& c = f.lights[0].counters;
+    const double receivers = count(c, "receivers_front") + count(c, "receivers_behind_light");
+    ASSERT_EQ(receivers, static_cast<double>(s->camera.width) * s->camera.height) << "the floor covers every pixel";
+    const double maskBytes = receivers * 32.0;
+    EXPECT_LE(count(c, "memory_mb") * 1048576.0, 2.0 * maskBytes) << "frame " << vis.size() << ", masks " << maskBytes;
+  }
+  ConfiguredAlgorithm fresh = makeAlgorithm("afsm", {});
+  FrameRenderer r2(test::tiledOptions(32, 2));
+  EXPECT_TRUE(r2.render(small, 0, *fresh.algorithm).lights[0].visibility == vis[1]);
+  EXPECT_TRUE(vis[2] == vis[0]);
+}
+
 TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
   const Scene scene = loadScene(test::builtinScene("analytic_overlap"));
   for (const auto& [algo, p] : std::vector<std::pair<std::string, Params>>{

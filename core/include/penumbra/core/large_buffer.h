@@ -16,7 +16,11 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <new>
+#include <span>
+#include <type_traits>
 #include <vector>
 
 namespace penumbra {
@@ -50,5 +54,61 @@ struct LargeBufferAllocator {
 /// A std::vector whose storage is a huge-page mapping once it is large.
 template <typename T>
 using LargeVector = std::vector<T, LargeBufferAllocator<T>>;
+
+/// Memory that arrays of trivial types take in turns: a pass's scratch while it
+/// sorts, then its results in the same pages (afsm's receiver grid build, then its
+/// masks), so that the two are never held at once. It is kept across uses, so a warm
+/// frame reuses the pages a cold one faulted in; from kLargeBufferBytes up it is a
+/// huge-page mapping. Not copyable.
+class ScratchStorage {
+ public:
+  ScratchStorage() = default;
+  ScratchStorage(const ScratchStorage&) = delete;
+  ScratchStorage& operator=(const ScratchStorage&) = delete;
+  ~ScratchStorage() { release(); }
+
+  /// At least `bytes` bytes, aligned to alignof(std::max_align_t): the storage held
+  /// when it is large enough (its contents are then whatever the last use left),
+  /// otherwise new storage, allocated after the old is freed (the two are never held
+  /// at once; nothing is copied).
+  std::span<std::byte> reserve(std::size_t bytes) {
+    if (bytes > bytes_) {
+      release();
+      data_ = static_cast<std::byte*>(allocateLargeBuffer(bytes));
+      bytes_ = bytes;
+    }
+    return {data_, bytes_};
+  }
+  /// Frees the storage; earlier spans and arrays become invalid.
+  void release() noexcept {
+    freeLargeBuffer(data_, bytes_);
+    data_ = nullptr;
+    bytes_ = 0;
+  }
+  [[nodiscard]] std::size_t capacity() const { return bytes_; }
+
+ private:
+  std::byte* data_ = nullptr;
+  std::size_t bytes_ = 0;
+};
+
+/// Places an array of `n` T at the front of `space` (aligned for T), begins the
+/// Ts' lifetimes, with indeterminate values, and moves `space` past them. When they
+/// do not fit, returns an empty span and leaves `space` as it was. The bytes'
+/// earlier objects end there: read nothing through an older view of them.
+template <typename T>
+std::span<T> carveArray(std::span<std::byte>& space, std::size_t n) {
+  static_assert(std::is_trivially_default_constructible_v<T> && std::is_trivially_destructible_v<T>,
+                "carveArray places trivial types only");
+  const auto base = reinterpret_cast<std::uintptr_t>(space.data());
+  const std::size_t pad = (alignof(T) - base % alignof(T)) % alignof(T);
+  if (space.data() == nullptr || pad > space.size() || n > (space.size() - pad) / sizeof(T)) return {};
+  T* first = reinterpret_cast<T*>(space.data() + pad);
+  // Default-initialising a trivial type writes nothing; it only begins the
+  // objects' lifetimes, so that the memory may then be used as Ts.
+  std::uninitialized_default_construct_n(first, n);
+  space = space.subspan(pad + n * sizeof(T));
+  return {std::launder(first), n};
+}
 
 }  // namespace penumbra

@@ -145,8 +145,24 @@ class OrderedBins {
     return (numBins + kLineCounters - 1) / kLineCounters * kLineCounters + kLineCounters;
   }
 
+  /// Chunk groups of a build: as many as the counter rows that fit in maxCountCells,
+  /// at least one, at most one per chunk.
+  static constexpr std::size_t countGroups(std::size_t numBins, std::size_t numChunks, std::size_t maxCountCells) {
+    const std::size_t stride = counterRow(numBins);
+    return std::clamp<std::size_t>(stride ? maxCountCells / stride : numChunks, 1, std::max<std::size_t>(numChunks, 1));
+  }
+  /// Counters a build uses (its rows and a cache line's slack for aligning them): the
+  /// size counterStorage must have to hold them.
+  static constexpr std::size_t counterCells(std::size_t numBins, std::size_t numChunks, std::size_t maxCountCells) {
+    return counterRow(numBins) * countGroups(numBins, numChunks, maxCountCells) + kLineCounters - 1;
+  }
+
+  /// Builds the bins. The counters live in `counterStorage` when it has at least
+  /// counterCells(...) elements (memory the caller reuses for something else
+  /// afterwards; its contents are overwritten), otherwise in the bins' own buffer.
   template <typename Emit>
-  void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells) {
+  void build(std::size_t numBins, std::size_t numChunks, Emit&& emit, std::size_t maxCountCells = kMaxCountCells,
+             std::span<std::uint32_t> counterStorage = {}) {
     numBins_ = numBins;
     // Counters are group-major, each group's row starting on a cache line: with
     // (bin, group) interleaved, the groups running on two threads incremented
@@ -154,12 +170,20 @@ class OrderedBins {
     // one spare line, so that for power-of-two bin counts (tiles of 8 on 2048^2:
     // 65536 bins) the same bins of successive rows do not fall in one cache set.
     const std::size_t stride = counterRow(numBins);
-    const std::size_t groups =
-        std::clamp<std::size_t>(stride ? maxCountCells / stride : numChunks, 1, std::max<std::size_t>(numChunks, 1));
+    const std::size_t groups = countGroups(numBins, numChunks, maxCountCells);
     const std::size_t perGroup = (numChunks + groups - 1) / groups;
-    counts_.assign(stride * groups + kLineCounters - 1, 0u);
-    const std::size_t misalign = reinterpret_cast<std::uintptr_t>(counts_.data()) % kCacheLineBytes;
-    std::uint32_t* const rows = counts_.data() + (misalign ? (kCacheLineBytes - misalign) / sizeof(std::uint32_t) : 0);
+    const std::size_t cells = counterCells(numBins, numChunks, maxCountCells);
+    std::uint32_t* counts = nullptr;
+    if (counterStorage.size() >= cells) {
+      std::vector<std::uint32_t>().swap(counts_);
+      counts = counterStorage.data();
+      std::fill_n(counts, cells, 0u);
+    } else {
+      counts_.assign(cells, 0u);
+      counts = counts_.data();
+    }
+    const std::size_t misalign = reinterpret_cast<std::uintptr_t>(counts) % kCacheLineBytes;
+    std::uint32_t* const rows = counts + (misalign ? (kCacheLineBytes - misalign) / sizeof(std::uint32_t) : 0);
     auto forGroup = [&](std::size_t g, auto&& sink) {
       const std::size_t c0 = g * perGroup, c1 = std::min(numChunks, c0 + perGroup);
       for (std::size_t c = c0; c < c1; ++c) emit(c, sink);
