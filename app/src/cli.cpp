@@ -55,6 +55,17 @@ void printSceneSummary(const Scene& scene) {
                  m.path.c_str(), withCommas(m.declaredVertices).c_str(), withCommas(m.vertices).c_str(),
                  withCommas(m.triangles).c_str(), withCommas(m.droppedDegenerate).c_str(),
                  m.hasNormals ? ", vertex normals" : ", face normals");
+  // Not an error (the scene means something), but easy to miss in a study: for such
+  // a light the map-based algorithms' error against the reference includes the
+  // difference between a directional and a local light, not only their technique's.
+  for (std::size_t i = 0; i < scene.lights.size(); ++i) {
+    const Light& l = scene.lights[i];
+    if (l.directional() || l.map.projection != ProjectionKind::Orthographic) continue;
+    std::fprintf(stderr,
+                 "  note: light %zu%s%s (%s) has an orthographic map: the map-based algorithms treat it as directional, "
+                 "along its normal, while reference, afsm and bitmask sample the %s itself (docs/algorithms.md)\n",
+                 i, l.name.empty() ? "" : " ", l.name.c_str(), l.typeName(), l.typeName());
+  }
 }
 
 /// "WxH" or "N" (N x N) as a size; throws an option error otherwise.

@@ -341,6 +341,34 @@ TEST(Cli, CompareRejectsBadRequestsBeforeWritingAnything) {
 namespace penumbra {
 namespace {
 
+TEST(Cli, ALocalLightWithAnOrthographicMapGetsANoteAndOthersNone) {
+  // The map-based algorithms treat such a light as directional; the reference does
+  // not. The run succeeds, with one note naming the light; a perspective map, and a
+  // sun (always orthographic), get none.
+  const auto dir = test::freshTempDir("ortho_note");
+  const std::string scene = R"({"camera": {"position": [0, 5, 6], "look_at": [0, 0, 0], "resolution": [32, 24]},
+    "objects": [{"name": "floor", "primitive": "plane", "size": [12, 12]},
+                {"name": "box", "primitive": "box", "size": 0.5, "transform": {"translate": [0, 1, 0]}}],
+    "lights": [{"name": "lamp", "type": "rect", "size": [1, 1], "position": [0, 4, 0], "look_at": [0, 0, 0],
+                "map": {"resolution": 64 PROJECTION}}]})";
+  auto withProjection = [&](const std::string& p) {
+    std::string t = scene;
+    t.replace(t.find("PROJECTION"), 10, p);
+    return t;
+  };
+  test::writeFile(dir / "ortho.json", withProjection(R"(, "projection": "orthographic")"));
+  test::writeFile(dir / "persp.json", withProjection(""));
+  const auto ortho = runCli("render " + q(dir / "ortho.json") + " --algo hard --out " + q(dir / "o1"));
+  EXPECT_EQ(ortho.exitCode, 0) << ortho.err;
+  EXPECT_NE(ortho.err.find("note: light 0 lamp (rect) has an orthographic map"), std::string::npos) << ortho.err;
+  const auto persp = runCli("render " + q(dir / "persp.json") + " --algo hard --out " + q(dir / "o2"));
+  EXPECT_EQ(persp.exitCode, 0) << persp.err;
+  EXPECT_EQ(persp.err.find("note:"), std::string::npos) << persp.err;
+  const auto sun = runCli("render sun_ground --algo hard --resolution 32x24 --out " + q(dir / "o3"));
+  EXPECT_EQ(sun.exitCode, 0) << sun.err;
+  EXPECT_EQ(sun.err.find("note:"), std::string::npos) << sun.err;
+}
+
 TEST(Cli, SceneExtentIsBoundedToWhatEmbreeHandles) {
   // A rect light or object scale of 1e20 used to abort in Embree's ray.valid()
   // assertion with --algo reference (and in every compare); now it is bad input,
