@@ -171,11 +171,16 @@ class Afsm final : public MaplessShadowAlgorithm {
       aovs_.clear();
     }
     const std::size_t numFront = front.size(), numBack = back.size();
-    // The masks' storage is kept for the next frame, but not when it is much larger
-    // than this frame's larger pass needs (an earlier, larger frame's): memory_mb
-    // then stays within reach of the masks it holds.
-    const std::size_t frameMaskBytes = std::max(numFront, numBack) * static_cast<std::size_t>((S_.n + 63) / 64) * 8;
-    if (maskStorage_.capacity() > frameMaskBytes + frameMaskBytes / 4) maskStorage_.release();
+    // The masks' storage serves both passes, and is kept for the next light and frame
+    // while it is at most 1/16 larger than this light's larger pass needs (an
+    // animation's receivers vary by a few percent); otherwise it is made again, for
+    // that pass. memory_mb counts the storage held, so it stays within 1/16 of the
+    // masks' own bytes. Lights of very different sizes then take turns making it: on
+    // huge pages that costs about 1% of a frame's time (bench/README.md, *afsm sorts in
+    // its masks' storage*).
+    const std::size_t needBytes = std::max(numFront, numBack) * static_cast<std::size_t>((S_.n + 63) / 64) * 8;
+    if (maskStorage_.capacity() > needBytes + needBytes / 16) maskStorage_.release();
+    maskStorage_.reserve(needBytes);
     const double backBytes = static_cast<double>(back.capacity() * sizeof(std::uint32_t));
     runPass(in, frame, std::move(front), 1.0, backBytes, vis);
     runPass(in, frame, std::move(back), -1.0, 0.0, vis);
@@ -252,8 +257,8 @@ class Afsm final : public MaplessShadowAlgorithm {
     const double lutBytes = static_cast<double>(S_.lut.size() * sizeof(std::uint64_t));
     // ---- 1. Receivers and the grid over their image-plane bounding box. The masks'
     // storage is made first, and the sort's scratch lives in it: it is free until the
-    // masks are written, and a pass's masks take more room than the scratch for N > 128
-    // (24 bytes a receiver or more, against about 20). One receiver per pixel, so the masks'
+    // masks are written, and at N >= 256 a pass's masks (32 bytes a receiver) take more
+    // room than the scratch (about 20). One receiver per pixel, so the masks'
     // size is known already. (The storage may still hold the previous pass's or
     // frame's masks, and is reused; heldBytes is the other half-space's pixel list.)
     Stopwatch watch;

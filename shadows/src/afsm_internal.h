@@ -151,7 +151,8 @@ struct ReceiverGrid {
 
 /// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`. The
 /// sort's scratch (the receivers' image positions, 8 bytes each, and the cells'
-/// counters, 16 bytes per cell) goes in `scratch` when it fits, in the order of that
+/// counters, 4 bytes per cell and counting group: 12 bytes a cell from 3 chunks of
+/// receivers up) goes in `scratch` when it fits, in the order of that
 /// list (what does not fit is allocated); `scratch` is memory the caller uses for
 /// something else afterwards (the masks), and its contents are overwritten.
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,

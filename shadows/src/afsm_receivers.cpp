@@ -88,9 +88,9 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // Count, exclusive prefix sum, compact array, as in the slides: receivers are
   // stored in cell order (themselves, not indices), so that the test loop reads each
   // cell's receivers sequentially. The counters are capped at four a cell, which
-  // makes three counting groups (each group's row has a spare cache line, so four
-  // rows do not fit): enough for two threads, and 12 bytes a cell beside the
-  // receivers' 16.
+  // makes at most three counting groups (each group's row has a spare cache line, so
+  // four rows do not fit; one per chunk below three chunks): enough for two threads,
+  // and 12 bytes a cell beside the receivers' 16.
   constexpr std::size_t kChunk = 16384;
   const std::size_t nChunks = (n + kChunk - 1) / kChunk;
   const std::size_t numCells = static_cast<std::size_t>(G) * G;

@@ -81,7 +81,7 @@ TEST(LargeBuffer, ContentsAndGrowthAreThoseOfAStdVector) {
   EXPECT_EQ(zeros[5], 0.0f);
 }
 
-TEST(ScratchStorage, KeepsItsMemoryWhileLargeEnoughAndGrowsWithoutCopying) {
+TEST(ScratchStorage, KeepsItsMemoryWhileLargeEnoughAndGrowsToAnyLargerSize) {
   ScratchStorage s;
   EXPECT_EQ(s.capacity(), 0u);
   const std::span<std::byte> a = s.reserve(3 * kLargeBufferBytes + 5);  // a huge-page mapping
@@ -116,6 +116,10 @@ TEST(ScratchStorage, CarvedArraysAreAlignedConsecutiveAndRefusedWhenTheyDoNotFit
   EXPECT_TRUE(carveArray<std::uint64_t>(rest, 2).empty());  // 16 bytes into 15
   EXPECT_EQ(rest.size(), 15u);                              // untouched
   EXPECT_EQ(rest.data(), raw);
+  std::span<std::byte> tiny(raw + 1, 2);  // the padding alone (3 bytes) is more than it holds
+  EXPECT_TRUE(carveArray<std::uint32_t>(tiny, 0).empty());
+  EXPECT_EQ(tiny.size(), 2u);
+  EXPECT_EQ(tiny.data(), raw + 1);
   std::span<std::byte> none;
   EXPECT_TRUE(carveArray<float>(none, 1).empty());
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = ~std::uint64_t{0} - i;  // usable as uint64s

@@ -2,6 +2,7 @@
 // binner against a plain serial implementation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <span>
@@ -90,32 +91,46 @@ TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
           ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
               << "bin " << b << " of " << numBins << ", cap " << cap;
         }
-        // The same bins with the counters in the caller's memory (exactly the size
-        // counterCells asks for, dirty and misaligned): the bins hold none of their own.
-        // One element less, and the bins count in their own buffer again.
-        const std::size_t cells = OrderedBins<std::uint32_t>::counterCells(numBins, chunks.size(), cap);
-        std::vector<std::uint32_t> storage(cells + 1, 0xdeadbeefu);
-        for (const std::size_t size : {cells, cells - 1}) {
-          OrderedBins<std::uint32_t> outside;
-          pool.execute([&] {
-            outside.build(
-                numBins, chunks.size(),
-                [&](std::size_t c, auto&& sink) {
-                  for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
-                },
-                cap, std::span<std::uint32_t>(storage.data() + 1, size));
-          });
-          const std::size_t own = outside.size() * sizeof(std::uint32_t) + (numBins + 1) * sizeof(std::uint32_t);
-          if (size == cells)
-            EXPECT_EQ(outside.bytes(), own) << "counters in the caller's storage";
-          else
-            EXPECT_EQ(outside.bytes(), own + cells * sizeof(std::uint32_t)) << "counters in the bins' own buffer";
-          for (std::size_t b = 0; b < numBins; ++b) {
-            const auto got = outside.bin(b);
-            ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
-                << "bin " << b << " of " << numBins << ", cap " << cap << ", storage " << size << " of " << cells;
+        // The same bins with the counters in the caller's memory: exactly the size the
+        // contract gives (a row per chunk group: as many as fit in the cap, at least
+        // one, at most one per chunk; and a cache line's slack, 15 counters, for
+        // aligning the rows), dirty, at each of the 16 offsets a cache line allows. The
+        // bins then hold no counters of their own and write nothing outside the span;
+        // with one element less they count in their own buffer and leave it untouched.
+        const std::size_t groups = std::clamp<std::size_t>(cap / row, 1, chunks.size());
+        const std::size_t cells = groups * row + 15;
+        ASSERT_EQ((OrderedBins<std::uint32_t>::counterCells(numBins, chunks.size(), cap)), cells);
+        constexpr std::uint32_t kGuard = 0xdeadbeefu;
+        constexpr std::size_t kPad = 32;
+        for (const std::size_t size : {cells, cells - 1})
+          for (std::size_t offset = 0; offset < 16; ++offset) {
+            std::vector<std::uint32_t> storage(cells + 2 * kPad, kGuard);
+            const std::span<std::uint32_t> given(storage.data() + kPad + offset, size);
+            OrderedBins<std::uint32_t> outside;
+            pool.execute([&] {
+              outside.build(
+                  numBins, chunks.size(),
+                  [&](std::size_t c, auto&& sink) {
+                    for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
+                  },
+                  cap, given);
+            });
+            const std::size_t own = outside.size() * sizeof(std::uint32_t) + (numBins + 1) * sizeof(std::uint32_t);
+            const bool inside = size == cells;
+            EXPECT_EQ(outside.bytes(), own + (inside ? 0 : cells * sizeof(std::uint32_t)))
+                << (inside ? "counters in the caller's storage" : "counters in the bins' own buffer");
+            for (std::size_t i = 0; i < storage.size(); ++i) {
+              const bool inSpan = inside && i >= kPad + offset && i < kPad + offset + size;
+              if (!inSpan) {
+                ASSERT_EQ(storage[i], kGuard) << "element " << i << ", offset " << offset << ", size " << size;
+              }
+            }
+            for (std::size_t b = 0; b < numBins; ++b) {
+              const auto got = outside.bin(b);
+              ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), expected[b])
+                  << "bin " << b << " of " << numBins << ", cap " << cap << ", storage " << size << " of " << cells;
+            }
           }
-        }
       }
   }
 }

@@ -322,18 +322,29 @@ TEST(SampleBased, AfsmGivesTheSameMasksAndCountsForAnyTriangleChunk) {
 }
 
 TEST(SampleBased, AfsmReusesItsStorageAcrossFramesWithinTwiceItsMasks) {
-  // afsm keeps its masks' storage across passes and frames, and its step 1 sorts the
-  // receivers in that storage before the masks are written there (afsm.cpp, runPass).
-  // Two properties: a frame rendered after others (whose masks, and a larger scene's,
-  // still fill the storage) is bit for bit a fresh instance's; and memory_mb stays
-  // within twice the masks' bytes (receivers x 32 at N = 256) on the cold frame and the
-  // warm ones. The floor covers every pixel, so that the masks dominate, as at
-  // 1280 x 720. Sorting beside the masks would be 80 bytes a receiver, 2.5x.
-  auto scene = [](int width) {
+  // afsm keeps its masks' storage across passes and frames while it is at most 1/16
+  // larger than a light's larger pass needs, and its step 1 sorts the receivers in
+  // that storage before the masks are written there (afsm.cpp). One instance renders
+  // a sequence that reuses it warm (the same scene again; a slightly smaller one, whose
+  // storage is the larger one's, stale masks and all), drops it (a much smaller scene),
+  // and needs it for a back pass larger than the front one (the light lowered and
+  // turned up, the floor behind it). Every frame must be bit for bit a fresh instance's, and
+  // memory_mb within twice the larger pass's masks (receivers x 32 bytes at N = 256).
+  // The room covers every pixel, so that the masks dominate, as at 1280 x 720; with
+  // the sort's buffers beside the masks it would be 76 bytes a receiver, 2.4x.
+  auto scene = [](int width, bool lightUp) {
     Scene s = loadScene(test::builtinScene("cube"));
     s.camera.height = s.camera.height * width / s.camera.width;
     s.camera.width = width;
-    for (Light& l : s.lights) l.map.width = l.map.height = 512;
+    for (Light& l : s.lights) {
+      l.map.width = l.map.height = 512;
+      if (lightUp) {
+        l.wsLookAt.reset();
+        l.wsPosition.y = 1.5f;  // the walls above it in front, the floor behind
+        l.wsNormal = {0.0f, 1.0f, 0.0f};
+        l.wsUpHint = {0.0f, 0.0f, 1.0f};
+      }
+    }
     return s;
   };
   auto count = [](const Counters& c, const std::string& key) {
@@ -342,23 +353,43 @@ TEST(SampleBased, AfsmReusesItsStorageAcrossFramesWithinTwiceItsMasks) {
     ADD_FAILURE() << "no counter " << key;
     return -1.0;
   };
-  const Scene small = scene(96), large = scene(256);
-  ConfiguredAlgorithm a = makeAlgorithm("afsm", {});
+  const Params params = {{"samples", "256"}};
+  const Scene large = scene(256, false), near = scene(250, false), small = scene(96, false), up = scene(256, true);
+  struct Frame {
+    const Scene* scene;
+    const char* label;
+  };
+  const Frame frames[] = {{&large, "large, cold"}, {&large, "large, warm"}, {&near, "near, in the large storage"},
+                          {&small, "small"},       {&up, "light up"},       {&large, "large again"}};
+  ConfiguredAlgorithm a = makeAlgorithm("afsm", params);
   FrameRenderer r(test::tiledOptions(32, 2));
-  std::vector<LargeVector<float>> vis;
-  for (const Scene* s : {&large, &small, &large}) {
-    const FrameOutput& f = r.render(*s, 0, *a.algorithm);
-    vis.push_back(f.lights[0].visibility);
-    const Counters& c = f.lights[0].counters;
-    const double receivers = count(c, "receivers_front") + count(c, "receivers_behind_light");
-    ASSERT_EQ(receivers, static_cast<double>(s->camera.width) * s->camera.height) << "the floor covers every pixel";
-    const double maskBytes = receivers * 32.0;
-    EXPECT_LE(count(c, "memory_mb") * 1048576.0, 2.0 * maskBytes) << "frame " << vis.size() << ", masks " << maskBytes;
+  for (const Frame& fr : frames) {
+    SCOPED_TRACE(fr.label);
+    const FrameOutput& f = r.render(*fr.scene, 0, *a.algorithm);
+    const LargeVector<float> vis = f.lights[0].visibility;
+    const Counters c = f.lights[0].counters;
+    const double front = count(c, "receivers_front"), back = count(c, "receivers_behind_light");
+    ASSERT_EQ(front + back, static_cast<double>(fr.scene->camera.width) * fr.scene->camera.height)
+        << "the room covers every pixel";
+    if (fr.scene == &up) {
+      ASSERT_GT(front, 0.0) << "the walls are in front of the light";
+      ASSERT_GT(back, front) << "the floor is behind the light";
+    }
+    const double maskBytes = std::max(front, back) * 32.0;
+    const double heldBytes = count(c, "memory_mb") * 1048576.0;
+    ConfiguredAlgorithm fresh = makeAlgorithm("afsm", params);
+    FrameRenderer r2(test::tiledOptions(32, 2));
+    const FrameOutput& cold = r2.render(*fr.scene, 0, *fresh.algorithm);
+    EXPECT_TRUE(cold.lights[0].visibility == vis);
+    if (fr.scene == &near) {
+      EXPECT_GE(heldBytes, 256.0 * 192 * 32) << "the large frame's storage was not kept";
+    } else {
+      EXPECT_EQ(heldBytes, count(cold.lights[0].counters, "memory_mb") * 1048576.0) << "more than a cold frame";
+    }
+    // (With the light turned up, most of the floor's receivers fall in one tile of the
+    // grid, and the workers' ray-origin buffers, sized for the largest tile, exceed it.)
+    if (fr.scene != &up) EXPECT_LE(heldBytes, 2.0 * maskBytes) << "masks " << maskBytes;
   }
-  ConfiguredAlgorithm fresh = makeAlgorithm("afsm", {});
-  FrameRenderer r2(test::tiledOptions(32, 2));
-  EXPECT_TRUE(r2.render(small, 0, *fresh.algorithm).lights[0].visibility == vis[1]);
-  EXPECT_TRUE(vis[2] == vis[0]);
 }
 
 TEST(SampleBased, IdenticalAcrossThreadsAndTiles) {
