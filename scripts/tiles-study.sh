@@ -9,7 +9,11 @@
 set -eu
 build=${1:-build}
 out=${2:-out/study_tiles}
+# The study must be allowed to use "$out" (new, empty, or a study's: a dry run checks
+# that and writes nothing); it is marked as the study's before llvmpipe.json goes in.
+"$build/app/penumbra" study tiles --out "$out" --dry-run > /dev/null
 mkdir -p "$out"
+[ -e "$out/.penumbra-study" ] || : > "$out/.penumbra-study"
 if [ -x "$build/bench/bench_llvmpipe" ]; then
   "$build/bench/bench_llvmpipe" --lp-threads=2 --benchmark_filter='scene:[012]' --benchmark_repetitions=5 \
     --benchmark_report_aggregates_only=true --benchmark_out="$out/llvmpipe.json" --benchmark_out_format=json

@@ -368,9 +368,7 @@ int cmdStudy(const StudyCliArgs& a) {
     if (opt.shard.sharded() || opt.stage != StudyStage::All || a.reuseOnly || a.dryRun)
       inputError("--executor slurm plans the shards itself: drop --shard, --stage, --reuse-only and --dry-run");
     const StudyPlan plan = planStudy(spec);  // every input problem before anything is written or submitted
-    std::error_code ec;
-    std::filesystem::create_directories(out, ec);
-    if (ec) inputError(out.string(), ": cannot create the study's output directory: ", ec.message());
+    claimStudyDirectory(out, true);
     SlurmRequest req;
     req.study = studyPath;
     req.out = out;

@@ -95,6 +95,14 @@ void writeAll(int fd, const unsigned char* p, std::size_t n, const fs::path& tar
 
 }  // namespace
 
+bool containsWorkingDirectory(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path cwd = fs::weakly_canonical(fs::current_path(ec), ec);
+  const fs::path canon = fs::weakly_canonical(fs::absolute(dir, ec), ec);
+  const fs::path rel = cwd.lexically_relative(canon);
+  return !rel.empty() && *rel.begin() != "..";
+}
+
 fs::path temporaryPathFor(const fs::path& path) { return path.parent_path() / (prefix() + path.filename().string()); }
 
 AtomicFile::AtomicFile(fs::path target)
@@ -181,10 +189,7 @@ OutputDirectory::OutputDirectory(const fs::path& requested) {
     fileError(shown, "", "cannot be used as an output directory");
   if (fs::exists(fs::symlink_status(t, ec))) {
     if (!fs::is_directory(t, ec)) fileError(shown, "", "output path exists and is not a directory");
-    const fs::path cwd = fs::weakly_canonical(fs::current_path(ec), ec);
-    const fs::path canon = fs::weakly_canonical(t, ec);
-    auto rel = cwd.lexically_relative(canon);
-    if (!rel.empty() && *rel.begin() != "..")
+    if (containsWorkingDirectory(t))
       fileError(shown, "", "is the working directory or contains it; choose another output directory");
     if (!replaceable(t))
       fileError(shown, "", "exists and is not a Penumbra output directory (it holds other files); "

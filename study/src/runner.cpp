@@ -20,6 +20,7 @@
 #include <OpenImageIO/hash.h>
 
 #include "penumbra/core/error.h"
+#include "penumbra/core/files.h"
 #include "penumbra/core/hash.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/core/timer.h"
@@ -654,10 +655,35 @@ json machineDescription() {
   return m;
 }
 
+void claimStudyDirectory(const std::filesystem::path& dir, bool create) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const std::string shown = dir.string();
+  if (fs::exists(fs::symlink_status(dir, ec))) {
+    if (!fs::is_directory(dir, ec)) inputError(shown, ": exists and is not a directory");
+    if (containsWorkingDirectory(dir))
+      inputError(shown, ": is the working directory or contains it; choose another output directory");
+    const bool empty = fs::is_empty(dir, ec) && !ec;
+    const bool marked = fs::is_regular_file(dir / kStudyMarker, ec);
+    const bool older = fs::is_regular_file(dir / "study.json", ec) && fs::is_directory(dir / "cells", ec);
+    if (!empty && !marked && !older)
+      inputError(shown, ": exists and is not a Penumbra study directory (it holds other files); "
+                 "choose a new or empty directory");
+    if (!create || marked) return;
+  } else if (!create) {
+    return;
+  }
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir, ec))
+    inputError(shown, ": cannot create the study's output directory", ec ? ": " + ec.message() : std::string());
+  writeTextFile(dir / kStudyMarker, "penumbra study directory: a cache of cells that every run adds to\n");
+}
+
 StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& opt) {
   const Stopwatch total;
   StudySummary summary;
   const StudyPlan plan = planStudy(spec);  // every input problem before anything is written
+  claimStudyDirectory(outDir, !opt.dryRun);
   if (opt.dryRun) {
     std::unique_ptr<StudyStore> store;
     std::error_code ec;
@@ -685,16 +711,12 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
     return summary;
   }
 
-  std::error_code ec;
-  std::filesystem::create_directories(outDir, ec);
-  if (ec || !std::filesystem::is_directory(outDir, ec))
-    inputError(outDir.string(), ": cannot create the study's output directory");
   std::unique_ptr<StudyStore> store = openDiskStore(outDir);
-  writeTextFile(outDir / "study.json", spec.source.dump(2) + "\n");
-  writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
-
   const ResultsTable table = runPlan(plan, *store, opt, summary);
   summary.runSeconds = total.seconds();
+  // The record of what ran, only once it has run (an interrupted run throws above).
+  writeTextFile(outDir / "study.json", spec.source.dump(2) + "\n");
+  writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
   if (opt.shard.sharded() || opt.stage != StudyStage::All) {
     summary.totalSeconds = total.seconds();
     return summary;  // a part of the study: the whole run (or --reuse-only) writes results and the report

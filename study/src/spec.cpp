@@ -145,13 +145,20 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
         s.label = n.string("label", "");
         n.finish();
       }
-      // Relative paths are relative to the study file; bare names are built-in scenes.
+      // Relative paths (a '/' or a .json extension) are relative to the study file,
+      // never to the working directory, so that a study runs the same from anywhere;
+      // other names are built-in scenes.
       std::filesystem::path candidate(s.ref);
-      if (candidate.is_relative() && s.ref.find('/') != std::string::npos) candidate = path.parent_path() / candidate;
+      const bool isPath = s.ref.find('/') != std::string::npos || candidate.extension() == ".json";
+      if (candidate.is_relative() && isPath) candidate = path.parent_path() / candidate;
       try {
         s.path = resolveScenePath(candidate.string());
       } catch (const InputError& e) {
-        fileError(file, v[i].is_string() ? ptr : ptr + "/scene", e.problem());
+        const std::string where = v[i].is_string() ? ptr : ptr + "/scene";
+        std::error_code ec;
+        if (isPath && !std::filesystem::exists(candidate, ec))
+          fileError(file, where, "no such scene file ", candidate.string(), " (paths are relative to the study file)");
+        fileError(file, where, isPath ? candidate.string() + ": " : std::string(), e.problem());
       }
       if (s.label.empty()) s.label = s.path.stem().string();
       if (!labels.insert(s.label).second)

@@ -255,6 +255,7 @@ TEST(StudyRun, AKilledStudyResumesReusingFinishedCellsWithIdenticalResults) {
   const int killed = runCliStatus(study + "'" + (dir / "killed").string() + "'", "PENUMBRA_TEST_KILL_AFTER_CELLS=3");
   EXPECT_EQ(killed, 128 + 9);
   EXPECT_FALSE(std::filesystem::exists(dir / "killed" / "results.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "killed" / "study.json")) << "a record of a run that did not finish";
   std::size_t finished = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir / "killed" / "cells"))
     finished += e.path().extension() == ".json";
@@ -267,6 +268,80 @@ TEST(StudyRun, AKilledStudyResumesReusingFinishedCellsWithIdenticalResults) {
   for (const char* sub : {"cells", "renders", "truths"})
     for (const auto& e : std::filesystem::directory_iterator(dir / "killed" / sub))
       EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+}
+
+TEST(StudyRun, AKilledRerunKeepsThePreviousRunsRecordBesideItsResults) {
+  // study.json and machine.json are written with the results, so a changed study
+  // killed part-way leaves the directory's record and results those of the last
+  // finished run (its new cells wait in the cache).
+  const auto dir = test::freshTempDir("record");
+  test::writeFile(dir / "a.json", smallStudy());
+  test::writeFile(dir / "b.json", smallStudy("[3, 5]", "0.7"));
+  const std::string out = " --no-report -q --out '" + (dir / "out").string() + "'";
+  ASSERT_EQ(runCliStatus("study '" + (dir / "a.json").string() + "'" + out), 0);
+  const std::string record = readFile(dir / "out" / "study.json"), results = readFile(dir / "out" / "results.csv");
+  EXPECT_NE(record.find("0.5"), std::string::npos);
+  EXPECT_EQ(runCliStatus("study '" + (dir / "b.json").string() + "'" + out, "PENUMBRA_TEST_KILL_AFTER_CELLS=1"), 128 + 9);
+  EXPECT_EQ(readFile(dir / "out" / "study.json"), record);
+  EXPECT_EQ(readFile(dir / "out" / "results.csv"), results);
+  ASSERT_EQ(runCliStatus("study '" + (dir / "b.json").string() + "'" + out), 0);
+  EXPECT_NE(readFile(dir / "out" / "study.json"), record);
+}
+
+TEST(StudyRun, OnlyAStudysOwnOrAnEmptyDirectoryIsUsedForItsOutput) {
+  // A study directory is a cache every run adds to: a run must not write into a
+  // directory that holds anything else (it would overwrite results.csv, replace
+  // report/), nor into the working directory.
+  const auto dir = test::freshTempDir("claim");
+  test::writeFile(dir / "s.json", smallStudy());
+  const std::string study = "study '" + (dir / "s.json").string() + "' --no-report -q --dry-run --out ";
+  std::filesystem::create_directories(dir / "mine" / "report");
+  test::writeFile(dir / "mine" / "results.csv", "my data\n");
+  test::writeFile(dir / "mine" / "report" / "notes.txt", "x\n");
+  const auto r = test::runCli("study '" + (dir / "s.json").string() + "' --no-report -q --out '" +
+                              (dir / "mine").string() + "'");
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("mine: exists and is not a Penumbra study directory"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(readFile(dir / "mine" / "results.csv"), "my data\n");
+  EXPECT_EQ(readFile(dir / "mine" / "report" / "notes.txt"), "x\n");
+  EXPECT_EQ(runCliStatus(study + "'" + (dir / "mine").string() + "'"), 2) << "a dry run checks too";
+  // The working directory, and its parent.
+  const std::string inDir = "cd '" + (dir / "mine" / "report").string() + "' && ";
+  EXPECT_EQ(std::system((inDir + "'" + std::string(PENUMBRA_CLI_PATH) + "' " + study + ". >/dev/null 2>&1").c_str()) >> 8, 2);
+  EXPECT_EQ(std::system((inDir + "'" + std::string(PENUMBRA_CLI_PATH) + "' " + study + ".. >/dev/null 2>&1").c_str()) >> 8, 2);
+  // An empty directory is taken and marked; a study directory without the marker
+  // (study.json and cells/, as earlier versions made them) is taken as it is.
+  std::filesystem::create_directories(dir / "empty");
+  ASSERT_EQ(runCliStatus("study '" + (dir / "s.json").string() + "' --no-report -q --out '" + (dir / "empty").string() + "'"), 0);
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir / "empty" / kStudyMarker));
+  std::filesystem::remove(dir / "empty" / kStudyMarker);
+  EXPECT_EQ(runCliStatus(study + "'" + (dir / "empty").string() + "'"), 0);
+}
+
+TEST(StudyFile, SceneFilesAreFoundBesideTheStudyFileFromAnyWorkingDirectory) {
+  // "two.json" and "./two.json" name a file beside the study file, wherever the study
+  // is run from (a name without '/' or .json is a built-in scene: the other tests'
+  // "analytic" and "cube").
+  const auto dir = test::freshTempDir("scenepaths");
+  std::filesystem::copy_file(test::builtinScene("two_objects"), dir / "two.json");
+  std::string text = smallStudy();
+  text.replace(text.find(R"("analytic")"), 10, R"("two.json")");
+  const std::string cube = R"({"scene": "cube", "resolution": [80, 60]})";
+  text.replace(text.find(cube), cube.size(), R"({"scene": "./two.json", "label": "again"})");
+  test::writeFile(dir / "s.json", text);
+  const StudySpec spec = loadStudy(dir / "s.json");  // the tests run in the build directory
+  ASSERT_EQ(spec.scenes.size(), 2u);
+  EXPECT_EQ(std::filesystem::canonical(spec.scenes[0].path), std::filesystem::canonical(dir / "two.json"));
+  EXPECT_EQ(std::filesystem::canonical(spec.scenes[1].path), std::filesystem::canonical(dir / "two.json"));
+  text.replace(text.find(R"("two.json",)"), 11, R"("three.json",)");
+  test::writeFile(dir / "bad.json", text);
+  try {
+    (void)loadStudy(dir / "bad.json");
+    ADD_FAILURE() << "no error for a missing scene file";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "three.json").string()), std::string::npos) << e.what();
+  }
 }
 
 TEST(StudyRun, ChangingOneParameterRecomputesExactlyTheAffectedCells) {

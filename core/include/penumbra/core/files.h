@@ -151,6 +151,10 @@ class OutputDirectory {
 /// True when `dir` is a directory committed by OutputDirectory (has kOutputMarker).
 bool isCompleteOutputDirectory(const std::filesystem::path& dir);
 
+/// True when `dir` is the working directory or one of its ancestors (symbolic links
+/// resolved): never an output directory, whose files a run replaces.
+bool containsWorkingDirectory(const std::filesystem::path& dir);
+
 /// Removes the ".tmp-<pid>-*" entries of `dir` whose process is gone (guarantee 3).
 /// Best effort, never throws; returns how many entries it removed.
 std::size_t removeStaleTemporaries(const std::filesystem::path& dir);

@@ -103,8 +103,24 @@ using RenderSink = std::function<void(const RenderEvent&)>;
 ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOptions& options, StudySummary& summary,
                      const RenderSink& sink = {});
 
-/// The whole study into `outDir` (plan, run, results files, report).
+/// The whole study into `outDir` (plan, run, results files, report). `outDir` is
+/// claimed first (claimStudyDirectory). study.json and machine.json are written with
+/// the results, after the cells, so that an interrupted run leaves the previous run's
+/// record beside the previous run's results (and its finished cells in the cache).
 StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& options);
+
+/// Marker file of a study's output directory, written when the directory is made. A
+/// study directory is a cache that every run adds cells to, not a transaction like
+/// core/files.h's OutputDirectory, so it has a marker of its own.
+inline constexpr const char* kStudyMarker = ".penumbra-study";
+
+/// Claims `dir` for a study's output: accepts a directory that does not exist yet, an
+/// empty one, one with kStudyMarker, or a study directory of a Penumbra version
+/// without the marker (study.json and cells/); with `create`, makes it and its marker.
+/// Throws InputError (nothing written) for anything else: a file, a directory that
+/// holds other files, the working directory or one of its ancestors. A run must
+/// never overwrite files it did not write.
+void claimStudyDirectory(const std::filesystem::path& dir, bool create);
 
 /// results.csv text of a table.
 std::string resultsCsv(const ResultsTable& table);
