@@ -214,6 +214,7 @@ int cmdRender(const RenderArgs& a) {
   opt.aovs = a.aov;
   const StudyShard shard = parseShard(a.shard);
   const Scene scene = loadScene(scenePath, SceneLoadOptions{memoryLimit(opt), {}});
+  const double loadMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
   if (a.frame < 0 || a.frame >= scene.frameCount())
     inputError("--frame ", a.frame, ": out of range; ", scene.path.string(), " has ", scene.frameCount(),
                " frame(s), 0..", scene.frameCount() - 1);
@@ -234,7 +235,7 @@ int cmdRender(const RenderArgs& a) {
   (void)runRender(renderer, scene, a.frame, *algo.algorithm, 1, a.quiet ? "" : algo.info->name);
   const FrameOutput& f = renderer.last();
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
-  extra["timings_ms"] = {{"wall_including_io", wallMs}};
+  extra["timings_ms"] = {{"wall_including_io", wallMs}, {"scene_load", loadMs}};
   extra["memory"] = memoryJson(memory, memoryLimit(opt));
   writingInto(out, [&] {
     writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(), extra, a.reproducible);
@@ -244,10 +245,10 @@ int cmdRender(const RenderArgs& a) {
     const auto& t = f.timings;
     std::fprintf(stderr,
                  "rendered %dx%d frame %d with %s, %d thread(s), tile %dx%d (lights %dx%d): view %.1f ms, lights %.1f ms, "
-                 "maps %.1f ms, shadow %.1f ms, shade %.1f ms, total %.1f ms\n",
+                 "maps and set-up %.1f ms, shadow %.1f ms, shade %.1f ms, total %.1f ms (scene loaded in %.0f ms)\n",
                  f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(),
                  opt.cameraRaster().tileWidth(), opt.cameraRaster().tileRows(), opt.lightRaster().tileWidth(),
-                 opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total);
+                 opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total, loadMs);
     std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
                  a.out.c_str(), opt.aovs ? " aovs.exr," : "");
   }

@@ -68,7 +68,7 @@ TEST(Cli, RenderWritesEveryOutputWithConsistentStats) {
   EXPECT_EQ(stats["frame"], 0);
   EXPECT_EQ(stats["resolution"], nlohmann::json::array({640, 480}));
   EXPECT_EQ(stats["triangles"], 4);  // two quads
-  for (const char* k : {"view_raster", "light_raster", "shadow", "shade", "total"})
+  for (const char* k : {"view_raster", "light_raster", "shadow", "shade", "total", "scene_load", "wall_including_io"})
     EXPECT_TRUE(stats["timings_ms"].contains(k)) << k;
   EXPECT_TRUE(stats["scene"]["content_hash"].get<std::string>().rfind("fnv1a64:", 0) == 0);
   EXPECT_TRUE(stats.contains("git_revision"));
