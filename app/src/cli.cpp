@@ -68,8 +68,9 @@ void printSceneSummary(const Scene& scene) {
   }
 }
 
-/// "WxH" or "N" (N x N) as a size; throws an option error otherwise.
-std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& text) {
+/// "WxH" or, with allowSquare, "N" (N x N) as a size; throws an option error otherwise.
+/// (A camera image takes WxH only: "--resolution 640" read as 640 x 640 surprised users.)
+std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& text, bool allowSquare = true) {
   if (text.empty()) return std::nullopt;
   auto number = [&](const std::string& t) {
     int v = 0;
@@ -84,6 +85,7 @@ std::optional<glm::ivec2> parseSize(const std::string& name, const std::string& 
   };
   const auto x = text.find('x');
   if (x == std::string::npos) {
+    if (!allowSquare) optionError(name, text, "expected WIDTHxHEIGHT, e.g. 1280x720 (640x640 for a square image)");
     const int n = number(text);
     return glm::ivec2(n, n);
   }
@@ -139,7 +141,7 @@ struct CommonArgs {
     o.threads = threads;
     o.seed = parseSeed(seed);
     o.cull = cull == "back" ? CullMode::Back : cull == "front" ? CullMode::Front : CullMode::None;
-    o.resolution = parseSize("resolution", resolution);
+    o.resolution = parseSize("resolution", resolution, /*allowSquare=*/false);
     o.mapSize = parseSize("map_size", mapSize);
     if (!maxMemory.empty()) {
       const auto bytes = parseByteSize(maxMemory);

@@ -19,6 +19,19 @@ namespace penumbra {
 
 namespace {
 constexpr float kTFar = 1.0f - 1e-4f;
+// Contacts within a relative 1e-7 of the origin do not count (see the header). At a
+// concave crease whose other face contains the normal's direction (a floor meeting a
+// wall at 90 degrees), a view sample clamped onto the shared edge keeps its offset
+// origin in that face's plane, and Embree reported a hit at t = 0 for every sample:
+// isolated black pixels in the reference, where afsm (which clips triangles to
+// z < o.z (1 - 1e-7), the same rule) and an exact open-segment test see none.
+constexpr float kTNear = 1e-7f;
+/// tnear of a ray from o: kTNear of the segment, or for directions (t in scene
+/// units) kTNear of o's largest coordinate, the scale of its offset (at least 1/32,
+/// as offsetRayOrigin's).
+float rayTNear(const glm::vec3& o, bool direction) {
+  return direction ? kTNear * std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z), 1.0f / 32.0f}) : kTNear;
+}
 
 // Baseline x86-64 has no popcnt instruction; std::popcount would call libgcc.
 inline int popcount16(std::uint32_t v) {
@@ -31,11 +44,11 @@ inline int popcount16(std::uint32_t v) {
 /// The segment o -> sample as a ray with d = sample - o, t in [0, kTFar] (see the
 /// header: a surface the light sample sits on does not occlude it).
 RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
-  return detail::makeEmbreeRay(o, sample - o, 0.0f, kTFar);
+  return detail::makeEmbreeRay(o, sample - o, rayTNear(o, false), kTFar);
 }
 /// A ray from o along the direction of a directional light's sample, without end.
 RTCRay directionRay(const glm::vec3& o, const glm::vec3& dir) {
-  return detail::makeEmbreeRay(o, dir, 0.0f, std::numeric_limits<float>::infinity());
+  return detail::makeEmbreeRay(o, dir, rayTNear(o, true), std::numeric_limits<float>::infinity());
 }
 }  // namespace
 
@@ -125,7 +138,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
         r.org_x[k] = o.x;
         r.org_y[k] = o.y;
         r.org_z[k] = o.z;
-        r.tnear[k] = 0.0f;
+        r.tnear[k] = rayTNear(o, dirs);
         r.time[k] = 0.0f;
         r.mask[k] = 0xffffffffu;
         r.id[k] = static_cast<unsigned>(k);

@@ -65,6 +65,41 @@ TEST(ShadowRays, UmbraPenumbraAndHorizon) {
   EXPECT_EQ(traceReceiver(scene, {0.1f, 1, 0.1f}, {0, 1, 0}, samples, RayQuery::Single, mask, c), 64);
 }
 
+TEST(ShadowRays, AReceiverOnAConcaveRightAngledCreaseIsNotShadowedByTheOtherFace) {
+  // A floor (y = 0) meeting a wall (x = 4) at 90 degrees; the receiver lies on the
+  // shared edge, as a view sample clamped onto it does. Its normal (0, 1, 0) has no x,
+  // so the offset origin stays in the wall's plane, and the segments to a light in
+  // the open corner leave the wall at their first point: every sample is visible.
+  // With t starting at 0, Embree reported a hit at t = 0 for all of them.
+  WorldGeometry w;
+  w.wsPositions = {{-4, 0, -4}, {4, 0, -4}, {4, 0, 4}, {-4, 0, 4}, {4, 0, -4}, {4, 4, -4}, {4, 4, 4}, {4, 0, 4}};
+  w.wsNormals = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {-1, 0, 0}, {-1, 0, 0}, {-1, 0, 0}, {-1, 0, 0}};
+  w.triangles = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}};
+  w.triObject = {0, 0, 0, 0};
+  EmbreeScene scene;
+  scene.build(w);
+  Light l;
+  l.shape = LightShape::Rect;
+  l.wsPosition = {0, 2, 0};
+  l.wsNormal = {0, -1, 0};
+  l.size = {0.4f, 0.4f};
+  const auto samples = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l.emitter());
+  std::vector<std::uint64_t> mask(1);
+  ShadowRayCounts c;
+  for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream})
+    for (const float z : {-1.0f, 0.0f, 0.37f}) {
+      EXPECT_EQ(traceReceiver(scene, {4, 0, z}, {0, 1, 0}, samples, q, mask, c), 64) << "z " << z;
+      EXPECT_EQ(mask[0], 0ull);
+    }
+  // A directional light low over the floor, from the open side (towards -x).
+  const std::vector<glm::vec3> sun = {glm::normalize(glm::vec3(-1, 0.5f, 0)), glm::normalize(glm::vec3(-1, 0.3f, 0.2f))};
+  SamplePositions dirs;
+  dirs.assign(sun, /*areDirections=*/true);
+  EXPECT_EQ(traceReceiver(scene, {4, 0, 0.37f}, {0, 1, 0}, dirs, RayQuery::Packet16, mask, c), 2);
+  // The wall still shadows what it should: a receiver on the floor beyond it.
+  EXPECT_EQ(traceReceiver(scene, {5, 0, 0}, {0, 1, 0}, samples, RayQuery::Packet16, mask, c), 0);
+}
+
 TEST(ShadowRays, SinglePacketAndStreamAgreeBitByBitOnAMesh) {
   PENUMBRA_REQUIRE_MESHES();
   const Scene s = loadScene(test::builtinScene("bunny")).atFrame(0);

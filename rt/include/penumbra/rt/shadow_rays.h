@@ -12,12 +12,16 @@
 //    epsilon; near the world origin a small absolute offset takes over. p is on the
 //    true triangle to within a float rounding (see view_samples.h), far less than the
 //    offset, so a receiver never shadows itself through round-off.
-//  * Segment: origin + t (s - origin) for t in [0, 1 - 1e-4]; geometry within 0.01%
+//  * Segment: origin + t (s - origin) for t in [1e-7, 1 - 1e-4]; geometry within 0.01%
 //    of the distance from the light sample does not count (a light embedded in a
-//    surface is not occluded by that surface).
+//    surface is not occluded by that surface), nor a contact within 1e-7 of the
+//    origin: at a concave crease whose other face contains the normal's direction, a
+//    receiver on the shared edge keeps its offset origin in that face's plane, and a
+//    hit at t = 0 blackened it (afsm's slab clip, z < o.z (1 - 1e-7), is the same rule).
 //  * Directional lights: each sample is a unit direction omega towards the light (a
 //    point at infinity; core/sampling.h). The ray is origin + t omega for t in
-//    [0, +inf): everything beyond the receiver towards the light counts, however far.
+//    [1e-7 max(|origin|_inf, 1/32), +inf): everything beyond the receiver towards the
+//    light counts, however far.
 //    The horizon rule takes a = omega (aboveHorizon(n, 0, omega)).
 //  * A sample is visible iff Embree reports no hit (RTC_SCENE_FLAG_ROBUST, so rays
 //    do not leak through shared edges).
