@@ -261,6 +261,7 @@ struct CompareCliArgs : CommonArgs {
   std::string algos;
   std::string reference = "reference";
   int referenceSamples = 256;
+  bool referenceSamplesGiven = false;
   std::string frames;
 };
 
@@ -301,6 +302,7 @@ int cmdCompare(const CompareCliArgs& a) {
   req.algos = a.algos;
   req.reference = a.reference;
   req.referenceSamples = a.referenceSamples;
+  req.referenceSamplesGiven = a.referenceSamplesGiven;
   req.params = a.params;
   req.frames = a.frames;
   req.out = a.out;
@@ -488,7 +490,7 @@ int runCli(int argc, char** argv) {
       ->check(CLI::IsMember({"reference", "afsm", "analytic"}))
       ->capture_default_str();
   compare->add_option("--reference-samples", ca.referenceSamples,
-                      "light samples of the Embree ground truth: 1, 16, 64, 128, 256, 1024 or 4096")
+                      "light samples of the ground truth (reference or afsm): 1, 16, 64, 128, 256, 1024 or 4096")
       ->capture_default_str();
   compare->add_option("--param", ca.params,
                       "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable");
@@ -544,7 +546,10 @@ int runCli(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
   try {
     if (render->parsed()) return cmdRender(ra);
-    if (compare->parsed()) return cmdCompare(ca);
+    if (compare->parsed()) {
+      ca.referenceSamplesGiven = compare->get_option("--reference-samples")->count() > 0;
+      return cmdCompare(ca);
+    }
     if (study->parsed()) return cmdStudy(sa);
     if (merge->parsed()) {
       std::vector<std::filesystem::path> dirs(mergeDirs.begin(), mergeDirs.end());

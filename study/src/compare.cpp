@@ -129,7 +129,13 @@ CompareSetup prepareCompare(const CompareRequest& req) {
     if (!isSupportedSampleCount(req.referenceSamples))
       optionError("reference_samples", req.referenceSamples, "must be 1, 16, 64, 128, 256, 1024 or 4096");
     bool has = false;
-    for (const auto& kv : truthParams) has |= kv.first == "samples";
+    for (const auto& kv : truthParams) {
+      if (kv.first != "samples") continue;
+      has = true;
+      if (req.referenceSamplesGiven && kv.second != std::to_string(req.referenceSamples))
+        optionError("reference_samples", req.referenceSamples, "conflicts with the truth's samples=", kv.second,
+                    " given as a parameter; give one of them");
+    }
     if (!has) truthParams.emplace_back("samples", std::to_string(req.referenceSamples));
   }
   // Every entry is validated by creating it; parameter errors name the entry as the

@@ -160,6 +160,8 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --resolution wide", "expected WIDTHxHEIGHT");
   expectBadInput("render analytic --resolution 640", "expected WIDTHxHEIGHT, e.g. 1280x720 (640x640 for a square image)");
   expectBadInput("compare analytic --algos hard --resolution 640", "--resolution 640");
+  expectBadInput("compare analytic --algos hard --param truth.samples=64 --reference-samples 256",
+                 "--reference-samples 256: conflicts with the truth's samples=64");
   expectBadInput("render analytic --algo afsm --param afsm.samples=100", "--param afsm.samples=100: must be one of");
   expectBadInput("render analytic --algo afsm --param afsm.rotate=true", "--param afsm.rotate=true");
   expectBadInput("compare analytic --algos hard@a --param hard@a.bias=-2", "--param hard@a.bias=-2");

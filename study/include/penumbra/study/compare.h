@@ -30,8 +30,9 @@ std::vector<std::pair<std::string, std::string>> splitParams(const std::string& 
 struct CompareRequest {
   std::filesystem::path scenePath;
   std::string algos;        // "hard,pcf@3,reference"
-  std::string reference = "reference";  // ground truth: reference or analytic
+  std::string reference = "reference";  // ground truth: reference, afsm or analytic
   int referenceSamples = 256;
+  bool referenceSamplesGiven = false;  // asked for explicitly: a truth.samples param must then agree
   std::vector<std::string> params;  // "id.key=value" or "truth.key=value"
   std::string frames;               // "A:B", "F" or "" (frame 0)
   std::filesystem::path out;
