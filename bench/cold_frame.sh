@@ -17,8 +17,11 @@ trap 'rm -rf "$work"' EXIT
 for ((i = 0; i < runs; ++i)); do
   /usr/bin/time -f "%e %R" -o "$work/time.$i" "$exe" render "$scene" --algo "$algo" --out "$work/r$i" -q >/dev/null
 done
+# A study resolves scene files beside itself, so a file is given by its absolute path.
+scene_ref=$scene
+[ -f "$scene" ] && scene_ref=$(realpath "$scene")
 cat >"$work/warm.json" <<JSON
-{"name": "warm", "scenes": ["$scene"], "algorithms": ["$algo"], "settings": {"repeat": $repeat},
+{"name": "warm", "scenes": ["$scene_ref"], "algorithms": ["$algo"], "settings": {"repeat": $repeat},
  "truth": {"algorithm": "reference", "samples": 1}}
 JSON
 "$exe" study "$work/warm.json" --out "$work/warm" --no-report -q >/dev/null

@@ -129,8 +129,8 @@ void BM_BareOccluded16(benchmark::State& state) {
           pk.ray.dir_x[k] = d.x;
           pk.ray.dir_y[k] = d.y;
           pk.ray.dir_z[k] = d.z;
-          pk.ray.tnear[k] = 0.0f;
-          pk.ray.tfar[k] = 1.0f - 1e-4f;
+          pk.ray.tnear[k] = shadowRayTNear(o, false);
+          pk.ray.tfar[k] = kShadowRayTFar;
           pk.ray.mask[k] = 0xffffffffu;
           pk.valid[k] = -1;
           ++live;

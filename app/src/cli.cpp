@@ -250,7 +250,8 @@ int cmdRender(const RenderArgs& a) {
                  "maps and set-up %.1f ms, shadow %.1f ms, shade %.1f ms, total %.1f ms (scene loaded in %.0f ms)\n",
                  f.view.width, f.view.height, f.frame, algo.info->name.c_str(), renderer.threads(),
                  opt.cameraRaster().tileWidth(), opt.cameraRaster().tileRows(), opt.lightRaster().tileWidth(),
-                 opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total, loadMs);
+                 opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total,
+                 loadMs);
     std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
                  a.out.c_str(), opt.aovs ? " aovs.exr," : "");
   }

@@ -18,7 +18,7 @@
 namespace penumbra {
 
 namespace {
-constexpr float kTFar = 1.0f - 1e-4f;
+constexpr float kTFar = kShadowRayTFar;
 // Contacts within a relative 1e-7 of the origin do not count (see the header). At a
 // concave crease whose other face contains the normal's direction (a floor meeting a
 // wall at 90 degrees), a view sample clamped onto the shared edge keeps its offset
@@ -26,9 +26,8 @@ constexpr float kTFar = 1.0f - 1e-4f;
 // isolated black pixels in the reference, where afsm (which clips triangles to
 // z < o.z (1 - 1e-7), the same rule) and an exact open-segment test see none.
 constexpr float kTNear = 1e-7f;
-/// tnear of a ray from o: kTNear of the segment, or for directions (t in scene
-/// units) kTNear of o's largest coordinate, the scale of its offset (at least 1/32,
-/// as offsetRayOrigin's).
+// For directions t is in scene units: kTNear of o's largest coordinate, the scale of
+// its offset (at least 1/32, as offsetRayOrigin's).
 float rayTNear(const glm::vec3& o, bool direction) {
   return direction ? kTNear * std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z), 1.0f / 32.0f}) : kTNear;
 }
@@ -41,8 +40,8 @@ inline int popcount16(std::uint32_t v) {
   return static_cast<int>((v + (v >> 8)) & 0x1fu);
 }
 
-/// The segment o -> sample as a ray with d = sample - o, t in [0, kTFar] (see the
-/// header: a surface the light sample sits on does not occlude it).
+/// The segment o -> sample as a ray with d = sample - o, t in [rayTNear, kTFar] (see
+/// the header: a surface the light sample sits on does not occlude it).
 RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
   return detail::makeEmbreeRay(o, sample - o, rayTNear(o, false), kTFar);
 }
@@ -51,6 +50,13 @@ RTCRay directionRay(const glm::vec3& o, const glm::vec3& dir) {
   return detail::makeEmbreeRay(o, dir, rayTNear(o, true), std::numeric_limits<float>::infinity());
 }
 }  // namespace
+
+float shadowRayTNear(const glm::vec3& o, bool direction) { return rayTNear(o, direction); }
+
+bool shadowRayOccluded(const EmbreeScene& scene, const glm::vec3& o, const glm::vec3& s, bool direction) {
+  return direction ? scene.occluded(o, s, rayTNear(o, true), std::numeric_limits<float>::infinity())
+                   : scene.occluded(o, s - o, rayTNear(o, false), kTFar);
+}
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
   // Constants from Waechter & Binder (2019): 256 ulps, and an absolute 1/65536

@@ -202,6 +202,9 @@ std::vector<std::vector<std::uint8_t>> overlapRegions(const FrameOutput& f, int 
   for (std::size_t l = 0; l < f.scene.lights.size(); ++l) {
     const LightSampleSet set({samples, SamplePattern::Jittered, seed, false}, l);
     const std::vector<glm::vec3> ws = set.worldPositions(f.scene.lights[l].emitter());
+    // A sun's samples are directions: the horizon rule takes p = 0 and the rays have
+    // no end, as the reference's (rt/shadow_rays.h).
+    const bool dirs = f.scene.lights[l].directional();
     std::vector<std::uint8_t>& out = shadowers[l];
     parallelFor(0, n, 256, [&](std::size_t p) {
       const ViewSample& s = f.view.samples[p];
@@ -212,8 +215,9 @@ std::vector<std::vector<std::uint8_t>> overlapRegions(const FrameOutput& f, int 
         if (!perObject[o] || o == s.objectId) continue;
         bool hit = false;
         for (const glm::vec3& q : ws) {
-          if (!aboveHorizon(s.wsGeomNormal, s.wsPos, q)) continue;  // the receiver's own shadow, not object o's
-          if (perObject[o]->occluded(origin, q - origin, 0.0f, 1.0f - 1e-4f)) {
+          // The receiver's own shadow, not object o's.
+          if (!aboveHorizon(s.wsGeomNormal, dirs ? glm::vec3(0.0f) : s.wsPos, q)) continue;
+          if (shadowRayOccluded(*perObject[o], origin, q, dirs)) {
             hit = true;
             break;
           }

@@ -4,13 +4,16 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <cpuid.h>
 #endif
+#include <fcntl.h>
 #include <sys/utsname.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <map>
@@ -659,14 +662,20 @@ void claimStudyDirectory(const std::filesystem::path& dir, bool create) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const std::string shown = dir.string();
-  if (fs::exists(fs::symlink_status(dir, ec))) {
+  const auto status = fs::symlink_status(dir, ec);
+  if (fs::is_symlink(status) && !fs::exists(dir, ec)) inputError(shown, ": is a broken symbolic link");
+  if (fs::exists(status)) {
     if (!fs::is_directory(dir, ec)) inputError(shown, ": exists and is not a directory");
-    if (containsWorkingDirectory(dir))
-      inputError(shown, ": is the working directory or contains it; choose another output directory");
-    const bool empty = fs::is_empty(dir, ec) && !ec;
-    const bool marked = fs::is_regular_file(dir / kStudyMarker, ec);
+    // Empty but for temporaries (".tmp-*": another shard's marker being written, or
+    // what a killed run left).
+    bool empty = true;
+    std::error_code listing;
+    for (fs::directory_iterator it(dir, listing), end; !listing && it != end && empty; it.increment(listing))
+      empty = it->path().filename().string().rfind(".tmp-", 0) == 0;
+    // (Not-found answers set ec too: these are read as plain false.)
+    const bool marked = fs::exists(dir / kStudyMarker, ec);
     const bool older = fs::is_regular_file(dir / "study.json", ec) && fs::is_directory(dir / "cells", ec);
-    if (!empty && !marked && !older)
+    if (listing || (!empty && !marked && !older))
       inputError(shown, ": exists and is not a Penumbra study directory (it holds other files); "
                  "choose a new or empty directory");
     if (!create || marked) return;
@@ -676,7 +685,12 @@ void claimStudyDirectory(const std::filesystem::path& dir, bool create) {
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir, ec))
     inputError(shown, ": cannot create the study's output directory", ec ? ": " + ec.message() : std::string());
-  writeTextFile(dir / kStudyMarker, "penumbra study directory: a cache of cells that every run adds to\n");
+  // Created in place, not renamed into it: shards claiming one new directory at once
+  // must each see the marker or an empty directory (its content does not matter).
+  const fs::path marker = dir / kStudyMarker;
+  const int fd = ::open(marker.c_str(), O_WRONLY | O_CREAT, 0666);
+  if (fd < 0) inputError(marker.string(), ": cannot create the study directory's marker: ", std::strerror(errno));
+  ::close(fd);
 }
 
 StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& opt) {
@@ -714,13 +728,13 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
   std::unique_ptr<StudyStore> store = openDiskStore(outDir);
   const ResultsTable table = runPlan(plan, *store, opt, summary);
   summary.runSeconds = total.seconds();
-  // The record of what ran, only once it has run (an interrupted run throws above).
-  writeTextFile(outDir / "study.json", spec.source.dump(2) + "\n");
-  writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
   if (opt.shard.sharded() || opt.stage != StudyStage::All) {
     summary.totalSeconds = total.seconds();
-    return summary;  // a part of the study: the whole run (or --reuse-only) writes results and the report
+    return summary;  // a part of the study: the whole run (or --reuse-only) writes results, record and report
   }
+  // The record of what ran, with its results (an interrupted run throws above).
+  writeTextFile(outDir / "study.json", spec.source.dump(2) + "\n");
+  writeTextFile(outDir / "machine.json", machineDescription().dump(2) + "\n");
   const Stopwatch resultsWatch;
   const json doc = resultsJson(plan, table);
   writeTextFile(outDir / "results.csv", resultsCsv(table));

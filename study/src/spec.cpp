@@ -145,20 +145,30 @@ StudySpec parseStudy(const std::string& text, const std::filesystem::path& path,
         s.label = n.string("label", "");
         n.finish();
       }
-      // Relative paths (a '/' or a .json extension) are relative to the study file,
-      // never to the working directory, so that a study runs the same from anywhere;
-      // other names are built-in scenes.
+      // Paths (a '/' or a .json extension) are relative to the study file, and other
+      // names are built-in scenes: neither is looked up in the working directory, so
+      // that a study means the same from anywhere.
+      const std::string where = v[i].is_string() ? ptr : ptr + "/scene";
       std::filesystem::path candidate(s.ref);
       const bool isPath = s.ref.find('/') != std::string::npos || candidate.extension() == ".json";
-      if (candidate.is_relative() && isPath) candidate = path.parent_path() / candidate;
-      try {
-        s.path = resolveScenePath(candidate.string());
-      } catch (const InputError& e) {
-        const std::string where = v[i].is_string() ? ptr : ptr + "/scene";
-        std::error_code ec;
-        if (isPath && !std::filesystem::exists(candidate, ec))
-          fileError(file, where, "no such scene file ", candidate.string(), " (paths are relative to the study file)");
-        fileError(file, where, isPath ? candidate.string() + ": " : std::string(), e.problem());
+      std::error_code ec;
+      if (isPath) {
+        const bool relative = candidate.is_relative();
+        if (relative) candidate = (path.parent_path() / candidate).lexically_normal();
+        if (!std::filesystem::exists(candidate, ec))
+          fileError(file, where, "no such scene file ", candidate.string(),
+                    relative ? " (paths are relative to the study file)" : "");
+        if (!std::filesystem::is_regular_file(candidate, ec))
+          fileError(file, where, candidate.string(), ": not a regular file");
+        s.path = candidate;
+      } else {
+        s.path = builtinSceneDir() / (s.ref + ".json");
+        if (!std::filesystem::is_regular_file(s.path, ec)) {
+          std::string names;
+          for (const auto& b : listBuiltinScenes()) names += (names.empty() ? "" : ", ") + b.name;
+          fileError(file, where, "no built-in scene '", s.ref, "' (built-in: ", names,
+                    "; a scene file needs a '/' or a .json extension)");
+        }
       }
       if (s.label.empty()) s.label = s.path.stem().string();
       if (!labels.insert(s.label).second)

@@ -158,7 +158,8 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --map-size 0x5", "--map-size 0x5");
   expectBadInput("render analytic --resolution 20000x10", "--resolution 20000x10");
   expectBadInput("render analytic --resolution wide", "expected WIDTHxHEIGHT");
-  expectBadInput("render analytic --resolution 640", "expected WIDTHxHEIGHT, e.g. 1280x720 (640x640 for a square image)");
+  expectBadInput("render analytic --resolution 640",
+                 "expected WIDTHxHEIGHT, e.g. 1280x720 (640x640 for a square image)");
   expectBadInput("compare analytic --algos hard --resolution 640", "--resolution 640");
   expectBadInput("compare analytic --algos hard --param truth.samples=64 --reference-samples 256",
                  "--reference-samples 256: conflicts with the truth's samples=64");

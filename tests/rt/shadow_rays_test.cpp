@@ -92,12 +92,29 @@ TEST(ShadowRays, AReceiverOnAConcaveRightAngledCreaseIsNotShadowedByTheOtherFace
       EXPECT_EQ(mask[0], 0ull);
     }
   // A directional light low over the floor, from the open side (towards -x).
-  const std::vector<glm::vec3> sun = {glm::normalize(glm::vec3(-1, 0.5f, 0)), glm::normalize(glm::vec3(-1, 0.3f, 0.2f))};
+  const std::vector<glm::vec3> sun = {glm::normalize(glm::vec3(-1, 0.5f, 0)),
+                                      glm::normalize(glm::vec3(-1, 0.3f, 0.2f))};
   SamplePositions dirs;
   dirs.assign(sun, /*areDirections=*/true);
-  EXPECT_EQ(traceReceiver(scene, {4, 0, 0.37f}, {0, 1, 0}, dirs, RayQuery::Packet16, mask, c), 2);
+  for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream})
+    EXPECT_EQ(traceReceiver(scene, {4, 0, 0.37f}, {0, 1, 0}, dirs, q, mask, c), 2);
   // The wall still shadows what it should: a receiver on the floor beyond it.
   EXPECT_EQ(traceReceiver(scene, {5, 0, 0}, {0, 1, 0}, samples, RayQuery::Packet16, mask, c), 0);
+  // And a contact shadow still counts: a sheet 5e-5 above the floor (3.5e-5 above the
+  // offset origin, t of about 1.7e-5 on segments of about 2, far beyond t = 1e-7).
+  WorldGeometry sheet;
+  sheet.wsPositions = {{-2.1f, 5e-5f, 0.9f}, {-1.9f, 5e-5f, 0.9f}, {-1.9f, 5e-5f, 1.1f}, {-2.1f, 5e-5f, 1.1f}};
+  sheet.wsNormals.assign(4, {0, 1, 0});
+  sheet.triangles = {{0, 2, 1}, {0, 3, 2}};
+  sheet.triObject = {0, 0};
+  EmbreeScene contact;
+  contact.build(sheet);
+  for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream}) {
+    Light overhead = l;
+    overhead.wsPosition = {-2, 2, 1};
+    const auto above = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(overhead.emitter());
+    EXPECT_EQ(traceReceiver(contact, {-2, 0, 1}, {0, 1, 0}, above, q, mask, c), 0);
+  }
 }
 
 TEST(ShadowRays, SinglePacketAndStreamAgreeBitByBitOnAMesh) {

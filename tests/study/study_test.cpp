@@ -80,7 +80,7 @@ TEST(StudyFile, MalformedStudiesGiveOneLineWithThePlace) {
   const std::vector<Case> cases = {
       {"{", "study.json:1:"},  // syntax: line and column
       {R"({"scenes": [], "algorithms": ["hard"]})", "/: 'scenes' must be a non-empty array"},
-      {R"({"scenes": ["no_such_scene"], "algorithms": ["hard"]})", "/scenes/0: no such scene file"},
+      {R"({"scenes": ["no_such_scene"], "algorithms": ["hard"]})", "/scenes/0: no built-in scene 'no_such_scene'"},
       {R"({"scenes": ["cube"], "algorithms": ["nope"]})", "/algorithms/0: unknown algorithm"},
       {R"({"scenes": ["cube"], "algorithms": [{"algorithm": "hard", "params": {"bias": -1}}]})",
        "/algorithms/0/params/bias: out of range"},
@@ -281,7 +281,8 @@ TEST(StudyRun, AKilledRerunKeepsThePreviousRunsRecordBesideItsResults) {
   ASSERT_EQ(runCliStatus("study '" + (dir / "a.json").string() + "'" + out), 0);
   const std::string record = readFile(dir / "out" / "study.json"), results = readFile(dir / "out" / "results.csv");
   EXPECT_NE(record.find("0.5"), std::string::npos);
-  EXPECT_EQ(runCliStatus("study '" + (dir / "b.json").string() + "'" + out, "PENUMBRA_TEST_KILL_AFTER_CELLS=1"), 128 + 9);
+  EXPECT_EQ(runCliStatus("study '" + (dir / "b.json").string() + "'" + out, "PENUMBRA_TEST_KILL_AFTER_CELLS=1"),
+            128 + 9);
   EXPECT_EQ(readFile(dir / "out" / "study.json"), record);
   EXPECT_EQ(readFile(dir / "out" / "results.csv"), results);
   ASSERT_EQ(runCliStatus("study '" + (dir / "b.json").string() + "'" + out), 0);
@@ -291,32 +292,50 @@ TEST(StudyRun, AKilledRerunKeepsThePreviousRunsRecordBesideItsResults) {
 TEST(StudyRun, OnlyAStudysOwnOrAnEmptyDirectoryIsUsedForItsOutput) {
   // A study directory is a cache every run adds to: a run must not write into a
   // directory that holds anything else (it would overwrite results.csv, replace
-  // report/), nor into the working directory.
+  // report/), whether it is named by path or as the working directory.
   const auto dir = test::freshTempDir("claim");
   test::writeFile(dir / "s.json", smallStudy());
-  const std::string study = "study '" + (dir / "s.json").string() + "' --no-report -q --dry-run --out ";
+  const std::string cli = "'" + std::string(PENUMBRA_CLI_PATH) + "' ";
+  const std::string run = "study '" + (dir / "s.json").string() + "' --no-report -q --out ";
+  const std::string dry = "study '" + (dir / "s.json").string() + "' --no-report -q --dry-run --out ";
+  auto q = [](const std::filesystem::path& p) {
+    std::string s = "'";  // built up, not "'" + ...: GCC 12 -Wrestrict false positive (PR 105329)
+    s += p.string();
+    s += "'";
+    return s;
+  };
+  auto statusIn = [&](const std::filesystem::path& cwd, const std::string& args) {
+    return std::system(("cd " + q(cwd) + " && " + cli + args + " >/dev/null 2>&1").c_str()) >> 8;
+  };
   std::filesystem::create_directories(dir / "mine" / "report");
   test::writeFile(dir / "mine" / "results.csv", "my data\n");
   test::writeFile(dir / "mine" / "report" / "notes.txt", "x\n");
-  const auto r = test::runCli("study '" + (dir / "s.json").string() + "' --no-report -q --out '" +
-                              (dir / "mine").string() + "'");
+  const auto r = test::runCli(run + q(dir / "mine"));
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("mine: exists and is not a Penumbra study directory"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_EQ(readFile(dir / "mine" / "results.csv"), "my data\n");
   EXPECT_EQ(readFile(dir / "mine" / "report" / "notes.txt"), "x\n");
-  EXPECT_EQ(runCliStatus(study + "'" + (dir / "mine").string() + "'"), 2) << "a dry run checks too";
-  // The working directory, and its parent.
-  const std::string inDir = "cd '" + (dir / "mine" / "report").string() + "' && ";
-  EXPECT_EQ(std::system((inDir + "'" + std::string(PENUMBRA_CLI_PATH) + "' " + study + ". >/dev/null 2>&1").c_str()) >> 8, 2);
-  EXPECT_EQ(std::system((inDir + "'" + std::string(PENUMBRA_CLI_PATH) + "' " + study + ".. >/dev/null 2>&1").c_str()) >> 8, 2);
-  // An empty directory is taken and marked; a study directory without the marker
-  // (study.json and cells/, as earlier versions made them) is taken as it is.
+  EXPECT_EQ(runCliStatus(dry + q(dir / "mine")), 2) << "a dry run checks too";
+  EXPECT_EQ(statusIn(dir / "mine" / "report", dry + "."), 2);
+  EXPECT_EQ(statusIn(dir / "mine" / "report", dry + ".."), 2);
+  std::filesystem::create_symlink(dir / "gone", dir / "dangling");
+  const auto broken = test::runCli(dry + q(dir / "dangling"));
+  EXPECT_NE(broken.err.find("dangling: is a broken symbolic link"), std::string::npos) << broken.err;
+  // An empty directory is taken and marked; so is one holding only temporaries
+  // (another shard's marker being written); a study directory without the marker
+  // (study.json and cells/, as earlier versions made them) is taken as it is, also as
+  // the working directory.
   std::filesystem::create_directories(dir / "empty");
-  ASSERT_EQ(runCliStatus("study '" + (dir / "s.json").string() + "' --no-report -q --out '" + (dir / "empty").string() + "'"), 0);
+  ASSERT_EQ(runCliStatus(run + q(dir / "empty")), 0);
   EXPECT_TRUE(std::filesystem::is_regular_file(dir / "empty" / kStudyMarker));
   std::filesystem::remove(dir / "empty" / kStudyMarker);
-  EXPECT_EQ(runCliStatus(study + "'" + (dir / "empty").string() + "'"), 0);
+  EXPECT_EQ(runCliStatus(run + q(dir / "empty")), 0);
+  EXPECT_EQ(statusIn(dir / "empty", dry + "."), 0);
+  EXPECT_EQ(statusIn(dir / "empty" / "cells", dry + ".."), 0);
+  std::filesystem::create_directories(dir / "claiming");
+  test::writeFile(dir / "claiming" / ".tmp-123-0-.penumbra-study", "");
+  EXPECT_EQ(runCliStatus(dry + q(dir / "claiming")), 0);
 }
 
 TEST(StudyFile, SceneFilesAreFoundBesideTheStudyFileFromAnyWorkingDirectory) {
@@ -596,6 +615,56 @@ TEST(StudyMetrics, TheOverlapRegionMatchesTheGeometryOfTwoOccluders) {
   EXPECT_LE(mismatch, inRegion / 50) << "of " << inRegion;  // edge ties only (ray offset, float)
   RecordProperty("overlap_pixels", static_cast<int>(inRegion));
   RecordProperty("mismatches", static_cast<int>(mismatch));
+}
+
+TEST(StudyMetrics, TheOverlapRegionUnderASunMatchesTheGeometryOfTwoOccluders) {
+  // The same occluders under a sun (4 degrees across, low towards -x, so that both
+  // squares' shadows fall around x = 0.49 and overlap): a sample is
+  // a direction w towards the sun, and the ray from ground point p is p + t w with no
+  // end. (The overlap's rays once took a direction for a point, q - origin.)
+  Scene scene = loadScene(test::builtinScene("analytic_overlap"));
+  scene.camera.width = 160;
+  scene.camera.height = 120;
+  Light& sun = scene.lights[0];
+  sun.shape = LightShape::Directional;
+  sun.wsLookAt.reset();
+  sun.wsNormal = glm::normalize(glm::vec3(0.316f, -1.0f, 0.0f));  // travel: down, towards +x
+  sun.angularDiameterDeg = 4.0f;
+  auto algo = makeAlgorithm("reference", {{"samples", "16"}});
+  FrameRenderer renderer(test::tiledOptions(32, 2));
+  const FrameOutput& f = renderer.render(scene, 0, *algo.algorithm);
+  const auto overlap = overlapRegions(f, 16, 0);
+  ASSERT_EQ(overlap.size(), 1u);
+  const std::vector<glm::vec3> dirs =
+      LightSampleSet({16, SamplePattern::Jittered, 0, false}, 0).worldPositions(f.scene.lights[0].emitter());
+  struct Square {
+    double cx, cz, y;
+  };
+  const Square squares[2] = {{-0.3, 0.0, 2.5}, {0.3, 0.1, 0.6}};
+  std::size_t inRegion = 0, mismatch = 0;
+  for (std::size_t p = 0; p < f.view.samples.size(); ++p) {
+    const ViewSample& s = f.view.samples[p];
+    bool expected = false;
+    if (s.covered() && f.scene.objects[s.objectId].name == "ground") {
+      int shadowers = 0;
+      for (const Square& q : squares) {
+        bool any = false;
+        for (const glm::vec3& w : dirs) {
+          ASSERT_GT(w.y, 0.0f) << "a direction towards a sun above";
+          const double t = (q.y - s.wsPos.y) / w.y;
+          const double x = s.wsPos.x + t * w.x, z = s.wsPos.z + t * w.z;
+          any = any || (std::abs(x - q.cx) <= 0.4 && std::abs(z - q.cz) <= 0.4);
+        }
+        shadowers += any;
+      }
+      expected = shadowers == 2;
+    }
+    inRegion += expected;
+    mismatch += expected != (overlap[0][p] != 0);
+  }
+  EXPECT_GT(inRegion, 100u);
+  EXPECT_LE(mismatch, inRegion / 50) << "of " << inRegion;  // edge ties only (ray offset, float)
+  RecordProperty("overlap_pixels", static_cast<int>(inRegion));
 }
 
 TEST(StudyReport, TheCropIsTheWindowOfLargestPenumbraError) {

@@ -51,6 +51,18 @@ struct ShadowRayCounts {
 /// The offset ray origin for surface point p with unit normal n.
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n);
 
+/// The segment's end before the light sample, as a fraction of it (the rules above).
+inline constexpr float kShadowRayTFar = 1.0f - 1e-4f;
+/// tnear of a shadow ray from origin o: 1e-7 of the segment, or for a direction
+/// (t in scene units) 1e-7 of max(|o|_inf, 1/32) (the rules above).
+float shadowRayTNear(const glm::vec3& o, bool direction);
+
+/// One shadow ray of the rules above, from the offset origin o to light sample s (a
+/// point, or with `direction` a unit direction towards a sun), traced in `scene`:
+/// whether it is occluded. For callers that trace samples one by one against scenes
+/// of their own (the study's per-object occlusion); the horizon rule is the caller's.
+bool shadowRayOccluded(const EmbreeScene& scene, const glm::vec3& o, const glm::vec3& s, bool direction);
+
 /// World positions of a light's samples, in both layouts: AoS, and SoA padded to a
 /// multiple of 16 for filling ray packets with vector loads.
 struct SamplePositions {

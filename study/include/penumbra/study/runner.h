@@ -105,8 +105,9 @@ ResultsTable runPlan(const StudyPlan& plan, StudyStore& store, const StudyRunOpt
 
 /// The whole study into `outDir` (plan, run, results files, report). `outDir` is
 /// claimed first (claimStudyDirectory). study.json and machine.json are written with
-/// the results, after the cells, so that an interrupted run leaves the previous run's
-/// record beside the previous run's results (and its finished cells in the cache).
+/// the results, after the cells (a shard or stage writes neither), so that an
+/// interrupted run leaves the previous run's record beside the previous run's results
+/// (and its finished cells in the cache).
 StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir, const StudyRunOptions& options);
 
 /// Marker file of a study's output directory, written when the directory is made. A
@@ -115,11 +116,13 @@ StudySummary runStudy(const StudySpec& spec, const std::filesystem::path& outDir
 inline constexpr const char* kStudyMarker = ".penumbra-study";
 
 /// Claims `dir` for a study's output: accepts a directory that does not exist yet, an
-/// empty one, one with kStudyMarker, or a study directory of a Penumbra version
-/// without the marker (study.json and cells/); with `create`, makes it and its marker.
-/// Throws InputError (nothing written) for anything else: a file, a directory that
-/// holds other files, the working directory or one of its ancestors. A run must
-/// never overwrite files it did not write.
+/// empty one (temporaries ".tmp-*" aside: another shard may be claiming it), one with
+/// kStudyMarker, or a study directory of a Penumbra version without the marker
+/// (study.json and cells/); with `create`, makes it and its marker. Throws InputError
+/// (nothing written) for anything else: a file, a broken symbolic link, a directory
+/// that holds other files. A run must never overwrite files it did not write. (The
+/// working directory is allowed when it is a study's own: a study directory is
+/// updated in place, not swapped as OutputDirectory's are.)
 void claimStudyDirectory(const std::filesystem::path& dir, bool create);
 
 /// results.csv text of a table.
