@@ -39,15 +39,20 @@ WorldGeometry groundAndSquare() {
   return w;
 }
 
+/// 64 jittered samples of a 0.4 x 0.4 rect light at `centre`, facing down.
+std::vector<glm::vec3> rectLightSamples(const glm::vec3& centre) {
+  Light l;
+  l.shape = LightShape::Rect;
+  l.wsPosition = centre;
+  l.wsNormal = {0, -1, 0};
+  l.size = {0.4f, 0.4f};
+  return LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l.emitter());
+}
+
 TEST(ShadowRays, UmbraPenumbraAndHorizon) {
   EmbreeScene scene;
   scene.build(groundAndSquare());
-  Light l;
-  l.shape = LightShape::Rect;
-  l.wsPosition = {0, 2, 0};
-  l.wsNormal = {0, -1, 0};
-  l.size = {0.4f, 0.4f};
-  const auto samples = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l.emitter());
+  const auto samples = rectLightSamples({0, 2, 0});
   std::vector<std::uint64_t> mask(1);
   ShadowRayCounts c;
   // Directly under the square: its projection from p covers the whole light.
@@ -78,12 +83,7 @@ TEST(ShadowRays, AReceiverOnAConcaveRightAngledCreaseIsNotShadowedByTheOtherFace
   w.triObject = {0, 0, 0, 0};
   EmbreeScene scene;
   scene.build(w);
-  Light l;
-  l.shape = LightShape::Rect;
-  l.wsPosition = {0, 2, 0};
-  l.wsNormal = {0, -1, 0};
-  l.size = {0.4f, 0.4f};
-  const auto samples = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(l.emitter());
+  const auto samples = rectLightSamples({0, 2, 0});
   std::vector<std::uint64_t> mask(1);
   ShadowRayCounts c;
   for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream})
@@ -109,12 +109,9 @@ TEST(ShadowRays, AReceiverOnAConcaveRightAngledCreaseIsNotShadowedByTheOtherFace
   sheet.triObject = {0, 0};
   EmbreeScene contact;
   contact.build(sheet);
-  for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream}) {
-    Light overhead = l;
-    overhead.wsPosition = {-2, 2, 1};
-    const auto above = LightSampleSet({64, SamplePattern::Jittered, 0, false}, 0).worldPositions(overhead.emitter());
+  const auto above = rectLightSamples({-2, 2, 1});
+  for (const RayQuery q : {RayQuery::Single, RayQuery::Packet16, RayQuery::Stream})
     EXPECT_EQ(traceReceiver(contact, {-2, 0, 1}, {0, 1, 0}, above, q, mask, c), 0);
-  }
 }
 
 TEST(ShadowRays, SinglePacketAndStreamAgreeBitByBitOnAMesh) {

@@ -572,6 +572,42 @@ TEST(StudyMetrics, SampleAgreementAndCombinedVisibilityByHand) {
   EXPECT_FLOAT_EQ(c[1], 1.0f);  // no light reaches it: lit by convention
 }
 
+/// analytic_overlap's overlap region worked out from its geometry (0.8 x 0.8 squares
+/// "upper" at (-0.3, 2.5, 0) and "lower" at (0.3, 0.6, 0.1) over the ground): ground
+/// point p is in it when, for both squares, the ray from p to some sample (or along
+/// it, for directions) crosses the square. Returns the pixels in it and the pixels
+/// where `region` differs.
+std::pair<std::size_t, std::size_t> overlapAgainstGeometry(const FrameOutput& f, const std::vector<std::uint8_t>& region,
+                                                           const std::vector<glm::vec3>& samples,
+                                                           bool directions = false) {
+  struct Square {
+    double cx, cz, y;
+  };
+  const Square squares[2] = {{-0.3, 0.0, 2.5}, {0.3, 0.1, 0.6}};
+  std::size_t inRegion = 0, mismatch = 0;
+  for (std::size_t p = 0; p < f.view.samples.size(); ++p) {
+    const ViewSample& s = f.view.samples[p];
+    bool expected = false;
+    if (s.covered() && f.scene.objects[s.objectId].name == "ground") {
+      int shadowers = 0;
+      for (const Square& q : squares) {
+        bool any = false;
+        for (const glm::vec3& l : samples) {
+          const glm::dvec3 d = directions ? glm::dvec3(l) : glm::dvec3(l) - glm::dvec3(s.wsPos);
+          const double t = (q.y - s.wsPos.y) / d.y;
+          const double x = s.wsPos.x + t * d.x, z = s.wsPos.z + t * d.z;
+          any = any || (std::abs(x - q.cx) <= 0.4 && std::abs(z - q.cz) <= 0.4);
+        }
+        shadowers += any;
+      }
+      expected = shadowers == 2;
+    }
+    inRegion += expected;
+    mismatch += expected != (region[p] != 0);
+  }
+  return {inRegion, mismatch};
+}
+
 TEST(StudyMetrics, TheOverlapRegionMatchesTheGeometryOfTwoOccluders) {
   // analytic_overlap: a 1 x 1 light at y = 4 facing down, 0.8 x 0.8 occluders
   // "upper" at (-0.3, 2.5, 0) and "lower" at (0.3, 0.6, 0.1), ground at y = 0. Object
@@ -586,31 +622,9 @@ TEST(StudyMetrics, TheOverlapRegionMatchesTheGeometryOfTwoOccluders) {
   const auto overlap = overlapRegions(f, 16, 0);
   ASSERT_EQ(overlap.size(), 1u);
   const Light& light = f.scene.lights[0];
-  const std::vector<glm::vec3> samples = LightSampleSet({16, SamplePattern::Jittered, 0, false}, 0).worldPositions(light.emitter());
-  struct Square {
-    double cx, cz, y;
-  };
-  const Square squares[2] = {{-0.3, 0.0, 2.5}, {0.3, 0.1, 0.6}};
-  std::size_t inRegion = 0, mismatch = 0;
-  for (std::size_t p = 0; p < f.view.samples.size(); ++p) {
-    const ViewSample& s = f.view.samples[p];
-    bool expected = false;
-    if (s.covered() && f.scene.objects[s.objectId].name == "ground") {
-      int shadowers = 0;
-      for (const Square& q : squares) {
-        bool any = false;
-        for (const glm::vec3& l : samples) {
-          const double t = (q.y - s.wsPos.y) / (l.y - s.wsPos.y);
-          const double x = s.wsPos.x + t * (l.x - s.wsPos.x), z = s.wsPos.z + t * (l.z - s.wsPos.z);
-          any = any || (std::abs(x - q.cx) <= 0.4 && std::abs(z - q.cz) <= 0.4);
-        }
-        shadowers += any;
-      }
-      expected = shadowers == 2;
-    }
-    inRegion += expected;
-    mismatch += expected != (overlap[0][p] != 0);
-  }
+  const std::vector<glm::vec3> samples =
+      LightSampleSet({16, SamplePattern::Jittered, 0, false}, 0).worldPositions(light.emitter());
+  const auto [inRegion, mismatch] = overlapAgainstGeometry(f, overlap[0], samples);
   EXPECT_GT(inRegion, 150u);  // 259 at 160 x 120
   EXPECT_LE(mismatch, inRegion / 50) << "of " << inRegion;  // edge ties only (ray offset, float)
   RecordProperty("overlap_pixels", static_cast<int>(inRegion));
@@ -637,31 +651,8 @@ TEST(StudyMetrics, TheOverlapRegionUnderASunMatchesTheGeometryOfTwoOccluders) {
   ASSERT_EQ(overlap.size(), 1u);
   const std::vector<glm::vec3> dirs =
       LightSampleSet({16, SamplePattern::Jittered, 0, false}, 0).worldPositions(f.scene.lights[0].emitter());
-  struct Square {
-    double cx, cz, y;
-  };
-  const Square squares[2] = {{-0.3, 0.0, 2.5}, {0.3, 0.1, 0.6}};
-  std::size_t inRegion = 0, mismatch = 0;
-  for (std::size_t p = 0; p < f.view.samples.size(); ++p) {
-    const ViewSample& s = f.view.samples[p];
-    bool expected = false;
-    if (s.covered() && f.scene.objects[s.objectId].name == "ground") {
-      int shadowers = 0;
-      for (const Square& q : squares) {
-        bool any = false;
-        for (const glm::vec3& w : dirs) {
-          ASSERT_GT(w.y, 0.0f) << "a direction towards a sun above";
-          const double t = (q.y - s.wsPos.y) / w.y;
-          const double x = s.wsPos.x + t * w.x, z = s.wsPos.z + t * w.z;
-          any = any || (std::abs(x - q.cx) <= 0.4 && std::abs(z - q.cz) <= 0.4);
-        }
-        shadowers += any;
-      }
-      expected = shadowers == 2;
-    }
-    inRegion += expected;
-    mismatch += expected != (overlap[0][p] != 0);
-  }
+  for (const glm::vec3& w : dirs) ASSERT_GT(w.y, 0.0f) << "a direction towards a sun above";
+  const auto [inRegion, mismatch] = overlapAgainstGeometry(f, overlap[0], dirs, /*directions=*/true);
   EXPECT_GT(inRegion, 100u);
   EXPECT_LE(mismatch, inRegion / 50) << "of " << inRegion;  // edge ties only (ray offset, float)
   RecordProperty("overlap_pixels", static_cast<int>(inRegion));
