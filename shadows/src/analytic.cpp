@@ -57,10 +57,14 @@ namespace {
 
 class Analytic final : public MaplessShadowAlgorithm {
  public:
-  static AxisRect lightRect(const Light& l) {
+  static bool supported(const Light& l) {
     const Basis b = l.basis();
     const bool axisAligned = (std::abs(std::abs(b.right.x) - 1.0) < 1e-9 || std::abs(std::abs(b.right.z) - 1.0) < 1e-9);
-    if (l.shape != LightShape::Rect || std::abs(l.wsNormal.y + 1.0f) > 1e-6f || !axisAligned)
+    return l.shape == LightShape::Rect && std::abs(l.wsNormal.y + 1.0f) <= 1e-6f && axisAligned;
+  }
+  static AxisRect lightRect(const Light& l) {
+    const Basis b = l.basis();
+    if (!supported(l))
       inputError("analytic: light '", l.name,
                  "' must be a rect light facing straight down (-y) with axis-aligned edges");
     const glm::dvec3 c(l.wsPosition);
@@ -69,7 +73,13 @@ class Analytic final : public MaplessShadowAlgorithm {
   }
 
   void beginFrame(const FrameContext& f) override {
-    for (const Light& l : f.scene.lights) (void)lightRect(l);
+    // Named by the scene file and the light's place in it, as every scene error is.
+    for (std::size_t i = 0; i < f.scene.lights.size(); ++i)
+      if (!supported(f.scene.lights[i]))
+        fileError(f.scene.path.empty() ? f.scene.name : f.scene.path.string(), "/lights/" + std::to_string(i),
+                  "the analytic truth needs a rect light facing straight down (-y) with axis-aligned edges; '",
+                  f.scene.lights[i].name, "' is a ", f.scene.lights[i].typeName(),
+                  f.scene.lights[i].shape == LightShape::Rect ? " light facing elsewhere or turned" : " light");
     const WorldGeometry& w = f.world;
     const std::size_t nObj = f.scene.objects.size();
     rects_.assign(nObj, AxisRect{});

@@ -132,7 +132,13 @@ TEST(Analytic, RejectsScenesItDoesNotApplyTo) {
   // A tilted light.
   Scene tilted = loadScene(test::builtinScene("analytic"));
   tilted.lights[0].wsNormal = glm::normalize(glm::vec3(0.3f, -1.0f, 0.0f));
-  EXPECT_NE(errorOf(tilted).find("must be a rect light facing straight down"), std::string::npos) << errorOf(tilted);
+  // Named by the scene file and the light's place, as scene errors are.
+  const std::string place = test::builtinScene("analytic").string() + ": /lights/0: ";
+  EXPECT_NE(errorOf(tilted).find(place + "the analytic truth needs a rect light facing straight down"), std::string::npos)
+      << errorOf(tilted);
+  Scene disk = loadScene(test::builtinScene("analytic"));
+  disk.lights[0].shape = LightShape::Disk;
+  EXPECT_NE(errorOf(disk).find("'square' is a disk light"), std::string::npos) << errorOf(disk);
 }
 
 }  // namespace
