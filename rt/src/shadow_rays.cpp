@@ -26,11 +26,6 @@ constexpr float kTFar = kShadowRayTFar;
 // isolated black pixels in the reference, where afsm (which clips triangles to
 // z < o.z (1 - 1e-7), the same rule) and an exact open-segment test see none.
 constexpr float kTNear = 1e-7f;
-// For directions t is in scene units: kTNear of o's largest coordinate, the scale of
-// its offset (at least 1/32, as offsetRayOrigin's).
-float rayTNear(const glm::vec3& o, bool direction) {
-  return direction ? kTNear * std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z), 1.0f / 32.0f}) : kTNear;
-}
 
 // Baseline x86-64 has no popcnt instruction; std::popcount would call libgcc.
 inline int popcount16(std::uint32_t v) {
@@ -40,22 +35,26 @@ inline int popcount16(std::uint32_t v) {
   return static_cast<int>((v + (v >> 8)) & 0x1fu);
 }
 
-/// The segment o -> sample as a ray with d = sample - o, t in [rayTNear, kTFar] (see
+/// The segment o -> sample as a ray with d = sample - o, t in [shadowRayTNear, kTFar] (see
 /// the header: a surface the light sample sits on does not occlude it).
 RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
-  return detail::makeEmbreeRay(o, sample - o, rayTNear(o, false), kTFar);
+  return detail::makeEmbreeRay(o, sample - o, shadowRayTNear(o, false), kTFar);
 }
 /// A ray from o along the direction of a directional light's sample, without end.
 RTCRay directionRay(const glm::vec3& o, const glm::vec3& dir) {
-  return detail::makeEmbreeRay(o, dir, rayTNear(o, true), std::numeric_limits<float>::infinity());
+  return detail::makeEmbreeRay(o, dir, shadowRayTNear(o, true), std::numeric_limits<float>::infinity());
 }
 }  // namespace
 
-float shadowRayTNear(const glm::vec3& o, bool direction) { return rayTNear(o, direction); }
+// For directions t is in scene units: kTNear of o's largest coordinate, the scale of
+// its offset (at least 1/32, as offsetRayOrigin's).
+float shadowRayTNear(const glm::vec3& o, bool direction) {
+  return direction ? kTNear * std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z), 1.0f / 32.0f}) : kTNear;
+}
 
 bool shadowRayOccluded(const EmbreeScene& scene, const glm::vec3& o, const glm::vec3& s, bool direction) {
-  return direction ? scene.occluded(o, s, rayTNear(o, true), std::numeric_limits<float>::infinity())
-                   : scene.occluded(o, s - o, rayTNear(o, false), kTFar);
+  return direction ? scene.occluded(o, s, shadowRayTNear(o, true), std::numeric_limits<float>::infinity())
+                   : scene.occluded(o, s - o, shadowRayTNear(o, false), kTFar);
 }
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
@@ -144,7 +143,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
         r.org_x[k] = o.x;
         r.org_y[k] = o.y;
         r.org_z[k] = o.z;
-        r.tnear[k] = rayTNear(o, dirs);
+        r.tnear[k] = shadowRayTNear(o, dirs);
         r.time[k] = 0.0f;
         r.mask[k] = 0xffffffffu;
         r.id[k] = static_cast<unsigned>(k);

@@ -35,14 +35,15 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // was the largest part of afsm's peak memory after the masks. makeReceiver is a pure function of the
   // pixel, so both passes see the same positions.
   const std::size_t n = pixels.size();
-  std::vector<float> ownA, ownB;
-  auto place = [&](std::vector<float>& own) {
-    std::span<float> v = carveArray<float>(scratch, n);
+  // n floats carved from `space`, or in `own` when they do not fit.
+  auto place = [n](std::span<std::byte>& space, std::vector<float>& own) {
+    std::span<float> v = carveArray<float>(space, n);
     if (v.size() == n) return v;
     own.resize(n);
     return std::span<float>(own);
   };
-  const std::span<float> as = place(ownA), bs = place(ownB);
+  std::vector<float> ownA, ownB;
+  const std::span<float> as = place(scratch, ownA), bs = place(scratch, ownB);
   parallelFor(0, pixels.size(), 256, [&](std::size_t i) {
     const Receiver r = makeReceiver(view, frame, pixels[i]);
     as[i] = r.a;
@@ -58,11 +59,7 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
     // gone before they are made).
     std::span<std::byte> rest = scratch;
     std::vector<float> ownV;
-    std::span<float> v = carveArray<float>(rest, n);
-    if (v.size() != n) {
-      ownV.resize(n);
-      v = ownV;
-    }
+    const std::span<float> v = place(rest, ownV);
     auto quantiles = [&](std::span<const float> src, double q, float& lo, float& hi) {
       std::copy(src.begin(), src.end(), v.begin());
       const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));

@@ -75,15 +75,11 @@ TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
     for (std::size_t cap : {row * 100, row * 5, row * 2, std::size_t(1)})
       for (int threads : {1, 2, 3}) {
         ThreadPool pool(threads);
+        auto emit = [&](std::size_t c, auto&& sink) {
+          for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
+        };
         OrderedBins<std::uint32_t> bins;
-        pool.execute([&] {
-          bins.build(
-              numBins, chunks.size(),
-              [&](std::size_t c, auto&& sink) {
-                for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
-              },
-              cap);
-        });
+        pool.execute([&] { bins.build(numBins, chunks.size(), emit, cap); });
         ASSERT_EQ(bins.size(), next);
         EXPECT_EQ(bins.largestBin(), largest);
         for (std::size_t b = 0; b < numBins; ++b) {
@@ -107,14 +103,7 @@ TEST(Parallel, OrderedBinsKeepSubmissionOrderForAnyGroupingAndThreadCount) {
             std::vector<std::uint32_t> storage(cells + 2 * kPad, kGuard);
             const std::span<std::uint32_t> given(storage.data() + kPad + offset, size);
             OrderedBins<std::uint32_t> outside;
-            pool.execute([&] {
-              outside.build(
-                  numBins, chunks.size(),
-                  [&](std::size_t c, auto&& sink) {
-                    for (const auto& [bin, entry] : chunks[c]) sink(bin, entry);
-                  },
-                  cap, given);
-            });
+            pool.execute([&] { outside.build(numBins, chunks.size(), emit, cap, given); });
             const std::size_t own = outside.size() * sizeof(std::uint32_t) + (numBins + 1) * sizeof(std::uint32_t);
             const bool inside = size == cells;
             EXPECT_EQ(outside.bytes(), own + (inside ? 0 : cells * sizeof(std::uint32_t)))
