@@ -106,6 +106,7 @@ struct SetupTri {
   std::uint32_t topLeft;  // bit k set: edge k (vertex k -> k+1) is a top or left edge
 };
 
+
 std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
 struct ChunkOut {
@@ -135,12 +136,12 @@ struct FragmentCounts {
 /// The depth test of one fragment. Two layers: the nearest (d1, prim) and the
 /// second-nearest d2; a fragment that loses to d1 may still become d2.
 /// Returns whether the fragment became the nearest (a nearest-layer write).
-template <bool kTwoLayers>
-inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t& p1, float* d2) {
+template <bool kTwoLayers, bool kPrim>
+inline bool depthTest(float d, std::uint32_t prim, float& d1, std::uint32_t* p1, float* d2) {
   if (d > d1) {
     if constexpr (kTwoLayers) *d2 = d1;
     d1 = d;
-    p1 = prim;
+    if constexpr (kPrim) *p1 = prim;
     return true;
   } else if constexpr (kTwoLayers) {
     if (d > *d2) *d2 = d;
@@ -162,7 +163,9 @@ struct PlaneSse2 {
 /// for the lanes set in `live`: d as the scalar loop computes it, clamped with
 /// max(dmin, d) then min(dmax, .); where d beats the stored depth, d and the
 /// primitive are stored, and elsewhere what was loaded is stored back. Returns
-/// the winning lanes (-1) as an integer mask.
+/// the winning lanes (-1) as an integer mask. Without kPrim, pp is unused (a
+/// depth-only pass keeps no primitive ids).
+template <bool kPrim>
 inline __m128i depthGroupSse2(const PlaneSse2& p, __m128 vRow, __m128i xi, __m128 live, float* dp,
                               std::uint32_t* pp) {
   __m128 d = _mm_add_ps(vRow, _mm_mul_ps(p.slope, _mm_sub_ps(_mm_add_ps(_mm_cvtepi32_ps(xi), p.half), p.x0)));
@@ -171,8 +174,10 @@ inline __m128i depthGroupSse2(const PlaneSse2& p, __m128 vRow, __m128i xi, __m12
   const __m128 win = _mm_and_ps(_mm_cmpgt_ps(d, old), live);
   _mm_storeu_ps(dp, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, old)));
   const __m128i m = _mm_castps_si128(win);
-  const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pp));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(pp), _mm_or_si128(_mm_and_si128(m, p.prim), _mm_andnot_si128(m, oldP)));
+  if constexpr (kPrim) {
+    const __m128i oldP = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pp));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(pp), _mm_or_si128(_mm_and_si128(m, p.prim), _mm_andnot_si128(m, oldP)));
+  }
   return m;
 }
 
@@ -194,7 +199,8 @@ inline std::uint64_t laneSum(__m128i counts) {
 /// their loads and stores reach up to 7 elements past the span (the rest of the
 /// row, the next row, or the tile buffers' padding, kTilePad) and store back what
 /// they loaded. (A scalar tail cost more than the vector body on the dragon's
-/// short spans.)
+/// short spans.) Without kPrim, prow is unused.
+template <bool kPrim>
 PENUMBRA_TARGET_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
                                           std::uint32_t* prow) {
   const __m256 vRow = _mm256_set1_ps(rowD), vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0);
@@ -209,14 +215,16 @@ PENUMBRA_TARGET_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, 
     __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(fx, vHalf), vX0)));
     d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
     float* dp = drow + (x - base);
-    std::uint32_t* pp = prow + (x - base);
+    std::uint32_t* pp = kPrim ? prow + (x - base) : nullptr;
     const __m256 old = _mm256_loadu_ps(dp);
     const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ),
                                      _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)));
     wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
     _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
-    const __m256 oldP = _mm256_loadu_ps(reinterpret_cast<const float*>(pp));
-    _mm256_storeu_ps(reinterpret_cast<float*>(pp), _mm256_blendv_ps(oldP, vPrim, win));
+    if constexpr (kPrim) {
+      const __m256 oldP = _mm256_loadu_ps(reinterpret_cast<const float*>(pp));
+      _mm256_storeu_ps(reinterpret_cast<float*>(pp), _mm256_blendv_ps(oldP, vPrim, win));
+    }
   }
   alignas(32) std::uint32_t laneWins[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(laneWins), wins);
@@ -231,8 +239,9 @@ PENUMBRA_TARGET_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, 
 /// every loop computes each pixel's d as the scalar one does, clamping with
 /// max(dmin, d) then min(dmax, .) operand for operand as std::max(d, dmin) and
 /// std::min(., dmax) do (signed zeros and NaN included), so every path gives the
-/// same bits.
-template <bool kTwoLayers>
+/// same bits. Without kPrim (a depth-only pass) prow is null and no primitive id is
+/// written; depth and the counts are those of the same pass with ids.
+template <bool kTwoLayers, bool kPrim>
 inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow, std::uint32_t* prow,
                       float* d2row, SimdPath simd, FragmentCounts& fc) {
   int x = lo;
@@ -240,7 +249,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
 #if defined(__x86_64__)
   if constexpr (!kTwoLayers) {
     if (simd == SimdPath::Avx2 && hi - lo >= 7) {
-      fc.written += depthSpanAvx2(t, rowD, lo, hi, base, drow, prow);
+      fc.written += depthSpanAvx2<kPrim>(t, rowD, lo, hi, base, drow, prow);
       return;
     }
   }
@@ -255,8 +264,8 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
       // The last group's lanes past hi are masked out, as in depthSpanAvx2.
       for (; x <= hi; x += 4) {
         const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
-        wins = _mm_sub_epi32(wins, depthGroupSse2(plane, vRow, xi, _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)),
-                                                  drow + (x - base), prow + (x - base)));
+        wins = _mm_sub_epi32(wins, depthGroupSse2<kPrim>(plane, vRow, xi, _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)),
+                                                         drow + (x - base), kPrim ? prow + (x - base) : nullptr));
       }
       fc.written += laneSum(wins);
       return;
@@ -266,7 +275,8 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
   for (; x <= hi; ++x) {
     float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
     d = std::min(std::max(d, t.dmin), t.dmax);
-    fc.written += depthTest<kTwoLayers>(d, t.prim, drow[x - base], prow[x - base], kTwoLayers ? d2row + (x - base) : nullptr);
+    fc.written += depthTest<kTwoLayers, kPrim>(d, t.prim, drow[x - base], kPrim ? prow + (x - base) : nullptr,
+                                               kTwoLayers ? d2row + (x - base) : nullptr);
   }
 }
 
@@ -296,7 +306,8 @@ inline bool narrowFitsInt32(const std::int64_t (&row)[3], const std::int64_t (&s
 /// for operand, signed zeros and NaN included, so the bits equal the scalar loop's.
 /// Lanes past xe are masked out; their loads and stores may reach up to three
 /// elements past the row (the next row, or the tile buffers' padding, see
-/// kTilePad) and store back what they loaded.
+/// kTilePad) and store back what they loaded. Without kPrim, prim is unused.
+template <bool kPrim>
 inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0, int y0, int stride,
                        const std::int64_t (&row)[3], const std::int64_t (&stepX)[3], const std::int64_t (&stepY)[3],
                        float* depth, std::uint32_t* prim, FragmentCounts& fc) {
@@ -324,8 +335,8 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
       const __m128i cover = _mm_and_si128(_mm_cmpgt_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), allSet),
                                           _mm_cmpgt_epi32(vEnd, xi));
       tested = _mm_sub_epi32(tested, cover);
-      written = _mm_sub_epi32(written, depthGroupSse2(plane, vRow, xi, _mm_castsi128_ps(cover),
-                                                      depth + off + (x - x0), prim + off + (x - x0)));
+      written = _mm_sub_epi32(written, depthGroupSse2<kPrim>(plane, vRow, xi, _mm_castsi128_ps(cover),
+                                                             depth + off + (x - x0), kPrim ? prim + off + (x - x0) : nullptr));
       e0 = _mm_add_epi32(e0, groupStep[0]);
       e1 = _mm_add_epi32(e1, groupStep[1]);
       e2 = _mm_add_epi32(e2, groupStep[2]);
@@ -340,8 +351,9 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 /// Rasterizes one set-up triangle into the tile-local buffers. For every row the
 /// covered pixels form one span; its ends come exactly from the integer edge
 /// functions E_k(x) = row_k + S_k (x - xs) >= 0, S_k = A_k * 256, so the span
-/// method covers precisely the pixels a per-pixel edge test would.
-template <bool kTwoLayers>
+/// method covers precisely the pixels a per-pixel edge test would. Without kPrim
+/// (a depth-only pass) `prim` is null.
+template <bool kTwoLayers, bool kPrim>
 inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
                             float* depth, std::uint32_t* prim, float* depth2, SimdPath simd, FragmentCounts& fc) {
   const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
@@ -368,7 +380,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
 #if defined(__SSE2__)
     if constexpr (!kTwoLayers) {
       if (simd != SimdPath::Scalar && narrowFitsInt32(row, stepX, stepY, ye - ys)) {
-        narrowSse2(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
+        narrowSse2<kPrim>(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
         return;
       }
     }
@@ -380,15 +392,15 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
       // moved before the buffer's start is undefined behaviour even if never read.)
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
       float* drow = depth + off;
-      std::uint32_t* prow = prim + off;
+      std::uint32_t* prow = kPrim ? prim + off : nullptr;
       float* d2row = kTwoLayers ? depth2 + off : nullptr;
       for (int x = xs; x <= xe; ++x) {
         if ((e0 | e1 | e2) >= 0) {
           float d = rowD + t.dzdx * ((static_cast<float>(x) + 0.5f) - t.x0);
           d = std::min(std::max(d, t.dmin), t.dmax);
           ++fc.tested;
-          fc.written +=
-              depthTest<kTwoLayers>(d, t.prim, drow[x - x0], prow[x - x0], kTwoLayers ? d2row + (x - x0) : nullptr);
+          fc.written += depthTest<kTwoLayers, kPrim>(d, t.prim, drow[x - x0], kPrim ? prow + (x - x0) : nullptr,
+                                                     kTwoLayers ? d2row + (x - x0) : nullptr);
         }
         e0 += stepX[0];
         e1 += stepX[1];
@@ -416,8 +428,8 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     if (lo <= hi) {
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
-      depthSpan<kTwoLayers>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off, prim + off,
-                            kTwoLayers ? depth2 + off : nullptr, simd, fc);
+      depthSpan<kTwoLayers, kPrim>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off,
+                                   kPrim ? prim + off : nullptr, kTwoLayers ? depth2 + off : nullptr, simd, fc);
     }
     row[0] += stepY[0];
     row[1] += stepY[1];
@@ -704,7 +716,12 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   st.overlapFactor = numSetup ? static_cast<double>(st.binEntries) / static_cast<double>(numSetup) : 0.0;
   st.binBytes = im.bins.bytes();
   const std::size_t tilePixels = static_cast<std::size_t>(TW) * TH;
-  st.tileBufferBytes = tilePixels * (sizeof(float) + sizeof(std::uint32_t) + (cfg.secondDepth ? sizeof(float) : 0));
+  // A resolver that reads no primitive ids (a shadow map's depth) gets a pass that
+  // keeps none: half the tile buffer, and half the loads and stores of every
+  // fragment's depth test.
+  const bool keepPrim = resolver.needsPrimitiveIds();
+  st.tileBufferBytes = tilePixels * (sizeof(float) + (keepPrim ? sizeof(std::uint32_t) : 0) +
+                                     (cfg.secondDepth ? sizeof(float) : 0));
   st.msBinning = watch.ms();
 
   // ---- 4. Per-tile rasterization and resolve ----------------------------------------
@@ -726,10 +743,8 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     const std::size_t tile = static_cast<std::size_t>(aty0 + static_cast<int>(areaTile / areaTilesX)) * tilesX +
                              static_cast<std::size_t>(atx0 + static_cast<int>(areaTile % areaTilesX));
     Scratch& s = im.scratch.local();
-    if (s.depth.size() < tilePixels + kTilePad) {
-      s.depth.resize(tilePixels + kTilePad);
-      s.prim.resize(tilePixels + kTilePad);
-    }
+    if (s.depth.size() < tilePixels + kTilePad) s.depth.resize(tilePixels + kTilePad);
+    if (keepPrim && s.prim.size() < tilePixels + kTilePad) s.prim.resize(tilePixels + kTilePad);
     if (twoLayers && s.depth2.size() < tilePixels) s.depth2.resize(tilePixels);
     s.ranTiles = true;
     FragmentCounts& fc = im.tileCounts[areaTile];
@@ -739,9 +754,9 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     const int x1 = std::min(x0 + TW, view.width), y1 = std::min(y0 + TH, view.height);
     const int w = x1 - x0, h = y1 - y0;
     float* depth = s.depth.data();
-    std::uint32_t* prim = s.prim.data();
+    std::uint32_t* prim = keepPrim ? s.prim.data() : nullptr;
     std::fill_n(depth, static_cast<std::size_t>(w) * h, 0.0f);
-    std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
+    if (keepPrim) std::fill_n(prim, static_cast<std::size_t>(w) * h, kNoPrim);
     float* depth2 = nullptr;
     if (twoLayers) {
       depth2 = s.depth2.data();
@@ -751,7 +766,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
     // (several MB for a dense mesh), and the first load of each missed the cache:
     // fetch a few entries ahead.
     const std::span<const SetupTri* const> bin = im.bins.bin(tile);
-    const auto drawBin = [&]<bool kTwo>() {
+    const auto drawBin = [&]<bool kTwo, bool kPrim>() {
       constexpr std::size_t kAhead = 8;
       for (std::size_t i = 0; i < bin.size(); ++i) {
         if (i + kAhead < bin.size()) {
@@ -759,13 +774,17 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
           __builtin_prefetch(ahead);
           __builtin_prefetch(ahead + sizeof(SetupTri) - 1);
         }
-        rasterizeInTile<kTwo>(*bin[i], conservative, x0, y0, x1, y1, w, depth, prim, depth2, simd, fc);
+        rasterizeInTile<kTwo, kPrim>(*bin[i], conservative, x0, y0, x1, y1, w, depth, prim, depth2, simd, fc);
       }
     };
-    if (twoLayers)
-      drawBin.template operator()<true>();
+    if (twoLayers && keepPrim)
+      drawBin.template operator()<true, true>();
+    else if (twoLayers)
+      drawBin.template operator()<true, false>();
+    else if (keepPrim)
+      drawBin.template operator()<false, true>();
     else
-      drawBin.template operator()<false>();
+      drawBin.template operator()<false, false>();
     const double msRaster = tileWatch.ms();
     if (!cfg.scissor) {
       resolver.resolveTile(TileView{x0, y0, w, h, w, depth, prim, depth2});
@@ -773,7 +792,7 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
       const int cx0 = std::max(x0, area.x0), cy0 = std::max(y0, area.y0);
       const int cx1 = std::min(x1, area.x1), cy1 = std::min(y1, area.y1);
       const std::size_t off = static_cast<std::size_t>(cy0 - y0) * w + static_cast<std::size_t>(cx0 - x0);
-      resolver.resolveTile(TileView{cx0, cy0, cx1 - cx0, cy1 - cy0, w, depth + off, prim + off,
+      resolver.resolveTile(TileView{cx0, cy0, cx1 - cx0, cy1 - cy0, w, depth + off, prim ? prim + off : nullptr,
                                     depth2 ? depth2 + off : nullptr});
     }
     const double msTotal = tileWatch.ms();

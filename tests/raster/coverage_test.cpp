@@ -109,6 +109,33 @@ TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
   }
 }
 
+TEST(Coverage, LargeTrianglesMatchPixelCentreReference) {
+  // Triangles reaching far outside the image, so that each row's span ends are
+  // quotients of edge values much larger than the tile's, and long thin slivers
+  // whose edges cross each tile at a shallow angle. Float coordinates keep the snapped vertices exact
+  // (multiples of 1/256 up to 2^12 have 20 significant bits).
+  std::mt19937 rng(99);
+  const int W = 61, H = 47;
+  std::uniform_real_distribution<double> far(-3000.0, 3000.0), near(-4.0, 65.0);
+  for (int i = 0; i < 200; ++i) {
+    P2 v[3];
+    for (int k = 0; k < 3; ++k) {
+      // Every third triangle: two vertices far away on nearly the same line through
+      // the image and one inside, a sliver a few pixels wide.
+      if (i % 3 == 2 && k < 2) {
+        const double t = k == 0 ? -2500.0 : 2500.0;
+        v[k] = {30.0 + t, 23.0 + t * (0.01 * (i % 7) - 0.03)};
+      } else {
+        v[k] = i % 3 == 1 && k == 2 ? P2{near(rng), near(rng)} : P2{far(rng), far(rng)};
+      }
+      // Half the triangles on the half-pixel lattice: edges through pixel centres,
+      // where a span's end is an exact quotient and the fill rule decides.
+      if (i % 2) v[k] = {std::round(2.0 * v[k].x) * 0.5, std::round(2.0 * v[k].y) * 0.5};
+    }
+    expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 16 : 64, "large");
+  }
+}
+
 TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {
   // Triangles up to 8.5 pixels across, most of them under 8 and so taking the
   // rasterizer's per-pixel (narrow) loop, four pixels at a time on SSE2, on every

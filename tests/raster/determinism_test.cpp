@@ -136,6 +136,46 @@ TEST(Determinism, EverySimdPathGivesTheSameDepthPrimitivesAndCounters) {
           bunny.world.wsPositions, bunny.world.triangles, RasterConfig{tile, CullMode::None, false});
 }
 
+TEST(Determinism, ADepthOnlyPassGivesTheDepthsAndCountsOfAPassThatKeepsPrimitiveIds) {
+  // A light map without triangle ids is drawn by a pass that keeps no primitive ids
+  // (TileResolver::needsPrimitiveIds): its own instantiation of every depth loop.
+  // Its depths, second depths and fragment counts must be those of the same pass
+  // with ids, on every SIMD path, one and two layers, narrow and wide triangles,
+  // and its tile buffer 4 bytes a pixel smaller.
+  PENUMBRA_REQUIRE_MESHES();
+  const BunnyViews bunny = bunnyViews(512);
+  for (const char* path : test::supportedSimdPaths())
+    for (const RasterView* view : std::array<const RasterView*, 2>{&bunny.light, &bunny.camera})
+      for (int tile : {4, 128})
+        for (bool twoLayers : {false, true}) {
+          const std::string what = std::string(view == &bunny.light ? "light" : "camera") + " view, tile " +
+                                   std::to_string(tile) + (twoLayers ? ", two layers" : "") + ", " + path;
+          RasterConfig cfg{tile, CullMode::None, false};
+          cfg.secondDepth = twoLayers;
+          auto draw = [&](bool ids) {
+            return test::withSimd(path, [&] {
+              TileRasterizer r;
+              LightDepthMap map;
+              renderLightMap(r, *view, bunny.world.wsPositions, bunny.world.triangles, cfg, map, LightMapPayloads{ids});
+              return std::pair{std::move(map), r.stats()};
+            });
+          };
+          const auto [withIds, sIds] = draw(true);
+          const auto [depthOnly, sDepth] = draw(false);
+          ASSERT_EQ(withIds.triId.size(), withIds.lsDepth.size());
+          EXPECT_TRUE(depthOnly.triId.empty());
+          EXPECT_EQ(hashVec(depthOnly.lsDepth), hashVec(withIds.lsDepth)) << what;
+          EXPECT_EQ(hashVec(depthOnly.lsDepth2), hashVec(withIds.lsDepth2)) << what;
+          EXPECT_EQ(depthOnly.lsDepth2.size(), twoLayers ? depthOnly.lsDepth.size() : 0u) << what;
+          EXPECT_EQ(sDepth.fragmentsTested, sIds.fragmentsTested) << what;
+          EXPECT_EQ(sDepth.fragmentsWritten, sIds.fragmentsWritten) << what;
+          EXPECT_GT(sIds.fragmentsTested, sIds.fragmentsWritten) << what << ": the pass must overdraw";
+          const std::uint64_t tilePixels = static_cast<std::uint64_t>(tile) * tile;
+          EXPECT_EQ(sIds.tileBufferBytes, tilePixels * (twoLayers ? 12u : 8u)) << what;
+          EXPECT_EQ(sDepth.tileBufferBytes, tilePixels * (twoLayers ? 8u : 4u)) << what;
+        }
+}
+
 TEST(Determinism, RepeatedFramesReuseBuffersAndGiveTheSameResult) {
   PENUMBRA_REQUIRE_MESHES();
   const Scene scene = loadScene(test::builtinScene("dynamic"));

@@ -2,6 +2,8 @@
 // hand: one triangle per tile, a full-screen quad, two overlapping quads (overdraw).
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 #include "penumbra/raster/rasterizer.h"
@@ -74,6 +76,41 @@ TEST(RasterStats, OneTrianglePerTile) {
     EXPECT_EQ(s.tileBufferBytes, 8u * 8u * 8u);  // float depth + uint32 prim per pixel
     EXPECT_EQ(s.tileWidth, 8);
     EXPECT_EQ(s.tileHeight, 8);
+  }
+}
+
+TEST(RasterStats, ADepthOnlyResolverGetsNoPrimitiveIdsAndHalfTheTileBuffer) {
+  // A resolver that reads no ids is handed tiles without them (TileView::prim null)
+  // and the pass's tile buffer is the depth alone, 4 bytes a pixel; the counts are
+  // those of OneTrianglePerTile.
+  struct DepthOnly final : TileResolver {
+    std::atomic<int> tiles = 0, withIds = 0;
+    std::atomic<std::uint64_t> covered = 0;
+    void resolveTile(const TileView& t) override {
+      ++tiles;
+      if (t.prim) ++withIds;
+      for (int y = 0; y < t.height; ++y)
+        for (int x = 0; x < t.width; ++x) covered += t.depth[static_cast<std::size_t>(y) * t.stride + x] > 0.0f;
+    }
+    [[nodiscard]] bool needsPrimitiveIds() const override { return false; }
+  };
+  const RasterView view = pixelAlignedOrthoView(32, 32);
+  std::vector<glm::vec3> pos;
+  std::vector<glm::uvec3> tris;
+  oneTrianglePerTile(view, pos, tris);
+  for (int threads : {1, 2}) {
+    ThreadPool pool(threads);
+    pool.execute([&] {
+      TileRasterizer r;
+      DepthOnly res;
+      r.draw(view, pos, tris, tile(8, 8), res);
+      EXPECT_EQ(res.tiles.load(), 16);
+      EXPECT_EQ(res.withIds.load(), 0);
+      EXPECT_EQ(res.covered.load(), 16u * 21u);
+      EXPECT_EQ(r.stats().fragmentsTested, 16u * 21u);
+      EXPECT_EQ(r.stats().fragmentsWritten, 16u * 21u);
+      EXPECT_EQ(r.stats().tileBufferBytes, 8u * 8u * 4u);  // float depth only
+    });
   }
 }
 

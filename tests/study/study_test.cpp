@@ -517,7 +517,7 @@ TEST(StudyRun, RasterStatsColumnsWithNonSquareTiles) {
     EXPECT_EQ(row["light.tile_w"], wide ? 32 : 8);
     EXPECT_EQ(row["light.tile_h"], 8);
     EXPECT_EQ(row["view.tile_w"], wide ? 32 : 8);
-    EXPECT_EQ(row["light.tile_buffer_bytes"], (wide ? 32 : 8) * 8 * 8);
+    EXPECT_EQ(row["light.tile_buffer_bytes"], (wide ? 32 : 8) * 8 * 4);  // a shadow map keeps depth alone: 4 B a pixel
     EXPECT_EQ(row["light.passes"], 1);
     // Tile shape and threads change neither the shadow nor the fragments.
     EXPECT_EQ(row["visibility_hash"], first["visibility_hash"]);

@@ -24,6 +24,7 @@
 //    algorithm's own geometry from the camera (shadows/algorithm.h, LightPass).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -58,6 +59,7 @@ class LightSecondDepthResolver final : public TileResolver {
  public:
   explicit LightSecondDepthResolver(LightDepthMap& out) : out_(out) {}
   void resolveTile(const TileView& tile) override;
+  [[nodiscard]] bool needsPrimitiveIds() const override { return false; }
 
  private:
   LightDepthMap& out_;
@@ -68,6 +70,7 @@ class LightDepthResolver final : public TileResolver {
  public:
   explicit LightDepthResolver(LightDepthMap& out) : out_(out) {}
   void resolveTile(const TileView& tile) override;
+  [[nodiscard]] bool needsPrimitiveIds() const override { return false; }
 
  private:
   LightDepthMap& out_;
@@ -89,6 +92,9 @@ class CompositeResolver final : public TileResolver {
   explicit CompositeResolver(std::span<TileResolver* const> parts) : parts_(parts) {}
   void resolveTile(const TileView& tile) override {
     for (TileResolver* r : parts_) r->resolveTile(tile);
+  }
+  [[nodiscard]] bool needsPrimitiveIds() const override {
+    return std::any_of(parts_.begin(), parts_.end(), [](const TileResolver* r) { return r->needsPrimitiveIds(); });
   }
 
  private:

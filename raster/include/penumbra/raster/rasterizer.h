@@ -7,7 +7,8 @@
 //   3. Binning: each triangle is appended to the list of every screen tile its
 //      pixel bounds overlap, in submission order.
 //   4. Per-tile rasterization: one task per tile owns a tile-local depth and
-//      primitive-id buffer (at most 256x256), rasterizes the tile's list in order,
+//      primitive-id buffer (at most 256x256; depth alone when the resolver reads no
+//      ids, as a shadow map's does), rasterizes the tile's list in order,
 //      then hands the finished tile to a TileResolver, which copies whatever it
 //      needs into full-frame buffers (G-buffer, light map payloads, ...).
 //
@@ -140,7 +141,8 @@ struct RasterStats {
   /// against the mean tile's (1 = even; 0 when nothing was tested).
   double tileImbalance = 0.0;
   std::uint64_t binBytes = 0;         // bytes of the bins: 8 per entry + tile offsets and counting cells
-  std::uint64_t tileBufferBytes = 0;  // bytes of one tile's local buffers (depth + prim [+ depth2])
+  std::uint64_t tileBufferBytes = 0;  // bytes of one tile's local buffers: depth [+ prim, unless the resolver
+                                      // needs none] [+ depth2]
   // Wall-clock milliseconds per stage. Rasterization and resolve run interleaved
   // inside each tile task; their wall time is split in proportion to the
   // CPU time measured for each inside the tasks.
@@ -159,7 +161,8 @@ struct TileView {
   int width = 0, height = 0;   // may be smaller than the tile size at the image border
   int stride = 0;
   const float* depth = nullptr;          // reversed depth d, 0 where nothing was drawn
-  const std::uint32_t* prim = nullptr;   // triangle index, kNoPrim where nothing was drawn
+  const std::uint32_t* prim = nullptr;   // triangle index, kNoPrim where nothing was drawn; null when the
+                                         // resolver keeps none (TileResolver::needsPrimitiveIds)
   const float* depth2 = nullptr;         // with RasterConfig::secondDepth: second-nearest d, 0 if none; else null
 };
 
@@ -169,6 +172,11 @@ class TileResolver {
  public:
   virtual ~TileResolver() = default;
   virtual void resolveTile(const TileView& tile) = 0;
+  /// Whether resolveTile reads TileView::prim. A resolver that does not (depth
+  /// only) is drawn by a pass that keeps no primitive ids: its tile buffer is depth
+  /// alone (RasterStats::tileBufferBytes) and TileView::prim is null. Depth and the
+  /// fragment counts do not depend on it.
+  [[nodiscard]] virtual bool needsPrimitiveIds() const { return true; }
 };
 
 class TileRasterizer {
