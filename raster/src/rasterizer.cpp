@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -26,6 +27,7 @@ constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
 constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
+constexpr int kClipRowsMin = 24;               // candidate rectangles this many rows tall or more clip their rows
 constexpr std::size_t kTilePad = 8;            // tile buffer elements past w * h that masked vector lanes may touch
 
 // Clip-plane bits. The first six are the view volume; the last four the guard band.
@@ -348,6 +350,47 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 }
 #endif
 
+/// Narrows the rows [ys, ye] of a triangle's candidate rectangle in a tile to those
+/// that can hold a covered pixel in the columns [xs, xe]: the rows meeting the
+/// triangle clipped to that strip (of pixel centres; of whole pixels in conservative
+/// mode), widened by a row each side so that the double-precision clip can only
+/// keep a row too many, never drop one. Coverage itself stays the exact edge test
+/// of every kept row. A large triangle crossing a tile diagonally has most of its
+/// rectangle outside it: in Sponza's 2048² light pass, before this clip, 64% of the
+/// wide triangles' rows in their tiles were empty (1.86 M of 2.89 M).
+inline void clipRowsToStrip(const SetupTri& t, bool conservative, int xs, int xe, int& ys, int& ye) {
+  constexpr double kInvSub = 1.0 / static_cast<double>(kSub);
+  const double xl = conservative ? xs : xs + 0.5, xr = conservative ? xe + 1.0 : xe + 0.5;
+  double yMin = std::numeric_limits<double>::infinity(), yMax = -yMin;
+  for (int k = 0; k < 3; ++k) {
+    const int nb = k == 2 ? 0 : k + 1;
+    const double px = t.X[k] * kInvSub, py = t.Y[k] * kInvSub, qx = t.X[nb] * kInvSub, qy = t.Y[nb] * kInvSub;
+    double t0 = 0.0, t1 = 1.0;  // the part of the edge P + u (Q - P) with x in [xl, xr]
+    if (px == qx) {
+      if (px < xl || px > xr) continue;
+    } else {
+      const double inv = 1.0 / (qx - px);
+      double ua = (xl - px) * inv, ub = (xr - px) * inv;
+      if (ua > ub) std::swap(ua, ub);
+      t0 = std::max(t0, ua);
+      t1 = std::min(t1, ub);
+      if (t0 > t1) continue;
+    }
+    const double ya = py + t0 * (qy - py), yb = py + t1 * (qy - py);
+    yMin = std::min({yMin, ya, yb});
+    yMax = std::max({yMax, ya, yb});
+  }
+  // No edge meets the strip: not expected, as the strip lies within the triangle's
+  // candidate columns; keep the rows and let the edge tests decide.
+  if (!(yMin <= yMax)) return;
+  // A centre y + 0.5 in [yMin, yMax] (a pixel [y, y + 1] meeting it, conservative),
+  // with a row to spare each side.
+  const double lo = conservative ? std::floor(yMin) - 1.0 : std::floor(yMin - 0.5);
+  const double hi = conservative ? std::floor(yMax) + 1.0 : std::ceil(yMax - 0.5);
+  if (lo > ys) ys = static_cast<int>(std::min<double>(lo, ye + 1));
+  if (hi < ye) ye = static_cast<int>(std::max<double>(hi, ys - 1));
+}
+
 /// Rasterizes one set-up triangle into the tile-local buffers. For every row the
 /// covered pixels form one span; its ends come exactly from the integer edge
 /// functions E_k(x) = row_k + S_k (x - xs) >= 0, S_k = A_k * 256, so the span
@@ -357,8 +400,12 @@ template <bool kTwoLayers, bool kPrim>
 inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0, int x1, int y1, int stride,
                             float* depth, std::uint32_t* prim, float* depth2, SimdPath simd, FragmentCounts& fc) {
   const int xs = std::max<int>(t.minPx, x0), xe = std::min<int>(t.maxPx, x1 - 1);
-  const int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
+  int ys = std::max<int>(t.minPy, y0), ye = std::min<int>(t.maxPy, y1 - 1);
   if (xs > xe || ys > ye) return;
+  if (xe - xs >= kNarrowSpan && ye - ys >= kClipRowsMin) {
+    clipRowsToStrip(t, conservative, xs, xe, ys, ye);
+    if (ys > ye) return;
+  }
   const std::int64_t pxs = static_cast<std::int64_t>(xs) * kSub + kHalf;
   const std::int64_t pys = static_cast<std::int64_t>(ys) * kSub + kHalf;
   std::int64_t row[3], stepX[3], stepY[3];

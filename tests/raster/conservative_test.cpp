@@ -4,6 +4,8 @@
 // integers on the 1/256-pixel lattice, so the reference is exact.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -72,6 +74,13 @@ TEST(Conservative, MatchesExactPixelTriangleOverlap) {
     } else if (i % 4 == 1) {
       // Vertices on pixel corners and centres: edges exactly along pixel borders.
       for (auto& p : v) p = {lattice(rng) * 128LL, lattice(rng) * 128LL};
+    } else if (i % 4 == 3) {
+      // Steep triangles spanning the image's height, whose long edges cross tile
+      // columns at a shallow angle to them: a half-pixel error in the columns is many rows.
+      const int x = sx(rng), top = -2 * 256, bottom = (H + 2) * 256;
+      v[0] = {x, top};
+      v[1] = {x + small(rng) * 2, bottom};
+      v[2] = {x + small(rng) * 3, sy(rng)};
     } else {
       for (auto& p : v) p = {sx(rng), sy(rng)};
     }
@@ -81,7 +90,12 @@ TEST(Conservative, MatchesExactPixelTriangleOverlap) {
     for (const auto& p : v) pos.push_back(test::screenToWorld(view, p.x / 256.0, p.y / 256.0));
     const std::vector<glm::uvec3> tris = {{0, 1, 2}};
     test::CaptureResolver cap(W, H);
-    r.draw(view, pos, tris, RasterConfig{i % 2 ? 4 : 16, CullMode::None, true}, cap);
+    // Tiles 4, 16, and 16 x 32: tall tiles whose columns cut large triangles, so
+    // that their rows are first clipped to the tile's columns (clipRowsToStrip in
+    // the rasterizer, for candidate rectangles of 24 rows or more).
+    RasterConfig cfg{std::array{4, 16, 16}[i % 3], CullMode::None, true};
+    if (i % 3 == 2) cfg.tileHeight = 32;
+    r.draw(view, pos, tris, cfg, cap);
     int mismatches = 0;
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
