@@ -27,7 +27,7 @@ constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
 constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
-constexpr int kClipRowsMin = 24;               // candidate rectangles this many rows tall or more clip their rows
+constexpr int kClipRowsMin = 24;               // candidate rectangles of more rows (ye - ys >= this) clip their rows
 constexpr std::size_t kTilePad = 8;            // tile buffer elements past w * h that masked vector lanes may touch
 
 // Clip-plane bits. The first six are the view volume; the last four the guard band.
@@ -107,7 +107,6 @@ struct SetupTri {
   std::uint32_t prim;
   std::uint32_t topLeft;  // bit k set: edge k (vertex k -> k+1) is a top or left edge
 };
-
 
 std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
@@ -353,9 +352,11 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 /// Narrows the rows [ys, ye] of a triangle's candidate rectangle in a tile to those
 /// that can hold a covered pixel in the columns [xs, xe]: the rows meeting the
 /// triangle clipped to that strip (of pixel centres; of whole pixels in conservative
-/// mode), widened by a row each side so that the double-precision clip can only
-/// keep a row too many, never drop one. Coverage itself stays the exact edge test
-/// of every kept row. A large triangle crossing a tile diagonally has most of its
+/// mode). The kept rows are those of the clip's y-range rounded outwards to a whole
+/// row beyond it (floor below, ceil above), a tolerance of at least one pixel: a
+/// row is lost only if the computed range is off by a pixel or more, and the double-
+/// precision clip of exact vertices (multiples of 1/256 below 2^17) is off by about
+/// 1e-10. Coverage itself stays the exact edge test of every kept row. A large triangle crossing a tile diagonally has most of its
 /// rectangle outside it: in Sponza's 2048² light pass, before this clip, 64% of the
 /// wide triangles' rows in their tiles were empty (1.86 M of 2.89 M).
 inline void clipRowsToStrip(const SetupTri& t, bool conservative, int xs, int xe, int& ys, int& ye) {
@@ -384,7 +385,7 @@ inline void clipRowsToStrip(const SetupTri& t, bool conservative, int xs, int xe
   // candidate columns; keep the rows and let the edge tests decide.
   if (!(yMin <= yMax)) return;
   // A centre y + 0.5 in [yMin, yMax] (a pixel [y, y + 1] meeting it, conservative),
-  // with a row to spare each side.
+  // rounded outwards by a row.
   const double lo = conservative ? std::floor(yMin) - 1.0 : std::floor(yMin - 0.5);
   const double hi = conservative ? std::floor(yMax) + 1.0 : std::ceil(yMax - 0.5);
   if (lo > ys) ys = static_cast<int>(std::min<double>(lo, ye + 1));
@@ -764,8 +765,8 @@ void TileRasterizer::draw(const RasterView& view, std::span<const glm::vec3> wsP
   st.binBytes = im.bins.bytes();
   const std::size_t tilePixels = static_cast<std::size_t>(TW) * TH;
   // A resolver that reads no primitive ids (a shadow map's depth) gets a pass that
-  // keeps none: half the tile buffer, and half the loads and stores of every
-  // fragment's depth test.
+  // keeps none: 4 bytes a pixel less tile buffer (8 -> 4, 12 -> 8 with a second
+  // layer), and on the SIMD paths one load and one store fewer per group of pixels.
   const bool keepPrim = resolver.needsPrimitiveIds();
   st.tileBufferBytes = tilePixels * (sizeof(float) + (keepPrim ? sizeof(std::uint32_t) : 0) +
                                      (cfg.secondDepth ? sizeof(float) : 0));

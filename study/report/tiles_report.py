@@ -330,7 +330,7 @@ class TilesSection:
         source = (self.machine or {}).get("caches_source", "sysfs")
         parts.append("<p>Stage times are medians of the repetitions; counters are exact. Caches (machine.json, "
                      "from %s): %s. <i>fits</i> is the smallest cache holding one tile's buffers (the view pass's depth + "
-                     "primitive id, 8 B per pixel; a light pass's depth alone, 4 B). <i>imbalance</i> is the busiest tile's fragments over the mean tile's; "
+                     "primitive id, 8 B per pixel; a shadow map's depth alone, 4 B). <i>imbalance</i> is the busiest tile's fragments over the mean tile's; "
                      "<i>busy</i> is a thread's time in tile tasks over the tile stage's wall time (a timing). "
                      "* marks the fastest tile.</p>" % (esc(source), esc(cache)))
         parts.append(self.llvmpipe_html())

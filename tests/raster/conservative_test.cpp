@@ -92,7 +92,7 @@ TEST(Conservative, MatchesExactPixelTriangleOverlap) {
     test::CaptureResolver cap(W, H);
     // Tiles 4, 16, and 16 x 32: tall tiles whose columns cut large triangles, so
     // that their rows are first clipped to the tile's columns (clipRowsToStrip in
-    // the rasterizer, for candidate rectangles of 24 rows or more).
+    // the rasterizer, for candidate rectangles of more than 24 rows).
     RasterConfig cfg{std::array{4, 16, 16}[i % 3], CullMode::None, true};
     if (i % 3 == 2) cfg.tileHeight = 32;
     r.draw(view, pos, tris, cfg, cap);

@@ -112,8 +112,9 @@ TEST(Coverage, RandomTrianglesMatchPixelCentreReference) {
 TEST(Coverage, LargeTrianglesMatchPixelCentreReference) {
   // Triangles reaching far outside the image, so that each row's span ends are
   // quotients of edge values much larger than the tile's, and long thin slivers
-  // whose edges cross each tile at a shallow angle. Float coordinates keep the snapped vertices exact
-  // (multiples of 1/256 up to 2^12 have 20 significant bits).
+  // whose edges cross each tile at a shallow angle. The vertices are snapped to
+  // 1/256 px first, so that the float positions the rasterizer gets are exactly the
+  // reference's (multiples of 1/256 up to 2^12 have at most 20 significant bits).
   std::mt19937 rng(99);
   const int W = 61, H = 47;
   std::uniform_real_distribution<double> far(-3000.0, 3000.0), near(-4.0, 65.0);
@@ -121,19 +122,73 @@ TEST(Coverage, LargeTrianglesMatchPixelCentreReference) {
     P2 v[3];
     for (int k = 0; k < 3; ++k) {
       // Every third triangle: two vertices far away on nearly the same line through
-      // the image and one inside, a sliver a few pixels wide.
+      // the image and one inside it, a sliver a few pixels wide.
       if (i % 3 == 2 && k < 2) {
         const double t = k == 0 ? -2500.0 : 2500.0;
         v[k] = {30.0 + t, 23.0 + t * (0.01 * (i % 7) - 0.03)};
       } else {
-        v[k] = i % 3 == 1 && k == 2 ? P2{near(rng), near(rng)} : P2{far(rng), far(rng)};
+        v[k] = i % 3 != 0 && k == 2 ? P2{near(rng), near(rng)} : P2{far(rng), far(rng)};
       }
       // Half the triangles on the half-pixel lattice: edges through pixel centres,
       // where a span's end is an exact quotient and the fill rule decides.
       if (i % 2) v[k] = {std::round(2.0 * v[k].x) * 0.5, std::round(2.0 * v[k].y) * 0.5};
+      v[k] = {snap(v[k].x), snap(v[k].y)};
     }
     expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 16 : 64, "large");
   }
+}
+
+TEST(Coverage, ClippedRowsGiveTheBitsOfTilesTooShortToClipThem) {
+  // The rasterizer first narrows a tall triangle's rows in a tile to those meeting
+  // the triangle cut to the tile's columns (clipRowsToStrip, for candidate
+  // rectangles of more than 24 rows). Tiles 16 rows tall never do; tiles 256 rows
+  // tall always can. Both must give the same depth bits, primitive ids and counts:
+  // a soup of large triangles, guard-band slivers and lattice-aligned triangles,
+  // plain and conservative, whole and scissored.
+  const int W = 240, H = 200;
+  const RasterView view = pixelAlignedOrthoView(W, H);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> inside(-20.0, W + 20.0), guard(-30000.0, 30000.0), z(-90.0, -2.0);
+  std::uniform_int_distribution<int> lattice(-40, 2 * W + 40), tilt(-12, 12);
+  std::vector<glm::vec3> positions;
+  std::vector<glm::uvec3> tris;
+  for (std::uint32_t i = 0; i < 1500; ++i) {
+    P2 v[3];
+    switch (i % 4) {
+      case 0:  // large, anywhere near the image
+        for (auto& p : v) p = {inside(rng), inside(rng)};
+        break;
+      case 1:  // a sliver through the image with far vertices in the guard band
+        v[0] = {guard(rng), -25000.0};
+        v[1] = {v[0].x + tilt(rng) * 0.37, 25000.0};
+        v[2] = {inside(rng), inside(rng)};
+        break;
+      case 2:  // steep, spanning the image's height
+        v[0] = {inside(rng), -10.0};
+        v[1] = {v[0].x + tilt(rng), H + 10.0};
+        v[2] = {v[0].x + 3 * tilt(rng), inside(rng)};
+        break;
+      default:  // vertices on the half-pixel lattice: edges through pixel centres
+        for (auto& p : v) p = {lattice(rng) * 0.5, lattice(rng) * 0.5};
+    }
+    for (const P2& p : v) {
+      const glm::vec3 w = screenToWorld(view, p.x, p.y);
+      positions.push_back({w.x, w.y, static_cast<float>(z(rng))});
+    }
+    tris.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+  }
+  for (bool conservative : {false, true})
+    for (bool scissor : {false, true}) {
+      RasterConfig shortTiles{16, CullMode::None, conservative}, tallTiles{16, CullMode::None, conservative};
+      tallTiles.tileHeight = 256;
+      RasterConfig square{64, CullMode::None, conservative};
+      if (scissor) shortTiles.scissor = tallTiles.scissor = square.scissor = PixelRect{21, 13, 203, 187};
+      const test::DrawDigest expected = test::drawDigest(view, positions, tris, shortTiles);
+      const std::string what = std::string(conservative ? "conservative" : "plain") + (scissor ? ", scissor" : "");
+      EXPECT_GT(expected.tested, expected.written) << what << ": the soup must overdraw";
+      EXPECT_EQ(test::drawDigest(view, positions, tris, tallTiles), expected) << what << ", tiles 16 x 256";
+      EXPECT_EQ(test::drawDigest(view, positions, tris, square), expected) << what << ", tiles 64";
+    }
 }
 
 TEST(Coverage, SmallTrianglesMatchPixelCentreReference) {

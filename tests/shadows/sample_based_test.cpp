@@ -388,7 +388,9 @@ TEST(SampleBased, AfsmReusesItsStorageAcrossFramesWithinTwiceItsMasks) {
     }
     // (With the light turned up, most of the floor's receivers fall in one tile of the
     // grid, and the workers' ray-origin buffers, sized for the largest tile, exceed it.)
-    if (fr.scene != &up) EXPECT_LE(heldBytes, 2.0 * maskBytes) << "masks " << maskBytes;
+    if (fr.scene != &up) {
+      EXPECT_LE(heldBytes, 2.0 * maskBytes) << "masks " << maskBytes;
+    }
   }
 }
 

@@ -30,7 +30,7 @@
 //    With RasterConfig::secondDepth the tile also keeps the second-nearest depth
 //    (the largest d below the nearest one, or equal to it for a later triangle at the
 //    same depth; 0 if the pixel has fewer than two fragments), for mid-point shadow
-//    maps (Woo 1992), in the same pass: no re-rasterization. The depth-only path is a
+//    maps (Woo 1992), in the same pass: no re-rasterization. The one-layer path is a
 //    separate instantiation of the tile loop and is not slowed by it. d is
 //    evaluated per pixel from the triangle's screen-space plane with the same
 //    expression in every tile, so results never depend on the tile size.
