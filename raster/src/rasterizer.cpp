@@ -336,8 +336,9 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
       const __m128i cover = _mm_and_si128(_mm_cmpgt_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), allSet),
                                           _mm_cmpgt_epi32(vEnd, xi));
       tested = _mm_sub_epi32(tested, cover);
-      written = _mm_sub_epi32(written, depthGroupSse2<kPrim>(plane, vRow, xi, _mm_castsi128_ps(cover),
-                                                             depth + off + (x - x0), kPrim ? prim + off + (x - x0) : nullptr));
+      written = _mm_sub_epi32(written,
+                              depthGroupSse2<kPrim>(plane, vRow, xi, _mm_castsi128_ps(cover), depth + off + (x - x0),
+                                                    kPrim ? prim + off + (x - x0) : nullptr));
       e0 = _mm_add_epi32(e0, groupStep[0]);
       e1 = _mm_add_epi32(e1, groupStep[1]);
       e2 = _mm_add_epi32(e2, groupStep[2]);
@@ -356,9 +357,10 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 /// row beyond it (floor below, ceil above), a tolerance of at least one pixel: a
 /// row is lost only if the computed range is off by a pixel or more, and the double-
 /// precision clip of exact vertices (multiples of 1/256 below 2^17) is off by about
-/// 1e-10. Coverage itself stays the exact edge test of every kept row. A large triangle crossing a tile diagonally has most of its
-/// rectangle outside it: in Sponza's 2048² light pass, before this clip, 64% of the
-/// wide triangles' rows in their tiles were empty (1.86 M of 2.89 M).
+/// 1e-10. Coverage itself stays the exact edge test of every kept row. A large
+/// triangle crossing a tile diagonally has most of its rectangle outside it: in
+/// Sponza's 2048² light pass, before this clip, 64% of the wide triangles' rows in
+/// their tiles were empty (1.86 M of 2.89 M).
 inline void clipRowsToStrip(const SetupTri& t, bool conservative, int xs, int xe, int& ys, int& ye) {
   constexpr double kInvSub = 1.0 / static_cast<double>(kSub);
   const double xl = conservative ? xs : xs + 0.5, xr = conservative ? xe + 1.0 : xe + 0.5;

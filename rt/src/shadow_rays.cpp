@@ -35,14 +35,15 @@ inline int popcount16(std::uint32_t v) {
   return static_cast<int>((v + (v >> 8)) & 0x1fu);
 }
 
-/// The segment o -> sample as a ray with d = sample - o, t in [shadowRayTNear, kTFar] (see
-/// the header: a surface the light sample sits on does not occlude it).
-RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample) {
-  return detail::makeEmbreeRay(o, sample - o, shadowRayTNear(o, false), kTFar);
-}
-/// A ray from o along the direction of a directional light's sample, without end.
-RTCRay directionRay(const glm::vec3& o, const glm::vec3& dir) {
-  return detail::makeEmbreeRay(o, dir, shadowRayTNear(o, true), std::numeric_limits<float>::infinity());
+/// tfar of a shadow ray: kTFar of the segment to a point sample (a surface the light
+/// sample sits on does not occlude it, see the header); a direction's ray has no end.
+float shadowRayTFar(bool direction) { return direction ? std::numeric_limits<float>::infinity() : kTFar; }
+
+/// The shadow ray from o to a point sample (d = sample - o), or with `direction` along
+/// a sun's sample direction, t in [shadowRayTNear, shadowRayTFar].
+RTCRay shadowRay(const glm::vec3& o, const glm::vec3& sample, bool direction) {
+  return detail::makeEmbreeRay(o, direction ? sample : sample - o, shadowRayTNear(o, direction),
+                               shadowRayTFar(direction));
 }
 }  // namespace
 
@@ -53,8 +54,7 @@ float shadowRayTNear(const glm::vec3& o, bool direction) {
 }
 
 bool shadowRayOccluded(const EmbreeScene& scene, const glm::vec3& o, const glm::vec3& s, bool direction) {
-  return direction ? scene.occluded(o, s, shadowRayTNear(o, true), std::numeric_limits<float>::infinity())
-                   : scene.occluded(o, s - o, shadowRayTNear(o, false), kTFar);
+  return scene.occluded(o, direction ? s : s - o, shadowRayTNear(o, direction), shadowRayTFar(direction));
 }
 
 glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
@@ -111,7 +111,6 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
   // rays have no end (see the header).
   const bool dirs = sp.directions;
   const glm::vec3 horizonP = dirs ? glm::vec3(0.0f) : wsPos;
-  auto makeRay = [&](const glm::vec3& sample) { return dirs ? directionRay(o, sample) : shadowRay(o, sample); };
   // Samples behind the tangent plane are occluded without a ray (core/sampling.h).
   auto belowHorizon = [&](int i) {
     if (aboveHorizon(n, horizonP, samples[i])) return false;
@@ -124,7 +123,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
     case RayQuery::Single: {
       for (int i = 0; i < N; ++i) {
         if (belowHorizon(i)) continue;
-        RTCRay r = makeRay(samples[i]);
+        RTCRay r = shadowRay(o, samples[i], dirs);
         rtcOccluded1(rs, &ctx, &r);
         ++counts.traced;
         if (r.tfar < 0.0f) setBit(i);
@@ -157,7 +156,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
         // Directions: dir = sample (subtract 0) and tfar = inf.
         const __m128 ox = _mm_set1_ps(dirs ? 0.0f : o.x), oy = _mm_set1_ps(dirs ? 0.0f : o.y),
                      oz = _mm_set1_ps(dirs ? 0.0f : o.z);
-        const __m128 tfar = _mm_set1_ps(dirs ? std::numeric_limits<float>::infinity() : kTFar), zero = _mm_setzero_ps();
+        const __m128 tfar = _mm_set1_ps(shadowRayTFar(dirs)), zero = _mm_setzero_ps();
         for (int k = 0; k < 16; k += 4) {
           const __m128 sx = _mm_loadu_ps(&sp.x[base + k]), sy = _mm_loadu_ps(&sp.y[base + k]),
                        sz = _mm_loadu_ps(&sp.z[base + k]);
@@ -175,7 +174,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
           r.dir_x[k] = dirs ? sx : sx - o.x;
           r.dir_y[k] = dirs ? sy : sy - o.y;
           r.dir_z[k] = dirs ? sz : sz - o.z;
-          r.tfar[k] = dirs ? std::numeric_limits<float>::infinity() : kTFar;
+          r.tfar[k] = shadowRayTFar(dirs);
           const bool ok = aboveHorizon(n, horizonP, {sx, sy, sz});
           valid[k] = ok ? -1 : 0;
           aboveBits |= static_cast<std::uint32_t>(ok) << k;
@@ -210,7 +209,7 @@ int traceReceiver(const EmbreeScene& scene, const glm::vec3& wsPos, const glm::v
       index.clear();
       for (int i = 0; i < N; ++i) {
         if (belowHorizon(i)) continue;
-        RTCRay r = makeRay(samples[i]);
+        RTCRay r = shadowRay(o, samples[i], dirs);
         rays.push_back(r);
         index.push_back(i);
       }
