@@ -27,6 +27,7 @@ constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
 constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
+constexpr std::int64_t kNarrowSpanAvx2 = 32;   // ... on the AVX2 path (up to four groups of eight a row)
 constexpr int kClipRowsMin = 24;               // candidate rectangles of more rows (ye - ys >= this) clip their rows
 constexpr std::size_t kTilePad = 8;            // tile buffer elements past w * h that masked vector lanes may touch
 
@@ -283,16 +284,18 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
 
 #if defined(__SSE2__)
 /// Whether every edge value of a narrow triangle's candidate rectangle, including
-/// the lanes of a row's last group of four past xe, fits in int32:
-/// E(x, y) = row + stepX (x - xs) + stepY (y - ys) with x - xs <= 7 and
-/// y - ys <= rows + 1 (the row values are stepped once past the last row). True for every triangle a few pixels across (|stepX|, |stepY|
-/// are 256 times the edge's extent in sub-pixels); large triangles clipped to a
-/// thin tile column may fail it and take the int64 loop.
+/// the lanes of a row's last group past xe, fits in int32:
+/// E(x, y) = row + stepX (x - xs) + stepY (y - ys) with x - xs <= span - 1 (7 for
+/// the SSE2 loop's two groups of four, 31 for the AVX2 loop's four groups of eight)
+/// and y - ys <= rows + 1 (the row values are stepped once past the last row). True
+/// for every triangle a few pixels across (|stepX|, |stepY| are 256 times the edge's
+/// extent in sub-pixels); large triangles clipped to a thin tile column may fail it
+/// and take the int64 loop.
 inline bool narrowFitsInt32(const std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
-                            const std::int64_t (&stepY)[3], std::int64_t rows) {
+                            const std::int64_t (&stepY)[3], std::int64_t rows, std::int64_t span) {
   constexpr std::int64_t kLimit = std::int64_t(1) << 31;
   for (int k = 0; k < 3; ++k)
-    if (std::abs(row[k]) + std::abs(stepX[k]) * (kNarrowSpan - 1) + std::abs(stepY[k]) * (rows + 1) >= kLimit) return false;
+    if (std::abs(row[k]) + std::abs(stepX[k]) * (span - 1) + std::abs(stepY[k]) * (rows + 1) >= kLimit) return false;
   return true;
 }
 
@@ -347,6 +350,76 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
   }
   fc.tested += laneSum(tested);
   fc.written += laneSum(written);
+}
+#endif
+
+#if defined(__x86_64__)
+/// narrowSse2 eight pixels at a time on the AVX2 path, for candidate rectangles
+/// under 32 pixels wide (kNarrowSpanAvx2): one group a row below 8 pixels, where
+/// the SSE2 loop took two, and up to four from 8 to 31, where the span loop found
+/// each row's ends by division and called depthSpan per row. The same int32 edge
+/// values (narrowFitsInt32 with span 32) and the same per-lane depth expression as
+/// narrowSse2 and depthSpanAvx2 (no FMA), so the same bits. Lanes past xe are
+/// masked out; their loads and stores reach at most seven elements past the row
+/// (kTilePad) and store back what they loaded. The width limit was measured:
+/// 16, 24, 32, 48 and 64 took the dragon's one-thread raster stage (2048², tile
+/// 128) to 6.7, 6.5, 6.4, 6.4 and 6.4 ms and Sponza's to 20.0, 19.7, 19.5, 19.7
+/// and 20.1 ms, from 8.5 and 21.8 with the SSE2 narrow loop alone.
+template <bool kPrim>
+PENUMBRA_TARGET_AVX2 void narrowAvx2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0, int y0, int stride,
+                                     const std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
+                                     const std::int64_t (&stepY)[3], float* depth, std::uint32_t* prim,
+                                     FragmentCounts& fc) {
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i laneStep[3], groupStep[3];
+  std::int32_t rowE[3], dy[3];
+  for (int k = 0; k < 3; ++k) {
+    const auto s = static_cast<std::int32_t>(stepX[k]);
+    laneStep[k] = _mm256_mullo_epi32(_mm256_set1_epi32(s), lane);
+    groupStep[k] = _mm256_set1_epi32(8 * s);
+    rowE[k] = static_cast<std::int32_t>(row[k]);
+    dy[k] = static_cast<std::int32_t>(stepY[k]);
+  }
+  const __m256 vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0), vHalf = _mm256_set1_ps(0.5f);
+  const __m256 vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
+  const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
+  const __m256i vEnd = _mm256_set1_epi32(xe + 1), allSet = _mm256_set1_epi32(-1);
+  __m256i tested = _mm256_setzero_si256(), written = _mm256_setzero_si256();  // per lane
+  for (int y = ys; y <= ye; ++y) {
+    const __m256 vRow = _mm256_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
+    __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(rowE[0]), laneStep[0]);
+    __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(rowE[1]), laneStep[1]);
+    __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(rowE[2]), laneStep[2]);
+    for (int x = xs; x <= xe; x += 8) {
+      const __m256i xi = _mm256_add_epi32(_mm256_set1_epi32(x), lane);
+      const __m256i cover = _mm256_and_si256(
+          _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e0, e1), e2), allSet), _mm256_cmpgt_epi32(vEnd, xi));
+      tested = _mm256_sub_epi32(tested, cover);
+      float* dp = depth + off + (x - x0);
+      __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(_mm256_cvtepi32_ps(xi), vHalf), vX0)));
+      d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
+      const __m256 old = _mm256_loadu_ps(dp);
+      const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ), _mm256_castsi256_ps(cover));
+      written = _mm256_sub_epi32(written, _mm256_castps_si256(win));
+      _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
+      if constexpr (kPrim) {
+        float* pp = reinterpret_cast<float*>(prim + off + (x - x0));
+        _mm256_storeu_ps(pp, _mm256_blendv_ps(_mm256_loadu_ps(pp), vPrim, win));
+      }
+      e0 = _mm256_add_epi32(e0, groupStep[0]);
+      e1 = _mm256_add_epi32(e1, groupStep[1]);
+      e2 = _mm256_add_epi32(e2, groupStep[2]);
+    }
+    for (int k = 0; k < 3; ++k) rowE[k] += dy[k];
+  }
+  alignas(32) std::uint32_t lanes[2][8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes[0]), tested);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes[1]), written);
+  for (int l = 0; l < 8; ++l) {
+    fc.tested += lanes[0][l];
+    fc.written += lanes[1][l];
+  }
 }
 #endif
 
@@ -424,12 +497,20 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     stepY[k] = B * kSub;
   }
   const std::int64_t width = xe - xs;
+#if defined(__x86_64__)
+  if constexpr (!kTwoLayers) {
+    if (simd == SimdPath::Avx2 && width < kNarrowSpanAvx2 && narrowFitsInt32(row, stepX, stepY, ye - ys, kNarrowSpanAvx2)) {
+      narrowAvx2<kPrim>(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
+      return;
+    }
+  }
+#endif
   if (width < kNarrowSpan) {
     // Narrow triangles (the common case for dense meshes): testing every pixel is
     // cheaper than finding span ends by division. Same coverage, same depth.
 #if defined(__SSE2__)
     if constexpr (!kTwoLayers) {
-      if (simd != SimdPath::Scalar && narrowFitsInt32(row, stepX, stepY, ye - ys)) {
+      if (simd != SimdPath::Scalar && narrowFitsInt32(row, stepX, stepY, ye - ys, kNarrowSpan)) {
         narrowSse2<kPrim>(t, xs, xe, ys, ye, x0, y0, stride, row, stepX, stepY, depth, prim, fc);
         return;
       }
