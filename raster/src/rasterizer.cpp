@@ -193,46 +193,79 @@ inline std::uint64_t laneSum(__m128i counts) {
 }
 #endif
 
+/// The covered pixels [lo, hi] (offsets from the candidate rectangle's first column,
+/// within [0, width]) of a row whose edge values at that column are e_k = row[k] and
+/// step by stepX[k] per pixel: exactly the x with every e_k + stepX[k] x >= 0, found
+/// by division. lo > hi when the row covers nothing.
+inline void spanEnds(const std::int64_t (&row)[3], const std::int64_t (&stepX)[3], std::int64_t width,
+                     std::int64_t& lo, std::int64_t& hi) {
+  lo = 0;
+  hi = width;
+  for (int k = 0; k < 3 && lo <= hi; ++k) {
+    const std::int64_t e = row[k], s = stepX[k];
+    if (s == 0) {
+      if (e < 0) hi = -1;
+    } else if (s > 0) {
+      if (e < 0) lo = std::max(lo, (-e + s - 1) / s);  // first x with e + s x >= 0
+    } else {
+      if (e < 0) hi = -1;
+      else if (e + s * width < 0) hi = std::min(hi, e / -s);  // last x with e + s x >= 0
+    }
+  }
+}
+
 #if defined(__x86_64__)
-/// depthSpan's one-layer loop eight pixels at a time, for spans of at least 8
-/// pixels on the AVX2 path. The same IEEE operations per lane as the SSE2 and the
-/// scalar loops (no FMA: the target is avx2, not fma), so the same bits; returns
-/// the span's nearest-layer writes. The last group's lanes past hi are masked out:
-/// their loads and stores reach up to 7 elements past the span (the rest of the
-/// row, the next row, or the tile buffers' padding, kTilePad) and store back what
-/// they loaded. (A scalar tail cost more than the vector body on the dragon's
-/// short spans.) Without kPrim, prow is unused.
+/// The span loop of rasterizeInTile (one depth layer) on the AVX2 path: every row's
+/// ends by spanEnds, then its pixels eight at a time, the last group's lanes past
+/// the span's end masked out (their loads and stores reach up to 7 elements past
+/// the span: the rest of the row, the next row, or the tile buffers' padding,
+/// kTilePad; they store back what they loaded). The same IEEE operations per lane
+/// as the SSE2 and the scalar loops (no FMA: the target is avx2, not fma), so the
+/// same bits. The whole triangle is one call, with the plane's broadcasts and the
+/// per-lane write counts kept across its rows: a call per row, which broadcast six
+/// constants and summed eight lanes each time, cost more than its pixels on
+/// Sponza's short rows. Without kPrim, prim is unused.
 template <bool kPrim>
-PENUMBRA_TARGET_AVX2 std::uint64_t depthSpanAvx2(const SetupTri& t, float rowD, int lo, int hi, int base, float* drow,
-                                          std::uint32_t* prow) {
-  const __m256 vRow = _mm256_set1_ps(rowD), vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0);
-  const __m256 vHalf = _mm256_set1_ps(0.5f), vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
+PENUMBRA_TARGET_AVX2 void spansAvx2(const SetupTri& t, int xs, int ys, int ye, int x0, int y0, int stride,
+                                    std::int64_t width, std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
+                                    const std::int64_t (&stepY)[3], float* depth, std::uint32_t* prim,
+                                    FragmentCounts& fc) {
+  const __m256 vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0), vHalf = _mm256_set1_ps(0.5f);
+  const __m256 vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
   const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i vEnd = _mm256_set1_epi32(hi + 1);
-  __m256i wins = _mm256_setzero_si256();
-  for (int x = lo; x <= hi; x += 8) {
-    const __m256i xi = _mm256_add_epi32(_mm256_set1_epi32(x), lane);
-    const __m256 fx = _mm256_cvtepi32_ps(xi);
-    __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(fx, vHalf), vX0)));
-    d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
-    float* dp = drow + (x - base);
-    std::uint32_t* pp = kPrim ? prow + (x - base) : nullptr;
-    const __m256 old = _mm256_loadu_ps(dp);
-    const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ),
-                                     _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)));
-    wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
-    _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
-    if constexpr (kPrim) {
-      const __m256 oldP = _mm256_loadu_ps(reinterpret_cast<const float*>(pp));
-      _mm256_storeu_ps(reinterpret_cast<float*>(pp), _mm256_blendv_ps(oldP, vPrim, win));
+  __m256i wins = _mm256_setzero_si256();  // per lane, summed once
+  std::uint64_t tested = 0;
+  for (int y = ys; y <= ye; ++y) {
+    std::int64_t lo, hi;
+    spanEnds(row, stepX, width, lo, hi);
+    for (int k = 0; k < 3; ++k) row[k] += stepY[k];
+    if (lo > hi) continue;
+    const int xLo = xs + static_cast<int>(lo), xHi = xs + static_cast<int>(hi);
+    tested += static_cast<std::uint64_t>(xHi - xLo + 1);
+    const __m256 vRow = _mm256_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const __m256i vEnd = _mm256_set1_epi32(xHi + 1);
+    const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
+    for (int x = xLo; x <= xHi; x += 8) {
+      const __m256i xi = _mm256_add_epi32(_mm256_set1_epi32(x), lane);
+      __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(_mm256_cvtepi32_ps(xi), vHalf), vX0)));
+      d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
+      float* dp = depth + off + (x - x0);
+      const __m256 old = _mm256_loadu_ps(dp);
+      const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ),
+                                       _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)));
+      wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
+      _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
+      if constexpr (kPrim) {
+        float* pp = reinterpret_cast<float*>(prim + off + (x - x0));
+        _mm256_storeu_ps(pp, _mm256_blendv_ps(_mm256_loadu_ps(pp), vPrim, win));
+      }
     }
   }
   alignas(32) std::uint32_t laneWins[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(laneWins), wins);
-  std::uint64_t written = 0;
-  for (std::uint32_t w : laneWins) written += w;
-  return written;
+  fc.tested += tested;
+  for (std::uint32_t w : laneWins) fc.written += w;
 }
 #endif
 
@@ -248,14 +281,6 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
                       float* d2row, SimdPath simd, FragmentCounts& fc) {
   int x = lo;
   fc.tested += static_cast<std::uint64_t>(hi - lo + 1);
-#if defined(__x86_64__)
-  if constexpr (!kTwoLayers) {
-    if (simd == SimdPath::Avx2 && hi - lo >= 7) {
-      fc.written += depthSpanAvx2<kPrim>(t, rowD, lo, hi, base, drow, prow);
-      return;
-    }
-  }
-#endif
 #if defined(__SSE2__)
   if constexpr (!kTwoLayers) {
     if (simd != SimdPath::Scalar) {
@@ -263,7 +288,7 @@ inline void depthSpan(const SetupTri& t, float rowD, int lo, int hi, int base, f
       const __m128 vRow = _mm_set1_ps(rowD);
       const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), vEnd = _mm_set1_epi32(hi + 1);
       __m128i wins = _mm_setzero_si128();
-      // The last group's lanes past hi are masked out, as in depthSpanAvx2.
+      // The last group's lanes past hi are masked out, as in spansAvx2.
       for (; x <= hi; x += 4) {
         const __m128i xi = _mm_add_epi32(_mm_set1_epi32(x), lane);
         wins = _mm_sub_epi32(wins, depthGroupSse2<kPrim>(plane, vRow, xi, _mm_castsi128_ps(_mm_cmpgt_epi32(vEnd, xi)),
@@ -359,12 +384,13 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 /// the SSE2 loop took two, and up to four from 8 to 31, where the span loop found
 /// each row's ends by division and called depthSpan per row. The same int32 edge
 /// values (narrowFitsInt32 with span 32) and the same per-lane depth expression as
-/// narrowSse2 and depthSpanAvx2 (no FMA), so the same bits. Lanes past xe are
+/// narrowSse2 and spansAvx2 (no FMA), so the same bits. Lanes past xe are
 /// masked out; their loads and stores reach at most seven elements past the row
-/// (kTilePad) and store back what they loaded. The width limit was measured:
-/// 16, 24, 32, 48 and 64 took the dragon's one-thread raster stage (2048², tile
-/// 128) to 6.7, 6.5, 6.4, 6.4 and 6.4 ms and Sponza's to 20.0, 19.7, 19.5, 19.7
-/// and 20.1 ms, from 8.5 and 21.8 with the SSE2 narrow loop alone.
+/// (kTilePad) and store back what they loaded. The width limit was measured with
+/// a call per span row: 16, 24, 32, 48 and 64 took the dragon's one-thread raster
+/// stage (2048², tile 128) to 6.7, 6.5, 6.4, 6.4 and 6.4 ms and Sponza's to 20.0,
+/// 19.7, 19.5, 19.7 and 20.1 ms, from 8.5 and 21.8 with the SSE2 narrow loop alone;
+/// with spansAvx2, 16, 24 and 32 were within noise of each other.
 template <bool kPrim>
 PENUMBRA_TARGET_AVX2 void narrowAvx2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0, int y0, int stride,
                                      const std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
@@ -543,19 +569,17 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     }
     return;
   }
-  for (int y = ys; y <= ye; ++y) {
-    std::int64_t lo = 0, hi = width;
-    for (int k = 0; k < 3 && lo <= hi; ++k) {
-      const std::int64_t e = row[k], s = stepX[k];
-      if (s == 0) {
-        if (e < 0) hi = -1;
-      } else if (s > 0) {
-        if (e < 0) lo = std::max(lo, (-e + s - 1) / s);  // first x with e + s x >= 0
-      } else {
-        if (e < 0) hi = -1;
-        else if (e + s * width < 0) hi = std::min(hi, e / -s);  // last x with e + s x >= 0
-      }
+#if defined(__x86_64__)
+  if constexpr (!kTwoLayers) {
+    if (simd == SimdPath::Avx2) {
+      spansAvx2<kPrim>(t, xs, ys, ye, x0, y0, stride, width, row, stepX, stepY, depth, prim, fc);
+      return;
     }
+  }
+#endif
+  for (int y = ys; y <= ye; ++y) {
+    std::int64_t lo, hi;
+    spanEnds(row, stepX, width, lo, hi);
     if (lo <= hi) {
       const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;

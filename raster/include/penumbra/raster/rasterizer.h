@@ -39,8 +39,8 @@
 //    and each tile is written by exactly one task.
 //  * SIMD: the depth loops run scalar, four pixels at a time (SSE2; also triangles
 //    under 8 pixels across, whose every candidate pixel is edge-tested in int32
-//    when the edge values fit) or eight (AVX2: spans of 8 pixels or more, and
-//    every candidate pixel of triangles under 32 pixels across in the tile), as
+//    when the edge values fit) or eight (AVX2: every span of a triangle 32 pixels
+//    or more across in the tile, and every candidate pixel of narrower ones), as
 //    core/simd.h selects (PENUMBRA_SIMD). Every path does the same integer edge
 //    tests and the same IEEE single-precision operations per pixel, so depth,
 //    primitive ids and fragment counts are bit-identical across paths.
