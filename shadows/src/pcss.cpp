@@ -61,8 +61,11 @@ struct SearchTaps {
     return perspective ? k[a] * (1.0 / z - 1.0 / z0) * s[a] : k[a] * (z0 - z) / z0 / s[a];
   }
   /// Fernando's test with the cone test (pcss.h), as pcssEstimate has always made it.
-  [[nodiscard]] bool counts(int i, int j, float d) const {
-    if (!(d < rowCompare[j] + gxTx[i])) return false;
+  [[nodiscard]] bool counts(int i, int j, float d) const { return nearer(i, j, d) && inCone(i, j, d); }
+  /// Fernando's test alone: the tap's depth in front of the receiver's plane there.
+  [[nodiscard]] bool nearer(int i, int j, float d) const { return d < rowCompare[j] + gxTx[i]; }
+  /// The cone test alone (always true without it).
+  [[nodiscard]] bool inCone(int i, int j, float d) const {
     return !(coneTest && (offX[i] > reach(d, 0) + 0.5 || offY[j] > reach(d, 1) + 0.5));
   }
   /// An upper bound on the depths at which a tap `off` texels from the receiver along
@@ -106,18 +109,37 @@ struct SearchTaps {
 void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int& count) {
   const int m = t.m;
   std::uint64_t valid = 0;
-  int coarseX[BlockerSearch::kMaxTaps];
+  int coarseX[BlockerSearch::kMaxTaps], safeX[BlockerSearch::kMaxTaps];
   double coneX[BlockerSearch::kMaxTaps];
   for (int i = 0; i < m; ++i) {
     const bool in = t.tx[i] >= 0 && t.tx[i] < width;
     valid |= static_cast<std::uint64_t>(in) << i;
     coarseX[i] = in ? t.tx[i] >> cullLevel : 0;
+    safeX[i] = in ? t.tx[i] : 0;
     coneX[i] = cullLevel > 0 ? t.coneDepthLimit(t.offX[i], 0) : kInf;
   }
   for (int j = 0; j < m; ++j) {
     const float* row = t.rows[j];
     if (!row) continue;
     std::uint64_t candidates = valid;
+    if (!t.coarseRows[j]) {
+      // Without a cull (taps close together, as on the bunny) every tap of the row is
+      // read anyway: Fernando's test for all of them first, branch-free, so that only
+      // the cone test and the sum branch, on the taps that pass it (a branch per tap
+      // on its depth, which a shadow edge makes unpredictable, was the costliest
+      // instruction of the search). Out-of-map taps read texel 0 and are masked out.
+      std::uint64_t nearer = 0;
+      for (int i = 0; i < m; ++i) nearer |= static_cast<std::uint64_t>(t.nearer(i, j, row[safeX[i]])) << i;
+      candidates &= nearer;
+      for (; candidates; candidates &= candidates - 1) {
+        const int i = std::countr_zero(candidates);
+        const float d = row[t.tx[i]];
+        if (!t.inCone(i, j, d)) continue;
+        sum += d;
+        ++count;
+      }
+      continue;
+    }
     if (const float* coarse = t.coarseRows[j]) {
       // Branch-free over the coarse minima (a small, cache-resident level); most taps
       // of wide regions stop here without touching the full-resolution map.
