@@ -26,7 +26,7 @@ constexpr std::int64_t kSub = 1 << kSubBits;  // sub-pixel units per pixel
 constexpr std::int64_t kHalf = kSub / 2;
 constexpr double kGuardPixels = 32768.0;       // guard band beyond each image edge
 constexpr int kSetupChunk = 2048;              // triangles per setup/binning chunk
-constexpr std::int64_t kNarrowSpan = 8;        // bbox widths below this are tested per pixel
+constexpr std::int64_t kNarrowSpan = 8;        // candidate rectangles with xe - xs below this are tested per pixel
 constexpr std::int64_t kNarrowSpanAvx2 = 32;   // ... on the AVX2 path (up to four groups of eight a row)
 constexpr int kClipRowsMin = 24;               // candidate rectangles of more rows (ye - ys >= this) clip their rows
 constexpr std::size_t kTilePad = 8;            // tile buffer elements past w * h that masked vector lanes may touch
@@ -379,10 +379,10 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
 #endif
 
 #if defined(__x86_64__)
-/// narrowSse2 eight pixels at a time on the AVX2 path, for candidate rectangles
-/// under 32 pixels wide (kNarrowSpanAvx2): one group a row below 8 pixels, where
-/// the SSE2 loop took two, and up to four from 8 to 31, where the span loop found
-/// each row's ends by division and called depthSpan per row. The same int32 edge
+/// narrowSse2 eight pixels at a time on the AVX2 path, for candidate rectangles at
+/// most 32 pixels wide (xe - xs < kNarrowSpanAvx2): one group a row up to 8 pixels,
+/// where the SSE2 loop took two, and up to four from 9 to 32, where the span loop
+/// found each row's ends by division and then drew the row with a call of its own. The same int32 edge
 /// values (narrowFitsInt32 with span 32) and the same per-lane depth expression as
 /// narrowSse2 and spansAvx2 (no FMA), so the same bits. Lanes past xe are
 /// masked out; their loads and stores reach at most seven elements past the row

@@ -102,10 +102,12 @@ struct SearchTaps {
 };
 
 /// Sum and count of the depths of the taps that count, added in tap order (row j,
-/// then column i). With coarse rows, a tap is read only if its block's minimum b (the
-/// tap's depth d is NaN or >= b) passes both tests' bounds: b < the compare depth and
-/// b within the cone's depth limits. Both tests are monotone in the depth, so a tap
-/// whose b fails cannot count, and the result is the plain loop's bit for bit.
+/// then column i). Without coarse rows, a row's depth tests run branch-free over all
+/// its taps first and the cone test only on those that pass. With coarse rows, a tap
+/// is read only if its block's minimum b (the tap's depth d is NaN or >= b) passes
+/// both tests' bounds: b < the compare depth and b within the cone's depth limits.
+/// Both tests are monotone in the depth, so a tap whose b fails cannot count, and
+/// the result is the plain loop's bit for bit.
 void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int& count) {
   const int m = t.m;
   std::uint64_t valid = 0;
@@ -140,17 +142,16 @@ void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int
       }
       continue;
     }
-    if (const float* coarse = t.coarseRows[j]) {
-      // Branch-free over the coarse minima (a small, cache-resident level); most taps
-      // of wide regions stop here without touching the full-resolution map.
-      const double coneY = t.coneDepthLimit(t.offY[j], 1);
-      std::uint64_t pass = 0;
-      for (int i = 0; i < m; ++i) {
-        const double limit = std::min(t.rowCompare[j] + t.gxTx[i], std::min(coneX[i], coneY));
-        pass |= static_cast<std::uint64_t>(coarse[coarseX[i]] < limit) << i;
-      }
-      candidates &= pass;
+    // Branch-free over the coarse minima (a small, cache-resident level); most taps
+    // of wide regions stop here without touching the full-resolution map.
+    const float* coarse = t.coarseRows[j];
+    const double coneY = t.coneDepthLimit(t.offY[j], 1);
+    std::uint64_t pass = 0;
+    for (int i = 0; i < m; ++i) {
+      const double limit = std::min(t.rowCompare[j] + t.gxTx[i], std::min(coneX[i], coneY));
+      pass |= static_cast<std::uint64_t>(coarse[coarseX[i]] < limit) << i;
     }
+    candidates &= pass;
     for (; candidates; candidates &= candidates - 1) {
       const int i = std::countr_zero(candidates);
       const float d = row[t.tx[i]];

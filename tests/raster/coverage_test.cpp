@@ -134,7 +134,35 @@ TEST(Coverage, LargeTrianglesMatchPixelCentreReference) {
       if (i % 2) v[k] = {std::round(2.0 * v[k].x) * 0.5, std::round(2.0 * v[k].y) * 0.5};
       v[k] = {snap(v[k].x), snap(v[k].y)};
     }
-    expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 16 : 64, "large");
+    // On every SIMD path: in a 16-pixel tile column many of these triangles' int32
+    // edge values do not fit (edges thousands of pixels long), and the AVX2 path's
+    // per-pixel loop hands them to the span loop.
+    for (const char* path : test::supportedSimdPaths())
+      test::withSimd(path, [&] { expectCoverageMatches(v[0], v[1], v[2], W, H, i % 2 ? 16 : 64, path); });
+  }
+}
+
+TEST(Coverage, MidSizedTrianglesMatchPixelCentreReference) {
+  // Triangles 6 to 40 pixels across, placed across the edges of tiles 16, 32 and 64
+  // wide: their candidate rectangles within a tile are 8 to 33 pixels wide, where the
+  // AVX2 path tests every candidate pixel in one to four groups of eight (up to 32)
+  // and the other paths find span ends, on every SIMD path against the pixel-centre
+  // reference. Half the vertices on the half-pixel lattice.
+  std::mt19937 rng(2468);
+  const int W = 130, H = 70;
+  std::uniform_real_distribution<double> size(6.0, 40.0), jitter(-3.0, 3.0), y(-6.0, H + 6.0);
+  std::uniform_int_distribution<int> edge(0, 3);
+  for (int i = 0; i < 240; ++i) {
+    const int tile = i % 3 == 0 ? 16 : i % 3 == 1 ? 32 : 64;
+    const double cx = tile * (1 + edge(rng) % (W / tile)) + jitter(rng), cy = y(rng), s = size(rng);
+    P2 v[3] = {{cx - 0.5 * s, cy + jitter(rng)}, {cx + 0.5 * s, cy + 0.3 * s + jitter(rng)},
+               {cx + jitter(rng), cy - 0.6 * s}};
+    for (auto& p : v) {
+      if (i % 2) p = {std::round(2.0 * p.x) * 0.5, std::round(2.0 * p.y) * 0.5};
+      p = {snap(p.x), snap(p.y)};
+    }
+    for (const char* path : test::supportedSimdPaths())
+      test::withSimd(path, [&] { expectCoverageMatches(v[0], v[1], v[2], W, H, tile, path); });
   }
 }
 

@@ -123,7 +123,7 @@ TEST(Determinism, ConservativeLightMapIsIdenticalAcrossTileSizesAndThreadCounts)
 TEST(Determinism, EverySimdPathGivesTheSameDepthPrimitivesAndCounters) {
   // The rasterizer's span loops run scalar, four pixels at a time (SSE2) or eight
   // (AVX2), and narrow triangles' per-pixel loop runs
-  // scalar, on SSE2 (under 8 pixels across) or on AVX2 (under 32) (core/simd.h). Every path must give the same depth bits, primitive
+  // scalar, on SSE2 (at most 8 pixels wide) or on AVX2 (at most 32) (core/simd.h). Every path must give the same depth bits, primitive
   // ids and fragment counts: the light view (mostly small bunny triangles, many
   // narrow) and the camera view (larger triangles, long spans), at a tile of 4
   // (every triangle narrow within a tile) and of 128.

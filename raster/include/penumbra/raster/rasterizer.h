@@ -38,9 +38,9 @@
 //    clipping/setup are per-triangle pure functions, bin order is submission order,
 //    and each tile is written by exactly one task.
 //  * SIMD: the depth loops run scalar, four pixels at a time (SSE2; also triangles
-//    under 8 pixels across, whose every candidate pixel is edge-tested in int32
-//    when the edge values fit) or eight (AVX2: every span of a triangle 32 pixels
-//    or more across in the tile, and every candidate pixel of narrower ones), as
+//    at most 8 pixels wide in the tile, whose every candidate pixel is edge-tested
+//    in int32 when the edge values fit) or eight (AVX2: likewise for triangles at
+//    most 32 pixels wide in the tile, and every span of the others), as
 //    core/simd.h selects (PENUMBRA_SIMD). Every path does the same integer edge
 //    tests and the same IEEE single-precision operations per pixel, so depth,
 //    primitive ids and fragment counts are bit-identical across paths.
