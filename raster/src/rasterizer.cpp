@@ -109,6 +109,10 @@ struct SetupTri {
   std::uint32_t topLeft;  // bit k set: edge k (vertex k -> k+1) is a top or left edge
 };
 
+/// The depth plane at the centres of row y, before the column term: every loop starts
+/// a row from this one float expression, so the bits are the same in every path.
+inline float rowDepth(const SetupTri& t, int y) { return t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0); }
+
 std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
 struct ChunkOut {
@@ -243,7 +247,7 @@ PENUMBRA_TARGET_AVX2 void spansAvx2(const SetupTri& t, int xs, int ys, int ye, i
     if (lo > hi) continue;
     const int xLo = xs + static_cast<int>(lo), xHi = xs + static_cast<int>(hi);
     tested += static_cast<std::uint64_t>(xHi - xLo + 1);
-    const __m256 vRow = _mm256_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const __m256 vRow = _mm256_set1_ps(rowDepth(t, y));
     const __m256i vEnd = _mm256_set1_epi32(xHi + 1);
     const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
     for (int x = xLo; x <= xHi; x += 8) {
@@ -354,7 +358,7 @@ inline void narrowSse2(const SetupTri& t, int xs, int xe, int ys, int ye, int x0
   const __m128i vEnd = _mm_set1_epi32(xe + 1), allSet = _mm_set1_epi32(-1);
   __m128i tested = _mm_setzero_si128(), written = _mm_setzero_si128();  // per lane, see laneSum
   for (int y = ys; y <= ye; ++y) {
-    const __m128 vRow = _mm_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const __m128 vRow = _mm_set1_ps(rowDepth(t, y));
     const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
     __m128i e0 = _mm_add_epi32(_mm_set1_epi32(rowE[0]), laneStep[0]);
     __m128i e1 = _mm_add_epi32(_mm_set1_epi32(rowE[1]), laneStep[1]);
@@ -412,7 +416,7 @@ PENUMBRA_TARGET_AVX2 void narrowAvx2(const SetupTri& t, int xs, int xe, int ys, 
   const __m256i vEnd = _mm256_set1_epi32(xe + 1), allSet = _mm256_set1_epi32(-1);
   __m256i tested = _mm256_setzero_si256(), written = _mm256_setzero_si256();  // per lane
   for (int y = ys; y <= ye; ++y) {
-    const __m256 vRow = _mm256_set1_ps(t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0));
+    const __m256 vRow = _mm256_set1_ps(rowDepth(t, y));
     const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
     __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(rowE[0]), laneStep[0]);
     __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(rowE[1]), laneStep[1]);
@@ -544,7 +548,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
 #endif
     for (int y = ys; y <= ye; ++y) {
       std::int64_t e0 = row[0], e1 = row[1], e2 = row[2];
-      const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
+      const float rowD = rowDepth(t, y);
       // (Row pointers at the tile's first column, indexed by x - x0: a pointer
       // moved before the buffer's start is undefined behaviour even if never read.)
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
@@ -581,7 +585,7 @@ inline void rasterizeInTile(const SetupTri& t, bool conservative, int x0, int y0
     std::int64_t lo, hi;
     spanEnds(row, stepX, width, lo, hi);
     if (lo <= hi) {
-      const float rowD = t.d0 + t.dzdy * ((static_cast<float>(y) + 0.5f) - t.y0);
+      const float rowD = rowDepth(t, y);
       const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
       depthSpan<kTwoLayers, kPrim>(t, rowD, xs + static_cast<int>(lo), xs + static_cast<int>(hi), x0, depth + off,
                                    kPrim ? prim + off : nullptr, kTwoLayers ? depth2 + off : nullptr, simd, fc);
