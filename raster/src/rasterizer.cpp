@@ -197,6 +197,43 @@ inline std::uint64_t laneSum(__m128i counts) {
 }
 #endif
 
+#if defined(__x86_64__)
+/// PlaneSse2 in eight lanes, for the AVX2 loops (built and used only inside them).
+struct PlaneAvx2 {
+  __m256 slope, x0, half, dmin, dmax, prim;
+};
+PENUMBRA_TARGET_AVX2 inline PlaneAvx2 planeAvx2(const SetupTri& t) {
+  return {_mm256_set1_ps(t.dzdx), _mm256_set1_ps(t.x0), _mm256_set1_ps(0.5f), _mm256_set1_ps(t.dmin),
+          _mm256_set1_ps(t.dmax), _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)))};
+}
+
+/// depthGroupSse2 for eight pixels xi: the same IEEE operations per lane (no FMA:
+/// the target is avx2, not fma), so the same bits. Returns the winning lanes (-1).
+template <bool kPrim>
+PENUMBRA_TARGET_AVX2 inline __m256i depthGroupAvx2(const PlaneAvx2& p, __m256 vRow, __m256i xi, __m256 live, float* dp,
+                                                   std::uint32_t* pp) {
+  __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(p.slope, _mm256_sub_ps(_mm256_add_ps(_mm256_cvtepi32_ps(xi), p.half), p.x0)));
+  d = _mm256_min_ps(p.dmax, _mm256_max_ps(p.dmin, d));
+  const __m256 old = _mm256_loadu_ps(dp);
+  const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ), live);
+  _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
+  if constexpr (kPrim) {
+    float* pf = reinterpret_cast<float*>(pp);
+    _mm256_storeu_ps(pf, _mm256_blendv_ps(_mm256_loadu_ps(pf), p.prim, win));
+  }
+  return _mm256_castps_si256(win);
+}
+
+/// laneSum for eight per-lane counters.
+PENUMBRA_TARGET_AVX2 inline std::uint64_t laneSum(__m256i counts) {
+  alignas(32) std::uint32_t lanes[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), counts);
+  std::uint64_t sum = 0;
+  for (std::uint32_t n : lanes) sum += n;
+  return sum;
+}
+#endif
+
 /// The covered pixels [lo, hi] (offsets from the candidate rectangle's first column,
 /// within [0, width]) of a row whose edge values at that column are e_k = row[k] and
 /// step by stepX[k] per pixel: exactly the x with every e_k + stepX[k] x >= 0, found
@@ -234,9 +271,7 @@ PENUMBRA_TARGET_AVX2 void spansAvx2(const SetupTri& t, int xs, int ys, int ye, i
                                     std::int64_t width, std::int64_t (&row)[3], const std::int64_t (&stepX)[3],
                                     const std::int64_t (&stepY)[3], float* depth, std::uint32_t* prim,
                                     FragmentCounts& fc) {
-  const __m256 vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0), vHalf = _mm256_set1_ps(0.5f);
-  const __m256 vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
-  const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
+  const PlaneAvx2 plane = planeAvx2(t);
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i wins = _mm256_setzero_si256();  // per lane, summed once
   std::uint64_t tested = 0;
@@ -252,24 +287,12 @@ PENUMBRA_TARGET_AVX2 void spansAvx2(const SetupTri& t, int xs, int ys, int ye, i
     const std::size_t off = static_cast<std::size_t>(y - y0) * stride;
     for (int x = xLo; x <= xHi; x += 8) {
       const __m256i xi = _mm256_add_epi32(_mm256_set1_epi32(x), lane);
-      __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(_mm256_cvtepi32_ps(xi), vHalf), vX0)));
-      d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
-      float* dp = depth + off + (x - x0);
-      const __m256 old = _mm256_loadu_ps(dp);
-      const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ),
-                                       _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)));
-      wins = _mm256_sub_epi32(wins, _mm256_castps_si256(win));
-      _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
-      if constexpr (kPrim) {
-        float* pp = reinterpret_cast<float*>(prim + off + (x - x0));
-        _mm256_storeu_ps(pp, _mm256_blendv_ps(_mm256_loadu_ps(pp), vPrim, win));
-      }
+      wins = _mm256_sub_epi32(wins, depthGroupAvx2<kPrim>(plane, vRow, xi, _mm256_castsi256_ps(_mm256_cmpgt_epi32(vEnd, xi)),
+                                                          depth + off + (x - x0), kPrim ? prim + off + (x - x0) : nullptr));
     }
   }
-  alignas(32) std::uint32_t laneWins[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(laneWins), wins);
   fc.tested += tested;
-  for (std::uint32_t w : laneWins) fc.written += w;
+  fc.written += laneSum(wins);
 }
 #endif
 
@@ -410,9 +433,7 @@ PENUMBRA_TARGET_AVX2 void narrowAvx2(const SetupTri& t, int xs, int xe, int ys, 
     rowE[k] = static_cast<std::int32_t>(row[k]);
     dy[k] = static_cast<std::int32_t>(stepY[k]);
   }
-  const __m256 vSlope = _mm256_set1_ps(t.dzdx), vX0 = _mm256_set1_ps(t.x0), vHalf = _mm256_set1_ps(0.5f);
-  const __m256 vMin = _mm256_set1_ps(t.dmin), vMax = _mm256_set1_ps(t.dmax);
-  const __m256 vPrim = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(t.prim)));
+  const PlaneAvx2 plane = planeAvx2(t);
   const __m256i vEnd = _mm256_set1_epi32(xe + 1), allSet = _mm256_set1_epi32(-1);
   __m256i tested = _mm256_setzero_si256(), written = _mm256_setzero_si256();  // per lane
   for (int y = ys; y <= ye; ++y) {
@@ -426,30 +447,17 @@ PENUMBRA_TARGET_AVX2 void narrowAvx2(const SetupTri& t, int xs, int xe, int ys, 
       const __m256i cover = _mm256_and_si256(
           _mm256_cmpgt_epi32(_mm256_or_si256(_mm256_or_si256(e0, e1), e2), allSet), _mm256_cmpgt_epi32(vEnd, xi));
       tested = _mm256_sub_epi32(tested, cover);
-      float* dp = depth + off + (x - x0);
-      __m256 d = _mm256_add_ps(vRow, _mm256_mul_ps(vSlope, _mm256_sub_ps(_mm256_add_ps(_mm256_cvtepi32_ps(xi), vHalf), vX0)));
-      d = _mm256_min_ps(vMax, _mm256_max_ps(vMin, d));
-      const __m256 old = _mm256_loadu_ps(dp);
-      const __m256 win = _mm256_and_ps(_mm256_cmp_ps(d, old, _CMP_GT_OQ), _mm256_castsi256_ps(cover));
-      written = _mm256_sub_epi32(written, _mm256_castps_si256(win));
-      _mm256_storeu_ps(dp, _mm256_blendv_ps(old, d, win));
-      if constexpr (kPrim) {
-        float* pp = reinterpret_cast<float*>(prim + off + (x - x0));
-        _mm256_storeu_ps(pp, _mm256_blendv_ps(_mm256_loadu_ps(pp), vPrim, win));
-      }
+      written = _mm256_sub_epi32(written,
+                                 depthGroupAvx2<kPrim>(plane, vRow, xi, _mm256_castsi256_ps(cover), depth + off + (x - x0),
+                                                       kPrim ? prim + off + (x - x0) : nullptr));
       e0 = _mm256_add_epi32(e0, groupStep[0]);
       e1 = _mm256_add_epi32(e1, groupStep[1]);
       e2 = _mm256_add_epi32(e2, groupStep[2]);
     }
     for (int k = 0; k < 3; ++k) rowE[k] += dy[k];
   }
-  alignas(32) std::uint32_t lanes[2][8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes[0]), tested);
-  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes[1]), written);
-  for (int l = 0; l < 8; ++l) {
-    fc.tested += lanes[0][l];
-    fc.written += lanes[1][l];
-  }
+  fc.tested += laneSum(tested);
+  fc.written += laneSum(written);
 }
 #endif
 
