@@ -60,17 +60,16 @@ struct SearchTaps {
   [[nodiscard]] double reach(double z, int a) const {
     return perspective ? k[a] * (1.0 / z - 1.0 / z0) * s[a] : k[a] * (z0 - z) / z0 / s[a];
   }
-  /// Fernando's test with the cone test (pcss.h), as pcssEstimate has always made it.
-  [[nodiscard]] bool counts(int i, int j, float d) const { return nearer(i, j, d) && inCone(i, j, d); }
-  /// Fernando's test alone: the tap's depth in front of the receiver's plane there.
+  /// A tap counts when it passes both of pcss.h's tests, as pcssEstimate has always
+  /// made them. Fernando's test: the tap's depth in front of the receiver's plane there.
   [[nodiscard]] bool nearer(int i, int j, float d) const { return d < rowCompare[j] + gxTx[i]; }
-  /// The cone test alone (always true without it).
+  /// The cone test (always true without it).
   [[nodiscard]] bool inCone(int i, int j, float d) const {
     return !(coneTest && (offX[i] > reach(d, 0) + 0.5 || offY[j] > reach(d, 1) + 0.5));
   }
   /// An upper bound on the depths at which a tap `off` texels from the receiver along
   /// axis a can be inside the cone: reach(z) >= off - 1/2 solved for z, made safe
-  /// against the rounding of counts()'s test on both sides. That test rounds reach +
+  /// against the rounding of inCone()'s test on both sides. That test rounds reach +
   /// 0.5 to within half an ulp of off, an absolute error of up to 2^-53 off, which
   /// can admit a reach that small below off - 1/2 (it matters for lights of 1e-12
   /// units), so e is lowered by 2^-50 off; the rounding of reach itself (a few ulps,
@@ -124,7 +123,8 @@ void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int
     const float* row = t.rows[j];
     if (!row) continue;
     std::uint64_t candidates = valid;
-    if (!t.coarseRows[j]) {
+    const float* coarse = t.coarseRows[j];
+    if (!coarse) {
       // Without a cull (taps close together, as on the bunny) every tap of the row is
       // read anyway: Fernando's test for all of them first, branch-free, so that only
       // the cone test and the sum branch, on the taps that pass it (a branch per tap
@@ -133,29 +133,22 @@ void sumBlockers(const SearchTaps& t, int width, int cullLevel, double& sum, int
       std::uint64_t nearer = 0;
       for (int i = 0; i < m; ++i) nearer |= static_cast<std::uint64_t>(t.nearer(i, j, row[safeX[i]])) << i;
       candidates &= nearer;
-      for (; candidates; candidates &= candidates - 1) {
-        const int i = std::countr_zero(candidates);
-        const float d = row[t.tx[i]];
-        if (!t.inCone(i, j, d)) continue;
-        sum += d;
-        ++count;
+    } else {
+      // Branch-free over the coarse minima (a small, cache-resident level); most taps
+      // of wide regions stop here without touching the full-resolution map.
+      const double coneY = t.coneDepthLimit(t.offY[j], 1);
+      std::uint64_t pass = 0;
+      for (int i = 0; i < m; ++i) {
+        const double limit = std::min(t.rowCompare[j] + t.gxTx[i], std::min(coneX[i], coneY));
+        pass |= static_cast<std::uint64_t>(coarse[coarseX[i]] < limit) << i;
       }
-      continue;
+      candidates &= pass;
     }
-    // Branch-free over the coarse minima (a small, cache-resident level); most taps
-    // of wide regions stop here without touching the full-resolution map.
-    const float* coarse = t.coarseRows[j];
-    const double coneY = t.coneDepthLimit(t.offY[j], 1);
-    std::uint64_t pass = 0;
-    for (int i = 0; i < m; ++i) {
-      const double limit = std::min(t.rowCompare[j] + t.gxTx[i], std::min(coneX[i], coneY));
-      pass |= static_cast<std::uint64_t>(coarse[coarseX[i]] < limit) << i;
-    }
-    candidates &= pass;
     for (; candidates; candidates &= candidates - 1) {
       const int i = std::countr_zero(candidates);
       const float d = row[t.tx[i]];
-      if (!t.counts(i, j, d)) continue;
+      // Culled candidates have passed only their blocks' bounds, not their own depth test.
+      if ((coarse && !t.nearer(i, j, d)) || !t.inCone(i, j, d)) continue;
       sum += d;
       ++count;
     }
