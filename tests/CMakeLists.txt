@@ -27,7 +27,8 @@ penumbra_test(test_rt rt/embree_scene_test.cpp rt/shadow_rays_test.cpp)
 penumbra_test(test_shadows shadows/hard_shadow_test.cpp shadows/params_test.cpp shadows/reference_test.cpp
               shadows/filtered_test.cpp shadows/sample_based_test.cpp shadows/conformance_test.cpp
               shadows/directional_test.cpp shadows/warped_test.cpp
-              shadows/projection_test.cpp shadows/map_build_test.cpp shadows/blocker_search_test.cpp)
+              shadows/projection_test.cpp shadows/map_build_test.cpp shadows/blocker_search_test.cpp
+              shadows/afsm_kernel_test.cpp)
 target_link_libraries(test_shadows PRIVATE penumbra_eval)
 penumbra_test(test_eval eval/metrics_test.cpp)
 target_link_libraries(test_eval PRIVATE penumbra_eval)

@@ -203,6 +203,12 @@ struct PairCounts {
 };
 /// Blocks, in `mask`, the samples s for which the segment o -> s crosses T.
 void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKind kind, std::span<std::uint64_t> mask);
+/// strataRange (sample_tests.h) of n <= 16 light-plane boxes [x0, x1] x [y0, y1], as
+/// testTiles makes it for a batch of pairs on `path` (rect strata only): out[j] is
+/// {c0, c1, r0, r1, found}; c0..r1 are meaningful where found is 1. (For the test that
+/// every path gives strataRange's ranges.)
+void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, const double* x1, const double* y0,
+                       const double* y1, int n, std::int32_t (*out)[5]);
 /// Tests every (binned triangle, receiver in its region) pair, one task per tile;
 /// the masks of the grid's receivers (`wordsPerMask` words each, in the grid's
 /// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed

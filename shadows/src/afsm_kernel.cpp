@@ -4,7 +4,9 @@
 #include <bit>
 #include <cmath>
 
-#if defined(__SSE2__)
+#if defined(__x86_64__)
+#include <immintrin.h>
+#elif defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
@@ -220,6 +222,9 @@ struct Batch {
   // (8 bytes, as the doubles: one vector width for the whole loop.) skip: the
   // triangle misses the light or is seen edge-on, as in finishPair.
   std::int64_t clip[kSize], skip[kSize];
+  // strataBatch's output (exact test, rect strata): strataRange of the lane's bounds,
+  // and whether it found any strata.
+  std::int32_t c0[kSize], c1[kSize], r0[kSize], r1[kSize], strata[kSize];
 };
 [[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
@@ -257,7 +262,70 @@ PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double m
 }
 #endif
 
+/// strataRange for every lane of the batch (lanes not used, clipped or skipped get
+/// values that are not used). The base path calls it per lane; the AVX2 path makes
+/// the same operations four lanes at a time: strataRange's floors, as a branch per
+/// bound on the rounding and the clamps, were the costliest part of the pair loop on
+/// the dragon. Only for rect strata (S.rectStrata), where strataRange computes.
+void strataBatchBase(const SampleTable& S, Batch& B) {
+  for (int j = 0; j < Batch::kSize; ++j) {
+    int c0, c1, r0, r1;
+    B.strata[j] = strataRange(S, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], c0, c1, r0, r1);
+    B.c0[j] = c0, B.c1[j] = c1, B.r0[j] = r0, B.r1[j] = r1;
+  }
+}
+#if defined(__x86_64__)
+/// strataRange's cell(t, n, ifNaN) then its max/min with the full range, four lanes:
+/// t = bound * inv -+ 1e-9 (each rounded, as there), floor(clamp(t + 1/2, -1, 2) n)
+/// (exact: |v| <= 2n; clamp as max and min is std::clamp for every non-NaN t, and
+/// -1 and 2 have no signed zero). A NaN t is replaced by -10 (low bounds: cell 0 after
+/// the clamp, as ifNaN = 0) or 10 (high bounds: 2n, which the min with n - 1 turns into
+/// ifNaN = n - 1), so the result is strataRange's.
+PENUMBRA_TARGET_AVX2 inline __m128i strataCells(__m256d bound, double inv, double eps, int n, bool high) {
+  const __m256d t = _mm256_add_pd(_mm256_mul_pd(bound, _mm256_set1_pd(inv)), _mm256_set1_pd(eps));
+  const __m256d tSafe = _mm256_blendv_pd(t, _mm256_set1_pd(high ? 10.0 : -10.0), _mm256_cmp_pd(t, t, _CMP_UNORD_Q));
+  const __m256d c = _mm256_min_pd(_mm256_max_pd(_mm256_add_pd(tSafe, _mm256_set1_pd(0.5)), _mm256_set1_pd(-1.0)),
+                                  _mm256_set1_pd(2.0));
+  const __m256d v = _mm256_mul_pd(c, _mm256_set1_pd(static_cast<double>(n)));
+  const __m128i cell = _mm256_cvttpd_epi32(_mm256_round_pd(v, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
+  return high ? _mm_min_epi32(cell, _mm_set1_epi32(n - 1)) : _mm_max_epi32(cell, _mm_setzero_si128());
+}
+PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B) {
+  for (int j = 0; j < Batch::kSize; j += 4) {
+    // strataRange's "- 1e-9" is a subtraction; adding -1e-9 rounds the same.
+    const __m128i c0 = strataCells(_mm256_loadu_pd(B.bx0 + j), S.invW, -1e-9, S.cols, false);
+    const __m128i c1 = strataCells(_mm256_loadu_pd(B.bx1 + j), S.invW, 1e-9, S.cols, true);
+    const __m128i r0 = strataCells(_mm256_loadu_pd(B.by0 + j), S.invH, -1e-9, S.rows, false);
+    const __m128i r1 = strataCells(_mm256_loadu_pd(B.by1 + j), S.invH, 1e-9, S.rows, true);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(B.c0 + j), c0);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(B.c1 + j), c1);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(B.r0 + j), r0);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(B.r1 + j), r1);
+    // c0 <= c1 && r0 <= r1 as 1 / 0.
+    const __m128i none = _mm_or_si128(_mm_cmpgt_epi32(c0, c1), _mm_cmpgt_epi32(r0, r1));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(B.strata + j), _mm_add_epi32(none, _mm_set1_epi32(1)));
+  }
+}
+#endif
+
 }  // namespace
+
+void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, const double* x1, const double* y0,
+                       const double* y1, int n, std::int32_t (*out)[5]) {
+  PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && S.rectStrata, "n ", n, ", rect strata ", S.rectStrata);
+  Batch B{};
+  std::copy_n(x0, n, B.bx0), std::copy_n(x1, n, B.bx1), std::copy_n(y0, n, B.by0), std::copy_n(y1, n, B.by1);
+#if defined(__x86_64__)
+  (path == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase)(S, B);
+#else
+  (void)path;
+  strataBatchBase(S, B);
+#endif
+  for (int j = 0; j < n; ++j) {
+    out[j][0] = B.c0[j], out[j][1] = B.c1[j], out[j][2] = B.r0[j], out[j][3] = B.r1[j];
+    out[j][4] = B.strata[j];
+  }
+}
 
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
                const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
@@ -270,9 +338,14 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const InfluenceFlags influenceFlags = influenceFlagsFor(simd);
 #if defined(__x86_64__)
   const auto projectBatch = simd == SimdPath::Avx2 ? projectBatchAvx2 : projectBatchBase;
+  const auto strataBatch = simd == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase;
 #else
   const auto projectBatch = projectBatchBase;
+  const auto strataBatch = strataBatchBase;
 #endif
+  // The exact test's strata ranges for a whole batch at once (rect strata only: for
+  // other lights strataRange takes every stratum, which blockPair does itself).
+  const bool batchStrata = kind == TestKind::Exact && S.rectStrata;
   constexpr std::size_t kScanBlock = 256;
   PerThread<PairCounts> tally;
   struct Origins {
@@ -327,17 +400,21 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
       projectBatch(T, S.maxX, S.maxY, B);
+      if (batchStrata) strataBatch(S, B);
       for (int j = 0; j < batched; ++j) {
         const std::span<std::uint64_t> mask = maskOf(batchEntry[j]);
         if (B.clip[j]) {
           testPair(T, glm::dvec3(B.ox[j], B.oy[j], B.oz[j]), S, kind, mask);
           continue;
         }
-        if (B.skip[j]) continue;
+        if (B.skip[j] || (batchStrata && !B.strata[j])) continue;
         const Line lines[3] = {{B.lA[0][j], B.lB[0][j], B.lC[0][j]},
                                {B.lA[1][j], B.lB[1][j], B.lC[1][j]},
                                {B.lA[2][j], B.lB[2][j], B.lC[2][j]}};
-        blockPair(lines, 3, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], S, kind, mask);
+        if (batchStrata)
+          blockInside(S, lines, 3, B.c0[j], B.c1[j], B.r0[j], B.r1[j], mask);  // blockPair's exact test
+        else
+          blockPair(lines, 3, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], S, kind, mask);
       }
       batched = 0;
     };
