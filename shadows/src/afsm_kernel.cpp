@@ -351,6 +351,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   struct Origins {
     std::vector<glm::dvec3> o;
     std::vector<std::uint8_t> made;
+    // 1 once the receiver's mask was found full: later triangles skip it in the scan
+    // itself, without reading its mask (in Sponza 41 M of the 96 M flagged pairs
+    // found a full mask, each after the depth test and, for deep triangles, the culls).
+    std::vector<std::uint8_t> full;
   };
   PerThread<Origins> originsOf([&] { return Origins{std::vector<glm::dvec3>(grid.largestTile), {}}; });
   tally.prepare();
@@ -384,6 +388,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     PENUMBRA_CHECK(filled <= origins.o.size(), "tile ", t, " holds ", filled, " receivers, more than the ",
                    origins.o.size(), " of the largest tile");
     origins.made.assign(filled, 0);
+    origins.full.assign(filled, 0);
     auto originOf = [&](std::size_t e, int cy) -> const glm::dvec3& {
       const auto slot = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0]);
       if (!origins.made[slot]) {
@@ -434,11 +439,21 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         for (std::size_t b0 = r0; b0 < r1; b0 += kScanBlock) {
           const std::size_t nb = std::min(kScanBlock, r1 - b0);
           influenceFlags(receivers.data() + b0, nb, box, flags);
+          const std::uint8_t* fullOf = origins.full.data() + (static_cast<std::ptrdiff_t>(b0) - rowShift[cy - cy0]);
           for (std::size_t w0 = 0; w0 < nb; w0 += 64) {
-            for (std::uint64_t bits = packFlags(flags + w0, std::min<std::size_t>(64, nb - w0)); bits;
-                 bits &= bits - 1) {
+            const std::size_t nw = std::min<std::size_t>(64, nb - w0);
+            const std::uint64_t flagged = packFlags(flags + w0, nw), known = packFlags(fullOf + w0, nw);
+            k.fullSkips += static_cast<std::uint64_t>(std::popcount(flagged & known));
+            for (std::uint64_t bits = flagged & ~known; bits; bits &= bits - 1) {
               const std::size_t e = b0 + w0 + static_cast<std::size_t>(std::countr_zero(bits));
               const Receiver& rc = receivers[e];
+              // A full mask first: no test can change it (see Origins::full).
+              const std::span<std::uint64_t> mask = maskOf(e);
+              if (allSamplesSet(S, mask)) {
+                ++k.fullSkips;
+                origins.full[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0])] = 1;
+                continue;
+              }
               const glm::dvec3& o = originOf(e, cy);
               if (o.z <= T.zmin) continue;  // in front of the whole triangle
               if (T.deep) {  // the tile's culls again, for this receiver alone
@@ -450,11 +465,6 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
                   ++k.pyramidSkips;
                   continue;
                 }
-              }
-              const std::span<std::uint64_t> mask = maskOf(e);
-              if (allSamplesSet(S, mask)) {
-                ++k.fullSkips;
-                continue;
               }
               ++k.tests;
               if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
