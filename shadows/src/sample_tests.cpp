@@ -78,11 +78,20 @@ struct LinesF {
   int n;
 };
 
-/// Samples [i0, i1] (one row, i0 a multiple of 4), one at a time.
+/// The number of lines a kernel tests: kLines when it is fixed at compile time (3, a
+/// triangle's: the loop over lines unrolled), else L.n.
+template <int kLines>
+[[gnu::always_inline]] inline int lineCount(const LinesF& L) {
+  return kLines > 0 ? kLines : L.n;
+}
+
+/// Samples [i0, i1] (one row, i0 a multiple of the group), one at a time.
+template <int kLines>
 void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::span<std::uint64_t> mask) {
+  const int nl = lineCount<kLines>(L);
   for (int i = i0; i <= i1; ++i) {
     bool in = true;
-    for (int l = 0; l < L.n && in; ++l) in = (L.A[l] * S.x[i] + L.B[l] * S.y[i]) + L.C[l] >= 0.0f;
+    for (int l = 0; l < nl && in; ++l) in = (L.A[l] * S.x[i] + L.B[l] * S.y[i]) + L.C[l] >= 0.0f;
     if (in) mask[static_cast<std::size_t>(i) >> 6] |= 1ull << (i & 63);
   }
 }
@@ -90,15 +99,17 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
 #if defined(__SSE2__)
 /// Samples [i0, i1], four at a time (i0 a multiple of 4, i1 + 1 - i0 too): a group
 /// of four never straddles a 64-bit word.
+template <int kLines>
 [[gnu::always_inline]] inline void insideSse2(const SampleTable& S, const LinesF& L, int i0, int i1,
                                               std::span<std::uint64_t> mask) {
+  const int nl = lineCount<kLines>(L);
   const __m128 zero = _mm_setzero_ps();
   for (int i = i0; i + 3 <= i1; i += 4) {
     const __m128 sx = _mm_loadu_ps(&S.x[i]), sy = _mm_loadu_ps(&S.y[i]);
     __m128 in = _mm_cmpge_ps(
         _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(L.A[0]), sx), _mm_mul_ps(_mm_set1_ps(L.B[0]), sy)), _mm_set1_ps(L.C[0])),
         zero);
-    for (int l = 1; l < L.n; ++l)
+    for (int l = 1; l < nl; ++l)
       in = _mm_and_ps(in, _mm_cmpge_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(L.A[l]), sx),
                                                              _mm_mul_ps(_mm_set1_ps(L.B[l]), sy)),
                                                   _mm_set1_ps(L.C[l])),
@@ -112,8 +123,10 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
 /// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
 /// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
 /// target attribute enables AVX2 only, not FMA, so nothing is fused.
+template <int kLines>
 [[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0,
                                                                    int i1, std::span<std::uint64_t> mask) {
+  const int nl = lineCount<kLines>(L);
   const __m256 zero = _mm256_setzero_ps();
   int i = i0;
   for (; i + 7 <= i1; i += 8) {
@@ -122,7 +135,7 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
                                                           _mm256_mul_ps(_mm256_set1_ps(L.B[0]), sy)),
                                             _mm256_set1_ps(L.C[0])),
                               zero, _CMP_GE_OQ);
-    for (int l = 1; l < L.n; ++l)
+    for (int l = 1; l < nl; ++l)
       in = _mm256_and_ps(in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(L.A[l]), sx),
                                                                        _mm256_mul_ps(_mm256_set1_ps(L.B[l]), sy)),
                                                          _mm256_set1_ps(L.C[l])),
@@ -135,13 +148,13 @@ void insideScalar(const SampleTable& S, const LinesF& L, int i0, int i1, std::sp
     mask[static_cast<std::size_t>(i) >> 6] |= bits << shift;
     if (shift > 56) mask[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
   }
-  if (i <= i1) insideSse2(S, L, i, i1, mask);
+  if (i <= i1) insideSse2<kLines>(S, L, i, i1, mask);
 }
 #endif
 
 /// Rows r0..r1 of the sample grid, samples [c0, c1] of each row (offsets within the
-/// row; multiples of four for the vector paths), by one path. One call per pair, so
-/// that the lines are broadcast once rather than once per row.
+/// row; whole groups for the vector paths), by one path. One call per pair, so that
+/// the lines are broadcast once rather than once per row.
 template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<std::uint64_t>)>
 [[gnu::always_inline]] inline void insideRows(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
                                               std::span<std::uint64_t> mask) {
@@ -150,11 +163,26 @@ template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<
 #if defined(__x86_64__) || defined(__i386__)
 // insideRows' loop written out: a default-target template instantiated inside an AVX2
 // function still calls insideAvx2 from the default target, which cannot inline it.
+template <int kLines>
 PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
                                          std::span<std::uint64_t> mask) {
-  for (int r = r0; r <= r1; ++r) insideAvx2(S, L, r * S.cols + c0, r * S.cols + c1, mask);
+  for (int r = r0; r <= r1; ++r) insideAvx2<kLines>(S, L, r * S.cols + c0, r * S.cols + c1, mask);
 }
 #endif
+
+/// The tests of one path and line count.
+template <int kLines>
+void insideByPath(const SampleTable& S, const LinesF& L, int r0, int r1, int i0, int i1, std::span<std::uint64_t> mask) {
+  switch (S.simd) {
+#if defined(__x86_64__) || defined(__i386__)
+    case SimdPath::Avx2: insideRowsAvx2<kLines>(S, L, r0, r1, i0, i1, mask); break;
+#endif
+#if defined(__SSE2__)
+    case SimdPath::Sse2: insideRows<insideSse2<kLines>>(S, L, r0, r1, i0, i1, mask); break;
+#endif
+    default: insideRows<insideScalar<kLines>>(S, L, r0, r1, i0, i1, mask); break;
+  }
+}
 
 }  // namespace
 
@@ -171,22 +199,25 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
   // samples tested are the strata columns widened to whole groups of four (extra
   // samples are tested exactly too, so they add only samples that are inside), the
   // same set on every path, which keeps the paths' masks identical. Otherwise whole
-  // rows are tested.
+  // rows are tested. (Groups of eight, one AVX2 step each without the four-wide
+  // remainder, were 2% faster in Sponza and 1.5% slower on the dragon: bench_samples.)
   const bool groups = S.cols % 4 == 0;
   if (!groups) {
     c0 = 0;
     c1 = S.cols - 1;
   }
+  const int g0 = groups ? (c0 / 4) * 4 : c0, g1 = groups ? (c1 / 4) * 4 + 3 : c1;
   {
     // Nothing to do when every candidate sample is already blocked: the tests can
     // only set candidates. In Sponza (afsm, N = 256) that is so for 47% of the pairs
     // that reach here, 30% on the bunny: a receiver in a penumbra collects the same
-    // blocked samples from many small occluders.
-    const int g0 = groups ? (c0 / 4) * 4 : c0, g1 = groups ? (c1 / 4) * 4 + 3 : c1;
-    const int len = g1 - g0 + 1;
+    // blocked samples from many small occluders. (The candidates themselves, not the
+    // widened groups: a sample outside the candidate strata is outside the polygon's
+    // bounds.)
+    const int len = c1 - c0 + 1;
     bool allSet = true;
     for (int r = r0; r <= r1 && allSet; ++r) {
-      const int i = r * S.cols + g0;
+      const int i = r * S.cols + c0;
       if ((i >> 6) == ((i + len - 1) >> 6)) {
         const std::uint64_t want = (len == 64 ? ~0ull : ((1ull << len) - 1ull)) << (i & 63);
         allSet = (mask[static_cast<std::size_t>(i) >> 6] & want) == want;
@@ -197,19 +228,13 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     if (allSet) return;
   }
   if (!groups) {
-    insideRows<insideScalar>(S, L, r0, r1, c0, c1, mask);
+    insideRows<insideScalar<0>>(S, L, r0, r1, g0, g1, mask);
     return;
   }
-  const int i0 = (c0 / 4) * 4, i1 = (c1 / 4) * 4 + 3;
-  switch (S.simd) {
-#if defined(__x86_64__) || defined(__i386__)
-    case SimdPath::Avx2: insideRowsAvx2(S, L, r0, r1, i0, i1, mask); break;
-#endif
-#if defined(__SSE2__)
-    case SimdPath::Sse2: insideRows<insideSse2>(S, L, r0, r1, i0, i1, mask); break;
-#endif
-    default: insideRows<insideScalar>(S, L, r0, r1, i0, i1, mask); break;
-  }
+  if (nl == 3)  // a triangle not clipped to the receiver's slab: the lines' loop unrolled
+    insideByPath<3>(S, L, r0, r1, g0, g1, mask);
+  else
+    insideByPath<0>(S, L, r0, r1, g0, g1, mask);
 }
 
 }  // namespace penumbra::detail
