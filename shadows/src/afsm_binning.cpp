@@ -6,10 +6,55 @@
 
 namespace penumbra::afsm {
 
+namespace {
+
+/// Blocks of kBlockTiles x kBlockTiles tiles whose receivers' bounds a deep triangle's
+/// culls are tried on first (see binInfluenceRegions).
+constexpr int kBlockTiles = 4;
+
+}  // namespace
+
 void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const SampleTable& S, double wx,
                          double wy, OrderedBins<std::uint32_t>& bins) {
   const double tileSpan = grid.cell * kTileCells;
   const int tilesX = grid.tilesX, tilesY = grid.tilesY;
+  const double inf = std::numeric_limits<double>::infinity();
+  // Tile or block [x0, x1] x [y0, y1] (in tiles) in image-plane units; border tiles
+  // extend to infinity.
+  auto extent = [&](int x0, int x1, int y0, int y1, double& cx0, double& cx1, double& cy0, double& cy1) {
+    cx0 = x0 == 0 ? -inf : grid.a0 + x0 * tileSpan;
+    cx1 = x1 == tilesX - 1 ? inf : grid.a0 + (x1 + 1) * tileSpan;
+    cy0 = y0 == 0 ? -inf : grid.b0 + y0 * tileSpan;
+    cy1 = y1 == tilesY - 1 ? inf : grid.b0 + (y1 + 1) * tileSpan;
+  };
+  // Whether T can block a receiver of bounds tb lying in [x0, x1] x [y0, y1] (tiles):
+  // the tile tests, on a tile or on a block's merged bounds.
+  auto reaches = [&](const TriLS& T, const TileBounds& tb, int x0, int x1, int y0, int y1) {
+    if (!tb.used() || tb.zmax() <= T.zmin) return false;
+    double ta0, ta1, tb0, tb1, cx0, cx1, cy0, cy1;
+    influenceRange(T, tb.zmax(), wx, wy, ta0, ta1, tb0, tb1);
+    extent(x0, x1, y0, y1, cx0, cx1, cy0, cy1);
+    if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) return false;
+    return !(T.deep && (tileOnLightSide(T, tb) || outsideLightPyramidOfTile(T, tb, S)));
+  };
+  // A deep triangle's box often spans every tile (floors, walls; unbounded where it
+  // crosses the light's plane), and the culls of each tile were most of this step's
+  // time in Sponza. They are tried on a block's merged bounds first: the block's
+  // receivers lie in the frustum piece of those bounds, a convex set holding every
+  // tile's piece, and both culls are linear inequalities in the receiver that must
+  // hold at its corners, so a block the culls reject has every tile rejected (the
+  // block's tolerance, from its larger coordinates, is at least each tile's). Its
+  // deepest receiver is the deepest of its tiles, so its influence box holds theirs.
+  const int blocksX = (tilesX + kBlockTiles - 1) / kBlockTiles, blocksY = (tilesY + kBlockTiles - 1) / kBlockTiles;
+  std::vector<TileBounds> blocks(static_cast<std::size_t>(blocksX) * blocksY);
+  for (int ty = 0; ty < tilesY; ++ty)
+    for (int tx = 0; tx < tilesX; ++tx) {
+      const TileBounds& t = grid.tiles[static_cast<std::size_t>(ty) * tilesX + tx];
+      if (!t.used()) continue;
+      TileBounds& b = blocks[static_cast<std::size_t>(ty / kBlockTiles) * blocksX + tx / kBlockTiles];
+      b.a0 = std::min(b.a0, t.a0), b.a1 = std::max(b.a1, t.a1), b.b0 = std::min(b.b0, t.b0);
+      b.b1 = std::max(b.b1, t.b1), b.z0 = std::min(b.z0, t.z0), b.z1 = std::max(b.z1, t.z1);
+    }
   auto forTiles = [&](const TriLS& T, auto&& fn) {
     double ga0, ga1, gb0, gb1;
     influenceRange(T, grid.globalZmax, wx, wy, ga0, ga1, gb0, gb1);
@@ -18,24 +63,27 @@ void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& gri
     // reaches the border tiles), and border tiles extend to infinity.
     const int tx0 = clampedIndex(ga0, grid.a0, tileSpan, tilesX), tx1 = clampedIndex(ga1, grid.a0, tileSpan, tilesX);
     const int ty0 = clampedIndex(gb0, grid.b0, tileSpan, tilesY), ty1 = clampedIndex(gb1, grid.b0, tileSpan, tilesY);
-    for (int ty = ty0; ty <= ty1; ++ty)
-      for (int tx = tx0; tx <= tx1; ++tx) {
-        const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
-        const TileBounds& tb = grid.tiles[t];
-        if (!tb.used() || tb.zmax() <= T.zmin) continue;
-        double ta0, ta1, tb0, tb1;
-        influenceRange(T, tb.zmax(), wx, wy, ta0, ta1, tb0, tb1);
-        const double inf = std::numeric_limits<double>::infinity();
-        const double cx0 = tx == 0 ? -inf : grid.a0 + tx * tileSpan;
-        const double cx1 = tx == tilesX - 1 ? inf : grid.a0 + (tx + 1) * tileSpan;
-        const double cy0 = ty == 0 ? -inf : grid.b0 + ty * tileSpan;
-        const double cy1 = ty == tilesY - 1 ? inf : grid.b0 + (ty + 1) * tileSpan;
-        if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) continue;
-        if (T.deep && (tileOnLightSide(T, tb) || outsideLightPyramidOfTile(T, tb, S))) continue;
-        fn(t);
+    auto tilesOf = [&](int x0, int x1, int y0, int y1) {
+      for (int ty = y0; ty <= y1; ++ty)
+        for (int tx = x0; tx <= x1; ++tx) {
+          const std::size_t t = static_cast<std::size_t>(ty) * tilesX + tx;
+          if (reaches(T, grid.tiles[t], tx, tx, ty, ty)) fn(t);
+        }
+    };
+    if (!T.deep) {
+      tilesOf(tx0, tx1, ty0, ty1);
+      return;
+    }
+    for (int by = ty0 / kBlockTiles; by <= ty1 / kBlockTiles; ++by)
+      for (int bx = tx0 / kBlockTiles; bx <= tx1 / kBlockTiles; ++bx) {
+        const int x0 = bx * kBlockTiles, x1 = std::min(tilesX, x0 + kBlockTiles) - 1;
+        const int y0 = by * kBlockTiles, y1 = std::min(tilesY, y0 + kBlockTiles) - 1;
+        if (!reaches(T, blocks[static_cast<std::size_t>(by) * blocksX + bx], x0, x1, y0, y1)) continue;
+        tilesOf(std::max(x0, tx0), std::min(x1, tx1), std::max(y0, ty0), std::min(y1, ty1));
       }
   };
-  // Binned in chunk order, so every bin lists its triangles in submission order.
+  // Binned in chunk order, so every bin lists its triangles in submission order (the
+  // tiles of one triangle may come in any fixed order).
   // OrderedBins calls emit twice per chunk (count, then fill), so the culls run twice:
   // keeping the (tile, triangle) pairs between the two passes instead cost 8 bytes a
   // pair at afsm's memory peak, for a few milliseconds saved.
