@@ -1,5 +1,6 @@
 #include "sample_tests.h"
 
+#include "penumbra/core/error.h"
 #include "penumbra/core/parallel.h"
 
 namespace penumbra::detail {
@@ -53,6 +54,10 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
     S.maxX = std::max(S.maxX, std::abs(static_cast<double>(S.x[i])));
     S.maxY = std::max(S.maxY, std::abs(static_cast<double>(S.y[i])));
   }
+  // blockInside's early-out takes rows of a power of two of at most 64 samples, so
+  // that a 64-bit word holds whole rows.
+  PENUMBRA_CHECK(S.cols >= 1 && S.cols <= 64 && (S.cols & (S.cols - 1)) == 0 && S.cols * S.rows == S.n,
+                 "sample grid ", S.cols, " x ", S.rows, " for N = ", S.n);
   S.rectStrata = light.shape == EmitterShape::Rect && S.n > 1;
   S.w = light.size.x;
   S.h = light.size.y;
@@ -213,18 +218,21 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     // that reach here, 30% on the bunny: a receiver in a penumbra collects the same
     // blocked samples from many small occluders. (The candidates themselves, not the
     // widened groups: a sample outside the candidate strata is outside the polygon's
-    // bounds.)
-    const int len = c1 - c0 + 1;
-    bool allSet = true;
-    for (int r = r0; r <= r1 && allSet; ++r) {
-      const int i = r * S.cols + c0;
-      if ((i >> 6) == ((i + len - 1) >> 6)) {
-        const std::uint64_t want = (len == 64 ? ~0ull : ((1ull << len) - 1ull)) << (i & 63);
-        allSet = (mask[static_cast<std::size_t>(i) >> 6] & want) == want;
-      } else {
-        for (int k = i; k < i + len && allSet; ++k) allSet = (mask[static_cast<std::size_t>(k) >> 6] >> (k & 63)) & 1ull;
-      }
+    // bounds.) Rows of cols samples, cols a power of two up to 64 (every supported N; see
+    // prepareSampleTable): a word holds 64 / cols whole rows, so the candidates of a
+    // word are the columns' bits repeated every cols bits, within the rows' span: one
+    // AND per word, no branch per row (which mispredicted).
+    const int cols = S.cols, len = c1 - c0 + 1;
+    const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << c0;
+    const std::uint64_t repeated = cols == 64 ? colBits : colBits * (~0ull / ((1ull << cols) - 1ull));
+    const int b0 = r0 * cols, b1 = (r1 + 1) * cols;  // the candidate rows' bits [b0, b1)
+    std::uint64_t missing = 0;
+    for (int k = b0 >> 6; k <= (b1 - 1) >> 6; ++k) {
+      const int lo = std::max(b0 - 64 * k, 0), hi = std::min(b1 - 64 * k, 64);
+      const std::uint64_t span = (hi == 64 ? ~0ull : (1ull << hi) - 1ull) & ~((1ull << lo) - 1ull);
+      missing |= repeated & span & ~mask[static_cast<std::size_t>(k)];
     }
+    const bool allSet = missing == 0;
     if (allSet) return;
   }
   if (!groups) {
