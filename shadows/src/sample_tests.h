@@ -41,12 +41,14 @@ struct SampleTable {
 
 /// Whether every one of the table's n samples is set in `mask` (a fully blocked
 /// receiver: further tests cannot change it).
+/// (One AND over the words, without a branch per word: which word first has a clear
+/// bit is unpredictable.)
 [[nodiscard]] inline bool allSamplesSet(const SampleTable& S, std::span<const std::uint64_t> mask) {
-  for (int k = 0; k + 1 < S.words; ++k)
-    if (mask[k] != ~0ull) return false;
   const int rem = S.n - 64 * (S.words - 1);
   const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
-  return (mask[S.words - 1] & last) == last;
+  std::uint64_t all = mask[S.words - 1] | ~last;
+  for (int k = 0; k + 1 < S.words; ++k) all &= mask[k];
+  return all == ~0ull;
 }
 
 /// A half-plane A sx + B sy + C >= 0 in the light plane.
