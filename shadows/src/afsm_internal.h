@@ -209,6 +209,11 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 /// every path gives strataRange's ranges.)
 void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, const double* x1, const double* y0,
                        const double* y1, int n, std::int32_t (*out)[5]);
+/// lutRow (sample_tests.h) of n <= 16 triples of lines, as testTiles makes it for a
+/// batch of pairs on `path`: out[k][j] is line k of triple j's table row index, -1
+/// where lutRow gives none (nullptr), -2 where it gives S.lutFull. (For the test that
+/// every path gives lutRow's rows.)
+void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]);
 /// Tests every (binned triangle, receiver in its region) pair, one task per tile;
 /// the masks of the grid's receivers (`wordsPerMask` words each, in the grid's
 /// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed

@@ -90,6 +90,16 @@ struct Projected {
   double bx0, bx1, by0, by1;
 };
 
+/// mask |= the AND of the n table rows.
+[[gnu::always_inline]] inline void orLutRows(const std::uint64_t* const* rows, int n, int words,
+                                             std::span<std::uint64_t> mask) {
+  for (int k = 0; k < words; ++k) {
+    std::uint64_t acc = rows[0][k];
+    for (int l = 1; l < n; ++l) acc &= rows[l][k];
+    mask[k] |= acc;
+  }
+}
+
 /// A pair's samples blocked by the polygon with edge lines `lines` (inside >= 0) and
 /// light-plane bounds bx0..by1.
 void blockPair(const Line* lines, int n, double bx0, double bx1, double by0, double by1, const SampleTable& S,
@@ -100,11 +110,7 @@ void blockPair(const Line* lines, int n, double bx0, double bx1, double by0, dou
     const std::uint64_t* rows[8];
     for (int l = 0; l < n; ++l)
       if (!(rows[l] = lutRow(S, lines[l]))) return;
-    for (int k = 0; k < S.words; ++k) {
-      std::uint64_t acc = rows[0][k];
-      for (int l = 1; l < n; ++l) acc &= rows[l][k];
-      mask[k] |= acc;
-    }
+    orLutRows(rows, n, S.words, mask);
     return;
   }
   // Exact: candidate samples are those whose strata meet the projected bounds.
@@ -225,6 +231,11 @@ struct Batch {
   // strataBatch's output (exact test, rect strata): strataRange of the lane's bounds,
   // and whether it found any strata.
   std::int32_t c0[kSize], c1[kSize], r0[kSize], r1[kSize], strata[kSize];
+  // lutBatch's output (lut test): each edge's table row as lutRow gives it, encoded
+  // as its index, kNoRow (the half-plane holds none of the light: nothing blocked) or
+  // kFullRow (it holds all of it).
+  static constexpr std::int32_t kNoRow = -1, kFullRow = -2;
+  std::int32_t lutRow[3][kSize];
 };
 [[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
@@ -259,6 +270,60 @@ void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { proj
 #if defined(__x86_64__)
 PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double maxY, Batch& B) {
   projectBatchBody(T, maxX, maxY, B);
+}
+#endif
+
+/// lutRow of each lane's three edges (lanes not used, clipped or skipped get values
+/// that are not used). The base path calls it; the AVX2 path makes the same operations
+/// four lanes at a time, with lutRow's and diamondAngle's branches (on the quadrant
+/// and the offset's range, unpredictable from edge to edge) as selects.
+void lutBatchBase(const SampleTable& S, Batch& B) {
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < Batch::kSize; ++j) {
+      const std::uint64_t* row = lutRow(S, {B.lA[k][j], B.lB[k][j], B.lC[k][j]});
+      B.lutRow[k][j] = !row                      ? Batch::kNoRow
+                       : row == S.lutFull.data() ? Batch::kFullRow
+                                                 : static_cast<std::int32_t>((row - S.lut.data()) / S.words);
+    }
+}
+#if defined(__x86_64__)
+/// A 4-lane double mask (each lane all ones or all zeros) as 4 int32 lanes.
+PENUMBRA_TARGET_AVX2 inline __m128i narrow(__m256d m) {
+  return _mm256_castsi256_si128(
+      _mm256_permutevar8x32_epi32(_mm256_castpd_si256(m), _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6)));
+}
+PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B) {
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0), signBit = _mm256_set1_pd(-0.0);
+  const __m256d hx = _mm256_set1_pd(S.hx), hy = _mm256_set1_pd(S.hy);
+  const __m256d angles = _mm256_set1_pd(static_cast<double>(S.lutAngles));
+  const __m256d offsets = _mm256_set1_pd(static_cast<double>(S.lutOffsets));
+  const __m128i noRow = _mm_set1_epi32(Batch::kNoRow), fullRow = _mm_set1_epi32(Batch::kFullRow);
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < Batch::kSize; j += 4) {
+      const __m256d A = _mm256_loadu_pd(B.lA[k] + j), Bl = _mm256_loadu_pd(B.lB[k] + j);
+      const __m256d C = _mm256_loadu_pd(B.lC[k] + j);
+      // lutRow: a = A hx, b = B hy, len = |a| + |b|, d = -C / len.
+      const __m256d a = _mm256_mul_pd(A, hx), b = _mm256_mul_pd(Bl, hy);
+      const __m256d len = _mm256_add_pd(_mm256_andnot_pd(signBit, a), _mm256_andnot_pd(signBit, b));
+      const __m256d d = _mm256_div_pd(_mm256_xor_pd(C, signBit), len);
+      // diamondAngle(a, b): t = b / (|a| + |b|), then t, 4 + t or 2 - t by quadrant.
+      const __m256d t = _mm256_div_pd(b, len);
+      const __m256d aNonNeg = _mm256_cmp_pd(a, zero, _CMP_GE_OQ), bNonNeg = _mm256_cmp_pd(b, zero, _CMP_GE_OQ);
+      const __m256d right = _mm256_blendv_pd(_mm256_add_pd(_mm256_set1_pd(4.0), t), t, bNonNeg);
+      const __m256d angle = _mm256_blendv_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), t), right, aNonNeg);
+      __m128i ti = _mm256_cvttpd_epi32(_mm256_mul_pd(_mm256_mul_pd(angle, _mm256_set1_pd(0.25)), angles));
+      __m128i di = _mm256_cvttpd_epi32(_mm256_mul_pd(_mm256_mul_pd(_mm256_add_pd(d, one), _mm256_set1_pd(0.5)), offsets));
+      ti = _mm_min_epi32(_mm_max_epi32(ti, _mm_setzero_si128()), _mm_set1_epi32(S.lutAngles - 1));
+      di = _mm_min_epi32(_mm_max_epi32(di, _mm_setzero_si128()), _mm_set1_epi32(S.lutOffsets - 1));
+      __m128i row = _mm_add_epi32(_mm_mullo_epi32(ti, _mm_set1_epi32(S.lutOffsets)), di);
+      // Then, in lutRow's order of precedence (last applied here, first there): d < -1
+      // the whole light, d > 1 none of it, and len not positive (or NaN) by C's sign.
+      row = _mm_blendv_epi8(row, fullRow, narrow(_mm256_cmp_pd(d, _mm256_set1_pd(-1.0), _CMP_LT_OQ)));
+      row = _mm_blendv_epi8(row, noRow, narrow(_mm256_cmp_pd(d, one, _CMP_GT_OQ)));
+      const __m128i byC = _mm_blendv_epi8(noRow, fullRow, narrow(_mm256_cmp_pd(C, zero, _CMP_GE_OQ)));
+      row = _mm_blendv_epi8(byC, row, narrow(_mm256_cmp_pd(len, zero, _CMP_GT_OQ)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(B.lutRow[k] + j), row);
+    }
 }
 #endif
 
@@ -327,6 +392,21 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
   }
 }
 
+void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]) {
+  PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && !S.lut.empty(), "n ", n, ", table rows ", S.lut.size());
+  Batch B{};
+  for (int j = 0; j < n; ++j)
+    for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
+#if defined(__x86_64__)
+  (path == SimdPath::Avx2 ? lutBatchAvx2 : lutBatchBase)(S, B);
+#else
+  (void)path;
+  lutBatchBase(S, B);
+#endif
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < n; ++j) out[k][j] = B.lutRow[k][j];
+}
+
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
                const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
                double wy, std::span<std::uint64_t> masks, int wordsPerMask, PairCounts& counts,
@@ -339,9 +419,11 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
 #if defined(__x86_64__)
   const auto projectBatch = simd == SimdPath::Avx2 ? projectBatchAvx2 : projectBatchBase;
   const auto strataBatch = simd == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase;
+  const auto lutBatch = simd == SimdPath::Avx2 ? lutBatchAvx2 : lutBatchBase;
 #else
   const auto projectBatch = projectBatchBase;
   const auto strataBatch = strataBatchBase;
+  const auto lutBatch = lutBatchBase;
 #endif
   // The exact test's strata ranges for a whole batch at once (rect strata only: for
   // other lights strataRange takes every stratum, which blockPair does itself).
@@ -406,6 +488,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       if (batched == 0) return;
       projectBatch(T, S.maxX, S.maxY, B);
       if (batchStrata) strataBatch(S, B);
+      if (kind == TestKind::Lut) lutBatch(S, B);
       for (int j = 0; j < batched; ++j) {
         const std::span<std::uint64_t> mask = maskOf(batchEntry[j]);
         if (B.clip[j]) {
@@ -413,6 +496,15 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
           continue;
         }
         if (B.skip[j] || (batchStrata && !B.strata[j])) continue;
+        if (kind == TestKind::Lut) {  // blockPair's lut test, from the batch's rows
+          const std::int32_t r[3] = {B.lutRow[0][j], B.lutRow[1][j], B.lutRow[2][j]};
+          if (r[0] == Batch::kNoRow || r[1] == Batch::kNoRow || r[2] == Batch::kNoRow) continue;
+          const std::uint64_t* rows[3];
+          for (int l = 0; l < 3; ++l)
+            rows[l] = r[l] == Batch::kFullRow ? S.lutFull.data() : S.lut.data() + static_cast<std::size_t>(r[l]) * S.words;
+          orLutRows(rows, 3, S.words, mask);
+          continue;
+        }
         const Line lines[3] = {{B.lA[0][j], B.lB[0][j], B.lC[0][j]},
                                {B.lA[1][j], B.lB[1][j], B.lC[1][j]},
                                {B.lA[2][j], B.lB[2][j], B.lC[2][j]}};

@@ -2,6 +2,7 @@
 // batch of pairs makes on each SIMD path against sample_tests.h's strataRange.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -101,6 +102,61 @@ TEST(AfsmKernel, BatchStrataRangesAreStrataRangeOnEveryPath) {
       }
     }
   EXPECT_GT(found, static_cast<std::size_t>(kBoxes / 4));  // enough boxes meet the light to compare ranges on
+}
+
+TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
+  // A 2 x 1 light's 16 x 16 table (its rows are not read, only indexed); lines of
+  // random directions and offsets across the light, through it at offsets +-1 exactly
+  // (where lutRow switches to none or all of it), degenerate (A = B = 0), NaN and
+  // infinite: every path gives lutRow's row for each.
+  detail::SampleTable S = rectTable();
+  S.words = 4;
+  S.hx = 1.0, S.hy = 0.5;
+  S.lutAngles = S.lutOffsets = 16;
+  S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
+  S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  constexpr int kTriples = 16 * 300;
+  std::vector<std::array<detail::Line, 3>> lines(kTriples);
+  for (int j = 0; j < kTriples; ++j)
+    for (int k = 0; k < 3; ++k) {
+      auto u = [&](std::uint32_t d) {
+        return static_cast<double>(randomFloat(11, static_cast<std::size_t>(j), static_cast<std::uint64_t>(k), 0, d));
+      };
+      const double A = (u(0) * 2.0 - 1.0) * 3.0, B = (u(1) * 2.0 - 1.0) * 3.0;
+      double C = (u(2) * 2.0 - 1.0) * 4.0;
+      const int kind = (j + k) % 10;
+      if (kind == 1) C = -(std::abs(A * S.hx) + std::abs(B * S.hy));  // offset +1: just inside the table
+      if (kind == 2) C = std::abs(A * S.hx) + std::abs(B * S.hy);     // offset -1
+      detail::Line l{A, B, C};
+      if (kind == 3) l = {0.0, 0.0, C};                                      // no direction: all or none by C
+      if (kind == 4) l = {k == 0 ? nan : A, k == 1 ? nan : B, k == 2 ? nan : C};
+      if (kind == 5) l = {k == 0 ? inf : A, k == 1 ? -inf : B, C};
+      if (kind == 6) l = {A, 0.0, C};                                        // axis-aligned: angle on a quadrant edge
+      if (kind == 7) l = {-0.0, B, C};
+      if (kind == 8) l = {0.0, -0.0, k == 0 ? 0.0 : -0.0};                  // no direction, on the line: all
+      lines[j][k] = l;
+    }
+  auto index = [&](const std::uint64_t* row) {
+    return !row ? -1 : row == S.lutFull.data() ? -2 : static_cast<std::int32_t>((row - S.lut.data()) / S.words);
+  };
+  std::size_t inTable = 0;
+  for (const SimdPath path : pathsOfThisCpu())
+    for (int b = 0; b < kTriples; b += 16) {
+      std::int32_t out[3][16];
+      detail::Line triples[16][3];
+      for (int j = 0; j < 16; ++j)
+        for (int k = 0; k < 3; ++k) triples[j][k] = lines[b + j][k];
+      afsm::batchLutRows(S, path, triples, 16, out);
+      for (int j = 0; j < 16; ++j)
+        for (int k = 0; k < 3; ++k) {
+          const std::int32_t want = index(detail::lutRow(S, lines[b + j][k]));
+          inTable += path == SimdPath::Scalar && want >= 0;
+          EXPECT_EQ(out[k][j], want) << simdPathName(path) << " triple " << b + j << " line " << k << ": "
+                                     << lines[b + j][k].A << " " << lines[b + j][k].B << " " << lines[b + j][k].C;
+        }
+    }
+  EXPECT_GT(inTable, static_cast<std::size_t>(kTriples));  // most lines cross the light: rows to compare on
 }
 
 }  // namespace
