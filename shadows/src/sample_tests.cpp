@@ -43,7 +43,9 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.words = (S.n + 63) / 64;
   S.cols = set.columns();
   S.rows = set.rows();
-  const std::size_t padded = (S.n + 3) / 4 * 4;
+  // Padded to a multiple of 4, and 4 more: the AVX2 rows load 8 samples from the
+  // start of a group of 4, so the last group reads 4 beyond it (masked out).
+  const std::size_t padded = (S.n + 3) / 4 * 4 + 4;
   S.x.assign(padded, 0.0f);
   S.y.assign(padded, 0.0f);
   S.maxX = S.maxY = 0.0;
@@ -124,39 +126,6 @@ template <int kLines>
 }
 #endif
 
-#if defined(__x86_64__) || defined(__i386__)
-/// Samples [i0, i1], eight at a time, the rest four at a time. The same operations as
-/// insideSse2 per lane (separate multiplies and adds, an ordered >= compare): the
-/// target attribute enables AVX2 only, not FMA, so nothing is fused.
-template <int kLines>
-[[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline void insideAvx2(const SampleTable& S, const LinesF& L, int i0,
-                                                                   int i1, std::span<std::uint64_t> mask) {
-  const int nl = lineCount<kLines>(L);
-  const __m256 zero = _mm256_setzero_ps();
-  int i = i0;
-  for (; i + 7 <= i1; i += 8) {
-    const __m256 sx = _mm256_loadu_ps(&S.x[i]), sy = _mm256_loadu_ps(&S.y[i]);
-    __m256 in = _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(L.A[0]), sx),
-                                                          _mm256_mul_ps(_mm256_set1_ps(L.B[0]), sy)),
-                                            _mm256_set1_ps(L.C[0])),
-                              zero, _CMP_GE_OQ);
-    for (int l = 1; l < nl; ++l)
-      in = _mm256_and_ps(in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(L.A[l]), sx),
-                                                                       _mm256_mul_ps(_mm256_set1_ps(L.B[l]), sy)),
-                                                         _mm256_set1_ps(L.C[l])),
-                                           zero, _CMP_GE_OQ));
-    const auto bits = static_cast<std::uint64_t>(_mm256_movemask_ps(in));
-    // i is a multiple of 4, so eight lanes could cross into the next word; with the
-    // square power-of-two grids of the supported N they never do (a row ends first),
-    // but other grids would.
-    const int shift = i & 63;
-    mask[static_cast<std::size_t>(i) >> 6] |= bits << shift;
-    if (shift > 56) mask[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
-  }
-  if (i <= i1) insideSse2<kLines>(S, L, i, i1, mask);
-}
-#endif
-
 /// Rows r0..r1 of the sample grid, samples [c0, c1] of each row (offsets within the
 /// row; whole groups for the vector paths), by one path. One call per pair, so that
 /// the lines are broadcast once rather than once per row.
@@ -166,12 +135,45 @@ template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<
   for (int r = r0; r <= r1; ++r) Inside(S, L, r * S.cols + c0, r * S.cols + c1, mask);
 }
 #if defined(__x86_64__) || defined(__i386__)
-// insideRows' loop written out: a default-target template instantiated inside an AVX2
-// function still calls insideAvx2 from the default target, which cannot inline it.
+/// insideRows on the AVX2 path: samples [c0, c1] of rows r0..r1 (c0 a multiple of 4,
+/// c1 + 1 - c0 too), eight at a time from c0, the lanes beyond c1 tested and masked
+/// out (S.x and S.y are padded for the last row's), the same operations per lane as
+/// insideSse2 (separate multiplies and adds, an ordered >= compare: the target
+/// attribute enables AVX2 only, not FMA, so nothing is fused), so the same bits.
+/// The lines are broadcast once for all rows; a row's 4, 8, 12 or 16 candidates
+/// (N = 256) take one or two steps and no four-wide remainder, whose branch
+/// mispredicted.
 template <int kLines>
 PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, int r0, int r1, int c0, int c1,
                                          std::span<std::uint64_t> mask) {
-  for (int r = r0; r <= r1; ++r) insideAvx2<kLines>(S, L, r * S.cols + c0, r * S.cols + c1, mask);
+  const int nl = lineCount<kLines>(L);
+  constexpr int kMax = kLines > 0 ? kLines : 8;
+  __m256 A[kMax], B[kMax], C[kMax];
+  for (int l = 0; l < nl; ++l) A[l] = _mm256_set1_ps(L.A[l]), B[l] = _mm256_set1_ps(L.B[l]), C[l] = _mm256_set1_ps(L.C[l]);
+  const float* const xs = S.x.data();
+  const float* const ys = S.y.data();
+  std::uint64_t* const m = mask.data();
+  const __m256 zero = _mm256_setzero_ps();
+  const int len = c1 - c0 + 1, cols = S.cols;
+  for (int r = r0; r <= r1; ++r)
+    for (int off = 0; off < len; off += 8) {
+      const int i = r * cols + c0 + off;
+      const __m256 sx = _mm256_loadu_ps(xs + i), sy = _mm256_loadu_ps(ys + i);
+      __m256 in = _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[0], sx), _mm256_mul_ps(B[0], sy)), C[0]),
+                                zero, _CMP_GE_OQ);
+      for (int l = 1; l < nl; ++l)
+        in = _mm256_and_ps(
+            in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[l], sx), _mm256_mul_ps(B[l], sy)), C[l]), zero,
+                              _CMP_GE_OQ));
+      const int valid = std::min(len - off, 8);
+      const auto bits = static_cast<std::uint64_t>(_mm256_movemask_ps(in)) & ((1ull << valid) - 1ull);
+      // i is a multiple of 4, so eight lanes could cross into the next word; with the
+      // square power-of-two grids of the supported N they never do (a row ends first),
+      // but other grids would.
+      const int shift = i & 63;
+      m[static_cast<std::size_t>(i) >> 6] |= bits << shift;
+      if (shift > 56) m[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
+    }
 }
 #endif
 
