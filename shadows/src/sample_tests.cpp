@@ -60,6 +60,7 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   // that a 64-bit word holds whole rows.
   PENUMBRA_CHECK(S.cols >= 1 && S.cols <= 64 && (S.cols & (S.cols - 1)) == 0 && S.cols * S.rows == S.n,
                  "sample grid ", S.cols, " x ", S.rows, " for N = ", S.n);
+  S.rowRepeat = S.cols == 64 ? 1ull : ~0ull / ((1ull << S.cols) - 1ull);
   S.rectStrata = light.shape == EmitterShape::Rect && S.n > 1;
   S.w = light.size.x;
   S.h = light.size.y;
@@ -226,7 +227,7 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     // AND per word, no branch per row (which mispredicted).
     const int cols = S.cols, len = c1 - c0 + 1;
     const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << c0;
-    const std::uint64_t repeated = cols == 64 ? colBits : colBits * (~0ull / ((1ull << cols) - 1ull));
+    const std::uint64_t repeated = colBits * S.rowRepeat;
     const int b0 = r0 * cols, b1 = (r1 + 1) * cols;  // the candidate rows' bits [b0, b1)
     std::uint64_t missing = 0;
     for (int k = b0 >> 6; k <= (b1 - 1) >> 6; ++k) {

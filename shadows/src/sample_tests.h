@@ -26,6 +26,7 @@ namespace penumbra::detail {
 /// The light samples in light-plane coordinates, SoA, plus what the tests need.
 struct SampleTable {
   int n = 0, words = 0, cols = 1, rows = 1;
+  std::uint64_t rowRepeat = 1;  // ~0 / (2^cols - 1) (1 for cols = 64): a row's bits times it repeat every row of a word
   std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
   bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
   double w = 0, h = 0;         // rect size (strata bounds)
