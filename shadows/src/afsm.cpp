@@ -312,9 +312,10 @@ class Afsm final : public MaplessShadowAlgorithm {
     // chunks: the same masks, the same full-mask skips and counts.
     const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
     const std::size_t numTris = in.world.triangles.size();
-    // The workers' ray origins (testTiles): one buffer per thread, so this term,
+    // The workers' ray origins (testTiles; with a byte each for whether it is made
+    // and whether the receiver's mask is full): one buffer per thread, so this term,
     // unlike the rest, depends on the thread count.
-    const double originBytes = static_cast<double>(grid.largestTile * (sizeof(glm::dvec3) + 1)) * currentConcurrency();
+    const double originBytes = static_cast<double>(grid.largestTile * (sizeof(glm::dvec3) + 2)) * currentConcurrency();
     for (std::size_t first = 0; first < numTris; first += p_.triangleChunk) {
       watch.restart();
       TriangleSetup setup;

@@ -41,10 +41,12 @@ void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& gri
   // crosses the light's plane), and the culls of each tile were most of this step's
   // time in Sponza. They are tried on a block's merged bounds first: the block's
   // receivers lie in the frustum piece of those bounds, a convex set holding every
-  // tile's piece, and both culls are linear inequalities in the receiver that must
-  // hold at its corners, so a block the culls reject has every tile rejected (the
-  // block's tolerance, from its larger coordinates, is at least each tile's). Its
-  // deepest receiver is the deepest of its tiles, so its influence box holds theirs.
+  // tile's piece. The pyramid cull is linear in the receiver, and the plane cull
+  // compares a linear function with a margin convex in it, so both hold on the whole
+  // piece when they hold at its corners, and a block the culls reject has every tile
+  // rejected (the block's tolerances, from its larger coordinates, are at least each
+  // tile's). Its deepest receiver is the deepest of its tiles, so its influence box
+  // holds theirs.
   const int blocksX = (tilesX + kBlockTiles - 1) / kBlockTiles, blocksY = (tilesY + kBlockTiles - 1) / kBlockTiles;
   std::vector<TileBounds> blocks(static_cast<std::size_t>(blocksX) * blocksY);
   for (int ty = 0; ty < tilesY; ++ty)

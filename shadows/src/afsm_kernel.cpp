@@ -480,7 +480,9 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       return origins.o[slot];
     };
     // The pairs of a triangle go through testPair's steps in batches of receivers:
-    // the projections lane by lane (projectBatch), then each pair's rest on its own.
+    // the projections lane by lane (projectBatch), the strata ranges (strataBatch,
+    // exact) or the edges' table rows (lutBatch, lut) lane by lane, then each pair's
+    // samples on their own.
     Batch B{};
     std::size_t batchEntry[Batch::kSize];
     int batched = 0;

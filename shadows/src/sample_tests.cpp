@@ -16,9 +16,12 @@ const std::uint64_t* lutRow(const SampleTable& S, const Line& l) {
   const double d = -l.C / len;  // (a/len) X + (b/len) Y >= d
   if (d > 1.0) return nullptr;
   if (d < -1.0) return S.lutFull.data();
-  int ti = static_cast<int>(diamondAngle(a, b) * 0.25 * S.lutAngles);
-  ti = std::clamp(ti, 0, S.lutAngles - 1);
-  const int di = std::clamp(static_cast<int>((d + 1.0) * 0.5 * S.lutOffsets), 0, S.lutOffsets - 1);
+  // Both indices are finite and in range here except where a or b is infinite or C
+  // is NaN (the angle or d then NaN): those take index 0, as the AVX2 batch's
+  // conversion and clamp give it (a NaN cast to int would be undefined).
+  const double angle = diamondAngle(a, b) * 0.25 * S.lutAngles, offset = (d + 1.0) * 0.5 * S.lutOffsets;
+  const int ti = std::clamp(angle == angle ? static_cast<int>(angle) : 0, 0, S.lutAngles - 1);
+  const int di = std::clamp(offset == offset ? static_cast<int>(offset) : 0, 0, S.lutOffsets - 1);
   return S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
 }
 
@@ -168,12 +171,12 @@ PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, 
                               _CMP_GE_OQ));
       const int valid = std::min(len - off, 8);
       const auto bits = static_cast<std::uint64_t>(_mm256_movemask_ps(in)) & ((1ull << valid) - 1ull);
-      // i is a multiple of 4, so eight lanes could cross into the next word; with the
-      // square power-of-two grids of the supported N they never do (a row ends first),
-      // but other grids would.
-      const int shift = i & 63;
-      m[static_cast<std::size_t>(i) >> 6] |= bits << shift;
-      if (shift > 56) m[(static_cast<std::size_t>(i) >> 6) + 1] |= bits >> (64 - shift);
+      // The valid lanes never cross into the next word: rows hold a power of two of at
+      // most 64 samples (prepareSampleTable), so a row's candidates end in its word.
+      // A step may start 4 lanes before a word's end, but its lanes beyond are masked
+      // off: the next word (another receiver's mask, perhaps another thread's) is not
+      // touched.
+      m[static_cast<std::size_t>(i) >> 6] |= bits << (i & 63);
     }
 }
 #endif
@@ -207,8 +210,9 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
   // samples tested are the strata columns widened to whole groups of four (extra
   // samples are tested exactly too, so they add only samples that are inside), the
   // same set on every path, which keeps the paths' masks identical. Otherwise whole
-  // rows are tested. (Groups of eight, one AVX2 step each without the four-wide
-  // remainder, were 2% faster in Sponza and 1.5% slower on the dragon: bench_samples.)
+  // rows are tested. (Groups of eight, which test more samples, were 2% faster in
+  // Sponza and 1.5% slower on the dragon, bench_samples, before the AVX2 rows lost
+  // their four-wide remainder.)
   const bool groups = S.cols % 4 == 0;
   if (!groups) {
     c0 = 0;
@@ -219,14 +223,14 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     // Nothing to do when every candidate sample is already blocked: the tests can
     // only set candidates. In Sponza (afsm, N = 256) that is so for 47% of the pairs
     // that reach here, 30% on the bunny: a receiver in a penumbra collects the same
-    // blocked samples from many small occluders. (The candidates themselves, not the
-    // widened groups: a sample outside the candidate strata is outside the polygon's
-    // bounds.) Rows of cols samples, cols a power of two up to 64 (every supported N; see
+    // blocked samples from many small occluders. (Over the widened groups, which the
+    // tests may set: in float, a sample rounded onto a stratum's edge can test inside
+    // a polygon whose bounds exclude its stratum.) Rows of cols samples, cols a power of two up to 64 (every supported N; see
     // prepareSampleTable): a word holds 64 / cols whole rows, so the candidates of a
     // word are the columns' bits repeated every cols bits, within the rows' span: one
     // AND per word, no branch per row (which mispredicted).
-    const int cols = S.cols, len = c1 - c0 + 1;
-    const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << c0;
+    const int cols = S.cols, len = g1 - g0 + 1;
+    const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << g0;
     const std::uint64_t repeated = colBits * S.rowRepeat;
     const int b0 = r0 * cols, b1 = (r1 + 1) * cols;  // the candidate rows' bits [b0, b1)
     std::uint64_t missing = 0;

@@ -27,7 +27,7 @@ namespace penumbra::detail {
 struct SampleTable {
   int n = 0, words = 0, cols = 1, rows = 1;
   std::uint64_t rowRepeat = 1;  // ~0 / (2^cols - 1) (1 for cols = 64): a row's bits times it repeat every row of a word
-  std::vector<float> x, y;     // padded to a multiple of 4 (padding never tested)
+  std::vector<float> x, y;     // padded to a multiple of 4, plus 4 (the padding is loaded, never set in a mask)
   bool rectStrata = false;     // rect light without rotation: sample i is in stratum (i % cols, i / cols)
   double w = 0, h = 0;         // rect size (strata bounds)
   double invW = 0, invH = 0;   // 1 / w, 1 / h (strataRange)

@@ -1,11 +1,13 @@
-// afsm's pair kernel internals (shadows/src/afsm_kernel.cpp): the strata ranges a
-// batch of pairs makes on each SIMD path against sample_tests.h's strataRange.
+// afsm's pair kernel internals (shadows/src/afsm_kernel.cpp): the strata ranges and
+// the lut test's table rows a batch of pairs makes on each SIMD path, against
+// sample_tests.h's strataRange and lutRow.
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "../../shadows/src/afsm_internal.h"
@@ -15,11 +17,12 @@
 namespace penumbra {
 namespace {
 
-/// A 2 x 1 rect light's table of 16 x 16 strata (only what strataRange reads).
-detail::SampleTable rectTable() {
+/// A 2 x 1 rect light's table of 16 x `rows` strata (only what strataRange reads).
+detail::SampleTable rectTable(int rows = 16) {
   detail::SampleTable S;
-  S.n = 256;
-  S.cols = S.rows = 16;
+  S.cols = 16;
+  S.rows = rows;
+  S.n = S.cols * S.rows;
   S.rectStrata = true;
   S.w = 2.0, S.h = 1.0;
   S.invW = 1.0 / S.w, S.invH = 1.0 / S.h;
@@ -41,21 +44,21 @@ TEST(AfsmKernel, BatchStrataRangesOfHandPlacedBoxes) {
     std::int32_t want[5];
   };
   const Case cases[] = {
-      {-0.95, -0.80, 0.10, 0.20, {0, 1, 9, 11, 1}},      // inside: strata 0-1, rows 9-11
-      {1.5, 2.0, 0.0, 0.1, {20, 15, 8, 9, 0}},          // right of the light: none
-      {-0.625, -0.625, -0.5, -0.5, {2, 3, 0, 0, 1}},     // on the edge between 2 and 3: both (widened)
-      {nan, nan, nan, nan, {0, 15, 0, 15, 1}},           // NaN bounds keep the whole range
-      {-inf, inf, -inf, inf, {0, 15, 0, 15, 1}},         // unbounded
-      {-1e300, -2.0, 0.0, 0.0, {0, -8, 8, 8, 0}},        // left of the light: none
+      {-0.95, -0.80, 0.10, 0.20, {0, 1, 9, 11, 1}},   // inside: strata 0-1, rows 9-11
+      {1.5, 2.0, 0.0, 0.1, {19, 15, 7, 9, 0}},        // right of the light: none
+      {-0.625, -0.625, -0.5, -0.5, {2, 3, 0, 0, 1}},  // on the edge between 2 and 3: both (widened)
+      {nan, nan, nan, nan, {0, 15, 0, 15, 1}},        // NaN bounds keep the whole range
+      {-inf, inf, -inf, inf, {0, 15, 0, 15, 1}},      // unbounded
+      {-1e300, -2.0, 0.0, 0.0, {0, -8, 7, 8, 0}},     // left of the light: none
   };
   const detail::SampleTable S = rectTable();
   for (const SimdPath path : pathsOfThisCpu()) {
     for (const Case& c : cases) {
       std::int32_t out[1][5];
       afsm::batchStrataRanges(S, path, &c.x0, &c.x1, &c.y0, &c.y1, 1, out);
-      EXPECT_EQ(out[0][4], c.want[4]) << simdPathName(path) << " box " << c.x0 << " " << c.x1 << " " << c.y0 << " " << c.y1;
-      if (c.want[4] != 1) continue;
-      for (int k = 0; k < 4; ++k)
+      EXPECT_EQ(out[0][4], c.want[4]) << simdPathName(path) << " box " << c.x0 << " " << c.x1 << " " << c.y0 << " "
+                                      << c.y1;
+      for (int k = 0; k < 4; ++k)  // (where none is found too: strataRange's values, derived by hand)
         EXPECT_EQ(out[0][k], c.want[k]) << simdPathName(path) << " k " << k << " box " << c.x0 << " " << c.x1;
     }
   }
@@ -63,45 +66,57 @@ TEST(AfsmKernel, BatchStrataRangesOfHandPlacedBoxes) {
 
 TEST(AfsmKernel, BatchStrataRangesAreStrataRangeOnEveryPath) {
   // Random boxes around the light, on strata edges (where the 1e-9 widening decides),
-  // far outside it, and NaN or infinite: every path's ranges are strataRange's.
-  const detail::SampleTable S = rectTable();
-  const double specials[] = {std::nan(""), std::numeric_limits<double>::infinity(),
-                             -std::numeric_limits<double>::infinity(), 1e300, -1e300, 0.0, -0.0};
-  constexpr int kBoxes = 16 * 400;
-  std::vector<double> x0(kBoxes), x1(kBoxes), y0(kBoxes), y1(kBoxes);
-  for (int i = 0; i < kBoxes; ++i) {
-    double v[4];
-    for (int d = 0; d < 4; ++d) {
-      const double u = randomFloat(7, static_cast<std::size_t>(i), 0, 0, static_cast<std::uint32_t>(d));
-      const double extent = d < 2 ? 1.0 : 0.5;
-      const int kind = i % 8;
-      if (kind == 0) v[d] = specials[(i / 8 + d) % 7];
-      else if (kind == 1) v[d] = -extent + std::floor(u * 17.0) * extent / 8.0;  // a strata edge
-      else v[d] = (u * 2.0 - 1.0) * 1.5 * extent;
-    }
-    x0[i] = std::min(v[0], v[1]), x1[i] = std::max(v[0], v[1]);
-    y0[i] = std::min(v[2], v[3]), y1[i] = std::max(v[2], v[3]);
-    if (i % 8 == 0) x0[i] = v[0], x1[i] = v[1], y0[i] = v[2], y1[i] = v[3];  // unordered and NaN as they come
-  }
-  std::size_t found = 0;
-  for (const SimdPath path : pathsOfThisCpu())
-    for (int b = 0; b < kBoxes; b += 16) {
-      std::int32_t out[16][5];
-      afsm::batchStrataRanges(S, path, &x0[b], &x1[b], &y0[b], &y1[b], 16, out);
-      for (int j = 0; j < 16; ++j) {
-        const int i = b + j;
-        int c0, c1, r0, r1;
-        const bool want = detail::strataRange(S, x0[i], x1[i], y0[i], y1[i], c0, c1, r0, r1);
-        ASSERT_EQ(out[j][4], want ? 1 : 0) << simdPathName(path) << " box " << i;
-        if (!want) continue;
-        found += path == SimdPath::Scalar;
-        EXPECT_EQ(out[j][0], c0) << simdPathName(path) << " box " << i << " x0 " << x0[i];
-        EXPECT_EQ(out[j][1], c1) << simdPathName(path) << " box " << i << " x1 " << x1[i];
-        EXPECT_EQ(out[j][2], r0) << simdPathName(path) << " box " << i << " y0 " << y0[i];
-        EXPECT_EQ(out[j][3], r1) << simdPathName(path) << " box " << i << " y1 " << y1[i];
+  // far outside it, and NaN or infinite: every path's ranges are strataRange's, on a
+  // grid of 16 x 16 strata and on one of 16 x 8 (columns and rows not interchangeable).
+  for (const int rows : {16, 8}) {
+    SCOPED_TRACE("rows " + std::to_string(rows));
+    const detail::SampleTable S = rectTable(rows);
+    const double specials[] = {std::nan(""),
+                               std::numeric_limits<double>::infinity(),
+                               -std::numeric_limits<double>::infinity(),
+                               1e300,
+                               -1e300,
+                               0.0,
+                               -0.0};
+    constexpr int kBoxes = 16 * 400;
+    std::vector<double> x0(kBoxes), x1(kBoxes), y0(kBoxes), y1(kBoxes);
+    for (int i = 0; i < kBoxes; ++i) {
+      double v[4];
+      for (int d = 0; d < 4; ++d) {
+        const double u = randomFloat(7, static_cast<std::size_t>(i), 0, 0, static_cast<std::uint32_t>(d));
+        const double extent = d < 2 ? 1.0 : 0.5;
+        const int kind = i % 8;
+        if (kind == 0)
+          v[d] = specials[(i / 8 + d) % 7];
+        else if (kind == 1)
+          v[d] = -extent + std::floor(u * 17.0) * extent / 8.0;  // a strata edge
+        else
+          v[d] = (u * 2.0 - 1.0) * 1.5 * extent;
       }
+      x0[i] = std::min(v[0], v[1]), x1[i] = std::max(v[0], v[1]);
+      y0[i] = std::min(v[2], v[3]), y1[i] = std::max(v[2], v[3]);
+      if (i % 8 == 0) x0[i] = v[0], x1[i] = v[1], y0[i] = v[2], y1[i] = v[3];  // unordered and NaN as they come
     }
-  EXPECT_GT(found, static_cast<std::size_t>(kBoxes / 4));  // enough boxes meet the light to compare ranges on
+    std::size_t found = 0;
+    for (const SimdPath path : pathsOfThisCpu())
+      for (int b = 0; b < kBoxes; b += 16) {
+        std::int32_t out[16][5];
+        afsm::batchStrataRanges(S, path, &x0[b], &x1[b], &y0[b], &y1[b], 16, out);
+        for (int j = 0; j < 16; ++j) {
+          const int i = b + j;
+          int c0, c1, r0, r1;
+          const bool want = detail::strataRange(S, x0[i], x1[i], y0[i], y1[i], c0, c1, r0, r1);
+          ASSERT_EQ(out[j][4], want ? 1 : 0) << simdPathName(path) << " box " << i;
+          if (!want) continue;
+          found += path == SimdPath::Scalar;
+          EXPECT_EQ(out[j][0], c0) << simdPathName(path) << " box " << i << " x0 " << x0[i];
+          EXPECT_EQ(out[j][1], c1) << simdPathName(path) << " box " << i << " x1 " << x1[i];
+          EXPECT_EQ(out[j][2], r0) << simdPathName(path) << " box " << i << " y0 " << y0[i];
+          EXPECT_EQ(out[j][3], r1) << simdPathName(path) << " box " << i << " y1 " << y1[i];
+        }
+      }
+    EXPECT_GT(found, static_cast<std::size_t>(kBoxes / 4));  // enough boxes meet the light to compare ranges on
+  }
 }
 
 TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
@@ -112,7 +127,7 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
   detail::SampleTable S = rectTable();
   S.words = 4;
   S.hx = 1.0, S.hy = 0.5;
-  S.lutAngles = S.lutOffsets = 16;
+  S.lutAngles = 16, S.lutOffsets = 8;  // unequal: a swap of the two shows
   S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
   S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
   const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
@@ -129,12 +144,12 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
       if (kind == 1) C = -(std::abs(A * S.hx) + std::abs(B * S.hy));  // offset +1: just inside the table
       if (kind == 2) C = std::abs(A * S.hx) + std::abs(B * S.hy);     // offset -1
       detail::Line l{A, B, C};
-      if (kind == 3) l = {0.0, 0.0, C};                                      // no direction: all or none by C
+      if (kind == 3) l = {0.0, 0.0, C};  // no direction: all or none by C
       if (kind == 4) l = {k == 0 ? nan : A, k == 1 ? nan : B, k == 2 ? nan : C};
       if (kind == 5) l = {k == 0 ? inf : A, k == 1 ? -inf : B, C};
-      if (kind == 6) l = {A, 0.0, C};                                        // axis-aligned: angle on a quadrant edge
+      if (kind == 6) l = {A, 0.0, C};  // axis-aligned: angle on a quadrant edge
       if (kind == 7) l = {-0.0, B, C};
-      if (kind == 8) l = {0.0, -0.0, k == 0 ? 0.0 : -0.0};                  // no direction, on the line: all
+      if (kind == 8) l = {0.0, -0.0, k == 0 ? 0.0 : -0.0};  // no direction, on the line: all
       lines[j][k] = l;
     }
   auto index = [&](const std::uint64_t* row) {

@@ -419,11 +419,12 @@ namespace {
 
 TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   // The half-plane tests of afsm and bitmask (shadows/src/sample_tests.cpp) forced onto
-  // each instruction set this CPU has, at N = 64 (rows of 8 strata: one AVX2 group a
-  // row, or SSE2's groups of four where the candidate strata start mid-row) and
-  // N = 256 (rows of 16): masks and visibility equal bit for bit to the scalar path's.
-  // afsm's lut test shares the batched projection (afsm_kernel.cpp) with the exact
-  // one, and its receiver scan.
+  // each instruction set this CPU has, at N = 16 (rows of 4 strata: every AVX2 step
+  // half masked off), N = 64 (rows of 8: one step a row, or two SSE2 groups), N = 128
+  // (16 x 8) and N = 256 (16 x 16): masks and visibility equal bit for bit to the
+  // scalar path's. afsm's lut test shares the batched projection (afsm_kernel.cpp)
+  // with the exact one, and its receiver scan; each has its own batched step (strata
+  // ranges, table rows).
   const std::vector<const char*> paths = test::supportedSimdPaths();
   const Scene scene = loadScene(test::builtinScene("cube"));
   struct Variant {
@@ -432,7 +433,7 @@ TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   };
   const Variant variants[] = {{"afsm", "afsm", {}}, {"afsm lut", "afsm", {{"test", "lut"}}}, {"bitmask", "bitmask", {}}};
   for (const Variant& variantSpec : variants)
-    for (const char* n : {"64", "256"}) {
+    for (const char* n : {"16", "64", "128", "256"}) {
       const char* variant = variantSpec.label;
       const std::string algo = variantSpec.algo;
       Params p = variantSpec.params;
