@@ -178,6 +178,8 @@ void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const S
 ///  * T strictly outside one side plane of the pyramid from every apex in `os`
 ///    (|os| <= oScale) to the light's bounding rectangle;
 [[nodiscard]] bool outsidePyramids(const TriLS& T, const glm::dvec3* os, int n, double oScale, const SampleTable& S);
+///    (outsideLightPyramid: for one receiver; testTiles makes it, and onLightSide for
+///    one receiver, for a batch of receivers at once: batchCulls);
 [[nodiscard]] bool outsideLightPyramid(const TriLS& T, const glm::dvec3& o, const SampleTable& S);
 [[nodiscard]] bool outsideLightPyramidOfTile(const TriLS& T, const TileBounds& b, const SampleTable& S);
 
@@ -214,6 +216,11 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
 /// where lutRow gives none (nullptr), -2 where it gives S.lutFull. (For the test that
 /// every path gives lutRow's rows.)
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]);
+/// onLightSide(T, &o, 1) and outsideLightPyramid(T, o, S) of n <= 16 receivers `os`,
+/// as testTiles makes them for a batch of pairs on `path`: out[j] = {plane, pyramid}
+/// (1 or 0). (For the test that every path gives those functions' answers.)
+void batchCulls(const TriLS& T, const SampleTable& S, SimdPath path, const glm::dvec3* os, int n,
+                std::int32_t (*out)[2]);
 /// Tests every (binned triangle, receiver in its region) pair, one task per tile;
 /// the masks of the grid's receivers (`wordsPerMask` words each, in the grid's
 /// receiver order: entry e of grid.cells owns masks[e * wordsPerMask, ...)) are ORed

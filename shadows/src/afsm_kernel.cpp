@@ -236,6 +236,9 @@ struct Batch {
   // kFullRow (it holds all of it).
   static constexpr std::int32_t kNoRow = -1, kFullRow = -2;
   std::int32_t lutRow[3][kSize];
+  // cullBatch's output (deep triangles): onLightSide and outsideLightPyramid of the
+  // lane's receiver.
+  std::int64_t plane[kSize], pyramid[kSize];
 };
 [[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
@@ -267,10 +270,39 @@ struct Batch {
   }
 }
 void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { projectBatchBody(T, maxX, maxY, B); }
+
+/// A deep triangle's per-receiver culls (afsm_triangles.cpp: onLightSide for one
+/// point, outsideLightPyramid), lane by lane: the same operations on every lane, as
+/// those functions make them (glm::dot's order, the maxima, the tolerances), without
+/// their early exits, which change no result. Vectorised by the compiler: as a branch
+/// per receiver they were 4% of Sponza's samples.
+[[gnu::always_inline]] inline void cullBatchBody(const TriLS& T, double X, double Y, Batch& B) {
+  const double nx = T.n.x, ny = T.n.y, nz = T.n.z, d = T.d, side = T.lightSide, tol = T.tol(), scale = T.scale;
+  const bool sided = T.lightSide != 0;
+  const double px[3] = {T.v[0].x, T.v[1].x, T.v[2].x}, py[3] = {T.v[0].y, T.v[1].y, T.v[2].y};
+  const double pz[3] = {T.v[0].z, T.v[1].z, T.v[2].z};
+  for (int j = 0; j < Batch::kSize; ++j) {
+    const double ox = B.ox[j], oy = B.oy[j], oz = B.oz[j];
+    const double oScale = std::max(std::max(std::abs(ox), std::abs(oy)), std::abs(oz));
+    const double s = ((nx * ox + ny * oy) + nz * oz - d) * side;
+    B.plane[j] = static_cast<std::int64_t>(sided & (s > tol + 1e-7 * oScale));
+    const double eps = 1e-9 * (oScale + X + Y) * scale;
+    bool outXp = true, outXm = true, outYp = true, outYm = true;
+    for (int k = 0; k < 3; ++k) {
+      outXp &= oz * (px[k] - X) - (ox - X) * pz[k] > eps;
+      outXm &= oz * (px[k] + X) - (ox + X) * pz[k] < -eps;
+      outYp &= oz * (py[k] - Y) - (oy - Y) * pz[k] > eps;
+      outYm &= oz * (py[k] + Y) - (oy + Y) * pz[k] < -eps;
+    }
+    B.pyramid[j] = static_cast<std::int64_t>(outXp | outXm | outYp | outYm);
+  }
+}
+void cullBatchBase(const TriLS& T, double X, double Y, Batch& B) { cullBatchBody(T, X, Y, B); }
 #if defined(__x86_64__)
 PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double maxY, Batch& B) {
   projectBatchBody(T, maxX, maxY, B);
 }
+PENUMBRA_TARGET_AVX2 void cullBatchAvx2(const TriLS& T, double X, double Y, Batch& B) { cullBatchBody(T, X, Y, B); }
 #endif
 
 /// lutRow of each lane's three edges (lanes not used, clipped or skipped get values
@@ -392,6 +424,20 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
   }
 }
 
+void batchCulls(const TriLS& T, const SampleTable& S, SimdPath path, const glm::dvec3* os, int n,
+                std::int32_t (*out)[2]) {
+  PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize, "n ", n);
+  Batch B{};
+  for (int j = 0; j < n; ++j) B.ox[j] = os[j].x, B.oy[j] = os[j].y, B.oz[j] = os[j].z;
+#if defined(__x86_64__)
+  (path == SimdPath::Avx2 ? cullBatchAvx2 : cullBatchBase)(T, S.maxX, S.maxY, B);
+#else
+  (void)path;
+  cullBatchBase(T, S.maxX, S.maxY, B);
+#endif
+  for (int j = 0; j < n; ++j) out[j][0] = static_cast<std::int32_t>(B.plane[j]), out[j][1] = static_cast<std::int32_t>(B.pyramid[j]);
+}
+
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]) {
   PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && !S.lut.empty(), "n ", n, ", table rows ", S.lut.size());
   Batch B{};
@@ -420,10 +466,12 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const auto projectBatch = simd == SimdPath::Avx2 ? projectBatchAvx2 : projectBatchBase;
   const auto strataBatch = simd == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase;
   const auto lutBatch = simd == SimdPath::Avx2 ? lutBatchAvx2 : lutBatchBase;
+  const auto cullBatch = simd == SimdPath::Avx2 ? cullBatchAvx2 : cullBatchBase;
 #else
   const auto projectBatch = projectBatchBase;
   const auto strataBatch = strataBatchBase;
   const auto lutBatch = lutBatchBase;
+  const auto cullBatch = cullBatchBase;
 #endif
   // The exact test's strata ranges for a whole batch at once (rect strata only: for
   // other lights strataRange takes every stratum, which blockPair does itself).
@@ -488,10 +536,23 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     int batched = 0;
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
+      if (T.deep) cullBatch(T, S.maxX, S.maxY, B);
       projectBatch(T, S.maxX, S.maxY, B);
       if (batchStrata) strataBatch(S, B);
       if (kind == TestKind::Lut) lutBatch(S, B);
       for (int j = 0; j < batched; ++j) {
+        if (T.deep) {  // the tile's culls again, for this receiver alone
+          if (B.plane[j]) {
+            ++k.planeSkips;
+            continue;
+          }
+          if (B.pyramid[j]) {
+            ++k.pyramidSkips;
+            continue;
+          }
+        }
+        ++k.tests;
+        if (testsPerPixel) (*testsPerPixel)[receivers[batchEntry[j]].pixel] += 1.0f;
         const std::span<std::uint64_t> mask = maskOf(batchEntry[j]);
         if (B.clip[j]) {
           testPair(T, glm::dvec3(B.ox[j], B.oy[j], B.oz[j]), S, kind, mask);
@@ -540,7 +601,6 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
             k.fullSkips += static_cast<std::uint64_t>(std::popcount(flagged & known));
             for (std::uint64_t bits = flagged & ~known; bits; bits &= bits - 1) {
               const std::size_t e = b0 + w0 + static_cast<std::size_t>(std::countr_zero(bits));
-              const Receiver& rc = receivers[e];
               // A full mask first: no test can change it (see Origins::full).
               const std::span<std::uint64_t> mask = maskOf(e);
               if (allSamplesSet(S, mask)) {
@@ -550,18 +610,8 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
               }
               const glm::dvec3& o = originOf(e, cy);
               if (o.z <= T.zmin) continue;  // in front of the whole triangle
-              if (T.deep) {  // the tile's culls again, for this receiver alone
-                if (onLightSide(T, &o, 1)) {
-                  ++k.planeSkips;
-                  continue;
-                }
-                if (outsideLightPyramid(T, o, S)) {
-                  ++k.pyramidSkips;
-                  continue;
-                }
-              }
-              ++k.tests;
-              if (testsPerPixel) (*testsPerPixel)[rc.pixel] += 1.0f;
+              // (A deep triangle's per-receiver culls, and the tests' count, are the
+              // batch's: flush.)
               B.ox[batched] = o.x, B.oy[batched] = o.y, B.oz[batched] = o.z;
               batchEntry[batched] = e;
               if (++batched == Batch::kSize) flush(T);

@@ -174,5 +174,98 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
   EXPECT_GT(inTable, static_cast<std::size_t>(kTriples));  // most lines cross the light: rows to compare on
 }
 
+TEST(AfsmKernel, BatchCullsAreTheDeepTrianglesCullsOnEveryPath) {
+  // Deep triangles (some crossing the light's plane z = 0, some with the whole light
+  // on one side of their plane) and receivers around them, some placed on the
+  // triangle's plane or on a pyramid's side plane through a vertex (where the
+  // tolerances decide): every path's culls are onLightSide's and outsideLightPyramid's.
+  detail::SampleTable S = rectTable();
+  S.maxX = 0.9, S.maxY = 0.45;
+  std::size_t planes = 0, pyramids = 0;
+  for (int t = 0; t < 200; ++t) {
+    auto u = [&](std::uint32_t d) {
+      return static_cast<double>(randomFloat(13, static_cast<std::size_t>(t), 0, 0, d)) * 2.0 - 1.0;
+    };
+    afsm::TriLS T;
+    for (int v = 0; v < 3; ++v)
+      T.v[v] = {4.0 * u(3 * v), 4.0 * u(3 * v + 1), t % 3 == 0 ? 3.0 * u(3 * v + 2) : 2.0 + 2.0 * u(3 * v + 2)};
+    const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+    if (!(glm::length(n) > 1e-6)) continue;
+    T.n = glm::normalize(n);
+    T.d = glm::dot(T.n, T.v[0]);
+    T.scale = 0.0;
+    for (const glm::dvec3& p : T.v) T.scale = std::max({T.scale, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    T.scale = std::max({T.scale, S.maxX, S.maxY});
+    T.lightSide = static_cast<std::int8_t>(t % 4 == 0 ? 0 : (t % 2 ? 1 : -1));
+    T.deep = true;
+    glm::dvec3 os[16];
+    for (int j = 0; j < 16; ++j) {
+      auto w = [&](std::uint32_t d) {
+        return static_cast<double>(randomFloat(17, static_cast<std::size_t>(t), static_cast<std::uint64_t>(j), 0, d)) *
+                   2.0 -
+               1.0;
+      };
+      os[j] = {6.0 * w(0), 6.0 * w(1), 3.0 + 3.0 * w(2)};
+      if (j % 5 == 1) os[j] -= T.n * (glm::dot(T.n, os[j]) - T.d);                  // on the triangle's plane
+      if (j % 5 == 2) os[j].x = S.maxX + (T.v[0].x - S.maxX) * os[j].z / T.v[0].z;  // a side plane through v0
+    }
+    for (const SimdPath path : pathsOfThisCpu()) {
+      std::int32_t out[16][2];
+      afsm::batchCulls(T, S, path, os, 16, out);
+      for (int j = 0; j < 16; ++j) {
+        const bool plane = afsm::onLightSide(T, &os[j], 1), pyramid = afsm::outsideLightPyramid(T, os[j], S);
+        EXPECT_EQ(out[j][0], plane ? 1 : 0) << simdPathName(path) << " triangle " << t << " receiver " << j;
+        EXPECT_EQ(out[j][1], pyramid ? 1 : 0) << simdPathName(path) << " triangle " << t << " receiver " << j;
+        if (path == SimdPath::Scalar) planes += plane, pyramids += pyramid;
+      }
+    }
+  }
+  EXPECT_GT(planes, 100u);  // both answers occur often enough to compare on
+  EXPECT_GT(pyramids, 100u);
+
+  // Triangles outside one side plane of a receiver's pyramid but for one vertex on it
+  // (the tolerance decides, and the answer is no cull unless another plane has it):
+  // f(p) = o.z (p.y + Y) - (o.y + Y) p.z for the y = -Y plane, and so on, with p.z in
+  // the slab; v0 at f = 0, v1 and v2 at f = -+1 on the outer side.
+  std::size_t touching = 0;
+  for (int t = 0; t < 64; ++t) {
+    auto u = [&](std::uint32_t d) {
+      return static_cast<double>(randomFloat(19, static_cast<std::size_t>(t), 0, 0, d));
+    };
+    const glm::dvec3 o = {4.0 * u(0) - 2.0, 4.0 * u(1) - 2.0, 2.0 + 3.0 * u(2)};
+    const int plane = t % 4;  // x = +X, x = -X, y = +Y, y = -Y
+    const bool alongX = plane < 2;
+    const double edge = plane % 2 == 0 ? (alongX ? S.maxX : S.maxY) : -(alongX ? S.maxX : S.maxY);
+    const double outward = plane % 2 == 0 ? 1.0 : -1.0;
+    afsm::TriLS T;
+    for (int v = 0; v < 3; ++v) {
+      const double pz = o.z * (0.2 + 0.6 * u(3 + static_cast<std::uint32_t>(v)));
+      const double f = v == 0 ? 0.0 : outward;
+      // o.z (q - edge) - (oq - edge) pz = f  =>  q = ((oq - edge) pz + f) / o.z + edge
+      const double oq = alongX ? o.x : o.y;
+      const double q = ((oq - edge) * pz + f) / o.z + edge;
+      const double other = 4.0 * u(6 + static_cast<std::uint32_t>(v)) - 2.0;
+      T.v[v] = alongX ? glm::dvec3(q, other, pz) : glm::dvec3(other, q, pz);
+    }
+    const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+    if (!(glm::length(n) > 1e-9)) continue;
+    T.n = glm::normalize(n);
+    T.d = glm::dot(T.n, T.v[0]);
+    T.scale = 0.0;
+    for (const glm::dvec3& p : T.v) T.scale = std::max({T.scale, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    T.scale = std::max({T.scale, S.maxX, S.maxY});
+    T.lightSide = 0;
+    T.deep = true;
+    const bool want = afsm::outsideLightPyramid(T, o, S);
+    touching += !want;
+    for (const SimdPath path : pathsOfThisCpu()) {
+      std::int32_t out[1][2];
+      afsm::batchCulls(T, S, path, &o, 1, out);
+      EXPECT_EQ(out[0][1], want ? 1 : 0) << simdPathName(path) << " touching triangle " << t << ", plane " << plane;
+    }
+  }
+  EXPECT_GT(touching, 32u);  // most are not culled: the touching vertex decides
+}
+
 }  // namespace
 }  // namespace penumbra
