@@ -174,6 +174,20 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
   EXPECT_GT(inTable, static_cast<std::size_t>(kTriples));  // most lines cross the light: rows to compare on
 }
 
+/// T's plane, scale and light side from its vertices, as a deep triangle's (what the
+/// culls read); false where T is degenerate (normal shorter than minNormal).
+bool finishDeepTriangle(const detail::SampleTable& S, std::int8_t lightSide, double minNormal, afsm::TriLS& T) {
+  const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+  if (!(glm::length(n) > minNormal)) return false;
+  T.n = glm::normalize(n);
+  T.d = glm::dot(T.n, T.v[0]);
+  T.scale = std::max(S.maxX, S.maxY);
+  for (const glm::dvec3& p : T.v) T.scale = std::max({T.scale, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+  T.lightSide = lightSide;
+  T.deep = true;
+  return true;
+}
+
 TEST(AfsmKernel, BatchCullsAreTheDeepTrianglesCullsOnEveryPath) {
   // Deep triangles (some crossing the light's plane z = 0, some with the whole light
   // on one side of their plane) and receivers around them, some placed on the
@@ -189,15 +203,7 @@ TEST(AfsmKernel, BatchCullsAreTheDeepTrianglesCullsOnEveryPath) {
     afsm::TriLS T;
     for (int v = 0; v < 3; ++v)
       T.v[v] = {4.0 * u(3 * v), 4.0 * u(3 * v + 1), t % 3 == 0 ? 3.0 * u(3 * v + 2) : 2.0 + 2.0 * u(3 * v + 2)};
-    const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
-    if (!(glm::length(n) > 1e-6)) continue;
-    T.n = glm::normalize(n);
-    T.d = glm::dot(T.n, T.v[0]);
-    T.scale = 0.0;
-    for (const glm::dvec3& p : T.v) T.scale = std::max({T.scale, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-    T.scale = std::max({T.scale, S.maxX, S.maxY});
-    T.lightSide = static_cast<std::int8_t>(t % 4 == 0 ? 0 : (t % 2 ? 1 : -1));
-    T.deep = true;
+    if (!finishDeepTriangle(S, static_cast<std::int8_t>(t % 4 == 0 ? 0 : (t % 2 ? 1 : -1)), 1e-6, T)) continue;
     glm::dvec3 os[16];
     for (int j = 0; j < 16; ++j) {
       auto w = [&](std::uint32_t d) {
@@ -247,15 +253,7 @@ TEST(AfsmKernel, BatchCullsAreTheDeepTrianglesCullsOnEveryPath) {
       const double other = 4.0 * u(6 + static_cast<std::uint32_t>(v)) - 2.0;
       T.v[v] = alongX ? glm::dvec3(q, other, pz) : glm::dvec3(other, q, pz);
     }
-    const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
-    if (!(glm::length(n) > 1e-9)) continue;
-    T.n = glm::normalize(n);
-    T.d = glm::dot(T.n, T.v[0]);
-    T.scale = 0.0;
-    for (const glm::dvec3& p : T.v) T.scale = std::max({T.scale, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-    T.scale = std::max({T.scale, S.maxX, S.maxY});
-    T.lightSide = 0;
-    T.deep = true;
+    if (!finishDeepTriangle(S, 0, 1e-9, T)) continue;
     const bool want = afsm::outsideLightPyramid(T, o, S);
     touching += !want;
     for (const SimdPath path : pathsOfThisCpu()) {
