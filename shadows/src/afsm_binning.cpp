@@ -52,10 +52,7 @@ void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& gri
   for (int ty = 0; ty < tilesY; ++ty)
     for (int tx = 0; tx < tilesX; ++tx) {
       const TileBounds& t = grid.tiles[static_cast<std::size_t>(ty) * tilesX + tx];
-      if (!t.used()) continue;
-      TileBounds& b = blocks[static_cast<std::size_t>(ty / kBlockTiles) * blocksX + tx / kBlockTiles];
-      b.a0 = std::min(b.a0, t.a0), b.a1 = std::max(b.a1, t.a1), b.b0 = std::min(b.b0, t.b0);
-      b.b1 = std::max(b.b1, t.b1), b.z0 = std::min(b.z0, t.z0), b.z1 = std::max(b.z1, t.z1);
+      if (t.used()) blocks[static_cast<std::size_t>(ty / kBlockTiles) * blocksX + tx / kBlockTiles].merge(t);
     }
   auto forTiles = [&](const TriLS& T, auto&& fn) {
     double ga0, ga1, gb0, gb1;

@@ -106,6 +106,11 @@ struct TileBounds {
     z0 = std::min(z0, z);
     z1 = std::max(z1, z);
   }
+  /// Grows these bounds to hold `o`'s (a block of tiles: afsm_binning.cpp).
+  void merge(const TileBounds& o) {
+    a0 = std::min(a0, o.a0), a1 = std::max(a1, o.a1), b0 = std::min(b0, o.b0), b1 = std::max(b1, o.b1);
+    z0 = std::min(z0, o.z0), z1 = std::max(z1, o.z1);
+  }
   [[nodiscard]] bool used() const { return z0 <= z1; }
   /// The deepest receiver, rounded to float as the triangles' nearest depths are.
   [[nodiscard]] float zmax() const { return used() ? static_cast<float>(z1) : 0.0f; }

@@ -405,6 +405,22 @@ PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B) {
 }
 #endif
 
+/// The batch's steps on one path: the AVX2 builds on the AVX2 path, the baseline
+/// builds (or, for strataBatch and lutBatch, the scalar functions per lane) otherwise.
+struct BatchKernels {
+  void (*project)(const TriLS&, double, double, Batch&);
+  void (*strata)(const SampleTable&, Batch&);
+  void (*lut)(const SampleTable&, Batch&);
+  void (*cull)(const TriLS&, double, double, Batch&);
+};
+BatchKernels batchKernelsFor(SimdPath path) {
+#if defined(__x86_64__)
+  if (path == SimdPath::Avx2) return {projectBatchAvx2, strataBatchAvx2, lutBatchAvx2, cullBatchAvx2};
+#endif
+  (void)path;
+  return {projectBatchBase, strataBatchBase, lutBatchBase, cullBatchBase};
+}
+
 }  // namespace
 
 void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, const double* x1, const double* y0,
@@ -412,12 +428,7 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
   PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && S.rectStrata, "n ", n, ", rect strata ", S.rectStrata);
   Batch B{};
   std::copy_n(x0, n, B.bx0), std::copy_n(x1, n, B.bx1), std::copy_n(y0, n, B.by0), std::copy_n(y1, n, B.by1);
-#if defined(__x86_64__)
-  (path == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase)(S, B);
-#else
-  (void)path;
-  strataBatchBase(S, B);
-#endif
+  batchKernelsFor(path).strata(S, B);
   for (int j = 0; j < n; ++j) {
     out[j][0] = B.c0[j], out[j][1] = B.c1[j], out[j][2] = B.r0[j], out[j][3] = B.r1[j];
     out[j][4] = B.strata[j];
@@ -429,12 +440,7 @@ void batchCulls(const TriLS& T, const SampleTable& S, SimdPath path, const glm::
   PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize, "n ", n);
   Batch B{};
   for (int j = 0; j < n; ++j) B.ox[j] = os[j].x, B.oy[j] = os[j].y, B.oz[j] = os[j].z;
-#if defined(__x86_64__)
-  (path == SimdPath::Avx2 ? cullBatchAvx2 : cullBatchBase)(T, S.maxX, S.maxY, B);
-#else
-  (void)path;
-  cullBatchBase(T, S.maxX, S.maxY, B);
-#endif
+  batchKernelsFor(path).cull(T, S.maxX, S.maxY, B);
   for (int j = 0; j < n; ++j) out[j][0] = static_cast<std::int32_t>(B.plane[j]), out[j][1] = static_cast<std::int32_t>(B.pyramid[j]);
 }
 
@@ -443,12 +449,7 @@ void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], i
   Batch B{};
   for (int j = 0; j < n; ++j)
     for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
-#if defined(__x86_64__)
-  (path == SimdPath::Avx2 ? lutBatchAvx2 : lutBatchBase)(S, B);
-#else
-  (void)path;
-  lutBatchBase(S, B);
-#endif
+  batchKernelsFor(path).lut(S, B);
   for (int k = 0; k < 3; ++k)
     for (int j = 0; j < n; ++j) out[k][j] = B.lutRow[k][j];
 }
@@ -462,17 +463,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const int G = grid.G;
   const SimdPath simd = selectSimdPath();
   const InfluenceFlags influenceFlags = influenceFlagsFor(simd);
-#if defined(__x86_64__)
-  const auto projectBatch = simd == SimdPath::Avx2 ? projectBatchAvx2 : projectBatchBase;
-  const auto strataBatch = simd == SimdPath::Avx2 ? strataBatchAvx2 : strataBatchBase;
-  const auto lutBatch = simd == SimdPath::Avx2 ? lutBatchAvx2 : lutBatchBase;
-  const auto cullBatch = simd == SimdPath::Avx2 ? cullBatchAvx2 : cullBatchBase;
-#else
-  const auto projectBatch = projectBatchBase;
-  const auto strataBatch = strataBatchBase;
-  const auto lutBatch = lutBatchBase;
-  const auto cullBatch = cullBatchBase;
-#endif
+  const BatchKernels batch = batchKernelsFor(simd);
   // The exact test's strata ranges for a whole batch at once (rect strata only: for
   // other lights strataRange takes every stratum, which blockPair does itself).
   const bool batchStrata = kind == TestKind::Exact && S.rectStrata;
@@ -519,8 +510,11 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
                    origins.o.size(), " of the largest tile");
     origins.made.assign(filled, 0);
     origins.full.assign(filled, 0);
+    auto slotOf = [&](std::size_t e, int cy) {
+      return static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0]);
+    };
     auto originOf = [&](std::size_t e, int cy) -> const glm::dvec3& {
-      const auto slot = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0]);
+      const std::size_t slot = slotOf(e, cy);
       if (!origins.made[slot]) {
         origins.o[slot] = receiverOrigin(view, frame, receivers[e].pixel);
         origins.made[slot] = 1;
@@ -536,10 +530,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     int batched = 0;
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
-      if (T.deep) cullBatch(T, S.maxX, S.maxY, B);
-      projectBatch(T, S.maxX, S.maxY, B);
-      if (batchStrata) strataBatch(S, B);
-      if (kind == TestKind::Lut) lutBatch(S, B);
+      if (T.deep) batch.cull(T, S.maxX, S.maxY, B);
+      batch.project(T, S.maxX, S.maxY, B);
+      if (batchStrata) batch.strata(S, B);
+      if (kind == TestKind::Lut) batch.lut(S, B);
       for (int j = 0; j < batched; ++j) {
         if (T.deep) {  // the tile's culls again, for this receiver alone
           if (B.plane[j]) {
@@ -594,7 +588,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         for (std::size_t b0 = r0; b0 < r1; b0 += kScanBlock) {
           const std::size_t nb = std::min(kScanBlock, r1 - b0);
           influenceFlags(receivers.data() + b0, nb, box, flags);
-          const std::uint8_t* fullOf = origins.full.data() + (static_cast<std::ptrdiff_t>(b0) - rowShift[cy - cy0]);
+          const std::uint8_t* fullOf = origins.full.data() + slotOf(b0, cy);
           for (std::size_t w0 = 0; w0 < nb; w0 += 64) {
             const std::size_t nw = std::min<std::size_t>(64, nb - w0);
             const std::uint64_t flagged = packFlags(flags + w0, nw), known = packFlags(fullOf + w0, nw);
@@ -605,7 +599,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
               const std::span<std::uint64_t> mask = maskOf(e);
               if (allSamplesSet(S, mask)) {
                 ++k.fullSkips;
-                origins.full[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(e) - rowShift[cy - cy0])] = 1;
+                origins.full[slotOf(e, cy)] = 1;
                 continue;
               }
               const glm::dvec3& o = originOf(e, cy);

@@ -225,10 +225,11 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     // that reach here, 30% on the bunny: a receiver in a penumbra collects the same
     // blocked samples from many small occluders. (Over the widened groups, which the
     // tests may set: in float, a sample rounded onto a stratum's edge can test inside
-    // a polygon whose bounds exclude its stratum.) Rows of cols samples, cols a power of two up to 64 (every supported N; see
-    // prepareSampleTable): a word holds 64 / cols whole rows, so the candidates of a
-    // word are the columns' bits repeated every cols bits, within the rows' span: one
-    // AND per word, no branch per row (which mispredicted).
+    // a polygon whose bounds exclude its stratum.)
+    // Rows hold a power of two of at most 64 samples (every supported N; see
+    // prepareSampleTable), so a word holds 64 / cols whole rows and its candidates are
+    // the columns' bits repeated every cols bits, within the rows' span: one AND per
+    // word, no branch per row (which mispredicted).
     const int cols = S.cols, len = g1 - g0 + 1;
     const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << g0;
     const std::uint64_t repeated = colBits * S.rowRepeat;
@@ -239,8 +240,7 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
       const std::uint64_t span = (hi == 64 ? ~0ull : (1ull << hi) - 1ull) & ~((1ull << lo) - 1ull);
       missing |= repeated & span & ~mask[static_cast<std::size_t>(k)];
     }
-    const bool allSet = missing == 0;
-    if (allSet) return;
+    if (missing == 0) return;
   }
   if (!groups) {
     insideRows<insideScalar<0>>(S, L, r0, r1, g0, g1, mask);
