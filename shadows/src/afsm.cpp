@@ -7,10 +7,13 @@
 // ray tracing:
 //  1. Build. Every view sample is placed in a grid over the light's image plane
 //     (projective coordinates (x/z, y/z) in the light's frame; G x G cells, G =
-//     sqrt(receivers)): a count per cell, an exclusive prefix sum, then a compact
+//     sqrt(receivers) / 2): a count per cell, an exclusive prefix sum, then a compact
 //     array, as in the slides. The grid spans the grid_quantile and 1 - grid_quantile
 //     quantiles of the receivers' positions, not the shadow map's frustum; receivers
-//     beyond fall into the border cells, whose tiles extend to infinity.
+//     beyond fall into the border cells, whose tiles extend to infinity. Departure:
+//     the columns and rows are not of equal width; a quarter of them are placed by
+//     the receivers' counts (afsm_internal.h, GridAxis), because image positions have
+//     long tails that squeezed the dragon's receivers into two tiles.
 //  2. Influence regions. A triangle can only block light for receivers behind it, and
 //     a receiver at depth z sees a triangle point at depth z_t shifted in the image by
 //     at most (light half-extent) x (1/z_t - 1/z). Each triangle's image bounding box,

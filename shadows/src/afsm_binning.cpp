@@ -1,7 +1,5 @@
 // afsm step 2b: influence regions binned into tiles in triangle order
 // (afsm_internal.h; the reasoning is in afsm.cpp, step 2).
-#include <limits>
-
 #include "afsm_internal.h"
 
 namespace penumbra::afsm {
@@ -16,25 +14,20 @@ constexpr int kBlockTiles = 4;
 
 void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const SampleTable& S, double wx,
                          double wy, OrderedBins<std::uint32_t>& bins) {
-  const double tileSpan = grid.cell * kTileCells;
   const int tilesX = grid.tilesX, tilesY = grid.tilesY;
-  const double inf = std::numeric_limits<double>::infinity();
-  // Tile or block [x0, x1] x [y0, y1] (in tiles) in image-plane units; border tiles
-  // extend to infinity.
-  auto extent = [&](int x0, int x1, int y0, int y1, double& cx0, double& cx1, double& cy0, double& cy1) {
-    cx0 = x0 == 0 ? -inf : grid.a0 + x0 * tileSpan;
-    cx1 = x1 == tilesX - 1 ? inf : grid.a0 + (x1 + 1) * tileSpan;
-    cy0 = y0 == 0 ? -inf : grid.b0 + y0 * tileSpan;
-    cy1 = y1 == tilesY - 1 ? inf : grid.b0 + (y1 + 1) * tileSpan;
-  };
-  // Whether T can block a receiver of bounds tb lying in [x0, x1] x [y0, y1] (tiles):
-  // the tile tests, on a tile or on a block's merged bounds.
+  // Whether T can block a receiver of bounds tb lying in tiles [x0, x1] x [y0, y1]:
+  // the tile tests, on a tile or on a block's merged bounds. The influence box is
+  // compared in grid columns and rows (GridAxis::column, monotone), as testTiles
+  // finds its receivers: a receiver whose position lies in the box has its column
+  // between those of the box's ends. (Border columns take every receiver beyond the
+  // grid's bounds, and a box beyond them is clamped into them the same way.)
   auto reaches = [&](const TriLS& T, const TileBounds& tb, int x0, int x1, int y0, int y1) {
     if (!tb.used() || tb.zmax() <= T.zmin) return false;
-    double ta0, ta1, tb0, tb1, cx0, cx1, cy0, cy1;
+    double ta0, ta1, tb0, tb1;
     influenceRange(T, tb.zmax(), wx, wy, ta0, ta1, tb0, tb1);
-    extent(x0, x1, y0, y1, cx0, cx1, cy0, cy1);
-    if (ta1 < cx0 || ta0 > cx1 || tb1 < cy0 || tb0 > cy1) return false;
+    if (grid.cellX(ta1) < x0 * kTileCells || grid.cellX(ta0) >= (x1 + 1) * kTileCells ||
+        grid.cellY(tb1) < y0 * kTileCells || grid.cellY(tb0) >= (y1 + 1) * kTileCells)
+      return false;
     return !(T.deep && (tileOnLightSide(T, tb) || outsideLightPyramidOfTile(T, tb, S)));
   };
   // A deep triangle's box often spans every tile (floors, walls; unbounded where it
@@ -59,9 +52,9 @@ void binInfluenceRegions(const std::vector<TriLS>& tris, const ReceiverGrid& gri
     influenceRange(T, grid.globalZmax, wx, wy, ga0, ga1, gb0, gb1);
     // Receivers outside the grid's bounds sit in the border cells, so regions are
     // clamped to the grid the same way (a region entirely beyond an edge still
-    // reaches the border tiles), and border tiles extend to infinity.
-    const int tx0 = clampedIndex(ga0, grid.a0, tileSpan, tilesX), tx1 = clampedIndex(ga1, grid.a0, tileSpan, tilesX);
-    const int ty0 = clampedIndex(gb0, grid.b0, tileSpan, tilesY), ty1 = clampedIndex(gb1, grid.b0, tileSpan, tilesY);
+    // reaches the border tiles).
+    const int tx0 = grid.cellX(ga0) / kTileCells, tx1 = grid.cellX(ga1) / kTileCells;
+    const int ty0 = grid.cellY(gb0) / kTileCells, ty1 = grid.cellY(gb1) / kTileCells;
     auto tilesOf = [&](int x0, int x1, int y0, int y1) {
       for (int ty = y0; ty <= y1; ++ty)
         for (int tx = x0; tx <= x1; ++tx) {

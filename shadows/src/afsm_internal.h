@@ -137,21 +137,41 @@ static_assert(sizeof(Receiver) == 16);
 /// (rt/shadow_rays.h). A pure function of its arguments.
 glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel);
 
+/// One axis of the receiver grid: G columns, partly of equal width and partly of equal
+/// receiver counts (buildReceiverGrid). The axis's bounds [lo, hi] are cut into
+/// kBinsPerColumn x G equal bins, and each bin belongs to one column, in order
+/// (`columnOf`, non-decreasing), so column(v) is monotone in v, and every comparison
+/// of a receiver with a region's ends is made on column indices, by this one function.
+/// Values beyond the bounds (and NaN) fall into the border columns. Counts matter
+/// because receivers' image positions have long tails (x/z grows without bound near
+/// the light's plane): on the dragon a uniform grid over the bounds put 86,032 of the
+/// 298,217 receivers in one tile of 8 x 8 cells.
+struct GridAxis {
+  static constexpr int kBinsPerColumn = 16;
+  float lo = 0, hi = 0;                 // bounds (quantiles, padded)
+  double bin = 1;                       // bin width in image-plane units
+  int bins = 1;                         // kBinsPerColumn x G
+  std::vector<std::uint16_t> columnOf;  // `bins` entries, each < G <= 2048
+
+  [[nodiscard]] int column(double v) const { return columnOf[static_cast<std::size_t>(clampedIndex(v, lo, bin, bins))]; }
+};
+
 /// Step 1's product: the receivers of one half-space in a G x G grid over their
-/// image-plane positions, stored in cell order, grouped into tiles of
-/// kTileCells x kTileCells cells.
+/// image-plane positions (columns and rows of about equal counts, GridAxis), stored in
+/// cell order, grouped into tiles of kTileCells x kTileCells cells.
 struct ReceiverGrid {
   int G = 0, tilesX = 0, tilesY = 0;
-  float a0 = 0, a1 = 0, b0 = 0, b1 = 0;  // grid bounds (quantiles, padded)
-  double cell = 0;                       // cell size in image-plane units
-  OrderedBins<Receiver> cells;           // cell cy * G + cx: its receivers, in pixel order
+  GridAxis x, y;                    // columns over a = o.x / o.z, rows over b = o.y / o.z
+  OrderedBins<Receiver> cells;      // cell cy * G + cx: its receivers, in pixel order
   std::vector<TileBounds> tiles;
   float globalZmax = 0.0f;   // deepest receiver of any tile
   std::size_t largestTile = 0;  // receivers of the fullest tile
   double peakBytes = 0.0;    // while sorting: the cells, and what of their scratch `scratch` could not hold
 
-  [[nodiscard]] int cellX(double a) const { return clampedIndex(a, a0, cell, G); }
-  [[nodiscard]] int cellY(double b) const { return clampedIndex(b, b0, cell, G); }
+  [[nodiscard]] int cellX(double a) const { return x.column(a); }
+  [[nodiscard]] int cellY(double b) const { return y.column(b); }
+  /// Bytes held through steps 2-3 besides the cells and tiles: the axes' tables.
+  [[nodiscard]] std::size_t axisBytes() const { return (x.columnOf.size() + y.columnOf.size()) * sizeof(std::uint16_t); }
 };
 
 /// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`. The

@@ -3,11 +3,25 @@
 #include <cmath>
 
 #include "afsm_internal.h"
+#include "penumbra/core/error.h"
+#include "penumbra/core/parallel.h"
 #include "penumbra/rt/shadow_rays.h"
 
 namespace penumbra::afsm {
 
 namespace {
+
+/// The grid's shape, from bench_samples (afsm exact, N = 256, 2 threads; medians of
+/// 3, ms, bunny / dragon / Sponza): the uniform square grid of sqrt(n) cells a side
+/// over the quantile bounds took 170 / 983-989 / 1299-1311. Columns of equal counts
+/// (s = 1) gave 201 / 517 / 1600: the dragon's bulk spread over many tiles, but
+/// small triangles elsewhere met 2.3x as many tiles (each a bin entry, a flush of a
+/// part-filled batch, a row scan set-up). Each column a quarter by count and three
+/// quarters by width (s = 0.25) and half as many a side (cells of about four
+/// receivers): 159-161 / 451-453 / 1259-1265. Without the count share (s = 0) the
+/// dragon took 1050.
+constexpr double kCountShare = 0.25;
+constexpr double kGridScale = 0.5;  // G = kGridScale sqrt(receivers)
 
 Receiver makeReceiver(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel) {
   const glm::dvec3 o = receiverOrigin(view, frame, pixel);
@@ -49,39 +63,72 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
     as[i] = r.a;
     bs[i] = r.b;
   });
-  // Grid bounds: the q and 1 - q quantiles (q = grid_quantile, 0.5%) of the
+  // Each axis's bounds: the q and 1 - q quantiles (q = grid_quantile, 0.5%) of the
   // receivers' image positions (receivers next to the light's plane have |x/z|
-  // without bound and would otherwise squeeze everyone else into a few cells).
-  // Receivers outside fall into the border cells, and influence regions are clamped
-  // the same way, so nothing is missed.
+  // without bound). Receivers outside fall into the border columns, and influence
+  // regions are clamped the same way (GridAxis::column), so nothing is missed.
+  const int G = std::clamp(static_cast<int>(kGridScale * std::sqrt(static_cast<double>(n))), 16, 2048);
+  grid.G = G;
   {
     // The selection's copy of the positions goes where the counters will (it is
     // gone before they are made).
     std::span<std::byte> rest = scratch;
     std::vector<float> ownV;
     const std::span<float> v = place(rest, ownV);
-    auto quantiles = [&](std::span<const float> src, double q, float& lo, float& hi) {
+    auto quantiles = [&](std::span<const float> src, double q, GridAxis& axis) {
       std::copy(src.begin(), src.end(), v.begin());
       const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
       const std::size_t kHi = std::min(v.size() - 1, static_cast<std::size_t>((1.0 - q) * (v.size() - 1)));
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(kLo), v.end());
-      lo = v[kLo];
+      axis.lo = v[kLo];
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(kHi), v.end());
-      hi = v[kHi];
+      axis.hi = v[kHi];
+      const float pad = 0.05f * (axis.hi - axis.lo) + 1e-6f;
+      axis.lo -= pad;
+      axis.hi += pad;
+      axis.bins = GridAxis::kBinsPerColumn * G;
+      axis.bin = std::max(static_cast<double>(axis.hi - axis.lo), 1e-12) * (1.0 + 1e-6) / axis.bins;
     };
-    quantiles(as, gridQuantile, grid.a0, grid.a1);
-    quantiles(bs, gridQuantile, grid.b0, grid.b1);
-    const float pa = 0.05f * (grid.a1 - grid.a0) + 1e-6f, pb = 0.05f * (grid.b1 - grid.b0) + 1e-6f;
-    grid.a0 -= pa;
-    grid.a1 += pa;
-    grid.b0 -= pb;
-    grid.b1 += pb;
+    quantiles(as, gridQuantile, grid.x);
+    quantiles(bs, gridQuantile, grid.y);
   }
-  const int G = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(n))), 16, 2048);
-  grid.G = G;
-  const double extent =
-      std::max({static_cast<double>(grid.a1 - grid.a0), static_cast<double>(grid.b1 - grid.b0), 1e-12});
-  grid.cell = extent * (1.0 + 1e-6) / G;
+  double histBytes = 0;  // the threads' histograms, freed before the sort
+  // The columns (GridAxis): a histogram of each axis over its bins (integer
+  // counts, summed over the threads' histograms, so the same for any thread count),
+  // then bin h goes to column floor(G x (s c(h) + (1 - s) h / bins)), c(h) the
+  // fraction of receivers in the bins before h and s = kCountShare.
+  {
+    constexpr std::size_t kCountChunk = 16384;
+    const std::size_t bins = static_cast<std::size_t>(grid.x.bins);  // grid.y.bins too
+    PerThread<std::vector<std::uint32_t>> hist([bins] { return std::vector<std::uint32_t>(2 * bins, 0u); });
+    hist.prepare();
+    parallelFor(0, (n + kCountChunk - 1) / kCountChunk, 1, [&](std::size_t c) {
+      std::uint32_t* h = hist.local().data();
+      for (std::size_t i = c * kCountChunk; i < std::min(n, (c + 1) * kCountChunk); ++i) {
+        ++h[static_cast<std::size_t>(clampedIndex(as[i], grid.x.lo, grid.x.bin, grid.x.bins))];
+        ++h[bins + static_cast<std::size_t>(clampedIndex(bs[i], grid.y.lo, grid.y.bin, grid.y.bins))];
+      }
+    });
+    std::vector<std::uint32_t> counts(2 * bins, 0u);  // at most n < 2^32 each
+    std::size_t histograms = 0;
+    hist.forEach([&](const std::vector<std::uint32_t>& h) {
+      for (std::size_t k = 0; k < 2 * bins; ++k) counts[k] += h[k];
+      ++histograms;
+    });
+    for (int a = 0; a < 2; ++a) {
+      GridAxis& axis = a == 0 ? grid.x : grid.y;
+      axis.columnOf.resize(bins);
+      std::uint64_t before = 0;
+      for (std::size_t k = 0; k < bins; ++k) {
+        const double f = kCountShare * static_cast<double>(before) / static_cast<double>(std::max<std::size_t>(n, 1)) +
+                         (1.0 - kCountShare) * static_cast<double>(k) / static_cast<double>(bins);
+        axis.columnOf[k] = static_cast<std::uint16_t>(std::min(static_cast<int>(f * G), G - 1));
+        before += counts[a * bins + k];
+      }
+      PENUMBRA_CHECK(before == n, "afsm grid axis ", a, " counted ", before, " of ", n, " receivers");
+    }
+    histBytes = static_cast<double>((histograms + 1) * 2 * bins * sizeof(std::uint32_t));
+  }
   // Count, exclusive prefix sum, compact array, as in the slides: receivers are
   // stored in cell order (themselves, not indices), so that the test loop reads each
   // cell's receivers sequentially. The counters are capped at four a cell, which
@@ -103,7 +150,8 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
       countCells, counters);
   // Peak while sorting: the cells (with their own counters, when `scratch` had no
   // room for them) and the image positions `scratch` had no room for.
-  grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity()) * sizeof(float) + grid.cells.bytes());
+  grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity()) * sizeof(float) + grid.axisBytes()) +
+                   std::max(histBytes, static_cast<double>(grid.cells.bytes()));
   grid.cells.releaseCounters();
   std::vector<float>().swap(ownA);
   std::vector<float>().swap(ownB);
