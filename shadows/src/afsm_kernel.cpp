@@ -467,6 +467,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   // The exact test's strata ranges for a whole batch at once (rect strata only: for
   // other lights strataRange takes every stratum, which blockPair does itself).
   const bool batchStrata = kind == TestKind::Exact && S.rectStrata;
+  // ... and their sample tests by one call per batch (blockInsideTriangles: rows of a
+  // multiple of four samples, every N > 1 of a rect light).
+  const bool laneTests = batchStrata && S.cols % 4 == 0;
+  static_assert(detail::TriangleLanes::kMax >= Batch::kSize);
   constexpr std::size_t kScanBlock = 256;
   PerThread<PairCounts> tally;
   struct Origins {
@@ -528,8 +532,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     Batch B{};
     std::size_t batchEntry[Batch::kSize];
     int batched = 0;
+    detail::TriangleLanes lanes;
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
+      int tested = 0;  // lanes of the exact test
       if (T.deep) batch.cull(T, S.maxX, S.maxY, B);
       batch.project(T, S.maxX, S.maxY, B);
       if (batchStrata) batch.strata(S, B);
@@ -562,6 +568,16 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
           orLutRows(rows, 3, S.words, mask);
           continue;
         }
+        if (laneTests) {  // blockPair's exact test, after the loop, for all such lanes at once
+          for (int l = 0; l < 3; ++l) {
+            lanes.A[tested][l] = static_cast<float>(B.lA[l][j]);
+            lanes.B[tested][l] = static_cast<float>(B.lB[l][j]);
+            lanes.C[tested][l] = static_cast<float>(B.lC[l][j]);
+          }
+          lanes.c0[tested] = B.c0[j], lanes.c1[tested] = B.c1[j], lanes.r0[tested] = B.r0[j], lanes.r1[tested] = B.r1[j];
+          lanes.mask[tested++] = mask.data();
+          continue;
+        }
         const Line lines[3] = {{B.lA[0][j], B.lB[0][j], B.lC[0][j]},
                                {B.lA[1][j], B.lB[1][j], B.lC[1][j]},
                                {B.lA[2][j], B.lB[2][j], B.lC[2][j]}};
@@ -570,6 +586,8 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         else
           blockPair(lines, 3, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], S, kind, mask);
       }
+      // (Each lane is another receiver, so no lane's test reads another's mask.)
+      if (tested > 0) blockInsideTriangles(S, lanes, tested);
       batched = 0;
     };
     for (const std::uint32_t i : bins.bin(t)) {

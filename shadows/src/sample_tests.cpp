@@ -139,6 +139,21 @@ template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<
   for (int r = r0; r <= r1; ++r) Inside(S, L, r * S.cols + c0, r * S.cols + c1, mask);
 }
 #if defined(__x86_64__) || defined(__i386__)
+/// The AVX2 rows' test of eight samples against nl lines: bit k set where sample k
+/// is inside all of them.
+PENUMBRA_TARGET_AVX2 [[gnu::always_inline]] inline std::uint64_t insideBits(const __m256* A, const __m256* B,
+                                                                           const __m256* C, int nl, __m256 sx,
+                                                                           __m256 sy) {
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 in = _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[0], sx), _mm256_mul_ps(B[0], sy)), C[0]), zero,
+                            _CMP_GE_OQ);
+  for (int l = 1; l < nl; ++l)
+    in = _mm256_and_ps(in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[l], sx), _mm256_mul_ps(B[l], sy)),
+                                                       C[l]),
+                                         zero, _CMP_GE_OQ));
+  return static_cast<std::uint64_t>(_mm256_movemask_ps(in));
+}
+
 /// insideRows on the AVX2 path: samples [c0, c1] of rows r0..r1 (c0 a multiple of 4,
 /// c1 + 1 - c0 too), eight at a time from c0, the lanes beyond c1 tested and masked
 /// out (S.x and S.y are padded for the last row's), the same operations per lane as
@@ -157,20 +172,12 @@ PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, 
   const float* const xs = S.x.data();
   const float* const ys = S.y.data();
   std::uint64_t* const m = mask.data();
-  const __m256 zero = _mm256_setzero_ps();
   const int len = c1 - c0 + 1, cols = S.cols;
   for (int r = r0; r <= r1; ++r)
     for (int off = 0; off < len; off += 8) {
       const int i = r * cols + c0 + off;
-      const __m256 sx = _mm256_loadu_ps(xs + i), sy = _mm256_loadu_ps(ys + i);
-      __m256 in = _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[0], sx), _mm256_mul_ps(B[0], sy)), C[0]),
-                                zero, _CMP_GE_OQ);
-      for (int l = 1; l < nl; ++l)
-        in = _mm256_and_ps(
-            in, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(A[l], sx), _mm256_mul_ps(B[l], sy)), C[l]), zero,
-                              _CMP_GE_OQ));
       const int valid = std::min(len - off, 8);
-      const auto bits = static_cast<std::uint64_t>(_mm256_movemask_ps(in)) & ((1ull << valid) - 1ull);
+      const std::uint64_t bits = insideBits(A, B, C, nl, _mm256_loadu_ps(xs + i), _mm256_loadu_ps(ys + i)) & ((1ull << valid) - 1ull);
       // The valid lanes never cross into the next word: rows hold a power of two of at
       // most 64 samples (prepareSampleTable), so a row's candidates end in its word.
       // A step may start 4 lanes before a word's end, but its lanes beyond are masked
@@ -180,6 +187,31 @@ PENUMBRA_TARGET_AVX2 void insideRowsAvx2(const SampleTable& S, const LinesF& L, 
     }
 }
 #endif
+
+/// Whether every candidate sample (columns [g0, g1] of rows [r0, r1]) is already set
+/// in `mask`: then the tests have nothing to do, as they can only set candidates. In
+/// Sponza (afsm, N = 256) that is so for 47% of the pairs that reach the tests, 30% on
+/// the bunny: a receiver in a penumbra collects the same blocked samples from many
+/// small occluders. (Over the widened groups, which the tests may set: in float, a
+/// sample rounded onto a stratum's edge can test inside a polygon whose bounds exclude
+/// its stratum.) Rows hold a power of two of at most 64 samples (every supported N;
+/// see prepareSampleTable), so a word holds 64 / cols whole rows and its candidates
+/// are the columns' bits repeated every cols bits, within the rows' span: one AND per
+/// word, no branch per row (which mispredicted).
+[[gnu::always_inline]] inline bool candidatesSet(const SampleTable& S, int g0, int g1, int r0, int r1,
+                                                 std::span<const std::uint64_t> mask) {
+  const int cols = S.cols, len = g1 - g0 + 1;
+  const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << g0;
+  const std::uint64_t repeated = colBits * S.rowRepeat;
+  const int b0 = r0 * cols, b1 = (r1 + 1) * cols;  // the candidate rows' bits [b0, b1)
+  std::uint64_t missing = 0;
+  for (int k = b0 >> 6; k <= (b1 - 1) >> 6; ++k) {
+    const int lo = std::max(b0 - 64 * k, 0), hi = std::min(b1 - 64 * k, 64);
+    const std::uint64_t span = (hi == 64 ? ~0ull : (1ull << hi) - 1ull) & ~((1ull << lo) - 1ull);
+    missing |= repeated & span & ~mask[static_cast<std::size_t>(k)];
+  }
+  return missing == 0;
+}
 
 /// The tests of one path and line count.
 template <int kLines>
@@ -219,29 +251,7 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     c1 = S.cols - 1;
   }
   const int g0 = groups ? (c0 / 4) * 4 : c0, g1 = groups ? (c1 / 4) * 4 + 3 : c1;
-  {
-    // Nothing to do when every candidate sample is already blocked: the tests can
-    // only set candidates. In Sponza (afsm, N = 256) that is so for 47% of the pairs
-    // that reach here, 30% on the bunny: a receiver in a penumbra collects the same
-    // blocked samples from many small occluders. (Over the widened groups, which the
-    // tests may set: in float, a sample rounded onto a stratum's edge can test inside
-    // a polygon whose bounds exclude its stratum.)
-    // Rows hold a power of two of at most 64 samples (every supported N; see
-    // prepareSampleTable), so a word holds 64 / cols whole rows and its candidates are
-    // the columns' bits repeated every cols bits, within the rows' span: one AND per
-    // word, no branch per row (which mispredicted).
-    const int cols = S.cols, len = g1 - g0 + 1;
-    const std::uint64_t colBits = (len == 64 ? ~0ull : (1ull << len) - 1ull) << g0;
-    const std::uint64_t repeated = colBits * S.rowRepeat;
-    const int b0 = r0 * cols, b1 = (r1 + 1) * cols;  // the candidate rows' bits [b0, b1)
-    std::uint64_t missing = 0;
-    for (int k = b0 >> 6; k <= (b1 - 1) >> 6; ++k) {
-      const int lo = std::max(b0 - 64 * k, 0), hi = std::min(b1 - 64 * k, 64);
-      const std::uint64_t span = (hi == 64 ? ~0ull : (1ull << hi) - 1ull) & ~((1ull << lo) - 1ull);
-      missing |= repeated & span & ~mask[static_cast<std::size_t>(k)];
-    }
-    if (missing == 0) return;
-  }
+  if (candidatesSet(S, g0, g1, r0, r1, mask)) return;
   if (!groups) {
     insideRows<insideScalar<0>>(S, L, r0, r1, g0, g1, mask);
     return;
@@ -250,6 +260,54 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
     insideByPath<3>(S, L, r0, r1, g0, g1, mask);
   else
     insideByPath<0>(S, L, r0, r1, g0, g1, mask);
+}
+
+namespace {
+
+/// blockInsideTriangles on one path: each lane as blockInside would test it (rows of
+/// a multiple of four samples: the caller checks), without a call, a dispatch and a
+/// rounding of the lines per lane.
+template <void (*Rows)(const SampleTable&, const LinesF&, int, int, int, int, std::span<std::uint64_t>)>
+[[gnu::always_inline]] inline void trianglesBody(const SampleTable& S, const TriangleLanes& T, int count) {
+  const std::size_t words = static_cast<std::size_t>(S.words);
+  for (int j = 0; j < count; ++j) {
+    const std::span<std::uint64_t> mask(T.mask[j], words);
+    const int g0 = (T.c0[j] / 4) * 4, g1 = (T.c1[j] / 4) * 4 + 3;
+    if (candidatesSet(S, g0, g1, T.r0[j], T.r1[j], mask)) continue;
+    LinesF L;
+    L.n = 3;
+    for (int l = 0; l < 3; ++l) L.A[l] = T.A[j][l], L.B[l] = T.B[j][l], L.C[l] = T.C[j][l];
+    Rows(S, L, T.r0[j], T.r1[j], g0, g1, mask);
+  }
+}
+void trianglesScalar(const SampleTable& S, const TriangleLanes& T, int count) {
+  trianglesBody<insideRows<insideScalar<3>>>(S, T, count);
+}
+#if defined(__SSE2__)
+void trianglesSse2(const SampleTable& S, const TriangleLanes& T, int count) {
+  trianglesBody<insideRows<insideSse2<3>>>(S, T, count);
+}
+#endif
+#if defined(__x86_64__) || defined(__i386__)
+PENUMBRA_TARGET_AVX2 void trianglesAvx2(const SampleTable& S, const TriangleLanes& T, int count) {
+  trianglesBody<insideRowsAvx2<3>>(S, T, count);
+}
+#endif
+
+}  // namespace
+
+void blockInsideTriangles(const SampleTable& S, const TriangleLanes& lanes, int count) {
+  PENUMBRA_CHECK(S.cols % 4 == 0 && count <= TriangleLanes::kMax, "triangle lanes: ", count, " lanes, rows of ", S.cols,
+                 " samples");
+  switch (S.simd) {
+#if defined(__x86_64__) || defined(__i386__)
+    case SimdPath::Avx2: trianglesAvx2(S, lanes, count); break;
+#endif
+#if defined(__SSE2__)
+    case SimdPath::Sse2: trianglesSse2(S, lanes, count); break;
+#endif
+    default: trianglesScalar(S, lanes, count); break;
+  }
 }
 
 }  // namespace penumbra::detail

@@ -96,6 +96,17 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
 void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1, int r0, int r1,
                  std::span<std::uint64_t> mask);
 
+/// Up to kMax triangles' tests, each for its own mask: blockInside of three lines
+/// for every lane, by one call (a lane's lines already in single precision, as
+/// blockInside rounds them). The masks must be distinct.
+struct TriangleLanes {
+  static constexpr int kMax = 16;
+  float A[kMax][3], B[kMax][3], C[kMax][3];
+  std::int32_t c0[kMax], c1[kMax], r0[kMax], r1[kMax];
+  std::uint64_t* mask[kMax];
+};
+void blockInsideTriangles(const SampleTable& S, const TriangleLanes& lanes, int count);
+
 /// Strata of a rect light that meet the light-plane box [x0, x1] x [y0, y1], widened
 /// against rounding (by a relative 1e-9 of the light: extra strata only cost tests,
 /// since blockInside tests each sample); false if none. For other lights, all strata.
