@@ -1,6 +1,7 @@
 // afsm's pair kernel internals (shadows/src/afsm_kernel.cpp): the strata ranges and
 // the lut test's table rows a batch of pairs makes on each SIMD path, against
-// sample_tests.h's strataRange and lutRow.
+// sample_tests.h's strataRange and lutRow, and the batch's sample tests
+// (blockInsideTriangles) against blockInside.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "../../shadows/src/afsm_internal.h"
+#include "../../shadows/src/sample_tests.h"
 #include "penumbra/core/random.h"
 #include "penumbra/core/simd.h"
 
@@ -172,6 +174,105 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
         }
     }
   EXPECT_GT(inTable, static_cast<std::size_t>(kTriples));  // most lines cross the light: rows to compare on
+}
+
+/// rectTable() with its samples: jittered, one per stratum, in a 2 x 1 light, as
+/// prepareSampleTable lays them out (rows of 16, padded by 4 beyond a multiple of 4).
+detail::SampleTable rectTableWithSamples(SimdPath path) {
+  detail::SampleTable S = rectTable();
+  S.words = 4;
+  S.rowRepeat = ~0ull / ((1ull << S.cols) - 1ull);
+  S.x.assign(static_cast<std::size_t>(S.n) + 4, 0.0f);
+  S.y.assign(static_cast<std::size_t>(S.n) + 4, 0.0f);
+  for (int i = 0; i < S.n; ++i) {
+    S.x[i] = -1.0f + (static_cast<float>(i % S.cols) + randomFloat(5, static_cast<std::size_t>(i), 0, 0, 0)) / 8.0f;
+    S.y[i] = -0.5f + (static_cast<float>(i / S.cols) + randomFloat(5, static_cast<std::size_t>(i), 0, 0, 1)) / 16.0f;
+  }
+  S.simd = path;
+  return S;
+}
+
+TEST(AfsmKernel, BlockInsideTrianglesOfAHandPlacedTriangle) {
+  // A triangle holding the whole light, tested over strata columns 5-6 (widened to
+  // the group 4-7) of rows 2-3: exactly samples 4-7 of rows 2 and 3 are set, bits 36-39
+  // and 52-55 of word 0. A second lane whose candidates are all set already (and
+  // nothing else) is left as it was: the early-out.
+  for (const SimdPath path : pathsOfThisCpu()) {
+    const detail::SampleTable S = rectTableWithSamples(path);
+    std::vector<std::uint64_t> masks(8, 0ull);
+    const std::uint64_t group = 0xFull << 36 | 0xFull << 52;
+    masks[4] = group;
+    detail::TriangleLanes lanes;
+    for (int j = 0; j < 2; ++j) {
+      // Edges of the triangle (-10, -10), (10, -10), (0, 10), counter-clockwise.
+      const float A[3] = {0.0f, -20.0f, 20.0f}, B[3] = {20.0f, -10.0f, -10.0f}, C[3] = {200.0f, 100.0f, 100.0f};
+      for (int l = 0; l < 3; ++l) lanes.A[j][l] = A[l], lanes.B[j][l] = B[l], lanes.C[j][l] = C[l];
+      lanes.c0[j] = 5, lanes.c1[j] = 6, lanes.r0[j] = 2, lanes.r1[j] = 3;
+      lanes.mask[j] = masks.data() + 4 * j;
+    }
+    detail::blockInsideTriangles(S, lanes, 2);
+    EXPECT_EQ(masks[0], group) << simdPathName(path);
+    EXPECT_EQ(masks[4], group) << simdPathName(path);
+    for (const int k : {1, 2, 3, 5, 6, 7}) EXPECT_EQ(masks[k], 0ull) << simdPathName(path) << " word " << k;
+  }
+}
+
+TEST(AfsmKernel, BlockInsideTrianglesIsBlockInsideOnEveryPath) {
+  // Random triangles across the light (lines from their vertices, some sliver-thin),
+  // random candidate strata, masks empty, half set, or with every candidate set:
+  // each lane's mask is what blockInside gives for it, on every path.
+  constexpr int kBatches = 400;
+  for (const SimdPath path : pathsOfThisCpu()) {
+    const detail::SampleTable S = rectTableWithSamples(path);
+    std::size_t changed = 0;
+    for (int b = 0; b < kBatches; ++b) {
+      const int count = 1 + b % 16;
+      detail::TriangleLanes lanes;
+      std::vector<std::uint64_t> masks(16 * 4), want(16 * 4);
+      for (int j = 0; j < count; ++j) {
+        auto u = [&](std::uint32_t d) {
+          return static_cast<double>(randomFloat(13, static_cast<std::size_t>(b), static_cast<std::uint64_t>(j), 0, d));
+        };
+        double qx[3], qy[3];
+        for (int k = 0; k < 3; ++k) qx[k] = (u(2 * k) * 2.0 - 1.0) * 1.2, qy[k] = (u(2 * k + 1) * 2.0 - 1.0) * 0.6;
+        if (j % 5 == 0) qx[2] = qx[0] + 1e-3 * (qx[1] - qx[0]), qy[2] = qy[0] + 1e-3 * (qy[1] - qy[0]);
+        const double area = (qx[1] - qx[0]) * (qy[2] - qy[0]) - (qx[2] - qx[0]) * (qy[1] - qy[0]);
+        const double sg = area > 0.0 ? 1.0 : -1.0;
+        detail::Line lines[3];
+        for (int k = 0; k < 3; ++k) {
+          const int k1 = (k + 1) % 3;
+          const double dx = qx[k1] - qx[k], dy = qy[k1] - qy[k];
+          lines[k] = {-dy * sg, dx * sg, (dy * qx[k] - dx * qy[k]) * sg};
+          lanes.A[j][k] = static_cast<float>(lines[k].A);
+          lanes.B[j][k] = static_cast<float>(lines[k].B);
+          lanes.C[j][k] = static_cast<float>(lines[k].C);
+        }
+        int c0 = static_cast<int>(u(6) * 16), c1 = static_cast<int>(u(7) * 16), r0 = static_cast<int>(u(8) * 16),
+            r1 = static_cast<int>(u(9) * 16);
+        if (c0 > c1) std::swap(c0, c1);
+        if (r0 > r1) std::swap(r0, r1);
+        lanes.c0[j] = c0, lanes.c1[j] = c1, lanes.r0[j] = r0, lanes.r1[j] = r1;
+        for (int w = 0; w < 4; ++w) {
+          const std::uint64_t bits = hashCombine(17, static_cast<std::size_t>(b), static_cast<std::uint64_t>(j), 0, w);
+          masks[4 * j + w] = j % 3 == 0 ? 0ull : j % 3 == 1 ? bits : ~0ull;
+        }
+        if (j % 3 == 2) masks[4 * j + 1] = 0ull;  // full but for one word: full candidates in rows 0-3 and 8-15
+        lanes.mask[j] = masks.data() + 4 * j;
+        std::copy(masks.begin() + 4 * j, masks.begin() + 4 * j + 4, want.begin() + 4 * j);
+        detail::blockInside(S, lines, 3, c0, c1, r0, r1, std::span<std::uint64_t>(want.data() + 4 * j, 4));
+      }
+      const std::vector<std::uint64_t> before = masks;
+      detail::blockInsideTriangles(S, lanes, count);
+      for (int w = 0; w < 4 * count; ++w) {
+        changed += path == SimdPath::Scalar && want[w] != before[w];
+        EXPECT_EQ(masks[w], want[w]) << simdPathName(path) << " batch " << b << " lane " << w / 4 << " word " << w % 4;
+      }
+      for (int w = 4 * count; w < 64; ++w) EXPECT_EQ(masks[w], 0ull) << "a lane beyond the count was written";
+    }
+    if (path == SimdPath::Scalar) {
+      EXPECT_GT(changed, static_cast<std::size_t>(kBatches));  // tests that set samples
+    }
+  }
 }
 
 /// T's plane, scale and light side from its vertices, as a deep triangle's (what the
