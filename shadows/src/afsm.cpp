@@ -261,7 +261,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     // ---- 1. Receivers and the grid over their image-plane bounding box. The masks'
     // storage is made first, and the sort's scratch lives in it: it is free until the
     // masks are written, and at N >= 256 a pass's masks (32 bytes a receiver) take more
-    // room than the scratch (about 20). One receiver per pixel, so the masks'
+    // room than the scratch (about 23: afsm_internal.h, buildReceiverGrid). One receiver per pixel, so the masks'
     // size is known already. (The storage may still hold the previous pass's or
     // frame's masks, and is reused; heldBytes is the other half-space's pixel list.)
     Stopwatch watch;

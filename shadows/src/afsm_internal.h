@@ -97,14 +97,16 @@ struct TileBounds {
   double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300, z0 = 1e300, z1 = -1e300;
   /// a, b: o.x / o.z and o.y / o.z rounded to float (a relative 6e-8), so the bounds
   /// are widened by 1e-6 relative, which keeps the frustum piece around every o.
-  void add(float a, float b, double z) {
+  void add(float a, float b, double z) { add(a, b, z, z); }
+  /// ... for a depth known to lie in [zLo, zHi].
+  void add(float a, float b, double zLo, double zHi) {
     const double sa = 1e-6 * std::abs(a) + 1e-30, sb = 1e-6 * std::abs(b) + 1e-30;
     a0 = std::min(a0, a - sa);
     a1 = std::max(a1, a + sa);
     b0 = std::min(b0, b - sb);
     b1 = std::max(b1, b + sb);
-    z0 = std::min(z0, z);
-    z1 = std::max(z1, z);
+    z0 = std::min(z0, zLo);
+    z1 = std::max(z1, zHi);
   }
   /// Grows these bounds to hold `o`'s (a block of tiles: afsm_binning.cpp).
   void merge(const TileBounds& o) {
@@ -147,7 +149,7 @@ glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame,
 /// the light's plane): on the dragon a uniform grid over the bounds put 86,032 of the
 /// 298,217 receivers in one tile of 8 x 8 cells.
 struct GridAxis {
-  static constexpr int kBinsPerColumn = 16;
+  static constexpr int kBinsPerColumn = 16;  // (bins < 2^15 for G <= 2048: step 1 packs two in 32 bits)
   float lo = 0, hi = 0;                 // bounds (quantiles, padded)
   double bin = 1;                       // bin width in image-plane units
   int bins = 1;                         // kBinsPerColumn x G
@@ -175,9 +177,10 @@ struct ReceiverGrid {
 };
 
 /// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`. The
-/// sort's scratch (the receivers' image positions, 8 bytes each, and the cells'
-/// counters, 4 bytes per cell and counting group: 12 bytes a cell from 3 chunks of
-/// receivers up) goes in `scratch` when it fits, in the order of that
+/// sort's scratch (the receivers' image positions and 1 / z, 12 bytes each, their
+/// histogram bins, 4, the bounds' selection copy of one coordinate, 4, and the cells'
+/// counters, 4 bytes per cell and counting group: 12 bytes a cell, about 3 a receiver,
+/// from 3 chunks of receivers up) goes in `scratch` when it fits, in the order of that
 /// list (what does not fit is allocated); `scratch` is memory the caller uses for
 /// something else afterwards (the masks), and its contents are overwritten.
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,

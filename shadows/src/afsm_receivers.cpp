@@ -43,25 +43,29 @@ glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame,
 
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
                        double gridQuantile, std::span<std::byte> scratch, ReceiverGrid& grid) {
-  // The receivers are made twice, once for their image positions (the grid's bounds
-  // and each one's cell) and once as the grid stores them, rather than kept in a list
-  // beside the grid: a second copy of them (40 bytes each then) per covered pixel
-  // was the largest part of afsm's peak memory after the masks. makeReceiver is a pure function of the
-  // pixel, so both passes see the same positions.
+  // The receivers are made once, into arrays in `scratch` (the masks' storage, free
+  // until the masks are written): their image positions and 1 / z, from which the
+  // grid's bounds and columns are made and the grid then stores them, rather than
+  // kept in a list beside the grid (a second copy, 40 bytes a receiver then, was the
+  // largest part of afsm's peak memory after the masks).
   const std::size_t n = pixels.size();
-  // n floats carved from `space`, or in `own` when they do not fit.
-  auto place = [n](std::span<std::byte>& space, std::vector<float>& own) {
-    std::span<float> v = carveArray<float>(space, n);
+  // n values of type T carved from `space`, or in `own` when they do not fit.
+  auto place = [n]<typename T>(std::span<std::byte>& space, std::vector<T>& own) {
+    std::span<T> v = carveArray<T>(space, n);
     if (v.size() == n) return v;
     own.resize(n);
-    return std::span<float>(own);
+    return std::span<T>(own);
   };
-  std::vector<float> ownA, ownB;
-  const std::span<float> as = place(scratch, ownA), bs = place(scratch, ownB);
+  std::vector<float> ownA, ownB, ownZ;
+  std::vector<std::uint32_t> ownBins;
+  const std::span<float> as = place(scratch, ownA), bs = place(scratch, ownB), izs = place(scratch, ownZ);
+  // Each receiver's histogram bins (below), x in the low 16 bits and y in the high.
+  const std::span<std::uint32_t> binsOf = place(scratch, ownBins);
   parallelFor(0, pixels.size(), 256, [&](std::size_t i) {
     const Receiver r = makeReceiver(view, frame, pixels[i]);
     as[i] = r.a;
     bs[i] = r.b;
+    izs[i] = r.invZ;
   });
   // Each axis's bounds: the q and 1 - q quantiles (q = grid_quantile, 0.5%) of the
   // receivers' image positions (receivers next to the light's plane have |x/z|
@@ -69,12 +73,14 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // regions are clamped the same way (GridAxis::column), so nothing is missed.
   const int G = std::clamp(static_cast<int>(kGridScale * std::sqrt(static_cast<double>(n))), 16, 2048);
   grid.G = G;
+  double quantileBytes = 0;  // the selection's copy, where `scratch` has no room for it
   {
     // The selection's copy of the positions goes where the counters will (it is
     // gone before they are made).
     std::span<std::byte> rest = scratch;
     std::vector<float> ownV;
     const std::span<float> v = place(rest, ownV);
+    quantileBytes = static_cast<double>(ownV.capacity() * sizeof(float));
     auto quantiles = [&](std::span<const float> src, double q, GridAxis& axis) {
       std::copy(src.begin(), src.end(), v.begin());
       const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
@@ -105,8 +111,11 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
     parallelFor(0, (n + kCountChunk - 1) / kCountChunk, 1, [&](std::size_t c) {
       std::uint32_t* h = hist.local().data();
       for (std::size_t i = c * kCountChunk; i < std::min(n, (c + 1) * kCountChunk); ++i) {
-        ++h[static_cast<std::size_t>(clampedIndex(as[i], grid.x.lo, grid.x.bin, grid.x.bins))];
-        ++h[bins + static_cast<std::size_t>(clampedIndex(bs[i], grid.y.lo, grid.y.bin, grid.y.bins))];
+        const auto hx = static_cast<std::uint32_t>(clampedIndex(as[i], grid.x.lo, grid.x.bin, grid.x.bins));
+        const auto hy = static_cast<std::uint32_t>(clampedIndex(bs[i], grid.y.lo, grid.y.bin, grid.y.bins));
+        ++h[hx];
+        ++h[bins + hy];
+        binsOf[i] = hy << 16 | hx;  // (GridAxis::column of as[i] is columnOf[hx])
       }
     });
     std::vector<std::uint32_t> counts(2 * bins, 0u);  // at most n < 2^32 each
@@ -144,17 +153,23 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   grid.cells.build(
       numCells, nChunks,
       [&](std::size_t c, auto&& sink) {
-        for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
-          sink(static_cast<std::size_t>(grid.cellY(bs[i])) * G + grid.cellX(as[i]), makeReceiver(view, frame, pixels[i]));
+        for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) {
+          // The cell of grid.cellX(as[i]), grid.cellY(bs[i]), from the bins already found.
+          const std::size_t cx = grid.x.columnOf[binsOf[i] & 0xFFFFu], cy = grid.y.columnOf[binsOf[i] >> 16];
+          sink(cy * G + cx, Receiver{as[i], bs[i], izs[i], pixels[i]});
+        }
       },
       countCells, counters);
   // Peak while sorting: the cells (with their own counters, when `scratch` had no
   // room for them) and the image positions `scratch` had no room for.
-  grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity()) * sizeof(float) + grid.axisBytes()) +
-                   std::max(histBytes, static_cast<double>(grid.cells.bytes()));
+  grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity() + ownZ.capacity()) * sizeof(float) +
+                                       ownBins.capacity() * sizeof(std::uint32_t) + grid.axisBytes()) +
+                   std::max(histBytes + quantileBytes, static_cast<double>(grid.cells.bytes()));
   grid.cells.releaseCounters();
   std::vector<float>().swap(ownA);
   std::vector<float>().swap(ownB);
+  std::vector<float>().swap(ownZ);
+  std::vector<std::uint32_t>().swap(ownBins);
   // Tiles, the deepest receiver of each and their receiver counts; one task per row
   // of tiles (each tile's bounds are made by one task, in cell order).
   grid.tilesX = grid.tilesY = (G + kTileCells - 1) / kTileCells;
@@ -165,7 +180,18 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
       for (int cx = 0; cx < G; ++cx) {
         const std::size_t t = ty * grid.tilesX + cx / kTileCells;
         for (const Receiver& r : grid.cells.bin(static_cast<std::size_t>(cy) * G + cx)) {
-          grid.tiles[t].add(r.a, r.b, receiverOrigin(view, frame, r.pixel).z);
+          // The depth from the receiver's 1 / z (float: within a relative 6e-8 of
+          // 1 / o.z), widened by a relative 1e-6: the bounds still hold o, and o itself,
+          // made again from the view sample (a cache miss per receiver in cell order),
+          // is needed only outside that range of 1 / z, where z was clamped or 1 / z
+          // is subnormal.
+          const float iz = r.invZ;
+          if (iz > 1e-30f && iz < 1e29f) {
+            const double z = 1.0 / static_cast<double>(iz);
+            grid.tiles[t].add(r.a, r.b, z * (1.0 - 1e-6), z * (1.0 + 1e-6));
+          } else {
+            grid.tiles[t].add(r.a, r.b, receiverOrigin(view, frame, r.pixel).z);
+          }
           ++tileCount[t];
         }
       }
