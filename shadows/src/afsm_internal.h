@@ -34,14 +34,14 @@ constexpr int kTileCells = 8;  // tiles are kTileCells x kTileCells grid cells
 
 enum class TestKind { Exact, Lut };
 
-/// floor((v - origin) / step) clamped to [0, n - 1], clamped before the conversion:
-/// regions of triangles that cross the light's plane reach |x/z| ~ 1e8 and more,
-/// which overflows int (and the conversion is then undefined: on x86 it yields
-/// INT_MIN, which clamped the far end of a region to 0 and dropped its tiles).
-inline int clampedIndex(double v, double origin, double step, int n) {
-  const double q = std::floor((v - origin) / step);
-  if (!(q >= 0.0)) return 0;  // also NaN
-  return q >= static_cast<double>(n - 1) ? n - 1 : static_cast<int>(q);
+/// floor(t) clamped to [0, n - 1], clamped before the conversion: regions of
+/// triangles that cross the light's plane reach |x/z| ~ 1e8 and more, which overflows
+/// int (and the conversion is then undefined: on x86 it yields INT_MIN, which clamped
+/// the far end of a region to 0 and dropped its tiles). Monotone in t. (Without a call
+/// to floor: for t >= 0 the conversion's truncation is the floor.)
+inline int clampedIndex(double t, int n) {
+  if (!(t >= 0.0)) return 0;  // also NaN
+  return t >= static_cast<double>(n - 1) ? n - 1 : static_cast<int>(t);
 }
 
 /// The light's frame: light-space coordinates (x along right, y along up, z along the
@@ -151,11 +151,14 @@ glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame,
 struct GridAxis {
   static constexpr int kBinsPerColumn = 16;  // (bins < 2^15 for G <= 2048: step 1 packs two in 32 bits)
   float lo = 0, hi = 0;                 // bounds (quantiles, padded)
-  double bin = 1;                       // bin width in image-plane units
+  double perBin = 1;                    // bins per image-plane unit
   int bins = 1;                         // kBinsPerColumn x G
   std::vector<std::uint16_t> columnOf;  // `bins` entries, each < G <= 2048
 
-  [[nodiscard]] int column(double v) const { return columnOf[static_cast<std::size_t>(clampedIndex(v, lo, bin, bins))]; }
+  /// The bin of v: floor((v - lo) perBin), clamped (monotone in v: a difference and a
+  /// product by a positive constant are, in floating point too).
+  [[nodiscard]] int binOf(double v) const { return clampedIndex((v - lo) * perBin, bins); }
+  [[nodiscard]] int column(double v) const { return columnOf[static_cast<std::size_t>(binOf(v))]; }
 };
 
 /// Step 1's product: the receivers of one half-space in a G x G grid over their

@@ -93,7 +93,7 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
       axis.lo -= pad;
       axis.hi += pad;
       axis.bins = GridAxis::kBinsPerColumn * G;
-      axis.bin = std::max(static_cast<double>(axis.hi - axis.lo), 1e-12) * (1.0 + 1e-6) / axis.bins;
+      axis.perBin = axis.bins / (std::max(static_cast<double>(axis.hi - axis.lo), 1e-12) * (1.0 + 1e-6));
     };
     quantiles(as, gridQuantile, grid.x);
     quantiles(bs, gridQuantile, grid.y);
@@ -111,8 +111,8 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
     parallelFor(0, (n + kCountChunk - 1) / kCountChunk, 1, [&](std::size_t c) {
       std::uint32_t* h = hist.local().data();
       for (std::size_t i = c * kCountChunk; i < std::min(n, (c + 1) * kCountChunk); ++i) {
-        const auto hx = static_cast<std::uint32_t>(clampedIndex(as[i], grid.x.lo, grid.x.bin, grid.x.bins));
-        const auto hy = static_cast<std::uint32_t>(clampedIndex(bs[i], grid.y.lo, grid.y.bin, grid.y.bins));
+        const auto hx = static_cast<std::uint32_t>(grid.x.binOf(as[i]));
+        const auto hy = static_cast<std::uint32_t>(grid.y.binOf(bs[i]));
         ++h[hx];
         ++h[bins + hy];
         binsOf[i] = hy << 16 | hx;  // (GridAxis::column of as[i] is columnOf[hx])
