@@ -11,9 +11,10 @@
 //     array, as in the slides. The grid spans the grid_quantile and 1 - grid_quantile
 //     quantiles of the receivers' positions, not the shadow map's frustum; receivers
 //     beyond fall into the border cells, whose tiles extend to infinity. Departure:
-//     the columns and rows are not of equal width; a quarter of them are placed by
-//     the receivers' counts (afsm_internal.h, GridAxis), because image positions have
-//     long tails that squeezed the dragon's receivers into two tiles.
+//     the columns and rows are not of equal width: each boundary is a quarter by the
+//     receivers' counts and three quarters by width (afsm_internal.h, GridAxis),
+//     because image positions have long tails (on the dragon a uniform grid put 29%
+//     of the receivers in one tile).
 //  2. Influence regions. A triangle can only block light for receivers behind it, and
 //     a receiver at depth z sees a triangle point at depth z_t shifted in the image by
 //     at most (light half-extent) x (1/z_t - 1/z). Each triangle's image bounding box,
@@ -261,7 +262,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     // ---- 1. Receivers and the grid over their image-plane bounding box. The masks'
     // storage is made first, and the sort's scratch lives in it: it is free until the
     // masks are written, and at N >= 256 a pass's masks (32 bytes a receiver) take more
-    // room than the scratch (about 23: afsm_internal.h, buildReceiverGrid). One receiver per pixel, so the masks'
+    // room than the scratch (about 20: afsm_internal.h, buildReceiverGrid). One receiver per pixel, so the masks'
     // size is known already. (The storage may still hold the previous pass's or
     // frame's masks, and is reused; heldBytes is the other half-space's pixel list.)
     Stopwatch watch;
@@ -332,7 +333,7 @@ class Afsm final : public MaplessShadowAlgorithm {
       // bins (with their counting cells, released below), the tests' ray origins,
       // the masks and the lut.
       counts_.memoryBytes = std::max(
-          counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.tiles.size() * sizeof(TileBounds) +
+          counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.axisBytes() + grid.tiles.size() * sizeof(TileBounds) +
                                                    setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
                                    originBytes + maskBytes + lutBytes + heldBytes);
       bins.releaseCounters();

@@ -139,17 +139,18 @@ static_assert(sizeof(Receiver) == 16);
 /// (rt/shadow_rays.h). A pure function of its arguments.
 glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel);
 
-/// One axis of the receiver grid: G columns, partly of equal width and partly of equal
-/// receiver counts (buildReceiverGrid). The axis's bounds [lo, hi] are cut into
+/// One axis of the receiver grid: G columns whose boundaries blend equal widths and
+/// equal receiver counts (assignColumns). The axis's bounds [lo, hi] are cut into
 /// kBinsPerColumn x G equal bins, and each bin belongs to one column, in order
-/// (`columnOf`, non-decreasing), so column(v) is monotone in v, and every comparison
-/// of a receiver with a region's ends is made on column indices, by this one function.
+/// (`columnOf`, non-decreasing), so column(v) is monotone in v. A receiver's cell and
+/// the cells and tiles a region reaches are all found by this one function (the
+/// per-receiver influence test then compares positions themselves, in float).
 /// Values beyond the bounds (and NaN) fall into the border columns. Counts matter
 /// because receivers' image positions have long tails (x/z grows without bound near
 /// the light's plane): on the dragon a uniform grid over the bounds put 86,032 of the
 /// 298,217 receivers in one tile of 8 x 8 cells.
 struct GridAxis {
-  static constexpr int kBinsPerColumn = 16;  // (bins < 2^15 for G <= 2048: step 1 packs two in 32 bits)
+  static constexpr int kBinsPerColumn = 16;  // (bin indices < 2^15 for G <= 2048: step 1 packs two in 32 bits)
   float lo = 0, hi = 0;                 // bounds (quantiles, padded)
   double perBin = 1;                    // bins per image-plane unit
   int bins = 1;                         // kBinsPerColumn x G
@@ -159,11 +160,15 @@ struct GridAxis {
   /// product by a positive constant are, in floating point too).
   [[nodiscard]] int binOf(double v) const { return clampedIndex((v - lo) * perBin, bins); }
   [[nodiscard]] int column(double v) const { return columnOf[static_cast<std::size_t>(binOf(v))]; }
+  /// columnOf from the receivers' count in each bin (`bins` of them): bin h goes to
+  /// column floor(G (s c(h) + (1 - s) h / bins)), clamped to G - 1, where c(h) is the
+  /// fraction of receivers in the bins before h and s = countShare.
+  void assignColumns(std::span<const std::uint32_t> counts, int G, double countShare);
 };
 
 /// Step 1's product: the receivers of one half-space in a G x G grid over their
-/// image-plane positions (columns and rows of about equal counts, GridAxis), stored in
-/// cell order, grouped into tiles of kTileCells x kTileCells cells.
+/// image-plane positions (columns and rows partly by width, partly by count: GridAxis),
+/// stored in cell order, grouped into tiles of kTileCells x kTileCells cells.
 struct ReceiverGrid {
   int G = 0, tilesX = 0, tilesY = 0;
   GridAxis x, y;                    // columns over a = o.x / o.z, rows over b = o.y / o.z
@@ -171,7 +176,7 @@ struct ReceiverGrid {
   std::vector<TileBounds> tiles;
   float globalZmax = 0.0f;   // deepest receiver of any tile
   std::size_t largestTile = 0;  // receivers of the fullest tile
-  double peakBytes = 0.0;    // while sorting: the cells, and what of their scratch `scratch` could not hold
+  double peakBytes = 0.0;    // step 1's: the cells, the axes' tables, and what of the scratch `scratch` could not hold
 
   [[nodiscard]] int cellX(double a) const { return x.column(a); }
   [[nodiscard]] int cellY(double b) const { return y.column(b); }

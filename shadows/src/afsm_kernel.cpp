@@ -569,13 +569,14 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
           continue;
         }
         if (laneTests) {  // blockPair's exact test, after the loop, for all such lanes at once
+          detail::TriangleLanes::Lane& lane = lanes.lane[tested++];
           for (int l = 0; l < 3; ++l) {
-            lanes.A[tested][l] = static_cast<float>(B.lA[l][j]);
-            lanes.B[tested][l] = static_cast<float>(B.lB[l][j]);
-            lanes.C[tested][l] = static_cast<float>(B.lC[l][j]);
+            lane.A[l] = static_cast<float>(B.lA[l][j]);
+            lane.B[l] = static_cast<float>(B.lB[l][j]);
+            lane.C[l] = static_cast<float>(B.lC[l][j]);
           }
-          lanes.c0[tested] = B.c0[j], lanes.c1[tested] = B.c1[j], lanes.r0[tested] = B.r0[j], lanes.r1[tested] = B.r1[j];
-          lanes.mask[tested++] = mask.data();
+          lane.c0 = B.c0[j], lane.c1 = B.c1[j], lane.r0 = B.r0[j], lane.r1 = B.r1[j];
+          lane.mask = mask.data();
           continue;
         }
         const Line lines[3] = {{B.lA[0][j], B.lB[0][j], B.lC[0][j]},

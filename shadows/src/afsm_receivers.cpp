@@ -36,6 +36,21 @@ Receiver makeReceiver(const ViewSampleBuffer& view, const LightFrame& frame, std
 
 }  // namespace
 
+void GridAxis::assignColumns(std::span<const std::uint32_t> counts, int G, double countShare) {
+  PENUMBRA_CHECK(counts.size() == static_cast<std::size_t>(bins) && G >= 1 && G <= 65536, "grid axis of ", bins,
+                 " bins given ", counts.size(), " counts for ", G, " columns");
+  std::uint64_t n = 0;
+  for (const std::uint32_t c : counts) n += c;
+  columnOf.resize(counts.size());
+  std::uint64_t before = 0;
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    const double f = countShare * static_cast<double>(before) / static_cast<double>(std::max<std::uint64_t>(n, 1)) +
+                     (1.0 - countShare) * static_cast<double>(k) / static_cast<double>(counts.size());
+    columnOf[k] = static_cast<std::uint16_t>(std::min(static_cast<int>(f * G), G - 1));
+    before += counts[k];
+  }
+}
+
 glm::dvec3 receiverOrigin(const ViewSampleBuffer& view, const LightFrame& frame, std::uint32_t pixel) {
   const ViewSample& s = view.samples[pixel];
   return frame.toLight(glm::dvec3(offsetRayOrigin(s.wsPos, s.wsGeomNormal)));
@@ -101,8 +116,7 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   double histBytes = 0;  // the threads' histograms, freed before the sort
   // The columns (GridAxis): a histogram of each axis over its bins (integer
   // counts, summed over the threads' histograms, so the same for any thread count),
-  // then bin h goes to column floor(G x (s c(h) + (1 - s) h / bins)), c(h) the
-  // fraction of receivers in the bins before h and s = kCountShare.
+  // then GridAxis::assignColumns with s = kCountShare.
   {
     constexpr std::size_t kCountChunk = 16384;
     const std::size_t bins = static_cast<std::size_t>(grid.x.bins);  // grid.y.bins too
@@ -124,19 +138,9 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
       for (std::size_t k = 0; k < 2 * bins; ++k) counts[k] += h[k];
       ++histograms;
     });
-    for (int a = 0; a < 2; ++a) {
-      GridAxis& axis = a == 0 ? grid.x : grid.y;
-      axis.columnOf.resize(bins);
-      std::uint64_t before = 0;
-      for (std::size_t k = 0; k < bins; ++k) {
-        const double f = kCountShare * static_cast<double>(before) / static_cast<double>(std::max<std::size_t>(n, 1)) +
-                         (1.0 - kCountShare) * static_cast<double>(k) / static_cast<double>(bins);
-        axis.columnOf[k] = static_cast<std::uint16_t>(std::min(static_cast<int>(f * G), G - 1));
-        before += counts[a * bins + k];
-      }
-      PENUMBRA_CHECK(before == n, "afsm grid axis ", a, " counted ", before, " of ", n, " receivers");
-    }
-    histBytes = static_cast<double>((histograms + 1) * 2 * bins * sizeof(std::uint32_t));
+    grid.x.assignColumns(std::span<const std::uint32_t>(counts).first(bins), G, kCountShare);
+    grid.y.assignColumns(std::span<const std::uint32_t>(counts).subspan(bins), G, kCountShare);
+    histBytes = static_cast<double>((histograms + 1) * 2 * bins * sizeof(std::uint32_t));  // and their sum
   }
   // Count, exclusive prefix sum, compact array, as in the slides: receivers are
   // stored in cell order (themselves, not indices), so that the test loop reads each
@@ -160,11 +164,14 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
         }
       },
       countCells, counters);
-  // Peak while sorting: the cells (with their own counters, when `scratch` had no
-  // room for them) and the image positions `scratch` had no room for.
+  // Step 1's peak: the receivers' arrays `scratch` had no room for, throughout; with
+  // them the selection's copy (where it did not fit either), then the axes' tables
+  // and the threads' histograms, then the tables and the cells (with their own
+  // counters, when `scratch` had no room for them).
   grid.peakBytes = static_cast<double>((ownA.capacity() + ownB.capacity() + ownZ.capacity()) * sizeof(float) +
-                                       ownBins.capacity() * sizeof(std::uint32_t) + grid.axisBytes()) +
-                   std::max(histBytes + quantileBytes, static_cast<double>(grid.cells.bytes()));
+                                       ownBins.capacity() * sizeof(std::uint32_t)) +
+                   std::max({quantileBytes, static_cast<double>(grid.axisBytes()) + histBytes,
+                             static_cast<double>(grid.axisBytes() + grid.cells.bytes())});
   grid.cells.releaseCounters();
   std::vector<float>().swap(ownA);
   std::vector<float>().swap(ownB);

@@ -271,13 +271,14 @@ template <void (*Rows)(const SampleTable&, const LinesF&, int, int, int, int, st
 [[gnu::always_inline]] inline void trianglesBody(const SampleTable& S, const TriangleLanes& T, int count) {
   const std::size_t words = static_cast<std::size_t>(S.words);
   for (int j = 0; j < count; ++j) {
-    const std::span<std::uint64_t> mask(T.mask[j], words);
-    const int g0 = (T.c0[j] / 4) * 4, g1 = (T.c1[j] / 4) * 4 + 3;
-    if (candidatesSet(S, g0, g1, T.r0[j], T.r1[j], mask)) continue;
+    const TriangleLanes::Lane& t = T.lane[j];
+    const std::span<std::uint64_t> mask(t.mask, words);
+    const int g0 = (t.c0 / 4) * 4, g1 = (t.c1 / 4) * 4 + 3;
+    if (candidatesSet(S, g0, g1, t.r0, t.r1, mask)) continue;
     LinesF L;
     L.n = 3;
-    for (int l = 0; l < 3; ++l) L.A[l] = T.A[j][l], L.B[l] = T.B[j][l], L.C[l] = T.C[j][l];
-    Rows(S, L, T.r0[j], T.r1[j], g0, g1, mask);
+    for (int l = 0; l < 3; ++l) L.A[l] = t.A[l], L.B[l] = t.B[l], L.C[l] = t.C[l];
+    Rows(S, L, t.r0, t.r1, g0, g1, mask);
   }
 }
 void trianglesScalar(const SampleTable& S, const TriangleLanes& T, int count) {

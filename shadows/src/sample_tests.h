@@ -99,11 +99,17 @@ void blockInside(const SampleTable& S, const Line* lines, int nl, int c0, int c1
 /// Up to kMax triangles' tests, each for its own mask: blockInside of three lines
 /// for every lane, by one call (a lane's lines already in single precision, as
 /// blockInside rounds them). The masks must be distinct.
+/// (One struct per lane: with the lanes' fields in separate arrays, GCC 12 at -O3
+/// addressed the mask pointers from a null base in the AVX2 loop and, once the
+/// early-out was removed, dropped the whole call as having no effect.)
 struct TriangleLanes {
   static constexpr int kMax = 16;
-  float A[kMax][3], B[kMax][3], C[kMax][3];
-  std::int32_t c0[kMax], c1[kMax], r0[kMax], r1[kMax];
-  std::uint64_t* mask[kMax];
+  struct Lane {
+    float A[3], B[3], C[3];
+    std::int32_t c0, c1, r0, r1;
+    std::uint64_t* mask;
+  };
+  Lane lane[kMax];
 };
 void blockInsideTriangles(const SampleTable& S, const TriangleLanes& lanes, int count);
 

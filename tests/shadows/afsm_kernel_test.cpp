@@ -1,9 +1,10 @@
 // afsm's pair kernel internals (shadows/src/afsm_kernel.cpp): the strata ranges and
 // the lut test's table rows a batch of pairs makes on each SIMD path, against
 // sample_tests.h's strataRange and lutRow, and the batch's sample tests
-// (blockInsideTriangles) against blockInside.
+// (blockInsideTriangles) against blockInside; the receiver grid's axes (GridAxis).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -195,20 +196,22 @@ detail::SampleTable rectTableWithSamples(SimdPath path) {
 TEST(AfsmKernel, BlockInsideTrianglesOfAHandPlacedTriangle) {
   // A triangle holding the whole light, tested over strata columns 5-6 (widened to
   // the group 4-7) of rows 2-3: exactly samples 4-7 of rows 2 and 3 are set, bits 36-39
-  // and 52-55 of word 0. A second lane whose candidates are all set already (and
-  // nothing else) is left as it was: the early-out.
+  // and 52-55 of word 0. A second lane starts with columns 5-6 of those rows set, all
+  // of the candidate strata but not of their groups: the early-out must not stop it
+  // (one over the strata alone would), and it ends with the same bits.
   for (const SimdPath path : pathsOfThisCpu()) {
     const detail::SampleTable S = rectTableWithSamples(path);
     std::vector<std::uint64_t> masks(8, 0ull);
     const std::uint64_t group = 0xFull << 36 | 0xFull << 52;
-    masks[4] = group;
+    masks[4] = 0x3ull << 37 | 0x3ull << 53;
     detail::TriangleLanes lanes;
     for (int j = 0; j < 2; ++j) {
       // Edges of the triangle (-10, -10), (10, -10), (0, 10), counter-clockwise.
       const float A[3] = {0.0f, -20.0f, 20.0f}, B[3] = {20.0f, -10.0f, -10.0f}, C[3] = {200.0f, 100.0f, 100.0f};
-      for (int l = 0; l < 3; ++l) lanes.A[j][l] = A[l], lanes.B[j][l] = B[l], lanes.C[j][l] = C[l];
-      lanes.c0[j] = 5, lanes.c1[j] = 6, lanes.r0[j] = 2, lanes.r1[j] = 3;
-      lanes.mask[j] = masks.data() + 4 * j;
+      detail::TriangleLanes::Lane& t = lanes.lane[j];
+      for (int l = 0; l < 3; ++l) t.A[l] = A[l], t.B[l] = B[l], t.C[l] = C[l];
+      t.c0 = 5, t.c1 = 6, t.r0 = 2, t.r1 = 3;
+      t.mask = masks.data() + 4 * j;
     }
     detail::blockInsideTriangles(S, lanes, 2);
     EXPECT_EQ(masks[0], group) << simdPathName(path);
@@ -243,21 +246,21 @@ TEST(AfsmKernel, BlockInsideTrianglesIsBlockInsideOnEveryPath) {
           const int k1 = (k + 1) % 3;
           const double dx = qx[k1] - qx[k], dy = qy[k1] - qy[k];
           lines[k] = {-dy * sg, dx * sg, (dy * qx[k] - dx * qy[k]) * sg};
-          lanes.A[j][k] = static_cast<float>(lines[k].A);
-          lanes.B[j][k] = static_cast<float>(lines[k].B);
-          lanes.C[j][k] = static_cast<float>(lines[k].C);
+          lanes.lane[j].A[k] = static_cast<float>(lines[k].A);
+          lanes.lane[j].B[k] = static_cast<float>(lines[k].B);
+          lanes.lane[j].C[k] = static_cast<float>(lines[k].C);
         }
         int c0 = static_cast<int>(u(6) * 16), c1 = static_cast<int>(u(7) * 16), r0 = static_cast<int>(u(8) * 16),
             r1 = static_cast<int>(u(9) * 16);
         if (c0 > c1) std::swap(c0, c1);
         if (r0 > r1) std::swap(r0, r1);
-        lanes.c0[j] = c0, lanes.c1[j] = c1, lanes.r0[j] = r0, lanes.r1[j] = r1;
+        lanes.lane[j].c0 = c0, lanes.lane[j].c1 = c1, lanes.lane[j].r0 = r0, lanes.lane[j].r1 = r1;
         for (int w = 0; w < 4; ++w) {
           const std::uint64_t bits = hashCombine(17, static_cast<std::size_t>(b), static_cast<std::uint64_t>(j), 0, w);
           masks[4 * j + w] = j % 3 == 0 ? 0ull : j % 3 == 1 ? bits : ~0ull;
         }
         if (j % 3 == 2) masks[4 * j + 1] = 0ull;  // full but for one word: full candidates in rows 0-3 and 8-15
-        lanes.mask[j] = masks.data() + 4 * j;
+        lanes.lane[j].mask = masks.data() + 4 * j;
         std::copy(masks.begin() + 4 * j, masks.begin() + 4 * j + 4, want.begin() + 4 * j);
         detail::blockInside(S, lines, 3, c0, c1, r0, r1, std::span<std::uint64_t>(want.data() + 4 * j, 4));
       }
@@ -273,6 +276,59 @@ TEST(AfsmKernel, BlockInsideTrianglesIsBlockInsideOnEveryPath) {
       EXPECT_GT(changed, static_cast<std::size_t>(kBatches));  // tests that set samples
     }
   }
+}
+
+TEST(AfsmGrid, ColumnsOfALongTailedAxis) {
+  // 64 columns over 1024 bins: one receiver in each bin but 500-531, which hold
+  // 10,000 (312 or 313 each): n = 10,992. Bin h goes to column
+  // floor(64 (c(h) / 4 + 3 h / 4096)), c(h) the fraction of receivers before it
+  // (derived by hand): bin 500 has 500 before it, 64 (500 / 43968 + 1500 / 4096) =
+  // 24.17; bin 531 has 10,188, 64 (10188 / 43968 + 1593 / 4096) = 39.72; bin 532 has
+  // 10,500, 40.22; bin 1023 has 10,991, 63.98. So the bulk, 1/32 of the bounds, gets
+  // columns 24-39 (a uniform grid would give it two).
+  afsm::GridAxis axis;
+  axis.bins = 1024;
+  std::vector<std::uint32_t> counts(1024, 1u);
+  for (int h = 500; h < 532; ++h) counts[h] = h - 500 < 16 ? 313u : 312u;
+  axis.assignColumns(counts, 64, 0.25);
+  ASSERT_EQ(axis.columnOf.size(), 1024u);
+  EXPECT_EQ(axis.columnOf[0], 0);
+  EXPECT_EQ(axis.columnOf[499], 24);
+  EXPECT_EQ(axis.columnOf[500], 24);
+  EXPECT_EQ(axis.columnOf[531], 39);
+  EXPECT_EQ(axis.columnOf[532], 40);
+  EXPECT_EQ(axis.columnOf[1023], 63);
+  for (int h = 1; h < 1024; ++h) EXPECT_LE(axis.columnOf[h - 1], axis.columnOf[h]) << "bin " << h;
+  // Without the count share: equal widths, 16 bins a column.
+  axis.assignColumns(counts, 64, 0.0);
+  for (int h = 0; h < 1024; ++h) EXPECT_EQ(axis.columnOf[h], h / 16) << "bin " << h;
+}
+
+TEST(AfsmGrid, ColumnIsMonotoneAndClampsTheTails) {
+  // Bounds [-1, 1], 1024 bins, 64 columns by width: column(v) = floor((v + 1) 512) /
+  // 16, clamped; huge and infinite positions go to the border columns, NaN to column
+  // 0, and column never decreases along a sorted sweep.
+  afsm::GridAxis axis;
+  axis.lo = -1.0f;
+  axis.hi = 1.0f;
+  axis.bins = 1024;
+  axis.perBin = 512.0;
+  axis.assignColumns(std::vector<std::uint32_t>(1024, 1u), 64, 0.0);
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(axis.column(-inf), 0);
+  EXPECT_EQ(axis.column(-1e30), 0);
+  EXPECT_EQ(axis.column(-1.0), 0);
+  EXPECT_EQ(axis.column(-0.5), 16);  // bin 256
+  EXPECT_EQ(axis.column(0.0), 32);   // bin 512
+  EXPECT_EQ(axis.column(0.999), 63);
+  EXPECT_EQ(axis.column(1e30), 63);
+  EXPECT_EQ(axis.column(inf), 63);
+  EXPECT_EQ(axis.column(std::nan("")), 0);
+  std::vector<double> sweep = {-inf, -1e300, -1e30, -3.0, inf, 1e300, 1e30, 3.0, 0.0, -0.0};
+  for (int k = 0; k <= 4000; ++k) sweep.push_back(-2.0 + k * 1e-3);
+  std::sort(sweep.begin(), sweep.end());
+  for (std::size_t k = 1; k < sweep.size(); ++k)
+    EXPECT_LE(axis.column(sweep[k - 1]), axis.column(sweep[k])) << sweep[k - 1] << " then " << sweep[k];
 }
 
 /// T's plane, scale and light side from its vertices, as a deep triangle's (what the
