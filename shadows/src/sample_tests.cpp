@@ -141,7 +141,7 @@ template <void (*Inside)(const SampleTable&, const LinesF&, int, int, std::span<
 #if defined(__x86_64__) || defined(__i386__)
 /// The AVX2 rows' test of eight samples against nl lines: bit k set where sample k
 /// is inside all of them.
-PENUMBRA_TARGET_AVX2 [[gnu::always_inline]] inline std::uint64_t insideBits(const __m256* A, const __m256* B,
+[[gnu::always_inline]] PENUMBRA_TARGET_AVX2 inline std::uint64_t insideBits(const __m256* A, const __m256* B,
                                                                            const __m256* C, int nl, __m256 sx,
                                                                            __m256 sy) {
   const __m256 zero = _mm256_setzero_ps();
