@@ -19,7 +19,8 @@
 //     a receiver at depth z sees a triangle point at depth z_t shifted in the image by
 //     at most (light half-extent) x (1/z_t - 1/z). Each triangle's image bounding box,
 //     widened by that amount for the largest receiver depth of each 8 x 8-cell tile,
-//     is binned into tiles (in submission order); a tile whose deepest receiver is not
+//     is binned into tiles (in the phases' order, afsm_internal.h: TrianglePhases, and
+//     submission order within each); a tile whose deepest receiver is not
 //     behind the triangle's nearest point is skipped. Departure, for "deep" triangles
 //     (depth range > 5% of the nearest depth: floors, walls, anything crossing the
 //     light's plane, whose widened box is loose or unbounded), two exact culls per tile
@@ -81,7 +82,8 @@ class Afsm final : public MaplessShadowAlgorithm {
     // while receivers are sorted into cells, each receiver, its pixel, its image
     // position and its cell's counters and start (16 + 4 + 8 + 16 bytes); a worker's
     // ray origins (25 bytes a receiver of the fullest tile, bounded by one per pixel);
-    // per triangle of one chunk its light-space setup and a few bin entries; the lut.
+    // per triangle of one chunk its light-space setup and a few bin entries; per
+    // triangle its two phase bits; the lut.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
     const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, p_.triangleChunk);
     const std::uint64_t lut = p_.test == TestKind::Lut ? 8 * words * static_cast<std::uint64_t>(p_.lutAngles) *
@@ -89,7 +91,7 @@ class Afsm final : public MaplessShadowAlgorithm {
                                                        : 0;
     return {0, false, p_.dumpMasks ? words : 0,
             8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28 + 25) * ctx.pixels() +
-                (sizeof(TriLS) + 48) * chunk + lut + (std::uint64_t(1) << 24)};
+                (sizeof(TriLS) + 48) * chunk + (ctx.triangles + 31) / 32 * 8 + lut + (std::uint64_t(1) << 24)};
   }
   struct Params {
     LightSampleSettings samples;
@@ -308,41 +310,50 @@ class Afsm final : public MaplessShadowAlgorithm {
     counts_.listMs += watch.ms();
 
     // ---- 2-3. Triangles in light space, their influence regions binned into tiles,
-    // then the tests, one task per tile (each receiver belongs to one tile); in
-    // chunks of triangle_chunk world triangles, so that only one chunk's set-up and
-    // bins are held (each is freed before the next is made). Each tile's triangles
-    // are still tested in triangle order (the chunks are in order, and so are the
-    // bins), so every receiver meets the same triangles in the same order as without
-    // chunks: the same masks, the same full-mask skips and counts.
+    // then the tests, one task per tile (each receiver belongs to one tile). In two
+    // phases (TrianglePhases: first the triangles facing the light, then the rest),
+    // each in chunks of triangle_chunk of its triangles, so that only one chunk's
+    // set-up and bins are held (each is freed before the next is made). Each tile's
+    // triangles are tested in the phases' order (the chunks are in order, and so are
+    // the bins), so every receiver meets the same triangles in the same order as
+    // without chunks: the same masks, the same full-mask skips and counts.
     const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
     const std::size_t numTris = in.world.triangles.size();
     // The workers' ray origins (testTiles; with a byte each for whether it is made
     // and whether the receiver's mask is full): one buffer per thread, so this term,
     // unlike the rest, depends on the thread count.
     const double originBytes = static_cast<double>(grid.largestTile * (sizeof(glm::dvec3) + 2)) * currentConcurrency();
-    for (std::size_t first = 0; first < numTris; first += p_.triangleChunk) {
-      watch.restart();
-      TriangleSetup setup;
-      setupTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, first,
-                     std::min(numTris, first + p_.triangleChunk), setup);
-      counts_.backface += setup.backface;
-      OrderedBins<std::uint32_t> bins;
-      binInfluenceRegions(setup.tris, grid, S_, wx, wy, bins);
-      counts_.binEntries += bins.size();
-      // Step 2-3's peak: receivers in cell order, tiles, one chunk's triangles and
-      // bins (with their counting cells, released below), the tests' ray origins,
-      // the masks and the lut.
-      counts_.memoryBytes = std::max(
-          counts_.memoryBytes, static_cast<double>(grid.cells.bytes() + grid.axisBytes() + grid.tiles.size() * sizeof(TileBounds) +
-                                                   setup.tris.capacity() * sizeof(TriLS) + bins.bytes()) +
-                                   originBytes + maskBytes + lutBytes + heldBytes);
-      bins.releaseCounters();
-      timeRegion_ += watch.ms();
-      watch.restart();
-      testTiles(setup.tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks, words, counts_.pairs,
-                aovsOn_ ? &aovs_[0].values : nullptr);
-      timeTest_ += watch.ms();
-    }
+    watch.restart();
+    TrianglePhases phases;
+    classifyTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, phases);
+    counts_.backface += phases.backface;
+    timeRegion_ += watch.ms();
+    for (int phase = 0; phase < TrianglePhases::kPhases; ++phase)
+      for (std::size_t first = 0; first < numTris;) {
+        watch.restart();
+        const std::size_t last = phases.chunkEnd(phase, first, p_.triangleChunk, numTris);
+        std::vector<TriLS> tris;
+        setupTriangles(in.world, frame, S_, grid.globalZmax, phases, phase, first, last, tris);
+        first = last;
+        OrderedBins<std::uint32_t> bins;
+        binInfluenceRegions(tris, grid, S_, wx, wy, bins);
+        counts_.binEntries += bins.size();
+        // Step 2-3's peak: receivers in cell order, tiles, the phases, one chunk's
+        // triangles and bins (with their counting cells, released below), the tests'
+        // ray origins, the masks and the lut.
+        counts_.memoryBytes =
+            std::max(counts_.memoryBytes,
+                     static_cast<double>(grid.cells.bytes() + grid.axisBytes() + grid.tiles.size() * sizeof(TileBounds) +
+                                         phases.bytes() + tris.capacity() * sizeof(TriLS) + bins.bytes()) +
+                         originBytes + maskBytes + lutBytes + heldBytes);
+        bins.releaseCounters();
+        timeRegion_ += watch.ms();
+        if (tris.empty()) continue;
+        watch.restart();
+        testTiles(tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks, words, counts_.pairs,
+                  aovsOn_ ? &aovs_[0].values : nullptr);
+        timeTest_ += watch.ms();
+      }
 
     // ---- 4. Resolve: V = fraction of unblocked samples, into the pixels.
     watch.restart();

@@ -2,7 +2,8 @@
 // at the top of afsm.cpp; each step lives in its own file:
 //
 //   afsm_receivers.cpp  step 1: receivers in light space and the receiver grid
-//   afsm_triangles.cpp  step 2a: triangles in light space, planes, and the exact culls
+//   afsm_triangles.cpp  step 2a: triangles classified into two phases, in light space,
+//                       their planes, and the exact culls
 //   afsm_binning.cpp    step 2b: influence regions binned into tiles, in triangle order
 //   afsm_kernel.cpp     step 3: the pair test (slab clip, projection, sample tests)
 //                       and the per-tile loop over (triangle, receiver) pairs
@@ -194,17 +195,33 @@ struct ReceiverGrid {
 void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, std::span<const std::uint32_t> pixels,
                        double gridQuantile, std::span<std::byte> scratch, ReceiverGrid& grid);
 
-/// Step 2a: the world's triangles [first, last) in light space that can block some
-/// receiver, in triangle order: in front of the deepest receiver, not entirely behind
-/// the light's plane, and not skipped as back-facing parts of closed objects (`closed`
-/// per object). `S` gives the light's extent.
-struct TriangleSetup {
-  std::vector<TriLS> tris;
-  std::uint64_t backface = 0;  // triangles skipped by the back-face rule
+/// Step 2a: which of the world's triangles can block some receiver (in front of the
+/// deepest receiver, not entirely behind the light's plane, and not skipped as
+/// back-facing parts of closed objects, `closed` per object; `S` gives the light's
+/// extent), and in which of two phases they are tested: first those that face the
+/// whole light (the light on the front side of their winding's plane), then the rest.
+/// A receiver meets every triangle of the first phase before any of the second, each
+/// phase in triangle order, so its mask fills up (and later pairs stop at the
+/// full-mask check) sooner: a closed object's far side blocks what its near side
+/// already did. Masks are ORs, so the order changes no mask, only the counts (and
+/// those are the same for any triangle chunk and thread count). One bit per triangle
+/// and phase.
+struct TrianglePhases {
+  static constexpr int kPhases = 2;
+  std::vector<std::uint64_t> bits[kPhases];  // bit t % 64 of word t / 64: triangle t is in the phase
+  std::uint64_t backface = 0;                // triangles skipped by the back-face rule
+  [[nodiscard]] std::size_t bytes() const { return (bits[0].size() + bits[1].size()) * sizeof(std::uint64_t); }
+  /// The end of the chunk of world triangles that starts at `first` and holds `count`
+  /// triangles of `phase` (or fewer, up to the last triangle).
+  [[nodiscard]] std::size_t chunkEnd(int phase, std::size_t first, std::size_t count, std::size_t triangles) const;
 };
-void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
-                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, std::size_t first,
-                    std::size_t last, TriangleSetup& out);
+void classifyTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
+                       const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TrianglePhases& out);
+/// The triangles of `phase` among the world's triangles [first, last) in light space,
+/// in triangle order (classifyTriangles' arguments, which must be the same).
+void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S, float globalZmax,
+                    const TrianglePhases& phases, int phase, std::size_t first, std::size_t last,
+                    std::vector<TriLS>& out);
 
 /// The exact culls of deep triangles (afsm.cpp, step 2). All return true only when
 /// the triangle provably blocks no light sample for the receivers concerned.

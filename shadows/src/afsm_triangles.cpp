@@ -1,6 +1,7 @@
-// afsm step 2a: triangles in light space, their planes, and the exact culls of deep
-// triangles (afsm_internal.h; the reasoning is in afsm.cpp, step 2).
+// afsm step 2a: triangles classified into two phases, in light space, their planes,
+// and the exact culls of deep triangles (afsm_internal.h; the reasoning is in afsm.cpp, step 2).
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "afsm_internal.h"
@@ -30,87 +31,139 @@ void setPlane(TriLS& T, const SampleTable& S) {
   T.lightSide = static_cast<std::int8_t>(lo > T.tol() ? 1 : hi < -T.tol() ? -1 : 0);
 }
 
+enum class Verdict { Keep, Skip, Backface };
+
+/// T for world triangle t, or why it cannot block any receiver.
+Verdict makeTriangle(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
+                     const std::vector<bool>* closed, float globalZmax, std::size_t t, TriLS& T) {
+  const glm::uvec3 idx = world.triangles[t];
+  for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
+  const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
+  if (zmin >= globalZmax) return Verdict::Skip;                               // behind every receiver
+  if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) return Verdict::Skip;  // behind the light plane
+  if (closed && (*closed)[world.triObject[t]]) {
+    // Entire light behind the triangle's (outward) plane: never the first hit.
+    const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
+    bool allBehind = true;
+    for (int sx = -1; sx <= 1 && allBehind; sx += 2)
+      for (int sy = -1; sy <= 1 && allBehind; sy += 2)
+        // (times frame.sign: the mirrored frame reverses every cross product)
+        allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S.maxX, sy * S.maxY, 0.0) - T.v[0]) < 0.0;
+    if (allBehind) return Verdict::Backface;
+  }
+  // Image bounding box of the part in front of the light plane (clip z at a
+  // small epsilon: the part behind cannot block front receivers).
+  const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
+  double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
+  auto addPoint = [&](const glm::dvec3& q) {
+    const double z = std::max(q.z, eps);
+    ia0 = std::min(ia0, q.x / z);
+    ia1 = std::max(ia1, q.x / z);
+    ib0 = std::min(ib0, q.y / z);
+    ib1 = std::max(ib1, q.y / z);
+  };
+  for (int k = 0; k < 3; ++k) {
+    const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
+    if (p.z > eps) addPoint(p);
+    if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
+  }
+  T.zmin = static_cast<float>(std::max(zmin, eps));
+  // The box test widens by the nearest depth for the whole triangle: tight for
+  // small triangles, loose for deep ones (floors, walls, anything crossing the
+  // light's plane), which get the per-receiver plane and pyramid tests too.
+  T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
+  T.a0 = static_cast<float>(ia0);
+  T.a1 = static_cast<float>(ia1);
+  T.b0 = static_cast<float>(ib0);
+  T.b1 = static_cast<float>(ib1);
+  setPlane(T, S);
+  return Verdict::Keep;
+}
+
+/// Blocks of triangles classified or set up by one task: a multiple of 64, so that
+/// each task writes whole words of the phases' bits.
+constexpr std::size_t kTriangleBlock = 4096;
+static_assert(kTriangleBlock % 64 == 0);
+
+/// Bits [b0, b1) of `bits`, counted.
+std::size_t countBits(const std::vector<std::uint64_t>& bits, std::size_t b0, std::size_t b1) {
+  std::size_t n = 0;
+  for (std::size_t b = b0; b < b1;) {
+    const std::size_t w = b / 64, lo = b % 64, hi = std::min<std::size_t>(64, lo + (b1 - b));
+    const std::uint64_t keep = (hi == 64 ? ~0ull : (1ull << hi) - 1) & ~((1ull << lo) - 1);
+    n += static_cast<std::size_t>(std::popcount(bits[w] & keep));
+    b += hi - lo;
+  }
+  return n;
+}
+
 }  // namespace
 
-void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
-                    const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, std::size_t first,
-                    std::size_t last, TriangleSetup& out) {
-  PENUMBRA_CHECK(first <= last && last <= world.triangles.size(), "triangles [", first, ", ", last, ") of ",
-                 world.triangles.size());
-  const std::size_t nt = last - first;
-  enum class Verdict { Keep, Skip, Backface };
-  // T for triangle t, or why it cannot block any receiver.
-  auto make = [&](std::size_t t, TriLS& T) {
-    const glm::uvec3 idx = world.triangles[t];
-    for (int k = 0; k < 3; ++k) T.v[k] = frame.toLight(glm::dvec3(world.wsPositions[idx[k]]));
-    const double zmin = std::min({T.v[0].z, T.v[1].z, T.v[2].z});
-    if (zmin >= globalZmax) return Verdict::Skip;                               // behind every receiver
-    if (std::max({T.v[0].z, T.v[1].z, T.v[2].z}) <= 0.0) return Verdict::Skip;  // behind the light plane
-    if (backfaceSkip && closed[world.triObject[t]]) {
-      // Entire light behind the triangle's (outward) plane: never the first hit.
-      const glm::dvec3 n = glm::cross(T.v[1] - T.v[0], T.v[2] - T.v[0]);
-      bool allBehind = true;
-      for (int sx = -1; sx <= 1 && allBehind; sx += 2)
-        for (int sy = -1; sy <= 1 && allBehind; sy += 2)
-          // (times frame.sign: the mirrored frame reverses every cross product)
-          allBehind = frame.sign * glm::dot(n, glm::dvec3(sx * S.maxX, sy * S.maxY, 0.0) - T.v[0]) < 0.0;
-      if (allBehind) return Verdict::Backface;
-    }
-    // Image bounding box of the part in front of the light plane (clip z at a
-    // small epsilon: the part behind cannot block front receivers).
-    const double eps = 1e-9 * std::max(1.0, static_cast<double>(globalZmax));
-    double ia0 = 1e300, ia1 = -1e300, ib0 = 1e300, ib1 = -1e300;
-    auto addPoint = [&](const glm::dvec3& q) {
-      const double z = std::max(q.z, eps);
-      ia0 = std::min(ia0, q.x / z);
-      ia1 = std::max(ia1, q.x / z);
-      ib0 = std::min(ib0, q.y / z);
-      ib1 = std::max(ib1, q.y / z);
-    };
-    for (int k = 0; k < 3; ++k) {
-      const glm::dvec3 &p = T.v[k], &q = T.v[(k + 1) % 3];
-      if (p.z > eps) addPoint(p);
-      if ((p.z > eps) != (q.z > eps)) addPoint(p + (q - p) * ((eps - p.z) / (q.z - p.z)));
-    }
-    T.zmin = static_cast<float>(std::max(zmin, eps));
-    // The box test widens by the nearest depth for the whole triangle: tight for
-    // small triangles, loose for deep ones (floors, walls, anything crossing the
-    // light's plane), which get the per-receiver plane and pyramid tests too.
-    T.deep = std::max({T.v[0].z, T.v[1].z, T.v[2].z}) - zmin > 0.05 * std::max(zmin, 0.0);
-    T.a0 = static_cast<float>(ia0);
-    T.a1 = static_cast<float>(ia1);
-    T.b0 = static_cast<float>(ib0);
-    T.b1 = static_cast<float>(ib1);
-    setPlane(T, S);
-    return Verdict::Keep;
-  };
-  // Counted first, then made again straight into place, so that the triangles are
-  // never held twice (per-chunk lists and their concatenation were afsm's second
-  // largest transient after the masks). Chunks in order: the list is in triangle
-  // order for any thread count.
-  constexpr std::size_t kChunk = 4096;
-  const std::size_t nChunks = (nt + kChunk - 1) / kChunk;
-  std::vector<std::size_t> kept(nChunks + 1, 0), backface(nChunks, 0);
-  parallelFor(0, nChunks, 1, [&](std::size_t c) {
-    for (std::size_t t = first + c * kChunk; t < first + std::min(nt, (c + 1) * kChunk); ++t) {
-      TriLS T;  // fresh: make() leaves a degenerate triangle's plane at its defaults
-      const Verdict v = make(t, T);
-      kept[c + 1] += v == Verdict::Keep;
+void classifyTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S,
+                       const std::vector<bool>& closed, bool backfaceSkip, float globalZmax, TrianglePhases& out) {
+  const std::size_t nt = world.triangles.size(), nBlocks = (nt + kTriangleBlock - 1) / kTriangleBlock;
+  for (auto& b : out.bits) b.assign((nt + 63) / 64, 0);
+  std::vector<std::uint64_t> backface(nBlocks, 0);
+  parallelFor(0, nBlocks, 1, [&](std::size_t c) {
+    for (std::size_t t = c * kTriangleBlock; t < std::min(nt, (c + 1) * kTriangleBlock); ++t) {
+      TriLS T;  // fresh: makeTriangle leaves a degenerate triangle's plane at its defaults
+      const Verdict v = makeTriangle(world, frame, S, backfaceSkip ? &closed : nullptr, globalZmax, t, T);
       backface[c] += v == Verdict::Backface;
+      if (v != Verdict::Keep) continue;
+      // (lightSide times frame.sign, as above: the light in front of the wound plane)
+      const int phase = T.lightSide * frame.sign > 0.0 ? 0 : 1;
+      out.bits[phase][t / 64] |= 1ull << (t % 64);
     }
   });
   out.backface = 0;
-  for (std::size_t c = 0; c < nChunks; ++c) {
-    kept[c + 1] += kept[c];
-    out.backface += backface[c];
+  for (std::uint64_t b : backface) out.backface += b;
+}
+
+std::size_t TrianglePhases::chunkEnd(int phase, std::size_t first, std::size_t count, std::size_t triangles) const {
+  const std::vector<std::uint64_t>& b = bits[phase];
+  std::size_t t = first;
+  // Whole words while they fit, then bit by bit.
+  while (t < triangles && count > 0) {
+    if (t % 64 == 0 && t + 64 <= triangles) {
+      const std::size_t n = static_cast<std::size_t>(std::popcount(b[t / 64]));
+      if (n <= count) {
+        count -= n;
+        t += 64;
+        continue;
+      }
+    }
+    count -= (b[t / 64] >> (t % 64)) & 1;
+    ++t;
   }
-  out.tris.resize(kept[nChunks]);
-  out.tris.shrink_to_fit();
-  parallelFor(0, nChunks, 1, [&](std::size_t c) {
-    std::size_t at = kept[c];
-    for (std::size_t t = first + c * kChunk; t < first + std::min(nt, (c + 1) * kChunk); ++t) {
+  return t;
+}
+
+void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S, float globalZmax,
+                    const TrianglePhases& phases, int phase, std::size_t first, std::size_t last,
+                    std::vector<TriLS>& out) {
+  PENUMBRA_CHECK(first <= last && last <= world.triangles.size() && phase >= 0 && phase < TrianglePhases::kPhases &&
+                     phases.bits[phase].size() == (world.triangles.size() + 63) / 64,
+                 "triangles [", first, ", ", last, ") of ", world.triangles.size(), ", phase ", phase, " of ",
+                 phases.bits[phase].size(), " words");
+  const std::vector<std::uint64_t>& bits = phases.bits[phase];
+  // Counted from the phase's bits, then made straight into place, so that the
+  // triangles are never held twice. Blocks in order: the list is in triangle order
+  // for any thread count.
+  const std::size_t nt = last - first, nBlocks = (nt + kTriangleBlock - 1) / kTriangleBlock;
+  std::vector<std::size_t> at(nBlocks + 1, 0);
+  for (std::size_t c = 0; c < nBlocks; ++c)
+    at[c + 1] = at[c] + countBits(bits, first + c * kTriangleBlock, first + std::min(nt, (c + 1) * kTriangleBlock));
+  out.resize(at[nBlocks]);
+  out.shrink_to_fit();
+  parallelFor(0, nBlocks, 1, [&](std::size_t c) {
+    std::size_t k = at[c];
+    for (std::size_t t = first + c * kTriangleBlock; t < first + std::min(nt, (c + 1) * kTriangleBlock); ++t) {
+      if (!((bits[t / 64] >> (t % 64)) & 1)) continue;
       TriLS T;
-      if (make(t, T) == Verdict::Keep) out.tris[at++] = T;
+      const Verdict v = makeTriangle(world, frame, S, nullptr, globalZmax, t, T);
+      PENUMBRA_CHECK(v == Verdict::Keep, "triangle ", t, " was classified as kept in phase ", phase,
+                     " but is now skipped");
+      out[k++] = T;
     }
   });
 }

@@ -1,7 +1,8 @@
 // afsm's pair kernel internals (shadows/src/afsm_kernel.cpp): the strata ranges and
 // the lut test's table rows a batch of pairs makes on each SIMD path, against
 // sample_tests.h's strataRange and lutRow, and the batch's sample tests
-// (blockInsideTriangles) against blockInside; the receiver grid's axes (GridAxis).
+// (blockInsideTriangles) against blockInside; the receiver grid's axes (GridAxis);
+// the triangles' two phases (TrianglePhases).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -329,6 +330,74 @@ TEST(AfsmGrid, ColumnIsMonotoneAndClampsTheTails) {
   std::sort(sweep.begin(), sweep.end());
   for (std::size_t k = 1; k < sweep.size(); ++k)
     EXPECT_LE(axis.column(sweep[k - 1]), axis.column(sweep[k])) << sweep[k - 1] << " then " << sweep[k];
+}
+
+TEST(AfsmTriangles, PhasesOfHandPlacedTriangles) {
+  // The light frame is the world's (light centre at the origin, the normal along +z),
+  // the light 2 x 1. Triangle 0 at z = 1 is wound so that its normal (v1 - v0) x
+  // (v2 - v0) = (0, 0, -1) points at the light: the whole light is on its front side,
+  // phase 0. Triangle 1 is the same wound the other way (phase 1); 2 lies behind the
+  // light's plane and 3 behind the deepest receiver (both skipped); 4 stands in the
+  // plane x = 0.5, which cuts the light (phase 1); 5 is triangle 1 in a closed object,
+  // the whole light behind it: skipped as back-facing with the back-face rule, phase 1
+  // without it.
+  WorldGeometry world;
+  world.wsPositions = {{0, 0, 1}, {0, 1, 1}, {1, 0, 1},        // 0-2
+                       {0, 0, -1}, {0, 1, -1}, {1, 0, -1},     // 3-5
+                       {0, 0, 9}, {0, 1, 9}, {1, 0, 9},        // 6-8
+                       {0.5, 0, 1}, {0.5, 1, 1}, {0.5, 0, 2}};  // 9-11
+  world.triangles = {{0, 1, 2}, {0, 2, 1}, {3, 4, 5}, {6, 7, 8}, {9, 10, 11}, {0, 2, 1}};
+  world.triObject = {0, 0, 0, 0, 0, 1};
+  world.wsNormals.assign(world.wsPositions.size(), glm::vec3(0.0f));
+  detail::SampleTable S = rectTable();
+  S.maxX = 1.0, S.maxY = 0.5;
+  const std::vector<bool> closed = {false, true};
+  for (bool backfaceSkip : {true, false}) {
+    SCOPED_TRACE(backfaceSkip ? "back-face rule" : "no back-face rule");
+    const afsm::LightFrame frame{glm::dvec3(0.0), {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    afsm::TrianglePhases phases;
+    afsm::classifyTriangles(world, frame, S, closed, backfaceSkip, 5.0f, phases);
+    ASSERT_EQ(phases.bits[0].size(), 1u);
+    ASSERT_EQ(phases.bits[1].size(), 1u);
+    EXPECT_EQ(phases.bits[0][0], 0b000001u);
+    EXPECT_EQ(phases.bits[1][0], backfaceSkip ? 0b010010u : 0b110010u);
+    EXPECT_EQ(phases.backface, backfaceSkip ? 1u : 0u);
+    // Each phase's triangles, set up in triangle order.
+    std::vector<afsm::TriLS> tris;
+    afsm::setupTriangles(world, frame, S, 5.0f, phases, 1, 0, world.triangles.size(), tris);
+    ASSERT_EQ(tris.size(), backfaceSkip ? 2u : 3u);
+    EXPECT_EQ(tris[0].lightSide, -1);
+    EXPECT_EQ(tris[0].zmin, 1.0f);
+    EXPECT_EQ(tris[1].lightSide, 0);
+    EXPECT_EQ(tris[1].a0, 0.25f);  // x / z of (0.5, 0, 2)
+    afsm::setupTriangles(world, frame, S, 5.0f, phases, 0, 1, world.triangles.size(), tris);
+    EXPECT_TRUE(tris.empty());
+    // The mirrored pass (receivers behind the light) of the world mirrored in z = 0:
+    // the same light-space triangles, each wound the other way in the world, so 0
+    // now faces away from the light and 1 and 5 face it (5 is no longer back-facing).
+    WorldGeometry mirrored = world;
+    for (glm::vec3& p : mirrored.wsPositions) p.z = -p.z;
+    afsm::LightFrame behind = frame;
+    behind.sign = -1.0;
+    afsm::classifyTriangles(mirrored, behind, S, closed, backfaceSkip, 5.0f, phases);
+    EXPECT_EQ(phases.bits[0][0], 0b100010u);
+    EXPECT_EQ(phases.bits[1][0], 0b010001u);
+    EXPECT_EQ(phases.backface, 0u);
+  }
+}
+
+TEST(AfsmTriangles, ChunksHoldTheirCountOfAPhase) {
+  // 200 triangles, phase 0 every third (t = 0, 3, ..., 198: 67 of them).
+  afsm::TrianglePhases phases;
+  phases.bits[0].assign(4, 0);
+  phases.bits[1].assign(4, 0);
+  for (std::size_t t = 0; t < 200; ++t) phases.bits[t % 3 == 0 ? 0 : 1][t / 64] |= 1ull << (t % 64);
+  EXPECT_EQ(phases.chunkEnd(0, 0, 10, 200), 28u);     // 0 ... 27: ten
+  EXPECT_EQ(phases.chunkEnd(0, 28, 22, 200), 94u);    // 30 ... 93, across a word
+  EXPECT_EQ(phases.chunkEnd(0, 64, 1, 200), 67u);     // 66
+  EXPECT_EQ(phases.chunkEnd(0, 0, 67, 200), 199u);    // all of them
+  EXPECT_EQ(phases.chunkEnd(0, 28, 100, 200), 200u);  // fewer left than asked
+  EXPECT_EQ(phases.chunkEnd(1, 0, 128, 200), 192u);   // 1, 2, 4, 5, ...: the 128th is 3 x 64 - 1
 }
 
 /// T's plane, scale and light side from its vertices, as a deep triangle's (what the

@@ -291,34 +291,43 @@ TEST(SampleBased, MergedNodesCloseTheSlitsWithoutDarkeningTheLitSide) {
 
 TEST(SampleBased, AfsmGivesTheSameMasksAndCountsForAnyTriangleChunk) {
   // Steps 2-3 of afsm run in chunks of triangle_chunk triangles (to bound the memory
-  // of their set-up); every receiver still meets the same triangles in the same
-  // order, so the masks, the full-mask skips and every count must be those of one
-  // chunk holding them all. The cube scene has 24 triangles: chunks of 1, 5 and 7
-  // (a last chunk shorter than the others) against 1024, on 1 and 3 threads.
+  // of their set-up), in two phases (the triangles facing the light first); every
+  // receiver still meets the same triangles in the same order, so the masks, the
+  // full-mask skips and every count must be those of one chunk holding them all. The
+  // cube scene has 24 triangles: chunks of 1, 5 and 7 (a last chunk shorter than the
+  // others) against 1024, on 1 and 3 threads; without the back-face rule too, so that
+  // the cube's far side fills the second phase.
   const Scene scene = loadScene(test::builtinScene("cube"));
-  for (const char* test : {"exact", "lut"}) {
-    SCOPED_TRACE(test);
-    const Rendered whole = run(scene, "afsm", {{"test", test}, {"triangle_chunk", "1024"}}, 96, 1);
-    std::size_t set = 0;
-    for (std::uint64_t w : whole.masks.bits) set += static_cast<std::size_t>(std::popcount(w));
-    ASSERT_GT(set, 1000u) << "too little shadow to compare";
-    auto count = [](const Rendered& r, const std::string& key) {
-      for (const auto& [k, v] : r.counters)
-        if (k == key) return v;
-      ADD_FAILURE() << "no counter " << key;
-      return -1.0;
-    };
-    for (const char* chunk : {"1", "5", "7"})
-      for (int threads : {1, 3}) {
-        SCOPED_TRACE(std::string("chunk ") + chunk + ", threads " + std::to_string(threads));
-        const Rendered r = run(scene, "afsm", {{"test", test}, {"triangle_chunk", chunk}}, 96, threads);
-        EXPECT_EQ(r.vis, whole.vis);
-        EXPECT_TRUE(r.masks.bits == whole.masks.bits);
-        for (const char* key : {"pair_tests", "pairs_skipped_full_mask", "pairs_skipped_plane", "pairs_skipped_pyramid",
-                                "bin_entries", "triangles_skipped_backface"})
-          EXPECT_EQ(count(r, key), count(whole, key)) << key;
-      }
-  }
+  for (const char* backface : {"true", "false"})
+    for (const char* test : {"exact", "lut"}) {
+      SCOPED_TRACE(std::string(test) + ", backface_skip " + backface);
+      const Params base = {{"test", test}, {"backface_skip", backface}};
+      auto with = [&](const char* chunk) {
+        Params p = base;
+        p.emplace_back("triangle_chunk", chunk);
+        return p;
+      };
+      const Rendered whole = run(scene, "afsm", with("1024"), 96, 1);
+      std::size_t set = 0;
+      for (std::uint64_t w : whole.masks.bits) set += static_cast<std::size_t>(std::popcount(w));
+      ASSERT_GT(set, 1000u) << "too little shadow to compare";
+      auto count = [](const Rendered& r, const std::string& key) {
+        for (const auto& [k, v] : r.counters)
+          if (k == key) return v;
+        ADD_FAILURE() << "no counter " << key;
+        return -1.0;
+      };
+      for (const char* chunk : {"1", "5", "7"})
+        for (int threads : {1, 3}) {
+          SCOPED_TRACE(std::string("chunk ") + chunk + ", threads " + std::to_string(threads));
+          const Rendered r = run(scene, "afsm", with(chunk), 96, threads);
+          EXPECT_EQ(r.vis, whole.vis);
+          EXPECT_TRUE(r.masks.bits == whole.masks.bits);
+          for (const char* key : {"pair_tests", "pairs_skipped_full_mask", "pairs_skipped_plane",
+                                  "pairs_skipped_pyramid", "bin_entries", "triangles_skipped_backface"})
+            EXPECT_EQ(count(r, key), count(whole, key)) << key;
+        }
+    }
 }
 
 TEST(SampleBased, AfsmReusesItsStorageAcrossFramesWithinTwiceItsMasks) {
