@@ -222,6 +222,11 @@ namespace {
 /// the lane's slab; those lanes' other outputs are not used.
 struct Batch {
   static constexpr int kSize = 16;
+  /// The lanes the batch's kernels make for n used ones: whole groups of four (one
+  /// AVX2 vector of doubles), so a triangle's last, partial batch costs its groups,
+  /// not all 16 lanes. The lanes past n hold an earlier batch's receivers, or zeros,
+  /// and their results are ignored.
+  [[nodiscard]] static constexpr int groupLanes(int n) { return (n + 3) / 4 * 4; }
   double ox[kSize], oy[kSize], oz[kSize];
   double qx[3][kSize], qy[3][kSize], bx0[kSize], bx1[kSize], by0[kSize], by1[kSize];
   double lA[3][kSize], lB[3][kSize], lC[3][kSize];  // finishPair's lines
@@ -240,13 +245,13 @@ struct Batch {
   // lane's receiver.
   std::int64_t plane[kSize], pyramid[kSize];
 };
-[[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B) {
+[[gnu::always_inline]] inline void projectBatchBody(const TriLS& T, double maxX, double maxY, Batch& B, int n) {
   const double v0x = T.v[0].x, v0y = T.v[0].y, v0z = T.v[0].z, v1x = T.v[1].x, v1y = T.v[1].y, v1z = T.v[1].z,
                v2x = T.v[2].x, v2y = T.v[2].y, v2z = T.v[2].z;
   const double zMax = std::max({v0z, v1z, v2z});
-  // Every lane, used or not (a fixed count vectorises at full width; unused lanes
-  // hold an earlier batch's receivers, or zeros, and their results are ignored).
-  for (int j = 0; j < Batch::kSize; ++j) {
+  // The used lanes' groups of four (Batch::groupLanes).
+  const int lanes = Batch::groupLanes(n);
+  for (int j = 0; j < lanes; ++j) {
     const double ox = B.ox[j], oy = B.oy[j], oz = B.oz[j];
     const double zLo = 1e-9 * oz, zHi = oz * (1.0 - 1e-7);
     // testPair's two clip conditions: the largest depth beyond zHi, any vertex in
@@ -269,19 +274,22 @@ struct Batch {
     for (int k = 0; k < 3; ++k) B.lA[k][j] = A[k], B.lB[k][j] = Bl[k], B.lC[k][j] = C[k];
   }
 }
-void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { projectBatchBody(T, maxX, maxY, B); }
+void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B, int n) {
+  projectBatchBody(T, maxX, maxY, B, n);
+}
 
 /// A deep triangle's per-receiver culls (afsm_triangles.cpp: onLightSide for one
 /// point, outsideLightPyramid), lane by lane: the same operations on every lane, as
 /// those functions make them (glm::dot's order, the maxima, the tolerances), without
 /// their early exits, which change no result. Vectorised by the compiler: as a branch
 /// per receiver they were 4% of Sponza's samples.
-[[gnu::always_inline]] inline void cullBatchBody(const TriLS& T, double X, double Y, Batch& B) {
+[[gnu::always_inline]] inline void cullBatchBody(const TriLS& T, double X, double Y, Batch& B, int n) {
   const double nx = T.n.x, ny = T.n.y, nz = T.n.z, d = T.d, side = T.lightSide, tol = T.tol(), scale = T.scale;
   const bool sided = T.lightSide != 0;
   const double px[3] = {T.v[0].x, T.v[1].x, T.v[2].x}, py[3] = {T.v[0].y, T.v[1].y, T.v[2].y};
   const double pz[3] = {T.v[0].z, T.v[1].z, T.v[2].z};
-  for (int j = 0; j < Batch::kSize; ++j) {
+  const int lanes = Batch::groupLanes(n);
+  for (int j = 0; j < lanes; ++j) {
     const double ox = B.ox[j], oy = B.oy[j], oz = B.oz[j];
     const double oScale = std::max(std::max(std::abs(ox), std::abs(oy)), std::abs(oz));
     const double s = ((nx * ox + ny * oy) + nz * oz - d) * side;
@@ -297,21 +305,23 @@ void projectBatchBase(const TriLS& T, double maxX, double maxY, Batch& B) { proj
     B.pyramid[j] = static_cast<std::int64_t>(outXp | outXm | outYp | outYm);
   }
 }
-void cullBatchBase(const TriLS& T, double X, double Y, Batch& B) { cullBatchBody(T, X, Y, B); }
+void cullBatchBase(const TriLS& T, double X, double Y, Batch& B, int n) { cullBatchBody(T, X, Y, B, n); }
 #if defined(__x86_64__)
-PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double maxY, Batch& B) {
-  projectBatchBody(T, maxX, maxY, B);
+PENUMBRA_TARGET_AVX2 void projectBatchAvx2(const TriLS& T, double maxX, double maxY, Batch& B, int n) {
+  projectBatchBody(T, maxX, maxY, B, n);
 }
-PENUMBRA_TARGET_AVX2 void cullBatchAvx2(const TriLS& T, double X, double Y, Batch& B) { cullBatchBody(T, X, Y, B); }
+PENUMBRA_TARGET_AVX2 void cullBatchAvx2(const TriLS& T, double X, double Y, Batch& B, int n) {
+  cullBatchBody(T, X, Y, B, n);
+}
 #endif
 
 /// lutRow of each lane's three edges (lanes not used, clipped or skipped get values
 /// that are not used). The base path calls it; the AVX2 path makes the same operations
 /// four lanes at a time, with lutRow's and diamondAngle's branches (on the quadrant
 /// and the offset's range, unpredictable from edge to edge) as selects.
-void lutBatchBase(const SampleTable& S, Batch& B) {
+void lutBatchBase(const SampleTable& S, Batch& B, int n) {
   for (int k = 0; k < 3; ++k)
-    for (int j = 0; j < Batch::kSize; ++j) {
+    for (int j = 0; j < n; ++j) {
       const std::uint64_t* row = lutRow(S, {B.lA[k][j], B.lB[k][j], B.lC[k][j]});
       B.lutRow[k][j] = !row                      ? Batch::kNoRow
                        : row == S.lutFull.data() ? Batch::kFullRow
@@ -324,14 +334,15 @@ PENUMBRA_TARGET_AVX2 inline __m128i narrow(__m256d m) {
   return _mm256_castsi256_si128(
       _mm256_permutevar8x32_epi32(_mm256_castpd_si256(m), _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6)));
 }
-PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B) {
+PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B, int n) {
+  const int lanes = Batch::groupLanes(n);
   const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0), signBit = _mm256_set1_pd(-0.0);
   const __m256d hx = _mm256_set1_pd(S.hx), hy = _mm256_set1_pd(S.hy);
   const __m256d angles = _mm256_set1_pd(static_cast<double>(S.lutAngles));
   const __m256d offsets = _mm256_set1_pd(static_cast<double>(S.lutOffsets));
   const __m128i noRow = _mm_set1_epi32(Batch::kNoRow), fullRow = _mm_set1_epi32(Batch::kFullRow);
   for (int k = 0; k < 3; ++k)
-    for (int j = 0; j < Batch::kSize; j += 4) {
+    for (int j = 0; j < lanes; j += 4) {
       const __m256d A = _mm256_loadu_pd(B.lA[k] + j), Bl = _mm256_loadu_pd(B.lB[k] + j);
       const __m256d C = _mm256_loadu_pd(B.lC[k] + j);
       // lutRow: a = A hx, b = B hy, len = |a| + |b|, d = -C / len.
@@ -364,8 +375,8 @@ PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B) {
 /// the same operations four lanes at a time: strataRange's floors, as a branch per
 /// bound on the rounding and the clamps, were the costliest part of the pair loop on
 /// the dragon. Only for rect strata (S.rectStrata), where strataRange computes.
-void strataBatchBase(const SampleTable& S, Batch& B) {
-  for (int j = 0; j < Batch::kSize; ++j) {
+void strataBatchBase(const SampleTable& S, Batch& B, int n) {
+  for (int j = 0; j < n; ++j) {
     int c0, c1, r0, r1;
     B.strata[j] = strataRange(S, B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], c0, c1, r0, r1);
     B.c0[j] = c0, B.c1[j] = c1, B.r0[j] = r0, B.r1[j] = r1;
@@ -387,8 +398,9 @@ PENUMBRA_TARGET_AVX2 inline __m128i strataCells(__m256d bound, double inv, doubl
   const __m128i cell = _mm256_cvttpd_epi32(_mm256_round_pd(v, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
   return high ? _mm_min_epi32(cell, _mm_set1_epi32(n - 1)) : _mm_max_epi32(cell, _mm_setzero_si128());
 }
-PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B) {
-  for (int j = 0; j < Batch::kSize; j += 4) {
+PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B, int n) {
+  const int lanes = Batch::groupLanes(n);
+  for (int j = 0; j < lanes; j += 4) {
     // strataRange's "- 1e-9" is a subtraction; adding -1e-9 rounds the same.
     const __m128i c0 = strataCells(_mm256_loadu_pd(B.bx0 + j), S.invW, -1e-9, S.cols, false);
     const __m128i c1 = strataCells(_mm256_loadu_pd(B.bx1 + j), S.invW, 1e-9, S.cols, true);
@@ -408,10 +420,11 @@ PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B) {
 /// The batch's steps on one path: the AVX2 builds on the AVX2 path, the baseline
 /// builds (or, for strataBatch and lutBatch, the scalar functions per lane) otherwise.
 struct BatchKernels {
-  void (*project)(const TriLS&, double, double, Batch&);
-  void (*strata)(const SampleTable&, Batch&);
-  void (*lut)(const SampleTable&, Batch&);
-  void (*cull)(const TriLS&, double, double, Batch&);
+  // (n: the lanes used, from 0.)
+  void (*project)(const TriLS&, double, double, Batch&, int n);
+  void (*strata)(const SampleTable&, Batch&, int n);
+  void (*lut)(const SampleTable&, Batch&, int n);
+  void (*cull)(const TriLS&, double, double, Batch&, int n);
 };
 BatchKernels batchKernelsFor(SimdPath path) {
 #if defined(__x86_64__)
@@ -428,7 +441,7 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
   PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && S.rectStrata, "n ", n, ", rect strata ", S.rectStrata);
   Batch B{};
   std::copy_n(x0, n, B.bx0), std::copy_n(x1, n, B.bx1), std::copy_n(y0, n, B.by0), std::copy_n(y1, n, B.by1);
-  batchKernelsFor(path).strata(S, B);
+  batchKernelsFor(path).strata(S, B, n);
   for (int j = 0; j < n; ++j) {
     out[j][0] = B.c0[j], out[j][1] = B.c1[j], out[j][2] = B.r0[j], out[j][3] = B.r1[j];
     out[j][4] = B.strata[j];
@@ -440,7 +453,7 @@ void batchCulls(const TriLS& T, const SampleTable& S, SimdPath path, const glm::
   PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize, "n ", n);
   Batch B{};
   for (int j = 0; j < n; ++j) B.ox[j] = os[j].x, B.oy[j] = os[j].y, B.oz[j] = os[j].z;
-  batchKernelsFor(path).cull(T, S.maxX, S.maxY, B);
+  batchKernelsFor(path).cull(T, S.maxX, S.maxY, B, n);
   for (int j = 0; j < n; ++j) out[j][0] = static_cast<std::int32_t>(B.plane[j]), out[j][1] = static_cast<std::int32_t>(B.pyramid[j]);
 }
 
@@ -449,7 +462,7 @@ void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], i
   Batch B{};
   for (int j = 0; j < n; ++j)
     for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
-  batchKernelsFor(path).lut(S, B);
+  batchKernelsFor(path).lut(S, B, n);
   for (int k = 0; k < 3; ++k)
     for (int j = 0; j < n; ++j) out[k][j] = B.lutRow[k][j];
 }
@@ -536,10 +549,10 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
     auto flush = [&](const TriLS& T) {
       if (batched == 0) return;
       int tested = 0;  // lanes of the exact test
-      if (T.deep) batch.cull(T, S.maxX, S.maxY, B);
-      batch.project(T, S.maxX, S.maxY, B);
-      if (batchStrata) batch.strata(S, B);
-      if (kind == TestKind::Lut) batch.lut(S, B);
+      if (T.deep) batch.cull(T, S.maxX, S.maxY, B, batched);
+      batch.project(T, S.maxX, S.maxY, B, batched);
+      if (batchStrata) batch.strata(S, B, batched);
+      if (kind == TestKind::Lut) batch.lut(S, B, batched);
       for (int j = 0; j < batched; ++j) {
         if (T.deep) {  // the tile's culls again, for this receiver alone
           if (B.plane[j]) {

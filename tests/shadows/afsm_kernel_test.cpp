@@ -104,9 +104,12 @@ TEST(AfsmKernel, BatchStrataRangesAreStrataRangeOnEveryPath) {
     std::size_t found = 0;
     for (const SimdPath path : pathsOfThisCpu())
       for (int b = 0; b < kBoxes; b += 16) {
+        // Every other batch partial, of 1 to 16 lanes (the kernels make whole groups
+        // of four: Batch::groupLanes).
+        const int n = (b / 16) % 2 ? 1 + (b / 32) % 16 : 16;
         std::int32_t out[16][5];
-        afsm::batchStrataRanges(S, path, &x0[b], &x1[b], &y0[b], &y1[b], 16, out);
-        for (int j = 0; j < 16; ++j) {
+        afsm::batchStrataRanges(S, path, &x0[b], &x1[b], &y0[b], &y1[b], n, out);
+        for (int j = 0; j < n; ++j) {
           const int i = b + j;
           int c0, c1, r0, r1;
           const bool want = detail::strataRange(S, x0[i], x1[i], y0[i], y1[i], c0, c1, r0, r1);
@@ -166,8 +169,9 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
       detail::Line triples[16][3];
       for (int j = 0; j < 16; ++j)
         for (int k = 0; k < 3; ++k) triples[j][k] = lines[b + j][k];
-      afsm::batchLutRows(S, path, triples, 16, out);
-      for (int j = 0; j < 16; ++j)
+      const int n = (b / 16) % 2 ? 1 + (b / 32) % 16 : 16;  // every other batch partial
+      afsm::batchLutRows(S, path, triples, n, out);
+      for (int j = 0; j < n; ++j)
         for (int k = 0; k < 3; ++k) {
           const std::int32_t want = index(detail::lutRow(S, lines[b + j][k]));
           inTable += path == SimdPath::Scalar && want >= 0;
