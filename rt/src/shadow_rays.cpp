@@ -57,20 +57,6 @@ bool shadowRayOccluded(const EmbreeScene& scene, const glm::vec3& o, const glm::
   return scene.occluded(o, direction ? s : s - o, shadowRayTNear(o, direction), shadowRayTFar(direction));
 }
 
-glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
-  // Constants from Waechter & Binder (2019): 256 ulps, and an absolute 1/65536
-  // within 1/32 of the origin where ulps become too small.
-  constexpr float kOrigin = 1.0f / 32.0f, kFloatScale = 1.0f / 65536.0f, kIntScale = 256.0f;
-  glm::vec3 out;
-  for (int a = 0; a < 3; ++a) {
-    const auto offI = static_cast<std::int32_t>(kIntScale * n[a]);
-    const std::int32_t bits = std::bit_cast<std::int32_t>(p[a]) + (p[a] < 0.0f ? -offI : offI);
-    const float pi = std::bit_cast<float>(bits);
-    out[a] = std::abs(p[a]) < kOrigin ? p[a] + kFloatScale * n[a] : pi;
-  }
-  return out;
-}
-
 void SamplePositions::assign(std::span<const glm::vec3> positions, bool areDirections) {
   directions = areDirections;
   aos.assign(positions.begin(), positions.end());

@@ -27,6 +27,8 @@
 //    do not leak through shared edges).
 #pragma once
 
+#include <bit>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -48,8 +50,21 @@ struct ShadowRayCounts {
   std::uint64_t belowHorizon = 0;  // samples occluded by the receiver's own plane
 };
 
-/// The offset ray origin for surface point p with unit normal n.
-glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n);
+/// The offset ray origin for surface point p with unit normal n. (Inline: afsm makes
+/// it for every pixel to split the receivers by the light's plane, and step 1 again.)
+inline glm::vec3 offsetRayOrigin(const glm::vec3& p, const glm::vec3& n) {
+  // Constants from Waechter & Binder (2019): 256 ulps, and an absolute 1/65536
+  // within 1/32 of the origin where ulps become too small.
+  constexpr float kOrigin = 1.0f / 32.0f, kFloatScale = 1.0f / 65536.0f, kIntScale = 256.0f;
+  glm::vec3 out;
+  for (int a = 0; a < 3; ++a) {
+    const auto offI = static_cast<std::int32_t>(kIntScale * n[a]);
+    const std::int32_t bits = std::bit_cast<std::int32_t>(p[a]) + (p[a] < 0.0f ? -offI : offI);
+    const float pi = std::bit_cast<float>(bits);
+    out[a] = std::abs(p[a]) < kOrigin ? p[a] + kFloatScale * n[a] : pi;
+  }
+  return out;
+}
 
 /// The segment's end before the light sample, as a fraction of it (the rules above).
 inline constexpr float kShadowRayTFar = 1.0f - 1e-4f;
