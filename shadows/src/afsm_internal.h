@@ -269,6 +269,12 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
 /// where lutRow gives none (nullptr), -2 where it gives S.lutFull. (For the test that
 /// every path gives lutRow's rows.)
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]);
+/// The receiver scan of testTiles on `path`: bit i % 64 of words[i / 64] is 1 where
+/// receiver rc[i] (i < n <= 256) lies in the influence box `box` = {1 / T.zmin, T.a0,
+/// T.a1, T.b0, T.b1, wx, wy} narrowed to its own depth (afsm_kernel.cpp,
+/// influenceFlagsBody), 0 elsewhere and beyond n. (For the test that every path
+/// flags the same receivers.)
+void influenceBits(SimdPath path, const Receiver* rc, std::size_t n, const float (&box)[7], std::uint64_t* words);
 /// onLightSide(T, &o, 1) and outsideLightPyramid(T, o, S) of n <= 16 receivers `os`,
 /// as testTiles makes them for a batch of pairs on `path`: out[j] = {plane, pyramid}
 /// (1 or 0). (For the test that every path gives those functions' answers.)

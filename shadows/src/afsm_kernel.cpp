@@ -1,8 +1,10 @@
 // afsm step 3: the pair kernel and the per-tile loop over (triangle, receiver)
 // pairs (afsm_internal.h; the reasoning is in afsm.cpp, step 3).
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
+#include <cstddef>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -28,10 +30,11 @@ struct InfluenceBox {
 /// depth, widened by the light's half-extent x (1/z_t - 1/z). Slack of 1e-4 relative
 /// covers the float rounding of a, b and invZ. (A receiver in front of T gets a
 /// negative widening; the caller's depth test rejects it whether or not this does.)
-/// One loop of float operations without branches, which the compiler vectorises:
-/// three quarters of the receivers scanned fail it, unpredictably, and as a branch
-/// per receiver the scan was a quarter of afsm's time on the dragon. The same
-/// operations per lane on every path, so every path flags the same receivers.
+/// One loop of float operations without branches, which the compiler vectorises
+/// (the base path; AVX2 makes them by hand, influenceBitsAvx2): three quarters of the
+/// receivers scanned fail it, unpredictably, and as a branch per receiver the scan
+/// was a quarter of afsm's time on the dragon. The same operations per lane on every
+/// path, so every path flags the same receivers.
 [[gnu::always_inline]] inline void influenceFlagsBody(const Receiver* __restrict rc, std::size_t n,
                                                       const InfluenceBox& B, std::uint8_t* __restrict flags) {
   const InfluenceBox b = B;
@@ -44,16 +47,6 @@ struct InfluenceBox {
     flags[i] = static_cast<std::uint8_t>(!out);
   }
 }
-void influenceFlagsBase(const Receiver* rc, std::size_t n, const InfluenceBox& b, std::uint8_t* flags) {
-  influenceFlagsBody(rc, n, b, flags);
-}
-#if defined(__x86_64__)
-PENUMBRA_TARGET_AVX2 void influenceFlagsAvx2(const Receiver* rc, std::size_t n, const InfluenceBox& b,
-                                             std::uint8_t* flags) {
-  influenceFlagsBody(rc, n, b, flags);
-}
-#endif
-
 /// Bit j of the result is flags[j] (0 or 1), for j < n <= 64.
 std::uint64_t packFlags(const std::uint8_t* flags, std::size_t n) {
   std::uint64_t m = 0;
@@ -69,13 +62,78 @@ std::uint64_t packFlags(const std::uint8_t* flags, std::size_t n) {
   return m;
 }
 
-using InfluenceFlags = void (*)(const Receiver*, std::size_t, const InfluenceBox&, std::uint8_t*);
-InfluenceFlags influenceFlagsFor(SimdPath path) {
+/// The scan's result as bits: bit i % 64 of words[i / 64] is influenceFlagsBody's
+/// flag of receiver i < n <= kMaxScan; the bits beyond n are 0.
+constexpr std::size_t kMaxScan = 256;
+void influenceBitsBase(const Receiver* rc, std::size_t n, const InfluenceBox& b, std::uint64_t* words) {
+  std::uint8_t flags[kMaxScan];
+  influenceFlagsBody(rc, n, b, flags);
+  for (std::size_t w0 = 0; w0 < n; w0 += 64) words[w0 / 64] = packFlags(flags + w0, std::min<std::size_t>(64, n - w0));
+}
 #if defined(__x86_64__)
-  if (path == SimdPath::Avx2) return influenceFlagsAvx2;
+/// The movemask of 8 receivers loaded as below has receiver kLaneOf[j] in bit j.
+constexpr int kLaneOf[8] = {0, 2, 4, 6, 1, 3, 5, 7};
+constexpr std::array<std::uint8_t, 256> kUnshuffle = [] {
+  std::array<std::uint8_t, 256> t{};
+  for (int m = 0; m < 256; ++m)
+    for (int j = 0; j < 8; ++j) t[m] |= static_cast<std::uint8_t>(((m >> j) & 1) << kLaneOf[j]);
+  return t;
+}();
+/// influenceFlagsBody's operations, 8 receivers at a time, straight into bits: the
+/// compiler's vectorisation of the byte loop took 32 receivers a step and left rows
+/// shorter than that (most of them: a row of a small triangle's box holds a few
+/// cells of about four receivers) to its scalar loop. The same float operations per
+/// receiver (no contraction; |x| as the sign bit cleared; a NaN compares false, as
+/// there), so every path flags the same receivers.
+PENUMBRA_TARGET_AVX2 void influenceBitsAvx2(const Receiver* rc, std::size_t n, const InfluenceBox& B,
+                                            std::uint64_t* words) {
+  static_assert(sizeof(Receiver) == 16 && offsetof(Receiver, a) == 0 && offsetof(Receiver, b) == 4 &&
+                offsetof(Receiver, invZ) == 8);
+  const __m256 invTz = _mm256_set1_ps(B.invTz), a0 = _mm256_set1_ps(B.a0), a1 = _mm256_set1_ps(B.a1);
+  const __m256 b0 = _mm256_set1_ps(B.b0), b1 = _mm256_set1_ps(B.b1), wx = _mm256_set1_ps(B.wx),
+               wy = _mm256_set1_ps(B.wy);
+  const __m256 widen = _mm256_set1_ps(1.0001f), slack = _mm256_set1_ps(1e-4f), floor = _mm256_set1_ps(1e-6f);
+  const __m256 magnitude = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  for (std::size_t w = 0; w < (n + 63) / 64; ++w) words[w] = 0;
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    // Two receivers (a, b, 1/z, pixel) per register; unpack and shuffle give a, b
+    // and 1/z of receivers 0 2 4 6 | 1 3 5 7 (kLaneOf).
+    const float* p = reinterpret_cast<const float*>(rc + i);
+    const __m256 r0 = _mm256_loadu_ps(p), r1 = _mm256_loadu_ps(p + 8), r2 = _mm256_loadu_ps(p + 16),
+                 r3 = _mm256_loadu_ps(p + 24);
+    const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
+    const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
+    const __m256 ra = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 rb = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 iz = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 kw = _mm256_mul_ps(_mm256_sub_ps(invTz, iz), widen);
+    const __m256 slackA = _mm256_mul_ps(slack, _mm256_add_ps(_mm256_and_ps(ra, magnitude), floor));
+    const __m256 slackB = _mm256_mul_ps(slack, _mm256_add_ps(_mm256_and_ps(rb, magnitude), floor));
+    const __m256 ex = _mm256_mul_ps(wx, kw), ey = _mm256_mul_ps(wy, kw);
+    const __m256 out = _mm256_or_ps(
+        _mm256_or_ps(_mm256_cmp_ps(ra, _mm256_sub_ps(_mm256_sub_ps(a0, ex), slackA), _CMP_LT_OQ),
+                     _mm256_cmp_ps(ra, _mm256_add_ps(_mm256_add_ps(a1, ex), slackA), _CMP_GT_OQ)),
+        _mm256_or_ps(_mm256_cmp_ps(rb, _mm256_sub_ps(_mm256_sub_ps(b0, ey), slackB), _CMP_LT_OQ),
+                     _mm256_cmp_ps(rb, _mm256_add_ps(_mm256_add_ps(b1, ey), slackB), _CMP_GT_OQ)));
+    const int in = _mm256_movemask_ps(out) ^ 0xff;
+    words[i / 64] |= static_cast<std::uint64_t>(kUnshuffle[static_cast<std::size_t>(in)]) << (i % 64);
+  }
+  if (i < n) {  // the last few, as the base path makes them
+    std::uint8_t flags[16];  // (n - i < 8; 16 for the compiler, which cannot see that)
+    influenceFlagsBody(rc + i, n - i, B, flags);
+    words[i / 64] |= packFlags(flags, n - i) << (i % 64);
+  }
+}
+#endif
+
+using InfluenceBits = void (*)(const Receiver*, std::size_t, const InfluenceBox&, std::uint64_t*);
+InfluenceBits influenceBitsFor(SimdPath path) {
+#if defined(__x86_64__)
+  if (path == SimdPath::Avx2) return influenceBitsAvx2;
 #endif
   (void)path;
-  return influenceFlagsBase;
+  return influenceBitsBase;
 }
 
 }  // namespace
@@ -467,6 +525,11 @@ void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], i
     for (int j = 0; j < n; ++j) out[k][j] = B.lutRow[k][j];
 }
 
+void influenceBits(SimdPath path, const Receiver* rc, std::size_t n, const float (&box)[7], std::uint64_t* words) {
+  PENUMBRA_CHECK(n <= kMaxScan, "n ", n);
+  influenceBitsFor(path)(rc, n, InfluenceBox{box[0], box[1], box[2], box[3], box[4], box[5], box[6]}, words);
+}
+
 void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const OrderedBins<std::uint32_t>& bins,
                const ViewSampleBuffer& view, const LightFrame& frame, const SampleTable& S, TestKind kind, double wx,
                double wy, std::span<std::uint64_t> masks, int wordsPerMask, PairCounts& counts,
@@ -475,7 +538,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   const float wxf = static_cast<float>(wx), wyf = static_cast<float>(wy);
   const int G = grid.G;
   const SimdPath simd = selectSimdPath();
-  const InfluenceFlags influenceFlags = influenceFlagsFor(simd);
+  const InfluenceBits influenceBits = influenceBitsFor(simd);
   const BatchKernels batch = batchKernelsFor(simd);
   // The exact test's strata ranges for a whole batch at once (rect strata only: for
   // other lights strataRange takes every stratum, which blockPair does itself).
@@ -484,7 +547,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   // multiple of four samples, every N > 1 of a rect light).
   const bool laneTests = batchStrata && S.cols % 4 == 0;
   static_assert(detail::TriangleLanes::kMax >= Batch::kSize);
-  constexpr std::size_t kScanBlock = 256;
+  constexpr std::size_t kScanBlock = kMaxScan;
   PerThread<PairCounts> tally;
   struct Origins {
     std::vector<glm::dvec3> o;
@@ -505,7 +568,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   parallelFor(0, grid.tiles.size(), 1, [&](std::size_t t) {
     if (!grid.tiles[t].used() || bins.bin(t).empty()) return;
     PairCounts& k = tally.local();
-    std::uint8_t flags[kScanBlock];
+    std::uint64_t flagWords[kScanBlock / 64];
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
     const int cx0 = tx * kTileCells, cy0 = ty * kTileCells;
     const int cx1 = std::min(G, cx0 + kTileCells), cy1 = std::min(G, cy0 + kTileCells);
@@ -619,11 +682,11 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         const std::size_t r1 = grid.cells.binStart(static_cast<std::size_t>(cy) * G + x1 + 1);
         for (std::size_t b0 = r0; b0 < r1; b0 += kScanBlock) {
           const std::size_t nb = std::min(kScanBlock, r1 - b0);
-          influenceFlags(receivers.data() + b0, nb, box, flags);
+          influenceBits(receivers.data() + b0, nb, box, flagWords);
           const std::uint8_t* fullOf = origins.full.data() + slotOf(b0, cy);
           for (std::size_t w0 = 0; w0 < nb; w0 += 64) {
             const std::size_t nw = std::min<std::size_t>(64, nb - w0);
-            const std::uint64_t flagged = packFlags(flags + w0, nw), known = packFlags(fullOf + w0, nw);
+            const std::uint64_t flagged = flagWords[w0 / 64], known = packFlags(fullOf + w0, nw);
             k.fullSkips += static_cast<std::uint64_t>(std::popcount(flagged & known));
             for (std::uint64_t bits = flagged & ~known; bits; bits &= bits - 1) {
               const std::size_t e = b0 + w0 + static_cast<std::size_t>(std::countr_zero(bits));

@@ -2,11 +2,12 @@
 // the lut test's table rows a batch of pairs makes on each SIMD path, against
 // sample_tests.h's strataRange and lutRow, and the batch's sample tests
 // (blockInsideTriangles) against blockInside; the receiver grid's axes (GridAxis);
-// the triangles' two phases (TrianglePhases).
+// the triangles' two phases (TrianglePhases); the receiver scan (influenceBits).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -334,6 +335,74 @@ TEST(AfsmGrid, ColumnIsMonotoneAndClampsTheTails) {
   std::sort(sweep.begin(), sweep.end());
   for (std::size_t k = 1; k < sweep.size(); ++k)
     EXPECT_LE(axis.column(sweep[k - 1]), axis.column(sweep[k])) << sweep[k - 1] << " then " << sweep[k];
+}
+
+TEST(AfsmKernel, InfluenceBitsOfHandPlacedReceivers) {
+  // The box of a triangle at 1 / z = 1 over [0, 1] x [0, 1], widened by the light's
+  // half-extent 1 x (1 / z_t - 1 / z) x 1.0001 for a receiver at 1 / z, plus a slack
+  // of 1e-4 (|a| + 1e-6) of the receiver's own coordinate. So at 1 / z = 0.5 a
+  // receiver near a = 1.5 is inside up to 1.50005 + 0.00015 = 1.5002 (derived by
+  // hand), one near -0.5 down to -0.5001; at 1 / z = 0.9 one near b = 1.1 up to
+  // 1.10001 + 0.00011 = 1.10012. Receivers 0-9 as below, then the
+  // same ten again from 10 on, so that whole groups of eight and a tail are taken.
+  const float box[7] = {1.0f, 0.0f, 1.0f, 0.0f, 1.0f, 1.0f, 1.0f};
+  const afsm::Receiver r[10] = {
+      {0.5f, 0.5f, 0.5f, 0},   {1.5f, 0.5f, 0.5f, 1},   {1.5f, 0.5f, 0.9f, 2},  {1.5004f, 0.5f, 0.5f, 3},
+      {-0.5f, -0.5f, 0.5f, 4}, {0.5f, -0.2f, 0.9f, 5},   {0.5f, 1.1f, 0.9f, 6},  {0.5f, 1.2f, 0.9f, 7},
+      {std::nanf(""), 0.5f, 0.5f, 8}, {1e30f, 0.5f, 0.5f, 9}};
+  // in: 0, 1, 4, 6 (1.1 < 1.10012), 8 (a NaN compares false: flagged, and the depth
+  // test after the scan decides); out: 2, 3, 5, 7, 9.
+  const std::uint64_t want10 = 0b0101010011u;
+  std::vector<afsm::Receiver> rc;
+  for (int k = 0; k < 30; ++k) rc.push_back(r[k % 10]);
+  for (const SimdPath path : pathsOfThisCpu())
+    for (std::size_t n : {std::size_t{0}, std::size_t{7}, std::size_t{10}, std::size_t{30}}) {
+      SCOPED_TRACE(std::string(simdPathName(path)) + ", n " + std::to_string(n));
+      std::uint64_t words[4] = {~0ull, ~0ull, ~0ull, ~0ull};
+      afsm::influenceBits(path, rc.data(), n, box, words);
+      const std::uint64_t all = want10 | want10 << 10 | want10 << 20;
+      const std::uint64_t upTo = n >= 64 ? ~0ull : (1ull << n) - 1;
+      if (n > 0) {
+        EXPECT_EQ(words[0], all & upTo);
+      }
+    }
+}
+
+TEST(AfsmKernel, InfluenceBitsAreTheSameOnEveryPath) {
+  // Random receivers around random boxes (and some NaN, infinite and huge values),
+  // every count from 0 to 256: each path's bits against the scalar path's, and 0
+  // beyond n.
+  std::vector<afsm::Receiver> rc(256);
+  std::size_t flagged = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    auto u = [&](std::uint64_t i, std::uint32_t d) {
+      return randomFloat(23, static_cast<std::size_t>(trial), i, 0, d);
+    };
+    const float box[7] = {0.5f + u(0, 0), -0.5f + u(0, 1) * 0.5f, 0.1f + u(0, 2) * 0.5f,
+                          -0.5f + u(0, 3) * 0.5f, 0.1f + u(0, 4) * 0.5f, u(0, 5), u(0, 6)};
+    for (std::size_t i = 0; i < rc.size(); ++i) {
+      rc[i] = {2.0f * u(i + 1, 0) - 1.0f, 2.0f * u(i + 1, 1) - 1.0f, u(i + 1, 2) * 1.5f,
+               static_cast<std::uint32_t>(i)};
+      if (i % 37 == 5) rc[i].a = std::nanf("");
+      if (i % 41 == 7) rc[i].b = -std::numeric_limits<float>::infinity();
+      if (i % 43 == 9) rc[i].invZ = 1e30f;
+    }
+    for (std::size_t n = 0; n <= rc.size(); n += trial % 2 ? 1 : 7) {
+      std::uint64_t want[4] = {~0ull, ~0ull, ~0ull, ~0ull};
+      afsm::influenceBits(SimdPath::Scalar, rc.data(), n, box, want);
+      for (std::size_t w = (n + 63) / 64; w < 4; ++w) want[w] = 0;  // (not written beyond n)
+      for (std::size_t i = n; i < (n + 63) / 64 * 64; ++i) ASSERT_EQ((want[i / 64] >> (i % 64)) & 1, 0u) << i;
+      if (n == rc.size())
+        for (const std::uint64_t w : want) flagged += static_cast<std::size_t>(std::popcount(w));
+      for (const SimdPath path : pathsOfThisCpu()) {
+        std::uint64_t got[4] = {0, 0, 0, 0};
+        afsm::influenceBits(path, rc.data(), n, box, got);
+        for (std::size_t w = 0; w < (n + 63) / 64; ++w)
+          ASSERT_EQ(got[w], want[w]) << simdPathName(path) << " trial " << trial << " n " << n << " word " << w;
+      }
+    }
+  }
+  EXPECT_GT(flagged, 40u * 256u / 8u);  // enough receivers inside to compare on
 }
 
 TEST(AfsmTriangles, PhasesOfHandPlacedTriangles) {
