@@ -100,7 +100,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     bool backfaceSkip = true;
     double regionScale = 1.0;
     double gridQuantile = 0.005;
-    std::size_t triangleChunk = 32768;  // triangles per chunk of steps 2-3 (4.25 MiB of set-up)
+    std::size_t triangleChunk = 24576;  // at most, per chunk of steps 2-3 (3.2 MiB of set-up)
     bool dumpMasks = false;
   };
   explicit Afsm(const Params& p) : p_(p) {}
@@ -312,8 +312,9 @@ class Afsm final : public MaplessShadowAlgorithm {
     // ---- 2-3. Triangles in light space, their influence regions binned into tiles,
     // then the tests, one task per tile (each receiver belongs to one tile). In two
     // phases (TrianglePhases: first the triangles facing the light, then the rest),
-    // each in chunks of triangle_chunk of its triangles, so that only one chunk's
-    // set-up and bins are held (each is freed before the next is made). Each tile's
+    // each in the fewest equal chunks of at most triangle_chunk of its triangles, so
+    // that only one chunk's set-up and bins are held (each is freed before the next
+    // is made). Each tile's
     // triangles are tested in the phases' order (the chunks are in order, and so are
     // the bins), so every receiver meets the same triangles in the same order as
     // without chunks: the same masks, the same full-mask skips and counts.
@@ -328,10 +329,15 @@ class Afsm final : public MaplessShadowAlgorithm {
     classifyTriangles(in.world, frame, S_, closed_, p_.backfaceSkip, grid.globalZmax, phases);
     counts_.backface += phases.backface;
     timeRegion_ += watch.ms();
-    for (int phase = 0; phase < TrianglePhases::kPhases; ++phase)
+    for (int phase = 0; phase < TrianglePhases::kPhases; ++phase) {
+      // The fewest chunks of at most triangle_chunk, of equal size (one more or less):
+      // a chunk costs its own pass over the tiles, and its set-up is held whole.
+      const std::size_t count = phases.count(phase);
+      const std::size_t chunks = std::max<std::size_t>(1, (count + p_.triangleChunk - 1) / p_.triangleChunk);
+      const std::size_t perChunk = std::max<std::size_t>(1, (count + chunks - 1) / chunks);
       for (std::size_t first = 0; first < numTris;) {
         watch.restart();
-        const std::size_t last = phases.chunkEnd(phase, first, p_.triangleChunk, numTris);
+        const std::size_t last = phases.chunkEnd(phase, first, perChunk, numTris);
         std::vector<TriLS> tris;
         setupTriangles(in.world, frame, S_, grid.globalZmax, phases, phase, first, last, tris);
         first = last;
@@ -354,6 +360,7 @@ class Afsm final : public MaplessShadowAlgorithm {
                   aovsOn_ ? &aovs_[0].values : nullptr);
         timeTest_ += watch.ms();
       }
+    }
 
     // ---- 4. Resolve: V = fraction of unblocked samples, into the pixels.
     watch.restart();
@@ -409,9 +416,9 @@ AlgorithmInfo afsmAlgorithmInfo() {
                                                   "(debugging only)", {}, 0.0, 10.0},
       {"grid_quantile", ParamType::Float, "0.005", "", "fraction of receivers on each side left outside the grid's "
                                                        "bounds (they share the border cells)", {}, 0.0, 0.45},
-      {"triangle_chunk", ParamType::Int, "32768", "triangles", "triangles set up, binned and tested at a time: "
-       "smaller holds less memory (136 bytes a triangle), larger costs less time; the masks are the same", {}, 1,
-       1 << 30},
+      {"triangle_chunk", ParamType::Int, "24576", "triangles", "most triangles set up, binned and tested at a "
+       "time (each phase in the fewest equal chunks): smaller holds less memory (136 bytes a triangle), larger "
+       "costs less time; the masks are the same", {}, 1, 1 << 30},
       {"dump_masks", ParamType::Bool, "false", "", "keep the per-sample occlusion bits (occlusion_masks.bin)", {}},
   });
   info.create = [](const ParamSet& ps) -> std::unique_ptr<ShadowAlgorithm> {

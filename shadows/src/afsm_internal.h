@@ -211,6 +211,8 @@ struct TrianglePhases {
   std::vector<std::uint64_t> bits[kPhases];  // bit t % 64 of word t / 64: triangle t is in the phase
   std::uint64_t backface = 0;                // triangles skipped by the back-face rule
   [[nodiscard]] std::size_t bytes() const { return (bits[0].size() + bits[1].size()) * sizeof(std::uint64_t); }
+  /// The triangles of `phase`.
+  [[nodiscard]] std::size_t count(int phase) const;
   /// The end of the chunk of world triangles that starts at `first` and holds `count`
   /// triangles of `phase` (or fewer, up to the last triangle).
   [[nodiscard]] std::size_t chunkEnd(int phase, std::size_t first, std::size_t count, std::size_t triangles) const;

@@ -119,6 +119,12 @@ void classifyTriangles(const WorldGeometry& world, const LightFrame& frame, cons
   for (std::uint64_t b : backface) out.backface += b;
 }
 
+std::size_t TrianglePhases::count(int phase) const {
+  std::size_t n = 0;
+  for (const std::uint64_t w : bits[phase]) n += static_cast<std::size_t>(std::popcount(w));
+  return n;
+}
+
 std::size_t TrianglePhases::chunkEnd(int phase, std::size_t first, std::size_t count, std::size_t triangles) const {
   const std::vector<std::uint64_t>& b = bits[phase];
   std::size_t t = first;
