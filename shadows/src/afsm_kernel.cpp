@@ -565,8 +565,26 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
   };
   // One task per tile: each receiver belongs to one tile, so each mask is written
   // by one task.
-  parallelFor(0, grid.tiles.size(), 1, [&](std::size_t t) {
-    if (!grid.tiles[t].used() || bins.bin(t).empty()) return;
+  // The tiles with work, the most first (bin entries times receivers, ties in tile
+  // order): the tasks' sizes vary by orders of magnitude, and a large one started
+  // last leaves the other workers idle at the chunk's end. Each tile owns its
+  // receivers' masks, so the order changes no result.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order;
+  for (std::size_t t = 0; t < grid.tiles.size(); ++t) {
+    if (!grid.tiles[t].used() || bins.bin(t).empty()) continue;
+    const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
+    const int cx0 = tx * kTileCells, cx1 = std::min(G, cx0 + kTileCells);
+    std::size_t held = 0;
+    for (int cy = ty * kTileCells; cy < std::min(G, (ty + 1) * kTileCells); ++cy)
+      held += grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx1) -
+              grid.cells.binStart(static_cast<std::size_t>(cy) * G + cx0);
+    order.emplace_back(static_cast<std::uint64_t>(bins.bin(t).size()) * held, static_cast<std::uint32_t>(t));
+  }
+  std::sort(order.begin(), order.end(), [](const auto& l, const auto& r) {
+    return l.first != r.first ? l.first > r.first : l.second < r.second;
+  });
+  parallelFor(0, order.size(), 1, [&](std::size_t task) {
+    const std::size_t t = order[task].second;
     PairCounts& k = tally.local();
     std::uint64_t flagWords[kScanBlock / 64];
     const int tx = static_cast<int>(t % grid.tilesX), ty = static_cast<int>(t / grid.tilesX);
