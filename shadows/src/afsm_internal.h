@@ -187,7 +187,7 @@ struct ReceiverGrid {
 
 /// Step 1 for the receivers `pixels` (view-sample indices) in frame `frame`. The
 /// sort's scratch (the receivers' image positions and 1 / z, 12 bytes each, their
-/// histogram bins, 4, the bounds' selection copy of one coordinate, 4, and the cells'
+/// histogram bins, 4, the bounds' selection copies of both coordinates, 8, and the cells'
 /// counters, 4 bytes per cell and counting group: 12 bytes a cell, about 3 a receiver,
 /// from 3 chunks of receivers up) goes in `scratch` when it fits, in the order of that
 /// list (what does not fit is allocated); `scratch` is memory the caller uses for

@@ -88,15 +88,17 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
   // regions are clamped the same way (GridAxis::column), so nothing is missed.
   const int G = std::clamp(static_cast<int>(kGridScale * std::sqrt(static_cast<double>(n))), 16, 2048);
   grid.G = G;
-  double quantileBytes = 0;  // the selection's copy, where `scratch` has no room for it
+  double quantileBytes = 0;  // the selections' copies, where `scratch` has no room for them
   {
-    // The selection's copy of the positions goes where the counters will (it is
-    // gone before they are made).
+    // Each axis's selection has a copy of its positions, where the counters will go
+    // (they are gone before the counters are made); the two axes are selected at
+    // once, one task each (nth_element is sequential: the same bounds for any thread
+    // count).
     std::span<std::byte> rest = scratch;
-    std::vector<float> ownV;
-    const std::span<float> v = place(rest, ownV);
-    quantileBytes = static_cast<double>(ownV.capacity() * sizeof(float));
-    auto quantiles = [&](std::span<const float> src, double q, GridAxis& axis) {
+    std::vector<float> ownX, ownY;
+    const std::span<float> vx = place(rest, ownX), vy = place(rest, ownY);
+    quantileBytes = static_cast<double>((ownX.capacity() + ownY.capacity()) * sizeof(float));
+    auto quantiles = [&](std::span<const float> src, std::span<float> v, double q, GridAxis& axis) {
       std::copy(src.begin(), src.end(), v.begin());
       const std::size_t kLo = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1)));
       const std::size_t kHi = std::min(v.size() - 1, static_cast<std::size_t>((1.0 - q) * (v.size() - 1)));
@@ -110,8 +112,10 @@ void buildReceiverGrid(const ViewSampleBuffer& view, const LightFrame& frame, st
       axis.bins = GridAxis::kBinsPerColumn * G;
       axis.perBin = axis.bins / (std::max(static_cast<double>(axis.hi - axis.lo), 1e-12) * (1.0 + 1e-6));
     };
-    quantiles(as, gridQuantile, grid.x);
-    quantiles(bs, gridQuantile, grid.y);
+    parallelFor(0, 2, 1, [&](std::size_t a) {
+      if (a == 0) quantiles(as, vx, gridQuantile, grid.x);
+      else quantiles(bs, vy, gridQuantile, grid.y);
+    });
   }
   double histBytes = 0;  // the threads' histograms, freed before the sort
   // The columns (GridAxis): a histogram of each axis over its bins (integer
