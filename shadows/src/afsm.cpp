@@ -91,7 +91,7 @@ class Afsm final : public MaplessShadowAlgorithm {
                                                        : 0;
     return {0, false, p_.dumpMasks ? words : 0,
             8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28 + 25) * ctx.pixels() +
-                (sizeof(TriLS) + 48) * chunk + (ctx.triangles + 31) / 32 * 8 + lut + (std::uint64_t(1) << 24)};
+                (sizeof(TriLS) + 48) * chunk + 2 * 8 * ((ctx.triangles + 63) / 64) + lut + (std::uint64_t(1) << 24)};
   }
   struct Params {
     LightSampleSettings samples;
@@ -251,7 +251,7 @@ class Afsm final : public MaplessShadowAlgorithm {
   /// step 1's sort scratch, or the previous pass's masks, before this pass's; and the
   /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
   /// while it sorts (ReceiverGrid::peakBytes: the cells, and any scratch the masks'
-  /// storage could not hold); in steps 2-3 the grid, one chunk's triangles and bins, and the
+  /// storage could not hold); in steps 2-3 the grid, the triangles' phase bits, one chunk's triangles and bins, and the
   /// workers' buffers of ray origins; the lut table and `heldBytes` (the other
   /// pass's pixel list) throughout.
   void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
@@ -330,14 +330,15 @@ class Afsm final : public MaplessShadowAlgorithm {
     counts_.backface += phases.backface;
     timeRegion_ += watch.ms();
     for (int phase = 0; phase < TrianglePhases::kPhases; ++phase) {
-      // The fewest chunks of at most triangle_chunk, of equal size (one more or less):
-      // a chunk costs its own pass over the tiles, and its set-up is held whole.
+      // The fewest chunks of at most triangle_chunk, of equal size (the first
+      // count % chunks of them one larger): a chunk costs its own pass over the
+      // tiles, and its set-up is held whole.
       const std::size_t count = phases.count(phase);
-      const std::size_t chunks = std::max<std::size_t>(1, (count + p_.triangleChunk - 1) / p_.triangleChunk);
-      const std::size_t perChunk = std::max<std::size_t>(1, (count + chunks - 1) / chunks);
-      for (std::size_t first = 0; first < numTris;) {
+      const std::size_t chunks = (count + p_.triangleChunk - 1) / p_.triangleChunk;
+      for (std::size_t c = 0, first = 0; c < chunks; ++c) {
         watch.restart();
-        const std::size_t last = phases.chunkEnd(phase, first, perChunk, numTris);
+        const std::size_t size = count / chunks + (c < count % chunks ? 1 : 0);
+        const std::size_t last = phases.chunkEnd(phase, first, size, numTris);
         std::vector<TriLS> tris;
         setupTriangles(in.world, frame, S_, grid.globalZmax, phases, phase, first, last, tris);
         first = last;

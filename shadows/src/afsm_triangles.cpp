@@ -147,10 +147,10 @@ std::size_t TrianglePhases::chunkEnd(int phase, std::size_t first, std::size_t c
 void setupTriangles(const WorldGeometry& world, const LightFrame& frame, const SampleTable& S, float globalZmax,
                     const TrianglePhases& phases, int phase, std::size_t first, std::size_t last,
                     std::vector<TriLS>& out) {
-  PENUMBRA_CHECK(first <= last && last <= world.triangles.size() && phase >= 0 && phase < TrianglePhases::kPhases &&
-                     phases.bits[phase].size() == (world.triangles.size() + 63) / 64,
-                 "triangles [", first, ", ", last, ") of ", world.triangles.size(), ", phase ", phase, " of ",
-                 phases.bits[phase].size(), " words");
+  PENUMBRA_CHECK(first <= last && last <= world.triangles.size() && phase >= 0 && phase < TrianglePhases::kPhases,
+                 "triangles [", first, ", ", last, ") of ", world.triangles.size(), ", phase ", phase);
+  PENUMBRA_CHECK(phases.bits[phase].size() == (world.triangles.size() + 63) / 64, "phase ", phase, " has ",
+                 phases.bits[phase].size(), " words for ", world.triangles.size(), " triangles");
   const std::vector<std::uint64_t>& bits = phases.bits[phase];
   // Counted from the phase's bits, then made straight into place, so that the
   // triangles are never held twice. Blocks in order: the list is in triangle order

@@ -362,14 +362,16 @@ TEST(AfsmKernel, InfluenceBitsOfHandPlacedReceivers) {
       afsm::influenceBits(path, rc.data(), n, box, words);
       const std::uint64_t all = want10 | want10 << 10 | want10 << 20;
       const std::uint64_t upTo = n >= 64 ? ~0ull : (1ull << n) - 1;
-      if (n > 0) {
-        EXPECT_EQ(words[0], all & upTo);
-      }
+      // (No receivers: no word is written.)
+      EXPECT_EQ(words[0], n > 0 ? all & upTo : ~0ull);
+      EXPECT_EQ(words[1], ~0ull);
     }
 }
 
 TEST(AfsmKernel, InfluenceBitsAreTheSameOnEveryPath) {
   // Random receivers around random boxes (and some NaN, infinite and huge values),
+  // a third of them on one of the box's four bounds for their own depth or an ulp to
+  // either side (where a change in the order of the operations flips the answer),
   // every count from 0 to 256: each path's bits against the scalar path's, and 0
   // beyond n.
   std::vector<afsm::Receiver> rc(256);
@@ -383,6 +385,23 @@ TEST(AfsmKernel, InfluenceBitsAreTheSameOnEveryPath) {
     for (std::size_t i = 0; i < rc.size(); ++i) {
       rc[i] = {2.0f * u(i + 1, 0) - 1.0f, 2.0f * u(i + 1, 1) - 1.0f, u(i + 1, 2) * 1.5f,
                static_cast<std::uint32_t>(i)};
+      if (i % 3 == 1) {
+        // The bound v = edge +- (w kw + 1e-4 (|v| + 1e-6)) solved for v by iteration
+        // (it moves by 1e-4 of v's change), then nudged by 0 or 1 ulp.
+        const int side = static_cast<int>(i / 3) % 4;  // a low, a high, b low, b high
+        const float kw = (box[0] - rc[i].invZ) * 1.0001f, w = side < 2 ? box[5] : box[6];
+        const float edge = box[1 + side];
+        const bool high = side % 2 == 1;
+        float v = edge;
+        for (int it = 0; it < 6; ++it) {
+          const float slackV = 1e-4f * (std::abs(v) + 1e-6f);
+          v = high ? edge + w * kw + slackV : edge - w * kw - slackV;
+        }
+        const int nudge = static_cast<int>(i / 12) % 3;  // on it, one ulp out, one ulp in
+        if (nudge == 1) v = std::nextafter(v, high ? 1e30f : -1e30f);
+        if (nudge == 2) v = std::nextafter(v, high ? -1e30f : 1e30f);
+        (side < 2 ? rc[i].a : rc[i].b) = v;
+      }
       if (i % 37 == 5) rc[i].a = std::nanf("");
       if (i % 41 == 7) rc[i].b = -std::numeric_limits<float>::infinity();
       if (i % 43 == 9) rc[i].invZ = 1e30f;
@@ -395,7 +414,7 @@ TEST(AfsmKernel, InfluenceBitsAreTheSameOnEveryPath) {
       if (n == rc.size())
         for (const std::uint64_t w : want) flagged += static_cast<std::size_t>(std::popcount(w));
       for (const SimdPath path : pathsOfThisCpu()) {
-        std::uint64_t got[4] = {0, 0, 0, 0};
+        std::uint64_t got[4] = {~0ull, ~0ull, ~0ull, ~0ull};  // every word up to n must be written
         afsm::influenceBits(path, rc.data(), n, box, got);
         for (std::size_t w = 0; w < (n + 63) / 64; ++w)
           ASSERT_EQ(got[w], want[w]) << simdPathName(path) << " trial " << trial << " n " << n << " word " << w;

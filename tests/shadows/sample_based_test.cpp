@@ -294,9 +294,10 @@ TEST(SampleBased, AfsmGivesTheSameMasksAndCountsForAnyTriangleChunk) {
   // of their set-up), in two phases (the triangles facing the light first); every
   // receiver still meets the same triangles in the same order, so the masks, the
   // full-mask skips and every count must be those of one chunk holding them all. The
-  // cube scene has 24 triangles: chunks of 1, 5 and 7 (a last chunk shorter than the
-  // others) against 1024, on 1 and 3 threads; without the back-face rule too, so that
-  // the cube's far side fills the second phase.
+  // cube scene has 24 triangles: chunks of at most 1, 5 and 7 (a phase's chunks differ
+  // by one where its count is not a multiple of theirs) against 1024, on 1 and 3
+  // threads; without the back-face rule too, so that the cube's far side fills the
+  // second phase.
   const Scene scene = loadScene(test::builtinScene("cube"));
   for (const char* backface : {"true", "false"})
     for (const char* test : {"exact", "lut"}) {
