@@ -312,12 +312,12 @@ class Afsm final : public MaplessShadowAlgorithm {
     // ---- 2-3. Triangles in light space, their influence regions binned into tiles,
     // then the tests, one task per tile (each receiver belongs to one tile). In two
     // phases (TrianglePhases: first the triangles facing the light, then the rest),
-    // each in the fewest equal chunks of at most triangle_chunk of its triangles, so
-    // that only one chunk's set-up and bins are held (each is freed before the next
-    // is made). Each tile's
-    // triangles are tested in the phases' order (the chunks are in order, and so are
-    // the bins), so every receiver meets the same triangles in the same order as
-    // without chunks: the same masks, the same full-mask skips and counts.
+    // each in the fewest equal chunks of at most triangle_chunk of its triangles (each
+    // holds at least one), so that only one chunk's set-up and bins are held (each is
+    // freed before the next is made). Each tile's triangles are tested in the phases'
+    // order (the chunks are in order, and so are the bins), so every receiver meets
+    // the same triangles in the same order as without chunks: the same masks, the
+    // same full-mask skips and counts.
     const double wx = S_.maxX * p_.regionScale, wy = S_.maxY * p_.regionScale;
     const std::size_t numTris = in.world.triangles.size();
     // The workers' ray origins (testTiles; with a byte each for whether it is made
@@ -355,7 +355,6 @@ class Afsm final : public MaplessShadowAlgorithm {
                          originBytes + maskBytes + lutBytes + heldBytes);
         bins.releaseCounters();
         timeRegion_ += watch.ms();
-        if (tris.empty()) continue;
         watch.restart();
         testTiles(tris, grid, bins, in.view, frame, S_, p_.test, wx, wy, passMasks, words, counts_.pairs,
                   aovsOn_ ? &aovs_[0].values : nullptr);

@@ -119,11 +119,7 @@ void classifyTriangles(const WorldGeometry& world, const LightFrame& frame, cons
   for (std::uint64_t b : backface) out.backface += b;
 }
 
-std::size_t TrianglePhases::count(int phase) const {
-  std::size_t n = 0;
-  for (const std::uint64_t w : bits[phase]) n += static_cast<std::size_t>(std::popcount(w));
-  return n;
-}
+std::size_t TrianglePhases::count(int phase) const { return countBits(bits[phase], 0, 64 * bits[phase].size()); }
 
 std::size_t TrianglePhases::chunkEnd(int phase, std::size_t first, std::size_t count, std::size_t triangles) const {
   const std::vector<std::uint64_t>& b = bits[phase];
