@@ -86,9 +86,9 @@ class Afsm final : public MaplessShadowAlgorithm {
     // triangle its two phase bits; the lut.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
     const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, p_.triangleChunk);
-    const std::uint64_t lut = p_.test == TestKind::Lut ? 8 * words * static_cast<std::uint64_t>(p_.lutAngles) *
-                                                             static_cast<std::uint64_t>(p_.lutOffsets)
-                                                       : 0;
+    const std::uint64_t lutAngles = p_.lutAngles % 2 == 0 ? p_.lutAngles / 2 : p_.lutAngles;  // stored (buildLut)
+    const std::uint64_t lut =
+        p_.test == TestKind::Lut ? 8 * words * lutAngles * static_cast<std::uint64_t>(p_.lutOffsets) : 0;
     return {0, false, p_.dumpMasks ? words : 0,
             8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28 + 25) * ctx.pixels() +
                 (sizeof(TriLS) + 48) * chunk + 2 * 8 * ((ctx.triangles + 63) / 64) + lut + (std::uint64_t(1) << 24)};
@@ -149,25 +149,34 @@ class Afsm final : public MaplessShadowAlgorithm {
     dirs_ = emitter.directional();
 
     // Receivers: the half-space of each ray origin. Rows are gathered in order, so
-    // the lists are the same for any thread count.
-    std::vector<std::uint32_t> front, back;
+    // the lists are the same for any thread count. The pixels behind the light are
+    // only counted here, and gathered after the front pass by the same test, so that
+    // their list is not held through it.
     counts_ = {};
-    {
-      std::vector<std::vector<std::uint32_t>> rowFront(H), rowBack(H);
+    std::size_t numBack = 0;
+    auto gather = [&](bool inFront, std::size_t* otherCount) {
+      std::vector<std::vector<std::uint32_t>> rows(H);
+      std::vector<std::size_t> others(H, 0);
       parallelFor(0, static_cast<std::size_t>(H), 1, [&](std::size_t y) {
         for (int x = 0; x < W; ++x) {
           const std::size_t p = y * W + x;
           const ViewSample& s = in.view.samples[p];
           if (!s.covered()) continue;
           const glm::dvec3 o(offsetRayOrigin(s.wsPos, s.wsGeomNormal));
-          (frame.toLight(o).z > 0.0 ? rowFront[y] : rowBack[y]).push_back(static_cast<std::uint32_t>(p));
+          if ((frame.toLight(o).z > 0.0) == inFront) {
+            rows[y].push_back(static_cast<std::uint32_t>(p));
+          } else {
+            ++others[y];
+          }
         }
       });
-      for (int y = 0; y < H; ++y) {
-        front.insert(front.end(), rowFront[y].begin(), rowFront[y].end());
-        back.insert(back.end(), rowBack[y].begin(), rowBack[y].end());
-      }
-    }
+      std::vector<std::uint32_t> list;
+      for (int y = 0; y < H; ++y) list.insert(list.end(), rows[y].begin(), rows[y].end());
+      if (otherCount)
+        for (const std::size_t c : others) *otherCount += c;
+      return list;
+    };
+    std::vector<std::uint32_t> front = gather(true, &numBack);
     timeBuild_ = watch.ms();
     timeRegion_ = timeTest_ = timeResolve_ = 0.0;
     if (aovsOn_) {
@@ -176,7 +185,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     } else {
       aovs_.clear();
     }
-    const std::size_t numFront = front.size(), numBack = back.size();
+    const std::size_t numFront = front.size();
     // The masks' storage serves both passes, and is kept for the next light and frame
     // while it is at most 1/16 larger than this light's larger pass needs (an
     // animation's receivers vary by a few percent); otherwise it is made again, for
@@ -187,9 +196,15 @@ class Afsm final : public MaplessShadowAlgorithm {
     const std::size_t needBytes = std::max(numFront, numBack) * static_cast<std::size_t>((S_.n + 63) / 64) * 8;
     if (maskStorage_.capacity() > needBytes + needBytes / 16) maskStorage_.release();
     maskStorage_.reserve(needBytes);
-    const double backBytes = static_cast<double>(back.capacity() * sizeof(std::uint32_t));
-    runPass(in, frame, std::move(front), 1.0, backBytes, vis);
-    runPass(in, frame, std::move(back), -1.0, 0.0, vis);
+    runPass(in, frame, std::move(front), 1.0, vis);
+    if (numBack > 0) {
+      const Stopwatch backWatch;
+      std::vector<std::uint32_t> back = gather(false, nullptr);
+      PENUMBRA_CHECK(back.size() == numBack, "afsm gathered ", back.size(), " receivers behind the light, counted ",
+                     numBack);
+      timeBuild_ += backWatch.ms();
+      runPass(in, frame, std::move(back), -1.0, vis);
+    }
 
     // Pixels without a surface are lit (the covered ones were resolved by their pass).
     const Stopwatch resolveWatch;
@@ -252,10 +267,10 @@ class Afsm final : public MaplessShadowAlgorithm {
   /// pixel-order copy with dump_masks); in step 1 this pass's pixel list and the grid
   /// while it sorts (ReceiverGrid::peakBytes: the cells, and any scratch the masks'
   /// storage could not hold); in steps 2-3 the grid, the triangles' phase bits, one chunk's triangles and bins, and the
-  /// workers' buffers of ray origins; the lut table and `heldBytes` (the other
-  /// pass's pixel list) throughout.
+  /// workers' buffers of ray origins; the lut table throughout. (The other pass's
+  /// pixels are gathered when it starts: no list is held across passes.)
   void runPass(const ShadowInputs& in, LightFrame frame, std::vector<std::uint32_t> pixels, double sign,
-               double heldBytes, std::span<float> vis) {
+               std::span<float> vis) {
     if (pixels.empty()) return;
     frame.sign = sign;
     const int words = (S_.n + 63) / 64;
@@ -266,7 +281,7 @@ class Afsm final : public MaplessShadowAlgorithm {
     // masks are written, and at N >= 256 a pass's masks (32 bytes a receiver) take more
     // room than the scratch (about 20: afsm_internal.h, buildReceiverGrid). One receiver per pixel, so the masks'
     // size is known already. (The storage may still hold the previous pass's or
-    // frame's masks, and is reused; heldBytes is the other half-space's pixel list.)
+    // frame's masks, and is reused.)
     Stopwatch watch;
     const std::size_t maskWords = pixels.size() * static_cast<std::size_t>(words);
     ReceiverGrid grid;
@@ -274,7 +289,7 @@ class Afsm final : public MaplessShadowAlgorithm {
                       grid);
     const double maskBytes = pixelMaskBytes + static_cast<double>(maskStorage_.capacity());
     counts_.memoryBytes =
-        std::max(counts_.memoryBytes, grid.peakBytes + maskBytes + lutBytes + heldBytes +
+        std::max(counts_.memoryBytes, grid.peakBytes + maskBytes + lutBytes +
                                           static_cast<double>(pixels.size() * sizeof(std::uint32_t)));
     std::vector<std::uint32_t>().swap(pixels);  // the receivers carry their pixels
     // Each receiver's mask starts with its horizon bits (the rule of core/sampling.h,
@@ -352,7 +367,7 @@ class Afsm final : public MaplessShadowAlgorithm {
             std::max(counts_.memoryBytes,
                      static_cast<double>(grid.cells.bytes() + grid.axisBytes() + grid.tiles.size() * sizeof(TileBounds) +
                                          phases.bytes() + tris.capacity() * sizeof(TriLS) + bins.bytes()) +
-                         originBytes + maskBytes + lutBytes + heldBytes);
+                         originBytes + maskBytes + lutBytes);
         bins.releaseCounters();
         timeRegion_ += watch.ms();
         watch.restart();

@@ -148,13 +148,15 @@ struct Projected {
   double bx0, bx1, by0, by1;
 };
 
-/// mask |= the AND of the n table rows.
-[[gnu::always_inline]] inline void orLutRows(const std::uint64_t* const* rows, int n, int words,
+/// mask |= the AND of the n table rows (lutRow: each word XOR its flip, the last
+/// word limited to the samples).
+[[gnu::always_inline]] inline void orLutRows(const LutRow* rows, int n, const SampleTable& S,
                                              std::span<std::uint64_t> mask) {
+  const int words = S.words;
   for (int k = 0; k < words; ++k) {
-    std::uint64_t acc = rows[0][k];
-    for (int l = 1; l < n; ++l) acc &= rows[l][k];
-    mask[k] |= acc;
+    std::uint64_t acc = rows[0].row[k] ^ rows[0].flip;
+    for (int l = 1; l < n; ++l) acc &= rows[l].row[k] ^ rows[l].flip;
+    mask[k] |= k + 1 < words ? acc : acc & lastWordBits(S);
   }
 }
 
@@ -165,10 +167,10 @@ void blockPair(const Line* lines, int n, double bx0, double bx1, double by0, dou
   if (kind == TestKind::Lut) {
     // The AND of the edges' table rows, ORed into the mask; an edge whose half-plane
     // misses the light blocks nothing.
-    const std::uint64_t* rows[8];
+    LutRow rows[8];
     for (int l = 0; l < n; ++l)
-      if (!(rows[l] = lutRow(S, lines[l]))) return;
-    orLutRows(rows, n, S.words, mask);
+      if (!(rows[l] = lutRow(S, lines[l])).row) return;
+    orLutRows(rows, n, S, mask);
     return;
   }
   // Exact: candidate samples are those whose strata meet the projected bounds.
@@ -295,9 +297,10 @@ struct Batch {
   // and whether it found any strata.
   std::int32_t c0[kSize], c1[kSize], r0[kSize], r1[kSize], strata[kSize];
   // lutBatch's output (lut test): each edge's table row as lutRow gives it, encoded
-  // as its index, kNoRow (the half-plane holds none of the light: nothing blocked) or
+  // as its index in the stored table, plus kFlipped if it is complemented (lutRow's
+  // flip), or kNoRow (the half-plane holds none of the light: nothing blocked) or
   // kFullRow (it holds all of it).
-  static constexpr std::int32_t kNoRow = -1, kFullRow = -2;
+  static constexpr std::int32_t kNoRow = -1, kFullRow = -2, kFlipped = 1 << 30;
   std::int32_t lutRow[3][kSize];
   // cullBatch's output (deep triangles): onLightSide and outsideLightPyramid of the
   // lane's receiver.
@@ -380,10 +383,11 @@ PENUMBRA_TARGET_AVX2 void cullBatchAvx2(const TriLS& T, double X, double Y, Batc
 void lutBatchBase(const SampleTable& S, Batch& B, int n) {
   for (int k = 0; k < 3; ++k)
     for (int j = 0; j < n; ++j) {
-      const std::uint64_t* row = lutRow(S, {B.lA[k][j], B.lB[k][j], B.lC[k][j]});
-      B.lutRow[k][j] = !row                      ? Batch::kNoRow
-                       : row == S.lutFull.data() ? Batch::kFullRow
-                                                 : static_cast<std::int32_t>((row - S.lut.data()) / S.words);
+      const LutRow r = lutRow(S, {B.lA[k][j], B.lB[k][j], B.lC[k][j]});
+      B.lutRow[k][j] = !r.row                      ? Batch::kNoRow
+                       : r.row == S.lutFull.data() ? Batch::kFullRow
+                                                   : static_cast<std::int32_t>((r.row - S.lut.data()) / S.words) +
+                                                         (r.flip ? Batch::kFlipped : 0);
     }
 }
 #if defined(__x86_64__)
@@ -416,7 +420,12 @@ PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B, int n) {
       __m128i di = _mm256_cvttpd_epi32(_mm256_mul_pd(_mm256_mul_pd(_mm256_add_pd(d, one), _mm256_set1_pd(0.5)), offsets));
       ti = _mm_min_epi32(_mm_max_epi32(ti, _mm_setzero_si128()), _mm_set1_epi32(S.lutAngles - 1));
       di = _mm_min_epi32(_mm_max_epi32(di, _mm_setzero_si128()), _mm_set1_epi32(S.lutOffsets - 1));
+      // The second half of the angles: bin ti - stored, offset bin offsets - 1 - di, flipped.
+      const __m128i flipped = _mm_cmpgt_epi32(ti, _mm_set1_epi32(S.lutStoredAngles - 1));
+      ti = _mm_sub_epi32(ti, _mm_and_si128(flipped, _mm_set1_epi32(S.lutStoredAngles)));
+      di = _mm_blendv_epi8(di, _mm_sub_epi32(_mm_set1_epi32(S.lutOffsets - 1), di), flipped);
       __m128i row = _mm_add_epi32(_mm_mullo_epi32(ti, _mm_set1_epi32(S.lutOffsets)), di);
+      row = _mm_or_si128(row, _mm_and_si128(flipped, _mm_set1_epi32(Batch::kFlipped)));
       // Then, in lutRow's order of precedence (last applied here, first there): d < -1
       // the whole light, d > 1 none of it, and len not positive (or NaN) by C's sign.
       row = _mm_blendv_epi8(row, fullRow, narrow(_mm256_cmp_pd(d, _mm256_set1_pd(-1.0), _CMP_LT_OQ)));
@@ -656,10 +665,13 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         if (kind == TestKind::Lut) {  // blockPair's lut test, from the batch's rows
           const std::int32_t r[3] = {B.lutRow[0][j], B.lutRow[1][j], B.lutRow[2][j]};
           if (r[0] == Batch::kNoRow || r[1] == Batch::kNoRow || r[2] == Batch::kNoRow) continue;
-          const std::uint64_t* rows[3];
+          LutRow rows[3];
           for (int l = 0; l < 3; ++l)
-            rows[l] = r[l] == Batch::kFullRow ? S.lutFull.data() : S.lut.data() + static_cast<std::size_t>(r[l]) * S.words;
-          orLutRows(rows, 3, S.words, mask);
+            rows[l] = r[l] == Batch::kFullRow
+                          ? LutRow{S.lutFull.data()}
+                          : LutRow{S.lut.data() + static_cast<std::size_t>(r[l] & ~Batch::kFlipped) * S.words,
+                                   r[l] & Batch::kFlipped ? ~0ull : 0ull};
+          orLutRows(rows, 3, S, mask);
           continue;
         }
         if (laneTests) {  // blockPair's exact test, after the loop, for all such lanes at once

@@ -9,25 +9,36 @@ namespace penumbra::detail {
 /// light's normalised coordinates (X, Y in [-1, 1]), so that a X + b Y >= d with
 /// d in [-1, 1] covers every line that crosses the light; outside that range the
 /// answer is all or nothing. Indexing uses the diamond angle: no atan2 or sqrt.
-const std::uint64_t* lutRow(const SampleTable& S, const Line& l) {
+LutRow lutRow(const SampleTable& S, const Line& l) {
   const double a = l.A * S.hx, b = l.B * S.hy;
   const double len = std::abs(a) + std::abs(b);
-  if (!(len > 0.0)) return l.C >= 0.0 ? S.lutFull.data() : nullptr;
+  if (!(len > 0.0)) return {l.C >= 0.0 ? S.lutFull.data() : nullptr};
   const double d = -l.C / len;  // (a/len) X + (b/len) Y >= d
-  if (d > 1.0) return nullptr;
-  if (d < -1.0) return S.lutFull.data();
+  if (d > 1.0) return {};
+  if (d < -1.0) return {S.lutFull.data()};
   // Both indices are finite and in range here except where a or b is infinite or C
   // is NaN (the angle or d then NaN): those take index 0, as the AVX2 batch's
   // conversion and clamp give it (a NaN cast to int would be undefined).
   const double angle = diamondAngle(a, b) * 0.25 * S.lutAngles, offset = (d + 1.0) * 0.5 * S.lutOffsets;
-  const int ti = std::clamp(angle == angle ? static_cast<int>(angle) : 0, 0, S.lutAngles - 1);
-  const int di = std::clamp(offset == offset ? static_cast<int>(offset) : 0, 0, S.lutOffsets - 1);
-  return S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words;
+  int ti = std::clamp(angle == angle ? static_cast<int>(angle) : 0, 0, S.lutAngles - 1);
+  int di = std::clamp(offset == offset ? static_cast<int>(offset) : 0, 0, S.lutOffsets - 1);
+  std::uint64_t flip = 0;
+  if (ti >= S.lutStoredAngles) {  // the opposite bin's mirrored row, complemented
+    ti -= S.lutStoredAngles;
+    di = S.lutOffsets - 1 - di;
+    flip = ~0ull;
+  }
+  return {S.lut.data() + (static_cast<std::size_t>(ti) * S.lutOffsets + di) * S.words, flip};
 }
 
 void buildLut(SampleTable& S) {
-  S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
-  parallelFor(0, static_cast<std::size_t>(S.lutAngles), 1, [&](std::size_t angle) {
+  // Bin t + lutAngles / 2's centre direction is bin t's negated (diamondDirection of
+  // p + 2; exactly, for a power-of-two count), and offset bin j's centre is bin
+  // lutOffsets - 1 - j's negated: so with an even count, the second half's rows are
+  // the first half's complemented (lutRow), and half the table is stored.
+  S.lutStoredAngles = S.lutAngles % 2 == 0 ? S.lutAngles / 2 : S.lutAngles;
+  S.lut.assign(static_cast<std::size_t>(S.lutStoredAngles) * S.lutOffsets * S.words, 0ull);
+  parallelFor(0, static_cast<std::size_t>(S.lutStoredAngles), 1, [&](std::size_t angle) {
     const int ti = static_cast<int>(angle);
     double ca, sb;
     diamondDirection((ti + 0.5) * 4.0 / S.lutAngles, ca, sb);
@@ -76,8 +87,10 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.simd = selectSimdPath();
   S.lutAngles = lutAngles;
   S.lutOffsets = lutOffsets;
+  S.lutStoredAngles = 0;
   S.lut.clear();
   S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
+  S.lutFull.back() = lastWordBits(S);
   if (lutAngles > 0) buildLut(S);
 }
 

@@ -33,10 +33,12 @@ struct SampleTable {
   double invW = 0, invH = 0;   // 1 / w, 1 / h (strataRange)
   double hx = 1, hy = 1;       // half-extent used to normalise coordinates for the LUT
   double maxX = 0, maxY = 0;   // largest |x|, |y| of any sample (influence widening)
-  // LUT: lutAngles x lutOffsets masks of `words` words.
-  int lutAngles = 0, lutOffsets = 0;
+  // LUT of lutAngles x lutOffsets lines (lutRow). `lut` holds the masks (`words` words
+  // each) of the first lutStoredAngles angles: lutAngles / 2 of them when lutAngles is
+  // even (buildLut: the other half are these rows complemented), else all.
+  int lutAngles = 0, lutOffsets = 0, lutStoredAngles = 0;
   std::vector<std::uint64_t> lut;
-  std::vector<std::uint64_t> lutFull;  // `words` words of ones
+  std::vector<std::uint64_t> lutFull;  // `words` words: all n samples set (no bit at or beyond n)
   SimdPath simd = SimdPath::Scalar;  // blockInside's path (core/simd.h): any gives the same masks
 };
 
@@ -44,10 +46,14 @@ struct SampleTable {
 /// receiver: further tests cannot change it).
 /// (One AND over the words, without a branch per word: which word first has a clear
 /// bit is unpredictable.)
-[[nodiscard]] inline bool allSamplesSet(const SampleTable& S, std::span<const std::uint64_t> mask) {
+/// The bits of a mask's last word that hold samples (samples 64 (words - 1) to n - 1).
+[[nodiscard]] inline std::uint64_t lastWordBits(const SampleTable& S) {
   const int rem = S.n - 64 * (S.words - 1);
-  const std::uint64_t last = rem == 64 ? ~0ull : (1ull << rem) - 1ull;
-  std::uint64_t all = mask[S.words - 1] | ~last;
+  return rem == 64 ? ~0ull : (1ull << rem) - 1ull;
+}
+
+[[nodiscard]] inline bool allSamplesSet(const SampleTable& S, std::span<const std::uint64_t> mask) {
+  std::uint64_t all = mask[S.words - 1] | ~lastWordBits(S);
   for (int k = 0; k + 1 < S.words; ++k) all &= mask[k];
   return all == ~0ull;
 }
@@ -79,11 +85,25 @@ inline void diamondDirection(double p, double& a, double& b) {
   }
 }
 
+/// A mask of the line table, as lutRow gives it: the samples of word k are
+/// row[k] ^ flip, with word S.words - 1 then limited to lastWordBits(S) (a
+/// complemented row's bits beyond the samples are set).
+struct LutRow {
+  const std::uint64_t* row = nullptr;  // nullptr: none of the light's samples
+  std::uint64_t flip = 0;              // 0, or ~0 for a row stored as its complement
+};
+
 /// The table's mask for half-plane l (see afsm.h: diamond angle, L1-normalised offset):
-/// a row of S.words words inside S (the table, or S.lutFull for a half-plane holding
-/// the whole light), or nullptr for one that holds none of it.
-[[nodiscard]] const std::uint64_t* lutRow(const SampleTable& S, const Line& l);
-/// Builds S.lut for S.lutAngles x S.lutOffsets lines.
+/// S.lutFull for a half-plane holding the whole light, none (a null row) for one that
+/// holds none of it, else the row of its angle and offset bin. A bin of the second
+/// half of the angles (t >= lutStoredAngles) has the opposite direction of bin
+/// t - lutAngles / 2; its offset bins' centres are those of that bin's mirrored
+/// (bin lutOffsets - 1 - j), so its row is that row complemented. The two differ
+/// only for samples exactly on the bin's centre line (the stored row's half-plane is
+/// closed, its complement open).
+[[nodiscard]] LutRow lutRow(const SampleTable& S, const Line& l);
+/// Builds S.lut: the rows of the first S.lutStoredAngles angles of S.lutAngles x
+/// S.lutOffsets lines, each the samples on the closed side of its bin's centre line.
 void buildLut(SampleTable& S);
 
 /// Fills `table` with the samples of `set` on `light` in light-plane coordinates

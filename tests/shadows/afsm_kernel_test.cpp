@@ -131,12 +131,16 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
   // A 2 x 1 light's 16 x 16 table (its rows are not read, only indexed); lines of
   // random directions and offsets across the light, through it at offsets +-1 exactly
   // (where lutRow switches to none or all of it), degenerate (A = B = 0), NaN and
-  // infinite: every path gives lutRow's row for each.
+  // infinite: every path gives lutRow's row for each. Both kinds of table: 16 angles,
+  // of which 8 are stored (the other 8 are their rows complemented), and 15, all
+  // stored.
+  for (const int angles : {16, 15}) {
   detail::SampleTable S = rectTable();
   S.words = 4;
   S.hx = 1.0, S.hy = 0.5;
-  S.lutAngles = 16, S.lutOffsets = 8;  // unequal: a swap of the two shows
-  S.lut.assign(static_cast<std::size_t>(S.lutAngles) * S.lutOffsets * S.words, 0ull);
+  S.lutAngles = angles, S.lutOffsets = 8;  // unequal: a swap of the two shows
+  S.lutStoredAngles = angles % 2 == 0 ? angles / 2 : angles;
+  S.lut.assign(static_cast<std::size_t>(S.lutStoredAngles) * S.lutOffsets * S.words, 0ull);
   S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
   const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
   constexpr int kTriples = 16 * 300;
@@ -160,10 +164,13 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
       if (kind == 8) l = {0.0, -0.0, k == 0 ? 0.0 : -0.0};  // no direction, on the line: all
       lines[j][k] = l;
     }
-  auto index = [&](const std::uint64_t* row) {
-    return !row ? -1 : row == S.lutFull.data() ? -2 : static_cast<std::int32_t>((row - S.lut.data()) / S.words);
+  auto index = [&](detail::LutRow r) {
+    if (!r.row) return -1;
+    if (r.row == S.lutFull.data()) return -2;
+    EXPECT_TRUE(r.flip == 0 || (r.flip == ~0ull && angles % 2 == 0));  // 0 or all ones; 0 with all stored
+    return static_cast<std::int32_t>((r.row - S.lut.data()) / S.words) + (r.flip ? (1 << 30) : 0);
   };
-  std::size_t inTable = 0;
+  std::size_t inTable = 0, flipped = 0;
   for (const SimdPath path : pathsOfThisCpu())
     for (int b = 0; b < kTriples; b += 16) {
       std::int32_t out[3][16];
@@ -176,11 +183,87 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
         for (int k = 0; k < 3; ++k) {
           const std::int32_t want = index(detail::lutRow(S, lines[b + j][k]));
           inTable += path == SimdPath::Scalar && want >= 0;
+          flipped += path == SimdPath::Scalar && want >= (1 << 30);
           EXPECT_EQ(out[k][j], want) << simdPathName(path) << " triple " << b + j << " line " << k << ": "
                                      << lines[b + j][k].A << " " << lines[b + j][k].B << " " << lines[b + j][k].C;
         }
     }
   EXPECT_GT(inTable, static_cast<std::size_t>(kTriples));  // most lines cross the light: rows to compare on
+  if (angles % 2 == 0) {
+    EXPECT_GT(flipped, inTable / 4);  // about half the rows complemented
+  } else {
+    EXPECT_EQ(flipped, 0u);
+  }
+  }
+}
+
+TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
+  // Each bin (t, j) of an A x O table stands for the line of diamond angle
+  // (t + 1/2) 4 / A and L1-normalised offset d = -1 + (j + 1/2) 2 / O: its row holds
+  // the samples with a X + b Y >= d (X = x / hx, Y = y / hy, (a, b) the direction of
+  // unit L1 length). That is derived here for every bin from the direction alone and
+  // compared with the row lutRow gives for the bin's centre line, which for an even A
+  // is a stored row complemented in half the bins (samples within 1e-9 of the line,
+  // where the closed and open sides differ, are skipped). Tables of power-of-two and
+  // other sizes, even and odd A; N = 256 and 16 samples (one word with 48 bits beyond
+  // the samples, which must stay clear).
+  struct Shape {
+    int angles, offsets;
+  };
+  for (const Shape shape : {Shape{16, 8}, Shape{12, 6}, Shape{15, 8}, Shape{256, 256}})
+    for (const int n : {256, 16}) {
+      SCOPED_TRACE(std::to_string(shape.angles) + " x " + std::to_string(shape.offsets) + ", N " + std::to_string(n));
+      detail::SampleTable S;
+      S.n = n;
+      S.words = (n + 63) / 64;
+      S.hx = 1.0, S.hy = 0.5;
+      S.x.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+      S.y.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+      for (int i = 0; i < n; ++i) {
+        S.x[i] = static_cast<float>(randomFloat(21, static_cast<std::size_t>(i), 0, 0, 0) * 2.0 - 1.0);
+        S.y[i] = static_cast<float>(randomFloat(21, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
+      }
+      S.lutAngles = shape.angles, S.lutOffsets = shape.offsets;
+      S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
+      S.lutFull.back() = detail::lastWordBits(S);
+      detail::buildLut(S);
+      EXPECT_EQ(S.lut.size(), static_cast<std::size_t>(shape.angles % 2 ? shape.angles : shape.angles / 2) *
+                                  static_cast<std::size_t>(shape.offsets * S.words));
+      std::size_t compared = 0, set = 0;
+      for (int t = 0; t < shape.angles; ++t) {
+        // The direction of diamond angle p: along the L1 unit circle, counter-clockwise
+        // from (1, 0), a quarter turn per unit of p.
+        const double p = (t + 0.5) * 4.0 / shape.angles;
+        const int q = static_cast<int>(p);
+        const double f = p - q;
+        const double corner[5][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}, {1, 0}};
+        const double a = corner[q][0] * (1.0 - f) + corner[q + 1][0] * f;
+        const double b = corner[q][1] * (1.0 - f) + corner[q + 1][1] * f;
+        for (int j = 0; j < shape.offsets; ++j) {
+          const double d = -1.0 + (j + 0.5) * 2.0 / shape.offsets;
+          const detail::LutRow r = detail::lutRow(S, {a / S.hx, b / S.hy, -d});
+          ASSERT_NE(r.row, nullptr);
+          ASSERT_NE(r.row, S.lutFull.data());
+          for (int i = 0; i < 64 * S.words; ++i) {
+            std::uint64_t word = r.row[i >> 6] ^ r.flip;
+            if ((i >> 6) == S.words - 1) word &= detail::lastWordBits(S);
+            const bool got = (word >> (i & 63)) & 1;
+            if (i >= n) {
+              EXPECT_FALSE(got) << "bit " << i << " beyond the samples, bin " << t << ", " << j;
+              continue;
+            }
+            const double s = a * (S.x[i] / S.hx) + b * (S.y[i] / S.hy);
+            if (std::abs(s - d) < 1e-9) continue;
+            EXPECT_EQ(got, s >= d) << "sample " << i << ", bin " << t << ", " << j;
+            ++compared;
+            set += got;
+          }
+        }
+      }
+      EXPECT_GT(compared, static_cast<std::size_t>(shape.angles * shape.offsets * n) * 9 / 10);
+      EXPECT_GT(set, compared / 4);
+      EXPECT_LT(set, compared * 3 / 4);
+    }
 }
 
 /// rectTable() with its samples: jittered, one per stratum, in a 2 x 1 light, as

@@ -124,6 +124,35 @@ TEST(SampleBased, HardAfsmIsTheOneRayReference) {
   }
 }
 
+TEST(SampleBased, AfsmLutMasksHoldOnlyTheirSamplesAtEveryCount) {
+  // The lut test's rows are words of 64 samples; at N < 64 (and for any N not a
+  // multiple of 64) the last word's bits beyond N hold no sample and must stay clear:
+  // a row of the whole light with all 64 bits set once counted 64 blocked samples of
+  // 16 in the umbra (visibility -3). Every covered pixel's visibility lies in [0, 1],
+  // no mask has a bit at or beyond N, there is an umbra to test it on, and the masks
+  // agree with the reference's (N = 1: pixels) as at N = 256.
+  const Scene scene = loadScene(test::builtinScene("two_objects"));
+  for (const int n : {1, 16, 64, 256}) {
+    SCOPED_TRACE("N = " + std::to_string(n));
+    const Params p = {{"samples", std::to_string(n)}, {"test", "lut"}};
+    const Rendered ref = run(scene, "reference", {{"samples", std::to_string(n)}}, 160);
+    const Rendered a = run(scene, "afsm", p, 160);
+    std::size_t umbra = 0, outside = 0, stray = 0;
+    for (std::size_t px = 0; px < a.covered.size(); ++px) {
+      if (!a.covered[px]) continue;
+      const float v = a.vis[px];
+      outside += !(v >= 0.0f && v <= 1.0f);
+      umbra += v == 0.0f;
+      const std::span<const std::uint64_t> m = a.masks.pixel(px);
+      for (int i = n; i < 64 * a.masks.wordsPerPixel; ++i) stray += (m[i >> 6] >> (i & 63)) & 1;
+    }
+    EXPECT_EQ(outside, 0u);
+    EXPECT_EQ(stray, 0u);
+    EXPECT_GT(umbra, 100u);
+    EXPECT_GE(agreement(a, ref).fraction, 0.99);
+  }
+}
+
 TEST(SampleBased, AShrunkInfluenceRegionMissesTrianglesAndTheComparisonCatchesIt) {
   // The influence region must be conservative: shrinking its widening below the
   // light's extent loses blocked samples, which the sample comparison detects.
