@@ -267,9 +267,10 @@ void testPair(const TriLS& T, const glm::dvec3& o, const SampleTable& S, TestKin
 void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, const double* x1, const double* y0,
                        const double* y1, int n, std::int32_t (*out)[5]);
 /// lutRow (sample_tests.h) of n <= 16 triples of lines, as testTiles makes it for a
-/// batch of pairs on `path`: out[k][j] is line k of triple j's table row index, -1
-/// where lutRow gives none (nullptr), -2 where it gives S.lutFull. (For the test that
-/// every path gives lutRow's rows.)
+/// batch of pairs on `path`: out[k][j] is line k of triple j's row index in the
+/// stored table, plus 2^30 where lutRow complements it (its flip), -1 where lutRow
+/// gives none (a null row), -2 where it gives S.lutFull. (For the test that every path
+/// gives lutRow's rows; it also checks the batch's flips against the 2^30s.)
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]);
 /// The receiver scan of testTiles on `path`: bit i % 64 of words[i / 64] is 1 where
 /// receiver rc[i] (i < n <= 256) lies in the influence box `box` = {1 / T.zmin, T.a0,

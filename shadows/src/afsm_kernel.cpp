@@ -148,15 +148,17 @@ struct Projected {
   double bx0, bx1, by0, by1;
 };
 
-/// mask |= the AND of the n table rows (lutRow: each word XOR its flip, the last
-/// word limited to the samples).
+/// mask |= the AND of the n table rows (lutRow: each word XOR its flip), limited to
+/// the samples by S.lutFull's words. (The same operations on every word: a branch
+/// for the last one kept the loop scalar, and the mask's word stores then stalled
+/// the vector loads of its full-mask check, 20% of the lut test's time.)
 [[gnu::always_inline]] inline void orLutRows(const LutRow* rows, int n, const SampleTable& S,
                                              std::span<std::uint64_t> mask) {
   const int words = S.words;
   for (int k = 0; k < words; ++k) {
-    std::uint64_t acc = rows[0].row[k] ^ rows[0].flip;
-    for (int l = 1; l < n; ++l) acc &= rows[l].row[k] ^ rows[l].flip;
-    mask[k] |= k + 1 < words ? acc : acc & lastWordBits(S);
+    std::uint64_t acc = S.lutFull[k];
+    for (int l = 0; l < n; ++l) acc &= rows[l].row[k] ^ rows[l].flip;
+    mask[k] |= acc;
   }
 }
 
@@ -302,6 +304,12 @@ struct Batch {
   // kFullRow (it holds all of it).
   static constexpr std::int32_t kNoRow = -1, kFullRow = -2, kFlipped = 1 << 30;
   std::int32_t lutRow[3][kSize];
+  std::int64_t lutFlip[3][kSize];  // lutRow's flip: -1 (all ones) where kFlipped is set, else 0
+  // The lut test's pairs to apply (orLut, after the batch's loop): the lane and its
+  // receiver's mask.
+  int lutLanes = 0;
+  int lutLane[kSize];
+  std::uint64_t* lutMask[kSize];
   // cullBatch's output (deep triangles): onLightSide and outsideLightPyramid of the
   // lane's receiver.
   std::int64_t plane[kSize], pyramid[kSize];
@@ -388,6 +396,7 @@ void lutBatchBase(const SampleTable& S, Batch& B, int n) {
                        : r.row == S.lutFull.data() ? Batch::kFullRow
                                                    : static_cast<std::int32_t>((r.row - S.lut.data()) / S.words) +
                                                          (r.flip ? Batch::kFlipped : 0);
+      B.lutFlip[k][j] = r.row && r.flip ? -1 : 0;
     }
 }
 #if defined(__x86_64__)
@@ -426,6 +435,8 @@ PENUMBRA_TARGET_AVX2 void lutBatchAvx2(const SampleTable& S, Batch& B, int n) {
       di = _mm_blendv_epi8(di, _mm_sub_epi32(_mm_set1_epi32(S.lutOffsets - 1), di), flipped);
       __m128i row = _mm_add_epi32(_mm_mullo_epi32(ti, _mm_set1_epi32(S.lutOffsets)), di);
       row = _mm_or_si128(row, _mm_and_si128(flipped, _mm_set1_epi32(Batch::kFlipped)));
+      // (where the row becomes none or the full one below, the flip is not read)
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(B.lutFlip[k] + j), _mm256_cvtepi32_epi64(flipped));
       // Then, in lutRow's order of precedence (last applied here, first there): d < -1
       // the whole light, d > 1 none of it, and len not positive (or NaN) by C's sign.
       row = _mm_blendv_epi8(row, fullRow, narrow(_mm256_cmp_pd(d, _mm256_set1_pd(-1.0), _CMP_LT_OQ)));
@@ -484,6 +495,48 @@ PENUMBRA_TARGET_AVX2 void strataBatchAvx2(const SampleTable& S, Batch& B, int n)
 }
 #endif
 
+/// Edge l's table row of lane j (Batch::lutRow and lutFlip decoded; not kNoRow).
+[[gnu::always_inline]] inline LutRow lutRowOf(const SampleTable& S, const Batch& B, int l, int j) {
+  const std::int32_t r = B.lutRow[l][j];
+  if (r == Batch::kFullRow) return {S.lutFull.data()};
+  return {S.lut.data() + static_cast<std::size_t>(r & ~Batch::kFlipped) * S.words,
+          static_cast<std::uint64_t>(B.lutFlip[l][j])};
+}
+
+/// blockPair's lut test for the batch's lut lanes: each one's mask |= the AND of its
+/// three edges' rows (orLutRows).
+void orLutBase(const SampleTable& S, Batch& B) {
+  for (int q = 0; q < B.lutLanes; ++q) {
+    const int j = B.lutLane[q];
+    const LutRow rows[3] = {lutRowOf(S, B, 0, j), lutRowOf(S, B, 1, j), lutRowOf(S, B, 2, j)};
+    orLutRows(rows, 3, S, std::span<std::uint64_t>(B.lutMask[q], static_cast<std::size_t>(S.words)));
+  }
+}
+#if defined(__x86_64__)
+/// The same, 256 samples a step, for masks of whole 256-bit vectors (else the base
+/// path's loop). The same bits: the same ANDs, XORs and OR, wider.
+PENUMBRA_TARGET_AVX2 void orLutAvx2(const SampleTable& S, Batch& B) {
+  if (S.n % 256 != 0) return orLutBase(S, B);  // (then the full row's words are all ones)
+  const int words = S.words;
+  for (int q = 0; q < B.lutLanes; ++q) {
+    const int j = B.lutLane[q];
+    const LutRow r0 = lutRowOf(S, B, 0, j), r1 = lutRowOf(S, B, 1, j), r2 = lutRowOf(S, B, 2, j);
+    // (the full row's flip is 0: the lane's lutFlip, not read, may not be)
+    const __m256i f0 = _mm256_set1_epi64x(static_cast<long long>(r0.flip));
+    const __m256i f1 = _mm256_set1_epi64x(static_cast<long long>(r1.flip));
+    const __m256i f2 = _mm256_set1_epi64x(static_cast<long long>(r2.flip));
+    std::uint64_t* m = B.lutMask[q];
+    for (int k = 0; k < words; k += 4) {
+      const __m256i a0 = _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r0.row + k)), f0);
+      const __m256i a1 = _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r1.row + k)), f1);
+      const __m256i a2 = _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r2.row + k)), f2);
+      __m256i* out = reinterpret_cast<__m256i*>(m + k);
+      _mm256_storeu_si256(out, _mm256_or_si256(_mm256_loadu_si256(out), _mm256_and_si256(_mm256_and_si256(a0, a1), a2)));
+    }
+  }
+}
+#endif
+
 /// The batch's steps on one path: the AVX2 builds on the AVX2 path, the baseline
 /// builds (or, for strataBatch and lutBatch, the scalar functions per lane) otherwise.
 struct BatchKernels {
@@ -492,13 +545,14 @@ struct BatchKernels {
   void (*strata)(const SampleTable&, Batch&, int n);
   void (*lut)(const SampleTable&, Batch&, int n);
   void (*cull)(const TriLS&, double, double, Batch&, int n);
+  void (*orLut)(const SampleTable&, Batch&);
 };
 BatchKernels batchKernelsFor(SimdPath path) {
 #if defined(__x86_64__)
-  if (path == SimdPath::Avx2) return {projectBatchAvx2, strataBatchAvx2, lutBatchAvx2, cullBatchAvx2};
+  if (path == SimdPath::Avx2) return {projectBatchAvx2, strataBatchAvx2, lutBatchAvx2, cullBatchAvx2, orLutAvx2};
 #endif
   (void)path;
-  return {projectBatchBase, strataBatchBase, lutBatchBase, cullBatchBase};
+  return {projectBatchBase, strataBatchBase, lutBatchBase, cullBatchBase, orLutBase};
 }
 
 }  // namespace
@@ -531,7 +585,12 @@ void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], i
     for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
   batchKernelsFor(path).lut(S, B, n);
   for (int k = 0; k < 3; ++k)
-    for (int j = 0; j < n; ++j) out[k][j] = B.lutRow[k][j];
+    for (int j = 0; j < n; ++j) {
+      out[k][j] = B.lutRow[k][j];
+      // orLut reads the flip from lutFlip, for the rows in the table.
+      PENUMBRA_CHECK(out[k][j] < 0 || B.lutFlip[k][j] == ((out[k][j] & Batch::kFlipped) ? -1 : 0), "lane ", j,
+                     " edge ", k, ": row ", out[k][j], ", flip ", B.lutFlip[k][j]);
+    }
 }
 
 void influenceBits(SimdPath path, const Receiver* rc, std::size_t n, const float (&box)[7], std::uint64_t* words) {
@@ -662,16 +721,11 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
           continue;
         }
         if (B.skip[j] || (batchStrata && !B.strata[j])) continue;
-        if (kind == TestKind::Lut) {  // blockPair's lut test, from the batch's rows
-          const std::int32_t r[3] = {B.lutRow[0][j], B.lutRow[1][j], B.lutRow[2][j]};
-          if (r[0] == Batch::kNoRow || r[1] == Batch::kNoRow || r[2] == Batch::kNoRow) continue;
-          LutRow rows[3];
-          for (int l = 0; l < 3; ++l)
-            rows[l] = r[l] == Batch::kFullRow
-                          ? LutRow{S.lutFull.data()}
-                          : LutRow{S.lut.data() + static_cast<std::size_t>(r[l] & ~Batch::kFlipped) * S.words,
-                                   r[l] & Batch::kFlipped ? ~0ull : 0ull};
-          orLutRows(rows, 3, S, mask);
+        if (kind == TestKind::Lut) {  // blockPair's lut test from the batch's rows, after the loop (orLut)
+          if (B.lutRow[0][j] == Batch::kNoRow || B.lutRow[1][j] == Batch::kNoRow || B.lutRow[2][j] == Batch::kNoRow)
+            continue;
+          B.lutLane[B.lutLanes] = j;
+          B.lutMask[B.lutLanes++] = mask.data();
           continue;
         }
         if (laneTests) {  // blockPair's exact test, after the loop, for all such lanes at once
@@ -695,6 +749,8 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
       }
       // (Each lane is another receiver, so no lane's test reads another's mask.)
       if (tested > 0) blockInsideTriangles(S, lanes, tested);
+      if (B.lutLanes > 0) batch.orLut(S, B);
+      B.lutLanes = 0;
       batched = 0;
     };
     for (const std::uint32_t i : bins.bin(t)) {
