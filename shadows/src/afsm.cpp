@@ -165,7 +165,7 @@ class Afsm final : public MaplessShadowAlgorithm {
           const glm::dvec3 o(offsetRayOrigin(s.wsPos, s.wsGeomNormal));
           if ((frame.toLight(o).z > 0.0) == inFront) {
             rows[y].push_back(static_cast<std::uint32_t>(p));
-          } else {
+          } else if (otherCount) {
             ++others[y];
           }
         }
@@ -421,9 +421,9 @@ AlgorithmInfo afsmAlgorithmInfo() {
   info.params.insert(info.params.end(), {
       {"test", ParamType::Choice, "exact", "", "exact: line tests per sample; lut: (angle, offset) lookup tables",
        {"exact", "lut"}},
-      // 256 x 256: a 2 MiB table at N = 256 (512 x 512 was 8 MiB, four times the L2,
-      // and 5-15% slower; agreement 0.99949-0.99994 against 0.99975-0.99997:
-      // bench/README.md, afsm's receiver scan).
+      // 256 x 256: a 1 MiB table at N = 256, half of it stored (512 x 512 was 8 MiB
+      // whole, four times the L2, and 5-15% slower; agreement 0.99949-0.99994 against
+      // 0.99975-0.99997: bench/README.md, afsm's receiver scan).
       {"lut_angles", ParamType::Int, "256", "bins", "lut: angle resolution of the table", {}, 8, 4096},
       {"lut_offsets", ParamType::Int, "256", "bins", "lut: offset resolution of the table", {}, 8, 4096},
       {"backface_skip", ParamType::Bool, "true", "", "skip triangles of closed objects that face away from the whole light", {}},

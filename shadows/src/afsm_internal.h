@@ -272,6 +272,10 @@ void batchStrataRanges(const SampleTable& S, SimdPath path, const double* x0, co
 /// gives none (a null row), -2 where it gives S.lutFull. (For the test that every path
 /// gives lutRow's rows; it also checks the batch's flips against the 2^30s.)
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]);
+/// The lut test of n <= 16 pairs as testTiles makes it on `path`, triple j's edge
+/// lines `lines[j]`: masks[j S.words, (j + 1) S.words) |= the AND of their rows
+/// (none where a row holds no sample), limited to the samples.
+void batchLutMasks(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::uint64_t* masks);
 /// The receiver scan of testTiles on `path`: bit i % 64 of words[i / 64] is 1 where
 /// receiver rc[i] (i < n <= 256) lies in the influence box `box` = {1 / T.zmin, T.a0,
 /// T.a1, T.b0, T.b1, wx, wy} narrowed to its own depth (afsm_kernel.cpp,

@@ -149,9 +149,8 @@ struct Projected {
 };
 
 /// mask |= the AND of the n table rows (lutRow: each word XOR its flip), limited to
-/// the samples by S.lutFull's words. (The same operations on every word: a branch
-/// for the last one kept the loop scalar, and the mask's word stores then stalled
-/// the vector loads of its full-mask check, 20% of the lut test's time.)
+/// the samples by S.lutFull's words (a complemented row's last word has bits beyond
+/// them).
 [[gnu::always_inline]] inline void orLutRows(const LutRow* rows, int n, const SampleTable& S,
                                              std::span<std::uint64_t> mask) {
   const int words = S.words;
@@ -576,6 +575,21 @@ void batchCulls(const TriLS& T, const SampleTable& S, SimdPath path, const glm::
   for (int j = 0; j < n; ++j) B.ox[j] = os[j].x, B.oy[j] = os[j].y, B.oz[j] = os[j].z;
   batchKernelsFor(path).cull(T, S.maxX, S.maxY, B, n);
   for (int j = 0; j < n; ++j) out[j][0] = static_cast<std::int32_t>(B.plane[j]), out[j][1] = static_cast<std::int32_t>(B.pyramid[j]);
+}
+
+void batchLutMasks(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::uint64_t* masks) {
+  PENUMBRA_CHECK(n >= 0 && n <= Batch::kSize && !S.lut.empty(), "n ", n, ", table rows ", S.lut.size());
+  Batch B{};
+  for (int j = 0; j < n; ++j)
+    for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
+  const BatchKernels kernels = batchKernelsFor(path);
+  kernels.lut(S, B, n);
+  for (int j = 0; j < n; ++j) {  // testTiles' selection of the lanes
+    if (B.lutRow[0][j] == Batch::kNoRow || B.lutRow[1][j] == Batch::kNoRow || B.lutRow[2][j] == Batch::kNoRow) continue;
+    B.lutLane[B.lutLanes] = j;
+    B.lutMask[B.lutLanes++] = masks + static_cast<std::size_t>(j) * S.words;
+  }
+  kernels.orLut(S, B);
 }
 
 void batchLutRows(const SampleTable& S, SimdPath path, const Line (*lines)[3], int n, std::int32_t (*out)[16]) {

@@ -16,9 +16,10 @@ LutRow lutRow(const SampleTable& S, const Line& l) {
   const double d = -l.C / len;  // (a/len) X + (b/len) Y >= d
   if (d > 1.0) return {};
   if (d < -1.0) return {S.lutFull.data()};
-  // Both indices are finite and in range here except where a or b is infinite or C
-  // is NaN (the angle or d then NaN): those take index 0, as the AVX2 batch's
-  // conversion and clamp give it (a NaN cast to int would be undefined).
+  // Both indices are finite and in range here except where the angle or d is NaN
+  // (a or b infinite with the other one too, or C NaN): a NaN takes index 0, as the
+  // AVX2 batch's conversion and clamp give it (a NaN cast to int would be undefined).
+  // (An infinite a alone gives angle 2 or 4, b alone 1 or 3: in range.)
   const double angle = diamondAngle(a, b) * 0.25 * S.lutAngles, offset = (d + 1.0) * 0.5 * S.lutOffsets;
   int ti = std::clamp(angle == angle ? static_cast<int>(angle) : 0, 0, S.lutAngles - 1);
   int di = std::clamp(offset == offset ? static_cast<int>(offset) : 0, 0, S.lutOffsets - 1);
@@ -36,6 +37,8 @@ void buildLut(SampleTable& S) {
   // p + 2; exactly, for a power-of-two count), and offset bin j's centre is bin
   // lutOffsets - 1 - j's negated: so with an even count, the second half's rows are
   // the first half's complemented (lutRow), and half the table is stored.
+  S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
+  S.lutFull.back() = lastWordBits(S);
   S.lutStoredAngles = S.lutAngles % 2 == 0 ? S.lutAngles / 2 : S.lutAngles;
   S.lut.assign(static_cast<std::size_t>(S.lutStoredAngles) * S.lutOffsets * S.words, 0ull);
   parallelFor(0, static_cast<std::size_t>(S.lutStoredAngles), 1, [&](std::size_t angle) {
@@ -89,8 +92,7 @@ void prepareSampleTable(const LightSampleSet& set, const Emitter& light, int lut
   S.lutOffsets = lutOffsets;
   S.lutStoredAngles = 0;
   S.lut.clear();
-  S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
-  S.lutFull.back() = lastWordBits(S);
+  S.lutFull.clear();
   if (lutAngles > 0) buildLut(S);
 }
 

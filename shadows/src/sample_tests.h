@@ -99,11 +99,13 @@ struct LutRow {
 /// half of the angles (t >= lutStoredAngles) has the opposite direction of bin
 /// t - lutAngles / 2; its offset bins' centres are those of that bin's mirrored
 /// (bin lutOffsets - 1 - j), so its row is that row complemented. The two differ
-/// only for samples exactly on the bin's centre line (the stored row's half-plane is
-/// closed, its complement open).
+/// only for samples on the bin's centre line (the stored row's half-plane is closed,
+/// its complement open): exactly on it for power-of-two lutAngles and lutOffsets,
+/// within the rounding of the centres (an ulp or so) for others.
 [[nodiscard]] LutRow lutRow(const SampleTable& S, const Line& l);
 /// Builds S.lut: the rows of the first S.lutStoredAngles angles of S.lutAngles x
-/// S.lutOffsets lines, each the samples on the closed side of its bin's centre line.
+/// S.lutOffsets lines, each the samples on the closed side of its bin's centre line;
+/// and S.lutFull.
 void buildLut(SampleTable& S);
 
 /// Fills `table` with the samples of `set` on `light` in light-plane coordinates

@@ -205,8 +205,7 @@ TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
   // compared with the row lutRow gives for the bin's centre line, which for an even A
   // is a stored row complemented in half the bins (samples within 1e-9 of the line,
   // where the closed and open sides differ, are skipped). Tables of power-of-two and
-  // other sizes, even and odd A; N = 256 and 16 samples (one word with 48 bits beyond
-  // the samples, which must stay clear).
+  // other sizes, even and odd A; N = 256 and 16 samples.
   struct Shape {
     int angles, offsets;
   };
@@ -224,8 +223,6 @@ TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
         S.y[i] = static_cast<float>(randomFloat(21, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
       }
       S.lutAngles = shape.angles, S.lutOffsets = shape.offsets;
-      S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
-      S.lutFull.back() = detail::lastWordBits(S);
       detail::buildLut(S);
       EXPECT_EQ(S.lut.size(), static_cast<std::size_t>(shape.angles % 2 ? shape.angles : shape.angles / 2) *
                                   static_cast<std::size_t>(shape.offsets * S.words));
@@ -244,14 +241,8 @@ TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
           const detail::LutRow r = detail::lutRow(S, {a / S.hx, b / S.hy, -d});
           ASSERT_NE(r.row, nullptr);
           ASSERT_NE(r.row, S.lutFull.data());
-          for (int i = 0; i < 64 * S.words; ++i) {
-            std::uint64_t word = r.row[i >> 6] ^ r.flip;
-            if ((i >> 6) == S.words - 1) word &= detail::lastWordBits(S);
-            const bool got = (word >> (i & 63)) & 1;
-            if (i >= n) {
-              EXPECT_FALSE(got) << "bit " << i << " beyond the samples, bin " << t << ", " << j;
-              continue;
-            }
+          for (int i = 0; i < n; ++i) {
+            const bool got = ((r.row[i >> 6] ^ r.flip) >> (i & 63)) & 1;
             const double s = a * (S.x[i] / S.hx) + b * (S.y[i] / S.hy);
             if (std::abs(s - d) < 1e-9) continue;
             EXPECT_EQ(got, s >= d) << "sample " << i << ", bin " << t << ", " << j;
@@ -264,6 +255,79 @@ TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
       EXPECT_GT(set, compared / 4);
       EXPECT_LT(set, compared * 3 / 4);
     }
+}
+
+TEST(AfsmKernel, LutMasksAreTheAndOfTheRowsWithinTheSamplesOnEveryPath) {
+  // A pair's lut mask is the AND of its three edges' rows (lutRow: each word XOR its
+  // flip), and holds no bit at or beyond N: a complemented row's last word has them
+  // set at N = 16, and the AND of three complemented rows (edges of the second half of
+  // the angles) keeps them unless it is limited to the samples. Random triples, every
+  // fourth with all three edges in the second half; N = 16, 256 (one AVX2 step a pair)
+  // and 1024 (four), on every path.
+  for (const int n : {16, 256, 1024}) {
+    SCOPED_TRACE("N " + std::to_string(n));
+    detail::SampleTable S;
+    S.n = n;
+    S.words = (n + 63) / 64;
+    S.hx = 1.0, S.hy = 0.5;
+    S.x.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+    S.y.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+    for (int i = 0; i < n; ++i) {
+      S.x[i] = static_cast<float>(randomFloat(23, static_cast<std::size_t>(i), 0, 0, 0) * 2.0 - 1.0);
+      S.y[i] = static_cast<float>(randomFloat(23, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
+    }
+    S.lutAngles = 16, S.lutOffsets = 16;
+    detail::buildLut(S);
+    constexpr int kTriples = 16 * 40;
+    std::vector<std::array<detail::Line, 3>> lines(kTriples);
+    for (int j = 0; j < kTriples; ++j)
+      for (int k = 0; k < 3; ++k) {
+        auto u = [&](std::uint32_t d) {
+          return static_cast<double>(randomFloat(29, static_cast<std::size_t>(j), static_cast<std::uint64_t>(k), 0, d));
+        };
+        // Direction angle in [0, 2 pi), or in [pi, 2 pi) (diamond angles 2 to 4: the
+        // complemented half); an offset that keeps part of the light.
+        const double angle = (j % 4 == 0 ? 1.0 + u(0) : 2.0 * u(0)) * 3.14159265358979;
+        const double a = std::cos(angle), b = std::sin(angle);
+        lines[j][k] = {a / S.hx, b / S.hy, (u(1) * 1.6 - 0.3) * (std::abs(a) + std::abs(b))};
+      }
+    // Independently of the batch: the AND of the three rows lutRow gives, bit by bit.
+    std::vector<std::uint64_t> want(static_cast<std::size_t>(kTriples) * S.words, 0ull);
+    std::size_t allFlipped = 0, set = 0;
+    for (int j = 0; j < kTriples; ++j) {
+      detail::LutRow r[3];
+      int flipped = 0;
+      bool none = false;
+      for (int k = 0; k < 3; ++k) {
+        r[k] = detail::lutRow(S, lines[j][k]);
+        none |= !r[k].row;
+        flipped += r[k].row && r[k].flip != 0;
+      }
+      allFlipped += flipped == 3;
+      if (none) continue;
+      for (int i = 0; i < n; ++i) {
+        bool in = true;
+        for (int k = 0; k < 3; ++k) in = in && (((r[k].row[i >> 6] ^ r[k].flip) >> (i & 63)) & 1);
+        if (in) want[static_cast<std::size_t>(j) * S.words + (i >> 6)] |= 1ull << (i & 63);
+        set += in;
+      }
+    }
+    EXPECT_GT(allFlipped, static_cast<std::size_t>(kTriples / 8));
+    EXPECT_GT(set, static_cast<std::size_t>(kTriples) * n / 20);  // masks with samples in them
+    for (const SimdPath path : pathsOfThisCpu()) {
+      std::vector<std::uint64_t> got(want.size(), 0ull);
+      for (int b = 0; b < kTriples; b += 16) {
+        detail::Line triples[16][3];
+        for (int j = 0; j < 16; ++j)
+          for (int k = 0; k < 3; ++k) triples[j][k] = lines[b + j][k];
+        afsm::batchLutMasks(S, path, triples, 16, got.data() + static_cast<std::size_t>(b) * S.words);
+      }
+      for (int j = 0; j < kTriples; ++j)
+        for (int w = 0; w < S.words; ++w)
+          EXPECT_EQ(got[static_cast<std::size_t>(j) * S.words + w], want[static_cast<std::size_t>(j) * S.words + w])
+              << simdPathName(path) << " triple " << j << " word " << w;
+    }
+  }
 }
 
 /// rectTable() with its samples: jittered, one per stratum, in a 2 x 1 light, as

@@ -472,7 +472,7 @@ TEST(SampleBased, EverySimdPathGivesBitIdenticalMasksAndVisibility) {
   };
   const Variant variants[] = {{"afsm", "afsm", {}}, {"afsm lut", "afsm", {{"test", "lut"}}}, {"bitmask", "bitmask", {}}};
   for (const Variant& variantSpec : variants)
-    for (const char* n : {"16", "64", "128", "256"}) {
+    for (const char* n : {"16", "64", "128", "256", "1024"}) {
       const char* variant = variantSpec.label;
       const std::string algo = variantSpec.algo;
       Params p = variantSpec.params;
