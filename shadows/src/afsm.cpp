@@ -418,13 +418,16 @@ AlgorithmInfo afsmAlgorithmInfo() {
                    "Shadow Maps, EGSR 2008; T. Aila, S. Laine, Alias-Free Shadow Maps, EGSR 2004";
   // The shared light-sample block; the pattern must match the reference's to compare masks.
   info.params = lightSampleParams();
+  for (ParamSpec& s : info.params)
+    if (s.key == "rotate") s.help = "must stay false: afsm tests every triangle against one sample set for all pixels";
   info.params.insert(info.params.end(), {
       {"test", ParamType::Choice, "exact", "", "exact: line tests per sample; lut: (angle, offset) lookup tables",
        {"exact", "lut"}},
       // 256 x 256: a 1 MiB table at N = 256, half of it stored (512 x 512 was 8 MiB
       // whole, four times the L2, and 5-15% slower; agreement 0.99949-0.99994 against
       // 0.99975-0.99997: bench/README.md, afsm's receiver scan).
-      {"lut_angles", ParamType::Int, "256", "bins", "lut: angle resolution of the table", {}, 8, 4096},
+      {"lut_angles", ParamType::Int, "256", "bins", "lut: angle resolution of the table (even: a shared edge's two "
+                                                    "sides then take complementary rows)", {}, 8, 4096},
       {"lut_offsets", ParamType::Int, "256", "bins", "lut: offset resolution of the table", {}, 8, 4096},
       {"backface_skip", ParamType::Bool, "true", "", "skip triangles of closed objects that face away from the whole light", {}},
       {"region_scale", ParamType::Float, "1", "", "scale of the influence-region widening; < 1 is NOT conservative "
@@ -445,6 +448,15 @@ AlgorithmInfo afsmAlgorithmInfo() {
     p.gridQuantile = ps.getFloat("grid_quantile");
     p.test = ps.getChoice("test") == "lut" ? TestKind::Lut : TestKind::Exact;
     p.lutAngles = ps.getInt("lut_angles");
+    // A triangle's edge and its neighbour's, the same line with opposite directions,
+    // fall in bins t and t + lut_angles / 2, whose centre lines are each other's
+    // negation, only for an even count: their rows are then complementary, and no
+    // sample slips between two triangles that share an edge. Odd counts let light
+    // through the umbra along shared edges (up to V = 0.3 on mobile_bunny at 9).
+    if (p.lutAngles % 2 != 0)
+      paramError("afsm", "lut_angles", std::to_string(p.lutAngles),
+                 "must be even: with an odd count the rows of a shared edge's two sides are not complementary, and "
+                 "light leaks between the triangles");
     p.lutOffsets = ps.getInt("lut_offsets");
     p.backfaceSkip = ps.getBool("backface_skip");
     p.regionScale = ps.getFloat("region_scale");

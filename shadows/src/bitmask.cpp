@@ -456,6 +456,8 @@ AlgorithmInfo bitmaskAlgorithmInfo() {
   info.reference = "M. Schwarz, M. Stamminger, Bitmask Soft Shadows, Eurographics 2007";
   // The shared light-sample block; with pattern=grid, rectangles become two range masks.
   info.params = lightSampleParams();
+  for (ParamSpec& s : info.params)
+    if (s.key == "rotate") s.help = "must stay false: micropatches are tested against one sample set for all pixels";
   info.params.insert(info.params.end(), {
       {"gaps", ParamType::Choice, "none", "", "gap filling between micropatches", {"none", "microquads"}},
       {"gap_threshold", ParamType::Float, "4", "texels", "microquads: largest depth spread of a 2x2 block, in texel "

@@ -18,14 +18,28 @@ bool parseDouble(const std::string& s, double& out) {
   return ec == std::errc() && p == e && std::isfinite(out);
 }
 
-std::string canonical(double v) {
+}  // namespace
+
+// (Integers beyond 9 digits were recorded at 9: a seed of 4000000001 as 4e+09, which
+// reads back as another seed. Values that 9 digits give back keep their old text, so
+// study cells' keys of those do not change.)
+std::string formatParamNumber(double v) {
+  if (v == std::floor(v) && std::abs(v) < 0x1p53) {
+    std::ostringstream os;
+    os.precision(0);
+    os << std::fixed << v;
+    return os.str();
+  }
   std::ostringstream os;
   os.precision(9);
   os << v;
-  return os.str();
+  double back = 0.0;
+  if (parseDouble(os.str(), back) && back == v) return os.str();
+  std::ostringstream full;
+  full.precision(17);
+  full << v;
+  return full.str();
 }
-
-}  // namespace
 
 ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSpec>& specs,
                          const std::vector<std::pair<std::string, std::string>>& raw) {
@@ -44,15 +58,15 @@ ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSp
         if (!parseDouble(value, v)) fail("expected a", spec.type == ParamType::Int ? "n integer" : " number");
         if (spec.type == ParamType::Int && v != std::floor(v)) fail("expected an integer");
         if (v < spec.minValue || v > spec.maxValue)
-          fail("out of range [", canonical(spec.minValue), ", ", canonical(spec.maxValue), "]");
+          fail("out of range [", formatParamNumber(spec.minValue), ", ", formatParamNumber(spec.maxValue), "]");
         if (!spec.choices.empty() &&
-            std::find(spec.choices.begin(), spec.choices.end(), canonical(v)) == spec.choices.end()) {
+            std::find(spec.choices.begin(), spec.choices.end(), formatParamNumber(v)) == spec.choices.end()) {
           std::string list;
           for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
           fail("must be one of ", list);
         }
         ps.numbers_[spec.key] = v;
-        ps.values_[spec.key] = canonical(v);
+        ps.values_[spec.key] = formatParamNumber(v);
         break;
       }
       case ParamType::Bool: {

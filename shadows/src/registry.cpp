@@ -87,8 +87,7 @@ std::string algorithmParameterMarkdown() {
       return t;
     }
     std::ostringstream r;
-    r.precision(9);
-    r << "[" << p.minValue << ", " << p.maxValue << "]";
+    r << "[" << formatParamNumber(p.minValue) << ", " << formatParamNumber(p.maxValue) << "]";
     return r.str();
   };
   for (const auto& a : algorithmRegistry()) {

@@ -52,6 +52,11 @@ class ParamSet {
 /// (reference, afsm, bitmask): `samples` (N), `pattern`, `rotate`, `seed`. One
 /// block, so that their defaults cannot drift apart and their masks compare.
 std::vector<ParamSpec> lightSampleParams();
+
+/// A number as parameters are recorded (ParamSet::values, stats.json) and their ranges
+/// printed: 9 significant digits where they read back as the same double, an integer
+/// below 2^53 in full, else 17 digits. The text always reads back as the value.
+std::string formatParamNumber(double v);
 /// The settings those parameters describe; the run's seed is combined in later.
 LightSampleSettings lightSampleSettings(const ParamSet& ps);
 
