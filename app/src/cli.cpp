@@ -554,7 +554,13 @@ int runCli(int argc, char** argv) {
     if (study->parsed()) return cmdStudy(sa);
     if (merge->parsed()) {
       std::vector<std::filesystem::path> dirs(mergeDirs.begin(), mergeDirs.end());
-      mergeRenderBands(dirs, mergeOut);
+      // Staged and swapped in whole, as a render's folder is (a refused merge leaves
+      // nothing, and a finished one has the output marker).
+      OutputDirectory out(mergeOut);
+      writingInto(out, [&] {
+        mergeRenderBands(dirs, out.staging());
+        out.commit();
+      });
       std::fprintf(stderr, "merged %zu bands into %s\n", dirs.size(), mergeOut.c_str());
       return 0;
     }

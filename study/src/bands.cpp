@@ -166,11 +166,13 @@ void mergeRenderBands(const std::vector<std::filesystem::path>& dirs, const std:
     stats["visibility_hash"] = "fnv1a64:" + hs.str();
   }
   json perBand = json::array();
-  for (const Band& b : bands)
-    perBand.push_back({{"folder", std::filesystem::absolute(b.dir).lexically_normal().string()},
-                       {"rows", {b.y0, b.y1}},
-                       {"timings_ms", b.stats.at("timings_ms")},
-                       {"algorithm_counters", b.stats.at("algorithm_counters")}});
+  for (const Band& b : bands) {
+    json e = {{"folder", std::filesystem::absolute(b.dir).lexically_normal().string()}, {"rows", {b.y0, b.y1}}};
+    // (render --reproducible writes no timings, and its counters without times)
+    if (b.stats.contains("timings_ms")) e["timings_ms"] = b.stats.at("timings_ms");
+    e["algorithm_counters"] = b.stats.value("algorithm_counters", json::array());
+    perBand.push_back(std::move(e));
+  }
   stats["merged_from"] = perBand;
   files.push_back("stats.json");
   stats["outputs"] = files;

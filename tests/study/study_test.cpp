@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "penumbra/core/files.h"
 #include "penumbra/core/sampling.h"
 #include "penumbra/render/frame_renderer.h"
 #include "penumbra/study/plan.h"
@@ -817,13 +818,36 @@ TEST(RenderBands, MergedBandsEqualAWholeRenderForEveryAlgorithm) {
           << a.name;
     }
   }
-  // Bands of different renders are refused.
+  // Bands written with --reproducible (no timings) merge too, into a finished folder
+  // with its marker; merged twice, the same bytes.
+  {
+    const auto root = dir / "reproducible";
+    const std::string base = "render two_objects -q --resolution 72x54 --map-size 128 --algo pcss --reproducible";
+    std::string bands;
+    for (int i = 0; i < 3; ++i) {
+      const auto b = root / ("band" + std::to_string(i));
+      ASSERT_EQ(runCliStatus(base + " --shard " + std::to_string(i) + "/3 --out '" + b.string() + "'"), 0);
+      bands += " '" + b.string() + "'";
+    }
+    ASSERT_EQ(runCliStatus(base + " --out '" + (root / "whole").string() + "'"), 0);
+    for (const char* out : {"m1", "m2"}) {
+      const auto r = test::runCli("merge --out '" + (root / out).string() + "'" + bands);
+      ASSERT_EQ(r.exitCode, 0) << r.err;
+      EXPECT_TRUE(std::filesystem::exists(root / out / kOutputMarker)) << out;
+    }
+    EXPECT_EQ(readFile(root / "m1" / "stats.json"), readFile(root / "m2" / "stats.json"));
+    const auto merged = nlohmann::json::parse(readFile(root / "m1" / "stats.json"));
+    EXPECT_EQ(merged["visibility_hash"], nlohmann::json::parse(readFile(root / "whole" / "stats.json"))["visibility_hash"]);
+    EXPECT_FALSE(merged["merged_from"][0].contains("timings_ms"));
+  }
+  // Bands of different renders are refused, and leave no output folder.
   const auto other = dir / "other";
   ASSERT_EQ(runCliStatus("render cube -q --resolution 72x54 --shard 1/3 --out '" + other.string() + "'"), 0);
   const auto r = test::runCli("merge --out '" + (dir / "bad").string() + "' '" + (dir / "hard" / "band0").string() +
                               "' '" + other.string() + "' '" + (dir / "hard" / "band2").string() + "'");
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("a band of another render"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad"));
 }
 
 }  // namespace
