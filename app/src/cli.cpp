@@ -239,8 +239,9 @@ int cmdRender(const RenderArgs& a) {
   const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tStart).count();
   extra["timings_ms"] = {{"wall_including_io", wallMs}, {"scene_load", loadMs}};
   extra["memory"] = memoryJson(memory, memoryLimit(opt));
+  std::vector<std::string> written;
   writingInto(out, [&] {
-    writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(), extra, a.reproducible);
+    written = writeRenderDirectory(out.staging(), f, scene, algo, opt, renderer.threads(), extra, a.reproducible);
     out.commit();
   });
   if (!a.quiet) {
@@ -252,8 +253,10 @@ int cmdRender(const RenderArgs& a) {
                  opt.cameraRaster().tileWidth(), opt.cameraRaster().tileRows(), opt.lightRaster().tileWidth(),
                  opt.lightRaster().tileRows(), t.viewRaster, t.lightRaster, t.mapBuild, t.shadow, t.shade, t.total,
                  loadMs);
-    std::fprintf(stderr, "wrote %s/{image.png, visibility.exr, position.exr, normal.exr,%s stats.json}\n",
-                 a.out.c_str(), opt.aovs ? " aovs.exr," : "");
+    // (the files written: --aov writes aovs.exr only for an algorithm that has AOVs)
+    std::string names;
+    for (const std::string& n : written) names += (names.empty() ? "" : ", ") + n;
+    std::fprintf(stderr, "wrote %s/{%s}\n", a.out.c_str(), names.c_str());
   }
   return 0;
 }

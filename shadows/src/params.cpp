@@ -72,7 +72,7 @@ ParamSet ParamSet::parse(const std::string& algorithm, const std::vector<ParamSp
       case ParamType::Bool: {
         if (value == "true" || value == "1" || value == "on") ps.numbers_[spec.key] = 1.0;
         else if (value == "false" || value == "0" || value == "off") ps.numbers_[spec.key] = 0.0;
-        else fail("expected true or false");
+        else fail("expected true or false (or 1 / 0, on / off)");
         ps.values_[spec.key] = ps.numbers_[spec.key] != 0.0 ? "true" : "false";
         break;
       }
