@@ -197,6 +197,24 @@ TEST(AfsmKernel, BatchLutRowsAreLutRowOnEveryPath) {
   }
 }
 
+/// A 2 x 1 light's n random samples (x in [-1, 1), y in [-1/2, 1/2), hash seed
+/// `seed`) and their angles x offsets line table, as buildLut makes it.
+detail::SampleTable lutTable(int n, int angles, int offsets, std::uint64_t seed) {
+  detail::SampleTable S;
+  S.n = n;
+  S.words = (n + 63) / 64;
+  S.hx = 1.0, S.hy = 0.5;
+  S.x.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+  S.y.assign(static_cast<std::size_t>(n) + 4, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    S.x[i] = static_cast<float>(randomFloat(seed, static_cast<std::size_t>(i), 0, 0, 0) * 2.0 - 1.0);
+    S.y[i] = static_cast<float>(randomFloat(seed, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
+  }
+  S.lutAngles = angles, S.lutOffsets = offsets;
+  detail::buildLut(S);
+  return S;
+}
+
 TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
   // Each bin (t, j) of an A x O table stands for the line of diamond angle
   // (t + 1/2) 4 / A and L1-normalised offset d = -1 + (j + 1/2) 2 / O: its row holds
@@ -212,18 +230,7 @@ TEST(AfsmKernel, LutRowsHoldTheSamplesOnTheClosedSideOfTheirBinsCentreLine) {
   for (const Shape shape : {Shape{16, 8}, Shape{12, 6}, Shape{15, 8}, Shape{256, 256}})
     for (const int n : {256, 16}) {
       SCOPED_TRACE(std::to_string(shape.angles) + " x " + std::to_string(shape.offsets) + ", N " + std::to_string(n));
-      detail::SampleTable S;
-      S.n = n;
-      S.words = (n + 63) / 64;
-      S.hx = 1.0, S.hy = 0.5;
-      S.x.assign(static_cast<std::size_t>(n) + 4, 0.0f);
-      S.y.assign(static_cast<std::size_t>(n) + 4, 0.0f);
-      for (int i = 0; i < n; ++i) {
-        S.x[i] = static_cast<float>(randomFloat(21, static_cast<std::size_t>(i), 0, 0, 0) * 2.0 - 1.0);
-        S.y[i] = static_cast<float>(randomFloat(21, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
-      }
-      S.lutAngles = shape.angles, S.lutOffsets = shape.offsets;
-      detail::buildLut(S);
+      detail::SampleTable S = lutTable(n, shape.angles, shape.offsets, 21);
       EXPECT_EQ(S.lut.size(), static_cast<std::size_t>(shape.angles % 2 ? shape.angles : shape.angles / 2) *
                                   static_cast<std::size_t>(shape.offsets * S.words));
       std::size_t compared = 0, set = 0;
@@ -266,18 +273,7 @@ TEST(AfsmKernel, LutMasksAreTheAndOfTheRowsWithinTheSamplesOnEveryPath) {
   // and 1024 (four), on every path.
   for (const int n : {16, 256, 1024}) {
     SCOPED_TRACE("N " + std::to_string(n));
-    detail::SampleTable S;
-    S.n = n;
-    S.words = (n + 63) / 64;
-    S.hx = 1.0, S.hy = 0.5;
-    S.x.assign(static_cast<std::size_t>(n) + 4, 0.0f);
-    S.y.assign(static_cast<std::size_t>(n) + 4, 0.0f);
-    for (int i = 0; i < n; ++i) {
-      S.x[i] = static_cast<float>(randomFloat(23, static_cast<std::size_t>(i), 0, 0, 0) * 2.0 - 1.0);
-      S.y[i] = static_cast<float>(randomFloat(23, static_cast<std::size_t>(i), 0, 0, 1) - 0.5);
-    }
-    S.lutAngles = 16, S.lutOffsets = 16;
-    detail::buildLut(S);
+    const detail::SampleTable S = lutTable(n, 16, 16, 23);
     constexpr int kTriples = 16 * 40;
     std::vector<std::array<detail::Line, 3>> lines(kTriples);
     for (int j = 0; j < kTriples; ++j)
