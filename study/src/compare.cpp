@@ -125,6 +125,11 @@ CompareSetup prepareCompare(const CompareRequest& req) {
   if (req.reference != "reference" && req.reference != "analytic" && req.reference != "afsm")
     optionError("reference", req.reference, "expected reference, afsm or analytic");
   auto truthParams = splitParams("truth", req.params, false);
+  // (The analytic truth is exact: a sample count given for it was silently ignored.)
+  if (req.reference == "analytic" && req.referenceSamplesGiven)
+    optionError("reference_samples", req.referenceSamples,
+                "the analytic ground truth is exact visibility and takes no samples; give it only for the reference "
+                "or afsm");
   if (req.reference != "analytic") {
     if (!isSupportedSampleCount(req.referenceSamples))
       optionError("reference_samples", req.referenceSamples, "must be 1, 16, 64, 128, 256, 1024 or 4096");

@@ -163,6 +163,9 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("compare analytic --algos hard --resolution 640", "--resolution 640");
   expectBadInput("compare analytic --algos hard --param truth.samples=64 --reference-samples 256",
                  "--reference-samples 256: conflicts with the truth's samples=64");
+  expectBadInput("compare analytic --algos hard --reference analytic --reference-samples 16",
+                 "--reference-samples 16: the analytic ground truth is exact visibility and takes no samples");
+  expectBadInput("render analytic --algo afsm --param afsm.lut_angles=9", "--param afsm.lut_angles=9: must be even");
   expectBadInput("render analytic --algo afsm --param afsm.samples=100", "--param afsm.samples=100: must be one of");
   expectBadInput("render analytic --algo afsm --param afsm.rotate=true", "--param afsm.rotate=true");
   expectBadInput("compare analytic --algos hard@a --param hard@a.bias=-2", "--param hard@a.bias=-2");
@@ -257,7 +260,7 @@ std::vector<std::string> csvLines(const std::filesystem::path& p) {
 
 TEST(Cli, CompareWritesOutputsMetricsAndSheet) {
   const auto out = test::freshTempDir("compare");
-  const auto r = runCli("compare analytic -q --algos hard,reference --reference analytic --reference-samples 64 "
+  const auto r = runCli("compare analytic -q --algos hard,reference --reference analytic "
                         "--param reference.samples=64 --out " + q(out));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* f : {"metrics.csv", "metrics.json", "sheet.png", "truth/visibility.exr", "truth/stats.json",
