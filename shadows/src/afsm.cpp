@@ -86,9 +86,9 @@ class Afsm final : public MaplessShadowAlgorithm {
     // triangle its two phase bits; the lut.
     const std::uint64_t words = (static_cast<std::uint64_t>(p_.samples.count) + 63) / 64;
     const std::uint64_t chunk = std::min<std::uint64_t>(ctx.triangles, p_.triangleChunk);
-    const std::uint64_t lutAngles = p_.lutAngles % 2 == 0 ? p_.lutAngles / 2 : p_.lutAngles;  // stored (buildLut)
-    const std::uint64_t lut =
-        p_.test == TestKind::Lut ? 8 * words * lutAngles * static_cast<std::uint64_t>(p_.lutOffsets) : 0;
+    const std::uint64_t lut = p_.test == TestKind::Lut ? 8 * words * static_cast<std::uint64_t>(lutStoredAngles(p_.lutAngles)) *
+                                                             static_cast<std::uint64_t>(p_.lutOffsets)
+                                                       : 0;
     return {0, false, p_.dumpMasks ? words : 0,
             8 * words * ctx.pixels() * (p_.dumpMasks ? 2 : 1) + (sizeof(Receiver) + 28 + 25) * ctx.pixels() +
                 (sizeof(TriLS) + 48) * chunk + 2 * 8 * ((ctx.triangles + 63) / 64) + lut + (std::uint64_t(1) << 24)};

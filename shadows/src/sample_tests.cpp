@@ -39,7 +39,7 @@ void buildLut(SampleTable& S) {
   // the first half's complemented (lutRow), and half the table is stored.
   S.lutFull.assign(static_cast<std::size_t>(S.words), ~0ull);
   S.lutFull.back() = lastWordBits(S);
-  S.lutStoredAngles = S.lutAngles % 2 == 0 ? S.lutAngles / 2 : S.lutAngles;
+  S.lutStoredAngles = lutStoredAngles(S.lutAngles);
   S.lut.assign(static_cast<std::size_t>(S.lutStoredAngles) * S.lutOffsets * S.words, 0ull);
   parallelFor(0, static_cast<std::size_t>(S.lutStoredAngles), 1, [&](std::size_t angle) {
     const int ti = static_cast<int>(angle);

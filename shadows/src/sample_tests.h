@@ -42,16 +42,16 @@ struct SampleTable {
   SimdPath simd = SimdPath::Scalar;  // blockInside's path (core/simd.h): any gives the same masks
 };
 
-/// Whether every one of the table's n samples is set in `mask` (a fully blocked
-/// receiver: further tests cannot change it).
-/// (One AND over the words, without a branch per word: which word first has a clear
-/// bit is unpredictable.)
 /// The bits of a mask's last word that hold samples (samples 64 (words - 1) to n - 1).
 [[nodiscard]] inline std::uint64_t lastWordBits(const SampleTable& S) {
   const int rem = S.n - 64 * (S.words - 1);
   return rem == 64 ? ~0ull : (1ull << rem) - 1ull;
 }
 
+/// Whether every one of the table's n samples is set in `mask` (a fully blocked
+/// receiver: further tests cannot change it).
+/// (One AND over the words, without a branch per word: which word first has a clear
+/// bit is unpredictable.)
 [[nodiscard]] inline bool allSamplesSet(const SampleTable& S, std::span<const std::uint64_t> mask) {
   std::uint64_t all = mask[S.words - 1] | ~lastWordBits(S);
   for (int k = 0; k + 1 < S.words; ++k) all &= mask[k];
@@ -103,6 +103,9 @@ struct LutRow {
 /// its complement open): exactly on it for power-of-two lutAngles and lutOffsets,
 /// within the rounding of the centres (an ulp or so) for others.
 [[nodiscard]] LutRow lutRow(const SampleTable& S, const Line& l);
+/// How many of `lutAngles` angles the table stores (buildLut): half of an even count,
+/// else all.
+[[nodiscard]] inline int lutStoredAngles(int lutAngles) { return lutAngles % 2 == 0 ? lutAngles / 2 : lutAngles; }
 /// Builds S.lut: the rows of the first S.lutStoredAngles angles of S.lutAngles x
 /// S.lutOffsets lines, each the samples on the closed side of its bin's centre line;
 /// and S.lutFull.
