@@ -309,6 +309,13 @@ struct Batch {
   int lutLanes = 0;
   int lutLane[kSize];
   std::uint64_t* lutMask[kSize];
+  /// Queues lane j's lut test into `mask` for orLut, unless an edge's half-plane
+  /// holds none of the light (then the pair blocks nothing).
+  void addLutLane(int j, std::uint64_t* mask) {
+    if (lutRow[0][j] == kNoRow || lutRow[1][j] == kNoRow || lutRow[2][j] == kNoRow) return;
+    lutLane[lutLanes] = j;
+    lutMask[lutLanes++] = mask;
+  }
   // cullBatch's output (deep triangles): onLightSide and outsideLightPyramid of the
   // lane's receiver.
   std::int64_t plane[kSize], pyramid[kSize];
@@ -584,11 +591,7 @@ void batchLutMasks(const SampleTable& S, SimdPath path, const Line (*lines)[3], 
     for (int k = 0; k < 3; ++k) B.lA[k][j] = lines[j][k].A, B.lB[k][j] = lines[j][k].B, B.lC[k][j] = lines[j][k].C;
   const BatchKernels kernels = batchKernelsFor(path);
   kernels.lut(S, B, n);
-  for (int j = 0; j < n; ++j) {  // testTiles' selection of the lanes
-    if (B.lutRow[0][j] == Batch::kNoRow || B.lutRow[1][j] == Batch::kNoRow || B.lutRow[2][j] == Batch::kNoRow) continue;
-    B.lutLane[B.lutLanes] = j;
-    B.lutMask[B.lutLanes++] = masks + static_cast<std::size_t>(j) * S.words;
-  }
+  for (int j = 0; j < n; ++j) B.addLutLane(j, masks + static_cast<std::size_t>(j) * S.words);  // as testTiles
   kernels.orLut(S, B);
 }
 
@@ -736,10 +739,7 @@ void testTiles(const std::vector<TriLS>& tris, const ReceiverGrid& grid, const O
         }
         if (B.skip[j] || (batchStrata && !B.strata[j])) continue;
         if (kind == TestKind::Lut) {  // blockPair's lut test from the batch's rows, after the loop (orLut)
-          if (B.lutRow[0][j] == Batch::kNoRow || B.lutRow[1][j] == Batch::kNoRow || B.lutRow[2][j] == Batch::kNoRow)
-            continue;
-          B.lutLane[B.lutLanes] = j;
-          B.lutMask[B.lutLanes++] = mask.data();
+          B.addLutLane(j, mask.data());
           continue;
         }
         if (laneTests) {  // blockPair's exact test, after the loop, for all such lanes at once
