@@ -170,7 +170,7 @@ void mergeRenderBands(const std::vector<std::filesystem::path>& dirs, const std:
     json e = {{"folder", std::filesystem::absolute(b.dir).lexically_normal().string()}, {"rows", {b.y0, b.y1}}};
     // (render --reproducible writes no timings, and its counters without times)
     if (b.stats.contains("timings_ms")) e["timings_ms"] = b.stats.at("timings_ms");
-    e["algorithm_counters"] = b.stats.value("algorithm_counters", json::array());
+    e["algorithm_counters"] = b.stats.at("algorithm_counters");
     perBand.push_back(std::move(e));
   }
   stats["merged_from"] = perBand;
