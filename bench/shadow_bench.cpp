@@ -64,6 +64,10 @@ const std::vector<Case>& cases() {
       {"vsm sat 5x5", "vsm", {{"sat", "true"}}},
       {"esm 5x5", "esm", {}},
       {"convolution M=8 5x5", "convolution", {}},
+      // The per-receiver work PCSS does before its own steps (receiver lookup with the
+      // receiver plane, as pcss's defaults, and one bilinear tap): its floor, for
+      // issue 13's <= 3x hard budget (bench/README.md, "the floors under the targets").
+      {"pcf 1 tap, receiver plane", "pcf", {{"taps", "1"}}},
   };
   return c;
 }
@@ -134,7 +138,12 @@ void BM_MapBuildBandwidth(benchmark::State& state) {
   static const BandwidthCase kCases[] = {{"vsm 5x5", "vsm", {}, 8},
                                          {"vsm sat", "vsm", {{"sat", "true"}}, 16},
                                          {"esm 5x5", "esm", {}, 4},
-                                         {"convolution M=8 5x5", "convolution", {}, 64}};
+                                         {"convolution M=8 5x5", "convolution", {}, 64},
+                                         // The same payloads unfiltered (kernel=1): what
+                                         // the build costs before its 5 x 5 prefilter.
+                                         {"vsm 1x1", "vsm", {{"kernel", "1"}}, 8},
+                                         {"esm 1x1", "esm", {{"kernel", "1"}}, 4},
+                                         {"convolution M=8 1x1", "convolution", {{"kernel", "1"}}, 64}};
   const BandwidthCase& c = kCases[state.range(1)];
   const int sceneIndex = static_cast<int>(state.range(0));
   const Scene& scene = bench::benchFileScene(sceneIndex);
@@ -162,7 +171,7 @@ void BM_MapBuildBandwidth(benchmark::State& state) {
 }
 BENCHMARK(BM_MapBuildBandwidth)
     ->ArgNames({"scene", "case"})
-    ->ArgsProduct({{2}, {0, 1, 2, 3}})
+    ->ArgsProduct({{2}, {0, 1, 2, 3, 4, 5, 6}})
     ->UseManualTime()
     ->Unit(benchmark::kMillisecond);
 
