@@ -116,7 +116,7 @@ class Adaptive final : public ShadowAlgorithm {
     PENUMBRA_CHECK(state_.lightIndex == in.lightIndex && in.maps.size() == state_.pages.size(), "adaptive: ",
                    in.maps.size(), " maps for ", state_.pages.size(), " pages");
     pyramids_.resize(in.maps.size());
-    if (p_.filter.pcf)
+    if (p_.filter.usesPyramid())
       for (std::size_t m = 0; m < in.maps.size(); ++m) pyramids_[m].build(in.maps[m]);
   }
 

@@ -110,7 +110,7 @@ class Cascades final : public ShadowAlgorithm {
   void buildMaps(const ShadowInputs& in) override {
     PENUMBRA_CHECK(plan_.lightIndex == in.lightIndex, "cascades: maps of light ", in.lightIndex, " without its plan");
     pyramids_.resize(in.maps.size());
-    if (f().pcf)
+    if (f().usesPyramid())
       for (std::size_t m = 0; m < in.maps.size(); ++m) pyramids_[m].build(in.maps[m]);
   }
 

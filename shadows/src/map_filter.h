@@ -23,6 +23,8 @@ struct MapFilter {
   double width = 1.0;       // pcf: kernel width in texels (taps x spacing)
   DepthBias bias;
   bool receiverPlane = false;
+  /// Whether mapFilterVisibility reads a pyramid (build one only then).
+  [[nodiscard]] bool usesPyramid() const { return pcf && pcfUsesPyramid(kernel); }
 };
 
 /// filter (hard | pcf), taps, spacing and the bias and kernel parameters of pcf,
@@ -66,7 +68,8 @@ inline MapFilter mapFilterFrom(const ParamSet& ps) {
 }
 
 /// V of one covered view sample against one map: 0 back-facing, 1 outside the map.
-/// `pyramid` (optional, pcf only) accelerates lit and umbra kernels exactly.
+/// `pyramid` (optional; read by pcf kernels of at least kPcfPyramidMinTaps taps, see
+/// pcfUsesPyramid) accelerates lit and umbra kernels exactly.
 inline double mapFilterVisibility(const ViewSample& s, const LightCentre& light, const LightDepthMap& map,
                                   const MinMaxPyramid* pyramid, const MapFilter& f, std::uint64_t seed,
                                   std::size_t pixel, std::size_t lightIndex) {
@@ -88,7 +91,7 @@ class OneMapFilterAlgorithm : public ShadowAlgorithm {
   explicit OneMapFilterAlgorithm(const MapFilter& f) : f_(f) {}
 
   void buildMaps(const ShadowInputs& in) override {
-    if (f_.pcf) pyramid_.build(in.map());
+    if (f_.usesPyramid()) pyramid_.build(in.map());
   }
 
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {

@@ -49,7 +49,7 @@ class Midpoint final : public OneMapFilterAlgorithm {
       mid_.lsDepth[i] = std::isfinite(z2) ? static_cast<float>(0.5 * (static_cast<double>(z1) + z2))
                                           : std::numeric_limits<float>::infinity();
     });
-    if (f_.pcf) pyramid_.build(mid_);
+    if (f_.usesPyramid()) pyramid_.build(mid_);
   }
 
  private:

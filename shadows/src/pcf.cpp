@@ -77,7 +77,7 @@ int pcfEarlyOut(const LightDepthMap& map, const ReceiverLookup& r, double width,
 
 double pcfFilter(const LightDepthMap& map, const ReceiverLookup& r, double width, const PcfKernel& k, double rotation,
                  const MinMaxPyramid* pyramid) {
-  if (pyramid) {
+  if (pyramid && pcfUsesPyramid(k) && !pyramid->empty()) {
     const int e = pcfEarlyOut(map, r, width, *pyramid);
     if (e >= 0) return e;
   }
@@ -189,9 +189,11 @@ class Pcf final : public ShadowAlgorithm {
   Pcf(const PcfKernel& k, double spacing, const DepthBias& b, bool receiverPlane)
       : k_(k), spacing_(spacing), bias_(b), receiverPlane_(receiverPlane) {}
   [[nodiscard]] AlgorithmMemory estimateMemory(const MemoryEstimateContext& ctx) const override {
-    return {ctx.allMaps(), false, 0, 3 * ctx.largestMap()};  // the min-max pyramid
+    return {ctx.allMaps(), false, 0, pcfUsesPyramid(k_) ? 3 * ctx.largestMap() : 0};  // the min-max pyramid
   }
-  void buildMaps(const ShadowInputs& in) override { pyramid_.build(in.map()); }
+  void buildMaps(const ShadowInputs& in) override {
+    if (pcfUsesPyramid(k_)) pyramid_.build(in.map());
+  }
   void computeVisibility(const ShadowInputs& in, std::span<float> vis) override {
     const double width = k_.taps * spacing_;
     forEachReceiver(in, vis, bias_, receiverPlane_, [&](const ReceiverLookup& r, std::size_t pixel) {

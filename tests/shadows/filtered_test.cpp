@@ -449,11 +449,16 @@ TEST(Filtered, PyramidEarlyOutsChangeNothing) {
     const ReceiverLookup r = lookupReceiver(s, glm::dvec3(f.lights[0].wsPosition), map.view, DepthBias{}, true);
     if (r.kind != ReceiverLookup::Kind::Inside) continue;
     for (double width : {3.0, 9.0, 31.0}) {
-      const PcfKernel k{5, PcfSampling::Grid, true, false};
-      const double with = pcfFilter(map, r, width, k, 0.0, &pyramid), without = pcfFilter(map, r, width, k, 0.0, nullptr);
-      ASSERT_EQ(with, without) << "pixel " << i << " width " << width;
-      decided += pcfEarlyOut(map, r, width, pyramid) >= 0;
-      ++checked;
+      // At the smallest kernel that consults the pyramid and one more (smaller ones
+      // never do, so with and without are the same path there).
+      for (int taps : {kPcfPyramidMinTaps, kPcfPyramidMinTaps + 2}) {
+        const PcfKernel k{taps, PcfSampling::Grid, true, false};
+        const double with = pcfFilter(map, r, width, k, 0.0, &pyramid),
+                     without = pcfFilter(map, r, width, k, 0.0, nullptr);
+        ASSERT_EQ(with, without) << "pixel " << i << " width " << width << " taps " << taps;
+        decided += pcfEarlyOut(map, r, width, pyramid) >= 0;
+        ++checked;
+      }
     }
   }
   EXPECT_GT(decided, checked / 4);  // the shortcut really is taken

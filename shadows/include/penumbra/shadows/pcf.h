@@ -38,11 +38,22 @@ struct PcfKernel {
   bool earlyOut = false;
 };
 
+/// Smallest kernel (taps per side) for which pcfFilter consults the pyramid. The
+/// query reads up to 2 x 2 blocks of two pyramid levels and the compare depths at
+/// the region's corners; for fewer taps that costs more than the taps it can save
+/// (bench_shadows, mobile_sponza, medians of 3: pcf 1 tap 32.4 ms with it, 27.0
+/// without; 3 x 3 44.9 against 42.1; 5 x 5 67.6 against 67.6, the bunny's pcf 5 x 5
+/// frame 47.6 against 44.3; 7 x 7 98.4 against 103).
+inline constexpr int kPcfPyramidMinTaps = 7;
+/// Whether pcfFilter consults a pyramid for kernel k (callers build one only then).
+[[nodiscard]] inline bool pcfUsesPyramid(const PcfKernel& k) { return k.taps >= kPcfPyramidMinTaps; }
+
 /// Fraction of lit comparisons for a kernel `width` texels wide centred on the
 /// receiver. `rotation` (radians) turns the Poisson pattern. Pure function. With a
-/// min-max pyramid of the map, kernels whose every readable texel is lit (or, inside
-/// the map, shadowed) return 1 (or 0) at once: the same value the taps would give,
-/// since bilinear weights of all-equal results sum to exactly 1.
+/// min-max pyramid of the map and at least kPcfPyramidMinTaps taps per side, kernels
+/// whose every readable texel is lit (or, inside the map, shadowed) return 1 (or 0)
+/// at once: the same value the taps would give, since bilinear weights of all-equal
+/// results sum to exactly 1. (So the pyramid changes only the time, never a value.)
 double pcfFilter(const LightDepthMap& map, const ReceiverLookup& r, double width, const PcfKernel& k, double rotation,
                  const MinMaxPyramid* pyramid = nullptr);
 /// 1 (all lit), 0 (all shadowed) or -1 (undecided) for the texels a kernel of
