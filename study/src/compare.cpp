@@ -72,6 +72,13 @@ std::string fmt(double v, int precision = 4) {
 std::vector<std::pair<std::string, std::string>> splitParams(const std::string& id, const std::vector<std::string>& raw,
                                                              bool allowBare) {
   std::vector<std::pair<std::string, std::string>> out;
+  // A parameter given twice is refused rather than the last one silently winning:
+  // the run's record would otherwise not show that the first was ignored.
+  auto add = [&](const std::string& p, std::string key, const std::string& value) {
+    for (const auto& [k, v] : out)
+      if (k == key) optionError("param", p, "sets '", key, "' of '", id, "' again (already ", v, "): give each parameter once");
+    out.emplace_back(std::move(key), value);
+  };
   for (const auto& p : raw) {
     const auto eq = p.find('=');
     if (eq == std::string::npos || eq == 0) optionError("param", p, "expected key=value");
@@ -80,13 +87,13 @@ std::vector<std::pair<std::string, std::string>> splitParams(const std::string& 
     const auto dot = key.find('.');
     if (dot == std::string::npos) {
       if (!allowBare) optionError("param", p, "expected algo.key=value (which algorithm does it belong to?)");
-      out.emplace_back(key, value);
+      add(p, key, value);
       continue;
     }
     const std::string target = key.substr(0, dot);
     if (allowBare && target != id)
       optionError("param", p, "names algorithm '", target, "' but the algorithm run is '", id, "'");
-    if (target == id) out.emplace_back(key.substr(dot + 1), value);
+    if (target == id) add(p, key.substr(dot + 1), value);
   }
   return out;
 }

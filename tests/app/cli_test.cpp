@@ -154,6 +154,11 @@ TEST(Cli, BadInputExitsWithCode2AndOneLine) {
   expectBadInput("render analytic --light-tile-size 2", "--light-tile-size 2: must be in [4, 256]");
   expectBadInput("render analytic --light-tile-size 64x512", "--light-tile-size 64x512: the tile height must be in [4, 256]");
   expectBadInput("render analytic --param bias=-1", "--param hard.bias=-1: out of range");
+  // A parameter given twice, in either form, is refused (it used to be last-one-wins).
+  expectBadInput("render analytic --param bias=1 --param hard.bias=2",
+                 "--param hard.bias=2: sets 'bias' of 'hard' again (already 1): give each parameter once");
+  expectBadInput("compare analytic --algos hard,pcf --param pcf.taps=3 --param pcf.taps=5",
+                 "--param pcf.taps=5: sets 'taps' of 'pcf' again (already 3)");
   expectBadInput("render analytic --algo nope", "--algo nope: unknown algorithm");
   expectBadInput("render analytic --map-size 0x5", "--map-size 0x5");
   expectBadInput("render analytic --resolution 20000x10", "--resolution 20000x10");

@@ -23,7 +23,8 @@
 namespace penumbra {
 
 /// Parameter strings addressed to `id` ("id.key=value"); with allowBare also plain
-/// "key=value". Strings addressed to other ids are ignored here.
+/// "key=value". Strings addressed to other ids are ignored here. A key given twice
+/// for `id` (in either form) is an input error.
 std::vector<std::pair<std::string, std::string>> splitParams(const std::string& id, const std::vector<std::string>& raw,
                                                              bool allowBare);
 
