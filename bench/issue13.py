@@ -12,7 +12,9 @@ noisy, so compare only numbers of the same run):
     2 threads), medians of --reps;
   * bench_shadows: hard and pcss (7 x 7 search, 5 x 5 PCF) in Sponza, map build plus
     shadow pass; the vsm, vsm sat, esm and convolution map builds against a copy loop
-    of the same run (BM_MapBuildBandwidth); the bunny's whole PCSS frame;
+    of the same run (BM_MapBuildBandwidth); the bunny's whole PCSS frame; and the
+    floors under the missed targets (pcf with one tap, the builds unfiltered, and
+    BM_MapBuildTrafficFloor), printed as a second table;
   * bench_llvmpipe: llvmpipe's PCF 5 x 5 frame of the bunny, 2 threads;
   * penumbra render: afsm's memory_mb, against its masks (one pass's: the larger of
     the receivers in front of and behind the light, N / 8 bytes each);
@@ -76,6 +78,7 @@ def main():
         if not os.access(exe, os.X_OK):
             sys.exit(f"issue13.py: {exe} is missing: build the release preset first")
     rows = []  # (target, measured, met, required)
+    floors = []  # (what, measured)
 
     def add(target, measured, met, required):
         rows.append((target, measured, "met" if met else "**missed**", required))
@@ -94,7 +97,8 @@ def main():
 
     # 2. PCSS, the map builds, the bunny frame.
     sh = medians(os.path.join(b, "bench", "bench_shadows"),
-                 "BM_Shadow/scene:2/case:(0|4)/|BM_MapBuildBandwidth|BM_BunnyFrame/case:0", a.reps)
+                 "BM_Shadow/scene:2/case:(0|4|12)/|BM_MapBuildBandwidth|BM_MapBuildTrafficFloor|BM_BunnyFrame/case:0",
+                 a.reps)
     hard, pcss = find(sh, "BM_Shadow/scene:2/case:0/")[0], find(sh, "BM_Shadow/scene:2/case:4/")[0]
     add("pcss (7 × 7 search, 5 × 5 PCF) ≤ 3× hard in Sponza, map build + shadow pass",
         f"{pcss:.1f} / {hard:.1f} ms = {pcss / hard:.1f}×", pcss / hard <= 3.0, "≤ 3×")
@@ -104,6 +108,24 @@ def main():
         add(f"{label} map build ≥ 50% of copy bandwidth (Sponza, 2048²)",
             f"{ms:.2f} ms, {row['build_GBps']:.1f} of {row['copy_GBps']:.1f} GB/s = {100 * row['of_copy']:.0f}%",
             row["of_copy"] >= 0.5, "≥ 50%")
+    # The floors under the two missed targets (bench/README.md, "The floors under
+    # issue 13's last targets"): what PCSS pays per receiver before its own steps,
+    # and what each build costs without its prefilter and as bare memory traffic.
+    floor = find(sh, "BM_Shadow/scene:2/case:12/")[0]
+    floors.append(("pcss in Sponza: pcf 1 tap with the receiver plane (PCSS's per-receiver floor)",
+                   f"{floor:.1f} ms = {floor / hard:.2f}× hard; left for the 7 × 7 search and 5 × 5 filter within "
+                   f"3× hard: {3 * hard - floor:.1f} ms (now {pcss - floor:.1f} ms)"))
+    for c, (label, unfiltered, payload) in enumerate([("vsm 5 × 5", 4, 8), ("vsm sat", None, 16),
+                                                     ("esm 5 × 5", 5, 4), ("convolution M = 8, 5 × 5", 6, 64)]):
+        ms, row = find(sh, f"BM_MapBuildBandwidth/scene:2/case:{c}/")
+        budget = row["essential_MB"] * 2**20 / (0.5 * row["copy_GBps"] * 1e9) * 1e3
+        text = f"50% of copy bandwidth allows {budget:.2f} ms (now {ms:.2f})"
+        if unfiltered is not None:
+            u, urow = find(sh, f"BM_MapBuildBandwidth/scene:2/case:{unfiltered}/")
+            text += f"; unfiltered (kernel=1) {u:.2f} ms = {100 * urow['of_copy']:.0f}% of copy"
+        t, trow = find(sh, f"BM_MapBuildTrafficFloor/payload_bytes:{payload}")
+        text += f"; range pass + bare payload writes {t:.2f} ms = {100 * trow['of_copy']:.0f}% of copy"
+        floors.append((f"{label} map build", text))
     frame, frameRow = find(sh, "BM_BunnyFrame/case:0")
     lp = medians(os.path.join(b, "bench", "bench_llvmpipe"), "PcfFrame", a.reps, ["--lp-threads=2"])
     lpFrame, lpRow = find(lp, "BM_LlvmpipePcfFrame")
@@ -144,6 +166,8 @@ def main():
 
     table = ["| target | measured (this run) | status | required |", "|---|---|---|---|"]
     table += [f"| {t} | {v} | {st} | {r} |" for t, v, st, r in rows]
+    table += ["", "| floor | measured (this run) |", "|---|---|"]
+    table += [f"| {t} | {v} |" for t, v in floors]
     text = "\n".join(table) + "\n"
     print(text)
     if a.out:

@@ -38,6 +38,7 @@
 #include "penumbra/raster/light_map.h"
 #include "penumbra/raster/view_samples.h"
 #include "penumbra/render/frame_renderer.h"
+#include "penumbra/shadows/filtering.h"
 #include "penumbra/shadows/registry.h"
 #include "penumbra/study/run.h"
 
@@ -172,6 +173,75 @@ void BM_MapBuildBandwidth(benchmark::State& state) {
 BENCHMARK(BM_MapBuildBandwidth)
     ->ArgNames({"scene", "case"})
     ->ArgsProduct({{2}, {0, 1, 2, 3, 4, 5, 6}})
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
+
+/// The memory-traffic floor of a one-pass map build, for BM_MapBuildBandwidth's
+/// target: the passes every build of a normalised payload makes, with no arithmetic.
+/// depthRange over a 2048^2 map (the real function: the builds normalise by it, so
+/// they read the map once before the payload pass), then, in bands of 64 rows on the
+/// same 2 threads, each texel's depth written `payload` / 4 times into a payload
+/// image (a copy that reads 4 B and writes the payload's bytes). The map holds
+/// depths in [1, 2) (synthetic: the floor does not depend on them); both buffers are
+/// touched before the timing. Counters as BM_MapBuildBandwidth's, over the same
+/// essential bytes, so of_copy is the best any build of that payload could reach in
+/// this shape.
+template <int C>
+void spreadTexels(const float* __restrict d, std::size_t n, float* __restrict out) {
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < C; ++c) out[i * C + c] = d[i];
+}
+
+void BM_MapBuildTrafficFloor(benchmark::State& state) {
+  const int floats = static_cast<int>(state.range(0)) / 4;
+  constexpr int kSide = 2048;
+  constexpr std::size_t kTexels = std::size_t{kSide} * kSide;
+  LightDepthMap map;
+  map.view.width = map.view.height = kSide;
+  map.window = PixelRect{0, 0, kSide, kSide};
+  map.lsDepth.resize(kTexels);
+  for (std::size_t i = 0; i < kTexels; ++i) map.lsDepth[i] = 1.0f + static_cast<float>(i % 4093) / 4093.0f;
+  std::vector<float> payload(kTexels * static_cast<std::size_t>(floats), 0.0f);
+  ThreadPool pool(2);
+  double totalMs = 0.0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    pool.execute([&] {
+      const DepthRange range = depthRange(map);
+      benchmark::DoNotOptimize(range);
+      parallelForRange(0, kSide / 64, 1, [&](std::size_t lo, std::size_t hi) {
+        const float* d = map.lsDepth.data() + lo * 64 * kSide;
+        float* out = payload.data() + lo * 64 * kSide * static_cast<std::size_t>(floats);
+        const std::size_t n = (hi - lo) * 64 * kSide;
+        switch (floats) {
+          case 1: std::memcpy(out, d, n * sizeof(float)); return;
+          case 2: spreadTexels<2>(d, n, out); return;
+          case 4: spreadTexels<4>(d, n, out); return;
+          case 16: spreadTexels<16>(d, n, out); return;
+          default: state.SkipWithError("unsupported payload size"); return;
+        }
+      });
+    });
+    benchmark::ClobberMemory();
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    totalMs += ms;
+    state.SetIterationTime(ms * 1e-3);
+  }
+  const double meanMs = totalMs / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
+  const double essentialBytes = static_cast<double>(kTexels) * (4.0 + 4.0 * floats);
+  const double build = essentialBytes / (meanMs * 1e-3) * 1e-9, copy = copyGBps();
+  state.counters["essential_MB"] = essentialBytes / (1 << 20);
+  state.counters["build_GBps"] = build;
+  state.counters["copy_GBps"] = copy;
+  state.counters["of_copy"] = build / copy;
+  state.SetLabel("range pass + " + std::to_string(4 * floats) + " B payload written per texel, no arithmetic");
+}
+BENCHMARK(BM_MapBuildTrafficFloor)
+    ->ArgName("payload_bytes")
+    ->Arg(8)
+    ->Arg(16)
+    ->Arg(4)
+    ->Arg(64)
     ->UseManualTime()
     ->Unit(benchmark::kMillisecond);
 
