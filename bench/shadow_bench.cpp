@@ -22,6 +22,12 @@
 //
 // BM_BunnyFrame: whole frames of mobile_bunny with pcss and with pcf 5x5, against
 // bench_llvmpipe's BM_LlvmpipePcfFrame.
+//
+// BM_MapBuildBandwidth: the filtered payloads' map builds against a copy loop of the
+// same run (issue 13's >= 50% of copy bandwidth), and the same payloads unfiltered;
+// BM_MapBuildTrafficFloor: what such a build moves with no arithmetic. The floors
+// under issue 13's missed targets: bench/README.md, "The floors under issue 13's last
+// targets" (bench/issue13.py prints them).
 #include <benchmark/benchmark.h>
 
 #include "penumbra/core/parallel.h"

@@ -40,10 +40,11 @@ struct PcfKernel {
 
 /// Smallest kernel (taps per side) for which pcfFilter consults the pyramid. The
 /// query reads up to 2 x 2 blocks of two pyramid levels and the compare depths at
-/// the region's corners; for fewer taps that costs more than the taps it can save
-/// (bench_shadows, mobile_sponza, medians of 3: pcf 1 tap 32.4 ms with it, 27.0
-/// without; 3 x 3 44.9 against 42.1; 5 x 5 67.6 against 67.6, the bunny's pcf 5 x 5
-/// frame 47.6 against 44.3; 7 x 7 98.4 against 103).
+/// the region's corners; for fewer taps that costs more than the taps it can save,
+/// for more it pays (bench/README.md, "the floors under issue 13's last targets":
+/// in Sponza pcf 1 tap 32.4 ms with it, 26.5 without; 3 x 3 44.8 against 41.5; 5 x 5
+/// 68 against 66, the bunny's pcf 5 x 5 frame 47.0 against 43.3; 7 x 7, in a build
+/// that skipped it for every kernel, 98 against 103).
 inline constexpr int kPcfPyramidMinTaps = 7;
 /// Whether pcfFilter consults a pyramid for kernel k (callers build one only then).
 [[nodiscard]] inline bool pcfUsesPyramid(const PcfKernel& k) { return k.taps >= kPcfPyramidMinTaps; }
