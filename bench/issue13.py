@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Issue 13's targets, each measured in one run of this script, as one table.
+"""Issue 13's targets, each measured in one run of this script, as one table, and the floors under the missed ones.
 
 Usage (from the repository root, after `cmake --build --preset release`):
 
@@ -22,7 +22,7 @@ noisy, so compare only numbers of the same run):
   * bench/cold_frame.sh: a cold `render` of mobile_bunny against warm frames.
 
 Every figure in the table comes from this run; "met" compares it with the issue's
-target as stated in the last column. The whole run takes about 10 minutes on the
+target as stated in the last column. The whole run takes about 15 minutes on the
 2-core machines.
 """
 import argparse
@@ -115,16 +115,19 @@ def main():
     floors.append(("pcss in Sponza: pcf 1 tap with the receiver plane (PCSS's per-receiver floor)",
                    f"{floor:.1f} ms = {floor / hard:.2f}× hard; left for the 7 × 7 search and 5 × 5 filter within "
                    f"3× hard: {3 * hard - floor:.1f} ms (now {pcss - floor:.1f} ms)"))
+    # Each figure against the copy loop of its own benchmark (as the target's is):
+    # the copy rate moves between benchmarks of one run, so times are not compared
+    # across them.
     for c, (label, unfiltered, payload) in enumerate([("vsm 5 × 5", 4, 8), ("vsm sat", None, 16),
                                                      ("esm 5 × 5", 5, 4), ("convolution M = 8, 5 × 5", 6, 64)]):
         ms, row = find(sh, f"BM_MapBuildBandwidth/scene:2/case:{c}/")
-        budget = row["essential_MB"] * 2**20 / (0.5 * row["copy_GBps"] * 1e9) * 1e3
-        text = f"50% of copy bandwidth allows {budget:.2f} ms (now {ms:.2f})"
+        text = f"the build {ms:.2f} ms = {100 * row['of_copy']:.0f}% of copy ({row['copy_GBps']:.0f} GB/s)"
         if unfiltered is not None:
             u, urow = find(sh, f"BM_MapBuildBandwidth/scene:2/case:{unfiltered}/")
-            text += f"; unfiltered (kernel=1) {u:.2f} ms = {100 * urow['of_copy']:.0f}% of copy"
-        t, trow = find(sh, f"BM_MapBuildTrafficFloor/payload_bytes:{payload}")
-        text += f"; range pass + bare payload writes {t:.2f} ms = {100 * trow['of_copy']:.0f}% of copy"
+            text += f"; unfiltered (kernel=1) {u:.2f} ms = {100 * urow['of_copy']:.0f}% ({urow['copy_GBps']:.0f} GB/s)"
+        t, trow = find(sh, f"BM_MapBuildTrafficFloor/payload_bytes:{payload}/")
+        text += (f"; range pass + bare payload writes {t:.2f} ms = {100 * trow['of_copy']:.0f}% "
+                 f"({trow['copy_GBps']:.0f} GB/s): 50% is {trow['of_copy'] / 0.5:.2f}× the bare traffic's time")
         floors.append((f"{label} map build", text))
     frame, frameRow = find(sh, "BM_BunnyFrame/case:0")
     lp = medians(os.path.join(b, "bench", "bench_llvmpipe"), "PcfFrame", a.reps, ["--lp-threads=2"])

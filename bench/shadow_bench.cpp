@@ -73,7 +73,8 @@ const std::vector<Case>& cases() {
       {"convolution M=8 5x5", "convolution", {}},
       // The per-receiver work PCSS does before its own steps (receiver lookup with the
       // receiver plane, as pcss's defaults, and one bilinear tap): its floor, for
-      // issue 13's <= 3x hard budget (bench/README.md, "the floors under the targets").
+      // issue 13's <= 3x hard budget (bench/README.md, "The floors under issue 13's
+      // last targets").
       {"pcf 1 tap, receiver plane", "pcf", {{"taps", "1"}}},
   };
   return c;
@@ -200,6 +201,10 @@ void spreadTexels(const float* __restrict d, std::size_t n, float* __restrict ou
 
 void BM_MapBuildTrafficFloor(benchmark::State& state) {
   const int floats = static_cast<int>(state.range(0)) / 4;
+  if (floats != 1 && floats != 2 && floats != 4 && floats != 16) {
+    state.SkipWithError("unsupported payload size");
+    return;
+  }
   constexpr int kSide = 2048;
   constexpr std::size_t kTexels = std::size_t{kSide} * kSide;
   LightDepthMap map;
@@ -209,9 +214,7 @@ void BM_MapBuildTrafficFloor(benchmark::State& state) {
   for (std::size_t i = 0; i < kTexels; ++i) map.lsDepth[i] = 1.0f + static_cast<float>(i % 4093) / 4093.0f;
   std::vector<float> payload(kTexels * static_cast<std::size_t>(floats), 0.0f);
   ThreadPool pool(2);
-  double totalMs = 0.0;
-  for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+  auto pass = [&] {
     pool.execute([&] {
       const DepthRange range = depthRange(map);
       benchmark::DoNotOptimize(range);
@@ -223,11 +226,16 @@ void BM_MapBuildTrafficFloor(benchmark::State& state) {
           case 1: std::memcpy(out, d, n * sizeof(float)); return;
           case 2: spreadTexels<2>(d, n, out); return;
           case 4: spreadTexels<4>(d, n, out); return;
-          case 16: spreadTexels<16>(d, n, out); return;
-          default: state.SkipWithError("unsupported payload size"); return;
+          default: spreadTexels<16>(d, n, out); return;
         }
       });
     });
+  };
+  pass();  // warm-up: the pool's threads started, both buffers in their steady state
+  double totalMs = 0.0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    pass();
     benchmark::ClobberMemory();
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     totalMs += ms;

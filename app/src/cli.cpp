@@ -465,7 +465,7 @@ int runCli(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "render one frame of a scene with one shadow algorithm");
   addCommon(render, ra);
   render->add_option("--algo", ra.algo, "shadow algorithm (see `penumbra algos`)")->capture_default_str();
-  render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable");
+  render->add_option("--param", ra.params, "algorithm parameter key=value (or algo.key=value); repeatable, once per parameter");
   render->add_option("--frame", ra.frame, "animation frame to render, 0-based")->capture_default_str();
   render->add_flag("--aov", ra.aov, "also write the algorithm's intermediate buffers (aovs.exr, one layer per buffer)");
   render->add_option("--shard", ra.shard, "compute the shadows of band I of N (rows; 0 <= I < N) only; "
@@ -497,7 +497,8 @@ int runCli(int argc, char** argv) {
                       "light samples of the ground truth (reference or afsm): 1, 16, 64, 128, 256, 1024 or 4096")
       ->capture_default_str();
   compare->add_option("--param", ca.params,
-                      "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable");
+                      "algo.key=value for an entry of --algos, or truth.key=value for the ground truth; repeatable, once per "
+                      "parameter");
   compare->add_option("--frames", ca.frames, "frame range A:B (inclusive) or one frame F; default 0");
 
   StudyCliArgs sa;

@@ -1,8 +1,10 @@
 // The filtered shadow-map family against independently derived expectations.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "penumbra/eval/metrics.h"
 #include "penumbra/core/random.h"
@@ -462,6 +464,44 @@ TEST(Filtered, PyramidEarlyOutsChangeNothing) {
     }
   }
   EXPECT_GT(decided, checked / 4);  // the shortcut really is taken
+}
+
+TEST(Filtered, PcfConsultsThePyramidFromSevenTaps) {
+  // A pyramid of an empty map (every texel +inf) says every kernel is lit. pcfFilter
+  // must ignore it below kPcfPyramidMinTaps (the same values as without a pyramid)
+  // and consult it from there (shadowed receivers then come out lit), so callers may
+  // skip building one for small kernels and must build one for large ones.
+  const Scene f = loadScene(test::builtinScene("analytic_overlap")).atFrame(0);
+  WorldGeometry world;
+  buildWorldGeometry(f, world);
+  TileRasterizer raster;
+  LightDepthMap map;
+  renderLightMap(raster, makeLightView(f.lights[0], world), world, RasterConfig{}, map);
+  LightDepthMap empty = map;
+  std::fill(empty.lsDepth.begin(), empty.lsDepth.end(), std::numeric_limits<float>::infinity());
+  MinMaxPyramid wrong;
+  wrong.build(empty);
+  ViewSampleBuffer view;
+  renderViewSamples(raster, makeCameraView(f.camera, world), world, RasterConfig{}, view);
+  const PcfKernel small{kPcfPyramidMinTaps - 2, PcfSampling::Grid, true, false};
+  const PcfKernel large{kPcfPyramidMinTaps, PcfSampling::Grid, true, false};
+  EXPECT_FALSE(pcfUsesPyramid(small));
+  EXPECT_TRUE(pcfUsesPyramid(large));
+  int shadowed = 0, changed = 0;
+  for (std::size_t i = 0; i < view.samples.size(); i += 7) {
+    const ViewSample& s = view.samples[i];
+    if (!s.covered()) continue;
+    const ReceiverLookup r = lookupReceiver(s, glm::dvec3(f.lights[0].wsPosition), map.view, DepthBias{}, true);
+    if (r.kind != ReceiverLookup::Kind::Inside) continue;
+    ASSERT_EQ(pcfFilter(map, r, 5.0, small, 0.0, &wrong), pcfFilter(map, r, 5.0, small, 0.0, nullptr)) << "pixel " << i;
+    const double without = pcfFilter(map, r, 7.0, large, 0.0, nullptr);
+    if (without < 1.0) {
+      ++shadowed;
+      changed += pcfFilter(map, r, 7.0, large, 0.0, &wrong) != without;
+    }
+  }
+  EXPECT_GT(shadowed, 100);
+  EXPECT_EQ(changed, shadowed);  // every shadowed receiver read the (wrong) pyramid
 }
 
 TEST(Filtered, PoissonDiskIsWellSpreadInsideTheUnitDisk) {

@@ -39,9 +39,9 @@ struct PcfKernel {
 };
 
 /// Smallest kernel (taps per side) for which pcfFilter consults the pyramid. The
-/// query reads up to 2 x 2 blocks of two pyramid levels and the compare depths at
-/// the region's corners; for fewer taps that costs more than the taps it can save,
-/// for more it pays (bench/README.md, "the floors under issue 13's last targets":
+/// query reads up to 2 x 2 blocks of one level's min and max, and the compare depths
+/// at the region's corners; for fewer taps that costs more than the taps it can save,
+/// for more it pays (bench/README.md, "pcf's pyramid only for kernels of 7 x 7 taps":
 /// in Sponza pcf 1 tap 32.4 ms with it, 26.5 without; 3 x 3 44.8 against 41.5; 5 x 5
 /// 68 against 66, the bunny's pcf 5 x 5 frame 47.0 against 43.3; 7 x 7, in a build
 /// that skipped it for every kernel, 98 against 103).
