@@ -142,6 +142,17 @@ double copyGBps() {
   return runs[runs.size() / 2];
 }
 
+/// The counters of the bandwidth benchmarks: essential_MB, build_GBps (those bytes
+/// over the repetition's mean time), copy_GBps (copyGBps(), right after the timing)
+/// and of_copy, their ratio.
+void setBandwidthCounters(benchmark::State& state, double essentialBytes, double meanMs) {
+  const double build = essentialBytes / (meanMs * 1e-3) * 1e-9, copy = copyGBps();
+  state.counters["essential_MB"] = essentialBytes / (1 << 20);
+  state.counters["build_GBps"] = build;
+  state.counters["copy_GBps"] = copy;
+  state.counters["of_copy"] = build / copy;
+}
+
 void BM_MapBuildBandwidth(benchmark::State& state) {
   static const BandwidthCase kCases[] = {{"vsm 5x5", "vsm", {}, 8},
                                          {"vsm sat", "vsm", {{"sat", "true"}}, 16},
@@ -168,13 +179,7 @@ void BM_MapBuildBandwidth(benchmark::State& state) {
   // iteration's); with --benchmark_repetitions its median aggregate is then the
   // median over repetitions, as the time's is.
   const double meanMs = totalMs / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
-  const double texels = 2048.0 * 2048.0;
-  const double essentialBytes = texels * (4.0 + c.payloadBytes);
-  const double build = essentialBytes / (meanMs * 1e-3) * 1e-9, copy = copyGBps();
-  state.counters["essential_MB"] = essentialBytes / (1 << 20);
-  state.counters["build_GBps"] = build;
-  state.counters["copy_GBps"] = copy;
-  state.counters["of_copy"] = build / copy;
+  setBandwidthCounters(state, 2048.0 * 2048.0 * (4.0 + c.payloadBytes), meanMs);
   state.SetLabel(std::string(bench::kCases[sceneIndex]) + " " + c.label);
 }
 BENCHMARK(BM_MapBuildBandwidth)
@@ -242,12 +247,7 @@ void BM_MapBuildTrafficFloor(benchmark::State& state) {
     state.SetIterationTime(ms * 1e-3);
   }
   const double meanMs = totalMs / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
-  const double essentialBytes = static_cast<double>(kTexels) * (4.0 + 4.0 * floats);
-  const double build = essentialBytes / (meanMs * 1e-3) * 1e-9, copy = copyGBps();
-  state.counters["essential_MB"] = essentialBytes / (1 << 20);
-  state.counters["build_GBps"] = build;
-  state.counters["copy_GBps"] = copy;
-  state.counters["of_copy"] = build / copy;
+  setBandwidthCounters(state, static_cast<double>(kTexels) * (4.0 + 4.0 * floats), meanMs);
   state.SetLabel("range pass + " + std::to_string(4 * floats) + " B payload written per texel, no arithmetic");
 }
 BENCHMARK(BM_MapBuildTrafficFloor)

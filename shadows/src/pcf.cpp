@@ -6,6 +6,7 @@
 #include <mutex>
 #include <numbers>
 
+#include "penumbra/core/error.h"
 #include "penumbra/core/random.h"
 
 namespace penumbra {
@@ -77,7 +78,10 @@ int pcfEarlyOut(const LightDepthMap& map, const ReceiverLookup& r, double width,
 
 double pcfFilter(const LightDepthMap& map, const ReceiverLookup& r, double width, const PcfKernel& k, double rotation,
                  const MinMaxPyramid* pyramid) {
-  if (pyramid && pcfUsesPyramid(k) && !pyramid->empty()) {
+  if (pyramid && pcfUsesPyramid(k)) {
+    // Callers build the pyramid exactly when pcfUsesPyramid says so; one passed but
+    // never built is their bug, not a reason to fall back to the taps silently.
+    PENUMBRA_CHECK(!pyramid->empty(), "pcfFilter: ", k.taps, " taps per side and a pyramid that was never built");
     const int e = pcfEarlyOut(map, r, width, *pyramid);
     if (e >= 0) return e;
   }

@@ -431,34 +431,46 @@ TEST(Filtered, OrthographicMapsShowNoAcneOnUnoccludedSurfaces) {
   }
 }
 
-TEST(Filtered, PyramidEarlyOutsChangeNothing) {
-  // The min-max shortcuts must return exactly what the taps would.
-  const Scene scene = loadScene(test::builtinScene("analytic_overlap"));
-  const Scene f = scene.atFrame(0);
+/// analytic_overlap's frame 0: its light's depth map, and the receivers of every
+/// seventh view sample that fall inside it (bias 0, receiver plane), with their pixel.
+struct OverlapReceivers {
+  LightDepthMap map;
+  std::vector<std::pair<std::size_t, ReceiverLookup>> receivers;
+};
+OverlapReceivers overlapReceivers() {
+  const Scene f = loadScene(test::builtinScene("analytic_overlap")).atFrame(0);
   WorldGeometry world;
   buildWorldGeometry(f, world);
   TileRasterizer raster;
-  LightDepthMap map;
-  renderLightMap(raster, makeLightView(f.lights[0], world), world, RasterConfig{}, map);
-  MinMaxPyramid pyramid;
-  pyramid.build(map);
+  OverlapReceivers o;
+  renderLightMap(raster, makeLightView(f.lights[0], world), world, RasterConfig{}, o.map);
   ViewSampleBuffer view;
   renderViewSamples(raster, makeCameraView(f.camera, world), world, RasterConfig{}, view);
-  int decided = 0, checked = 0;
   for (std::size_t i = 0; i < view.samples.size(); i += 7) {
     const ViewSample& s = view.samples[i];
     if (!s.covered()) continue;
-    const ReceiverLookup r = lookupReceiver(s, glm::dvec3(f.lights[0].wsPosition), map.view, DepthBias{}, true);
-    if (r.kind != ReceiverLookup::Kind::Inside) continue;
+    const ReceiverLookup r = lookupReceiver(s, glm::dvec3(f.lights[0].wsPosition), o.map.view, DepthBias{}, true);
+    if (r.kind == ReceiverLookup::Kind::Inside) o.receivers.emplace_back(i, r);
+  }
+  return o;
+}
+
+TEST(Filtered, PyramidEarlyOutsChangeNothing) {
+  // The min-max shortcuts must return exactly what the taps would.
+  const OverlapReceivers o = overlapReceivers();
+  MinMaxPyramid pyramid;
+  pyramid.build(o.map);
+  int decided = 0, checked = 0;
+  for (const auto& [i, r] : o.receivers) {
     for (double width : {3.0, 9.0, 31.0}) {
       // At the smallest kernel that consults the pyramid and one more (smaller ones
       // never do, so with and without are the same path there).
       for (int taps : {kPcfPyramidMinTaps, kPcfPyramidMinTaps + 2}) {
         const PcfKernel k{taps, PcfSampling::Grid, true, false};
-        const double with = pcfFilter(map, r, width, k, 0.0, &pyramid),
-                     without = pcfFilter(map, r, width, k, 0.0, nullptr);
+        const double with = pcfFilter(o.map, r, width, k, 0.0, &pyramid),
+                     without = pcfFilter(o.map, r, width, k, 0.0, nullptr);
         ASSERT_EQ(with, without) << "pixel " << i << " width " << width << " taps " << taps;
-        decided += pcfEarlyOut(map, r, width, pyramid) >= 0;
+        decided += pcfEarlyOut(o.map, r, width, pyramid) >= 0;
         ++checked;
       }
     }
@@ -471,33 +483,23 @@ TEST(Filtered, PcfConsultsThePyramidFromSevenTaps) {
   // must ignore it below kPcfPyramidMinTaps (the same values as without a pyramid)
   // and consult it from there (shadowed receivers then come out lit), so callers may
   // skip building one for small kernels and must build one for large ones.
-  const Scene f = loadScene(test::builtinScene("analytic_overlap")).atFrame(0);
-  WorldGeometry world;
-  buildWorldGeometry(f, world);
-  TileRasterizer raster;
-  LightDepthMap map;
-  renderLightMap(raster, makeLightView(f.lights[0], world), world, RasterConfig{}, map);
-  LightDepthMap empty = map;
+  const OverlapReceivers o = overlapReceivers();
+  LightDepthMap empty = o.map;
   std::fill(empty.lsDepth.begin(), empty.lsDepth.end(), std::numeric_limits<float>::infinity());
   MinMaxPyramid wrong;
   wrong.build(empty);
-  ViewSampleBuffer view;
-  renderViewSamples(raster, makeCameraView(f.camera, world), world, RasterConfig{}, view);
   const PcfKernel small{kPcfPyramidMinTaps - 2, PcfSampling::Grid, true, false};
   const PcfKernel large{kPcfPyramidMinTaps, PcfSampling::Grid, true, false};
   EXPECT_FALSE(pcfUsesPyramid(small));
   EXPECT_TRUE(pcfUsesPyramid(large));
   int shadowed = 0, changed = 0;
-  for (std::size_t i = 0; i < view.samples.size(); i += 7) {
-    const ViewSample& s = view.samples[i];
-    if (!s.covered()) continue;
-    const ReceiverLookup r = lookupReceiver(s, glm::dvec3(f.lights[0].wsPosition), map.view, DepthBias{}, true);
-    if (r.kind != ReceiverLookup::Kind::Inside) continue;
-    ASSERT_EQ(pcfFilter(map, r, 5.0, small, 0.0, &wrong), pcfFilter(map, r, 5.0, small, 0.0, nullptr)) << "pixel " << i;
-    const double without = pcfFilter(map, r, 7.0, large, 0.0, nullptr);
+  for (const auto& [i, r] : o.receivers) {
+    ASSERT_EQ(pcfFilter(o.map, r, 5.0, small, 0.0, &wrong), pcfFilter(o.map, r, 5.0, small, 0.0, nullptr))
+        << "pixel " << i;
+    const double without = pcfFilter(o.map, r, 7.0, large, 0.0, nullptr);
     if (without < 1.0) {
       ++shadowed;
-      changed += pcfFilter(map, r, 7.0, large, 0.0, &wrong) != without;
+      changed += pcfFilter(o.map, r, 7.0, large, 0.0, &wrong) != without;
     }
   }
   EXPECT_GT(shadowed, 100);
